@@ -1,0 +1,28 @@
+"""The one error type every file reader and writer raises."""
+
+from __future__ import annotations
+
+
+class FormatError(ValueError):
+    """A file does not hold what its format promises.
+
+    ``str(err)`` is one line, ``file:line: what was expected`` (or
+    ``file: ...`` when no line applies, ``file@offset: ...`` for binary files),
+    ready to show a user as it is.
+    """
+
+    def __init__(self, message: str, path: str | None = None, line: int | None = None,
+                 offset: int | None = None):
+        self.message = message
+        self.path = path
+        self.line = line
+        self.offset = offset
+        super().__init__(self._render())
+
+    def _render(self) -> str:
+        where = self.path or "<input>"
+        if self.line is not None:
+            where = f"{where}:{self.line}"
+        elif self.offset is not None:
+            where = f"{where}@{self.offset}"
+        return f"{where}: {self.message}"

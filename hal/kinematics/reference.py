@@ -1,0 +1,79 @@
+"""Forward kinematics in plain numpy: the reference the numba kernels are tested against.
+
+Convention (docs/kinematics.md): joint j's world transform is its parent's
+world transform times ``T(t_j) · R_j``, where
+
+* ``R_j`` is the product of the joint's rotation channels in the order the
+  CHANNELS line lists them (``Zrotation Xrotation Yrotation`` → Rz·Rx·Ry,
+  column vectors, degrees), identity without rotation channels;
+* ``t_j`` is the joint's OFFSET, with each position channel *replacing* that
+  axis (``position_channels="replace"``, what Blender's importer does for a
+  full set and what files with 6 channels on every joint need), or *added* to
+  it (``"add"``, three.js and the paper's Fig. 8).
+
+Roots have the identity as parent transform. Positions are ``(F, J, 3)``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hal.rotations import euler_to_matrix
+
+POSITION_MODES = ("replace", "add")
+
+
+def local_translations(skeleton, channels: np.ndarray, position_channels: str = "replace") -> np.ndarray:
+    """``(F, J, 3)`` local translations: OFFSETs with position channels applied."""
+    if position_channels not in POSITION_MODES:
+        raise ValueError(f"position_channels must be one of {POSITION_MODES}")
+    channels = np.asarray(channels, dtype=np.float64)
+    frames = channels.shape[0]
+    t = np.broadcast_to(skeleton.offsets, (frames, len(skeleton), 3)).copy()
+    starts = skeleton.channel_starts
+    for j, joint in enumerate(skeleton.joints):
+        for k, name in enumerate(joint.channels):
+            if name.endswith("position"):
+                axis = "XYZ".index(name[0])
+                col = channels[:, starts[j] + k]
+                if position_channels == "replace":
+                    t[:, j, axis] = col
+                else:
+                    t[:, j, axis] += col
+    return t
+
+
+def local_rotations(skeleton, channels: np.ndarray) -> np.ndarray:
+    """``(F, J, 3, 3)`` local rotation matrices from the rotation channels."""
+    channels = np.asarray(channels, dtype=np.float64)
+    frames = channels.shape[0]
+    rot = np.broadcast_to(np.eye(3), (frames, len(skeleton), 3, 3)).copy()
+    starts = skeleton.channel_starts
+    for j, joint in enumerate(skeleton.joints):
+        cols = [starts[j] + k for k, name in enumerate(joint.channels) if name.endswith("rotation")]
+        order = skeleton.rotation_order(j)
+        if len(cols) == 3:
+            rot[:, j] = euler_to_matrix(channels[:, cols], order)
+        elif cols:  # fewer than three rotation channels: multiply the ones present
+            from hal.rotations import axis_matrix
+
+            for axis_name, c in zip(order, cols):
+                rot[:, j] = rot[:, j] @ axis_matrix("XYZ".index(axis_name), np.radians(channels[:, c]))
+    return rot
+
+
+def forward(skeleton, channels: np.ndarray, position_channels: str = "replace",
+            rotations: bool = False):
+    """World positions ``(F, J, 3)`` (and world rotations ``(F, J, 3, 3)`` if asked)."""
+    t = local_translations(skeleton, channels, position_channels)
+    r = local_rotations(skeleton, channels)
+    pos = np.empty_like(t)
+    wrot = np.empty_like(r)
+    for j, p in enumerate(skeleton.parents):
+        if p < 0:
+            pos[:, j] = t[:, j]
+            wrot[:, j] = r[:, j]
+        else:
+            pos[:, j] = pos[:, p] + np.einsum("fab,fb->fa", wrot[:, p], t[:, j])
+            wrot[:, j] = wrot[:, p] @ r[:, j]
+    return (pos, wrot) if rotations else pos

@@ -1,0 +1,3 @@
+from mocapctl.cli import main
+
+main()

@@ -1,0 +1,148 @@
+"""The ``mocapctl`` command group and the CLI edge.
+
+Subcommands are loaded lazily by name (``mocapctl/commands/__init__.py`` for
+built-ins, the ``mocapctl.commands`` entry-point group for plugins); a plugin
+that fails to import becomes a command that reports why, instead of breaking
+the whole CLI (as rasterio's ``rio`` does).
+
+This is the only place where exceptions become messages: a typed error from
+``formats``, ``hal`` or the stream turns into one line on stderr and an exit
+code (0 success, 1 runtime failure or truncated input, 2 bad usage or bad
+input data). ``--debug`` shows the traceback instead.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+import sys
+
+import click
+
+from mocapctl import __version__
+from mocapctl.commands import BUILTIN
+
+_DEBUG = False
+
+
+def _plugin_entry_points() -> dict:
+    from importlib.metadata import entry_points
+
+    return {ep.name: ep for ep in entry_points(group="mocapctl.commands")}
+
+
+def _broken_command(name: str, error: Exception) -> click.Command:
+    @click.command(name, help=f"(plugin failed to load: {error})")
+    def broken():
+        raise click.ClickException(f"the plugin command {name!r} failed to load: {error}")
+
+    return broken
+
+
+class LazyGroup(click.Group):
+    def list_commands(self, ctx):
+        return sorted(set(BUILTIN) | set(_plugin_entry_points()))
+
+    def get_command(self, ctx, name):
+        if name in BUILTIN:
+            module, attr = BUILTIN[name].split(":")
+            return getattr(importlib.import_module(module), attr)
+        ep = _plugin_entry_points().get(name)
+        if ep is None:
+            return None
+        try:
+            return ep.load()
+        except Exception as e:  # noqa: BLE001 - a broken plugin must not break the CLI
+            return _broken_command(name, e)
+
+
+@click.group(cls=LazyGroup, context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(__version__, "-V", "--version", prog_name="mocapctl")
+@click.option("--debug", is_flag=True, help="Show full tracebacks instead of one-line errors.")
+def cli(debug):
+    """Motion-capture devices and files as streams of frames.
+
+    Each command reads or writes the mocapctl frame stream (one JSON object
+    per line: a header, frames, an end record), so they compose in pipelines:
+
+    \b
+      mocapctl capture --device bvh:data/walk.bvh | mocapctl fk | mocapctl info -
+
+    Exit codes: 0 success, 1 runtime failure or truncated input, 2 bad usage
+    or bad input data.
+    """
+    global _DEBUG
+    _DEBUG = _DEBUG or debug
+
+
+def _classify(exc: BaseException) -> int | None:
+    """Exit code for an error we know how to report in one line, else None.
+
+    Only looks at modules already imported: an error of a module that was
+    never loaded cannot have been raised.
+    """
+    mods = sys.modules
+    stream = mods.get("mocapctl.stream")
+    if stream is not None and isinstance(exc, stream.TruncatedStreamError):
+        return 1
+    if stream is not None and isinstance(exc, stream.StreamError):
+        return 2
+    ferr = mods.get("formats.errors")
+    if ferr is not None and isinstance(exc, ferr.FormatError):
+        return 2
+    herr = mods.get("hal.errors")
+    if herr is not None and isinstance(exc, (herr.DeviceError, herr.KinematicsError)):
+        return 2
+    if herr is not None and isinstance(exc, herr.HalError):
+        return 1
+    if isinstance(exc, OSError):
+        return 1
+    return None
+
+
+def _message(exc: BaseException) -> str:
+    if isinstance(exc, OSError) and exc.filename and exc.strerror:
+        return f"{exc.filename}: {exc.strerror}"
+    return " ".join(str(exc).split("\n")[:1]) or type(exc).__name__
+
+
+def _quiet_broken_pipe() -> None:
+    # The reader went away (`| head`): say nothing, and keep Python from
+    # complaining again when it flushes stdout at exit.
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
+
+
+def main(argv: list[str] | None = None) -> None:
+    global _DEBUG
+    args = sys.argv[1:] if argv is None else list(argv)
+    _DEBUG = "--debug" in args or os.environ.get("MOCAPCTL_DEBUG") == "1"
+    try:
+        rv = cli.main(args=args, prog_name="mocapctl", standalone_mode=False)
+    except click.exceptions.Exit as e:
+        sys.exit(e.exit_code)
+    except click.ClickException as e:
+        e.show()
+        sys.exit(e.exit_code)
+    except click.Abort:
+        click.echo("Aborted.", err=True)
+        sys.exit(130)
+    except KeyboardInterrupt:
+        sys.exit(130)
+    except BrokenPipeError:
+        _quiet_broken_pipe()
+        sys.exit(0)
+    except Exception as e:  # noqa: BLE001 - the CLI edge: every error becomes one line
+        if _DEBUG:
+            raise
+        code = _classify(e)
+        if code is None:
+            click.echo(f"mocapctl: internal error: {type(e).__name__}: {_message(e)} "
+                       "(run with --debug for the traceback)", err=True)
+            sys.exit(1)
+        click.echo(f"mocapctl: error: {_message(e)}", err=True)
+        sys.exit(code)
+    sys.exit(rv if isinstance(rv, int) else 0)

@@ -1,0 +1,86 @@
+"""Where streams and files come from and go to: ``-`` for stdin/stdout, atomic outputs.
+
+Every command that opens an input or writes an output file uses these, so
+that ``-`` means the same thing everywhere and no command leaves a
+half-written file behind: outputs are written to a temporary file beside the
+target and renamed into place only when complete.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import sys
+import tempfile
+from typing import IO, Iterator
+
+
+class OutputExistsError(FileExistsError):
+    """An output file exists and ``--force`` was not given."""
+
+
+def is_std(path) -> bool:
+    return path is None or str(path) == "-"
+
+
+def display_name(path) -> str:
+    return "<stdin>" if is_std(path) else str(path)
+
+
+@contextlib.contextmanager
+def open_input(path) -> Iterator[IO[bytes]]:
+    """A binary file to read: stdin for ``-``."""
+    if is_std(path):
+        yield sys.stdin.buffer
+    else:
+        with open(path, "rb") as fp:
+            yield fp
+
+
+def stdout_binary() -> IO[bytes]:
+    return sys.stdout.buffer
+
+
+def same_file(a, b) -> bool:
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return False
+
+
+@contextlib.contextmanager
+def atomic_output(path, force: bool = False, mode: str = "wb", inputs=()) -> Iterator[IO]:
+    """Write ``path`` through a temporary file renamed into place on success.
+
+    On any exception (or Ctrl-C) the temporary file is removed and ``path``
+    is untouched. ``inputs`` are paths the output must not overwrite.
+    """
+    text = {} if "b" in mode else {"encoding": "utf-8", "newline": ""}
+    with atomic_path(path, force, suffix=".part", inputs=inputs) as tmp:
+        with open(tmp, mode, **text) as fp:
+            yield fp
+
+
+@contextlib.contextmanager
+def atomic_path(path, force: bool = False, suffix: str = "", inputs=()) -> Iterator[str]:
+    """A temporary name beside ``path``, renamed to ``path`` when the block succeeds.
+
+    For writers that want a file name (ffmpeg, trimesh); the temporary keeps
+    ``path``'s extension (or ``suffix``) so such writers pick the right format.
+    """
+    path = os.fspath(path)
+    for src in inputs:
+        if not is_std(src) and same_file(src, path):
+            raise OutputExistsError(17, "refusing to overwrite an input file", path)
+    if os.path.exists(path) and not force:
+        raise OutputExistsError(17, "output exists (use --force to replace it)", path)
+    folder = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(prefix=".mocapctl-", suffix=suffix or os.path.splitext(path)[1], dir=folder)
+    os.close(fd)
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise

@@ -1,0 +1,345 @@
+"""The mocapctl frame stream, version 1 (``docs/stream.md``): the one reader and writer.
+
+Every subcommand that reads or writes a stream goes through this module, so
+framing, validation and error messages live in one place (like cligj's
+``features.py``). Commands only iterate records::
+
+    reader = StreamReader(sys.stdin.buffer, "<stdin>")
+    writer = StreamWriter(sys.stdout.buffer, reader.header)
+    for frame in reader:             # dicts, as parsed, unknown keys kept
+        writer.write(frame)
+    writer.end(reader.end_reason)
+
+Frames are plain dicts (``index``, ``time``, ``channels``, ``positions`` …).
+A writer accepts numpy arrays for ``channels`` and ``positions`` (NaN is
+written as ``null``). Floats are written as the shortest repr that reads back
+bit for bit, so a value that passes through unchanged stays exact.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import IO, Iterator
+
+import orjson
+
+VERSION = 1
+MAX_LINE_BYTES = 64 * 1024 * 1024  # a line longer than this is refused before parsing
+END_REASONS = ("complete", "stopped", "interrupted")
+_HEADER_KEYS = ("type", "version", "source", "kind", "frame_rate", "frame_count",
+                "units", "skeleton", "markers")
+
+
+class StreamError(ValueError):
+    """A stream record is malformed: ``name:line: message``."""
+
+    def __init__(self, message: str, name: str = "<stream>", line: int | None = None):
+        self.message, self.name, self.line = message, name, line
+        where = name if line is None else f"{name}:{line}"
+        super().__init__(f"{where}: {message}")
+
+
+class TruncatedStreamError(StreamError):
+    """The stream ended without its ``end`` record; ``frames`` arrived before the cut."""
+
+    def __init__(self, name: str, line: int, frames: int, detail: str = "no end record"):
+        self.frames = frames
+        super().__init__(f"stream truncated after {frames} frames ({detail})", name, line)
+
+
+# --------------------------------------------------------------------------- header
+
+def skeleton_to_record(skeleton) -> dict:
+    joints = []
+    for j in skeleton.joints:
+        rec = {"name": j.name, "parent": j.parent, "offset": [float(v) for v in j.offset],
+               "channels": list(j.channels)}
+        if j.end_site:
+            rec["end_site"] = True
+        joints.append(rec)
+    return {"joints": joints}
+
+
+def skeleton_from_record(obj, name: str = "<stream>", line: int | None = 1):
+    from formats.model import Joint, Skeleton
+
+    if not isinstance(obj, dict) or not isinstance(obj.get("joints"), list):
+        raise StreamError("header 'skeleton' must be null or an object with a 'joints' list", name, line)
+    joints = []
+    for i, j in enumerate(obj["joints"]):
+        try:
+            offset = tuple(float(v) for v in j["offset"])
+            if len(offset) != 3 or not all(math.isfinite(v) for v in offset):
+                raise ValueError("offset must be 3 finite numbers")
+            joints.append(Joint(name=str(j["name"]), parent=int(j["parent"]), offset=offset,
+                                channels=tuple(j.get("channels") or ()),
+                                end_site=bool(j.get("end_site", False))))
+        except (KeyError, TypeError, ValueError) as e:
+            raise StreamError(f"skeleton joint {i}: {e}", name, line) from None
+    try:
+        return Skeleton(tuple(joints))
+    except ValueError as e:
+        raise StreamError(f"skeleton: {e}", name, line) from None
+
+
+@dataclass
+class Header:
+    """The first record of a stream. ``extra`` keeps keys this version does not know."""
+
+    kind: str
+    frame_rate: float
+    source: str = ""
+    frame_count: int | None = None
+    units: str | None = None
+    skeleton: object | None = None  # formats.model.Skeleton
+    markers: list[str] | None = None
+    extra: dict = field(default_factory=dict)
+    version: int = VERSION
+
+    @property
+    def channel_count(self) -> int:
+        return self.skeleton.channel_count if self.skeleton is not None else 0
+
+    @property
+    def position_count(self) -> int:
+        """How many ``[x, y, z]`` a frame's ``positions`` holds."""
+        if self.markers is not None:
+            return len(self.markers)
+        return len(self.skeleton) if self.skeleton is not None else 0
+
+    def replace(self, **changes) -> "Header":
+        return dataclasses.replace(self, **changes)
+
+    def to_record(self) -> dict:
+        rec = {"type": "header", "version": self.version, "source": self.source,
+               "kind": self.kind, "frame_rate": float(self.frame_rate),
+               "frame_count": self.frame_count, "units": self.units,
+               "skeleton": None if self.skeleton is None else skeleton_to_record(self.skeleton),
+               "markers": None if self.markers is None else list(self.markers)}
+        for k, v in self.extra.items():
+            rec.setdefault(k, v)
+        return rec
+
+    @classmethod
+    def from_record(cls, rec: dict, name: str = "<stream>", line: int = 1) -> "Header":
+        if not isinstance(rec, dict) or rec.get("type") != "header":
+            raise StreamError("expected a header record first ({\"type\": \"header\", ...})", name, line)
+        version = rec.get("version")
+        if version != VERSION:
+            raise StreamError(f"stream version {version!r} is not supported (this reads version {VERSION})",
+                              name, line)
+        kind = rec.get("kind")
+        if not isinstance(kind, str) or not kind:
+            raise StreamError("header 'kind' must be a non-empty string", name, line)
+        rate = rec.get("frame_rate")
+        if isinstance(rate, bool) or not isinstance(rate, (int, float)) or not rate > 0:
+            raise StreamError(f"header 'frame_rate' must be a positive number, got {rate!r}", name, line)
+        count = rec.get("frame_count")
+        if count is not None and (isinstance(count, bool) or not isinstance(count, int) or count < 0):
+            raise StreamError(f"header 'frame_count' must be null or a count, got {count!r}", name, line)
+        skel = rec.get("skeleton")
+        skeleton = None if skel is None else skeleton_from_record(skel, name, line)
+        markers = rec.get("markers")
+        if markers is not None and (not isinstance(markers, list)
+                                    or not all(isinstance(m, str) for m in markers)):
+            raise StreamError("header 'markers' must be null or a list of names", name, line)
+        if markers is not None and skeleton is not None and len(markers) != len(skeleton):
+            raise StreamError(f"header has {len(markers)} markers but a skeleton of {len(skeleton)} joints",
+                              name, line)
+        units = rec.get("units")
+        return cls(kind=kind, frame_rate=float(rate), source=str(rec.get("source") or ""),
+                   frame_count=count, units=units if isinstance(units, str) else None,
+                   skeleton=skeleton, markers=markers,
+                   extra={k: v for k, v in rec.items() if k not in _HEADER_KEYS})
+
+
+# --------------------------------------------------------------------------- reader
+
+class StreamReader:
+    """Reads a stream from a binary file: the header at once, then frames as you iterate.
+
+    Iteration yields frame dicts, checked (``type``, gapless ``index``, list
+    lengths against the header), and stops at the ``end`` record, whose dict is
+    then in ``self.end``. A stream that stops without one raises
+    :class:`TruncatedStreamError` *after* every frame before the cut was yielded.
+    """
+
+    def __init__(self, fp: IO[bytes], name: str = "<stdin>", max_line: int = MAX_LINE_BYTES):
+        self._fp = fp
+        self.name = name
+        self.max_line = max_line
+        self.line = 0
+        self.frames_read = 0
+        self.end: dict | None = None
+        first = self._next_record()
+        if first is None:
+            raise StreamError("empty stream: expected a header record", name, 1)
+        self.header = Header.from_record(first, name, self.line)
+        self._channels = self.header.channel_count if self.header.skeleton is not None else None
+        self._positions = self.header.position_count if (
+            self.header.skeleton is not None or self.header.markers is not None) else None
+
+    @property
+    def end_reason(self) -> str:
+        return (self.end or {}).get("reason", "complete")
+
+    def _next_record(self):
+        raw = self._fp.readline(self.max_line + 1)
+        if not raw:
+            return None
+        self.line += 1
+        if len(raw) > self.max_line:
+            raise StreamError(f"line longer than {self.max_line} bytes", self.name, self.line)
+        if not raw.endswith(b"\n"):
+            raise TruncatedStreamError(self.name, self.line, self.frames_read, "cut in the middle of a line")
+        try:
+            return orjson.loads(raw)
+        except orjson.JSONDecodeError as e:
+            raise StreamError(f"not a JSON record: {e}", self.name, self.line) from None
+
+    def _bad(self, message: str):
+        raise StreamError(message, self.name, self.line)
+
+    def __iter__(self) -> Iterator[dict]:
+        while True:
+            rec = self._next_record()
+            if rec is None:
+                raise TruncatedStreamError(self.name, self.line, self.frames_read)
+            if not isinstance(rec, dict):
+                self._bad("a record must be a JSON object")
+            kind = rec.get("type")
+            if kind == "frame":
+                self._check_frame(rec)
+                self.frames_read += 1
+                yield rec
+            elif kind == "end":
+                frames = rec.get("frames")
+                if frames != self.frames_read:
+                    self._bad(f"end record says {frames!r} frames, but {self.frames_read} arrived")
+                self.end = rec
+                return
+            elif kind == "header":
+                self._bad("a second header record (streams cannot be concatenated)")
+            else:
+                self._bad(f"unknown record type {kind!r} (expected 'frame' or 'end')")
+
+    def _check_frame(self, rec: dict) -> None:
+        if rec.get("index") != self.frames_read:
+            self._bad(f"frame index {rec.get('index')!r}, expected {self.frames_read}")
+        t = rec.get("time")
+        if isinstance(t, bool) or not isinstance(t, (int, float)):
+            self._bad(f"frame 'time' must be a number, got {t!r}")
+        ch = rec.get("channels")
+        if ch is not None:
+            if not isinstance(ch, list):
+                self._bad("frame 'channels' must be a list")
+            if self._channels is not None and len(ch) != self._channels:
+                self._bad(f"frame has {len(ch)} channels, the skeleton has {self._channels}")
+        pos = rec.get("positions")
+        if pos is not None:
+            if not isinstance(pos, list):
+                self._bad("frame 'positions' must be a list")
+            if self._positions is not None and len(pos) != self._positions:
+                self._bad(f"frame has {len(pos)} positions, the header declares {self._positions}")
+        if ch is None and pos is None:
+            self._bad("frame has neither 'channels' nor 'positions'")
+
+    def chunks(self, size: int) -> Iterator[list[dict]]:
+        """Frames in lists of up to ``size``; a short last list before the end."""
+        batch: list[dict] = []
+        for frame in self:
+            batch.append(frame)
+            if len(batch) >= size:
+                yield batch
+                batch = []
+        if batch:
+            yield batch
+
+
+# --------------------------------------------------------------------------- writer
+
+_DUMPS_OPTS = orjson.OPT_SERIALIZE_NUMPY | orjson.OPT_APPEND_NEWLINE
+
+
+def encode(record: dict) -> bytes:
+    """One record as a line of bytes (``\\n`` included)."""
+    return orjson.dumps(record, option=_DUMPS_OPTS)
+
+
+class StreamWriter:
+    """Writes the header at once, then frames, then :meth:`end`.
+
+    ``flush_each=True`` flushes after every frame (a realtime source in a
+    pipeline); otherwise the file's own buffering applies.
+    """
+
+    def __init__(self, fp: IO[bytes], header: Header, flush_each: bool = False):
+        self._fp = fp
+        self.header = header
+        self.flush_each = flush_each
+        self.frames_written = 0
+        self.closed = False
+        fp.write(encode(header.to_record()))
+        if flush_each:
+            fp.flush()
+
+    def write(self, frame: dict) -> None:
+        """Write one frame; ``index`` is set to the running count."""
+        frame["type"] = "frame"
+        frame["index"] = self.frames_written
+        self._fp.write(encode(frame))
+        self.frames_written += 1
+        if self.flush_each:
+            self._fp.flush()
+
+    def write_all(self, frames) -> None:
+        for f in frames:
+            self.write(f)
+
+    def end(self, reason: str = "complete", **extra) -> None:
+        if reason not in END_REASONS:
+            raise ValueError(f"end reason must be one of {END_REASONS}")
+        if self.closed:
+            return
+        rec = {"type": "end", "frames": self.frames_written, "reason": reason}
+        rec.update(extra)
+        self._fp.write(encode(rec))
+        self._fp.flush()
+        self.closed = True
+
+
+# --------------------------------------------------------------------------- arrays
+
+def positions_array(frames: list[dict], count: int):
+    """``(len(frames), count, 3)`` float64 from the frames' ``positions``; NaN for null."""
+    import numpy as np
+
+    out = np.full((len(frames), count, 3), np.nan)
+    for i, f in enumerate(frames):
+        pos = f.get("positions")
+        if pos is None:
+            continue
+        try:
+            out[i] = pos
+        except (ValueError, TypeError):  # some markers are null
+            for m, p in enumerate(pos):
+                if p is not None:
+                    out[i, m] = p
+    return out
+
+
+def channels_array(frames: list[dict], count: int):
+    """``(len(frames), count)`` float64 from the frames' ``channels``; NaN for null."""
+    import numpy as np
+
+    try:
+        return np.array([f["channels"] for f in frames], dtype=np.float64).reshape(len(frames), count)
+    except (ValueError, TypeError, KeyError):
+        out = np.full((len(frames), count), np.nan)
+        for i, f in enumerate(frames):
+            for c, v in enumerate(f.get("channels") or ()):
+                if v is not None:
+                    out[i, c] = v
+        return out

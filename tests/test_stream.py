@@ -1,0 +1,122 @@
+"""The frame stream codec (spec: ../shared/spec/stream-v1.md)."""
+
+import io
+
+import numpy as np
+import orjson
+import pytest
+from hypothesis import given, strategies as st
+
+from formats.model import Joint, Skeleton
+from mocapctl.stream import (Header, StreamError, StreamReader, StreamWriter,
+                             TruncatedStreamError, positions_array)
+
+SKEL = Skeleton((
+    Joint("Hips", -1, (0.0, 0.0, 0.0), ("Xposition", "Yposition", "Zposition",
+                                        "Zrotation", "Xrotation", "Yrotation")),
+    Joint("LeftHip", 0, (5.0, 0.0, 0.0), ("Zrotation", "Xrotation", "Yrotation")),
+    Joint("LeftHip_End", 1, (0.0, -3.5, -1.5), (), end_site=True),
+))
+
+
+def header(**kw):
+    base = dict(kind="mechanical", frame_rate=120.0, source="bvh:walk.bvh",
+                frame_count=2, units="cm", skeleton=SKEL)
+    base.update(kw)
+    return Header(**base)
+
+
+def write(frames, head=None, reason="complete"):
+    buf = io.BytesIO()
+    w = StreamWriter(buf, head or header())
+    for f in frames:
+        w.write(f)
+    if reason:
+        w.end(reason)
+    return buf.getvalue()
+
+
+def test_round_trip_keeps_header_frames_and_unknown_keys():
+    data = write([{"time": 0.0, "channels": [0.0] * 9, "wall": 1.5},
+                  {"time": 1 / 120, "channels": [0.1 + 0.2] * 9}],
+                 header(extra={"x-note": "kept"}))
+    r = StreamReader(io.BytesIO(data), "<t>")
+    assert r.header.skeleton == SKEL and r.header.extra == {"x-note": "kept"}
+    frames = list(r)
+    assert [f["index"] for f in frames] == [0, 1]
+    assert frames[0]["wall"] == 1.5
+    assert frames[1]["channels"][0] == 0.1 + 0.2
+    assert r.end == {"type": "end", "frames": 2, "reason": "complete"}
+
+
+def test_header_matches_the_spec_example_keys():
+    line = write([], reason=None).splitlines()[0]
+    rec = orjson.loads(line)
+    assert list(rec) == ["type", "version", "source", "kind", "frame_rate", "frame_count",
+                         "units", "skeleton", "markers"]
+    assert rec["skeleton"]["joints"][2] == {"name": "LeftHip_End", "parent": 1,
+                                            "offset": [0.0, -3.5, -1.5], "channels": [],
+                                            "end_site": True}
+
+
+@given(st.lists(st.floats(allow_nan=False, allow_infinity=False), min_size=9, max_size=9))
+def test_floats_survive_bit_for_bit(values):
+    r = StreamReader(io.BytesIO(write([{"time": 0.0, "channels": values}])))
+    assert list(r)[0]["channels"] == values
+
+
+def test_nan_positions_are_written_as_null_and_read_back_as_nan():
+    pos = np.array([[0.0, 1.0, 2.0], [np.nan] * 3, [5.0, 19.0, -0.2]])
+    data = write([{"time": 0.0, "positions": pos}])
+    assert b"null" in data.splitlines()[1]
+    r = StreamReader(io.BytesIO(data))
+    arr = positions_array(list(r), 3)
+    assert np.isnan(arr[0, 1]).all() and arr[0, 2, 1] == 19.0
+
+
+def test_missing_end_is_truncation_after_every_frame_was_passed_on():
+    data = write([{"time": 0.0, "channels": [0.0] * 9}], reason=None)
+    r = StreamReader(io.BytesIO(data), "<stdin>")
+    got = []
+    with pytest.raises(TruncatedStreamError, match=r"<stdin>:2: stream truncated after 1 frames"):
+        for f in r:
+            got.append(f)
+    assert len(got) == 1
+
+
+def test_line_cut_in_the_middle_is_truncation():
+    data = write([{"time": 0.0, "channels": [0.0] * 9}])
+    with pytest.raises(TruncatedStreamError, match="middle of a line"):
+        list(StreamReader(io.BytesIO(data[:-5])))
+
+
+@pytest.mark.parametrize("line, message", [
+    (b'{"type": "frame", "index": 5, "time": 0.0, "channels": [0,0,0,0,0,0,0,0,0]}', "index 5, expected 0"),
+    (b'{"type": "frame", "index": 0, "time": 0.0, "channels": [0]}', "1 channels, the skeleton has 9"),
+    (b'{"type": "frame", "index": 0, "time": "x", "channels": []}', "'time' must be a number"),
+    (b'{"type": "bogus"}', "unknown record type 'bogus'"),
+    (b'[1, 2]', "must be a JSON object"),
+    (b'{"type": "frame", "index": 0, "time": NaN}', "not a JSON record"),
+    (b'{"type": "end", "frames": 7, "reason": "complete"}', "end record says 7 frames"),
+])
+def test_bad_records_name_the_line(line, message):
+    data = write([], reason=None) + line + b"\n"
+    with pytest.raises(StreamError, match=f"<t>:2: .*{message}"):
+        list(StreamReader(io.BytesIO(data), "<t>"))
+
+
+@pytest.mark.parametrize("first, message", [
+    (b"", "empty stream"),
+    (b'{"type": "frame"}\n', "expected a header"),
+    (b'{"type": "header", "version": 2, "kind": "x", "frame_rate": 1}\n', "version 2"),
+    (b'{"type": "header", "version": 1, "kind": "x", "frame_rate": 0}\n', "frame_rate"),
+])
+def test_bad_headers(first, message):
+    with pytest.raises(StreamError, match=message):
+        StreamReader(io.BytesIO(first), "<t>")
+
+
+def test_overlong_line_is_refused_before_parsing():
+    data = write([], reason=None) + b" " * 200 + b"\n"
+    with pytest.raises(StreamError, match="longer than 100 bytes"):
+        list(StreamReader(io.BytesIO(data), max_line=100))
