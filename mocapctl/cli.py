@@ -95,6 +95,9 @@ def _classify(exc: BaseException) -> int | None:
         return 2
     if herr is not None and isinstance(exc, herr.HalError):
         return 1
+    rerr = mods.get("mocapctl.raster.errors")
+    if rerr is not None and isinstance(exc, rerr.RenderError):
+        return 2
     if isinstance(exc, OSError):
         return 1
     return None

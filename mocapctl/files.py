@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import shutil
 import sys
 import tempfile
 from typing import IO, Iterator
@@ -83,4 +84,34 @@ def atomic_path(path, force: bool = False, suffix: str = "", inputs=()) -> Itera
     except BaseException:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
+        raise
+
+
+@contextlib.contextmanager
+def atomic_dir(path, force: bool = False) -> Iterator[str]:
+    """A temporary folder beside ``path``, renamed to ``path`` when the block succeeds.
+
+    For outputs made of many files (a PNG per frame). ``path`` may be an
+    empty folder (replaced); a folder with files in it only with ``force``,
+    and then the new files are moved into it, replacing those of the same
+    name and leaving the others. On any exception the temporary folder goes.
+    """
+    path = os.fspath(path).rstrip("/" + os.sep) or os.sep
+    if os.path.exists(path) and not os.path.isdir(path):
+        raise OutputExistsError(17, "output exists and is not a folder", path)
+    if os.path.isdir(path) and any(os.scandir(path)) and not force:
+        raise OutputExistsError(17, "output folder is not empty (use --force to write into it)", path)
+    tmp = tempfile.mkdtemp(prefix=".mocapctl-", dir=os.path.dirname(os.path.abspath(path)))
+    try:
+        yield tmp
+        if os.path.isdir(path) and not any(os.scandir(path)):
+            os.rmdir(path)
+        if os.path.isdir(path):
+            for name in sorted(os.listdir(tmp)):
+                os.replace(os.path.join(tmp, name), os.path.join(path, name))
+            os.rmdir(tmp)
+        else:
+            os.replace(tmp, path)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
         raise

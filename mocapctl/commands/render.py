@@ -1,0 +1,161 @@
+"""``mocapctl render``: draw a take into a video, GIF, PNG(s) or a mesh, with no GPU and no display."""
+
+from __future__ import annotations
+
+import os
+import sys
+
+import click
+
+NAMED_COLOURS = {"white": "ffffff", "black": "000000", "grey": "808080", "gray": "808080",
+                 "light": "e8eaf0", "dark": "22252b"}
+
+
+def _size(ctx, param, value):
+    try:
+        w, h = (int(v) for v in value.lower().split("x"))
+    except ValueError:
+        raise click.BadParameter(f"{value!r} is not WIDTHxHEIGHT (e.g. 1280x720)") from None
+    if w < 2 or h < 2 or w % 2 or h % 2:
+        raise click.BadParameter(f"{value!r}: width and height must be even numbers >= 2 "
+                                 "(H.264 in yuv420p needs even sizes)")
+    return w, h
+
+
+def _colour(ctx, param, value):
+    if value is None:
+        return None
+    hexa = NAMED_COLOURS.get(value.lower(), value).lstrip("#")
+    if len(hexa) != 6 or any(c not in "0123456789abcdefABCDEF" for c in hexa):
+        raise click.BadParameter(f"{value!r} is not a colour (#rrggbb or one of {', '.join(NAMED_COLOURS)})")
+    return tuple(int(hexa[i:i + 2], 16) / 255.0 for i in (0, 2, 4))
+
+
+class _Progress:
+    """``frame 120/300`` on stderr, redrawn in place; only for a terminal."""
+
+    def __init__(self):
+        import time
+
+        self._time = time.monotonic
+        self._last = 0.0
+
+    def __call__(self, done, total):
+        now = self._time()
+        if now - self._last < 0.2 and done != total:
+            return
+        self._last = now
+        text = f"render: frame {done}" + (f"/{total}" if total else "")
+        sys.stderr.write("\r" + text)
+        sys.stderr.flush()
+
+    def finish(self):
+        sys.stderr.write("\n")
+
+
+@click.command("render")
+@click.argument("input", default="-", metavar="[INPUT]")
+@click.option("-o", "--output", "output", required=True, metavar="OUT",
+              help="OUT.mp4 (H.264), OUT.gif, OUT.png (one frame), a folder (PNG per frame), "
+                   "or OUT.glb/.obj/.ply (the posed figure of one frame as a mesh).")
+@click.option("--frame", type=click.IntRange(min=0), default=0, show_default=True,
+              help="The frame for a .png still or a mesh.")
+@click.option("--size", default="640x360", show_default=True, callback=_size, help="WIDTHxHEIGHT, even numbers.")
+@click.option("--fps", type=click.FloatRange(min=0, min_open=True), default=None,
+              help="Output frame rate (default: the take's; GIF at most 25). Frames are picked "
+                   "nearest in time: repeated or dropped.")
+@click.option("--azimuth", type=float, default=30.0, show_default=True,
+              help="Degrees about the vertical, from +Z towards +X.")
+@click.option("--elevation", type=float, default=15.0, show_default=True, help="Degrees above the ground.")
+@click.option("--distance", type=click.FloatRange(min=0, min_open=True), default=None,
+              help="Camera distance in the take's units (default: fit the take).")
+@click.option("--follow", is_flag=True, help="Keep the figure centred (for takes that travel).")
+@click.option("--ssaa", type=click.IntRange(1, 4), default=1, show_default=True,
+              help="Supersampling anti-aliasing: draw at N times the size and downsample.")
+@click.option("--background", callback=_colour, default=None, help="Background colour, #rrggbb.")
+@click.option("--hierarchy", type=click.Path(exists=True, dir_okay=False), default=None,
+              help="A BVH whose joints give bones between markers (marker i = joint i).")
+@click.option("--force", is_flag=True, help="Replace OUT if it exists.")
+@click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
+def render(input, output, frame, size, fps, azimuth, elevation, distance, follow, ssaa, background,
+           hierarchy, force, quiet):
+    """Render a take (a stream on stdin, or a BVH/AOA file) offscreen.
+
+    \b
+      mocapctl capture --device synth:walk | mocapctl render -o walk.mp4
+      mocapctl render data/walk.bvh -o walk.png --frame 30 --size 1280x720 --ssaa 2
+
+    Bones are tapered capsules and joints spheres, left side blue, right
+    side red, on a checkered ground with soft contact shadows; the camera
+    frames the whole take (a stream: its first second). A stream without
+    positions goes through forward kinematics first.
+    """
+    from mocapctl.raster import pipeline
+
+    kind = pipeline.output_kind(output)
+    parent = os.path.dirname(os.path.abspath(output.rstrip("/") or output))
+    if not os.path.isdir(parent):
+        raise click.BadParameter(f"{output}: the folder {parent} does not exist", param_hint="-o/--output")
+    if not os.access(parent, os.W_OK):
+        raise click.BadParameter(f"{output}: the folder {parent} is not writable", param_hint="-o/--output")
+
+    style = pipeline.Style()
+    if background is not None:
+        import numpy as np
+
+        style.background = np.array(background)
+    show = not quiet and sys.stderr.isatty() and kind not in ("png", "mesh")
+    progress = _Progress() if show else None
+    opts = pipeline.Options(width=size[0], height=size[1], fps=fps, azimuth=azimuth, elevation=elevation,
+                            distance=distance, follow=follow, ssaa=ssaa, frame=frame, style=style,
+                            progress=progress)
+    from mocapctl import files
+
+    skeleton = None
+    if hierarchy is not None:
+        from formats import bvh
+
+        skeleton = bvh.read(hierarchy).skeleton
+
+    with files.open_input(input) as fp:
+        from mocapctl.raster import takes
+
+        if files.is_std(input):
+            from mocapctl.stream import StreamReader
+
+            take = takes.from_stream(StreamReader(fp, files.display_name(input)), skeleton)
+        else:
+            take = takes.from_file(input, skeleton)
+        try:
+            _write(take, output, kind, opts, force, [input] + ([hierarchy] if hierarchy else []))
+        finally:
+            if progress is not None and progress._last:
+                progress.finish()
+
+
+def _write(take, output, kind, opts, force, inputs):
+    from mocapctl import files
+    from mocapctl.raster import pipeline, writers
+
+    if kind == "png":
+        image = pipeline.render_still(take, opts)
+        with files.atomic_path(output, force, inputs=inputs) as tmp:
+            writers.write_png(tmp, image)
+        return
+    if kind == "mesh":
+        mesh = pipeline.posed_mesh(take, opts.frame)
+        with files.atomic_path(output, force, inputs=inputs) as tmp:
+            mesh.export(tmp, file_type=os.path.splitext(output)[1].lstrip(".").lower())
+        return
+    fps = opts.fps
+    if fps is None:
+        fps = min(take.frame_rate, pipeline.GIF_MAX_FPS) if kind == "gif" else take.frame_rate
+    shape = (opts.height, opts.width, 3)
+    if kind == "folder":
+        with files.atomic_dir(output, force) as tmp:
+            with writers.EncoderThread(writers.PngSequenceWriter(tmp), shape) as sink:
+                pipeline.render_frames(take, opts, sink, fps)
+        return
+    with files.atomic_path(output, force, inputs=inputs) as tmp:
+        with writers.EncoderThread(writers.VideoWriter(tmp, fps, kind, size=(opts.width, opts.height)), shape) as sink:
+            pipeline.render_frames(take, opts, sink, fps)

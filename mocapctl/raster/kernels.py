@@ -1,0 +1,233 @@
+"""The rasteriser's numba kernels; ``reference.py`` holds the same in plain numpy.
+
+Every kernel writes into buffers passed in (allocated once by the caller and
+reused for every frame) and takes everything else as arguments: no globals,
+so numba's cache stays valid. Buffers: ``color`` ``(H, W, 3)`` uint8,
+``depth`` ``(H, W)`` float32 (1.0 = nothing drawn), ``hit`` ``(H, W, 2)``
+float64 world (x, z) of the ground seen through each pixel (NaN: none).
+
+Screen coordinates come from ``camera.Camera.project``: x right, y down,
+pixel (col, row) centred at (col + 0.5, row + 0.5), depth in [0, 1].
+A pixel belongs to a triangle when its centre is inside or on an edge.
+Front faces (counter-clockwise seen from the camera, trimesh's winding) are
+clockwise on screen because y points down; the others are culled.
+
+The arithmetic is written once per pixel in a fixed order (no incremental
+stepping, no fastmath), so the numpy reference gives the same bits.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from hal.jit import jit
+
+
+@jit(nogil=True)
+def draw_triangles(screen, normals, faces, face_rgb, light, ambient, color, depth):
+    """Fill triangles with a z-buffer test, back-face culling and Gouraud-interpolated
+    Lambert + ambient shading; returns how many triangles were not culled.
+
+    ``screen`` ``(V, 3)`` x, y, depth per vertex (NaN: skip its triangles),
+    ``normals`` ``(V, 3)`` unit world normals, ``faces`` ``(F, 3)`` vertex
+    indices, ``face_rgb`` ``(F, 3)`` base colour in [0, 1], ``light`` ``(3,)``
+    unit vector towards the light. A vertex's intensity is
+    ``ambient + (1 - ambient) * max(0, n · light)``.
+    """
+    height, width = depth.shape
+    diffuse = 1.0 - ambient
+    kept = 0
+    for f in range(faces.shape[0]):
+        a, b, c = faces[f, 0], faces[f, 1], faces[f, 2]
+        x0, y0, z0 = screen[a, 0], screen[a, 1], screen[a, 2]
+        x1, y1, z1 = screen[b, 0], screen[b, 1], screen[b, 2]
+        x2, y2, z2 = screen[c, 0], screen[c, 1], screen[c, 2]
+        if not (math.isfinite(x0) and math.isfinite(y0) and math.isfinite(z0)
+                and math.isfinite(x1) and math.isfinite(y1) and math.isfinite(z1)
+                and math.isfinite(x2) and math.isfinite(y2) and math.isfinite(z2)):
+            continue
+        area = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)
+        if area >= 0.0:  # back face (or degenerate)
+            continue
+        kept += 1
+        c0 = math.ceil(min(x0, x1, x2) - 0.5)
+        c1 = math.floor(max(x0, x1, x2) - 0.5)
+        r0 = math.ceil(min(y0, y1, y2) - 0.5)
+        r1 = math.floor(max(y0, y1, y2) - 0.5)
+        if c0 < 0:
+            c0 = 0
+        if r0 < 0:
+            r0 = 0
+        if c1 > width - 1:
+            c1 = width - 1
+        if r1 > height - 1:
+            r1 = height - 1
+        if c0 > c1 or r0 > r1:
+            continue
+        i0 = ambient + diffuse * max(0.0, normals[a, 0] * light[0] + normals[a, 1] * light[1]
+                                     + normals[a, 2] * light[2])
+        i1 = ambient + diffuse * max(0.0, normals[b, 0] * light[0] + normals[b, 1] * light[1]
+                                     + normals[b, 2] * light[2])
+        i2 = ambient + diffuse * max(0.0, normals[c, 0] * light[0] + normals[c, 1] * light[1]
+                                     + normals[c, 2] * light[2])
+        cr, cg, cb = face_rgb[f, 0] * 255.0, face_rgb[f, 1] * 255.0, face_rgb[f, 2] * 255.0
+        for row in range(int(r0), int(r1) + 1):
+            py = row + 0.5
+            for col in range(int(c0), int(c1) + 1):
+                px = col + 0.5
+                w0 = (x2 - x1) * (py - y1) - (y2 - y1) * (px - x1)
+                w1 = (x0 - x2) * (py - y2) - (y0 - y2) * (px - x2)
+                w2 = (x1 - x0) * (py - y0) - (y1 - y0) * (px - x0)
+                if w0 > 0.0 or w1 > 0.0 or w2 > 0.0:
+                    continue
+                l0 = w0 / area
+                l1 = w1 / area
+                l2 = w2 / area
+                z = l0 * z0 + l1 * z1 + l2 * z2
+                if z < 0.0 or z >= depth[row, col]:
+                    continue
+                depth[row, col] = z
+                s = l0 * i0 + l1 * i1 + l2 * i2
+                color[row, col, 0] = min(255, int(cr * s + 0.5))
+                color[row, col, 1] = min(255, int(cg * s + 0.5))
+                color[row, col, 2] = min(255, int(cb * s + 0.5))
+    return kept
+
+
+@jit(nogil=True)
+def draw_ground(inv_viewproj, viewproj, eye, ground_y, center_x, center_z, checker,
+                fade0, fade1, rgb0, rgb1, background, color, depth, hit):
+    """The background: a checkered plane ``y = ground_y`` fading into ``background``
+    between ``fade0`` and ``fade1`` from (center_x, center_z); sky elsewhere.
+
+    Casts a ray through every pixel centre; fills ``color``, ``depth`` and the
+    ground point ``hit`` (NaN where the ray misses the ground).
+    """
+    height, width = depth.shape
+    span = fade1 - fade0
+    for row in range(height):
+        ny = 1.0 - (row + 0.5) * 2.0 / height
+        for col in range(width):
+            nx = (col + 0.5) * 2.0 / width - 1.0
+            # the pixel's point on the far plane, back in world coordinates
+            hx = inv_viewproj[0, 0] * nx + inv_viewproj[0, 1] * ny + inv_viewproj[0, 2] + inv_viewproj[0, 3]
+            hy = inv_viewproj[1, 0] * nx + inv_viewproj[1, 1] * ny + inv_viewproj[1, 2] + inv_viewproj[1, 3]
+            hz = inv_viewproj[2, 0] * nx + inv_viewproj[2, 1] * ny + inv_viewproj[2, 2] + inv_viewproj[2, 3]
+            hw = inv_viewproj[3, 0] * nx + inv_viewproj[3, 1] * ny + inv_viewproj[3, 2] + inv_viewproj[3, 3]
+            dx = hx / hw - eye[0]
+            dy = hy / hw - eye[1]
+            dz = hz / hw - eye[2]
+            t = (ground_y - eye[1]) / dy if dy != 0.0 else -1.0
+            d = 2.0
+            gx = 0.0
+            gz = 0.0
+            if t > 0.0 and t <= 1.0:
+                gx = eye[0] + t * dx
+                gz = eye[2] + t * dz
+                cz = viewproj[2, 0] * gx + viewproj[2, 1] * ground_y + viewproj[2, 2] * gz + viewproj[2, 3]
+                cw = viewproj[3, 0] * gx + viewproj[3, 1] * ground_y + viewproj[3, 2] * gz + viewproj[3, 3]
+                d = 0.5 * (cz / cw) + 0.5
+            if d > 1.0:
+                hit[row, col, 0] = np.nan
+                hit[row, col, 1] = np.nan
+                depth[row, col] = 1.0
+                for k in range(3):
+                    color[row, col, k] = min(255, int(background[k] * 255.0 + 0.5))
+                continue
+            hit[row, col, 0] = gx
+            hit[row, col, 1] = gz
+            r = math.sqrt((gx - center_x) * (gx - center_x) + (gz - center_z) * (gz - center_z))
+            f = (r - fade0) / span
+            if f < 0.0:
+                f = 0.0
+            if f > 1.0:
+                f = 1.0
+            f = f * f * (3.0 - 2.0 * f)
+            odd = (int(math.floor(gx / checker)) + int(math.floor(gz / checker))) & 1
+            depth[row, col] = d if f < 1.0 else 1.0
+            for k in range(3):
+                g = rgb1[k] if odd else rgb0[k]
+                color[row, col, k] = min(255, int((g * (1.0 - f) + background[k] * f) * 255.0 + 0.5))
+
+
+@jit(nogil=True)
+def draw_shadows(points, ground_y, radius, fade_height, strength, screen_matrix, hit, color):
+    """Soft contact shadows: a dark disc on the ground under each point, darkening
+    ``color`` by ``a = a0 * (1 - d²)²`` (d: distance / disc radius), where
+    ``a0 = strength * (1 - h / fade_height)`` falls with the point's height h
+    and the disc widens with it. Uses ``hit`` from :func:`draw_ground`.
+    """
+    height, width = hit.shape[0], hit.shape[1]
+    m = screen_matrix
+    for p in range(points.shape[0]):
+        px, py, pz = points[p, 0], points[p, 1], points[p, 2]
+        if not (math.isfinite(px) and math.isfinite(py) and math.isfinite(pz)):
+            continue
+        h = py - ground_y
+        if h < 0.0:
+            h = 0.0
+        if h >= fade_height:
+            continue
+        a0 = strength * (1.0 - h / fade_height)
+        rad = radius * (1.0 + h / fade_height)
+        cmin, cmax, rmin, rmax = 1e30, -1e30, 1e30, -1e30
+        behind = False
+        for corner in range(4):
+            qx = px + (rad if corner & 1 else -rad)
+            qz = pz + (rad if corner & 2 else -rad)
+            w = m[3, 0] * qx + m[3, 1] * ground_y + m[3, 2] * qz + m[3, 3]
+            if w <= 0.0:
+                behind = True
+                break
+            sx = (m[0, 0] * qx + m[0, 1] * ground_y + m[0, 2] * qz + m[0, 3]) / w
+            sy = (m[1, 0] * qx + m[1, 1] * ground_y + m[1, 2] * qz + m[1, 3]) / w
+            cmin, cmax = min(cmin, sx), max(cmax, sx)
+            rmin, rmax = min(rmin, sy), max(rmax, sy)
+        if behind:
+            continue
+        c0 = max(0, int(math.floor(cmin)))
+        c1 = min(width - 1, int(math.ceil(cmax)))
+        r0 = max(0, int(math.floor(rmin)))
+        r1 = min(height - 1, int(math.ceil(rmax)))
+        inv = 1.0 / (rad * rad)
+        for row in range(r0, r1 + 1):
+            for col in range(c0, c1 + 1):
+                gx = hit[row, col, 0]
+                if gx != gx:
+                    continue
+                ex = gx - px
+                ez = hit[row, col, 1] - pz
+                d2 = (ex * ex + ez * ez) * inv
+                if d2 >= 1.0:
+                    continue
+                a = a0 * (1.0 - d2) * (1.0 - d2)
+                for k in range(3):
+                    color[row, col, k] = int(color[row, col, k] * (1.0 - a) + 0.5)
+
+
+@jit(nogil=True)
+def downsample(src, factor, dst):
+    """Box filter: each ``dst`` pixel is the rounded mean of a ``factor``×``factor`` block of ``src``."""
+    n = factor * factor
+    half = n // 2
+    height, width = dst.shape[0], dst.shape[1]
+    if factor == 2:  # the common case, unrolled
+        for row in range(height):
+            a = src[2 * row]
+            b = src[2 * row + 1]
+            for col in range(width):
+                for k in range(3):
+                    s = (np.int32(a[2 * col, k]) + np.int32(a[2 * col + 1, k])
+                         + np.int32(b[2 * col, k]) + np.int32(b[2 * col + 1, k]))
+                    dst[row, col, k] = (s + 2) >> 2
+        return
+    for row in range(height):
+        for col in range(width):
+            for k in range(3):
+                s = 0
+                for i in range(factor):
+                    for j in range(factor):
+                        s += src[row * factor + i, col * factor + j, k]
+                dst[row, col, k] = (s + half) // n

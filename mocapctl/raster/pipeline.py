@@ -1,0 +1,334 @@
+"""From positions to pixels: framing a take, a frame renderer owning its buffers,
+and the frame-rate resampler.
+
+``Renderer.render(positions, out)`` draws one frame into ``out`` (``(H, W, 3)``
+uint8): the background (ground plane and sky, computed once per camera
+position), contact shadows, then the posed figure's triangles; with
+``ssaa=N`` everything is drawn at N× the size and box-downsampled. All
+buffers are allocated once, in ``__init__``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from mocapctl.raster.camera import Camera, fit_distance, normalize
+from mocapctl.raster.errors import RenderError
+
+
+def _rgb(values) -> np.ndarray:
+    return np.asarray(values, dtype=np.float64)
+
+
+@dataclass
+class Style:
+    """Colours (linear 0..1 RGB) and light."""
+
+    background: np.ndarray = field(default_factory=lambda: _rgb([0.91, 0.92, 0.94]))
+    ground0: np.ndarray = field(default_factory=lambda: _rgb([0.80, 0.81, 0.83]))
+    ground1: np.ndarray = field(default_factory=lambda: _rgb([0.71, 0.72, 0.75]))
+    ambient: float = 0.35
+    shadow_strength: float = 0.5
+
+
+@dataclass
+class Framing:
+    """Where a take is: what the camera aims at and how big things are.
+
+    ``center`` and ``radius``: the bounding sphere of everything framed;
+    ``scale``: the size of the figure itself (the largest bounding-box
+    diagonal of a single frame), which sets sphere, bone, checker and shadow
+    sizes; ``ground_y``: the lowest point (minus a joint radius).
+    """
+
+    center: np.ndarray
+    radius: float
+    scale: float
+    ground_y: float
+
+    @classmethod
+    def of(cls, positions: np.ndarray, sample: int = 64) -> "Framing":
+        """Frame ``(F, J, 3)`` positions (NaN allowed)."""
+        p = np.asarray(positions, dtype=np.float64)
+        finite = np.isfinite(p).all(axis=2)
+        if not finite.any():
+            raise RenderError("the take has no finite positions to frame")
+        pts = p[finite]
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+        step = max(1, len(p) // sample)
+        scale = 0.0
+        for f in p[::step]:
+            q = f[np.isfinite(f).all(axis=1)]
+            if len(q):
+                scale = max(scale, float(np.linalg.norm(q.max(axis=0) - q.min(axis=0))))
+        if not scale > 0:  # a single point: any size will do
+            scale = max(float(np.abs(pts).max()), 1.0)
+        ground = float(lo[1]) - 0.022 * scale
+        hi_g = hi.copy()
+        lo_g = lo.copy()
+        lo_g[1] = ground
+        center = (lo_g + hi_g) / 2.0
+        radius = max(float(np.linalg.norm(hi_g - lo_g)) / 2.0, 0.25 * scale)
+        return cls(center, radius, scale, ground)
+
+    def around(self, center) -> "Framing":
+        """The same sizes, centred elsewhere: the framing of ``--follow`` (the figure, not the path)."""
+        return Framing(np.asarray(center, dtype=np.float64), 0.6 * self.scale, self.scale, self.ground_y)
+
+
+def camera_for(framing: Framing, width: int, height: int, azimuth: float = 30.0, elevation: float = 15.0,
+               distance: float | None = None, fovy: float = 40.0) -> Camera:
+    if distance is None:
+        distance = fit_distance(framing.radius, fovy, width / height)
+    elif not distance > 0:
+        raise RenderError(f"camera distance must be positive, got {distance}")
+    return Camera(width, height, framing.center, distance, azimuth, elevation, fovy)
+
+
+class Renderer:
+    """Draws frames of one figure through one camera into preallocated buffers."""
+
+    def __init__(self, figure, camera: Camera, framing: Framing, ssaa: int = 1,
+                 style: Style | None = None, backend=None):
+        if backend is None:
+            from mocapctl.raster import kernels as backend
+        self.k = backend
+        self.figure = figure
+        self.style = style or Style()
+        self.ssaa = int(ssaa)
+        if self.ssaa < 1:
+            raise RenderError("--ssaa must be 1 or more")
+        self.out_camera = camera
+        self.camera = camera.scaled(self.ssaa) if self.ssaa > 1 else camera
+        self.framing = framing
+        h, w = self.camera.height, self.camera.width
+        self.color = np.empty((h, w, 3), np.uint8)
+        self.depth = np.empty((h, w), np.float32)
+        self.bg_color = np.empty((h, w, 3), np.uint8)
+        self.bg_depth = np.empty((h, w), np.float32)
+        self.hit = np.empty((h, w, 2), np.float64)
+        self.vertices = np.empty((figure.vertex_count, 3))
+        self.normals = np.empty((figure.vertex_count, 3))
+        self.scale = framing.scale
+        self.checker = _nice_step(0.25 * framing.scale)
+        self.shadow_radius = 0.07 * framing.scale
+        self.shadow_height = 0.35 * framing.scale
+        self._background()
+
+    def _background(self) -> None:
+        cam, s, fr = self.camera, self.style, self.framing
+        fade0 = max(fr.radius * 1.2, 1.5 * fr.scale)
+        self.k.draw_ground(np.linalg.inv(cam.viewproj), cam.viewproj, cam.eye, fr.ground_y,
+                           float(cam.target[0]), float(cam.target[2]), self.checker,
+                           fade0, fade0 * 2.0, s.ground0, s.ground1, s.background,
+                           self.bg_color, self.bg_depth, self.hit)
+        # the light comes from above, over the camera's left shoulder
+        back = normalize(cam.eye - cam.target)
+        side = np.cross([0.0, 1.0, 0.0], back)
+        side = side / np.linalg.norm(side) if np.linalg.norm(side) > 1e-9 else np.zeros(3)
+        self.light = normalize(back + np.array([0.0, 1.2, 0.0]) - 0.5 * side)
+
+    def follow(self, center) -> None:
+        """Move the camera (keeping its direction and distance) to aim at ``center``."""
+        c = np.asarray(center, dtype=np.float64)
+        for cam in {id(self.camera): self.camera, id(self.out_camera): self.out_camera}.values():
+            cam.target = c.copy()
+            cam.update()
+        self.framing = Framing(c, self.framing.radius, self.framing.scale, self.framing.ground_y)
+        self._background()
+
+    def render(self, positions: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """Draw one frame of ``(count, 3)`` positions into ``out`` (or a new array)."""
+        if out is None:
+            out = np.empty((self.out_camera.height, self.out_camera.width, 3), np.uint8)
+        target = out if self.ssaa == 1 else self.color
+        np.copyto(target, self.bg_color)
+        np.copyto(self.depth, self.bg_depth)
+        pos = np.ascontiguousarray(positions, dtype=np.float64)
+        k, cam = self.k, self.camera
+        k.draw_shadows(pos, self.framing.ground_y, self.shadow_radius, self.shadow_height,
+                       self.style.shadow_strength, cam.screen, self.hit, target)
+        v, n = self.figure.pose(pos, self.vertices, self.normals)
+        screen = cam.project(v)
+        k.draw_triangles(screen, n, self.figure.faces, self.figure.face_rgb, self.light,
+                         self.style.ambient, target, self.depth)
+        if self.ssaa > 1:
+            k.downsample(self.color, self.ssaa, out)
+        return out
+
+
+def _nice_step(x: float) -> float:
+    """1, 2 or 5 times a power of ten, near ``x`` (checker squares of a round size)."""
+    if not x > 0:
+        return 1.0
+    e = math.floor(math.log10(x))
+    for m in (1.0, 2.0, 5.0, 10.0):
+        if m * 10 ** e >= x / 1.5:
+            return m * 10 ** e
+    return 10.0 ** (e + 1)
+
+
+class Resampler:
+    """Nearest-frame resampling from ``in_rate`` to ``out_rate``.
+
+    Output frame k shows source frame ``floor(k * in_rate / out_rate + 0.5)``:
+    frames are repeated when the output rate is higher and dropped when lower.
+    ``repeats(i)``, called for i = 0, 1, 2 ... in order, says how many output
+    frames source frame i becomes.
+    """
+
+    def __init__(self, in_rate: float, out_rate: float):
+        if not (in_rate > 0 and out_rate > 0):
+            raise RenderError(f"frame rates must be positive (got {in_rate} -> {out_rate})")
+        self.ratio = in_rate / out_rate
+        self.k = 0
+
+    def source_of(self, k: int) -> int:
+        return int(math.floor(k * self.ratio + 0.5))
+
+    def repeats(self, i: int) -> int:
+        n = 0
+        while self.source_of(self.k) == i:
+            self.k += 1
+            n += 1
+        return n
+
+    def output_count(self, frames: int) -> int:
+        """How many output frames ``frames`` source frames make."""
+        if frames <= 0:
+            return 0
+        # largest k with source_of(k) <= frames - 1, plus one
+        k = int(math.floor((frames - 0.5) / self.ratio)) + 2
+        while k > 0 and self.source_of(k - 1) > frames - 1:
+            k -= 1
+        return k
+
+
+# --------------------------------------------------------------------------- a whole take
+
+OUTPUT_KINDS = {".mp4": "mp4", ".gif": "gif", ".png": "png", ".glb": "mesh", ".obj": "mesh", ".ply": "mesh"}
+
+
+def output_kind(path: str) -> str:
+    """``mp4``, ``gif``, ``png`` (a still), ``folder`` (PNG sequence) or ``mesh`` from the output name.
+
+    A name ending in ``/``, an existing folder or a name without extension is a folder.
+    """
+    import os
+
+    p = str(path)
+    if p.endswith(("/", os.sep)) or os.path.isdir(p):
+        return "folder"
+    ext = os.path.splitext(p)[1].lower()
+    if not ext:
+        return "folder"
+    try:
+        return OUTPUT_KINDS[ext]
+    except KeyError:
+        known = ", ".join(OUTPUT_KINDS)
+        raise RenderError(f"{p}: cannot render to {ext!r} files (known: {known}, or a folder for PNGs)") \
+            from None
+
+
+@dataclass
+class Options:
+    width: int = 640
+    height: int = 360
+    fps: float | None = None  # None: the take's rate (GIF: at most GIF_MAX_FPS)
+    azimuth: float = 30.0
+    elevation: float = 15.0
+    distance: float | None = None
+    follow: bool = False
+    ssaa: int = 1
+    frame: int = 0
+    style: Style = field(default_factory=Style)
+    progress: object = None  # callable(done, total | None) or None
+
+
+GIF_MAX_FPS = 25.0  # GIF delays are whole centiseconds and browsers slow down anything under 2
+
+
+def figure_for(take, scale: float):
+    from mocapctl.raster.scene import Figure
+
+    if take.markers:
+        return Figure.for_markers(take.count, take.names, take.hierarchy, scale)
+    return Figure.for_skeleton(take.hierarchy, scale)
+
+
+def _centroid(pos: np.ndarray):
+    ok = np.isfinite(pos).all(axis=1)
+    return pos[ok].mean(axis=0) if ok.any() else None
+
+
+def _pick_frame(take, n: int) -> np.ndarray:
+    seen = 0
+    for chunk in take.chunks():
+        if n < seen + len(chunk):
+            return chunk[n - seen]
+        seen += len(chunk)
+    raise RenderError(f"{take.source}: --frame {n} is past the end of the take ({seen} frames)")
+
+
+def _setup(take, opts: Options, first=None):
+    framing = Framing.of(take.head)
+    if opts.follow:
+        c = _centroid(take.head[0] if first is None else first)
+        center = framing.center.copy() if c is None else np.array([c[0], framing.center[1], c[2]])
+        framing = framing.around(center)
+    cam = camera_for(framing, opts.width, opts.height, opts.azimuth, opts.elevation, opts.distance)
+    return framing, cam
+
+
+def render_still(take, opts: Options):
+    """One frame (``opts.frame``) as an ``(H, W, 3)`` image."""
+    pos = _pick_frame(take, opts.frame)
+    framing, cam = _setup(take, opts, pos)
+    return Renderer(figure_for(take, framing.scale), cam, framing, opts.ssaa, opts.style).render(pos)
+
+
+def posed_mesh(take, frame: int):
+    """The figure of one frame as a trimesh mesh (world coordinates, the take's units)."""
+    framing = Framing.of(take.head)
+    return figure_for(take, framing.scale).trimesh(_pick_frame(take, frame))
+
+
+def render_frames(take, opts: Options, sink, fps: float) -> int:
+    """Draw every output frame of ``take`` at ``fps`` into ``sink`` (an EncoderThread); returns the count.
+
+    Streams through the take chunk by chunk: memory does not grow with its length.
+    """
+    framing, cam = _setup(take, opts)
+    renderer = Renderer(figure_for(take, framing.scale), cam, framing, opts.ssaa, opts.style)
+    resample = Resampler(take.frame_rate, fps)
+    total = resample.output_count(take.frame_count) if take.frame_count is not None else None
+    alpha = 1.0 - math.exp(-1.0 / (take.frame_rate * 0.4))  # --follow: smooth over ~0.4 s
+    target = framing.center.copy()
+    i = written = 0
+    for chunk in take.chunks():
+        for pos in chunk:
+            n = resample.repeats(i)
+            i += 1
+            if opts.follow:
+                c = _centroid(pos)
+                if c is not None:
+                    target[0] += alpha * (c[0] - target[0])
+                    target[2] += alpha * (c[2] - target[2])
+            if n == 0:
+                continue
+            if opts.follow:
+                renderer.follow(target)
+            buf = sink.buffer()
+            renderer.render(pos, buf)
+            sink.submit(buf)
+            for _ in range(n - 1):
+                again = sink.buffer()
+                np.copyto(again, buf)
+                sink.submit(again)
+            written += n
+            if opts.progress is not None:
+                opts.progress(written, total)
+    return written
