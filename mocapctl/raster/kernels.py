@@ -9,8 +9,8 @@ float64 world (x, z) of the ground seen through each pixel (NaN: none).
 Screen coordinates come from ``camera.Camera.project``: x right, y down,
 pixel (col, row) centred at (col + 0.5, row + 0.5), depth in [0, 1].
 A pixel belongs to a triangle when its centre is inside or on an edge.
-Front faces (counter-clockwise seen from the camera, trimesh's winding) are
-clockwise on screen because y points down; the others are culled.
+Front faces are counter-clockwise as seen from the camera (trimesh's winding),
+which in y-down pixel coordinates is a negative signed area; the others are culled.
 
 The arithmetic is written once per pixel in a fixed order (no incremental
 stepping, no fastmath), so the numpy reference gives the same bits.
@@ -49,7 +49,7 @@ def draw_triangles(screen, normals, faces, face_rgb, light, ambient, color, dept
                 and math.isfinite(x2) and math.isfinite(y2) and math.isfinite(z2)):
             continue
         area = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)
-        if area >= 0.0:  # back face (or degenerate)
+        if area >= 0.0:  # back face (or degenerate): front faces have area < 0 with y down
             continue
         kept += 1
         c0 = math.ceil(min(x0, x1, x2) - 0.5)
@@ -229,5 +229,5 @@ def downsample(src, factor, dst):
                 s = 0
                 for i in range(factor):
                     for j in range(factor):
-                        s += src[row * factor + i, col * factor + j, k]
+                        s += np.int32(src[row * factor + i, col * factor + j, k])
                 dst[row, col, k] = (s + half) // n

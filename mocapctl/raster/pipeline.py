@@ -174,8 +174,9 @@ def _nice_step(x: float) -> float:
 class Resampler:
     """Nearest-frame resampling from ``in_rate`` to ``out_rate``.
 
-    Output frame k shows source frame ``floor(k * in_rate / out_rate + 0.5)``:
-    frames are repeated when the output rate is higher and dropped when lower.
+    Output frame k (at time k / out_rate) shows the source frame nearest in
+    time, the earlier one on a tie: ``ceil(k * in_rate / out_rate - 0.5)``.
+    Frames are repeated when the output rate is higher and dropped when lower.
     ``repeats(i)``, called for i = 0, 1, 2 ... in order, says how many output
     frames source frame i becomes.
     """
@@ -187,7 +188,7 @@ class Resampler:
         self.k = 0
 
     def source_of(self, k: int) -> int:
-        return int(math.floor(k * self.ratio + 0.5))
+        return max(0, int(math.ceil(k * self.ratio - 0.5)))
 
     def repeats(self, i: int) -> int:
         n = 0
