@@ -247,13 +247,22 @@ class StreamReader:
             self._bad("frame has neither 'channels' nor 'positions'")
 
     def chunks(self, size: int) -> Iterator[list[dict]]:
-        """Frames in lists of up to ``size``; a short last list before the end."""
+        """Frames in lists of up to ``size``; a short last list before the end.
+
+        On a truncated stream the frames before the cut are yielded first,
+        then :class:`TruncatedStreamError` is raised.
+        """
         batch: list[dict] = []
-        for frame in self:
-            batch.append(frame)
-            if len(batch) >= size:
+        try:
+            for frame in self:
+                batch.append(frame)
+                if len(batch) >= size:
+                    yield batch
+                    batch = []
+        except TruncatedStreamError:
+            if batch:
                 yield batch
-                batch = []
+            raise
         if batch:
             yield batch
 

@@ -120,3 +120,13 @@ def test_overlong_line_is_refused_before_parsing():
     data = write([], reason=None) + b" " * 200 + b"\n"
     with pytest.raises(StreamError, match="longer than 100 bytes"):
         list(StreamReader(io.BytesIO(data), max_line=100))
+
+
+def test_chunks_pass_on_the_partial_batch_before_a_truncation():
+    data = write([{"time": i / 120, "channels": [0.0] * 9} for i in range(5)], reason=None)
+    r = StreamReader(io.BytesIO(data))
+    got = []
+    with pytest.raises(TruncatedStreamError, match="after 5 frames"):
+        for batch in r.chunks(2):
+            got.append(len(batch))
+    assert got == [2, 2, 1]
