@@ -1,0 +1,157 @@
+"""Shared helpers for the text formats: sources, numbers, and bulk tables of numbers.
+
+``parse_table`` reads the body of a BVH MOTION section or of an AOA file:
+lines of exactly ``ncols`` whitespace-separated decimal numbers, blank lines
+skipped. It runs the numba kernel in ``formats._bvh_kernels`` (one pass over
+the bytes) and falls back to ``parse_table_reference`` (one ``float()`` per
+token, the definition of the right answer) when the JIT is disabled. Both
+return the same values bit for bit and raise the same ``FormatError``.
+
+Numbers are what Python's ``float()`` reads, restricted to plain ASCII
+decimal syntax: ``[+-]digits[.digits][e[+-]digits]`` (``1.``, ``.5``,
+``-2.73E-01``). No ``nan``/``inf`` (except ``nan`` where a format allows it
+for missing data), no ``_`` digit separators, no hexadecimal.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import os
+import re
+
+import numpy as np
+
+from formats.errors import FormatError
+
+BOM = b"\xef\xbb\xbf"
+NUMBER = re.compile(rb"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
+NUMBER_STR = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
+NAN_TOKENS = (b"nan", b"+nan", b"-nan")
+
+
+def source_name(source, name=None) -> str:
+    """What to call ``source`` in messages: ``name``, else the path, else the file's name."""
+    if name is not None:
+        return str(name)
+    if isinstance(source, (str, os.PathLike)):
+        return os.fspath(source)
+    return str(getattr(source, "name", "<input>"))
+
+
+def read_all(source) -> bytes:
+    """All bytes of a path or a (binary or text) file object."""
+    if isinstance(source, (str, os.PathLike)):
+        with open(source, "rb") as fp:
+            return fp.read()
+    data = source.read()
+    if isinstance(data, str):
+        data = data.encode("utf-8")
+    return bytes(data)
+
+
+def open_binary(source):
+    """``(binary file object, close_it)`` for a path or a file object."""
+    if isinstance(source, (str, os.PathLike)):
+        return open(source, "rb"), True
+    if isinstance(source, io.TextIOBase):
+        return io.BytesIO(source.read().encode("utf-8")), True
+    return source, False
+
+
+def number(token: str, path: str, line: int, what: str = "a number") -> float:
+    """One finite decimal number from a header line, or FormatError."""
+    if not NUMBER_STR.fullmatch(token):
+        raise FormatError(f"expected {what}, got {token!r}", path, line)
+    value = float(token)
+    if not math.isfinite(value):
+        raise FormatError(f"expected {what}, got {token!r} (out of range)", path, line)
+    return value
+
+
+def decode(raw: bytes) -> str:
+    """A header line as text: UTF-8, else Latin-1 (never fails)."""
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError:
+        return raw.decode("latin-1")
+
+
+# -- tables of numbers -------------------------------------------------------
+
+def token_value(tok: bytes, path: str, line: int, allow_nan: bool) -> float:
+    """The reference conversion of one data token: Python's float(), checked."""
+    if NUMBER.fullmatch(tok):
+        value = float(tok)
+        if math.isfinite(value):
+            return value
+        raise FormatError(f"number out of range: {decode(tok)!r}", path, line)
+    if allow_nan and tok.lower() in NAN_TOKENS:
+        return math.nan
+    raise FormatError(f"expected a number, got {decode(tok[:40])!r}", path, line)
+
+
+def _check_count(n: int, ncols: int, path: str, line: int, what: str):
+    if n != ncols:
+        raise FormatError(f"{what} has {n} values, expected {ncols}", path, line)
+
+
+def line_values(raw: bytes, ncols: int, path: str, line: int, allow_nan: bool, what: str):
+    """The values of one data line (reference path), or FormatError naming the line."""
+    toks = raw.split()
+    _check_count(len(toks), ncols, path, line, what)
+    return [token_value(t, path, line, allow_nan) for t in toks]
+
+
+def parse_table_reference(data, ncols: int, max_rows: int, path: str, first_line: int = 1,
+                          allow_nan: bool = False, what: str = "line"):
+    """Reference parser: ``(rows (n, ncols) float64, excess_line or None)``.
+
+    ``data`` holds whole lines, the first being file line ``first_line``.
+    Reading stops at the first non-blank line beyond ``max_rows`` rows and
+    reports its line number as ``excess_line`` (the caller words the error).
+    """
+    rows = []
+    for i, raw in enumerate(bytes(data).split(b"\n")):
+        if not raw.strip():
+            continue
+        if len(rows) >= max_rows:
+            return _as_table(rows, ncols), first_line + i
+        rows.append(line_values(raw, ncols, path, first_line + i, allow_nan, what))
+    return _as_table(rows, ncols), None
+
+
+def _as_table(rows, ncols):
+    return np.array(rows, dtype=np.float64).reshape(len(rows), ncols)
+
+
+def parse_table(data, ncols: int, max_rows: int, path: str, first_line: int = 1,
+                allow_nan: bool = False, what: str = "line"):
+    """``parse_table_reference``'s result, computed by the numba kernel when enabled."""
+    from hal.jit import DISABLED
+
+    if DISABLED or ncols == 0:
+        return parse_table_reference(data, ncols, max_rows, path, first_line, allow_nan, what)
+    from formats import _bvh_kernels as k
+
+    buf = np.frombuffer(data, dtype=np.uint8)
+    # Allocate by the data present, never by what a header claims.
+    capacity = min(max_rows, buf.size // 2 + 1)  # a row takes >= 2 bytes ("0\n")
+    capacity = min(capacity, int(np.count_nonzero(buf == 10)) + 1)
+    out = np.empty((capacity, ncols), dtype=np.float64)
+    row_line = np.empty(capacity, dtype=np.int64)
+    row_flag = np.zeros(capacity, dtype=np.uint8)
+    nrows, status, err_line, err_start = k.parse_rows(buf, ncols, out, row_line, row_flag, allow_nan)
+    lines = bytes(data).split(b"\n") if (status == k.BAD_LINE or row_flag[:nrows].any()) else None
+    # Tokens outside the fast path (long mantissas, big exponents): float() them,
+    # in line order, so the first bad line is the one named, as in the reference.
+    for r in np.flatnonzero(row_flag[:nrows]):
+        li = int(row_line[r])
+        out[r] = line_values(lines[li], ncols, path, first_line + li, allow_nan, what)
+    if status == k.BAD_LINE:
+        # The reference words the precise message for this line.
+        line_values(lines[err_line], ncols, path, first_line + err_line, allow_nan, what)
+        raise AssertionError("kernel and reference disagree on line "
+                             f"{first_line + err_line}")  # pragma: no cover
+    excess = first_line + err_line if status == k.EXCESS_ROW else None
+    return out[:nrows], excess

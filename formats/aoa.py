@@ -1,0 +1,152 @@
+"""Adaptive Optics AOA: unnamed marker positions, one marker per line, frame after frame.
+
+Layout (see docs/formats.md)::
+
+    AOA File written by Seowon Pro Motion          <- optional comment line(s)
+    frames = 1227	numarkers = 23	hz = 30         <- header, keys in any order
+    -0.004	36.508	-0.087                         <- frame 0, marker 0: x y z
+    ...                                            <- frames * markers lines
+
+The marker-count key is ``nummarkers`` (Adaptive Optics), ``markers`` or
+``numarkers`` (the 2007 paper's Fig. 9). A marker not seen is NaN in memory
+and written as ``nan nan nan``; a line with a ``nan`` in any coordinate
+reads back as a missing marker (all three NaN). Markers have no names.
+
+``read(path) -> MarkerTake``, ``loads(text)``, ``write(take, path)``, ``dumps(take)``.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import os
+import re
+
+import numpy as np
+
+from formats._text import BOM, decode, number, parse_table, read_all, source_name
+from formats.bvh import _line_count, write_rows
+from formats.errors import FormatError
+from formats.model import MarkerTake
+
+__all__ = ["read", "loads", "write", "dumps"]
+
+_PAIR = re.compile(r"([A-Za-z_]+)\s*=\s*(\S*)")
+_KEYS = {"frames": "frames", "nummarkers": "markers", "numarkers": "markers",
+         "markers": "markers", "num_markers": "markers", "hz": "hz"}
+_INT = re.compile(r"[0-9]+")
+HEADER_SEARCH_LINES = 10  # comment lines allowed before the header line
+
+
+def read(source, name=None) -> MarkerTake:
+    """An AOA file (path, or binary/text file object) as a ``MarkerTake``."""
+    return loads(read_all(source), source_name(source, name))
+
+
+def loads(data: bytes | str, name: str = "<string>") -> MarkerTake:
+    if isinstance(data, str):
+        data = data.encode("utf-8")
+    if data.startswith(BOM):
+        data = data[len(BOM):]
+    pos = 0
+    comments = []
+    header = None
+    line = 0
+    while header is None:
+        if pos >= len(data) or line >= HEADER_SEARCH_LINES:
+            raise FormatError("expected a header line 'frames = N nummarkers = M hz = R'",
+                              name, max(line, 1))
+        end = data.find(b"\n", pos)
+        end = len(data) if end < 0 else end
+        text = decode(data[pos:end]).strip()
+        line += 1
+        pos = end + 1
+        header = _header(text, name, line)
+        if header is None and text:
+            comments.append(text)
+    frames, markers, hz = header
+    body = memoryview(data)[min(pos, len(data)):]
+    rows, excess = parse_table(body, 3, frames * markers, name, line + 1, allow_nan=True,
+                               what="marker line")
+    if excess is not None:
+        raise FormatError(f"more marker lines than frames = {frames} x markers = {markers}",
+                          name, excess)
+    if len(rows) < frames * markers:
+        last = line + _line_count(body)
+        raise FormatError(f"frames = {frames} x markers = {markers} needs {frames * markers} "
+                          f"marker lines, the file has {len(rows)}", name, last)
+    positions = rows.reshape(frames, markers, 3)
+    missing = np.isnan(positions).any(axis=2)
+    positions[missing] = np.nan
+    meta = {"comment": comments[0]} if len(comments) == 1 else (
+        {"comment": "\n".join(comments)} if comments else {})
+    return MarkerTake(positions, hz, names=None, units=None, metadata=meta)
+
+
+def _header(text: str, name: str, line: int):
+    """``(frames, markers, hz)`` if ``text`` is the header line, else None."""
+    pairs = {}
+    for key, value in _PAIR.findall(text):
+        k = _KEYS.get(key.lower())
+        if k is not None:
+            pairs[k] = value
+    if not pairs:
+        return None
+    if len(pairs) < 3:
+        if "frames" in pairs or "hz" in pairs:
+            missing = [k for k in ("frames", "markers", "hz") if k not in pairs]
+            raise FormatError(f"header line lacks {', '.join(missing)} "
+                              "(expected frames = N nummarkers = M hz = R)", name, line)
+        return None
+    for key in ("frames", "markers"):
+        if not _INT.fullmatch(pairs[key]):
+            raise FormatError(f"expected {key} = <count>, got {pairs[key]!r}", name, line)
+    hz = number(pairs["hz"], name, line, "hz = <rate>")
+    if hz <= 0:
+        raise FormatError(f"hz must be positive, got {pairs['hz']!r}", name, line)
+    return int(pairs["frames"]), int(pairs["markers"]), hz
+
+
+def dumps(take: MarkerTake, precision: int | None = 3) -> str:
+    """AOA text of ``take``: ``precision`` decimals (None: exact repr); NaN as ``nan``."""
+    buf = io.StringIO()
+    _write_text(take, buf, precision)
+    return buf.getvalue()
+
+
+def write(take: MarkerTake, target, precision: int | None = 3) -> None:
+    """Write ``take`` to a path or a text/binary file object."""
+    if isinstance(target, (str, os.PathLike)):
+        with open(target, "w", encoding="utf-8", newline="\n") as fp:
+            _write_text(take, fp, precision, os.fspath(target))
+    elif isinstance(target, io.TextIOBase):
+        _write_text(take, target, precision)
+    else:
+        text = io.TextIOWrapper(target, encoding="utf-8", newline="\n", write_through=True)
+        try:
+            _write_text(take, text, precision)
+            text.flush()
+        finally:
+            text.detach()
+
+
+def _rate(hz: float) -> str:
+    return str(int(hz)) if float(hz).is_integer() else repr(float(hz))
+
+
+def _write_text(take: MarkerTake, fp, precision, name=None):
+    pos = np.asarray(take.positions, dtype=np.float64)
+    if pos.ndim != 3 or pos.shape[2] != 3:
+        raise FormatError(f"positions must be (frames, markers, 3), got {pos.shape}", name)
+    if not math.isfinite(take.frame_rate) or take.frame_rate <= 0:
+        raise FormatError(f"cannot write hz = {take.frame_rate!r}", name)
+    if np.isinf(pos).any():
+        raise FormatError("cannot write infinite marker positions to AOA", name)
+    comment = str(take.metadata.get("comment") or "AOA file written by mocapctl")
+    comment = " ".join(comment.split()) or "AOA file written by mocapctl"
+    if _PAIR.search(comment):
+        comment = comment.replace("=", ":")  # a comment must not look like the header
+    frames, markers = pos.shape[:2]
+    fp.write(f"{comment}\nframes = {frames}\tnummarkers = {markers}\thz = {_rate(take.frame_rate)}\n")
+    # NaN formats as "nan" (with %f and repr alike): a missing marker is "nan\tnan\tnan".
+    write_rows(fp, pos.reshape(-1, 3), precision, sep="\t")

@@ -1,0 +1,437 @@
+"""Biovision hierarchy (BVH): a skeleton and its joint angles, frame by frame.
+
+Reading::
+
+    motion = bvh.read("walk.bvh")                    # formats.model.Motion
+    skel, frame_time, frames = bvh.read_skeleton("walk.bvh")   # header only
+    skel, frame_time, frames, chunks = bvh.iter_chunks("walk.bvh", 4096)
+    for block in chunks: ...                         # (n, channels) float64
+
+Writing: ``bvh.write(motion, "out.bvh", precision=6)``, ``bvh.dumps(motion)``.
+
+What is accepted (see docs/formats.md): any rotation order per joint,
+position channels on any joint, several ROOTs, ``End Site`` in any case,
+``Frame Time:`` with or without a space, tabs, CRLF, a UTF-8 BOM, scientific
+notation, names with colons or spaces, blank lines anywhere, zero frames,
+leaf JOINTs without an End Site. End Sites become joints named
+``<parent>_End`` (``_End2``… for a second one under the same joint).
+Anything else raises ``FormatError`` naming the file and the line.
+
+The MOTION section is parsed in bulk (``formats._text.parse_table``: a numba
+kernel, values bit-identical to ``float()`` of each token); memory is
+allocated by the data present, never by the ``Frames:`` a header claims.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import os
+import re
+from collections import deque
+
+import numpy as np
+
+from formats._text import (BOM, decode, number, open_binary, parse_table, read_all,
+                           source_name)
+from formats.errors import FormatError
+from formats.model import CHANNEL_NAMES, Joint, Motion, Skeleton
+
+__all__ = ["read", "loads", "read_skeleton", "iter_chunks", "write", "dumps"]
+
+_CHANNELS = {c.lower(): c for c in CHANNEL_NAMES}
+_FRAMES = re.compile(r"frames\s*:\s*(.*)", re.IGNORECASE)
+_FRAME_TIME = re.compile(r"frame\s*time\s*:\s*(.*)", re.IGNORECASE)
+_INT = re.compile(r"[0-9]+")
+
+
+# -- reading -----------------------------------------------------------------
+
+def read(source, name=None) -> Motion:
+    """The whole file (path, or binary/text file object) as a ``Motion``."""
+    return loads(read_all(source), source_name(source, name))
+
+
+def loads(data: bytes | str, name: str = "<string>") -> Motion:
+    """A BVH file's text or bytes as a ``Motion``."""
+    if isinstance(data, str):
+        data = data.encode("utf-8")
+    fp = io.BytesIO(data)
+    skel, frame_time, declared, line = _Header(fp, name).parse()
+    start = fp.tell()
+    body = memoryview(data)[start:]
+    channels = _parse_frames(body, skel, declared, name, line + 1, final=True, done=0)
+    return Motion(skel, channels, frame_time)
+
+
+def read_skeleton(source, name=None):
+    """``(Skeleton, frame_time, declared frame count)``: the header only, no frame data read."""
+    fp, close = open_binary(source)
+    try:
+        skel, frame_time, declared, _ = _Header(fp, source_name(source, name)).parse()
+    finally:
+        if close:
+            fp.close()
+    return skel, frame_time, declared
+
+
+def iter_chunks(source, frames_per_chunk: int = 4096, name=None):
+    """``(Skeleton, frame_time, declared frames, chunks)`` reading in bounded memory.
+
+    ``chunks`` yields ``(n, channel_count)`` float64 arrays of
+    ``frames_per_chunk`` frames (the last may be shorter). Errors in the data
+    (and a frame count short of ``Frames:``) raise ``FormatError`` when the
+    iteration reaches them. A file opened here is closed when the iteration
+    ends.
+    """
+    if frames_per_chunk < 1:
+        raise ValueError("frames_per_chunk must be at least 1")
+    label = source_name(source, name)
+    fp, close = open_binary(source)
+    try:
+        skel, frame_time, declared, line = _Header(fp, label).parse()
+    except BaseException:
+        if close:
+            fp.close()
+        raise
+    return skel, frame_time, declared, _chunks(fp, close, skel, declared, label, line + 1,
+                                               frames_per_chunk)
+
+
+def _chunks(fp, close, skel, declared, label, first_line, per_chunk):
+    ncols = skel.channel_count
+    block = max(1 << 16, per_chunk * max(ncols, 1) * 10)
+    pending: list[np.ndarray] = []
+    pending_rows = 0
+    done = 0
+    carry = b""
+    try:
+        while True:
+            more = fp.read(block)
+            data = carry + more
+            if more:
+                cut = data.rfind(b"\n") + 1
+                if cut == 0:
+                    carry = data
+                    continue
+                data, carry = data[:cut], data[cut:]
+            rows = _parse_frames(data, skel, declared, label, first_line, final=not more,
+                                 done=done)
+            first_line += data.count(b"\n")
+            done += len(rows)
+            if len(rows):
+                pending.append(rows)
+                pending_rows += len(rows)
+            while pending_rows >= per_chunk or (not more and pending_rows):
+                joined = np.concatenate(pending) if len(pending) > 1 else pending[0]
+                yield joined[:per_chunk]
+                rest = joined[per_chunk:]
+                pending = [rest] if len(rest) else []
+                pending_rows = len(rest)
+            if not more:
+                return
+    finally:
+        if close:
+            fp.close()
+
+
+def _parse_frames(data, skel, declared, label, first_line, final, done):
+    """Frame lines of ``data`` (whole lines) as an array; checks against ``Frames:``."""
+    ncols = skel.channel_count
+    remaining = declared - done
+    if ncols == 0:
+        if bytes(data).strip():
+            raise FormatError("frame data present but the skeleton has no channels",
+                              label, first_line)
+        if declared and final:
+            raise FormatError(f"Frames: {declared} but the skeleton has no channels",
+                              label, first_line)
+        return np.zeros((0, 0))
+    rows, excess = parse_table(data, ncols, remaining, label, first_line, what="frame line")
+    if excess is not None:
+        raise FormatError(f"more frame lines than Frames: {declared} declares", label, excess)
+    if final and done + len(rows) < declared:
+        last = first_line - 1 + _line_count(data)
+        raise FormatError(f"Frames: {declared} but the file has only {done + len(rows)} "
+                          "frame lines", label, last)
+    return rows
+
+
+def _line_count(data) -> int:
+    """Lines in ``data``, a last line without a newline included."""
+    data = bytes(data)
+    return data.count(b"\n") + (1 if data and not data.endswith(b"\n") else 0)
+
+
+class _Header:
+    """Recursive-descent parser of HIERARCHY and the MOTION header lines."""
+
+    def __init__(self, fp, name: str):
+        self.fp = fp
+        self.name = name
+        self.line = 0
+        self.tokens: deque = deque()  # (token, line) of the current line
+        self.joints: list[list] = []  # [name, parent, offset, channels, end_site]
+
+    def fail(self, message, line=None):
+        raise FormatError(message, self.name, self.line if line is None else line)
+
+    def _read_line(self):
+        raw = self.fp.readline()
+        if not raw:
+            return None
+        self.line += 1
+        if self.line == 1 and raw.startswith(BOM):
+            raw = raw[len(BOM):]
+        return decode(raw).strip()
+
+    def _fill(self) -> bool:
+        """Tokens of the next non-blank line; False at the end of the file."""
+        while not self.tokens:
+            text = self._read_line()
+            if text is None:
+                return False
+            if not text:
+                continue
+            parts = text.split(None, 1)
+            key = parts[0]
+            if key.upper() in ("ROOT", "JOINT"):
+                # The name is the rest of the line (names may hold spaces).
+                rest = parts[1].strip() if len(parts) > 1 else ""
+                brace = rest.endswith("{")
+                if brace:
+                    rest = rest[:-1].rstrip()
+                self.tokens.append((key, self.line))
+                self.tokens.append((rest, self.line))
+                if brace:
+                    self.tokens.append(("{", self.line))
+            else:
+                self.tokens.extend((t, self.line) for t in text.split())
+        return True
+
+    def next(self, expected: str):
+        if not self._fill():
+            self.fail(f"file ends early: expected {expected}")
+        return self.tokens.popleft()
+
+    def rest_of_line(self, line):
+        out = []
+        while self.tokens and self.tokens[0][1] == line:
+            out.append(self.tokens.popleft()[0])
+        return out
+
+    def parse(self):
+        tok, line = self.next("HIERARCHY")
+        if tok.upper() != "HIERARCHY":
+            self.fail(f"expected HIERARCHY, got {tok!r}", line)
+        if self.rest_of_line(line):
+            self.fail("unexpected text after HIERARCHY", line)
+        while True:
+            tok, line = self.next("ROOT or MOTION")
+            up = tok.upper()
+            if up == "ROOT":
+                self.joint(-1, line)
+            elif up == "MOTION":
+                if not self.joints:
+                    self.fail("expected ROOT before MOTION", line)
+                if self.rest_of_line(line):
+                    self.fail("unexpected text after MOTION", line)
+                break
+            elif tok == "}":
+                self.fail("unbalanced braces: '}' without a matching '{'", line)
+            else:
+                self.fail(f"expected ROOT or MOTION, got {tok!r}", line)
+        declared = self._value_line(_FRAMES, "Frames: <count>")
+        if not _INT.fullmatch(declared):
+            self.fail(f"expected Frames: <count>, got {declared!r}")
+        frame_time_text = self._value_line(_FRAME_TIME, "Frame Time: <seconds>")
+        frame_time = number(frame_time_text, self.name, self.line, "Frame Time: <seconds>")
+        if frame_time < 0:
+            self.fail(f"Frame Time must not be negative, got {frame_time_text!r}")
+        joints = tuple(Joint(n, p, o, tuple(c), e) for n, p, o, c, e in self.joints)
+        return Skeleton(joints), frame_time, int(declared), self.line
+
+    def _value_line(self, pattern, expected):
+        while True:
+            text = self._read_line()
+            if text is None:
+                self.fail(f"file ends early: expected {expected}")
+            if text:
+                break
+        m = pattern.fullmatch(text)
+        if not m:
+            self.fail(f"expected {expected}, got {text[:40]!r}")
+        return m.group(1).strip()
+
+    def joint(self, parent: int, kw_line: int):
+        name, line = self.next("a joint name")
+        if not name or line != kw_line:
+            self.fail("expected a joint name", kw_line)
+        self.open_brace(name)
+        index = len(self.joints)
+        entry = [name, parent, None, (), False]
+        self.joints.append(entry)
+        end_sites = 0
+        while True:
+            tok, line = self.next(f"'}}' closing joint {name!r}")
+            up = tok.upper()
+            if up == "OFFSET":
+                if entry[2] is not None:
+                    self.fail(f"joint {name!r} has a second OFFSET", line)
+                entry[2] = self.offset(line)
+            elif up == "CHANNELS":
+                if entry[3]:
+                    self.fail(f"joint {name!r} has a second CHANNELS", line)
+                entry[3] = self.channels(line)
+            elif up == "JOINT":
+                self.need_offset(entry, line)
+                self.joint(index, line)
+            elif up == "END":
+                site, site_line = self.next("Site")
+                if site.upper() != "SITE" or site_line != line:
+                    self.fail(f"expected 'End Site', got 'End {site}'", line)
+                self.need_offset(entry, line)
+                end_sites += 1
+                self.end_site(index, name, end_sites, line)
+            elif tok == "}":
+                self.need_offset(entry, line)
+                return
+            elif tok == "{":
+                self.fail("unbalanced braces: unexpected '{'", line)
+            else:
+                self.fail(f"expected OFFSET, CHANNELS, JOINT, End Site or '}}' in joint {name!r}, "
+                          f"got {tok!r}", line)
+
+    def need_offset(self, entry, line):
+        if entry[2] is None:
+            self.fail(f"expected OFFSET in joint {entry[0]!r}", line)
+
+    def open_brace(self, name):
+        tok, line = self.next(f"'{{' opening joint {name!r}")
+        if tok != "{":
+            self.fail(f"expected '{{' after {name!r}, got {tok!r}", line)
+
+    def offset(self, line):
+        values = self.rest_of_line(line)
+        if len(values) != 3:
+            self.fail(f"expected OFFSET with 3 numbers, got {len(values)}", line)
+        return tuple(number(v, self.name, line, "an OFFSET number") for v in values)
+
+    def channels(self, line):
+        words = self.rest_of_line(line)
+        if not words or not _INT.fullmatch(words[0]):
+            self.fail("expected CHANNELS <count> <names...>", line)
+        count = int(words[0])
+        names = words[1:]
+        if len(names) != count:
+            self.fail(f"CHANNELS {count} lists {len(names)} channel names", line)
+        out = []
+        for c in names:
+            canon = _CHANNELS.get(c.lower())
+            if canon is None:
+                self.fail(f"unknown channel {c!r} (expected one of {', '.join(CHANNEL_NAMES)})",
+                          line)
+            if canon in out:
+                self.fail(f"channel {canon} listed twice", line)
+            out.append(canon)
+        return tuple(out)
+
+    def end_site(self, parent, parent_name, nth, line):
+        name = f"{parent_name}_End" if nth == 1 else f"{parent_name}_End{nth}"
+        self.open_brace("End Site")
+        tok, oline = self.next("OFFSET in End Site")
+        if tok.upper() != "OFFSET":
+            self.fail(f"expected OFFSET in End Site, got {tok!r}", oline)
+        offset = self.offset(oline)
+        tok, cline = self.next("'}' closing End Site")
+        if tok != "}":
+            self.fail(f"expected '}}' closing End Site, got {tok!r}", cline)
+        self.joints.append([name, parent, offset, (), True])
+
+
+# -- writing -----------------------------------------------------------------
+
+def dumps(motion: Motion, precision: int | None = 6) -> str:
+    """The BVH text of ``motion``; channel values with ``precision`` decimals
+    (``None``: shortest exact ``repr``). OFFSETs and Frame Time are written
+    exactly (``repr``), so the hierarchy and the rate survive a round trip."""
+    buf = io.StringIO()
+    _write_text(motion, buf, precision)
+    return buf.getvalue()
+
+
+def write(motion: Motion, target, precision: int | None = 6) -> None:
+    """Write ``motion`` to a path or a text/binary file object."""
+    if isinstance(target, (str, os.PathLike)):
+        with open(target, "w", encoding="utf-8", newline="\n") as fp:
+            _write_text(motion, fp, precision, os.fspath(target))
+    elif isinstance(target, io.TextIOBase):
+        _write_text(motion, target, precision)
+    else:
+        text = io.TextIOWrapper(target, encoding="utf-8", newline="\n", write_through=True)
+        try:
+            _write_text(motion, text, precision)
+            text.flush()
+        finally:
+            text.detach()
+
+
+def _num(x: float) -> str:
+    return repr(float(x))
+
+
+def _write_text(motion: Motion, fp, precision, name=None):
+    skel = motion.skeleton
+    channels = np.asarray(motion.channels, dtype=np.float64)
+    if channels.ndim != 2 or channels.shape[1] != skel.channel_count:
+        raise FormatError(f"channels must be (frames, {skel.channel_count}), "
+                          f"got {channels.shape}", name)
+    if not np.isfinite(channels).all():
+        raise FormatError("cannot write non-finite channel values to BVH", name)
+    if not math.isfinite(motion.frame_time) or motion.frame_time < 0:
+        raise FormatError(f"cannot write Frame Time {motion.frame_time!r}", name)
+    out = ["HIERARCHY\n"]
+    kids = skel.children
+    name_of = name
+    for name in (j.name for j in skel.joints):
+        if not name or name != name.strip() or "\n" in name or "{" in name:
+            raise FormatError(f"joint name {name!r} cannot be written to BVH", name_of)
+
+    def emit(i, depth):
+        j = skel.joints[i]
+        pad = "\t" * depth
+        off = " ".join(_num(v) for v in j.offset)
+        if j.end_site:
+            out.append(f"{pad}End Site\n{pad}{{\n{pad}\tOFFSET {off}\n{pad}}}\n")
+            return
+        kw = "ROOT" if j.parent < 0 else "JOINT"
+        out.append(f"{pad}{kw} {j.name}\n{pad}{{\n{pad}\tOFFSET {off}\n")
+        if j.channels:
+            out.append(f"{pad}\tCHANNELS {len(j.channels)} {' '.join(j.channels)}\n")
+        for k in kids[i]:
+            emit(k, depth + 1)
+        out.append(f"{pad}}}\n")
+
+    for r in skel.roots:
+        if skel.joints[r].end_site:
+            raise FormatError("an End Site cannot be a root", name_of)
+        emit(r, 0)
+    out.append(f"MOTION\nFrames: {len(channels)}\nFrame Time: {_num(motion.frame_time)}\n")
+    fp.write("".join(out))
+    write_rows(fp, channels, precision)
+
+
+def write_rows(fp, table: np.ndarray, precision, sep=" ", batch=4096):
+    """Lines of ``table``'s rows to a text file, ``precision`` decimals or repr."""
+    n, c = table.shape
+    if c == 0:
+        return
+    if precision is None:
+        for start in range(0, n, batch):
+            fp.write("".join(sep.join(map(repr, row)) + "\n"
+                             for row in table[start:start + batch].tolist()))
+        return
+    line = sep.join([f"%.{int(precision)}f"] * c) + "\n"
+    for start in range(0, n, batch):
+        part = table[start:start + batch]
+        fp.write((line * len(part)) % tuple(part.ravel().tolist()))
