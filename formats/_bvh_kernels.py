@@ -68,7 +68,7 @@ def parse_rows(buf, ncols, out, row_line, row_flag, allow_nan):
             slow = False
             while i < n and buf[i] >= 48 and buf[i] <= 57:
                 if m < _DIGIT_LIMIT:
-                    m = m * 10 + (buf[i] - 48)
+                    m = m * 10 + (int(buf[i]) - 48)
                 else:
                     e10 += 1
                     slow = True
@@ -78,7 +78,7 @@ def parse_rows(buf, ncols, out, row_line, row_flag, allow_nan):
                 i += 1
                 while i < n and buf[i] >= 48 and buf[i] <= 57:
                     if m < _DIGIT_LIMIT:
-                        m = m * 10 + (buf[i] - 48)
+                        m = m * 10 + (int(buf[i]) - 48)
                         e10 -= 1
                     else:
                         slow = True
@@ -104,7 +104,7 @@ def parse_rows(buf, ncols, out, row_line, row_flag, allow_nan):
                     ev = 0
                     while i < n and buf[i] >= 48 and buf[i] <= 57:
                         if ev < 100000:
-                            ev = ev * 10 + (buf[i] - 48)
+                            ev = ev * 10 + (int(buf[i]) - 48)
                         ed += 1
                         i += 1
                     if ed == 0:

@@ -126,13 +126,19 @@ def _as_table(rows, ncols):
 
 
 def parse_table(data, ncols: int, max_rows: int, path: str, first_line: int = 1,
-                allow_nan: bool = False, what: str = "line"):
-    """``parse_table_reference``'s result, computed by the numba kernel when enabled."""
+                allow_nan: bool = False, what: str = "line", kernel=None):
+    """``parse_table_reference``'s result, computed by the numba kernel when enabled.
+
+    ``kernel`` (tests only) substitutes another ``parse_rows``, e.g. its
+    interpreted ``py_func``.
+    """
     from hal.jit import DISABLED
 
-    if DISABLED or ncols == 0:
+    if kernel is None and (DISABLED or ncols == 0):
         return parse_table_reference(data, ncols, max_rows, path, first_line, allow_nan, what)
     from formats import _bvh_kernels as k
+
+    kernel = kernel or k.parse_rows
 
     buf = np.frombuffer(data, dtype=np.uint8)
     # Allocate by the data present, never by what a header claims.
@@ -141,7 +147,7 @@ def parse_table(data, ncols: int, max_rows: int, path: str, first_line: int = 1,
     out = np.empty((capacity, ncols), dtype=np.float64)
     row_line = np.empty(capacity, dtype=np.int64)
     row_flag = np.zeros(capacity, dtype=np.uint8)
-    nrows, status, err_line, err_start = k.parse_rows(buf, ncols, out, row_line, row_flag, allow_nan)
+    nrows, status, err_line, err_start = kernel(buf, ncols, out, row_line, row_flag, allow_nan)
     lines = bytes(data).split(b"\n") if (status == k.BAD_LINE or row_flag[:nrows].any()) else None
     # Tokens outside the fast path (long mantissas, big exponents): float() them,
     # in line order, so the first bad line is the one named, as in the reference.
