@@ -79,12 +79,9 @@ def prepare(skeleton) -> Prepared:
 
 def check_channels(skeleton, channels) -> np.ndarray:
     """``channels`` as a C-contiguous ``(F, C)`` float64 array, or KinematicsError."""
-    arr = np.asarray(channels, dtype=np.float64)
-    want = skeleton.channel_count
-    if arr.ndim != 2 or arr.shape[1] != want:
-        raise KinematicsError(f"channels of shape {arr.shape} do not fit a skeleton of "
-                              f"{len(skeleton)} joints and {want} channels (expected (frames, {want}))")
-    return np.ascontiguousarray(arr)
+    from hal.kinematics.reference import _channels
+
+    return np.ascontiguousarray(_channels(skeleton, channels))
 
 
 def forward(skeleton, channels, position_channels: str = "replace", rotations: bool = False,
@@ -94,8 +91,16 @@ def forward(skeleton, channels, position_channels: str = "replace", rotations: b
     The same results as :func:`hal.kinematics.reference.forward`. ``out``: a
     preallocated ``(F, J, 3)`` float64 array to write the positions into.
     ``threads``: True/False forces the parallel/serial kernel; None picks the
-    parallel one for long inputs.
+    parallel one for long inputs (``PARALLEL_MIN_FRAMES``).
     """
+    from hal.kinematics import kernels
+
+    return run_kernels(kernels, skeleton, channels, position_channels, rotations, out, threads)
+
+
+def run_kernels(kernels, skeleton, channels, position_channels="replace", rotations=False,
+                out=None, threads=None):
+    """:func:`forward` with the kernels of the module ``kernels`` (tests pass a pure-Python copy)."""
     if position_channels not in POSITION_MODES:
         raise ValueError(f"position_channels must be one of {POSITION_MODES}")
     prep = prepare(skeleton)
@@ -108,17 +113,10 @@ def forward(skeleton, channels, position_channels: str = "replace", rotations: b
             raise ValueError(f"out must be a C-contiguous float64 array of shape {(frames, n, 3)}")
         pos = out
     rot = np.empty((frames, n, 3, 3)) if rotations else np.empty((0, 0, 3, 3))
-    add = position_channels == "add"
-    if frames == 0 or n == 0:
-        return (pos, rot) if rotations else pos
-    from hal.kinematics import kernels
-
-    if threads is None:
-        threads = frames >= PARALLEL_MIN_FRAMES
-    args = (prep.parents, prep.offsets, prep.rot_cols, prep.rot_axes, prep.pos_cols, add, ch,
-            pos, rot, rotations)
-    if threads:
-        kernels.fk_parallel(*args, BLOCK)
-    else:
-        kernels.fk_serial(*args, BLOCK)
+    if frames and n:
+        if threads is None:
+            threads = frames >= PARALLEL_MIN_FRAMES
+        kernel = kernels.fk_parallel if threads else kernels.fk_serial
+        kernel(prep.parents, prep.offsets, prep.rot_cols, prep.rot_axes, prep.pos_cols,
+               position_channels == "add", ch, pos, rot, rotations, BLOCK)
     return (pos, rot) if rotations else pos

@@ -18,16 +18,26 @@ from __future__ import annotations
 
 import numpy as np
 
+from hal.errors import KinematicsError
 from hal.rotations import euler_to_matrix
 
 POSITION_MODES = ("replace", "add")
+
+
+def _channels(skeleton, channels) -> np.ndarray:
+    arr = np.asarray(channels, dtype=np.float64)
+    want = skeleton.channel_count
+    if arr.ndim != 2 or arr.shape[1] != want:
+        raise KinematicsError(f"channels of shape {arr.shape} do not fit a skeleton of "
+                              f"{len(skeleton)} joints and {want} channels (expected (frames, {want}))")
+    return arr
 
 
 def local_translations(skeleton, channels: np.ndarray, position_channels: str = "replace") -> np.ndarray:
     """``(F, J, 3)`` local translations: OFFSETs with position channels applied."""
     if position_channels not in POSITION_MODES:
         raise ValueError(f"position_channels must be one of {POSITION_MODES}")
-    channels = np.asarray(channels, dtype=np.float64)
+    channels = _channels(skeleton, channels)
     frames = channels.shape[0]
     t = np.broadcast_to(skeleton.offsets, (frames, len(skeleton), 3)).copy()
     starts = skeleton.channel_starts
@@ -45,7 +55,7 @@ def local_translations(skeleton, channels: np.ndarray, position_channels: str = 
 
 def local_rotations(skeleton, channels: np.ndarray) -> np.ndarray:
     """``(F, J, 3, 3)`` local rotation matrices from the rotation channels."""
-    channels = np.asarray(channels, dtype=np.float64)
+    channels = _channels(skeleton, channels)
     frames = channels.shape[0]
     rot = np.broadcast_to(np.eye(3), (frames, len(skeleton), 3, 3)).copy()
     starts = skeleton.channel_starts
