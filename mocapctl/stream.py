@@ -20,6 +20,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
+import select
 from dataclasses import dataclass, field
 from typing import IO, Iterator
 
@@ -246,6 +248,30 @@ class StreamReader:
         if ch is None and pos is None:
             self._bad("frame has neither 'channels' nor 'positions'")
 
+    def batches(self, size: int) -> Iterator[list[dict]]:
+        """Frames in lists of 1 to ``size``: each list ends when ``size`` is reached or
+        when the next frame has not arrived yet, so a slow (realtime) source is passed
+        on frame by frame while a file or a fast pipe is batched.
+
+        Knowing "not arrived yet" needs a :class:`LineSource` as the file (any other
+        file behaves like :meth:`chunks`). On truncation the frames before the cut
+        are yielded first, then :class:`TruncatedStreamError` is raised.
+        """
+        ready = getattr(self._fp, "has_line", None)
+        batch: list[dict] = []
+        try:
+            for frame in self:
+                batch.append(frame)
+                if len(batch) >= size or (ready is not None and not ready()):
+                    yield batch
+                    batch = []
+        except TruncatedStreamError:
+            if batch:
+                yield batch
+            raise
+        if batch:
+            yield batch
+
     def chunks(self, size: int) -> Iterator[list[dict]]:
         """Frames in lists of up to ``size``; a short last list before the end."""
         batch: list[dict] = []
@@ -256,6 +282,73 @@ class StreamReader:
                 batch = []
         if batch:
             yield batch
+
+
+class LineSource:
+    """Lines from a file descriptor, able to tell whether a whole line is there already.
+
+    ``readline`` blocks like a file's; ``has_line()`` never blocks: True when a
+    complete line (or the end of the file) can be read at once. Wrap a pipe in
+    it and hand it to :class:`StreamReader` to use :meth:`StreamReader.batches`.
+    """
+
+    def __init__(self, fd: int, read_size: int = 1 << 16):
+        self._fd = fd
+        self._buf = bytearray()
+        self._pos = 0
+        self._eof = False
+        self._read_size = read_size
+
+    @classmethod
+    def wrap(cls, fp):
+        """A LineSource over ``fp``'s descriptor, or ``fp`` itself when it has none
+        (``io.BytesIO``). Only before anything was read from ``fp``, and read the
+        descriptor only through the LineSource from then on."""
+        try:
+            return cls(fp.fileno())
+        except (AttributeError, OSError, ValueError):
+            return fp
+
+    def _fill(self) -> None:
+        chunk = os.read(self._fd, self._read_size)
+        if not chunk:
+            self._eof = True
+            return
+        if self._pos:  # drop what was consumed; what is left is part of one line
+            del self._buf[:self._pos]
+            self._pos = 0
+        self._buf += chunk
+
+    def readline(self, size: int = -1) -> bytes:
+        scan = self._pos
+        while True:
+            nl = self._buf.find(b"\n", scan)
+            if nl >= 0:
+                end = nl + 1
+                break
+            have = len(self._buf) - self._pos
+            if self._eof or 0 <= size <= have:
+                end = len(self._buf)
+                break
+            self._fill()
+            scan = self._pos + have
+        if 0 <= size < end - self._pos:
+            end = self._pos + size
+        line = bytes(self._buf[self._pos:end])
+        self._pos = end
+        return line
+
+    def has_line(self) -> bool:
+        if self._eof or self._buf.find(b"\n", self._pos) >= 0:
+            return True
+        try:
+            readable = select.select([self._fd], [], [], 0)[0]
+        except (OSError, ValueError):  # cannot poll this descriptor: behave like a file
+            return True
+        if not readable:
+            return False
+        self._fill()
+        return self._eof or self._buf.find(b"\n", self._pos) >= 0
 
 
 # --------------------------------------------------------------------------- writer

@@ -7,4 +7,5 @@ Third-party commands register in the entry-point group ``mocapctl.commands``.
 """
 
 BUILTIN = {
+    "fk": "mocapctl.commands.fk:fk",
 }

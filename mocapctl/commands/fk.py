@@ -1,0 +1,83 @@
+"""``mocapctl fk``: add world ``positions`` to every frame of a mechanical stream."""
+
+from __future__ import annotations
+
+import click
+
+BATCH = 256  # frames per kernel call at most; fewer when the input is slow
+
+
+@click.command("fk")
+@click.argument("input", default="-", metavar="[INPUT]")
+@click.option("-o", "--output", default="-", show_default=True,
+              help="Where to write the stream (- for stdout).")
+@click.option("--force", is_flag=True, help="Replace an existing output file.")
+@click.option("--position-channels", type=click.Choice(["replace", "add"]), default="replace",
+              show_default=True,
+              help="A position channel replaces that axis of the joint's OFFSET (Blender) "
+                   "or is added to it (three.js, the 2007 paper's Fig. 8).")
+@click.option("--drop-channels", is_flag=True,
+              help="Leave the joint angles out of the output frames (positions only).")
+def fk(input, output, force, position_channels, drop_channels):
+    """Forward kinematics: world positions of every joint and End Site.
+
+    Reads a stream (INPUT, default - for stdin) and writes the same stream
+    with a ``positions`` list ([x, y, z] per skeleton joint, End Sites
+    included, in the header's joint order) added to every frame that has
+    ``channels``. The header is passed on unchanged (kind, skeleton, units
+    stay: positions are in the skeleton's units); with --drop-channels the
+    frames lose their ``channels``. Frames without channels (an optical
+    stream) pass through unchanged. A frame's old ``positions`` are replaced.
+
+    Frames are computed in batches of what has already arrived, so frames
+    from a realtime source go out as soon as they are computed.
+
+    \b
+      mocapctl capture --device bvh:walk.bvh | mocapctl fk | mocapctl render -o walk.mp4
+    """
+    from mocapctl import files
+    from mocapctl.stream import LineSource, StreamReader
+
+    with files.open_input(input) as fp:
+        source = LineSource.wrap(fp)
+        reader = StreamReader(source, files.display_name(input))
+        if files.is_std(output):
+            _run(reader, files.stdout_binary(), position_channels, drop_channels)
+        else:
+            with files.atomic_output(output, force, inputs=(input,)) as out:
+                _run(reader, out, position_channels, drop_channels)
+
+
+def _run(reader, out, position_channels: str, drop_channels: bool) -> None:
+    from mocapctl.stream import StreamWriter
+
+    header = reader.header
+    writer = StreamWriter(out, header)
+    out.flush()
+    skeleton = header.skeleton
+    if skeleton is None or skeleton.channel_count == 0:
+        for batch in reader.batches(BATCH):  # nothing to compute: pass through
+            writer.write_all(batch)
+            out.flush()
+        writer.end(reader.end_reason)
+        return
+
+    import numpy as np
+
+    from hal.kinematics import forward
+    from mocapctl.stream import channels_array
+
+    count = skeleton.channel_count
+    buffer = np.empty((BATCH, len(skeleton), 3))
+    for batch in reader.batches(BATCH):
+        todo = [f for f in batch if f.get("channels") is not None]
+        if todo:
+            pos = forward(skeleton, channels_array(todo, count), position_channels,
+                          out=buffer[:len(todo)])
+            for frame, p in zip(todo, pos):
+                frame["positions"] = p
+                if drop_channels:
+                    del frame["channels"]
+        writer.write_all(batch)
+        out.flush()
+    writer.end(reader.end_reason)
