@@ -7,5 +7,6 @@ Third-party commands register in the entry-point group ``mocapctl.commands``.
 """
 
 BUILTIN = {
+    "fk": "mocapctl.commands.fk:fk",
     "render": "mocapctl.commands.render:render",
 }
