@@ -67,6 +67,19 @@ def test_a_point_projects_where_the_field_of_view_says():
     assert np.isnan(cam.project([0, 0, 20])).all()  # behind the camera
 
 
+@pytest.mark.parametrize("mode", KERNEL_MODES)
+def test_the_projection_kernel_matches_the_camera(mode):
+    cam = Camera(64, 48, target=[0, 1, 0], distance=3.0, azimuth=40.0, elevation=20.0)
+    pts = np.random.default_rng(5).normal(size=(200, 3)) * 2
+    out = np.empty((200, 3))
+    kernel("project", mode)(pts, cam.screen, cam.near, out)
+    ref = np.empty((200, 3))
+    reference.project(pts, cam.screen, cam.near, ref)
+    np.testing.assert_array_equal(out, ref)
+    np.testing.assert_allclose(out, cam.project(pts), rtol=1e-12, atol=1e-9)
+    assert np.isnan(out).any() and np.isfinite(out).any()  # some points behind the camera
+
+
 def test_orbit_eye_follows_azimuth_and_elevation():
     assert cam_mod.orbit_eye([0, 0, 0], 90.0, 0.0, 2.0) == pytest.approx([2, 0, 0])
     assert cam_mod.orbit_eye([0, 0, 0], 0.0, 90.0, 2.0) == pytest.approx([0, 2, 0], abs=1e-12)
@@ -99,6 +112,10 @@ def fresh(width, height):
     return np.full((height, width, 3), 7, np.uint8), np.ones((height, width), np.float32)
 
 
+def no_rect():
+    return np.array([10 ** 6, -1, 10 ** 6, -1])
+
+
 @pytest.mark.parametrize("mode", KERNEL_MODES)
 @pytest.mark.parametrize("seed", range(4))
 def test_triangle_kernel_matches_the_reference_bit_for_bit(mode, seed):
@@ -108,9 +125,13 @@ def test_triangle_kernel_matches_the_reference_bit_for_bit(mode, seed):
     scene[0][rng.integers(0, 75, 3)] = np.nan  # some skipped vertices
     c1, d1 = fresh(w, h)
     c2, d2 = fresh(w, h)
-    k1 = kernel("draw_triangles", mode)(*scene, 0.3, c1, d1)
-    k2 = reference.draw_triangles(*scene, 0.3, c2, d2)
+    r1, r2 = np.array([h, -1, w, -1]), np.array([h, -1, w, -1])
+    k1 = kernel("draw_triangles", mode)(*scene, 0.3, c1, d1, r1)
+    k2 = reference.draw_triangles(*scene, 0.3, c2, d2, r2)
     assert k1 == k2 > 0
+    np.testing.assert_array_equal(r1, r2)
+    rows, cols = np.nonzero((c1 != 7).any(axis=2))
+    assert r1[0] <= rows.min() and rows.max() <= r1[1] and r1[2] <= cols.min() and cols.max() <= r1[3]
     assert (c1 != 7).any()
     np.testing.assert_array_equal(c1, c2)
     np.testing.assert_array_equal(d1, d2)
@@ -130,7 +151,7 @@ def test_back_faces_are_culled(mode):
     for front, expect in ((True, 1), (False, 0)):
         c, d = fresh(16, 16)
         s, n, f = one_triangle(front)
-        assert draw(s, n, f, np.array([[1.0, 0, 0]]), np.array([0.0, 0, 1]), 0.2, c, d) == expect
+        assert draw(s, n, f, np.array([[1.0, 0, 0]]), np.array([0.0, 0, 1]), 0.2, c, d, no_rect()) == expect
         assert ((c != 7).any(axis=2).sum() > 0) == bool(expect)
 
 
@@ -144,7 +165,7 @@ def test_the_nearer_triangle_wins_whatever_the_draw_order(mode):
     for order in ((near, red, far, green), (far, green, near, red)):
         c, d = fresh(16, 16)
         for (s, n, f), rgb in ((order[0], order[1]), (order[2], order[3])):
-            draw(s, n, f, rgb, light, 1.0, c, d)
+            draw(s, n, f, rgb, light, 1.0, c, d, no_rect())
         assert tuple(c[4, 4]) == (255, 0, 0)
         assert d[4, 4] == np.float32(0.2)
 
@@ -153,7 +174,9 @@ def test_the_nearer_triangle_wins_whatever_the_draw_order(mode):
 def test_a_triangle_covers_the_pixels_whose_centres_it_contains(mode):
     c, d = fresh(16, 16)
     s, n, f = one_triangle(True)  # right angle at (2, 2), legs of 12 px
-    kernel("draw_triangles", mode)(s, n, f, np.array([[1.0, 1, 1]]), np.array([0.0, 0, 1]), 0.0, c, d)
+    rect = no_rect()
+    kernel("draw_triangles", mode)(s, n, f, np.array([[1.0, 1, 1]]), np.array([0.0, 0, 1]), 0.0, c, d, rect)
+    assert rect.tolist() == [2, 13, 2, 13]
     drawn = (c != 7).any(axis=2)
     rows, cols = np.mgrid[0:16, 0:16] + 0.5
     inside = (cols >= 2) & (rows >= 2) & ((cols - 2) + (rows - 2) <= 12)
@@ -178,9 +201,13 @@ def test_ground_and_shadow_kernels_match_the_reference(mode):
         draw_ground(*ground_args(cam), c, d, hit)
         before = c.copy()
         pts = np.array([[0.0, -0.95, 0.0], [0.5, -0.5, 0.3], [np.nan, 0, 0], [0.0, 5.0, 0.0]])
-        draw_shadows(pts, -1.0, 0.4, 1.0, 0.6, cam.screen, hit, c)
-        bufs.append((c, d, hit, before))
-    (c1, d1, h1, b1), (c2, d2, h2, b2) = bufs
+        rect = no_rect()
+        draw_shadows(pts, -1.0, 0.4, 1.0, 0.6, cam.screen, hit, c, rect)
+        bufs.append((c, d, hit, before, rect))
+    (c1, d1, h1, b1, rect1), (c2, d2, h2, b2, rect2) = bufs
+    np.testing.assert_array_equal(rect1, rect2)
+    rows, cols = np.nonzero((c1 != b1).any(axis=2))
+    assert rect1[0] <= rows.min() and rows.max() <= rect1[1] and rect1[2] <= cols.min() and cols.max() <= rect1[3]
     np.testing.assert_array_equal(b1, b2)
     np.testing.assert_array_equal(c1, c2)
     np.testing.assert_array_equal(d1, d2)
@@ -194,9 +221,17 @@ def test_ground_and_shadow_kernels_match_the_reference(mode):
 def test_downsample_matches_the_reference(mode, factor):
     src = np.random.default_rng(factor).integers(0, 256, (6 * factor, 5 * factor, 3)).astype(np.uint8)
     a, b = np.zeros((6, 5, 3), np.uint8), np.zeros((6, 5, 3), np.uint8)
-    kernel("downsample", mode)(src, factor, a)
-    reference.downsample(src, factor, b)
+    everything = np.array([0, 5, 0, 4])
+    kernel("downsample", mode)(src, factor, a, everything)
+    reference.downsample(src, factor, b, everything)
     np.testing.assert_array_equal(a, b)
+    part = np.array([1, 3, 2, 9])  # clipped to the image
+    a2, b2 = np.zeros_like(a), np.zeros_like(b)
+    kernel("downsample", mode)(src, factor, a2, part)
+    reference.downsample(src, factor, b2, part)
+    np.testing.assert_array_equal(a2, b2)
+    np.testing.assert_array_equal(a2[1:4, 2:], a[1:4, 2:])
+    assert not a2[0].any() and not a2[:, :2].any()
     assert a[0, 0, 0] == int(src[:factor, :factor, 0].astype(int).sum() / factor ** 2 + 0.5)
 
 
@@ -206,7 +241,7 @@ def test_downsample_matches_the_reference(mode, factor):
     ("LeftArm", LEFT), ("mixamorig:LeftHand", LEFT), ("LHipJoint", LEFT), ("L_Foot", LEFT),
     ("hand.L", LEFT), ("LASI", LEFT), ("lhumerus", LEFT), ("LeftToeBase_End", LEFT),
     ("RightUpLeg", RIGHT), ("mixamorig:RightFoot", RIGHT), ("RThumb", RIGHT), ("foot_r", RIGHT),
-    ("rfemur", RIGHT), ("Hips", CENTRE), ("LowerBack", CENTRE), ("lowerback", CENTRE), ("Root", CENTRE),
+    ("rfemur", RIGHT), ("Bip01_R_Thigh", RIGHT), ("BN_Ear_L_01", LEFT), ("Hips", CENTRE), ("LowerBack", CENTRE), ("lowerback", CENTRE), ("Root", CENTRE),
     ("Head", CENTRE), ("Spine1", CENTRE), ("C7", CENTRE)])
 def test_sides_come_from_joint_names(name, side):
     assert side_of(name) == side
@@ -272,6 +307,29 @@ def test_a_whole_frame_is_the_same_with_the_kernels_and_the_reference():
         a, pos, _ = tpose_renderer(48, 28, ssaa=ssaa)
         b, _, _ = tpose_renderer(48, 28, backend=reference, ssaa=ssaa)
         np.testing.assert_array_equal(a.render(pos), b.render(pos))
+
+
+def test_redrawing_only_what_changed_gives_the_same_frames_as_drawing_all():
+    """Buffers handed round (as to the encoder) are restored only where the last frame drew."""
+    from hal.kinematics.reference import forward
+    from render_helpers import swing_motion
+
+    m = swing_motion(8)
+    pos = forward(m.skeleton, m.channels)
+    for ssaa in (1, 2):
+        fr = Framing.of(pos)
+        cam = camera_for(fr, 64, 36)
+        fig = Figure.for_skeleton(m.skeleton, fr.scale)
+        pooled = Renderer(fig, cam, fr, ssaa=ssaa)
+        pool = [np.zeros((36, 64, 3), np.uint8) for _ in range(3)]
+        for i, p in enumerate(pos):
+            fresh_frame = Renderer(fig, camera_for(fr, 64, 36), fr, ssaa=ssaa).render(p)
+            buf = pool[i % 3]
+            pooled.render(p, buf)
+            np.testing.assert_array_equal(buf, fresh_frame)
+            again = pool[(i + 1) % 3]
+            pooled.duplicate(buf, again)
+            np.testing.assert_array_equal(again, fresh_frame)
 
 
 def test_rendering_is_deterministic():

@@ -26,7 +26,38 @@ from hal.jit import jit
 
 
 @jit(nogil=True)
-def draw_triangles(screen, normals, faces, face_rgb, light, ambient, color, depth):
+def project(points, matrix, near, out):
+    """``(V, 3)`` world points -> ``out`` ``(V, 3)`` screen x, y, depth through the 4×4
+    ``matrix`` (viewport · projection · view); NaN for points with w < ``near``."""
+    m = matrix
+    for i in range(points.shape[0]):
+        x, y, z = points[i, 0], points[i, 1], points[i, 2]
+        w = m[3, 0] * x + m[3, 1] * y + m[3, 2] * z + m[3, 3]
+        if not w >= near:
+            out[i, 0] = np.nan
+            out[i, 1] = np.nan
+            out[i, 2] = np.nan
+            continue
+        out[i, 0] = (m[0, 0] * x + m[0, 1] * y + m[0, 2] * z + m[0, 3]) / w
+        out[i, 1] = (m[1, 0] * x + m[1, 1] * y + m[1, 2] * z + m[1, 3]) / w
+        out[i, 2] = (m[2, 0] * x + m[2, 1] * y + m[2, 2] * z + m[2, 3]) / w
+
+
+@jit(nogil=True)
+def _grow(rect, r0, r1, c0, c1):
+    """Grow the dirty rectangle ``rect`` (row0, row1, col0, col1) to hold another box."""
+    if r0 < rect[0]:
+        rect[0] = r0
+    if r1 > rect[1]:
+        rect[1] = r1
+    if c0 < rect[2]:
+        rect[2] = c0
+    if c1 > rect[3]:
+        rect[3] = c1
+
+
+@jit(nogil=True)
+def draw_triangles(screen, normals, faces, face_rgb, light, ambient, color, depth, rect):
     """Fill triangles with a z-buffer test, back-face culling and Gouraud-interpolated
     Lambert + ambient shading; returns how many triangles were not culled.
 
@@ -34,7 +65,8 @@ def draw_triangles(screen, normals, faces, face_rgb, light, ambient, color, dept
     ``normals`` ``(V, 3)`` unit world normals, ``faces`` ``(F, 3)`` vertex
     indices, ``face_rgb`` ``(F, 3)`` base colour in [0, 1], ``light`` ``(3,)``
     unit vector towards the light. A vertex's intensity is
-    ``ambient + (1 - ambient) * max(0, n · light)``.
+    ``ambient + (1 - ambient) * max(0, n · light)``. ``rect`` ``(4,)`` int64
+    (row0, row1, col0, col1, inclusive) grows to hold every bounding box drawn in.
     """
     height, width = depth.shape
     diffuse = 1.0 - ambient
@@ -66,6 +98,7 @@ def draw_triangles(screen, normals, faces, face_rgb, light, ambient, color, dept
             r1 = height - 1
         if c0 > c1 or r0 > r1:
             continue
+        _grow(rect, r0, r1, c0, c1)
         i0 = ambient + diffuse * max(0.0, normals[a, 0] * light[0] + normals[a, 1] * light[1]
                                      + normals[a, 2] * light[2])
         i1 = ambient + diffuse * max(0.0, normals[b, 0] * light[0] + normals[b, 1] * light[1]
@@ -75,7 +108,30 @@ def draw_triangles(screen, normals, faces, face_rgb, light, ambient, color, dept
         cr, cg, cb = face_rgb[f, 0] * 255.0, face_rgb[f, 1] * 255.0, face_rgb[f, 2] * 255.0
         for row in range(int(r0), int(r1) + 1):
             py = row + 0.5
-            for col in range(int(c0), int(c1) + 1):
+            # the columns where all three edge functions can be <= 0 on this row, one pixel
+            # wider on each side than computed: the exact test below decides, as in the reference
+            lo = c0 * 1.0
+            hi = c1 * 1.0
+            empty = False
+            for e in range(3):
+                if e == 0:
+                    xa, ya, ex, ey = x1, y1, x2 - x1, y2 - y1
+                elif e == 1:
+                    xa, ya, ex, ey = x2, y2, x0 - x2, y0 - y2
+                else:
+                    xa, ya, ex, ey = x0, y0, x1 - x0, y1 - y0
+                if ey == 0.0:
+                    if ex * (py - ya) > 0.0:
+                        empty = True
+                    continue
+                bound = xa + ex * (py - ya) / ey - 0.5  # the column (as a float) where w = 0
+                if ey > 0.0:
+                    lo = max(lo, math.ceil(bound) - 1.0)
+                else:
+                    hi = min(hi, math.floor(bound) + 1.0)
+            if empty or lo > hi:
+                continue
+            for col in range(int(lo), int(hi) + 1):
                 px = col + 0.5
                 w0 = (x2 - x1) * (py - y1) - (y2 - y1) * (px - x1)
                 w1 = (x0 - x2) * (py - y2) - (y0 - y2) * (px - x2)
@@ -153,11 +209,12 @@ def draw_ground(inv_viewproj, viewproj, eye, ground_y, center_x, center_z, check
 
 
 @jit(nogil=True)
-def draw_shadows(points, ground_y, radius, fade_height, strength, screen_matrix, hit, color):
+def draw_shadows(points, ground_y, radius, fade_height, strength, screen_matrix, hit, color, rect):
     """Soft contact shadows: a dark disc on the ground under each point, darkening
     ``color`` by ``a = a0 * (1 - d²)²`` (d: distance / disc radius), where
     ``a0 = strength * (1 - h / fade_height)`` falls with the point's height h
-    and the disc widens with it. Uses ``hit`` from :func:`draw_ground`.
+    and the disc widens with it. Uses ``hit`` from :func:`draw_ground`;
+    grows ``rect`` like :func:`draw_triangles`.
     """
     height, width = hit.shape[0], hit.shape[1]
     m = screen_matrix
@@ -191,6 +248,9 @@ def draw_shadows(points, ground_y, radius, fade_height, strength, screen_matrix,
         c1 = min(width - 1, int(math.ceil(cmax)))
         r0 = max(0, int(math.floor(rmin)))
         r1 = min(height - 1, int(math.ceil(rmax)))
+        if c0 > c1 or r0 > r1:
+            continue
+        _grow(rect, r0, r1, c0, c1)
         inv = 1.0 / (rad * rad)
         for row in range(r0, r1 + 1):
             for col in range(c0, c1 + 1):
@@ -208,23 +268,27 @@ def draw_shadows(points, ground_y, radius, fade_height, strength, screen_matrix,
 
 
 @jit(nogil=True)
-def downsample(src, factor, dst):
-    """Box filter: each ``dst`` pixel is the rounded mean of a ``factor``×``factor`` block of ``src``."""
+def downsample(src, factor, dst, rect):
+    """Box filter over the ``dst`` pixels in ``rect`` (row0, row1, col0, col1, inclusive):
+    each is the rounded mean of a ``factor``×``factor`` block of ``src``."""
     n = factor * factor
     half = n // 2
-    height, width = dst.shape[0], dst.shape[1]
+    r0 = max(rect[0], 0)
+    r1 = min(rect[1], dst.shape[0] - 1)
+    c0 = max(rect[2], 0)
+    c1 = min(rect[3], dst.shape[1] - 1)
     if factor == 2:  # the common case, unrolled
-        for row in range(height):
+        for row in range(r0, r1 + 1):
             a = src[2 * row]
             b = src[2 * row + 1]
-            for col in range(width):
+            for col in range(c0, c1 + 1):
                 for k in range(3):
                     s = (np.int32(a[2 * col, k]) + np.int32(a[2 * col + 1, k])
                          + np.int32(b[2 * col, k]) + np.int32(b[2 * col + 1, k]))
                     dst[row, col, k] = (s + 2) >> 2
         return
-    for row in range(height):
-        for col in range(width):
+    for row in range(r0, r1 + 1):
+        for col in range(c0, c1 + 1):
             for k in range(3):
                 s = 0
                 for i in range(factor):

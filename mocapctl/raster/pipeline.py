@@ -89,7 +89,14 @@ def camera_for(framing: Framing, width: int, height: int, azimuth: float = 30.0,
 
 
 class Renderer:
-    """Draws frames of one figure through one camera into preallocated buffers."""
+    """Draws frames of one figure through one camera into preallocated buffers.
+
+    Only what changed is redrawn: the kernels report the rectangle they drew
+    in, and the next frame restores just that rectangle from the background
+    (per output buffer, so a pool of buffers handed round an encoder works).
+    Pass the same few ``out`` buffers again and again, and copy a frame with
+    :meth:`duplicate`, not by hand (the renderer must know what a buffer holds).
+    """
 
     def __init__(self, figure, camera: Camera, framing: Framing, ssaa: int = 1,
                  style: Style | None = None, backend=None):
@@ -105,13 +112,16 @@ class Renderer:
         self.camera = camera.scaled(self.ssaa) if self.ssaa > 1 else camera
         self.framing = framing
         h, w = self.camera.height, self.camera.width
-        self.color = np.empty((h, w, 3), np.uint8)
+        self.color = np.empty((h, w, 3), np.uint8)  # drawn at ssaa x the size (ssaa > 1 only)
         self.depth = np.empty((h, w), np.float32)
         self.bg_color = np.empty((h, w, 3), np.uint8)
         self.bg_depth = np.empty((h, w), np.float32)
+        self.bg_out = np.empty((camera.height, camera.width, 3), np.uint8)  # the background at output size
         self.hit = np.empty((h, w, 2), np.float64)
         self.vertices = np.empty((figure.vertex_count, 3))
         self.normals = np.empty((figure.vertex_count, 3))
+        self.screen = np.empty((figure.vertex_count, 3))
+        self.rect = np.empty(4, np.int64)
         self.scale = framing.scale
         self.checker = _nice_step(0.25 * framing.scale)
         self.shadow_radius = 0.07 * framing.scale
@@ -125,11 +135,44 @@ class Renderer:
                            float(cam.target[0]), float(cam.target[2]), self.checker,
                            fade0, fade0 * 2.0, s.ground0, s.ground1, s.background,
                            self.bg_color, self.bg_depth, self.hit)
+        if self.ssaa > 1:
+            self.k.downsample(self.bg_color, self.ssaa, self.bg_out, self._full(self.bg_out))
+        else:
+            np.copyto(self.bg_out, self.bg_color)
+        np.copyto(self.depth, self.bg_depth)
+        np.copyto(self.color, self.bg_color)
+        self._private_dirty = self._empty()  # what of self.depth / self.color differs from the background
+        self._dirty: dict = {}  # id(out) -> (out, rect of out that differs from the background)
         # the light comes from above, over the camera's left shoulder
         back = normalize(cam.eye - cam.target)
         side = np.cross([0.0, 1.0, 0.0], back)
         side = side / np.linalg.norm(side) if np.linalg.norm(side) > 1e-9 else np.zeros(3)
         self.light = normalize(back + np.array([0.0, 1.2, 0.0]) - 0.5 * side)
+
+    @staticmethod
+    def _full(img) -> np.ndarray:
+        return np.array([0, img.shape[0] - 1, 0, img.shape[1] - 1], np.int64)
+
+    def _empty(self) -> np.ndarray:
+        h, w = self.depth.shape
+        return np.array([h, -1, w, -1], np.int64)
+
+    @staticmethod
+    def _restore(dst, src, rect) -> None:
+        r0, r1, c0, c1 = (int(v) for v in rect)
+        if r0 <= r1 and c0 <= c1:
+            dst[r0:r1 + 1, c0:c1 + 1] = src[r0:r1 + 1, c0:c1 + 1]
+
+    def _out_dirty(self, out) -> np.ndarray:
+        entry = self._dirty.get(id(out))
+        if entry is not None and entry[0] is out:
+            return entry[1]
+        return self._full(out)  # a buffer never seen: all of it may differ
+
+    def _remember(self, out, rect) -> None:
+        if len(self._dirty) > 32 and id(out) not in self._dirty:
+            self._dirty.clear()  # many one-off buffers: forget them (they only cost a full copy)
+        self._dirty[id(out)] = (out, rect.copy())
 
     def follow(self, center) -> None:
         """Move the camera (keeping its direction and distance) to aim at ``center``."""
@@ -140,23 +183,42 @@ class Renderer:
         self.framing = Framing(c, self.framing.radius, self.framing.scale, self.framing.ground_y)
         self._background()
 
+    def duplicate(self, src: np.ndarray, dst: np.ndarray) -> None:
+        """Copy a rendered frame into another buffer (a repeated frame)."""
+        np.copyto(dst, src)
+        self._remember(dst, self._out_dirty(src))
+
     def render(self, positions: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """Draw one frame of ``(count, 3)`` positions into ``out`` (or a new array)."""
         if out is None:
             out = np.empty((self.out_camera.height, self.out_camera.width, 3), np.uint8)
-        target = out if self.ssaa == 1 else self.color
-        np.copyto(target, self.bg_color)
-        np.copyto(self.depth, self.bg_depth)
+        f = self.ssaa
+        target = out if f == 1 else self.color
+        # back to the background where the last frame (in this buffer) drew
+        self._restore(self.depth, self.bg_depth, self._private_dirty)
+        if f == 1:
+            self._restore(out, self.bg_color, self._out_dirty(out))
+        else:
+            self._restore(self.color, self.bg_color, self._private_dirty)
+            self._restore(out, self.bg_out, self._out_dirty(out))
+        rect = self.rect
+        rect[:] = self._empty()
         pos = np.ascontiguousarray(positions, dtype=np.float64)
         k, cam = self.k, self.camera
         k.draw_shadows(pos, self.framing.ground_y, self.shadow_radius, self.shadow_height,
-                       self.style.shadow_strength, cam.screen, self.hit, target)
+                       self.style.shadow_strength, cam.screen, self.hit, target, rect)
         v, n = self.figure.pose(pos, self.vertices, self.normals)
-        screen = cam.project(v)
-        k.draw_triangles(screen, n, self.figure.faces, self.figure.face_rgb, self.light,
-                         self.style.ambient, target, self.depth)
-        if self.ssaa > 1:
-            k.downsample(self.color, self.ssaa, out)
+        k.project(v, cam.screen, cam.near, self.screen)
+        k.draw_triangles(self.screen, n, self.figure.faces, self.figure.face_rgb, self.light,
+                         self.style.ambient, target, self.depth, rect)
+        self._private_dirty = rect.copy()
+        if f > 1:
+            small = np.array([rect[0] // f, rect[1] // f, rect[2] // f, rect[3] // f], np.int64)
+            if rect[0] > rect[1]:
+                small = np.array([1, 0, 1, 0], np.int64)  # nothing drawn
+            k.downsample(self.color, f, out, small)
+            rect = small
+        self._remember(out, rect)
         return out
 
 
@@ -327,7 +389,7 @@ def render_frames(take, opts: Options, sink, fps: float) -> int:
             sink.submit(buf)
             for _ in range(n - 1):
                 again = sink.buffer()
-                np.copyto(again, buf)
+                renderer.duplicate(buf, again)
                 sink.submit(again)
             written += n
             if opts.progress is not None:

@@ -12,7 +12,21 @@ import math
 import numpy as np
 
 
-def draw_triangles(screen, normals, faces, face_rgb, light, ambient, color, depth):
+def project(points, matrix, near, out):
+    m = matrix
+    x, y, z = points[:, 0], points[:, 1], points[:, 2]
+    w = m[3, 0] * x + m[3, 1] * y + m[3, 2] * z + m[3, 3]
+    for k in range(3):
+        out[:, k] = (m[k, 0] * x + m[k, 1] * y + m[k, 2] * z + m[k, 3]) / w
+    out[~(w >= near)] = np.nan
+
+
+def _grow(rect, r0, r1, c0, c1):
+    rect[0], rect[1] = min(rect[0], r0), max(rect[1], r1)
+    rect[2], rect[3] = min(rect[2], c0), max(rect[3], c1)
+
+
+def draw_triangles(screen, normals, faces, face_rgb, light, ambient, color, depth, rect):
     height, width = depth.shape
     diffuse = 1.0 - ambient
     kept = 0
@@ -31,6 +45,7 @@ def draw_triangles(screen, normals, faces, face_rgb, light, ambient, color, dept
         r1 = min(math.floor(max(y0, y1, y2) - 0.5), height - 1)
         if c0 > c1 or r0 > r1:
             continue
+        _grow(rect, r0, r1, c0, c1)
         inten = [ambient + diffuse * max(0.0, normals[v, 0] * light[0] + normals[v, 1] * light[1]
                                          + normals[v, 2] * light[2]) for v in (a, b, c)]
         py = (np.arange(r0, r1 + 1) + 0.5)[:, None]
@@ -86,7 +101,7 @@ def draw_ground(inv_viewproj, viewproj, eye, ground_y, center_x, center_z, check
         color[..., k] = np.where(sky, min(255, int(background[k] * 255.0 + 0.5)), ground)
 
 
-def draw_shadows(points, ground_y, radius, fade_height, strength, screen_matrix, hit, color):
+def draw_shadows(points, ground_y, radius, fade_height, strength, screen_matrix, hit, color, rect):
     height, width = hit.shape[:2]
     m = screen_matrix
     for px, py, pz in np.asarray(points, dtype=np.float64):
@@ -114,6 +129,7 @@ def draw_shadows(points, ground_y, radius, fade_height, strength, screen_matrix,
         r0, r1 = max(0, math.floor(min(ys))), min(height - 1, math.ceil(max(ys)))
         if c0 > c1 or r0 > r1:
             continue
+        _grow(rect, r0, r1, c0, c1)
         g = hit[r0:r1 + 1, c0:c1 + 1]
         inv = 1.0 / (rad * rad)
         ex, ez = g[..., 0] - px, g[..., 1] - pz
@@ -127,8 +143,12 @@ def draw_shadows(points, ground_y, radius, fade_height, strength, screen_matrix,
             out[..., k][inside] = v[inside].astype(np.int64)
 
 
-def downsample(src, factor, dst):
-    h, w = dst.shape[:2]
+def downsample(src, factor, dst, rect):
+    r0, r1 = max(int(rect[0]), 0), min(int(rect[1]), dst.shape[0] - 1)
+    c0, c1 = max(int(rect[2]), 0), min(int(rect[3]), dst.shape[1] - 1)
+    if r0 > r1 or c0 > c1:
+        return
+    h, w = r1 - r0 + 1, c1 - c0 + 1
     n = factor * factor
-    blocks = src[:h * factor, :w * factor].astype(np.int64).reshape(h, factor, w, factor, 3)
-    dst[...] = (blocks.sum(axis=(1, 3)) + n // 2) // n
+    block = src[r0 * factor:(r1 + 1) * factor, c0 * factor:(c1 + 1) * factor].astype(np.int64)
+    dst[r0:r1 + 1, c0:c1 + 1] = (block.reshape(h, factor, w, factor, 3).sum(axis=(1, 3)) + n // 2) // n

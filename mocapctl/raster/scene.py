@@ -18,6 +18,7 @@ their triangles.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,7 +28,6 @@ LEFT, CENTRE, RIGHT = 0, 1, 2
 SIDE_RGB = np.array([[0.22, 0.49, 0.85], [0.62, 0.64, 0.68], [0.89, 0.36, 0.24]])
 JOINT_DARKEN = 0.8  # spheres a little darker than their bones
 
-_SEP = "_.- "
 # the CMU ASF bone names after their l/r prefix (lhumerus, rfemur ...)
 _ASF_PARTS = {"hipjoint", "femur", "tibia", "foot", "toes", "clavicle", "humerus", "radius",
               "wrist", "hand", "fingers", "thumb"}
@@ -37,7 +37,7 @@ def side_of(name: str) -> int:
     """LEFT, RIGHT or CENTRE from a joint or marker name.
 
     ``LeftArm``, ``mixamorig:LeftHand``, ``LHipJoint``, ``L_Foot``, ``l.hand``,
-    ``LASI``, ``hand.L``, ``Foot_l``, ``lhumerus`` are left (the same with
+    ``LASI``, ``hand.L``, ``Foot_l``, ``Bip01_L_Thigh``, ``lhumerus`` are left (the same with
     Right/R right); a namespace before ``:`` is ignored. A one-letter prefix
     counts only before a capital, a digit or a separator (so ``LowerBack``
     and ``Root`` are centre).
@@ -46,19 +46,18 @@ def side_of(name: str) -> int:
     low = base.lower()
     if not low:
         return CENTRE
+    tokens = [t for t in re.split(r"[_.\- ]+", low) if t]
     for word, letter, side in (("left", "l", LEFT), ("right", "r", RIGHT)):
-        if low.startswith(word):
+        if word in tokens or letter in tokens:  # Bip01_L_Thigh, hand.L, L_Foot, BN_Ear_R_01
             return side
-        if low.endswith(word) and len(low) > len(word) and low[-len(word) - 1] in _SEP:
+        if low.startswith(word):  # LeftArm, leftFoot
             return side
         if low[0] == letter and len(low) > 1:
             nxt = base[1]
-            if nxt in _SEP or (base[0].isupper() and (nxt.isupper() or nxt.isdigit())):
+            if base[0].isupper() and (nxt.isupper() or nxt.isdigit()):  # LHipJoint, LASI, R1
                 return side
-            if low[1:] in _ASF_PARTS:
+            if low[1:] in _ASF_PARTS:  # lhumerus, rfemur
                 return side
-        if len(low) > 2 and low[-1] == letter and low[-2] in _SEP:
-            return side
     return CENTRE
 
 
@@ -88,20 +87,27 @@ class UnitMeshes:
                    np.asarray(ico.faces, dtype=np.int64))
 
 
-def _bone_frames(d: np.ndarray) -> np.ndarray:
-    """``(B, 3, 3)`` rotations whose third column is the unit direction of each ``d``."""
+def _bone_frames(d: np.ndarray):
+    """Unit axes ``x, y, z`` ``(B, 3)`` of a frame per bone, z along ``d`` (NaN for zero length).
+
+    Written out component by component: ``np.cross`` and ``np.linalg.norm``
+    cost more in call overhead than the arithmetic on a few dozen bones.
+    """
     with np.errstate(invalid="ignore", divide="ignore"):
-        z = d / np.linalg.norm(d, axis=1, keepdims=True)
-    # a helper axis not parallel to z: world X unless z is close to it, then world Y
-    helper = np.zeros_like(z)
-    near_x = np.abs(z[:, 0]) > 0.9
-    helper[~near_x, 0] = 1.0
-    helper[near_x, 1] = 1.0
-    y = np.cross(z, helper)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        y /= np.linalg.norm(y, axis=1, keepdims=True)
-    x = np.cross(y, z)
-    return np.stack([x, y, z], axis=2)
+        z = d / np.sqrt(np.einsum("bi,bi->b", d, d))[:, None]
+        # y = z × helper, the helper being world X, or world Y where z is close to X
+        near_x = np.abs(z[:, 0]) > 0.9
+        y = np.empty_like(z)
+        # z × X = (0, z2, -z1); z × Y = (-z2, 0, z0)
+        y[:, 0] = np.where(near_x, -z[:, 2], 0.0)
+        y[:, 1] = np.where(near_x, 0.0, z[:, 2])
+        y[:, 2] = np.where(near_x, z[:, 0], -z[:, 1])
+        y /= np.sqrt(np.einsum("bi,bi->b", y, y))[:, None]
+    x = np.empty_like(z)  # x = y × z
+    x[:, 0] = y[:, 1] * z[:, 2] - y[:, 2] * z[:, 1]
+    x[:, 1] = y[:, 2] * z[:, 0] - y[:, 0] * z[:, 2]
+    x[:, 2] = y[:, 0] * z[:, 1] - y[:, 1] * z[:, 0]
+    return x, y, z
 
 
 class Figure:
@@ -143,6 +149,11 @@ class Figure:
         # per-vertex radius along a capsule: r(t) = bone_radius * (1 - taper t)
         self._cap_r = self.bone_radius * (1.0 - self.taper * m.capsule_t)
         self._cap_scaled = m.capsule_offset * self._cap_r[:, None]  # (Vc, 3)
+        self._cap5 = np.column_stack([self._cap_scaled, 1.0 - m.capsule_t, m.capsule_t])  # (Vc, 5)
+        self._bone_m = np.zeros((nb, 5, 3))
+        self._sphere4 = np.column_stack([m.sphere * self.joint_radius, np.ones(len(m.sphere))])  # (Vs, 4)
+        self._sphere_m = np.zeros((count, 4, 3))
+        self._sphere_m[:, :3, :] = np.eye(3)
 
     @classmethod
     def for_skeleton(cls, skeleton, scale: float, **kw) -> "Figure":
@@ -168,19 +179,16 @@ class Figure:
             normals = np.empty((self.vertex_count, 3))
         split = nb * vc
         if nb:
-            p1 = pos[self.bones[:, 0]]
-            p0 = pos[self.bones[:, 1]]
-            d = p1 - p0
-            rot = _bone_frames(d)  # (B, 3, 3)
-            rt = np.swapaxes(rot, 1, 2)
-            bv = vertices[:split].reshape(nb, vc, 3)
-            np.matmul(self._cap_scaled[None], rt, out=bv)
-            bv += p0[:, None, :]
-            bv += m.capsule_t[None, :, None] * d[:, None, :]
-            np.matmul(m.capsule_offset[None], rt, out=normals[:split].reshape(nb, vc, 3))
-        sv = vertices[split:].reshape(self.count, len(m.sphere), 3)
-        np.multiply(m.sphere[None], self.joint_radius, out=sv)
-        sv += pos[:, None, :]
+            bm = self._bone_m  # rows: the bone's axes x, y, z, then p0 and p1
+            np.take(pos, self.bones[:, 1], axis=0, out=bm[:, 3])
+            np.take(pos, self.bones[:, 0], axis=0, out=bm[:, 4])
+            bm[:, 0], bm[:, 1], bm[:, 2] = _bone_frames(bm[:, 4] - bm[:, 3])
+            # vertex = r(t) (o_x x + o_y y + o_z z) + (1 - t) p0 + t p1: (1, Vc, 5) @ (B, 5, 3)
+            np.matmul(self._cap5[None], bm, out=vertices[:split].reshape(nb, vc, 3))
+            np.matmul(m.capsule_offset[None], bm[:, :3], out=normals[:split].reshape(nb, vc, 3))
+        sm = self._sphere_m  # rows: identity, then the centre
+        sm[:, 3] = pos
+        np.matmul(self._sphere4[None], sm, out=vertices[split:].reshape(self.count, len(m.sphere), 3))
         normals[split:].reshape(self.count, len(m.sphere), 3)[...] = m.sphere[None]
         return vertices, normals
 
