@@ -302,28 +302,34 @@ def without_position_channels_below_roots(skeleton: Skeleton, channels: np.ndarr
     return Skeleton(tuple(joints)), channels[:, cols]
 
 
-def test_corpus_elephant_position_channels_repeat_offsets(corpus):
-    """Truebones' elephant has 6 channels on every joint, whose positions repeat the
-    OFFSETs: replacing gives the rest geometry (as if the joints had rotation channels
-    only), adding doubles every bone that has position channels."""
+def test_corpus_elephant_position_channels_replace_offsets(corpus):
+    """Truebones' elephant has 6 channels on every joint. In its first frame the
+    position channels repeat the OFFSETs exactly, so replacing gives the rest
+    geometry there (as if the joints had rotation channels only); later frames
+    animate the translations slightly (up to 0.02 m), and in every frame a bone
+    is as long as its translation: |p| when replacing, |OFFSET + p| when adding
+    (which doubles the bones in frame 0)."""
     bvh = pytest.importorskip("formats.bvh")
     motion = bvh.read(corpus / "truebones_elephant_idle1_allpos.bvh")
     skel, ch = motion.skeleton, motion.channels[:40]
     assert all(len(j.channels) == 6 for j in skel.joints if not j.end_site)
-    rest_skel, rest_ch = without_position_channels_below_roots(skel, ch)
-
+    rest_skel, rest_ch = without_position_channels_below_roots(skel, ch[:1])
     replaced = forward(skel, ch, "replace")
-    rest = forward(rest_skel, rest_ch)
-    np.testing.assert_allclose(replaced, rest, atol=1e-4)  # the file's 6 decimals
+    np.testing.assert_allclose(replaced[:1], forward(rest_skel, rest_ch), atol=1e-5)
 
     added = forward(skel, ch, "add")
+    starts = skel.channel_starts
     for j, joint in enumerate(skel.joints):
         if joint.parent < 0:
             continue
-        bone_rest = np.linalg.norm(rest[:, j] - rest[:, joint.parent], axis=-1)
+        offset = np.asarray(joint.offset)
+        p = offset if joint.end_site else ch[:, starts[j]:starts[j] + 3]
+        bone_replaced = np.linalg.norm(replaced[:, j] - replaced[:, joint.parent], axis=-1)
         bone_added = np.linalg.norm(added[:, j] - added[:, joint.parent], axis=-1)
-        factor = 1 if joint.end_site else 2
-        np.testing.assert_allclose(bone_added, factor * bone_rest, atol=1e-4)
+        np.testing.assert_allclose(bone_replaced, np.broadcast_to(np.linalg.norm(p, axis=-1), (40,)), atol=1e-9)
+        want_added = offset if joint.end_site else offset + p
+        np.testing.assert_allclose(bone_added, np.broadcast_to(np.linalg.norm(want_added, axis=-1), (40,)),
+                                   atol=1e-9)
 
 
 def test_corpus_bvh_files_kernel_matches_reference(corpus):
