@@ -39,7 +39,17 @@ def _broken_command(name: str, error: Exception) -> click.Command:
     return broken
 
 
+class _ReaderGone(Exception):
+    """Stdout's reader went away (EPIPE). Carried past click, which would exit 1 on it."""
+
+
 class LazyGroup(click.Group):
+    def invoke(self, ctx):
+        try:
+            return super().invoke(ctx)
+        except BrokenPipeError as e:
+            raise _ReaderGone() from e
+
     def list_commands(self, ctx):
         return sorted(set(BUILTIN) | set(_plugin_entry_points()))
 
@@ -132,7 +142,7 @@ def main(argv: list[str] | None = None) -> None:
         sys.exit(130)
     except KeyboardInterrupt:
         sys.exit(130)
-    except BrokenPipeError:
+    except (BrokenPipeError, _ReaderGone):
         _quiet_broken_pipe()
         sys.exit(0)
     except Exception as e:  # noqa: BLE001 - the CLI edge: every error becomes one line

@@ -7,4 +7,7 @@ Third-party commands register in the entry-point group ``mocapctl.commands``.
 """
 
 BUILTIN = {
+    "capture": "mocapctl.commands.capture:capture",
+    "devices": "mocapctl.commands.devices:devices",
+    "info": "mocapctl.commands.info:info",
 }

@@ -1,0 +1,580 @@
+"""The device interface: the paper's ``IMoCapDevice`` (Fig. 2) as a Python ABC.
+
+Convention (once, for every driver; after VRPN's ``vrpn_Tracker.h``)
+-------------------------------------------------------------------
+Every driver translates its native data into this form, and nothing
+downstream converts again:
+
+* coordinates are right-handed with **Y up** (the BVH convention);
+* lengths (offsets, position channels, marker positions) are in the unit the
+  device declares in ``caps().units`` (``None``: the source does not say).
+  There is no silent conversion: a device in millimetres streams millimetres;
+* angles are in **degrees**; each joint's rotation channels compose in the
+  order of its channel list (``Zrotation Xrotation Yrotation`` -> Rz·Rx·Ry,
+  column vectors, see ``hal.rotations``);
+* a frame's ``channels`` are every channel value of the skeleton,
+  concatenated in joint order (a BVH MOTION line); its ``positions`` are
+  world coordinates ``(M, 3)``, NaN for a marker not seen in that frame;
+* ``time`` is seconds from the first frame, ``index / frame_rate``.
+
+The interface (``docs/hal.md`` maps it to the paper)
+----------------------------------------------------
+``caps()`` (GetDeviceCaps), ``init()`` (InitSystem), ``set_hierarchy()``
+(SetSensingHierarchy), ``on_frame()`` (SetUserDrawingCallback), ``start()``
+(StartCapturingRec), ``stop()`` (StopRec), ``create_buffer()`` /
+``get_buffer()`` (CreateBuffer / GetBuffer, a :class:`CaptureBuffer` standing
+for the paper's MoCapClass), plus ``frames()``, a pull iterator, and use as a
+context manager.
+
+The callback and the iterator are two faces of one mechanism (as in
+python-sounddevice): one internal pump produces each frame, records it in the
+buffer (if one was created), hands it to the callback (if one was set) and
+yields it. ``frames()`` runs the pump in the caller's thread, as fast as the
+caller reads; ``start()`` runs it in a background thread until the take ends
+or ``stop()`` is called. Optional operations raise :class:`NotSupportedError`.
+
+:class:`Device` holds the shared machinery (options, pacing, looping, the
+frame limit, stopping), so a driver only opens its source (``_open``) and
+yields raw frames (``_frames``).
+"""
+
+from __future__ import annotations
+
+import abc
+import collections
+import threading
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable, ClassVar, Iterator
+
+from hal.errors import DeviceError, NotSupportedError
+
+# ------------------------------------------------------------------ options
+
+_TRUE = {"1", "true", "yes", "on"}
+_FALSE = {"0", "false", "no", "off"}
+_TYPE_WORDS = {int: "an integer", float: "a number", bool: "true or false", str: "a string"}
+
+
+@dataclass(frozen=True)
+class Option:
+    """One option a driver accepts (in the URI query or as a keyword of ``hal.open``)."""
+
+    name: str
+    type: type  # int, float, bool or str
+    default: Any
+    help: str
+    minimum: float | None = None  # inclusive lower bound for numbers
+    choices: tuple[str, ...] | None = None
+
+    @property
+    def type_name(self) -> str:
+        return self.type.__name__
+
+    def parse(self, value, scheme: str = "device"):
+        """``value`` (a URI string or a Python value) converted and checked, else DeviceError."""
+        bad = DeviceError(f"{scheme}: option {self.name!r} expects {_TYPE_WORDS[self.type]}"
+                          + (f" >= {self.minimum:g}" if self.minimum is not None else "")
+                          + (f" (one of {', '.join(self.choices)})" if self.choices else "")
+                          + f", got {value!r}")
+        if value is None:
+            return None
+        if self.type is bool:
+            if isinstance(value, bool):
+                out = value
+            elif isinstance(value, str) and value.lower() in _TRUE | _FALSE:
+                out = value.lower() in _TRUE
+            else:
+                raise bad
+        elif self.type is int:
+            if isinstance(value, bool):
+                raise bad
+            try:
+                out = int(value) if isinstance(value, (int, str)) else None
+            except ValueError:
+                raise bad from None
+            if out is None:
+                raise bad
+        elif self.type is float:
+            if isinstance(value, bool):
+                raise bad
+            try:
+                out = float(value)
+            except (TypeError, ValueError):
+                raise bad from None
+            if out != out or out in (float("inf"), float("-inf")):
+                raise bad
+        else:
+            out = str(value)
+        if self.minimum is not None and out < self.minimum:
+            raise bad
+        if self.choices is not None and out not in self.choices:
+            raise bad
+        return out
+
+
+#: Options every device takes, handled by :class:`Device` itself.
+COMMON_OPTIONS = (
+    Option("realtime", bool, False,
+           "pace frames at the device rate by the wall clock (default: as fast as read)"),
+    Option("loop", bool, False, "repeat the take endlessly (frame_count becomes unknown)"),
+    Option("limit", int, None, "stop after this many frames (end reason 'stopped')", minimum=0),
+)
+
+
+# ------------------------------------------------------------------ records
+
+@dataclass(frozen=True)
+class DeviceCaps:
+    """What a device offers (GetDeviceCaps). Frozen: a snapshot taken at ``init()``."""
+
+    scheme: str
+    kind: str  # "mechanical" (joint angles), "optical" (marker positions) or another word
+    frame_rate: float  # frames per second
+    frame_count: int | None  # frames a capture will yield; None if unknown or endless
+    joint_count: int  # joints of the hierarchy, End Sites included; 0 without one
+    marker_count: int  # positions per frame; 0 for a device that streams none
+    channel_count: int  # channel values per frame; 0 for a device that streams none
+    channels: tuple[str, ...]  # "Joint.Channel" for each channel value
+    units: str | None  # the unit of every length; None: the source does not say
+    realtime_capable: bool  # can pace its frames by the wall clock
+    description: str = ""
+
+
+@dataclass
+class Frame:
+    """One frame as a device delivers it."""
+
+    index: int
+    time: float  # seconds from the first frame (index / frame_rate)
+    channels: Any = None  # (C,) float64 ndarray or None
+    positions: Any = None  # (M, 3) float64 ndarray with NaN for unseen markers, or None
+    wall: float | None = None  # Unix time when the frame was delivered (realtime only)
+    latency: float | None = None  # seconds behind its schedule (realtime only)
+
+    def to_record(self) -> dict:
+        """The frame as a stream record dict (``mocapctl.stream.StreamWriter.write`` takes it)."""
+        rec: dict = {"type": "frame", "index": self.index, "time": self.time}
+        if self.channels is not None:
+            rec["channels"] = self.channels
+        if self.positions is not None:
+            rec["positions"] = self.positions
+        if self.wall is not None:
+            rec["wall"] = self.wall
+        if self.latency is not None:
+            rec["latency"] = self.latency
+        return rec
+
+
+class CaptureBuffer:
+    """Captured frames and what they mean: the paper's MoCapClass (Fig. 3).
+
+    ``skeleton`` is its BVHNode (the hierarchy), the recorded frames its
+    MotionNode, ``data_per_frame``, ``marker_count`` and ``frame_rate`` its
+    ``m_dataPerFrame``, ``m_numMarkers`` and ``m_frameRate``. With a
+    ``capacity`` only the latest that many frames are kept.
+    """
+
+    def __init__(self, caps: DeviceCaps, skeleton=None, markers=None, capacity: int | None = None):
+        self.caps = caps
+        self.skeleton = skeleton
+        self.markers = None if markers is None else list(markers)
+        self.capacity = capacity
+        self._frames: collections.deque = collections.deque(maxlen=capacity)
+        self._lock = threading.Lock()
+
+    frame_rate = property(lambda self: self.caps.frame_rate)
+    data_per_frame = property(lambda self: self.caps.channel_count)
+    marker_count = property(lambda self: self.caps.marker_count)
+    units = property(lambda self: self.caps.units)
+
+    def append(self, frame: Frame) -> None:
+        with self._lock:
+            self._frames.append(frame)
+
+    def clear(self) -> None:
+        with self._lock:
+            self._frames.clear()
+
+    def __len__(self) -> int:
+        return len(self._frames)
+
+    @property
+    def frames(self) -> list[Frame]:
+        with self._lock:
+            return list(self._frames)
+
+    def channels(self):
+        """``(F, data_per_frame)`` float64 of the recorded frames."""
+        import numpy as np
+
+        frames = self.frames
+        out = np.empty((len(frames), self.data_per_frame))
+        for i, f in enumerate(frames):
+            out[i] = np.nan if f.channels is None else f.channels
+        return out
+
+    def positions(self):
+        """``(F, marker_count, 3)`` float64 of the recorded frames, NaN where unseen."""
+        import numpy as np
+
+        frames = self.frames
+        out = np.full((len(frames), self.marker_count, 3), np.nan)
+        for i, f in enumerate(frames):
+            if f.positions is not None:
+                out[i] = f.positions
+        return out
+
+    def to_motion(self):
+        """The recorded frames as a :class:`formats.model.Motion` (needs a skeleton)."""
+        from formats.model import Motion
+
+        if self.skeleton is None or self.data_per_frame == 0:
+            raise NotSupportedError(f"{self.caps.scheme}: this buffer holds no joint channels")
+        return Motion(self.skeleton, self.channels(), 1.0 / self.frame_rate, self.units)
+
+    def to_take(self):
+        """The recorded frames as a :class:`formats.model.MarkerTake` (needs positions)."""
+        from formats.model import MarkerTake
+
+        if self.marker_count == 0:
+            raise NotSupportedError(f"{self.caps.scheme}: this buffer holds no positions")
+        return MarkerTake(self.positions(), self.frame_rate, self.markers, self.units)
+
+
+@dataclass(frozen=True)
+class Setup:
+    """What a driver's ``_open`` found out about its source."""
+
+    frame_rate: float
+    frame_count: int | None  # one pass of the take; None if endless
+    skeleton: Any = None  # formats.model.Skeleton or None
+    markers: list[str] | None = None  # names of the positions per frame, or None
+    units: str | None = None
+    description: str = ""
+    streams_channels: bool = True  # frames carry channels (needs a skeleton)
+    extra: dict = field(default_factory=dict)
+
+
+# ------------------------------------------------------------------ pacing
+
+class Pacer:
+    """Frame ``i`` is due at ``t0 + i / rate`` on ``clock`` (an absolute schedule).
+
+    Each due time is computed from the index, never by adding periods, so
+    the lateness of one frame (a slow reader, a late wake-up) does not shift
+    the frames after it and a long take does not drift.
+    """
+
+    def __init__(self, rate: float, clock: Callable[[], float] = time.monotonic):
+        self.rate = float(rate)
+        self.clock = clock
+        self.t0: float | None = None
+
+    def due(self, index: int) -> float:
+        if self.t0 is None:
+            self.t0 = self.clock()
+        return self.t0 + index / self.rate
+
+    def wait(self, index: int, sleep: Callable[[float], bool]) -> float | None:
+        """Sleep until frame ``index`` is due; its lateness in seconds, None if ``sleep`` says stop.
+
+        ``sleep(seconds)`` returns True to stop early (as ``threading.Event.wait`` does).
+        """
+        due = self.due(index)
+        delay = due - self.clock()
+        if delay > 0 and sleep(delay):
+            return None
+        return max(0.0, self.clock() - due)
+
+
+# ------------------------------------------------------------------ the device
+
+_SLEEP_SLICE = 0.02  # seconds: how soon a realtime device notices stop()
+
+class Device(abc.ABC):
+    """A motion-capture device (IMoCapDevice). Drivers subclass it.
+
+    A driver sets the class attributes and implements ``_open`` and
+    ``_frames`` (and ``_close``, ``_set_hierarchy`` when it has something to
+    do there); the base class does the rest. ``hal.open(uri)`` is the usual
+    way to get one; ``Driver(path, **options)`` works too.
+    """
+
+    scheme: ClassVar[str] = ""
+    kind: ClassVar[str] = "mechanical"
+    description: ClassVar[str] = ""
+    path_help: ClassVar[str] = "a file"
+    realtime_capable: ClassVar[bool] = True
+    options: ClassVar[tuple[Option, ...]] = ()  # the driver's own, besides COMMON_OPTIONS
+
+    # ---- what a driver implements
+    @abc.abstractmethod
+    def _open(self) -> Setup:
+        """Open the source (InitSystem): check it, read its hierarchy and rate, not its frames."""
+
+    @abc.abstractmethod
+    def _frames(self, start: int) -> Iterator[tuple[Any, Any]]:
+        """One pass over the take: ``(channels or None, positions or None)`` per frame.
+
+        ``start`` is the index the first frame of this pass will get (0, or
+        the running count when looping), for drivers that compute frames
+        from time. Called again for each loop; closed when capture ends.
+        """
+
+    def _close(self) -> None:
+        """Release what ``_open`` acquired."""
+
+    def _set_hierarchy(self, skeleton) -> Setup:
+        """Link a hierarchy to the device; the new Setup. Optional."""
+        raise NotSupportedError(f"{self.scheme}: this device's hierarchy is fixed by its source "
+                                "(set_hierarchy is not supported)")
+
+    # ---- construction
+    @classmethod
+    def all_options(cls) -> tuple[Option, ...]:
+        return COMMON_OPTIONS + tuple(cls.options)
+
+    def __init__(self, path: str = "", **options):
+        self.path = path
+        self.uri = f"{self.scheme}:{path}"
+        specs = {o.name: o for o in self.all_options()}
+        unknown = sorted(set(options) - set(specs))
+        if unknown:
+            raise DeviceError(f"{self.scheme}: unknown option {unknown[0]!r} "
+                              f"(valid: {', '.join(sorted(specs))})")
+        self.settings = {name: (spec.parse(options[name], self.scheme) if name in options
+                                else spec.default) for name, spec in specs.items()}
+        self._setup: Setup | None = None
+        self._caps: DeviceCaps | None = None
+        self._callback: Callable[[Frame], Any] | None = None
+        self._buffer: CaptureBuffer | None = None
+        self._stop_request: str | None = None  # a plain attribute: safe to set from a signal handler
+        self._running = False
+        self._thread: threading.Thread | None = None
+        self._thread_error: BaseException | None = None
+        self.end_reason: str | None = None  # "complete", "stopped" or "interrupted" once ended
+        self.frames_delivered = 0
+
+    def __repr__(self) -> str:
+        return f"<{type(self).__name__} {self.uri!r}>"
+
+    # ---- IMoCapDevice
+    def init(self) -> None:
+        """Open the device (InitSystem). Idempotent; ``hal.open`` calls it."""
+        if self._setup is None:
+            self._apply(self._open())
+
+    def caps(self) -> DeviceCaps:
+        """The device's capabilities (GetDeviceCaps)."""
+        self.init()
+        return self._caps
+
+    @property
+    def skeleton(self):
+        """The hierarchy (``formats.model.Skeleton``) or None."""
+        self.init()
+        return self._setup.skeleton
+
+    @property
+    def markers(self) -> list[str] | None:
+        """Names of the positions in each frame, or None."""
+        self.init()
+        return self._setup.markers
+
+    def set_hierarchy(self, skeleton) -> None:
+        """Set the sensing hierarchy (SetSensingHierarchy); before capture starts."""
+        self.init()
+        if self._running:
+            raise DeviceError(f"{self.scheme}: cannot change the hierarchy while capturing")
+        self._apply(self._set_hierarchy(skeleton))
+
+    def on_frame(self, callback: Callable[[Frame], Any] | None) -> None:
+        """Call ``callback(frame)`` for every frame delivered (SetUserDrawingCallback); None removes it."""
+        if callback is not None and not callable(callback):
+            raise DeviceError(f"{self.scheme}: the frame callback must be callable")
+        self._callback = callback
+
+    def create_buffer(self, capacity: int | None = None) -> CaptureBuffer:
+        """Record every frame delivered from now on into a new buffer (CreateBuffer)."""
+        if capacity is not None and capacity < 1:
+            raise DeviceError(f"{self.scheme}: buffer capacity must be at least 1")
+        self._buffer = CaptureBuffer(self.caps(), self.skeleton, self.markers, capacity)
+        return self._buffer
+
+    def get_buffer(self) -> CaptureBuffer:
+        """The buffer made by ``create_buffer`` (GetBuffer)."""
+        if self._buffer is None:
+            raise DeviceError(f"{self.scheme}: no capture buffer (call create_buffer() first)")
+        return self._buffer
+
+    def start(self) -> None:
+        """Capture in a background thread (StartCapturingRec): frames go to the callback and buffer."""
+        self.init()
+        if self._running:
+            raise DeviceError(f"{self.scheme}: already capturing")
+        self._begin()
+        self._running = True  # claimed now, so frames() or a second start() is refused
+        pump = self._loop()
+
+        def run():
+            try:
+                for _ in pump:
+                    pass
+            except BaseException as e:  # noqa: BLE001 - handed to the caller in wait()/stop()
+                self._thread_error = e
+
+        self._thread = threading.Thread(target=run, name=f"mocapctl-{self.scheme}", daemon=True)
+        self._thread.start()
+
+    def stop(self, reason: str = "stopped") -> None:
+        """Stop capturing (StopRec): the frame being delivered is the last one.
+
+        Safe to call from a callback, a signal handler or another thread.
+        ``reason`` becomes ``end_reason`` (``"interrupted"`` for a signal).
+        """
+        if reason not in ("stopped", "interrupted"):
+            raise ValueError("reason must be 'stopped' or 'interrupted'")
+        if self._running and self._stop_request is None:
+            self._stop_request = reason
+        if self._thread is not None and self._thread is not threading.current_thread():
+            self.wait()
+
+    def wait(self, timeout: float | None = None) -> bool:
+        """Wait for a ``start()``-ed capture to end; True if it has. Re-raises its error."""
+        thread = self._thread
+        if thread is not None:
+            thread.join(timeout)
+            if thread.is_alive():
+                return False
+            self._thread = None
+        if self._thread_error is not None:
+            err, self._thread_error = self._thread_error, None
+            raise err
+        return True
+
+    @property
+    def running(self) -> bool:
+        return self._running
+
+    def frames(self) -> Iterator[Frame]:
+        """Capture in this thread: yield frames as they come (the pull face of ``start``)."""
+        self.init()
+        if self._running:
+            raise DeviceError(f"{self.scheme}: already capturing")
+        self._begin()
+        return self._loop()
+
+    __iter__ = frames
+
+    def close(self) -> None:
+        """Stop and release the device."""
+        self.stop()
+        if self._setup is not None:
+            self._close()
+
+    def __enter__(self):
+        self.init()
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False
+
+    # ---- machinery
+    def _apply(self, setup: Setup) -> None:
+        skel = setup.skeleton
+        channels = tuple(skel.channel_names) if (skel is not None and setup.streams_channels) else ()
+        count = setup.frame_count
+        limit = self.settings["limit"]
+        if self.settings["loop"] and count != 0:
+            count = None
+        if limit is not None:
+            count = limit if count is None else min(count, limit)
+        rate = float(setup.frame_rate)
+        if not rate > 0:
+            raise DeviceError(f"{self.uri}: frame rate must be positive, got {setup.frame_rate!r}")
+        self._setup = setup
+        self._caps = DeviceCaps(
+            scheme=self.scheme, kind=self.kind, frame_rate=rate, frame_count=count,
+            joint_count=0 if skel is None else len(skel),
+            marker_count=0 if setup.markers is None else len(setup.markers),
+            channel_count=len(channels), channels=channels, units=setup.units,
+            realtime_capable=self.realtime_capable,
+            description=setup.description or self.description)
+
+    def _sleep(self, seconds: float) -> bool:
+        """Sleep ``seconds`` in short slices; True as soon as a stop is requested.
+
+        Slices, not ``threading.Event.wait``: ``stop()`` may run in a signal
+        handler, where taking the event's lock could deadlock the thread
+        that holds it.
+        """
+        end = time.monotonic() + seconds
+        while self._stop_request is None:
+            left = end - time.monotonic()
+            if left <= 0:
+                return False
+            time.sleep(min(left, _SLEEP_SLICE))
+        return True
+
+    def _begin(self) -> None:
+        self._stop_request = None
+        self._thread_error = None
+        self.end_reason = None
+        self.frames_delivered = 0
+
+    def _loop(self) -> Iterator[Frame]:
+        """The one capture loop behind ``frames()`` and ``start()``."""
+        self._running = True
+        rate = self._caps.frame_rate
+        limit = self.settings["limit"]
+        loop = self.settings["loop"]
+        pacer = Pacer(rate) if self.settings["realtime"] else None
+        index = 0
+        reason = "stopped"  # if the consumer abandons the iterator
+        try:
+            if limit == 0:
+                return
+            while True:
+                passed = 0
+                raw = self._frames(index)
+                try:
+                    for channels, positions in raw:
+                        if self._stop_request is not None:
+                            reason = self._stop_request
+                            return
+                        wall = latency = None
+                        if pacer is not None:
+                            latency = pacer.wait(index, self._sleep)
+                            if latency is None:
+                                reason = self._stop_request or "stopped"
+                                return
+                            wall = time.time()
+                        frame = Frame(index, index / rate, channels, positions, wall, latency)
+                        if self._buffer is not None:
+                            self._buffer.append(frame)
+                        if self._callback is not None:
+                            self._callback(frame)
+                        index += 1
+                        passed += 1
+                        self.frames_delivered = index
+                        yield frame
+                        if self._stop_request is not None:
+                            reason = self._stop_request
+                            return
+                        if limit is not None and index >= limit:
+                            return  # reason "stopped"
+                finally:
+                    close = getattr(raw, "close", None)
+                    if close is not None:
+                        close()
+                if self._stop_request is not None:
+                    reason = self._stop_request
+                    return
+                if not loop or passed == 0:
+                    reason = "complete"
+                    return
+        finally:
+            self.end_reason = reason
+            self._running = False

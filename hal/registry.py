@@ -1,0 +1,155 @@
+"""Which driver serves which URI scheme; ``open(uri)`` and ``drivers()``.
+
+A device is named by a URI ``scheme:path?key=value&key=value``::
+
+    bvh:data/walk.bvh
+    aoa:take.aoa?hierarchy=markers.bvh
+    synth:walk?frames=600&rate=60
+
+Built-in drivers are a plain dict of scheme -> ``"module:Class"``, imported
+on first use (after imageio's plugin config). Third-party drivers register
+in the entry-point group ``mocapctl.drivers`` (name = scheme, value =
+``"package.module:DeviceClass"``); a built-in scheme cannot be taken over.
+
+Errors keep apart what went wrong: an unknown scheme lists the known ones;
+a driver whose library is missing says which library (:class:`MissingLibraryError`);
+an unknown or malformed option lists the valid ones; a missing file names it.
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass
+from urllib.parse import parse_qsl, unquote
+
+from hal.errors import DeviceError
+
+BUILTIN: dict[str, str] = {
+    "bvh": "hal.drivers.bvh:BvhDevice",
+    "aoa": "hal.drivers.aoa:AoaDevice",
+    "synth": "hal.drivers.synth:SynthDevice",
+}
+
+ENTRY_POINT_GROUP = "mocapctl.drivers"
+
+
+class MissingLibraryError(DeviceError):
+    """The driver exists but a library it needs is not installed."""
+
+
+@dataclass(frozen=True)
+class DriverInfo:
+    """What ``drivers()`` reports about one driver, without opening a device."""
+
+    scheme: str
+    target: str  # "module:Class"
+    origin: str  # "builtin" or the distribution that provides the plugin
+    description: str = ""
+    kind: str = ""
+    path_help: str = ""
+    realtime_capable: bool = True
+    options: tuple = ()  # hal.device.Option, common ones included
+    error: str | None = None  # why the driver could not be loaded
+
+    def to_dict(self) -> dict:
+        return {"scheme": self.scheme, "driver": self.target, "origin": self.origin,
+                "description": self.description, "kind": self.kind, "path": self.path_help,
+                "realtime_capable": self.realtime_capable,
+                "options": [{"name": o.name, "type": o.type_name, "default": o.default,
+                             "help": o.help} for o in self.options],
+                "error": self.error}
+
+
+def _plugins() -> dict:
+    from importlib.metadata import entry_points
+
+    return {ep.name: ep for ep in entry_points(group=ENTRY_POINT_GROUP) if ep.name not in BUILTIN}
+
+
+def schemes() -> list[str]:
+    """Every scheme a URI may use, built-in and plug-in."""
+    return sorted(set(BUILTIN) | set(_plugins()))
+
+
+def _import(scheme: str, target: str):
+    module_name, _, attr = target.partition(":")
+    try:
+        module = importlib.import_module(module_name)
+    except ModuleNotFoundError as e:
+        # The driver's own module missing is a broken installation; anything
+        # else missing is a library the driver needs.
+        if e.name and not module_name.startswith(e.name):
+            raise MissingLibraryError(f"{scheme}: the driver needs the Python package {e.name!r}, "
+                                      f"which is not installed (pip install {e.name})") from None
+        raise DeviceError(f"{scheme}: driver module {module_name!r} not found") from None
+    try:
+        return getattr(module, attr)
+    except AttributeError:
+        raise DeviceError(f"{scheme}: {module_name} has no driver class {attr!r}") from None
+
+
+def driver_class(scheme: str):
+    """The Device subclass serving ``scheme``; DeviceError if none does."""
+    scheme = scheme.lower()
+    if scheme in BUILTIN:
+        return _import(scheme, BUILTIN[scheme])
+    plugins = _plugins()
+    if scheme in plugins:
+        ep = plugins[scheme]
+        return _import(scheme, ep.value)
+    raise DeviceError(f"unknown device scheme {scheme!r} (known: {', '.join(schemes())})")
+
+
+def parse_uri(uri: str) -> tuple[str, str, dict[str, str]]:
+    """``"synth:walk?frames=60"`` -> ``("synth", "walk", {"frames": "60"})``."""
+    scheme, sep, rest = str(uri).partition(":")
+    if not sep or not scheme or not scheme.replace("_", "").replace("-", "").isalnum():
+        raise DeviceError(f"device {uri!r}: expected scheme:path (for example bvh:walk.bvh; "
+                          f"schemes: {', '.join(schemes())})")
+    path, _, query = rest.partition("?")
+    options: dict[str, str] = {}
+    for key, value in parse_qsl(query, keep_blank_values=True):
+        if key in options:
+            raise DeviceError(f"device {uri!r}: option {key!r} given twice")
+        options[key] = value
+    if query and not options:
+        raise DeviceError(f"device {uri!r}: cannot read the options {query!r} (expected key=value&...)")
+    return scheme.lower(), unquote(path), options
+
+
+def open(uri: str, **options):  # noqa: A001 - hal.open, like io.open
+    """Open the device a URI names, initialised (InitSystem done), ready to capture.
+
+    Keyword ``options`` override those in the URI's query. Use it as a
+    context manager to release it: ``with hal.open("bvh:walk.bvh") as dev: ...``.
+    """
+    scheme, path, query = parse_uri(uri)
+    cls = driver_class(scheme)
+    query.update(options)
+    device = cls(path, **query)
+    device.uri = str(uri)
+    try:
+        device.init()
+    except BaseException:
+        device.close()
+        raise
+    return device
+
+
+def _describe(scheme: str, target: str, origin: str) -> DriverInfo:
+    try:
+        cls = _import(scheme, target)
+    except DeviceError as e:
+        return DriverInfo(scheme, target, origin, error=str(e))
+    return DriverInfo(scheme, target, origin, description=cls.description, kind=cls.kind,
+                      path_help=cls.path_help, realtime_capable=cls.realtime_capable,
+                      options=tuple(cls.all_options()))
+
+
+def drivers() -> list[DriverInfo]:
+    """Every driver with its description and static capabilities; opens no device."""
+    out = [_describe(s, t, "builtin") for s, t in sorted(BUILTIN.items())]
+    for name, ep in sorted(_plugins().items()):
+        dist = getattr(getattr(ep, "dist", None), "name", None) or "plugin"
+        out.append(_describe(name, ep.value, dist))
+    return out

@@ -1,0 +1,45 @@
+"""Options shared by several subcommands, as module-level decorators (after fiona's fio/options.py).
+
+    device_opt     --device URI     a device to open (``hal.open``): scheme:path?key=value
+    frames_opt     --frames N       stop after N frames (end reason "stopped")
+    realtime_opt   --realtime       pace frames at the device rate; flush every frame
+    loop_opt       --loop           repeat the take endlessly
+    output_opt     -o/--output FILE where the stream goes; "-" (the default) is stdout
+    force_opt      -f/--force       replace an existing output file
+    json_opt       --json           machine-readable output (one JSON document)
+    input_arg      FILE             an input file or stream; "-" (the default) is stdin
+
+Only click is imported here, so ``mocapctl --help`` stays instant.
+"""
+
+import click
+
+device_opt = click.option(
+    "--device", "-d", "device", required=True, metavar="URI",
+    help="Device to capture from: scheme:path?key=value&... "
+         "(bvh:walk.bvh, aoa:take.aoa?hierarchy=m.bvh, synth:walk?frames=600). "
+         "`mocapctl devices` lists schemes and options.")
+
+frames_opt = click.option(
+    "--frames", "-n", "frames", type=click.IntRange(min=0), default=None, metavar="N",
+    help="Stop after N frames (the end record says reason 'stopped').")
+
+realtime_opt = click.option(
+    "--realtime", is_flag=True, default=False,
+    help="Pace frames at the device's rate by the wall clock, and flush each one.")
+
+loop_opt = click.option(
+    "--loop", is_flag=True, default=False,
+    help="Repeat the take endlessly (header frame_count becomes null); stop with --frames or Ctrl-C.")
+
+output_opt = click.option(
+    "--output", "-o", "output", default="-", metavar="FILE", show_default=True,
+    help="Write the stream to FILE ('-': standard output).")
+
+force_opt = click.option(
+    "--force", "-f", is_flag=True, default=False, help="Replace the output file if it exists.")
+
+json_opt = click.option(
+    "--json", "as_json", is_flag=True, default=False, help="Print one JSON document instead of text.")
+
+input_arg = click.argument("input", default="-", metavar="FILE|-")

@@ -1,0 +1,157 @@
+"""What a motion file or frame stream holds, in numbers: what ``mocapctl info`` prints.
+
+``summarize_motion``, ``summarize_take`` and ``summarize_stream`` return the
+same plain dict (JSON-ready, the ``--json`` output):
+
+    source, format, kind, frames, declared_frames, frame_rate, frame_time,
+    duration (frames / frame_rate, seconds), units, joints (End Sites
+    included), end_sites, channels, rotation_orders ({"ZXY": joints}),
+    markers, missing_positions (null [x, y, z] entries), bounding_box
+    ({"min": [x, y, z], "max": [x, y, z]} over every position seen, or null
+    when there are no positions), end_reason (streams: "complete",
+    "stopped", "interrupted" or "truncated"; files: null).
+
+No click here: the command module only prints.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+
+CHUNK = 512  # stream frames converted to arrays at a time
+
+
+def _base(source: str, fmt: str, kind: str, frame_rate: float, skeleton, markers, units) -> dict:
+    orders = Counter()
+    if skeleton is not None:
+        for i in range(len(skeleton)):
+            order = skeleton.rotation_order(i)
+            if order:
+                orders[order] += 1
+    return {
+        "source": source, "format": fmt, "kind": kind, "frames": 0, "declared_frames": None,
+        "frame_rate": float(frame_rate) if frame_rate else None,
+        "frame_time": 1.0 / frame_rate if frame_rate else None, "duration": None,
+        "units": units,
+        "joints": 0 if skeleton is None else len(skeleton),
+        "end_sites": 0 if skeleton is None else sum(j.end_site for j in skeleton.joints),
+        "channels": 0 if skeleton is None else skeleton.channel_count,
+        "rotation_orders": dict(sorted(orders.items())),
+        "markers": 0 if markers is None else len(markers),
+        "missing_positions": 0, "bounding_box": None, "end_reason": None,
+    }
+
+
+def _finish(out: dict, frames: int) -> dict:
+    out["frames"] = frames
+    if out["frame_rate"]:
+        out["duration"] = frames / out["frame_rate"]
+    return out
+
+
+class _Box:
+    """Running min/max over position arrays with NaN for missing."""
+
+    def __init__(self):
+        self.lo = self.hi = None
+        self.missing = 0
+
+    def add(self, positions) -> None:
+        import numpy as np
+
+        pts = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
+        seen = ~np.isnan(pts).any(axis=1)
+        self.missing += int((~seen).sum())
+        pts = pts[seen]
+        if pts.size == 0:
+            return
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+        self.lo = lo if self.lo is None else np.minimum(self.lo, lo)
+        self.hi = hi if self.hi is None else np.maximum(self.hi, hi)
+
+    def into(self, out: dict) -> None:
+        out["missing_positions"] = self.missing
+        if self.lo is not None:
+            out["bounding_box"] = {"min": [float(v) for v in self.lo], "max": [float(v) for v in self.hi]}
+
+
+def summarize_motion(motion, source: str, fmt: str = "bvh") -> dict:
+    out = _base(source, fmt, "mechanical", motion.frame_rate, motion.skeleton, None, motion.units)
+    out["declared_frames"] = motion.frame_count
+    return _finish(out, motion.frame_count)
+
+
+def summarize_take(take, source: str, fmt: str = "aoa") -> dict:
+    names = take.names if take.names is not None else [None] * take.marker_count
+    out = _base(source, fmt, "optical", take.frame_rate, None, names, take.units)
+    out["declared_frames"] = take.frame_count
+    box = _Box()
+    box.add(take.positions)
+    box.into(out)
+    return _finish(out, take.frame_count)
+
+
+def summarize_stream(reader) -> dict:
+    """Reads ``reader`` (a ``mocapctl.stream.StreamReader``) to its end.
+
+    A truncated stream raises ``TruncatedStreamError`` with the summary of
+    what arrived in its ``summary`` attribute.
+    """
+    from mocapctl.stream import TruncatedStreamError, positions_array
+
+    h = reader.header
+    out = _base(reader.name, "stream", h.kind, h.frame_rate, h.skeleton, h.markers, h.units)
+    out["declared_frames"] = h.frame_count
+    out["source"] = h.source or reader.name
+    box = _Box()
+    npos = h.position_count
+    try:
+        for chunk in reader.chunks(CHUNK):
+            with_pos = [f for f in chunk if f.get("positions") is not None]
+            if with_pos:
+                count = npos or len(with_pos[0]["positions"])
+                box.add(positions_array(with_pos, count))
+    except TruncatedStreamError as e:
+        box.into(out)
+        out["end_reason"] = "truncated"
+        e.summary = _finish(out, reader.frames_read)
+        raise
+    box.into(out)
+    out["end_reason"] = reader.end_reason
+    return _finish(out, reader.frames_read)
+
+
+def _num(v: float) -> str:
+    return f"{v:.6g}"
+
+
+def format_text(s: dict) -> str:
+    """The summary as aligned ``key  value`` lines for people."""
+    lines = [f"{s['source']}: {s['format']}, {s['kind']}"]
+
+    def row(key, value):
+        lines.append(f"  {key:<13}{value}")
+
+    rate = f"{_num(s['frame_rate'])} Hz (frame time {_num(s['frame_time'])} s)" if s["frame_rate"] else "unknown rate"
+    frames = f"{s['frames']}"
+    if s["declared_frames"] is not None and s["declared_frames"] != s["frames"]:
+        frames += f" (header declared {s['declared_frames']})"
+    row("frames", f"{frames} at {rate}")
+    if s["duration"] is not None:
+        row("duration", f"{_num(s['duration'])} s")
+    if s["joints"]:
+        row("joints", f"{s['joints']} ({s['end_sites']} End Sites), {s['channels']} channels")
+        orders = ", ".join(f"{o} ({n} joints)" for o, n in s["rotation_orders"].items()) or "none"
+        row("rotations", orders)
+    else:
+        row("joints", "none")
+    row("markers", f"{s['markers']}" + (f" ({s['missing_positions']} positions missing)"
+                                        if s["missing_positions"] else "") if s["markers"] else "none")
+    row("units", s["units"] or "not declared")
+    box = s["bounding_box"]
+    if box is not None:
+        row("bounding box", "  ".join(f"{a} {_num(lo)} .. {_num(hi)}"
+                                      for a, lo, hi in zip("xyz", box["min"], box["max"])))
+    if s["end_reason"] is not None:
+        row("end", s["end_reason"])
+    return "\n".join(lines)
