@@ -137,7 +137,7 @@ class DeviceCaps:
     channel_count: int  # channel values per frame; 0 for a device that streams none
     channels: tuple[str, ...]  # "Joint.Channel" for each channel value
     units: str | None  # the unit of every length; None: the source does not say
-    realtime_capable: bool  # can pace its frames by the wall clock
+    realtime_capable: bool  # can pace its frames by the wall clock (False: a live device, paced by itself)
     description: str = ""
 
 
@@ -158,12 +158,23 @@ class Frame:
         if self.channels is not None:
             rec["channels"] = self.channels
         if self.positions is not None:
-            rec["positions"] = self.positions
+            rec["positions"] = _positions_for_record(self.positions)
         if self.wall is not None:
             rec["wall"] = self.wall
         if self.latency is not None:
             rec["latency"] = self.latency
         return rec
+
+
+def _positions_for_record(positions):
+    """The array itself, or, when a marker is unseen, a list with ``None`` for it (the stream's ``null``)."""
+    import numpy as np
+
+    pos = np.asarray(positions, dtype=np.float64)
+    unseen = np.isnan(pos).any(axis=-1)
+    if not unseen.any():
+        return pos
+    return [None if gone else row.tolist() for row, gone in zip(pos, unseen)]
 
 
 class CaptureBuffer:
@@ -530,7 +541,8 @@ class Device(abc.ABC):
         rate = self._caps.frame_rate
         limit = self.settings["limit"]
         loop = self.settings["loop"]
-        pacer = Pacer(rate) if self.settings["realtime"] else None
+        # a live device (realtime_capable False) delivers at its own pace already
+        pacer = Pacer(rate) if self.settings["realtime"] and self.realtime_capable else None
         index = 0
         reason = "stopped"  # if the consumer abandons the iterator
         try:
