@@ -234,12 +234,21 @@ def test_stop_from_the_callback_makes_that_frame_the_last():
 
 def test_start_runs_the_capture_in_the_background_into_the_buffer():
     with hal.open("synth:walk?frames=50") as dev:
-        done = threading.Event()
-        dev.on_frame(lambda f: done.set() if f.index == 49 else None)
+        gate, done = threading.Event(), threading.Event()
+
+        def draw(frame):  # the paper's drawing callback, in the capture thread
+            if frame.index == 0:
+                gate.wait(60)  # hold the capture until the main thread has looked
+            if frame.index == 49:
+                done.set()
+
+        dev.on_frame(draw)
         buf = dev.create_buffer()
         dev.start()
+        assert dev.running
         with pytest.raises(DeviceError, match="already capturing"):
             dev.frames()
+        gate.set()
         assert dev.wait(timeout=60)
         assert done.is_set() and dev.end_reason == "complete"
     assert len(buf) == 50 and buf.channels().shape == (50, 57)
@@ -366,3 +375,29 @@ def test_realtime_capture_takes_about_as_long_as_the_take():
         elapsed = time.monotonic() - t0
     assert elapsed >= 0.19 - 0.02  # 19 frame periods at least (generous: never flaky on a slow box)
     assert all(f.wall is not None and f.latency >= 0 for f in frames)
+
+
+def test_an_unseen_marker_becomes_a_null_marker_in_the_record():
+    pos = np.array([[1.0, 2.0, 3.0], [np.nan, np.nan, np.nan], [4.0, np.nan, 6.0]])
+    rec = Frame(0, 0.0, None, pos).to_record()
+    assert rec["positions"] == [[1.0, 2.0, 3.0], None, None]
+    seen = Frame(0, 0.0, None, pos[:1]).to_record()
+    assert isinstance(seen["positions"], np.ndarray)  # no NaN: the array goes to the writer as is
+
+
+# ------------------------------------------------------------------ the URI parser, by property
+
+from hypothesis import given, strategies as st  # noqa: E402
+
+_key = st.text("abcdefghijklmnopqrstuvwxyz_", min_size=1, max_size=10)
+_value = st.text(st.characters(blacklist_categories=("Cs",)), max_size=20)
+_path = st.text(st.characters(blacklist_categories=("Cs",)), max_size=30)
+
+
+@given(scheme=st.sampled_from(["bvh", "aoa", "synth", "my-driver"]), path=_path,
+       options=st.dictionaries(_key, _value, max_size=5))
+def test_parse_uri_reads_back_what_urlencode_wrote(scheme, path, options):
+    from urllib.parse import quote, urlencode
+
+    uri = f"{scheme}:{quote(path, safe='/')}" + (f"?{urlencode(options)}" if options else "")
+    assert parse_uri(uri) == (scheme, path, options)
