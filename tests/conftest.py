@@ -10,7 +10,19 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-CORPUS = Path(os.environ.get("MOCAPCTL_CORPUS", ROOT.parent / "shared" / "corpus"))
+
+
+def _find_corpus() -> Path:
+    """$MOCAPCTL_CORPUS, else ``shared/corpus`` beside the checkout or one folder up."""
+    if os.environ.get("MOCAPCTL_CORPUS"):
+        return Path(os.environ["MOCAPCTL_CORPUS"])
+    for base in (ROOT.parent, ROOT.parent.parent):
+        if (base / "shared" / "corpus").is_dir():
+            return base / "shared" / "corpus"
+    return ROOT.parent / "shared" / "corpus"
+
+
+CORPUS = _find_corpus()
 DATA = ROOT / "data"
 
 
