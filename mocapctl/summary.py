@@ -5,7 +5,8 @@ same plain dict (JSON-ready, the ``--json`` output):
 
     source, format, kind, frames, declared_frames, frame_rate, frame_time,
     duration (frames / frame_rate, seconds), units, joints (End Sites
-    included), end_sites, channels, rotation_orders ({"ZXY": joints}),
+    included), end_sites, channels (values per frame; 0 for a stream whose
+    frames carry none, like an optical one with a hierarchy), rotation_orders ({"ZXY": joints}),
     markers, missing_positions (null [x, y, z] entries), bounding_box
     ({"min": [x, y, z], "max": [x, y, z]} over every position seen, or null
     when there are no positions), end_reason (streams: "complete",
@@ -105,20 +106,28 @@ def summarize_stream(reader) -> dict:
     out["source"] = h.source or reader.name
     box = _Box()
     npos = h.position_count
+    carried = [False]  # did any frame carry channels? (an optical stream with a hierarchy does not)
+
+    def done(frames: int) -> dict:
+        box.into(out)
+        if not carried[0]:
+            out["channels"] = 0
+        return _finish(out, frames)
+
     try:
         for chunk in reader.chunks(CHUNK):
+            if not carried[0] and any(f.get("channels") is not None for f in chunk):
+                carried[0] = True
             with_pos = [f for f in chunk if f.get("positions") is not None]
             if with_pos:
                 count = npos or len(with_pos[0]["positions"])
                 box.add(positions_array(with_pos, count))
     except TruncatedStreamError as e:
-        box.into(out)
         out["end_reason"] = "truncated"
-        e.summary = _finish(out, reader.frames_read)
+        e.summary = done(reader.frames_read)
         raise
-    box.into(out)
     out["end_reason"] = reader.end_reason
-    return _finish(out, reader.frames_read)
+    return done(reader.frames_read)
 
 
 def _num(v: float) -> str:
@@ -140,7 +149,8 @@ def format_text(s: dict) -> str:
     if s["duration"] is not None:
         row("duration", f"{_num(s['duration'])} s")
     if s["joints"]:
-        row("joints", f"{s['joints']} ({s['end_sites']} End Sites), {s['channels']} channels")
+        row("joints", f"{s['joints']} ({s['end_sites']} End Sites), "
+                      + (f"{s['channels']} channels" if s["channels"] else "no channels in the frames"))
         orders = ", ".join(f"{o} ({n} joints)" for o, n in s["rotation_orders"].items()) or "none"
         row("rotations", orders)
     else:

@@ -8,6 +8,7 @@ count, and every channel value exactly as ``formats.bvh.read`` has it.
 import io
 
 import numpy as np
+import orjson
 import pytest
 
 import hal
@@ -19,6 +20,10 @@ from mocapctl.stream import StreamReader, channels_array, positions_array
 from tests.conftest import DATA, corpus_files
 
 BVH_FILES = corpus_files("*.bvh")
+
+
+def res_bytes(runner, uri):
+    return runner.invoke(cli, ["capture", "--device", uri]).stdout_bytes
 
 
 def captured(runner, uri, *args):
@@ -75,6 +80,8 @@ def test_aoa_with_a_hierarchy_carries_the_skeleton(runner):
     skeleton = bvh.read_skeleton(DATA / "walk.bvh")[0]
     assert header.skeleton == skeleton and header.markers == skeleton.names
     assert header.channel_count == 57 and "channels" not in frames[0]
+    summary = orjson.loads(runner.invoke(cli, ["info", "--json", "-"], input=res_bytes(runner, uri)).stdout_bytes)
+    assert (summary["joints"], summary["markers"], summary["channels"]) == (23, 23, 0)
 
 
 def test_aoa_markers_are_the_forward_kinematics_of_the_bvh():
