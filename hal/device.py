@@ -141,7 +141,7 @@ class DeviceCaps:
     description: str = ""
 
 
-@dataclass
+@dataclass(slots=True)
 class Frame:
     """One frame as a device delivers it."""
 
