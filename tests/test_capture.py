@@ -124,3 +124,20 @@ def test_a_signal_stops_the_device_and_still_ends_the_stream(tmp_path, sig, code
     header, frames, end = read_stream(out.read_bytes())
     assert header.frame_count is None and frames
     assert end["reason"] == "interrupted" and end["frames"] == len(frames)
+
+
+def test_ctrl_c_on_a_realtime_capture_into_a_pipe_ends_the_stream():
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    proc = subprocess.Popen(mocapctl_argv("capture", "-d", "synth:walk?rate=30", "--realtime", "--loop"),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
+    try:
+        lines = [proc.stdout.readline() for _ in range(6)]  # the header and 5 frames, as they come
+        proc.send_signal(signal.SIGINT)
+        rest, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, err
+    header, frames, end = read_stream(b"".join(lines) + rest)
+    assert len(frames) >= 5 and end == {"type": "end", "frames": len(frames), "reason": "interrupted"}
+    assert err == b""
