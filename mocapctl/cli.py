@@ -8,7 +8,8 @@ the whole CLI (as rasterio's ``rio`` does).
 This is the only place where exceptions become messages: a typed error from
 ``formats``, ``hal`` or the stream turns into one line on stderr and an exit
 code (0 success, 1 runtime failure or truncated input, 2 bad usage or bad
-input data). ``--debug`` shows the traceback instead.
+input data; 130/143 when a signal stopped the command). ``--debug`` shows the
+traceback instead.
 """
 
 from __future__ import annotations
@@ -79,7 +80,8 @@ def cli(debug):
       mocapctl capture --device bvh:data/walk.bvh | mocapctl fk | mocapctl info -
 
     Exit codes: 0 success, 1 runtime failure or truncated input, 2 bad usage
-    or bad input data.
+    or bad input data, 130/143 stopped by SIGINT/SIGTERM (the stream still
+    ends with an "interrupted" end record).
     """
     global _DEBUG
     _DEBUG = _DEBUG or debug
