@@ -8,7 +8,8 @@ the whole CLI (as rasterio's ``rio`` does).
 This is the only place where exceptions become messages: a typed error from
 ``formats``, ``hal`` or the stream turns into one line on stderr and an exit
 code (0 success, 1 runtime failure or truncated input, 2 bad usage or bad
-input data). ``--debug`` shows the traceback instead.
+input data; 130/143 when a signal stopped the command). ``--debug`` shows the
+traceback instead.
 """
 
 from __future__ import annotations
@@ -39,7 +40,17 @@ def _broken_command(name: str, error: Exception) -> click.Command:
     return broken
 
 
+class _ReaderGone(Exception):
+    """Stdout's reader went away (EPIPE). Carried past click, which would exit 1 on it."""
+
+
 class LazyGroup(click.Group):
+    def invoke(self, ctx):
+        try:
+            return super().invoke(ctx)
+        except BrokenPipeError as e:
+            raise _ReaderGone() from e
+
     def list_commands(self, ctx):
         return sorted(set(BUILTIN) | set(_plugin_entry_points()))
 
@@ -69,7 +80,8 @@ def cli(debug):
       mocapctl capture --device bvh:data/walk.bvh | mocapctl fk | mocapctl info -
 
     Exit codes: 0 success, 1 runtime failure or truncated input, 2 bad usage
-    or bad input data.
+    or bad input data, 130/143 stopped by SIGINT/SIGTERM (the stream still
+    ends with an "interrupted" end record).
     """
     global _DEBUG
     _DEBUG = _DEBUG or debug
@@ -135,7 +147,7 @@ def main(argv: list[str] | None = None) -> None:
         sys.exit(130)
     except KeyboardInterrupt:
         sys.exit(130)
-    except BrokenPipeError:
+    except (BrokenPipeError, _ReaderGone):
         _quiet_broken_pipe()
         sys.exit(0)
     except Exception as e:  # noqa: BLE001 - the CLI edge: every error becomes one line

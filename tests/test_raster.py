@@ -256,6 +256,16 @@ def test_zero_length_bones_are_skipped():
     assert fig.bones.tolist() == [[2, 1]]
 
 
+def test_coincident_bones_are_drawn_once_in_the_centre_colour():
+    from formats.model import Joint, Skeleton
+
+    sk = Skeleton((Joint("Chest", -1, (0, 0, 0)), Joint("LeftCollar", 0, (0, 19, 0)),
+                   Joint("RightCollar", 0, (0, 19, 0)), Joint("Neck", 0, (0, 19, 0)),
+                   Joint("LeftShoulder", 1, (6.5, 0, 0))))
+    fig = Figure.for_skeleton(sk, 30.0)
+    assert fig.bones.tolist() == [[3, 0], [4, 1]]
+
+
 def test_posed_capsules_lie_around_their_bones():
     sk = tpose_skeleton()
     from hal.kinematics.reference import forward

@@ -7,6 +7,9 @@ Third-party commands register in the entry-point group ``mocapctl.commands``.
 """
 
 BUILTIN = {
+    "capture": "mocapctl.commands.capture:capture",
+    "devices": "mocapctl.commands.devices:devices",
     "fk": "mocapctl.commands.fk:fk",
+    "info": "mocapctl.commands.info:info",
     "render": "mocapctl.commands.render:render",
 }

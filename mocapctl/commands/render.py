@@ -75,7 +75,7 @@ class _Progress:
 @click.option("--background", callback=_colour, default=None, help="Background colour, #rrggbb.")
 @click.option("--hierarchy", type=click.Path(exists=True, dir_okay=False), default=None,
               help="A BVH whose joints give bones between markers (marker i = joint i).")
-@click.option("--force", is_flag=True, help="Replace OUT if it exists.")
+@click.option("-f", "--force", is_flag=True, help="Replace OUT if it exists.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
 def render(input, output, frame, size, fps, azimuth, elevation, distance, follow, ssaa, background,
            hierarchy, force, quiet):

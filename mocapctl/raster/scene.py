@@ -5,7 +5,8 @@ the topology for a skeleton or marker set (which bones, which spheres, face
 colours, the face index array) once, and ``Figure.pose(positions)`` places
 every instance for one frame with a few vectorised numpy operations:
 
-* a bone (joint and parent, skipped when its rest length is zero) is a
+* a bone (joint and parent; skipped when its rest length is zero, drawn
+  once when several children sit at the same offset) is a
   capsule from the parent to the joint, tapering towards the joint: each unit
   capsule vertex is ``(t, offset)`` with t = 0 (parent end) or 1 (joint end)
   and ``offset`` on the unit sphere around that end, placed at
@@ -113,7 +114,7 @@ def _bone_frames(d: np.ndarray):
 class Figure:
     """The meshes of one skeleton (bones + joint spheres) or marker set (spheres)."""
 
-    def __init__(self, count: int, parents=None, names=None, rest_lengths=None, *,
+    def __init__(self, count: int, parents=None, names=None, rest_offsets=None, *,
                  joint_radius: float, bone_radius: float, taper: float = 0.35,
                  meshes: UnitMeshes | None = None, palette=SIDE_RGB):
         self.meshes = meshes or UnitMeshes.make()
@@ -128,11 +129,23 @@ class Figure:
         bones = []
         if parents is not None:
             parents = np.asarray(parents, dtype=np.int64)
+            offsets = None if rest_offsets is None else np.asarray(rest_offsets, dtype=np.float64)
+            lengths = None if offsets is None else np.linalg.norm(offsets, axis=1)
+            kept: dict = {}  # (parent, rest offset) -> index in bones
             for j, p in enumerate(parents):
                 if p < 0:
                     continue
-                if rest_lengths is not None and not rest_lengths[j] > 0:
+                if lengths is not None and not lengths[j] > 1e-9 * max(lengths.max(), 1.0):
                     continue  # zero-length bone (e.g. CMU's zero OFFSETs): nothing to draw
+                key = None if offsets is None else (int(p), *np.round(offsets[j], 9))
+                if key is not None and key in kept:
+                    # the same bone twice (Chest -> LeftCollar, RightCollar and Neck all at the
+                    # same offset): draw it once, in the centre colour if one of them is centre
+                    if sides[j] == CENTRE:
+                        bones[kept[key]] = (j, int(p))
+                    continue
+                if key is not None:
+                    kept[key] = len(bones)
                 bones.append((j, int(p)))
         self.bones = np.array(bones, dtype=np.int64).reshape(-1, 2)  # (B, 2): child, parent
         nb = len(self.bones)
@@ -157,15 +170,14 @@ class Figure:
 
     @classmethod
     def for_skeleton(cls, skeleton, scale: float, **kw) -> "Figure":
-        lengths = np.linalg.norm(skeleton.offsets, axis=1)
-        return cls(len(skeleton), skeleton.parents, skeleton.names, lengths,
+        return cls(len(skeleton), skeleton.parents, skeleton.names, skeleton.offsets,
                    joint_radius=0.022 * scale, bone_radius=0.016 * scale, **kw)
 
     @classmethod
     def for_markers(cls, count: int, names=None, hierarchy=None, scale: float = 1.0, **kw) -> "Figure":
         if hierarchy is not None:
             return cls(count, hierarchy.parents, names if names is not None else hierarchy.names,
-                       None, joint_radius=0.018 * scale, bone_radius=0.010 * scale, **kw)
+                       hierarchy.offsets, joint_radius=0.018 * scale, bone_radius=0.010 * scale, **kw)
         return cls(count, None, names, joint_radius=0.018 * scale, bone_radius=0.0, **kw)
 
     def pose(self, positions: np.ndarray, vertices: np.ndarray | None = None,
