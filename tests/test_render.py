@@ -220,3 +220,112 @@ def test_a_stream_with_positions_renders_in_a_pipeline_quietly(shell, tmp_path, 
     assert res.stderr == b""  # no progress bar when stderr is not a terminal
     _, frames = read_video(tmp_path / "walk.mp4")
     assert len(frames) == 12
+
+
+def test_capture_piped_into_render(shell, tmp_path):
+    """The pipeline of the README: capture's mechanical stream, forward kinematics done by render."""
+    out = tmp_path / "walk.mp4"
+    res = shell(f"mocapctl capture --device synth:walk --frames 30 | mocapctl render -o {out} --size 64x36")
+    assert res.returncode == 0, res.stderr
+    assert res.stderr == b""
+    meta, frames = read_video(out)
+    assert len(frames) == 30 and frames.shape[1:] == (36, 64, 3)
+    assert meta["fps"] == 60.0  # the synth walk's rate
+
+
+def test_capture_fk_render_pipeline_gives_the_same_pixels(shell, tmp_path):
+    a, b = tmp_path / "a.png", tmp_path / "b.png"
+    cap = "mocapctl capture --device synth:walk --frames 10"
+    assert shell(f"{cap} | mocapctl render -o {a} --frame 9 --size 64x36").returncode == 0
+    assert shell(f"{cap} | mocapctl fk | mocapctl render -o {b} --frame 9 --size 64x36").returncode == 0
+    assert a.read_bytes() == b.read_bytes()
+
+
+def test_bvh_and_aoa_files_with_a_hierarchy(runner, tmp_path):
+    import imageio.v3 as iio
+
+    from conftest import DATA
+
+    bvh_png, aoa_png, bare_png = tmp_path / "bvh.png", tmp_path / "aoa.png", tmp_path / "bare.png"
+    walk_bvh, walk_aoa = str(DATA / "walk.bvh"), str(DATA / "walk.aoa")
+    assert invoke(runner, ["render", walk_bvh, "-o", str(bvh_png), "--frame", "20", *SMALL]).exit_code == 0
+    assert invoke(runner, ["render", walk_aoa, "--hierarchy", walk_bvh, "-o", str(aoa_png),
+                           "--frame", "20", *SMALL]).exit_code == 0
+    assert invoke(runner, ["render", walk_aoa, "-o", str(bare_png), "--frame", "20", *SMALL]).exit_code == 0
+    a, b, c = (iio.imread(p).astype(int) for p in (bvh_png, aoa_png, bare_png))
+    # the AOA holds the BVH's forward kinematics (3 decimals): drawn with its bones it looks alike,
+    # thinner; without a hierarchy only spheres, so fewer pixels differ from the background
+    assert np.abs(a - b).mean() < 3.0
+    assert np.abs(b - c).sum() > 0
+
+
+def test_hierarchy_must_match_the_markers(run_cli, tmp_path):
+    from conftest import DATA
+
+    res = run_cli("render", "-o", str(tmp_path / "x.png"), "--hierarchy", str(DATA / "walk.bvh"), *SMALL,
+                  input=marker_stream_bytes(np.zeros((2, 5, 3))))
+    assert res.returncode == 2 and b"23 joints but the take has 5 markers" in res.stderr
+    assert os.listdir(tmp_path) == []
+
+
+def test_follow_keeps_a_travelling_figure_in_the_middle(runner, tmp_path):
+    import imageio.v3 as iio
+
+    from conftest import DATA
+
+    walk = str(DATA / "walk.bvh")
+    for follow in (False, True):
+        out = tmp_path / f"f{follow}.png"
+        args = ["render", walk, "-o", str(out), "--frame", "170", "--size", "96x54", "-q"]
+        assert invoke(runner, args + (["--follow"] if follow else [])).exit_code == 0
+    still, followed = iio.imread(tmp_path / "fFalse.png"), iio.imread(tmp_path / "fTrue.png")
+
+    def figure_columns(img):  # columns holding saturated (bone) colours
+        rgb = img.astype(int)
+        sat = rgb.max(axis=2) - rgb.min(axis=2)
+        return np.nonzero((sat > 60).any(axis=0))[0]
+
+    cols = figure_columns(followed)
+    assert abs(cols.mean() - 48) < 12
+    assert len(cols) > len(figure_columns(still))  # closer: the figure, not the whole path, is framed
+
+
+def test_background_colour(runner, tmp_path, swing):
+    import imageio.v3 as iio
+
+    out = tmp_path / "bg.png"
+    assert invoke(runner, ["render", "-o", str(out), "--background", "#102030", *SMALL], input=swing).exit_code == 0
+    assert tuple(iio.imread(out)[0, 0]) == (0x10, 0x20, 0x30)
+
+
+def test_progress_only_on_a_terminal(tmp_path, swing):
+    import pty
+    import subprocess
+
+    from conftest import ROOT, mocapctl_argv
+
+    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    master, slave = pty.openpty()
+    try:
+        res = subprocess.run(mocapctl_argv("render", "-o", str(tmp_path / "x.mp4"), "--size", "64x36"),
+                             input=swing, stdout=subprocess.PIPE, stderr=slave, env=env, timeout=120)
+        shown = os.read(master, 65536)
+    finally:
+        os.close(master)
+        os.close(slave)
+    assert res.returncode == 0
+    assert b"render: frame 12/12" in shown
+
+
+def test_real_world_files_render(runner, tmp_path, corpus):
+    """Colon names (mixamorig:), zero OFFSETs (CMU), an elephant in metres."""
+    import imageio.v3 as iio
+
+    for name in ("mixamo_mixamorig_freebvh.bvh", "cmu_01_01_cgspeed_mb.bvh",
+                 "truebones_elephant_idle1_allpos.bvh"):
+        out = tmp_path / (name + ".png")
+        res = invoke(runner, ["render", str(corpus / name), "-o", str(out), "--frame", "1", "--follow", *SMALL])
+        assert res.exit_code == 0, (name, res.output)
+        img = iio.imread(out).astype(int)
+        assert ((img[..., 2] - img[..., 0]) > 60).any(), name  # a blue (left) bone
+        assert ((img[..., 0] - img[..., 2]) > 60).any(), name  # a red (right) bone
