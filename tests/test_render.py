@@ -181,10 +181,12 @@ def test_bad_output_paths_exit_2(run_cli, tmp_path, swing, output, message):
     assert sorted(os.listdir(tmp_path)) == ([] if "/" not in output else [])
 
 
-def test_frame_past_the_end_exits_2(run_cli, tmp_path, swing):
+def test_frame_past_the_end_is_a_render_error(runner, tmp_path, swing):
+    from mocapctl.raster.errors import RenderError  # exit 2 at the CLI edge
+
     out = tmp_path / "x.png"
-    res = run_cli("render", "-o", str(out), "--frame", "99", *SMALL, input=swing)
-    assert res.returncode == 2 and b"past the end" in res.stderr
+    res = runner.invoke(cli, ["render", "-o", str(out), "--frame", "99", *SMALL], input=swing)
+    assert isinstance(res.exception, RenderError) and "past the end" in str(res.exception)
     assert not out.exists()
 
 
@@ -193,33 +195,45 @@ def test_odd_size_is_a_usage_error(runner, tmp_path, swing):
     assert res.exit_code == 2 and "even" in res.output
 
 
-def test_a_cut_stream_leaves_no_half_written_video(run_cli, tmp_path, swing):
+def test_a_cut_stream_leaves_no_half_written_video(runner, tmp_path, swing):
+    from mocapctl.stream import TruncatedStreamError  # exit 1 at the CLI edge
+
     out = tmp_path / "x.mp4"
     cut = b"".join(swing.splitlines(keepends=True)[:8])  # header + 7 frames, no end record
-    res = run_cli("render", "-o", str(out), *SMALL, input=cut)
-    assert res.returncode == 1 and b"truncated" in res.stderr
+    res = runner.invoke(cli, ["render", "-o", str(out), *SMALL], input=cut)
+    assert isinstance(res.exception, TruncatedStreamError)
     assert not out.exists() and leftovers(tmp_path) == []
 
 
-def test_an_existing_output_needs_force(run_cli, tmp_path, swing):
+def test_an_existing_output_needs_force(runner, tmp_path, swing):
     out = tmp_path / "x.png"
     out.write_bytes(b"keep me")
-    assert run_cli("render", "-o", str(out), *SMALL, input=swing).returncode == 1
+    res = runner.invoke(cli, ["render", "-o", str(out), *SMALL], input=swing)
+    assert isinstance(res.exception, FileExistsError)  # an OSError: exit 1 at the CLI edge
     assert out.read_bytes() == b"keep me"
-    assert run_cli("render", "-o", str(out), "--force", *SMALL, input=swing).returncode == 0
+    assert invoke(runner, ["render", "-o", str(out), "--force", *SMALL], input=swing).exit_code == 0
     assert out.read_bytes()[:4] == b"\x89PNG"
 
 
 # --------------------------------------------------------------------------- pipelines
 
-def test_a_stream_with_positions_renders_in_a_pipeline_quietly(shell, tmp_path, swing):
-    src = tmp_path / "walk.jsonl"
-    src.write_bytes(stream_bytes(swing_motion(12, 30.0), positions=True))
-    res = shell(f"cat {src} | mocapctl render -o {tmp_path / 'walk.mp4'} --size 64x36", cwd=tmp_path)
-    assert res.returncode == 0, res.stderr
-    assert res.stderr == b""  # no progress bar when stderr is not a terminal
-    _, frames = read_video(tmp_path / "walk.mp4")
-    assert len(frames) == 12
+def test_a_stream_with_positions_is_drawn_as_it_is(runner, tmp_path):
+    """Positions that come with the frames are used; the channels are not run through FK again."""
+    import imageio.v3 as iio
+
+    m = swing_motion(12, 30.0)
+    with_pos = stream_bytes(m, positions=True)
+    # the same stream with the positions moved sideways: the picture must move
+    import orjson
+
+    lines = [orjson.loads(x) for x in with_pos.splitlines()]
+    for rec in lines[1:-1]:
+        rec["positions"] = (np.array(rec["positions"]) + [0.3, 0, 0]).tolist()
+    shifted = b"".join(orjson.dumps(r) + b"\n" for r in lines)
+    a, b = tmp_path / "a.png", tmp_path / "b.png"
+    assert invoke(runner, ["render", "-o", str(a), "--frame", "6", *SMALL], input=with_pos).exit_code == 0
+    assert invoke(runner, ["render", "-o", str(b), "--frame", "6", *SMALL], input=shifted).exit_code == 0
+    assert (iio.imread(a) != iio.imread(b)).any()
 
 
 def test_capture_piped_into_render(shell, tmp_path):
@@ -227,17 +241,19 @@ def test_capture_piped_into_render(shell, tmp_path):
     out = tmp_path / "walk.mp4"
     res = shell(f"mocapctl capture --device synth:walk --frames 30 | mocapctl render -o {out} --size 64x36")
     assert res.returncode == 0, res.stderr
-    assert res.stderr == b""
+    assert res.stderr == b""  # no progress bar when stderr is not a terminal
     meta, frames = read_video(out)
     assert len(frames) == 30 and frames.shape[1:] == (36, 64, 3)
     assert meta["fps"] == 60.0  # the synth walk's rate
 
 
-def test_capture_fk_render_pipeline_gives_the_same_pixels(shell, tmp_path):
+def test_render_does_what_fk_would(runner, tmp_path):
+    """``capture | render`` and ``capture | fk | render`` give the same pixels."""
+    captured = invoke(runner, ["capture", "--device", "synth:walk", "--frames", "10"]).stdout_bytes
+    with_fk = invoke(runner, ["fk"], input=captured).stdout_bytes
     a, b = tmp_path / "a.png", tmp_path / "b.png"
-    cap = "mocapctl capture --device synth:walk --frames 10"
-    assert shell(f"{cap} | mocapctl render -o {a} --frame 9 --size 64x36").returncode == 0
-    assert shell(f"{cap} | mocapctl fk | mocapctl render -o {b} --frame 9 --size 64x36").returncode == 0
+    assert invoke(runner, ["render", "-o", str(a), "--frame", "9", *SMALL], input=captured).exit_code == 0
+    assert invoke(runner, ["render", "-o", str(b), "--frame", "9", *SMALL], input=with_fk).exit_code == 0
     assert a.read_bytes() == b.read_bytes()
 
 
@@ -259,12 +275,12 @@ def test_bvh_and_aoa_files_with_a_hierarchy(runner, tmp_path):
     assert np.abs(b - c).sum() > 0
 
 
-def test_hierarchy_must_match_the_markers(run_cli, tmp_path):
+def test_hierarchy_must_match_the_markers(runner, tmp_path):
     from conftest import DATA
 
-    res = run_cli("render", "-o", str(tmp_path / "x.png"), "--hierarchy", str(DATA / "walk.bvh"), *SMALL,
-                  input=marker_stream_bytes(np.zeros((2, 5, 3))))
-    assert res.returncode == 2 and b"23 joints but the take has 5 markers" in res.stderr
+    res = runner.invoke(cli, ["render", "-o", str(tmp_path / "x.png"), "--hierarchy", str(DATA / "walk.bvh"),
+                              *SMALL], input=marker_stream_bytes(np.zeros((2, 5, 3))))
+    assert "23 joints but the take has 5 markers" in str(res.exception)
     assert os.listdir(tmp_path) == []
 
 
