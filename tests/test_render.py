@@ -345,3 +345,34 @@ def test_real_world_files_render(runner, tmp_path, corpus):
         img = iio.imread(out).astype(int)
         assert ((img[..., 2] - img[..., 0]) > 60).any(), name  # a blue (left) bone
         assert ((img[..., 0] - img[..., 2]) > 60).any(), name  # a red (right) bone
+
+
+def test_ctrl_c_leaves_no_half_written_video(tmp_path):
+    """SIGINT while frames are still coming: exit 130, no output, no temporary file left."""
+    import signal
+    import subprocess
+    import time
+
+    from conftest import ROOT, mocapctl_argv
+
+    data = stream_bytes(swing_motion(400, 30.0), frame_count=False)
+    lines = data.splitlines(keepends=True)
+    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    out = tmp_path / "x.mp4"
+    proc = subprocess.Popen(mocapctl_argv("render", "-o", str(out), "--size", "64x36"),
+                            stdin=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
+    try:
+        proc.stdin.write(b"".join(lines[:100]))  # header + 99 frames, and the stream stays open
+        proc.stdin.flush()
+        deadline = time.monotonic() + 60
+        while not leftovers(tmp_path) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert leftovers(tmp_path), "the encoder never started"
+        time.sleep(0.3)
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(60) == 130, proc.stderr.read()
+    finally:
+        proc.kill()
+        proc.stdin.close()
+        proc.stderr.close()
+    assert not out.exists() and leftovers(tmp_path) == []

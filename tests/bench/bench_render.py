@@ -180,33 +180,44 @@ def main() -> None:
         sys.exit(f"bench_render: {CLIP} not found (set MOCAPCTL_CORPUS)")
     motion, take = load(args.frames)
     fps = take.frame_rate
-    print(f"clip: {CLIP.name}, {len(take.head)} frames, {take.count} joints, {fps:.0f} Hz; "
-          f"best of {args.repeat}; cpus: {os.cpu_count()}; load avg: {os.getloadavg()[0]:.1f}")
+    print(f"clip: {CLIP.name}, {len(take.head)} frames, {len(motion.skeleton.roots)} root, "
+          f"{take.count} points (joints + End Sites), {fps:.0f} Hz; best of {args.repeat}, the "
+          f"measurements interleaved; cpus: {os.cpu_count()}; load avg before: {os.getloadavg()[0]:.1f}")
     with tempfile.TemporaryDirectory() as folder:
         for size in args.sizes.split(","):
             w, h = (int(v) for v in size.split("x"))
-            r1 = bench_raster(take, w, h, 1, args.repeat)
-            r2 = bench_raster(take, w, h, 2, args.repeat)
-            e1 = bench_end_to_end(motion, w, h, 1, args.repeat, folder)
-            e2 = bench_end_to_end(motion, w, h, 2, args.repeat, folder)
-            floor = bench_floor(args.frames, w, h, args.repeat, folder, fps, ours=True)
-            floor_default = bench_floor(args.frames, w, h, args.repeat, folder, fps, ours=False)
+            runs: dict[str, list[float]] = {}
+            cpu_ms: list[float] = []
+            for _ in range(args.repeat):  # one of each per round, so each sees the same machine load
+                c = time.process_time()
+                runs.setdefault("r1", []).append(bench_raster(take, w, h, 1, 1))
+                cpu_ms.append((time.process_time() - c) * 1000 / len(take.head))
+                runs.setdefault("r2", []).append(bench_raster(take, w, h, 2, 1))
+                runs.setdefault("floor", []).append(bench_floor(args.frames, w, h, 1, folder, fps, ours=True))
+                runs.setdefault("e1", []).append(bench_end_to_end(motion, w, h, 1, 1, folder))
+                runs.setdefault("e2", []).append(bench_end_to_end(motion, w, h, 2, 1, folder))
+                runs.setdefault("floor_d", []).append(
+                    bench_floor(args.frames, w, h, 1, folder, fps, ours=False))
+            b = {k: max(v) for k, v in runs.items()}
             print(f"\n{w}x{h}")
-            print(f"  raster alone, ssaa 1            {r1:8.1f} fps")
-            print(f"  raster alone, ssaa 2            {r2:8.1f} fps")
-            print(f"  end to end mp4, ssaa 1          {e1:8.1f} fps")
-            print(f"  end to end mp4, ssaa 2          {e2:8.1f} fps")
-            print(f"  encoding floor (our x264 opts)  {floor:8.1f} fps")
-            print(f"  encoding floor (imageio dflt)   {floor_default:8.1f} fps")
+            print(f"  raster alone, ssaa 1            {b['r1']:8.1f} fps   ({min(cpu_ms):.2f} ms CPU per frame,"
+                  " FK not included)")
+            print(f"  raster alone, ssaa 2            {b['r2']:8.1f} fps")
+            print(f"  end to end mp4, ssaa 1          {b['e1']:8.1f} fps   (FK + draw + encode, file closed)")
+            print(f"  end to end mp4, ssaa 2          {b['e2']:8.1f} fps")
+            print(f"  encoding floor (our x264 opts)  {b['floor']:8.1f} fps   (constant frames, same writer)")
+            print(f"  encoding floor (imageio dflt)   {b['floor_d']:8.1f} fps   (preset medium, crf 25)")
             if not args.no_matplotlib:
                 m_fast = bench_matplotlib(motion, take.head, w, h, 1, folder, fps, redraw=False)
                 m_slow = bench_matplotlib(motion, take.head[:60], w, h, 1, folder, fps, redraw=True)
                 print(f"  matplotlib 3D, lines in place   {m_fast:8.1f} fps")
-                print(f"  matplotlib 3D, redraw per frame {m_slow:8.1f} fps")
-                print(f"  ratio end to end / matplotlib   {e1 / m_fast:8.1f}x  (ssaa 2: {e2 / m_fast:.1f}x)"
+                print(f"  matplotlib 3D, redraw per frame {m_slow:8.1f} fps   (first 60 frames)")
+                print(f"  ratio end to end / matplotlib   {b['e1'] / m_fast:8.1f}x  (ssaa 2: {b['e2'] / m_fast:.1f}x)"
                       "   target >= 15")
-            print(f"  ratio end to end / floor        {e1 / floor:8.2f}x  (ssaa 2: {e2 / floor:.2f}x)"
+            print(f"  ratio end to end / floor        {b['e1'] / b['floor']:8.2f}x  "
+                  f"(ssaa 2: {b['e2'] / b['floor']:.2f}x; vs imageio defaults {b['e1'] / b['floor_d']:.2f}x)"
                   "   target >= 0.6")
+    print(f"\nload avg after: {os.getloadavg()[0]:.1f}")
 
 
 if __name__ == "__main__":
