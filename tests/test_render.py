@@ -376,3 +376,13 @@ def test_ctrl_c_leaves_no_half_written_video(tmp_path):
         proc.stdin.close()
         proc.stderr.close()
     assert not out.exists() and leftovers(tmp_path) == []
+
+
+def test_input_files_that_cannot_be_rendered(run_cli, tmp_path):
+    odd = tmp_path / "take.xyz"
+    odd.write_text("1 2 3\n")
+    res = run_cli("render", str(odd), "-o", str(tmp_path / "x.png"))
+    assert res.returncode == 2 and b"cannot tell what the file holds" in res.stderr
+    res = run_cli("render", str(tmp_path / "missing.bvh"), "-o", str(tmp_path / "x.png"))
+    assert res.returncode == 2 and b"does not exist" in res.stderr
+    assert sorted(os.listdir(tmp_path)) == ["take.xyz"]

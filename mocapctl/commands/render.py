@@ -49,12 +49,18 @@ class _Progress:
         sys.stderr.write("\r" + text)
         sys.stderr.flush()
 
+    @property
+    def shown(self) -> bool:
+        return self._last > 0.0
+
     def finish(self):
-        sys.stderr.write("\n")
+        if self.shown:
+            sys.stderr.write("\n")
 
 
 @click.command("render")
-@click.argument("input", default="-", metavar="[INPUT]")
+@click.argument("input", default="-", metavar="[INPUT]",
+                type=click.Path(exists=True, dir_okay=False, allow_dash=True))
 @click.option("-o", "--output", "output", required=True, metavar="OUT",
               help="OUT.mp4 (H.264), OUT.gif, OUT.png (one frame), a folder (PNG per frame), "
                    "or OUT.glb/.obj/.ply (the posed figure of one frame as a mesh).")
@@ -115,22 +121,23 @@ def render(input, output, frame, size, fps, azimuth, elevation, distance, follow
     if hierarchy is not None:
         from formats import bvh
 
-        skeleton = bvh.read(hierarchy).skeleton
+        skeleton = bvh.read_skeleton(hierarchy)[0]  # the header only: no frames needed
 
-    with files.open_input(input) as fp:
-        from mocapctl.raster import takes
+    from mocapctl.raster import takes
 
+    inputs = [input] + ([hierarchy] if hierarchy else [])
+    try:
         if files.is_std(input):
             from mocapctl.stream import StreamReader
 
-            take = takes.from_stream(StreamReader(fp, files.display_name(input)), skeleton)
+            with files.open_input(input) as fp:
+                take = takes.from_stream(StreamReader(fp, files.display_name(input)), skeleton)
+                _write(take, output, kind, opts, force, inputs)
         else:
-            take = takes.from_file(input, skeleton)
-        try:
-            _write(take, output, kind, opts, force, [input] + ([hierarchy] if hierarchy else []))
-        finally:
-            if progress is not None and progress._last:
-                progress.finish()
+            _write(takes.from_file(input, skeleton), output, kind, opts, force, inputs)
+    finally:
+        if progress is not None:
+            progress.finish()
 
 
 def _write(take, output, kind, opts, force, inputs):

@@ -72,8 +72,10 @@ def from_file(path: str, hierarchy=None) -> Take:
 
     try:
         fmt = registry.by_extension(path)
-    except KeyError as e:
-        raise RenderError(str(e).strip("'\"")) from None
+    except KeyError:
+        known = ", ".join(e for f in registry.FORMATS.values() if f.can_read for e in f.extensions)
+        raise RenderError(f"{path}: cannot tell what the file holds from its extension "
+                          f"(render reads {known}, or a stream on stdin)") from None
     obj = fmt.load().read(path)
     if fmt.holds == "motion":
         take = from_motion(obj, str(path))
