@@ -104,17 +104,19 @@ def _chunks(fp, close, skel, declared, label, first_line, per_chunk):
     pending: list[np.ndarray] = []
     pending_rows = 0
     done = 0
-    carry = b""
+    carry = bytearray()
     try:
         while True:
             more = fp.read(block)
-            data = carry + more
+            carry += more
             if more:
-                cut = data.rfind(b"\n") + 1
+                cut = carry.rfind(b"\n") + 1
                 if cut == 0:
-                    carry = data
-                    continue
-                data, carry = data[:cut], data[cut:]
+                    continue  # no complete line yet
+                data = bytes(carry[:cut])
+                del carry[:cut]
+            else:
+                data = bytes(carry)
             rows = _parse_frames(data, skel, declared, label, first_line, final=not more,
                                  done=done)
             first_line += data.count(b"\n")
@@ -264,15 +266,12 @@ class _Header:
         return m.group(1).strip()
 
     def joint(self, parent: int, kw_line: int):
-        name, line = self.next("a joint name")
-        if not name or line != kw_line:
-            self.fail("expected a joint name", kw_line)
-        self.open_brace(name)
-        index = len(self.joints)
-        entry = [name, parent, None, (), False]
-        self.joints.append(entry)
-        end_sites = 0
-        while True:
+        """A ROOT and everything in it; a loop over a stack, so no depth limit."""
+        stack = [self.open_joint(parent, kw_line)]
+        while stack:
+            frame = stack[-1]  # [index, entry, End Sites so far]
+            index, entry = frame[0], frame[1]
+            name = entry[0]
             tok, line = self.next(f"'}}' closing joint {name!r}")
             up = tok.upper()
             if up == "OFFSET":
@@ -285,22 +284,31 @@ class _Header:
                 entry[3] = self.channels(line)
             elif up == "JOINT":
                 self.need_offset(entry, line)
-                self.joint(index, line)
+                stack.append(self.open_joint(index, line))
             elif up == "END":
                 site, site_line = self.next("Site")
                 if site.upper() != "SITE" or site_line != line:
                     self.fail(f"expected 'End Site', got 'End {site}'", line)
                 self.need_offset(entry, line)
-                end_sites += 1
-                self.end_site(index, name, end_sites, line)
+                frame[2] += 1
+                self.end_site(index, name, frame[2], line)
             elif tok == "}":
                 self.need_offset(entry, line)
-                return
+                stack.pop()
             elif tok == "{":
                 self.fail("unbalanced braces: unexpected '{'", line)
             else:
                 self.fail(f"expected OFFSET, CHANNELS, JOINT, End Site or '}}' in joint {name!r}, "
                           f"got {tok!r}", line)
+
+    def open_joint(self, parent: int, kw_line: int):
+        name, line = self.next("a joint name")
+        if not name or line != kw_line:
+            self.fail("expected a joint name", kw_line)
+        self.open_brace(name)
+        entry = [name, parent, None, (), False]
+        self.joints.append(entry)
+        return [len(self.joints) - 1, entry, 0]
 
     def need_offset(self, entry, line):
         if entry[2] is None:
@@ -393,29 +401,41 @@ def _write_text(motion: Motion, fp, precision, name=None):
     out = ["HIERARCHY\n"]
     kids = skel.children
     name_of = name
-    for name in (j.name for j in skel.joints):
-        if not name or name != name.strip() or "\n" in name or "{" in name:
-            raise FormatError(f"joint name {name!r} cannot be written to BVH", name_of)
+    for j in skel.joints:
+        jn = j.name
+        if not jn or jn != jn.strip() or "\n" in jn or "\r" in jn or jn.endswith("{"):
+            raise FormatError(f"joint name {jn!r} cannot be written to BVH", name_of)
 
-    def emit(i, depth):
-        j = skel.joints[i]
+    # Depth first, iteratively (no recursion limit). The joints' channels are
+    # written in that order, which is the joint order of any skeleton read from
+    # a file; other orders have their columns permuted to match.
+    order: list[int] = []
+    stack = [(r, 0, False) for r in reversed(skel.roots)]
+    while stack:
+        i, depth, closing = stack.pop()
         pad = "\t" * depth
+        if closing:
+            out.append(f"{pad}}}\n")
+            continue
+        j = skel.joints[i]
         off = " ".join(_num(v) for v in j.offset)
         if j.end_site:
+            if j.parent < 0 or kids[i] or j.channels:
+                raise FormatError(f"End Site {j.name!r} must be a leaf without channels "
+                                  "under a joint", name_of)
             out.append(f"{pad}End Site\n{pad}{{\n{pad}\tOFFSET {off}\n{pad}}}\n")
-            return
+            continue
+        order.append(i)
         kw = "ROOT" if j.parent < 0 else "JOINT"
         out.append(f"{pad}{kw} {j.name}\n{pad}{{\n{pad}\tOFFSET {off}\n")
         if j.channels:
             out.append(f"{pad}\tCHANNELS {len(j.channels)} {' '.join(j.channels)}\n")
-        for k in kids[i]:
-            emit(k, depth + 1)
-        out.append(f"{pad}}}\n")
-
-    for r in skel.roots:
-        if skel.joints[r].end_site:
-            raise FormatError("an End Site cannot be a root", name_of)
-        emit(r, 0)
+        stack.append((i, depth, True))
+        stack.extend((k, depth + 1, False) for k in reversed(kids[i]))
+    if order != sorted(order):
+        starts = skel.channel_starts
+        cols = [c for i in order for c in range(starts[i], starts[i + 1])]
+        channels = channels[:, cols]
     out.append(f"MOTION\nFrames: {len(channels)}\nFrame Time: {_num(motion.frame_time)}\n")
     fp.write("".join(out))
     write_rows(fp, channels, precision)

@@ -258,8 +258,9 @@ def test_iter_chunks_yields_good_frames_before_a_late_error():
 
 # -- round trips and properties -----------------------------------------------
 
-NAMES = st.text(st.characters(min_codepoint=33, max_codepoint=126, exclude_characters="{}"),
-                min_size=1, max_size=8)
+NAMES = st.text(st.characters(codec="utf-8", exclude_categories=("Cs", "Cc", "Zl", "Zp")),
+                min_size=1, max_size=8).map(str.strip).filter(
+                    lambda n: n and not n.endswith("{") and n == n.strip())
 FINITE = st.floats(allow_nan=False, allow_infinity=False, width=64)
 ORDERS = st.permutations(["Xrotation", "Yrotation", "Zrotation"])
 
@@ -368,3 +369,23 @@ def test_fuzz_mutated_files_only_ever_raise_format_error(edits):
         assert str(err).startswith("fuzz.bvh")
     else:
         assert m.channels.shape == (m.frame_count, m.skeleton.channel_count)
+
+
+def test_deep_hierarchies_read_and_write_without_recursion_limits():
+    depth = 1500  # beyond Python's recursion limit
+    text = "HIERARCHY\n" + "".join(f"{'ROOT' if i == 0 else 'JOINT'} j{i}\n{{\nOFFSET 0 1 0\n"
+                                    "CHANNELS 1 Xrotation\n" for i in range(depth))
+    text += "}\n" * depth + "MOTION\nFrames: 1\nFrame Time: 0.1\n" + " ".join(["1"] * depth) + "\n"
+    m = bvh.loads(text)
+    assert len(m.skeleton) == depth and m.skeleton.parents[-1] == depth - 2
+    assert bvh.loads(bvh.dumps(m)).skeleton == m.skeleton
+
+
+def test_a_skeleton_not_in_depth_first_order_is_written_with_matching_columns():
+    skel = Skeleton((Joint("A", -1, (0, 0, 0), ("Xrotation",)),
+                     Joint("B", -1, (0, 0, 0), ("Yrotation",)),
+                     Joint("A2", 0, (1, 0, 0), ("Zrotation",))))
+    m = Motion(skel, np.array([[1.0, 2.0, 3.0]]), 0.1)
+    back = bvh.loads(bvh.dumps(m))
+    assert back.skeleton.names == ["A", "A2", "B"]
+    assert back.channels.tolist() == [[1.0, 3.0, 2.0]]
