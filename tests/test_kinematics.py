@@ -24,7 +24,7 @@ from scipy.spatial.transform import Rotation
 import hal.jit
 from formats.model import Joint, Skeleton
 from hal import KinematicsError
-from hal.kinematics import forward, prepare, reference, run_kernels
+from hal.kinematics import BLOCK, forward, prepare, reference, run_kernels
 
 ROOT = Path(__file__).resolve().parent.parent
 POS = ("Xposition", "Yposition", "Zposition")
@@ -152,10 +152,10 @@ def test_parallel_blocks_cover_every_frame():
     skel = Skeleton((Joint("r", -1, (1.0, 2.0, 3.0), POS + ("Yrotation", "Xrotation", "Zrotation")),
                      Joint("a", 0, (0.0, 4.0, 0.0), ("Xrotation",)),
                      Joint("a_End", 1, (0.0, 2.0, 1.0), (), end_site=True)))
-    ch = np.random.default_rng(7).uniform(-180, 180, (3 * 256 + 17, skel.channel_count))
+    ch = np.random.default_rng(7).uniform(-180, 180, (3 * BLOCK + 17, skel.channel_count))
     whole = forward(skel, ch, threads=True)
     assert_close(whole, forward(skel, ch, threads=False))
-    for f in (0, 255, 256, len(ch) - 1):
+    for f in (0, BLOCK - 1, BLOCK, len(ch) - 1):
         assert_close(whole[f], reference.forward(skel, ch[f:f + 1])[0])
 
 

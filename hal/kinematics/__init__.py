@@ -21,7 +21,7 @@ from hal.errors import KinematicsError
 
 POSITION_MODES = ("replace", "add")
 PARALLEL_MIN_FRAMES = 2048  # below this, threads cost more than they save
-BLOCK = 256  # frames per parallel work item
+BLOCK = 64  # frames per kernel block (sines and cosines of a block stay in cache)
 
 
 @dataclass(frozen=True)

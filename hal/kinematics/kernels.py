@@ -102,37 +102,43 @@ def _fk_frames(parents, offsets, rot_cols, rot_axes, pos_cols, add, channels,
                 t2 = t2 + row[c] if add else row[c]
             p = parents[j]
             if p < 0:
+                m00, m01, m02 = 1.0, 0.0, 0.0
+                m10, m11, m12 = 0.0, 1.0, 0.0
+                m20, m21, m22 = 0.0, 0.0, 1.0
                 pos_out[f, j, 0] = t0
                 pos_out[f, j, 1] = t1
                 pos_out[f, j, 2] = t2
-                for a in range(3):
-                    for b in range(3):
-                        world[j, a, b] = 1.0 if a == b else 0.0
             else:
-                for a in range(3):
-                    pos_out[f, j, a] = (pos_out[f, p, a] + world[p, a, 0] * t0
-                                        + world[p, a, 1] * t1 + world[p, a, 2] * t2)
-                    for b in range(3):
-                        world[j, a, b] = world[p, a, b]
-            # world rotation: right-multiply by each axis rotation in CHANNELS order
+                m00, m01, m02 = world[p, 0, 0], world[p, 0, 1], world[p, 0, 2]
+                m10, m11, m12 = world[p, 1, 0], world[p, 1, 1], world[p, 1, 2]
+                m20, m21, m22 = world[p, 2, 0], world[p, 2, 1], world[p, 2, 2]
+                pos_out[f, j, 0] = pos_out[f, p, 0] + m00 * t0 + m01 * t1 + m02 * t2
+                pos_out[f, j, 1] = pos_out[f, p, 1] + m10 * t0 + m11 * t1 + m12 * t2
+                pos_out[f, j, 2] = pos_out[f, p, 2] + m20 * t0 + m21 * t1 + m22 * t2
+            # world rotation: right-multiply by each axis rotation in CHANNELS order;
+            # M · R_axis only mixes the two columns other than the axis
             for k in range(3):
                 c = rot_cols[j, k]
                 if c < 0:
                     break
                 ca = crow[c]
                 sa = srow[c]
-                # M · R_axis mixes columns u, v: (u, v) = (1, 2), (2, 0), (0, 1) for X, Y, Z
-                u = rot_axes[j, k] + 1
-                if u == 3:
-                    u = 0
-                v = u + 1
-                if v == 3:
-                    v = 0
-                for a in range(3):
-                    mu = world[j, a, u]
-                    mv = world[j, a, v]
-                    world[j, a, u] = mu * ca + mv * sa
-                    world[j, a, v] = mv * ca - mu * sa
+                axis = rot_axes[j, k]
+                if axis == 0:  # columns 1, 2
+                    m01, m02 = m01 * ca + m02 * sa, m02 * ca - m01 * sa
+                    m11, m12 = m11 * ca + m12 * sa, m12 * ca - m11 * sa
+                    m21, m22 = m21 * ca + m22 * sa, m22 * ca - m21 * sa
+                elif axis == 1:  # columns 2, 0
+                    m02, m00 = m02 * ca + m00 * sa, m00 * ca - m02 * sa
+                    m12, m10 = m12 * ca + m10 * sa, m10 * ca - m12 * sa
+                    m22, m20 = m22 * ca + m20 * sa, m20 * ca - m22 * sa
+                else:  # columns 0, 1
+                    m00, m01 = m00 * ca + m01 * sa, m01 * ca - m00 * sa
+                    m10, m11 = m10 * ca + m11 * sa, m11 * ca - m10 * sa
+                    m20, m21 = m20 * ca + m21 * sa, m21 * ca - m20 * sa
+            world[j, 0, 0], world[j, 0, 1], world[j, 0, 2] = m00, m01, m02
+            world[j, 1, 0], world[j, 1, 1], world[j, 1, 2] = m10, m11, m12
+            world[j, 2, 0], world[j, 2, 1], world[j, 2, 2] = m20, m21, m22
             if want_rot:
                 for a in range(3):
                     for b in range(3):
