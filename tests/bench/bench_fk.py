@@ -87,12 +87,19 @@ def tile(ch: np.ndarray, frames: int) -> np.ndarray:
     return np.ascontiguousarray(np.tile(ch, (reps, 1))[:frames])
 
 
-def best(fn, repeat: int) -> float:
-    times = []
+CPU = {}  # name -> best CPU seconds of the last best() call, for the table
+
+
+def best(fn, repeat: int, name: str | None = None) -> float:
+    """Best wall time of ``repeat`` runs (the best CPU time goes to CPU[name])."""
+    times, cpus = [], []
     for _ in range(repeat):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         fn()
         times.append(time.perf_counter() - t)
+        cpus.append(time.process_time() - c)
+    if name:
+        CPU[name] = min(cpus)
     return min(times)
 
 
@@ -163,7 +170,7 @@ def main():
         rows = []
         numba.set_num_threads(1)
         rows.append(("numba, 1 thread (serial kernel)",
-                     best(lambda: forward(skel, ch, out=out, threads=False), args.repeat)))
+                     best(lambda: forward(skel, ch, out=out, threads=False), args.repeat, "serial")))
         numba.set_num_threads(threads)
         rows.append((f"numba, {threads} threads (parallel kernel)",
                      best(lambda: forward(skel, ch, out=out, threads=True), args.repeat)))
@@ -180,6 +187,9 @@ def main():
         for name, dt in rows:
             print(f"  {name:70s} {dt:9.4f} s  {frames * n / dt / 1e6:9.2f} M/s  "
                   f"x{ref / dt:8.1f} vs numpy")
+        cpu = CPU["serial"]
+        print(f"  (1 thread by CPU time, which a loaded machine disturbs less: {cpu:.4f} s, "
+              f"{frames * n / cpu / 1e6:.2f} M/s; load average {os.getloadavg()[0]:.2f})")
         print()
 
     try:
