@@ -7,5 +7,8 @@ Third-party commands register in the entry-point group ``mocapctl.commands``.
 """
 
 BUILTIN = {
+    "capture": "mocapctl.commands.capture:capture",
+    "devices": "mocapctl.commands.devices:devices",
     "fk": "mocapctl.commands.fk:fk",
+    "info": "mocapctl.commands.info:info",
 }
