@@ -250,3 +250,27 @@ def test_line_source_reads_long_and_unterminated_lines(tmp_path):
         assert src.has_line()
         assert src.readline() == b"short\n"
         assert src.readline() == b"tail" and src.readline() == b""
+
+
+def test_capture_a_corpus_file_into_fk(shell, corpus):
+    """``capture --device bvh:FILE | fk``: the positions are forward kinematics of the file."""
+    from formats import bvh
+    from hal.kinematics import forward
+
+    path = corpus / "cmu_01_01_cgspeed_mb.bvh"
+    done = shell(f"mocapctl capture --device 'bvh:{path}' --frames 40 | mocapctl fk --drop-channels")
+    assert done.returncode == 0, done.stderr.decode()
+    head, frames, end = parse(done.stdout)
+    assert end == {"type": "end", "frames": 40, "reason": "stopped"}
+    motion = bvh.read(path)
+    assert head.skeleton == motion.skeleton
+    np.testing.assert_allclose([f["positions"] for f in frames],
+                               forward(motion.skeleton, motion.channels[:40]), rtol=1e-9, atol=1e-9)
+
+
+def test_realtime_capture_into_fk(shell):
+    done = shell("mocapctl capture --device 'synth:walk?frames=12' --realtime | mocapctl fk")
+    assert done.returncode == 0, done.stderr.decode()
+    head, frames, end = parse(done.stdout)
+    assert len(frames) == 12 and end["frames"] == 12
+    assert all(len(f["positions"]) == len(head.skeleton) for f in frames)
