@@ -187,6 +187,10 @@ def main():
         for name, dt in rows:
             print(f"  {name:70s} {dt:9.4f} s  {frames * n / dt / 1e6:9.2f} M/s  "
                   f"x{ref / dt:8.1f} vs numpy")
+        if peer is not None:
+            scaled = peer[0] * frames / args.peer_frames
+            print(f"  numba 1 thread vs bvh-converter: x{scaled / rows[0][1]:.0f}; "
+                  f"{threads} threads vs bvh-converter: x{scaled / rows[1][1]:.0f}")
         cpu = CPU["serial"]
         print(f"  (1 thread by CPU time, which a loaded machine disturbs less: {cpu:.4f} s, "
               f"{frames * n / cpu / 1e6:.2f} M/s; load average {os.getloadavg()[0]:.2f})")
