@@ -274,3 +274,19 @@ def test_realtime_capture_into_fk(shell):
     head, frames, end = parse(done.stdout)
     assert len(frames) == 12 and end["frames"] == 12
     assert all(len(f["positions"]) == len(head.skeleton) for f in frames)
+
+
+def test_a_null_channel_makes_the_joints_it_moves_null(runner):
+    from mocapctl.cli import cli
+
+    lines = mechanical(channels(2)).splitlines(keepends=True)
+    rec = orjson.loads(lines[1])
+    rec["channels"][6 + 3 + 1] = None  # LeftKnee's Xrotation unknown in frame 0
+    lines[1] = orjson.dumps(rec) + b"\n"
+    result = runner.invoke(cli, ["fk"], input=b"".join(lines))
+    assert result.exit_code == 0, result.output
+    _, frames, _ = parse(result.stdout_bytes)
+    first = frames[0]["positions"]
+    assert all(p is not None for p in first[:3])  # hips, hip, knee: not moved by the knee's angle
+    assert first[3] is None and first[4] is None  # ankle and foot: unknown
+    assert all(p is not None for p in frames[1]["positions"])

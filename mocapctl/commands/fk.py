@@ -28,6 +28,7 @@ def fk(input, output, force, position_channels, drop_channels):
     stay: positions are in the skeleton's units); with --drop-channels the
     frames lose their ``channels``. Frames without channels (an optical
     stream) pass through unchanged. A frame's old ``positions`` are replaced.
+    A null channel makes the positions it moves null (that joint and those below).
 
     Frames are computed in batches of what has already arrived, so frames
     from a realtime source go out as soon as they are computed.
@@ -64,17 +65,22 @@ def _run(reader, out, position_channels: str, drop_channels: bool) -> None:
 
     import numpy as np
 
-    from hal.kinematics import forward
     from mocapctl.stream import channels_array
 
+    forward = None  # imported with the first frame that has channels (numba loads then)
     count = skeleton.channel_count
     buffer = np.empty((BATCH, len(skeleton), 3))
     for batch in reader.batches(BATCH):
         todo = [f for f in batch if f.get("channels") is not None]
         if todo:
+            if forward is None:
+                from hal.kinematics import forward
             pos = forward(skeleton, channels_array(todo, count), position_channels,
                           out=buffer[:len(todo)])
-            for frame, p in zip(todo, pos):
+            unknown = np.isnan(pos).any(axis=2)  # a null channel: that joint and below are unknown
+            for i, (frame, p) in enumerate(zip(todo, pos)):
+                if unknown[i].any():
+                    p = [None if u else xyz for u, xyz in zip(unknown[i], p.tolist())]
                 frame["positions"] = p
                 if drop_channels:
                     del frame["channels"]
