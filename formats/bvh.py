@@ -264,15 +264,13 @@ class _Header:
         return m.group(1).strip()
 
     def joint(self, parent: int, kw_line: int):
-        name, line = self.next("a joint name")
-        if not name or line != kw_line:
-            self.fail("expected a joint name", kw_line)
-        self.open_brace(name)
-        index = len(self.joints)
-        entry = [name, parent, None, (), False]
-        self.joints.append(entry)
-        end_sites = 0
-        while True:
+        """A ROOT and everything under it. Iterative (an explicit stack, not recursion),
+        so a hierarchy of any depth parses without RecursionError."""
+        stack = [self._begin_joint(parent, kw_line)]
+        while stack:
+            top = stack[-1]
+            entry, index = top[0], top[1]
+            name = entry[0]
             tok, line = self.next(f"'}}' closing joint {name!r}")
             up = tok.upper()
             if up == "OFFSET":
@@ -285,22 +283,33 @@ class _Header:
                 entry[3] = self.channels(line)
             elif up == "JOINT":
                 self.need_offset(entry, line)
-                self.joint(index, line)
+                stack.append(self._begin_joint(index, line))
             elif up == "END":
                 site, site_line = self.next("Site")
                 if site.upper() != "SITE" or site_line != line:
                     self.fail(f"expected 'End Site', got 'End {site}'", line)
                 self.need_offset(entry, line)
-                end_sites += 1
-                self.end_site(index, name, end_sites, line)
+                top[2] += 1
+                self.end_site(index, name, top[2], line)
             elif tok == "}":
                 self.need_offset(entry, line)
-                return
+                stack.pop()
             elif tok == "{":
                 self.fail("unbalanced braces: unexpected '{'", line)
             else:
                 self.fail(f"expected OFFSET, CHANNELS, JOINT, End Site or '}}' in joint {name!r}, "
                           f"got {tok!r}", line)
+
+    def _begin_joint(self, parent: int, kw_line: int) -> list:
+        """Read a joint's name and '{'; ``[entry, index, end sites so far]``."""
+        name, line = self.next("a joint name")
+        if not name or line != kw_line:
+            self.fail("expected a joint name", kw_line)
+        self.open_brace(name)
+        index = len(self.joints)
+        entry = [name, parent, None, (), False]
+        self.joints.append(entry)
+        return [entry, index, 0]
 
     def need_offset(self, entry, line):
         if entry[2] is None:
