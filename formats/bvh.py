@@ -43,6 +43,7 @@ _CHANNELS = {c.lower(): c for c in CHANNEL_NAMES}
 _FRAMES = re.compile(r"frames\s*:\s*(.*)", re.IGNORECASE)
 _FRAME_TIME = re.compile(r"frame\s*time\s*:\s*(.*)", re.IGNORECASE)
 _INT = re.compile(r"[0-9]+")
+MAX_INDENT = 64  # tabs at most: deeper joints are not indented further (the size stays linear)
 
 
 # -- reading -----------------------------------------------------------------
@@ -406,25 +407,32 @@ def _write_text(motion: Motion, fp, precision, name=None):
         if not name or name != name.strip() or "\n" in name or "{" in name:
             raise FormatError(f"joint name {name!r} cannot be written to BVH", name_of)
 
-    def emit(i, depth):
-        j = skel.joints[i]
-        pad = "\t" * depth
-        off = " ".join(_num(v) for v in j.offset)
-        if j.end_site:
-            out.append(f"{pad}End Site\n{pad}{{\n{pad}\tOFFSET {off}\n{pad}}}\n")
-            return
-        kw = "ROOT" if j.parent < 0 else "JOINT"
-        out.append(f"{pad}{kw} {j.name}\n{pad}{{\n{pad}\tOFFSET {off}\n")
-        if j.channels:
-            out.append(f"{pad}\tCHANNELS {len(j.channels)} {' '.join(j.channels)}\n")
-        for k in kids[i]:
-            emit(k, depth + 1)
-        out.append(f"{pad}}}\n")
+    def emit(root):
+        # An explicit stack, not recursion: a hierarchy of any depth writes.
+        # An int on the stack opens that joint; ("}", depth) closes one.
+        stack: list = [(root, 0)]
+        while stack:
+            i, depth = stack.pop()
+            if i == "}":
+                out.append("\t" * min(depth, MAX_INDENT) + "}\n")
+                continue
+            j = skel.joints[i]
+            pad = "\t" * min(depth, MAX_INDENT)
+            off = " ".join(_num(v) for v in j.offset)
+            if j.end_site:
+                out.append(f"{pad}End Site\n{pad}{{\n{pad}\tOFFSET {off}\n{pad}}}\n")
+                continue
+            kw = "ROOT" if j.parent < 0 else "JOINT"
+            out.append(f"{pad}{kw} {j.name}\n{pad}{{\n{pad}\tOFFSET {off}\n")
+            if j.channels:
+                out.append(f"{pad}\tCHANNELS {len(j.channels)} {' '.join(j.channels)}\n")
+            stack.append(("}", depth))
+            stack.extend((k, depth + 1) for k in reversed(kids[i]))
 
     for r in skel.roots:
         if skel.joints[r].end_site:
             raise FormatError("an End Site cannot be a root", name_of)
-        emit(r, 0)
+        emit(r)
     out.append(f"MOTION\nFrames: {len(channels)}\nFrame Time: {_num(motion.frame_time)}\n")
     fp.write("".join(out))
     write_rows(fp, channels, precision)

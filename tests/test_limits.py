@@ -69,3 +69,8 @@ def test_a_10000_level_hierarchy_survives_a_stream_round_trip(deep_motion):
     frames = list(reader)
     assert reader.header.skeleton == deep_motion.skeleton
     assert len(frames) == 2 and reader.end_reason == "complete"
+
+
+def test_a_10000_level_hierarchy_writes_back_to_bvh(deep_motion):
+    again = bvh.loads(bvh.dumps(deep_motion), "again.bvh")
+    assert again.skeleton == deep_motion.skeleton
