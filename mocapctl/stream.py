@@ -220,6 +220,9 @@ class StreamReader:
                 frames = rec.get("frames")
                 if frames != self.frames_read:
                     self._bad(f"end record says {frames!r} frames, but {self.frames_read} arrived")
+                reason = rec.get("reason", "complete")
+                if reason not in END_REASONS:
+                    self._bad(f"end record reason {str(reason)[:40]!r} is not one of {', '.join(END_REASONS)}")
                 self.end = rec
                 return
             elif kind == "header":
