@@ -417,8 +417,19 @@ class StreamWriter:
 
 # --------------------------------------------------------------------------- arrays
 
-def positions_array(frames: list[dict], count: int):
-    """``(len(frames), count, 3)`` float64 from the frames' ``positions``; NaN for null."""
+def _bad_value(frame: dict, name: str, what: str) -> StreamError:
+    """A frame value the arrays cannot hold; the line is where a gapless stream has that frame."""
+    index = frame.get("index")
+    line = index + 2 if isinstance(index, int) and not isinstance(index, bool) else None
+    return StreamError(f"frame {index}: {what}", name, line)
+
+
+def positions_array(frames: list[dict], count: int, name: str = "<stream>"):
+    """``(len(frames), count, 3)`` float64 from the frames' ``positions``; NaN for null.
+
+    A position that is not null or three numbers raises :class:`StreamError`
+    naming the frame (``name`` is the stream's, for the message).
+    """
     import numpy as np
 
     out = np.full((len(frames), count, 3), np.nan)
@@ -428,15 +439,26 @@ def positions_array(frames: list[dict], count: int):
             continue
         try:
             out[i] = pos
-        except (ValueError, TypeError):  # some markers are null
+        except (ValueError, TypeError):  # some markers are null (or the frame is malformed)
+            if not isinstance(pos, list) or len(pos) != count:
+                raise _bad_value(f, name, f"'positions' must be a list of {count} entries") from None
             for m, p in enumerate(pos):
-                if p is not None:
+                if p is None:
+                    continue
+                try:
                     out[i, m] = p
+                except (ValueError, TypeError):
+                    raise _bad_value(f, name, f"position {m} must be [x, y, z] numbers or null, "
+                                              f"got {str(p)[:40]}") from None
     return out
 
 
-def channels_array(frames: list[dict], count: int):
-    """``(len(frames), count)`` float64 from the frames' ``channels``; NaN for null."""
+def channels_array(frames: list[dict], count: int, name: str = "<stream>"):
+    """``(len(frames), count)`` float64 from the frames' ``channels``; NaN for null.
+
+    A channel value that is not a number or null raises :class:`StreamError`
+    naming the frame (``name`` is the stream's, for the message).
+    """
     import numpy as np
 
     try:
@@ -444,7 +466,15 @@ def channels_array(frames: list[dict], count: int):
     except (ValueError, TypeError, KeyError):
         out = np.full((len(frames), count), np.nan)
         for i, f in enumerate(frames):
-            for c, v in enumerate(f.get("channels") or ()):
-                if v is not None:
+            ch = f.get("channels") or ()
+            if not isinstance(ch, (list, tuple)) or len(ch) > count:
+                raise _bad_value(f, name, f"'channels' must be a list of {count} values") from None
+            for c, v in enumerate(ch):
+                if v is None:
+                    continue
+                try:
                     out[i, c] = v
+                except (ValueError, TypeError):
+                    raise _bad_value(f, name, f"channel {c} must be a number or null, "
+                                              f"got {str(v)[:40]}") from None
         return out

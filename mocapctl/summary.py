@@ -121,7 +121,7 @@ def summarize_stream(reader) -> dict:
             with_pos = [f for f in chunk if f.get("positions") is not None]
             if with_pos:
                 count = npos or len(with_pos[0]["positions"])
-                box.add(positions_array(with_pos, count))
+                box.add(positions_array(with_pos, count, reader.name))
     except TruncatedStreamError as e:
         out["end_reason"] = "truncated"
         e.summary = done(reader.frames_read)

@@ -72,7 +72,7 @@ def _run(reader, out, position_channels: str, drop_channels: bool) -> None:
     for batch in reader.batches(BATCH):
         todo = [f for f in batch if f.get("channels") is not None]
         if todo:
-            pos = forward(skeleton, channels_array(todo, count), position_channels,
+            pos = forward(skeleton, channels_array(todo, count, reader.name), position_channels,
                           out=buffer[:len(todo)])
             for frame, p in zip(todo, pos):
                 frame["positions"] = p

@@ -1,0 +1,161 @@
+"""Fuzz targets shared by the hypothesis tests (tests/test_fuzz.py) and the
+coverage-guided atheris fuzzer (tests/fuzz/fuzz_readers.py).
+
+Each target takes arbitrary bytes and feeds them to one reader. The
+contract it checks: the reader returns, or raises its own typed error
+(``FormatError`` for a file format, ``StreamError`` for the stream); any
+other exception is a bug. ``TARGETS`` maps a name to ``(run, allowed,
+seeds)``: ``run(data)`` does the reading, ``allowed`` the exception types
+that are fine, ``seeds`` small valid inputs to mutate.
+"""
+
+from __future__ import annotations
+
+import io
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+if str(ROOT) not in sys.path:  # run as a script (the atheris fuzzer): import this checkout
+    sys.path.insert(0, str(ROOT))
+DATA = ROOT / "data"
+
+
+# ------------------------------------------------------------------ seeds
+
+def small_bvh(frames: int = 3) -> bytes:
+    """data/walk.bvh with only its first ``frames`` frames."""
+    text = (DATA / "walk.bvh").read_bytes()
+    head, _, body = text.partition(b"MOTION\n")
+    lines = body.split(b"\n")
+    rows = [ln for ln in lines[2:] if ln.strip()][:frames]
+    return head + b"MOTION\nFrames: %d\n" % frames + lines[1] + b"\n" + b"\n".join(rows) + b"\n"
+
+
+def small_aoa(frames: int = 2) -> bytes:
+    lines = (DATA / "walk.aoa").read_bytes().split(b"\n")
+    comment, header = lines[0], lines[1]
+    markers = int(header.split(b"numarkers")[1].split(b"=")[1].split()[0])
+    header = b"frames = %d\tnumarkers = %d\thz = 60" % (frames, markers)
+    return b"\n".join([comment, header, *lines[2:2 + frames * markers]]) + b"\n"
+
+
+def small_streams() -> list[bytes]:
+    """A mechanical stream (with positions, as after fk) and an optical one, a few frames each."""
+    import numpy as np
+
+    from formats import aoa, bvh
+    from hal.kinematics import forward
+    from mocapctl.stream import Header, StreamWriter
+
+    out = []
+    motion = bvh.loads(small_bvh(2), "walk.bvh")
+    pos = forward(motion.skeleton, motion.channels)
+    buf = io.BytesIO()
+    w = StreamWriter(buf, Header(kind="mechanical", frame_rate=120.0, source="bvh:walk.bvh",
+                                 frame_count=2, units="cm", skeleton=motion.skeleton))
+    for i, row in enumerate(motion.channels):
+        w.write({"time": i / 120, "channels": row, "positions": pos[i]})
+    w.end()
+    out.append(buf.getvalue())
+    take = aoa.loads(small_aoa(2), "walk.aoa")
+    positions = take.positions.copy()
+    positions[1, 0] = np.nan  # a marker not seen: null
+    buf = io.BytesIO()
+    w = StreamWriter(buf, Header(kind="optical", frame_rate=60.0, source="aoa:walk.aoa",
+                                 frame_count=None, markers=[f"M{i}" for i in range(take.marker_count)]))
+    for i, p in enumerate(positions):
+        w.write({"time": i / 60, "positions": [None if np.isnan(r).any() else r.tolist() for r in p]})
+    w.end("interrupted")
+    out.append(buf.getvalue())
+    return out
+
+
+# ------------------------------------------------------------------ targets
+
+def run_bvh(data: bytes) -> None:
+    from formats import bvh
+
+    bvh.loads(data, "fuzz.bvh")
+    # the chunked reader (the bvh: device's path) must agree on what is an error
+    _, _, _, chunks = bvh.iter_chunks(io.BytesIO(data), 2, name="fuzz.bvh")
+    for _ in chunks:
+        pass
+
+
+def run_aoa(data: bytes) -> None:
+    from formats import aoa
+
+    aoa.loads(data, "fuzz.aoa")
+
+
+def run_stream(data: bytes) -> None:
+    from mocapctl.stream import LineSource, StreamReader
+
+    reader = StreamReader(io.BytesIO(data), "fuzz.ndjson")
+    for _ in reader.chunks(2):
+        pass
+    # the same through a LineSource (what fk reads through), from a pipe-like fd
+    import os
+
+    r, w = os.pipe()
+    try:
+        if len(data) < 60000:  # fits the pipe buffer: write all, then read
+            os.write(w, data)
+            os.close(w)
+            w = -1
+            reader = StreamReader(LineSource(r), "fuzz.ndjson")
+            for _ in reader.batches(2):
+                pass
+    finally:
+        os.close(r)
+        if w >= 0:
+            os.close(w)
+
+
+def run_stream_consumers(data: bytes) -> None:
+    """What ``info -`` and ``fk`` do with a stream: summarise it, add positions to it."""
+    from mocapctl import summary
+    from mocapctl.commands import fk
+    from mocapctl.stream import StreamReader
+
+    summary.summarize_stream(StreamReader(io.BytesIO(data), "fuzz.ndjson"))
+    fk._run(StreamReader(io.BytesIO(data), "fuzz.ndjson"), io.BytesIO(), "replace", False)
+
+
+def _format_error():
+    from formats.errors import FormatError
+
+    return (FormatError,)
+
+
+def _stream_error():
+    from mocapctl.stream import StreamError
+
+    return (StreamError,)
+
+
+def _stream_or_kinematics_error():
+    from hal.errors import KinematicsError
+    from mocapctl.stream import StreamError
+
+    return (StreamError, KinematicsError)
+
+
+def targets() -> dict:
+    """name -> (run, allowed exception types, seeds)."""
+    streams = small_streams()
+    return {
+        "bvh": (run_bvh, _format_error(), [small_bvh(3), small_bvh(0)]),
+        "aoa": (run_aoa, _format_error(), [small_aoa(2)]),
+        "stream": (run_stream, _stream_error(), streams),
+        "stream-consumers": (run_stream_consumers, _stream_or_kinematics_error(), streams),
+    }
+
+
+def check(run, allowed, data: bytes) -> None:
+    """Run one input; re-raise anything that is not an allowed error."""
+    try:
+        run(data)
+    except allowed:
+        pass
