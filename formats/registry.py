@@ -32,6 +32,17 @@ FORMATS: dict[str, FileFormat] = {
                       description="Biovision hierarchy: skeleton + joint angles"),
     "aoa": FileFormat("aoa", (".aoa",), "formats.aoa", "markers",
                       description="Adaptive Optics marker positions"),
+    "trc": FileFormat("trc", (".trc",), "formats.trc", "markers",
+                      description="OpenSim / Motion Analysis marker table (tab-separated)"),
+    "c3d": FileFormat("c3d", (".c3d",), "formats.c3d", "markers",
+                      description="C3D biomechanics binary (points; analog not read)"),
+    "csv": FileFormat("csv", (".csv",), "formats.csv", "markers",
+                      description="positions table: time, <name>_x, <name>_y, <name>_z"),
+    "asf": FileFormat("asf", (".asf",), "formats.asf_amc", "motion", can_write=False,
+                      description="Acclaim skeleton (CMU); 'subject.asf?motion=take.amc' adds a motion"),
+    "amc": FileFormat("amc", (".amc",), "formats.asf_amc", "motion", can_write=False,
+                      description="Acclaim motion; its .asf is found beside it or given as "
+                                  "'subject.asf?motion=take.amc'"),
 }
 
 

@@ -1,0 +1,36 @@
+"""Opening what a reader is given (a path or a binary file object) and naming it in errors."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+
+
+def source_name(source, name: str | None = None) -> str:
+    """What error messages call ``source``: ``name`` if given, else its path or ``<input>``."""
+    if name:
+        return name
+    if isinstance(source, (str, os.PathLike)):
+        return os.fspath(source)
+    return str(getattr(source, "name", None) or "<input>")
+
+
+def read_bytes(source) -> bytes:
+    """All bytes of a path or of a binary file object (read from its current position)."""
+    if isinstance(source, (str, os.PathLike)):
+        with open(source, "rb") as fp:
+            return fp.read()
+    data = source.read()
+    if isinstance(data, str):
+        data = data.encode("utf-8")
+    return data
+
+
+@contextlib.contextmanager
+def open_target(target):
+    """A binary file to write to: ``target`` itself if it is a file object, else the opened path."""
+    if isinstance(target, (str, os.PathLike)):
+        with open(target, "wb") as fp:
+            yield fp
+    else:
+        yield target

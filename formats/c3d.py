@@ -1,0 +1,214 @@
+"""C3D: the binary biomechanics format (header, parameter section, point + analog data).
+
+The header and the parameter section are parsed by the ``c3d`` library (pure
+Python, MIT; why this one and not ezc3d: docs/formats.md#c3d). The data
+section is then decoded here in bulk with numpy: one ``frombuffer`` over all
+frames instead of the library's frame-by-frame loop.
+
+What ``read`` returns (a :class:`formats.model.MarkerTake`):
+
+* ``names``: ``POINT:LABELS`` (+ ``LABELS2``…), stripped; ``frame_rate``: ``POINT:RATE``;
+* ``units``: ``POINT:UNITS`` as ``"mm"``/``"cm"``/``"m"``/``"in"`` (None if absent or unknown,
+  the raw text then in ``metadata["units_declared"]``);
+* ``positions``: NaN where the point's residual word is negative (not seen) or a
+  coordinate is not finite; integer files are multiplied by ``POINT:SCALE``;
+* ``metadata``: ``first_frame`` (the file's first frame number, e.g. 1166),
+  ``processor`` (INTEL/DEC/MIPS), ``analog_channels`` / ``analog_rate`` and a
+  note that analog data is not read.
+
+Errors: FormatError ``file@offset: ...`` with the byte offset where reading
+stopped (the library's position for header/parameter problems).
+"""
+
+from __future__ import annotations
+
+import io
+import struct
+import warnings
+
+import numpy as np
+
+from formats._source import open_target, read_bytes, source_name
+from formats.errors import FormatError
+from formats.model import MarkerTake
+from formats.units import normalise
+
+# What the c3d library raises on malformed headers and parameter sections.
+_LIBRARY_ERRORS = (ValueError, KeyError, IndexError, TypeError, AttributeError, AssertionError,
+                   struct.error, UnicodeDecodeError, OverflowError, ZeroDivisionError,
+                   UnboundLocalError)
+
+
+_PROCESSORS = (84, 85, 86)
+
+
+def _library():
+    try:
+        import c3d  # the PyPI "c3d" package, not this module
+    except ImportError as err:  # pragma: no cover - a runtime dependency
+        raise ImportError("reading C3D needs the 'c3d' package: pip install c3d") from err
+    return c3d
+
+
+def read(source, name: str | None = None) -> MarkerTake:
+    """Read a C3D file (path or binary file object) into a MarkerTake; FormatError on bad input."""
+    path = source_name(source, name)
+    data = read_bytes(source)
+    if len(data) < 512:
+        raise FormatError(f"only {len(data)} bytes: a C3D file starts with a 512-byte header",
+                          path, offset=len(data))
+    if data[1] != 0x50:
+        raise FormatError(f"byte 1 is {data[1]:#04x}, not 0x50: not a C3D file", path, offset=1)
+    block = data[0]
+    proc_at = (block - 1) * 512 + 3
+    if block < 2 or proc_at >= len(data):
+        raise FormatError(f"byte 0 points the parameter section to block {block}, "
+                          "outside the file", path, offset=0)
+    if data[proc_at] not in _PROCESSORS:
+        raise FormatError(f"processor type {data[proc_at]} is none of 84 (Intel), 85 (DEC), "
+                          "86 (MIPS)", path, offset=proc_at)
+    lib = _library()
+    fp = io.BytesIO(data)
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore")
+        try:
+            reader = lib.Reader(fp)
+            info = _describe(reader)
+        except _LIBRARY_ERRORS as err:
+            detail = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+            raise FormatError(f"bad header or parameter section ({detail})", path,
+                              offset=fp.tell()) from None
+    return _decode_points(data, info, path)
+
+
+def _describe(reader) -> dict:
+    """The numbers needed to decode the data section, taken from the library's reader."""
+    scale = float(reader.point_scale)
+    point_used = int(reader.point_used)
+    analog_used = int(reader.analog_used)
+    point_rate = float(reader.point_rate)
+    first = int(reader.first_frame)
+    last = int(reader.last_frame)
+    analog_per_frame = int(reader.analog_per_frame) if analog_used and point_rate > 0 else 0
+    labels = []
+    for key in ["POINT:LABELS"] + [f"POINT:LABELS{i}" for i in range(2, 100)]:
+        param = reader.get(key)
+        if param is None:
+            if key != "POINT:LABELS":
+                break
+            continue
+        labels.extend(s.strip() for s in param.string_array)
+    units_param = reader.get("POINT:UNITS")
+    dtypes = reader._dtypes  # noqa: SLF001 - the library exposes byte orders only here
+    return {
+        "scale": scale,
+        "is_float": scale < 0,
+        "point_used": point_used,
+        "analog_used": analog_used,
+        "analog_per_frame": analog_per_frame,
+        "analog_rate": float(reader.analog_rate) if analog_used else 0.0,
+        "analog_unsigned": bool(reader.analog_format_unsigned) if analog_used else False,
+        "rate": point_rate,
+        "first_frame": first,
+        "frames": last - first + 1,
+        "data_start": (int(reader.header.data_block) - 1) * 512,
+        "labels": labels,
+        "units": units_param.string_value.strip() if units_param is not None else "",
+        "processor": str(reader.proc_type),
+        "float32": dtypes.float32,
+        "int16": dtypes.int16,
+        "is_dec": bool(dtypes.is_dec),
+    }
+
+
+def _decode_points(data: bytes, info: dict, path: str) -> MarkerTake:
+    points = info["point_used"]
+    frames = info["frames"]
+    if info["rate"] <= 0 or not np.isfinite(info["rate"]):
+        raise FormatError(f"POINT:RATE is {info['rate']}, not a positive rate", path, offset=512)
+    if frames < 0:
+        raise FormatError(f"last frame comes before the first ({info['first_frame']})", path,
+                          offset=512)
+    word = 4 if info["is_float"] else 2
+    point_bytes = 4 * points * word
+    frame_bytes = point_bytes + info["analog_used"] * info["analog_per_frame"] * word
+    start = info["data_start"]
+    if start < 512:
+        raise FormatError("the data section starts inside the header", path, offset=16)
+    need = start + frames * frame_bytes
+    if frames and need > len(data):
+        raise FormatError(f"{frames} frames of {frame_bytes} bytes from byte {start} need "
+                          f"{need} bytes, the file has {len(data)}", path, offset=len(data))
+    positions = np.full((frames, points, 3), np.nan)
+    if frames and points:
+        raw = np.frombuffer(data, dtype=np.uint8, count=frames * frame_bytes, offset=start)
+        raw = raw.reshape(frames, frame_bytes)[:, :point_bytes]
+        with np.errstate(all="ignore"):
+            if info["is_float"]:
+                if info["is_dec"]:
+                    words = _library().DEC_to_IEEE_BYTES(raw.tobytes())
+                else:
+                    words = np.frombuffer(raw.tobytes(), dtype=info["float32"])
+                words = words.reshape(frames, points, 4).astype(np.float64)
+                xyz = words[..., :3]
+                fourth = words[..., 3]
+                last_word = np.where(np.isfinite(fourth), fourth, -1.0)
+                last_word = np.clip(last_word, -2.0**31, 2.0**31 - 1).astype(np.int64)
+            else:
+                words = np.frombuffer(raw.tobytes(), dtype=info["int16"]).reshape(frames, points, 4)
+                xyz = words[..., :3].astype(np.float64) * abs(info["scale"])
+                last_word = words[..., 3].astype(np.int64)
+        seen = (last_word >= 0) & np.all(np.isfinite(xyz), axis=-1)
+        positions[seen] = xyz[seen]
+
+    labels = list(info["labels"][:points])
+    labels += [f"M{i + 1}" for i in range(len(labels), points)]
+    units = None
+    metadata = {"first_frame": info["first_frame"], "processor": info["processor"]}
+    if info["units"]:
+        try:
+            units = normalise(info["units"])
+        except ValueError:
+            metadata["units_declared"] = info["units"]
+    if info["analog_used"]:
+        metadata["analog_channels"] = info["analog_used"]
+        metadata["analog_rate"] = info["analog_rate"]
+        metadata["note"] = "analog channels (force plates, EMG) are not read"
+    return MarkerTake(positions=positions, frame_rate=info["rate"], names=labels, units=units,
+                      metadata=metadata)
+
+
+def write(take: MarkerTake, target) -> None:
+    """Write ``take`` as a float (Intel) C3D through the ``c3d`` library's Writer.
+
+    NaN positions are written as "not seen" (residual -1); seen ones with
+    residual 0. Units go to ``POINT:UNITS`` (mm when the take has none); the
+    first frame number is ``take.metadata["first_frame"]`` (default 1).
+    """
+    lib = _library()
+    pos = np.asarray(take.positions, dtype=np.float64)
+    if pos.ndim != 3 or pos.shape[2] != 3:
+        raise ValueError(f"positions must be (frames, markers, 3), not {pos.shape}")
+    frames, markers = pos.shape[:2]
+    if frames == 0 or markers == 0:
+        raise ValueError("C3D cannot hold a take without frames or markers")
+    names = list(take.names) if take.names else [f"M{i + 1}" for i in range(markers)]
+    if len(names) != markers:
+        raise ValueError(f"{len(names)} names for {markers} markers")
+    units = (take.units or "mm").ljust(4)
+    writer = lib.Writer(point_rate=float(take.frame_rate), point_scale=-1.0, point_units=units)
+    writer.set_point_labels(names)
+    first = int((take.metadata or {}).get("first_frame", 1))
+    writer.set_start_frame(max(first, 1))
+    block = np.zeros((frames, markers, 5), dtype=np.float32)
+    seen = np.all(np.isfinite(pos), axis=-1)
+    block[..., :3] = np.where(seen[..., None], pos, 0.0)
+    block[..., 3] = np.where(seen, 0.0, -1.0)
+    empty = np.zeros((0, 0), dtype=np.float32)
+    writer.add_frames([(block[i], empty) for i in range(frames)])
+    buf = io.BytesIO()  # the library seeks and tells: write to memory, then to the target
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # "No analog data found in file." is what we mean
+        writer.write(buf)
+    with open_target(target) as fp:
+        fp.write(buf.getvalue())

@@ -1,0 +1,139 @@
+"""CSV of positions: one row per frame, ``time`` then ``<name>_x,<name>_y,<name>_z``.
+
+::
+
+    time,LASI_x,LASI_y,LASI_z,RASI_x,RASI_y,RASI_z
+    0.000000,617.247620,1055.275020,170.781980,,,
+    0.016667,...
+
+An empty cell is a position not known in that frame (NaN). The header row is
+written with Python's ``csv`` quoting, so marker names may hold commas; the
+numbers are parsed in bulk (``np.loadtxt``). CSV declares no units and no frame
+rate: ``read`` infers the rate from the time column (``frame_rate=`` overrides
+it) and returns ``units=None`` unless ``units=`` is given.
+
+CSV holds marker positions (``MarkerTake``); a Motion is turned into joint
+positions by forward kinematics before it is written (the convert command does).
+"""
+
+from __future__ import annotations
+
+import csv as _csv
+import io
+import re
+
+import numpy as np
+
+from formats._source import open_target, read_bytes, source_name
+from formats.errors import FormatError
+from formats.model import MarkerTake
+
+_EMPTY_CELL = re.compile(r"(^|,)[ ]*(?=,|$)", re.M)
+_AXES = ("_x", "_y", "_z")
+
+
+def read(source, name: str | None = None, frame_rate: float | None = None,
+         units: str | None = None) -> MarkerTake:
+    """Read a positions CSV into a MarkerTake; FormatError (file:line) on bad input."""
+    path = source_name(source, name)
+    data = read_bytes(source)
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        raise FormatError("not UTF-8 text", path, 1) from None
+    text = text.replace("\r\n", "\n").replace("\r", "\n")
+    head, _, body = text.partition("\n")
+    try:
+        cells = next(_csv.reader([head]))
+    except (StopIteration, _csv.Error):
+        raise FormatError("no header row", path, 1) from None
+    cells = [c.strip() for c in cells]
+    while cells and not cells[-1]:
+        cells.pop()
+    if not cells or cells[0].lower() != "time":
+        raise FormatError("the header row must start with 'time'", path, 1)
+    coords = cells[1:]
+    if len(coords) % 3:
+        raise FormatError(f"{len(coords)} position columns is not a multiple of 3", path, 1)
+    names = []
+    for i in range(0, len(coords), 3):
+        triple = coords[i:i + 3]
+        base = triple[0][:-2]
+        if any(not c.lower().endswith(a) or c[:-2] != base for c, a in zip(triple, _AXES)) or not base:
+            raise FormatError(f"columns {', '.join(triple)} are not <name>_x,<name>_y,<name>_z",
+                              path, 1)
+        names.append(base)
+
+    columns = 1 + len(coords)
+    lines = body.split("\n")
+    numbers = [i + 2 for i, ln in enumerate(lines) if ln.strip()]
+    if numbers:
+        rows_text = "\n".join(lines[n - 2].rstrip(" ") for n in numbers)
+        rows_text = _EMPTY_CELL.sub(r"\1nan", rows_text)
+        rows = rows_text.split("\n")
+        counts = np.fromiter((r.count(",") + 1 for r in rows), dtype=np.int64, count=len(rows))
+        bad = np.flatnonzero(counts != columns)
+        if len(bad):
+            i = int(bad[0])
+            raise FormatError(f"{counts[i]} cells, but the header names {columns}", path, numbers[i])
+        try:
+            table = np.loadtxt(io.StringIO(rows_text), delimiter=",", dtype=np.float64, ndmin=2,
+                               comments=None)
+        except ValueError:
+            raise _locate_bad_cell(rows, numbers, path) from None
+    else:
+        table = np.empty((0, columns))
+    time = table[:, 0]
+    if not np.all(np.isfinite(time)):
+        i = int(np.argmax(~np.isfinite(time)))
+        raise FormatError("time must be a number", path, numbers[i])
+    if frame_rate is None:
+        steps = np.diff(time)
+        if len(steps) and np.any(steps <= 0):
+            i = int(np.argmax(steps <= 0)) + 1
+            raise FormatError("time must increase from row to row", path, numbers[i])
+        frame_rate = float(1.0 / np.median(steps)) if len(steps) else 0.0
+    metadata = {"start_time": float(time[0])} if len(time) else {}
+    positions = table[:, 1:].reshape(len(table), len(names), 3)
+    return MarkerTake(positions=positions, frame_rate=float(frame_rate), names=names,
+                      units=units, metadata=metadata)
+
+
+def _locate_bad_cell(rows, numbers, path) -> FormatError:
+    for row, n in zip(rows, numbers):
+        for cell in row.split(","):
+            try:
+                float(cell)
+            except ValueError:
+                return FormatError(f"cell {cell.strip()!r} is not a number", path, n)
+    return FormatError("the rows do not parse as numbers", path, numbers[0])
+
+
+def write(take: MarkerTake, target, precision: int = 6) -> None:
+    """Write ``take`` as CSV (path or binary file object); NaN becomes an empty cell.
+
+    Times are ``metadata["start_time"]`` (default 0) plus frame / rate.
+    """
+    pos = np.asarray(take.positions, dtype=np.float64)
+    if pos.ndim != 3 or pos.shape[2] != 3:
+        raise ValueError(f"positions must be (frames, markers, 3), not {pos.shape}")
+    frames, markers = pos.shape[:2]
+    names = list(take.names) if take.names else [f"M{i + 1}" for i in range(markers)]
+    if len(names) != markers:
+        raise ValueError(f"{len(names)} names for {markers} markers")
+    header = io.StringIO()
+    _csv.writer(header, lineterminator="\n").writerow(
+        ["time"] + [f"{n}{a}" for n in names for a in _AXES])
+    out = io.StringIO()
+    out.write(header.getvalue())
+    if frames:
+        rate = float(take.frame_rate)
+        start = float((take.metadata or {}).get("start_time", 0.0))
+        table = np.empty((frames, 1 + 3 * markers))
+        table[:, 0] = start + (np.arange(frames) / rate if rate > 0 else 0.0)
+        table[:, 1:] = pos.reshape(frames, -1)
+        buf = io.StringIO()
+        np.savetxt(buf, table, fmt=f"%.{int(precision)}f", delimiter=",", newline="\n")
+        out.write(buf.getvalue().replace("nan", ""))
+    with open_target(target) as fp:
+        fp.write(out.getvalue().encode("utf-8"))

@@ -1,0 +1,233 @@
+"""TRC: the tab-separated marker table of Motion Analysis and OpenSim.
+
+Layout (docs/formats.md#trc)::
+
+    PathFileType  4  (X/Y/Z)  walk.trc
+    DataRate  CameraRate  NumFrames  NumMarkers  Units  OrigDataRate  OrigDataStartFrame  OrigNumFrames
+    60.00     60.00       10         41          mm     60.00         1                   10
+    Frame#  Time      R.ASIS               L.ASIS ...
+                      X1     Y1     Z1     X2 ...
+    <optional blank line>
+    1       0.000000  617.2  1055.3  170.8  ...
+
+An empty cell is a marker not seen in that frame (NaN). Lines may end in CRLF
+and trailing tabs; NumFrames may be padded with spaces. The data block is
+parsed in bulk by numpy (``np.loadtxt``'s C parser), not number by number.
+
+``read`` returns a :class:`formats.model.MarkerTake`; ``write`` writes one.
+"""
+
+from __future__ import annotations
+
+import io
+import re
+
+import numpy as np
+
+from formats._source import open_target, read_bytes, source_name
+from formats.errors import FormatError
+from formats.model import MarkerTake
+from formats.units import normalise
+
+_TRAILING_BLANKS = re.compile(r"[ \t]+$", re.M)
+# An empty (or all-blank) cell: at a line's start or after a tab, up to the next tab or the line's end.
+_EMPTY_CELL = re.compile(r"(^|\t)[ ]*(?=\t|$)", re.M)
+_HEADER_LINES = 5
+
+
+def _decode(data: bytes) -> str:
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError:
+        text = data.decode("latin-1")
+    return text.replace("\r\n", "\n").replace("\r", "\n")
+
+
+def _number(cell: str, what: str, path: str, line: int) -> float:
+    try:
+        value = float(cell)
+    except ValueError:
+        raise FormatError(f"{what} {cell.strip()!r} is not a number", path, line) from None
+    if not np.isfinite(value):
+        raise FormatError(f"{what} {cell.strip()!r} is not a finite number", path, line)
+    return value
+
+
+def read(source, name: str | None = None) -> MarkerTake:
+    """Read a TRC file (path or binary file object) into a MarkerTake; FormatError on bad input."""
+    path = source_name(source, name)
+    text = _decode(read_bytes(source))
+    lines = text.split("\n")
+    if len(lines) < 3 or not lines[0].startswith("PathFileType"):
+        raise FormatError("not a TRC file: the first line must start with 'PathFileType'", path, 1)
+    first = lines[0].rstrip(" \t").split("\t")
+
+    keys = [k.strip() for k in lines[1].rstrip(" \t").split("\t")]
+    values = [v.strip() for v in lines[2].rstrip(" \t").split("\t")]
+    if len(values) < len(keys):
+        raise FormatError(f"{len(keys)} header names on line 2 but {len(values)} values here", path, 3)
+    header = dict(zip(keys, values))
+    for key in ("NumMarkers",):
+        if key not in header:
+            raise FormatError(f"header line 2 has no {key}", path, 2)
+    rate_key = "DataRate" if "DataRate" in header else "CameraRate"
+    if rate_key not in header:
+        raise FormatError("header line 2 has neither DataRate nor CameraRate", path, 2)
+    rate = _number(header[rate_key], rate_key, path, 3)
+    if rate <= 0:
+        raise FormatError(f"{rate_key} must be positive, not {header[rate_key]}", path, 3)
+    n_markers = _number(header["NumMarkers"], "NumMarkers", path, 3)
+    if n_markers != int(n_markers) or n_markers < 0:
+        raise FormatError(f"NumMarkers {header['NumMarkers']!r} is not a count", path, 3)
+    n_markers = int(n_markers)
+    declared_frames = None
+    if header.get("NumFrames"):
+        declared_frames = _number(header["NumFrames"], "NumFrames", path, 3)
+        if declared_frames != int(declared_frames) or declared_frames < 0:
+            raise FormatError(f"NumFrames {header['NumFrames']!r} is not a count", path, 3)
+        declared_frames = int(declared_frames)
+
+    units = None
+    declared_units = header.get("Units") or None
+    if declared_units:
+        try:
+            units = normalise(declared_units)
+        except ValueError:
+            units = None
+
+    if len(lines) < 4:
+        raise FormatError("no marker names line (Frame# Time name ...)", path, 4)
+    name_cells = lines[3].rstrip(" \t").split("\t")
+    if len(name_cells) < 2 or name_cells[0].strip() not in ("Frame#", "Frame"):
+        raise FormatError("the marker names line must start with 'Frame#<tab>Time'", path, 4)
+    names = [c.strip() for c in name_cells[2:] if c.strip()]
+    if len(names) != n_markers:
+        raise FormatError(f"NumMarkers is {n_markers} but this line names {len(names)} markers",
+                          path, 4)
+
+    # Line 5 (X1 Y1 Z1 ...) is optional in some writers; data starts after it and any blank lines.
+    start = 4
+    if start < len(lines) and not _looks_like_data(lines[start]):
+        start += 1
+    while start < len(lines) and not lines[start].strip():
+        start += 1
+    columns = 2 + 3 * n_markers
+    table = _parse_table(lines, start, columns, path)
+
+    positions = table[:, 2:].reshape(-1, n_markers, 3)
+    metadata = {"trc_header": header}
+    if len(first) > 3 and first[3].strip():
+        metadata["trc_filename"] = first[3].strip()
+    if declared_frames is not None:
+        metadata["num_frames_declared"] = declared_frames
+    if declared_units and units is None:
+        metadata["units_declared"] = declared_units
+    if len(table):
+        metadata["first_frame"] = int(table[0, 0]) if np.isfinite(table[0, 0]) else 1
+        metadata["start_time"] = float(table[0, 1]) if np.isfinite(table[0, 1]) else 0.0
+    return MarkerTake(positions=positions, frame_rate=rate, names=names, units=units,
+                      metadata=metadata)
+
+
+def _looks_like_data(line: str) -> bool:
+    cells = line.strip().split("\t")
+    try:
+        float(cells[0])
+    except ValueError:
+        return False
+    return True
+
+
+def _parse_table(lines: list[str], start: int, columns: int, path: str) -> np.ndarray:
+    """``(rows, columns)`` float64 from the data lines, empty cells NaN, in bulk."""
+    body_lines = lines[start:]
+    # Drop blank lines (the file's end, a blank line between frames) but keep line numbers.
+    numbers = [start + 1 + i for i, ln in enumerate(body_lines) if ln.strip()]
+    if not numbers:
+        return np.empty((0, columns))
+    body = "\n".join(lines[n - 1] for n in numbers)
+    body = _TRAILING_BLANKS.sub("", body)
+    body = _EMPTY_CELL.sub(r"\1nan", body)
+    rows = body.split("\n")
+    counts = np.fromiter((r.count("\t") + 1 for r in rows), dtype=np.int64, count=len(rows))
+    if np.any(counts > columns):
+        i = int(np.argmax(counts > columns))
+        raise FormatError(f"{counts[i]} cells, but NumMarkers allows {columns} "
+                          f"(Frame#, Time and 3 per marker)", path, numbers[i])
+    if np.any(counts < columns):
+        # Trailing markers not seen: their empty cells were trailing tabs. Pad those rows.
+        short = np.flatnonzero(counts < columns)
+        for i in short:
+            rows[i] += "\tnan" * int(columns - counts[i])
+        body = "\n".join(rows)
+    try:
+        table = np.loadtxt(io.StringIO(body), delimiter="\t", dtype=np.float64, ndmin=2,
+                           comments=None)
+    except ValueError:
+        raise _locate_bad_cell(rows, numbers, path) from None
+    if table.shape[1] != columns:  # pragma: no cover - counts checked above
+        raise FormatError(f"expected {columns} cells per line", path, numbers[0])
+    if not np.all(np.isfinite(table[:, :2])):
+        i = int(np.argmax(~np.all(np.isfinite(table[:, :2]), axis=1)))
+        raise FormatError("Frame# and Time must be numbers", path, numbers[i])
+    return table
+
+
+def _locate_bad_cell(rows: list[str], numbers: list[int], path: str) -> FormatError:
+    """The slow path, only after the bulk parse failed: find the first cell that is no number."""
+    for row, n in zip(rows, numbers):
+        for cell in row.split("\t"):
+            try:
+                float(cell)
+            except ValueError:
+                return FormatError(f"cell {cell.strip()!r} is not a number", path, n)
+    return FormatError("the data block does not parse as numbers", path, numbers[0])
+
+
+def write(take: MarkerTake, target, precision: int = 6, filename: str | None = None) -> None:
+    """Write ``take`` as TRC to a path or binary file object; NaN becomes an empty cell.
+
+    ``precision`` is the number of decimals written for positions. Frame numbers
+    start at ``take.metadata["first_frame"]`` (default 1) and times at
+    ``take.metadata["start_time"]`` (default 0).
+    """
+    pos = np.asarray(take.positions, dtype=np.float64)
+    if pos.ndim != 3 or pos.shape[2] != 3:
+        raise ValueError(f"positions must be (frames, markers, 3), not {pos.shape}")
+    frames, markers = pos.shape[:2]
+    names = list(take.names) if take.names else [f"M{i + 1}" for i in range(markers)]
+    if len(names) != markers:
+        raise ValueError(f"{len(names)} names for {markers} markers")
+    for n in names:
+        if "\t" in n or "\n" in n or not n.strip():
+            raise ValueError(f"marker name {n!r} cannot be written to TRC")
+    rate = float(take.frame_rate)
+    meta = take.metadata or {}
+    first_frame = int(meta.get("first_frame", 1))
+    start_time = float(meta.get("start_time", 0.0))
+    units = take.units or "mm"
+    fname = filename or meta.get("trc_filename") or "mocapctl.trc"
+    rate_s = f"{rate:.2f}"
+    if float(rate_s) != rate:
+        rate_s = repr(rate)  # the shortest text that reads back as the same float
+
+    out = io.StringIO()
+    out.write(f"PathFileType\t4\t(X/Y/Z)\t{fname}\n")
+    out.write("DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\t"
+              "OrigDataStartFrame\tOrigNumFrames\n")
+    out.write(f"{rate_s}\t{rate_s}\t{frames}\t{markers}\t{units}\t{rate_s}\t{first_frame}\t{frames}\n")
+    out.write("Frame#\tTime\t" + "\t".join(f"{n}\t\t" for n in names) + "\n")
+    out.write("\t\t" + "\t".join(f"X{i}\tY{i}\tZ{i}" for i in range(1, markers + 1)) + "\n")
+    out.write("\n")
+    if frames:
+        table = np.empty((frames, 2 + 3 * markers))
+        table[:, 0] = np.arange(first_frame, first_frame + frames)
+        table[:, 1] = start_time + np.arange(frames) / rate
+        table[:, 2:] = pos.reshape(frames, -1)
+        fmt = "%d\t%.6f" + f"\t%.{int(precision)}f" * (3 * markers)
+        buf = io.StringIO()
+        np.savetxt(buf, table, fmt=fmt, delimiter="\t", newline="\n")
+        # '%f' prints NaN as 'nan'; no number contains those letters, so blank them out.
+        out.write(buf.getvalue().replace("nan", ""))
+    with open_target(target) as fp:
+        fp.write(out.getvalue().encode("utf-8"))

@@ -1,0 +1,76 @@
+"""formats.csv: one row per frame, time then <name>_x,<name>_y,<name>_z."""
+
+import io
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from formats import FormatError
+from formats import csv as poscsv
+from formats.model import MarkerTake
+
+
+def take_with_gaps(seed=0, frames=6, markers=3):
+    rng = np.random.default_rng(seed)
+    pos = np.round(rng.normal(0, 1, (frames, markers, 3)), 6)
+    pos[1, 0] = np.nan
+    return MarkerTake(pos, 50.0, ["LASI", "a,b", "Top.Head"], "m")
+
+
+def test_layout_is_time_then_xyz_per_name_with_empty_cells_for_nan():
+    buf = io.BytesIO()
+    poscsv.write(take_with_gaps(), buf)
+    lines = buf.getvalue().decode().splitlines()
+    assert lines[0] == ('time,LASI_x,LASI_y,LASI_z,"a,b_x","a,b_y","a,b_z",'
+                        "Top.Head_x,Top.Head_y,Top.Head_z")
+    assert lines[2].startswith("0.020000,,,,")
+    assert len(lines) == 7
+
+
+def test_round_trip_keeps_positions_names_and_rate():
+    take = take_with_gaps()
+    buf = io.BytesIO()
+    poscsv.write(take, buf)
+    back = poscsv.read(io.BytesIO(buf.getvalue()), units="m")
+    np.testing.assert_array_equal(back.positions, take.positions)
+    assert back.names == take.names and back.frame_rate == pytest.approx(50.0)
+    assert back.units == "m"
+
+
+@pytest.mark.parametrize("text, line, message", [
+    ("x,a_x,a_y,a_z\n0,1,2,3\n", 1, "must start with 'time'"),
+    ("time,a_x,a_y\n", 1, "not a multiple of 3"),
+    ("time,a_x,b_y,a_z\n", 1, "are not <name>_x"),
+    ("time,a_x,a_y,a_z\n0,1,2,3\n\n0.1,1,2\n", 4, "3 cells, but the header names 4"),
+    ("time,a_x,a_y,a_z\n0,1,2,3\n0.1,1,two,3\n", 3, "cell 'two' is not a number"),
+    ("time,a_x,a_y,a_z\n0,1,2,3\n0,1,2,3\n", 3, "time must increase"),
+])
+def test_bad_input_names_file_and_line(text, line, message):
+    with pytest.raises(FormatError) as err:
+        poscsv.read(io.BytesIO(text.encode()), name="p.csv")
+    assert str(err.value).startswith(f"p.csv:{line}: ") and message in str(err.value)
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.data())
+def test_mutated_files_raise_only_format_error(data):
+    buf = io.BytesIO()
+    poscsv.write(take_with_gaps(frames=3), buf)
+    raw = bytearray(buf.getvalue())
+    for _ in range(data.draw(st.integers(1, 4))):
+        at = data.draw(st.integers(0, len(raw) - 1))
+        kind = data.draw(st.sampled_from(["flip", "cut", "insert"]))
+        if kind == "flip":
+            raw[at] = data.draw(st.sampled_from(b',\r\n ."-e0x'))
+        elif kind == "cut":
+            del raw[at:at + data.draw(st.integers(1, 30))]
+        else:
+            raw[at:at] = data.draw(st.binary(min_size=1, max_size=6))
+        if not raw:
+            break
+    try:
+        poscsv.read(io.BytesIO(bytes(raw)), name="fuzz.csv")
+    except FormatError as err:
+        assert str(err).startswith("fuzz.csv:") and "\n" not in str(err)

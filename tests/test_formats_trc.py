@@ -1,0 +1,139 @@
+"""formats.trc: OpenSim / Motion Analysis marker tables."""
+
+import io
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from formats import FormatError, trc
+from formats.model import MarkerTake
+from tests.conftest import corpus_files
+
+HEADER = ("PathFileType\t4\t(X/Y/Z)\tt.trc\r\n"
+          "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames\r\n"
+          "100.00\t100.00\t        3\t2\tmm\t100.00\t1\t        3\r\n"
+          "Frame#\tTime\tLASI\t\t\tR.ASI\t\t\t\r\n"
+          "\t\tX1\tY1\tZ1\tX2\tY2\tZ2\t\r\n"
+          "\r\n")
+
+
+def small_file(body: str) -> io.BytesIO:
+    return io.BytesIO((HEADER + body).encode())
+
+
+def test_reads_the_quirks_real_files_have():
+    # CRLF, trailing tabs, NumFrames padded with spaces, E-notation, empty cells.
+    take = trc.read(small_file("1\t0.00\t1\t2\t3\t-2.73E-01\t5\t6\t\r\n"
+                               "2\t0.01\t\t\t\t4\t5\t6\r\n"
+                               "3\t0.02\t7\t8\t9\t\t\t\r\n"), name="t.trc")
+    assert take.names == ["LASI", "R.ASI"]
+    assert take.frame_rate == 100.0 and take.units == "mm"
+    assert take.positions.shape == (3, 2, 3)
+    np.testing.assert_array_equal(take.positions[0], [[1, 2, 3], [-0.273, 5, 6]])
+    assert np.isnan(take.positions[1, 0]).all() and np.isnan(take.positions[2, 1]).all()
+    assert take.metadata["first_frame"] == 1 and take.metadata["num_frames_declared"] == 3
+
+
+@pytest.mark.parametrize("path", corpus_files("*.trc"), ids=lambda p: p.name)
+def test_every_corpus_trc_reads(path):
+    take = trc.read(path)
+    header = take.metadata["trc_header"]
+    assert take.frame_count == int(header["NumFrames"])
+    assert take.marker_count == int(header["NumMarkers"]) == len(take.names)
+    assert take.units in ("mm", "m")
+    assert np.isfinite(take.positions).all()
+
+
+def test_gait_corpus_values(corpus):
+    take = trc.read(corpus / "opensim_gait10dof18musc_walk.trc")
+    assert (take.frame_count, take.marker_count, take.frame_rate, take.units) == (10, 41, 60.0, "mm")
+    assert take.names[:3] == ["R.ASIS", "L.ASIS", "V.Sacral"]
+    np.testing.assert_array_equal(take.positions[0, 0], [617.24762, 1055.27502, 170.78198])
+
+
+def test_eformat_corpus_values(corpus):
+    take = trc.read(corpus / "opensim_dataWithEformat.trc")
+    assert (take.frame_count, take.marker_count, take.units) == (5, 14, "m")
+    assert take.frame_rate == pytest.approx(119.88012)
+    np.testing.assert_array_equal(take.positions[0, 0], [-0.273, 0.0746, -1.57])
+    assert take.metadata["start_time"] == pytest.approx(0.008342)
+
+
+def random_take(seed: int, frames=7, markers=4) -> MarkerTake:
+    rng = np.random.default_rng(seed)
+    pos = np.round(rng.normal(0, 500, (frames, markers, 3)), 6)
+    pos[rng.random((frames, markers)) < 0.2] = np.nan
+    return MarkerTake(pos, 120.0, [f"M.{i}" for i in range(markers)], "mm", {"first_frame": 5})
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_write_then_read_round_trips(seed):
+    take = random_take(seed)
+    buf = io.BytesIO()
+    trc.write(take, buf)
+    back = trc.read(io.BytesIO(buf.getvalue()))
+    np.testing.assert_array_equal(back.positions, take.positions)  # 6 decimals written, 6 kept
+    assert back.names == take.names and back.units == "mm" and back.frame_rate == 120.0
+    assert back.metadata["first_frame"] == 5
+
+
+@pytest.mark.parametrize("path", corpus_files("*.trc"), ids=lambda p: p.name)
+def test_corpus_round_trips_through_our_writer(path, tmp_path):
+    take = trc.read(path)
+    trc.write(take, tmp_path / "out.trc")
+    back = trc.read(tmp_path / "out.trc")
+    np.testing.assert_allclose(back.positions, take.positions, atol=5e-7)
+    assert back.names == take.names and back.units == take.units
+    assert back.frame_rate == pytest.approx(take.frame_rate)
+
+
+@pytest.mark.parametrize("body, line, message", [
+    ("1\t0\t1\t2\tx\t4\t5\t6\r\n", 7, "cell 'x' is not a number"),
+    ("1\t0\t1\t2\t3\t4\t5\t6\r\n2\t0.01\t1\t2\t3\t4\t5\t6\t7\r\n", 8, "9 cells"),
+    ("\t0\t1\t2\t3\t4\t5\t6\r\n", 7, "Frame# and Time must be numbers"),
+])
+def test_bad_data_names_file_and_line(body, line, message):
+    with pytest.raises(FormatError) as err:
+        trc.read(small_file(body), name="t.trc")
+    assert str(err.value).startswith(f"t.trc:{line}: ")
+    assert message in str(err.value) and "\n" not in str(err.value)
+
+
+def test_bad_header_names_its_line():
+    bad = HEADER.replace("\t2\tmm", "\ttwo\tmm")
+    with pytest.raises(FormatError, match=r"^t.trc:3: NumMarkers 'two' is not a number"):
+        trc.read(io.BytesIO(bad.encode()), name="t.trc")
+    with pytest.raises(FormatError, match=r"^t.trc:1: not a TRC file"):
+        trc.read(io.BytesIO(b"hello\nworld\n\n"), name="t.trc")
+    wrong_count = HEADER.replace("\t2\tmm", "\t3\tmm")
+    with pytest.raises(FormatError, match=r"^t.trc:4: NumMarkers is 3 but this line names 2"):
+        trc.read(io.BytesIO(wrong_count.encode()), name="t.trc")
+
+
+def _valid_bytes() -> bytes:
+    buf = io.BytesIO()
+    trc.write(random_take(0, frames=3, markers=2), buf)
+    return buf.getvalue()
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.data())
+def test_mutated_files_raise_only_format_error(data):
+    raw = bytearray(_valid_bytes())
+    for _ in range(data.draw(st.integers(1, 4))):
+        kind = data.draw(st.sampled_from(["flip", "cut", "insert"]))
+        at = data.draw(st.integers(0, max(len(raw) - 1, 0)))
+        if kind == "flip" and raw:
+            raw[at] = data.draw(st.sampled_from(b"\t\r\n .-eE0129xX#"))
+        elif kind == "cut":
+            del raw[at:at + data.draw(st.integers(1, 40))]
+        else:
+            raw[at:at] = data.draw(st.binary(min_size=1, max_size=8))
+    try:
+        take = trc.read(io.BytesIO(bytes(raw)), name="fuzz.trc")
+    except FormatError as err:
+        assert str(err).startswith("fuzz.trc:") and "\n" not in str(err)
+    else:
+        assert take.positions.ndim == 3 and take.positions.shape[2] == 3
