@@ -146,31 +146,44 @@ def _parse_table(lines: list[str], start: int, columns: int, path: str) -> np.nd
     if not numbers:
         return np.empty((0, columns))
     body = "\n".join(lines[n - 1] for n in numbers)
-    body = _TRAILING_BLANKS.sub("", body)
-    body = _EMPTY_CELL.sub(r"\1nan", body)
-    rows = body.split("\n")
-    counts = np.fromiter((r.count("\t") + 1 for r in rows), dtype=np.int64, count=len(rows))
-    if np.any(counts > columns):
-        i = int(np.argmax(counts > columns))
-        raise FormatError(f"{counts[i]} cells, but NumMarkers allows {columns} "
-                          f"(Frame#, Time and 3 per marker)", path, numbers[i])
-    if np.any(counts < columns):
-        # Trailing markers not seen: their empty cells were trailing tabs. Pad those rows.
-        short = np.flatnonzero(counts < columns)
-        for i in short:
+    if " " in body:  # blank-padded cells: the general (regex) path
+        body = _TRAILING_BLANKS.sub("", body)
+        body = _EMPTY_CELL.sub(r"\1nan", body)
+    else:  # the common case, with plain str.replace, each pass only when needed
+        if "\t\t" in body:  # a run of empty cells needs two passes
+            body = body.replace("\t\t", "\tnan\t").replace("\t\t", "\tnan\t")
+        if body.startswith("\t") or "\n\t" in body:
+            body = ("\n" + body).replace("\n\t", "\nnan\t")[1:]
+        if "\t\n" in body or body.endswith("\t"):  # now at most one trailing tab per line
+            body = body.replace("\t\n", "\n").removesuffix("\t")
+    table = _loadtxt(body)
+    if table is None or table.shape[1] != columns:
+        # Rows of different lengths: trailing markers not seen, their tabs left out
+        # (pad them), or too many cells (an error). Counted only on this path.
+        rows = body.split("\n")
+        counts = np.fromiter((r.count("\t") + 1 for r in rows), dtype=np.int64, count=len(rows))
+        if np.any(counts > columns):
+            i = int(np.argmax(counts > columns))
+            raise FormatError(f"{counts[i]} cells, but NumMarkers allows {columns} "
+                              f"(Frame#, Time and 3 per marker)", path, numbers[i])
+        for i in np.flatnonzero(counts < columns):
             rows[i] += "\tnan" * int(columns - counts[i])
-        body = "\n".join(rows)
-    try:
-        table = np.loadtxt(io.StringIO(body), delimiter="\t", dtype=np.float64, ndmin=2,
-                           comments=None)
-    except ValueError:
-        raise _locate_bad_cell(rows, numbers, path) from None
-    if table.shape[1] != columns:  # pragma: no cover - counts checked above
-        raise FormatError(f"expected {columns} cells per line", path, numbers[0])
+        table = _loadtxt("\n".join(rows))
+        if table is None:
+            raise _locate_bad_cell(rows, numbers, path)
     if not np.all(np.isfinite(table[:, :2])):
         i = int(np.argmax(~np.all(np.isfinite(table[:, :2]), axis=1)))
         raise FormatError("Frame# and Time must be numbers", path, numbers[i])
     return table
+
+
+def _loadtxt(body: str) -> np.ndarray | None:
+    """numpy's C parser over the whole block; None if it refuses (bad cell, ragged rows)."""
+    try:
+        return np.loadtxt(io.StringIO(body), delimiter="\t", dtype=np.float64, ndmin=2,
+                          comments=None)
+    except ValueError:
+        return None
 
 
 def _locate_bad_cell(rows: list[str], numbers: list[int], path: str) -> FormatError:
@@ -226,7 +239,9 @@ def write(take: MarkerTake, target, precision: int = 6, filename: str | None = N
         table[:, 2:] = pos.reshape(frames, -1)
         fmt = "%d\t%.6f" + f"\t%.{int(precision)}f" * (3 * markers)
         buf = io.StringIO()
-        np.savetxt(buf, table, fmt=fmt, delimiter="\t", newline="\n")
+        # A tab ends every row, as OpenSim writes them: an unseen last marker's empty
+        # cells then still count (the reader strips one trailing tab per row).
+        np.savetxt(buf, table, fmt=fmt, delimiter="\t", newline="\t\n")
         # '%f' prints NaN as 'nan'; no number contains those letters, so blank them out.
         out.write(buf.getvalue().replace("nan", ""))
     with open_target(target) as fp:
