@@ -26,6 +26,11 @@ def read_bytes(source) -> bytes:
     return data
 
 
+def target_name(target) -> str:
+    """What a writer's error messages call ``target``."""
+    return source_name(target)
+
+
 @contextlib.contextmanager
 def open_target(target):
     """A binary file to write to: ``target`` itself if it is a file object, else the opened path."""

@@ -32,8 +32,8 @@ What we turn it into (docs/formats.md#asfamc):
 * AMC files do not say their frame rate: ``frame_rate=120.0`` (the CMU rate) by default.
 
 Reading: ``read("01.asf")`` (skeleton, no frames), ``read("01.asf", motion="01_01.amc")``,
-``read("01.asf?motion=01_01.amc")`` (a relative AMC path is relative to the
-ASF's folder), or ``read("01_01.amc")`` which looks for its ASF beside it
+``read("01.asf?motion=01_01.amc")`` (a relative AMC path is taken from the
+current folder if it is there, else from the ASF's folder), or ``read("01_01.amc")`` which looks for its ASF beside it
 (``01.asf``, the part of the name before the last ``_``, or the only ``.asf``
 there). Also ``read_asf(path) -> Asf`` and ``read_amc(path, asf) -> Motion``.
 """
@@ -480,8 +480,9 @@ def read(source, name: str | None = None, motion=None, units: str | None = "in",
         if m and motion is None:
             source = m.group("asf")
             motion = m.group("amc")
-            if not os.path.isabs(motion):
-                motion = os.path.join(os.path.dirname(source), motion)
+            beside = os.path.join(os.path.dirname(source), motion)
+            if not os.path.isabs(motion) and not os.path.isfile(motion) and os.path.isfile(beside):
+                motion = beside
         elif text.lower().endswith(".amc") and motion is None:
             asf_path = _find_asf(text)
             if asf_path is None:

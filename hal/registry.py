@@ -28,6 +28,9 @@ BUILTIN: dict[str, str] = {
     "bvh": "hal.drivers.bvh:BvhDevice",
     "aoa": "hal.drivers.aoa:AoaDevice",
     "synth": "hal.drivers.synth:SynthDevice",
+    "trc": "hal.drivers.markers:TrcDevice",
+    "c3d": "hal.drivers.markers:C3dDevice",
+    "asf": "hal.drivers.asf:AsfDevice",
 }
 
 ENTRY_POINT_GROUP = "mocapctl.drivers"
