@@ -109,8 +109,10 @@ def _locate_bad_cell(rows, numbers, path) -> FormatError:
     return FormatError("the rows do not parse as numbers", path, numbers[0])
 
 
-def write(take: MarkerTake, target, precision: int = 6) -> None:
+def write(take: MarkerTake, target, precision: int | None = 6) -> None:
     """Write ``take`` as CSV (path or binary file object); NaN becomes an empty cell.
+
+    ``precision``: decimals per number (None: each number's shortest exact text).
 
     Times are ``metadata["start_time"]`` (default 0) plus frame / rate.
     """
@@ -134,7 +136,8 @@ def write(take: MarkerTake, target, precision: int = 6) -> None:
         table[:, 0] = start + (np.arange(frames) / rate if rate > 0 else 0.0)
         table[:, 1:] = pos.reshape(frames, -1)
         buf = io.StringIO()
-        np.savetxt(buf, table, fmt=f"%.{int(precision)}f", delimiter=",", newline="\n")
+        fmt = "%s" if precision is None else f"%.{int(precision)}f"
+        np.savetxt(buf, table, fmt=fmt, delimiter=",", newline="\n")
         out.write(buf.getvalue().replace("nan", ""))
     with open_target(target) as fp:
         fp.write(out.getvalue().encode("utf-8"))

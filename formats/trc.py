@@ -197,10 +197,11 @@ def _locate_bad_cell(rows: list[str], numbers: list[int], path: str) -> FormatEr
     return FormatError("the data block does not parse as numbers", path, numbers[0])
 
 
-def write(take: MarkerTake, target, precision: int = 6, filename: str | None = None) -> None:
+def write(take: MarkerTake, target, precision: int | None = 6, filename: str | None = None) -> None:
     """Write ``take`` as TRC to a path or binary file object; NaN becomes an empty cell.
 
-    ``precision`` is the number of decimals written for positions. Frame numbers
+    ``precision`` is the number of decimals written for positions (None: each
+    number's shortest exact text, ``repr``). Frame numbers
     start at ``take.metadata["first_frame"]`` (default 1) and times at
     ``take.metadata["start_time"]`` (default 0).
     """
@@ -238,7 +239,8 @@ def write(take: MarkerTake, target, precision: int = 6, filename: str | None = N
         table[:, 0] = np.arange(first_frame, first_frame + frames)
         table[:, 1] = start_time + np.arange(frames) / rate
         table[:, 2:] = pos.reshape(frames, -1)
-        fmt = "%d\t%.6f" + f"\t%.{int(precision)}f" * (3 * markers)
+        cell = "%s" if precision is None else f"%.{int(precision)}f"
+        fmt = "%d\t%.6f" + f"\t{cell}" * (3 * markers)
         buf = io.StringIO()
         # A tab ends every row, as OpenSim writes them: an unseen last marker's empty
         # cells then still count (the reader strips one trailing tab per row).

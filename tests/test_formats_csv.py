@@ -74,3 +74,11 @@ def test_mutated_files_raise_only_format_error(data):
         poscsv.read(io.BytesIO(bytes(raw)), name="fuzz.csv")
     except FormatError as err:
         assert str(err).startswith("fuzz.csv:") and "\n" not in str(err)
+
+
+def test_precision_none_writes_every_number_exactly():
+    take = MarkerTake(np.random.default_rng(3).normal(0, 1, (4, 2, 3)), 30.0, ["a", "b"])
+    buf = io.BytesIO()
+    poscsv.write(take, buf, precision=None)
+    back = poscsv.read(io.BytesIO(buf.getvalue()))
+    np.testing.assert_array_equal(back.positions, take.positions)

@@ -137,3 +137,13 @@ def test_mutated_files_raise_only_format_error(data):
         assert str(err).startswith("fuzz.trc:") and "\n" not in str(err)
     else:
         assert take.positions.ndim == 3 and take.positions.shape[2] == 3
+
+
+def test_precision_none_writes_every_number_exactly():
+    rng = np.random.default_rng(7)
+    take = MarkerTake(rng.normal(0, 1, (4, 2, 3)), 100.0, ["a", "b"], "m")
+    take.positions[1, 1] = np.nan
+    buf = io.BytesIO()
+    trc.write(take, buf, precision=None)
+    back = trc.read(io.BytesIO(buf.getvalue()))
+    np.testing.assert_array_equal(back.positions, take.positions)
