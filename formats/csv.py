@@ -28,6 +28,8 @@ from formats._source import open_target, read_bytes, source_name, target_name as
 from formats.errors import FormatError
 from formats.model import MarkerTake
 
+# What np.loadtxt reads as a number (nan: an unseen marker; inf is refused later).
+_NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?|[+-]?(nan|inf|infinity)", re.I)
 _EMPTY_CELL = re.compile(r"(^|,)[ ]*(?=,|$)", re.M)
 _AXES = ("_x", "_y", "_z")
 
@@ -83,6 +85,10 @@ def read(source, name: str | None = None, frame_rate: float | None = None,
             raise _locate_bad_cell(rows, numbers, path) from None
     else:
         table = np.empty((0, columns))
+    if np.isinf(table).any():
+        i = int(np.argmax(np.isinf(table).any(axis=1)))
+        raise FormatError("numbers must be finite (an empty cell is a position not known)", path,
+                          numbers[i])
     time = table[:, 0]
     if not np.all(np.isfinite(time)):
         i = int(np.argmax(~np.isfinite(time)))
@@ -100,13 +106,12 @@ def read(source, name: str | None = None, frame_rate: float | None = None,
 
 
 def _locate_bad_cell(rows, numbers, path) -> FormatError:
+    """The slow path, only after the bulk parse failed: find the first cell that is no number."""
     for row, n in zip(rows, numbers):
         for cell in row.split(","):
-            try:
-                float(cell)
-            except ValueError:
+            if not _NUMBER.fullmatch(cell.strip()):
                 return FormatError(f"cell {cell.strip()!r} is not a number", path, n)
-    return FormatError("the rows do not parse as numbers", path, numbers[0])
+    return FormatError("the data block does not parse as numbers", path, numbers[0])
 
 
 def write(take: MarkerTake, target, precision: int | None = 6) -> None:

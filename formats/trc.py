@@ -31,6 +31,8 @@ from formats.units import normalise
 
 _TRAILING_BLANKS = re.compile(r"[ \t]+$", re.M)
 # An empty (or all-blank) cell: at a line's start or after a tab, up to the next tab or the line's end.
+# What np.loadtxt reads as a number (nan: an unseen marker; inf is refused later).
+_NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?|[+-]?(nan|inf|infinity)", re.I)
 _EMPTY_CELL = re.compile(r"(^|\t)[ ]*(?=\t|$)", re.M)
 _HEADER_LINES = 5
 
@@ -174,6 +176,10 @@ def _parse_table(lines: list[str], start: int, columns: int, path: str) -> np.nd
     if not np.all(np.isfinite(table[:, :2])):
         i = int(np.argmax(~np.all(np.isfinite(table[:, :2]), axis=1)))
         raise FormatError("Frame# and Time must be numbers", path, numbers[i])
+    if np.isinf(table).any():
+        i = int(np.argmax(np.isinf(table).any(axis=1)))
+        raise FormatError("positions must be finite (an empty cell is a marker not seen)", path,
+                          numbers[i])
     return table
 
 
@@ -186,13 +192,11 @@ def _loadtxt(body: str) -> np.ndarray | None:
         return None
 
 
-def _locate_bad_cell(rows: list[str], numbers: list[int], path: str) -> FormatError:
+def _locate_bad_cell(rows, numbers, path) -> FormatError:
     """The slow path, only after the bulk parse failed: find the first cell that is no number."""
     for row, n in zip(rows, numbers):
         for cell in row.split("\t"):
-            try:
-                float(cell)
-            except ValueError:
+            if not _NUMBER.fullmatch(cell.strip()):
                 return FormatError(f"cell {cell.strip()!r} is not a number", path, n)
     return FormatError("the data block does not parse as numbers", path, numbers[0])
 

@@ -264,5 +264,5 @@ def test_asf_amc_to_bvh_keeps_every_joint_position(corpus, tmp_path):
     back = bvh.read(tmp_path / "01_01.bvh")
     p = forward(ours.skeleton, ours.channels)
     q = forward(back.skeleton, back.channels)
-    assert back.skeleton.names == ours.skeleton.names or len(back.skeleton) == len(ours.skeleton)
-    np.testing.assert_allclose(q, p, atol=1e-3)
+    assert back.skeleton.names == ours.skeleton.names
+    np.testing.assert_allclose(q, p, rtol=0, atol=1e-5)  # the BVH has 6 decimals

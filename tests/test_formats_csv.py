@@ -46,6 +46,7 @@ def test_round_trip_keeps_positions_names_and_rate():
     ("time,a_x,a_y,a_z\n0,1,2,3\n\n0.1,1,2\n", 4, "3 cells, but the header names 4"),
     ("time,a_x,a_y,a_z\n0,1,2,3\n0.1,1,two,3\n", 3, "cell 'two' is not a number"),
     ("time,a_x,a_y,a_z\n0,1,2,3\n0,1,2,3\n", 3, "time must increase"),
+    ("time,a_x,a_y,a_z\n0,1,2,3\n0.1,-inf,2,3\n", 3, "numbers must be finite"),
 ])
 def test_bad_input_names_file_and_line(text, line, message):
     with pytest.raises(FormatError) as err:

@@ -93,6 +93,8 @@ def test_corpus_round_trips_through_our_writer(path, tmp_path):
     ("1\t0\t1\t2\tx\t4\t5\t6\r\n", 7, "cell 'x' is not a number"),
     ("1\t0\t1\t2\t3\t4\t5\t6\r\n2\t0.01\t1\t2\t3\t4\t5\t6\t7\r\n", 8, "9 cells"),
     ("\t0\t1\t2\t3\t4\t5\t6\r\n", 7, "Frame# and Time must be numbers"),
+    ("1\t0\t1\t2\t3\t4\t5\t6\r\n2\t0.01\t1\tinf\t3\t4\t5\t6\r\n", 8, "must be finite"),
+    ("1\t0\t1\t2\t3\t4\t5\t1_000\r\n", 7, "cell '1_000' is not a number"),
 ])
 def test_bad_data_names_file_and_line(body, line, message):
     with pytest.raises(FormatError) as err:
