@@ -139,28 +139,28 @@ def _decode_points(data: bytes, info: dict, path: str) -> MarkerTake:
     if frames and need > len(data):
         raise FormatError(f"{frames} frames of {frame_bytes} bytes from byte {start} need "
                           f"{need} bytes, the file has {len(data)}", path, offset=len(data))
-    positions = np.full((frames, points, 3), np.nan)
-    if frames and points:
-        raw = np.frombuffer(data, dtype=np.uint8, count=frames * frame_bytes, offset=start)
-        raw = raw.reshape(frames, frame_bytes)[:, :point_bytes]
+    positions = np.full((frames, points, 3), np.nan) if not (frames and points) else None
+    if positions is None:
+        # One record per frame: the points, then the analog samples we skip (a view, no copy).
+        word_type = np.dtype(info["int16"] if not info["is_float"] else
+                             (np.uint8 if info["is_dec"] else info["float32"]))
+        per_point = 4 * (4 if info["is_dec"] and info["is_float"] else 1)
+        record = np.dtype([("p", word_type, (points, per_point)),
+                           ("a", np.void, frame_bytes - point_bytes)]) if frame_bytes > point_bytes \
+            else np.dtype([("p", word_type, (points, per_point))])
+        words = np.frombuffer(data, dtype=record, count=frames, offset=start)["p"]
         with np.errstate(all="ignore"):
             if info["is_float"]:
                 if info["is_dec"]:
-                    words = _library().DEC_to_IEEE_BYTES(raw.tobytes())
-                else:
-                    words = np.frombuffer(raw.tobytes(), dtype=info["float32"])
-                words = words.reshape(frames, points, 4).astype(np.float64)
-                xyz = words[..., :3]
+                    words = _library().DEC_to_IEEE_BYTES(words.tobytes()).reshape(frames, points, 4)
+                positions = words[..., :3].astype(np.float64)
                 fourth = words[..., 3]
-                last_word = np.where(np.isfinite(fourth), fourth, -1.0)
-                last_word = np.clip(last_word, -2.0**31, 2.0**31 - 1).astype(np.int64)
+                seen = np.isfinite(fourth) & (fourth > -1.0)  # the word as an integer is >= 0
             else:
-                words = np.frombuffer(raw.tobytes(), dtype=info["int16"]).reshape(frames, points, 4)
-                xyz = words[..., :3].astype(np.float64) * abs(info["scale"])
-                last_word = words[..., 3].astype(np.int64)
-        seen = (last_word >= 0) & np.all(np.isfinite(xyz), axis=-1)
-        positions[seen] = xyz[seen]
-
+                positions = words[..., :3] * abs(info["scale"])  # int16 * float -> float64
+                seen = words[..., 3] >= 0
+            seen &= np.isfinite(positions).all(axis=-1)
+        positions[~seen] = np.nan
     labels = list(info["labels"][:points])
     labels += [f"M{i + 1}" for i in range(len(labels), points)]
     units = None

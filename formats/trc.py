@@ -34,7 +34,7 @@ _TRAILING_BLANKS = re.compile(r"[ \t]+$", re.M)
 # What np.loadtxt reads as a number (nan: an unseen marker; inf is refused later).
 _NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?|[+-]?(nan|inf|infinity)", re.I)
 _EMPTY_CELL = re.compile(r"(^|\t)[ ]*(?=\t|$)", re.M)
-_HEADER_LINES = 5
+_BLANK_LINE = re.compile(r"\n[ \t]*(\n|$)")
 
 
 def _decode(data: bytes) -> str:
@@ -59,7 +59,7 @@ def read(source, name: str | None = None) -> MarkerTake:
     """Read a TRC file (path or binary file object) into a MarkerTake; FormatError on bad input."""
     path = source_name(source, name)
     text = _decode(read_bytes(source))
-    lines = text.split("\n")
+    lines = text.split("\n", 5)  # five header lines, then the data block as one string
     if len(lines) < 3 or not lines[0].startswith("PathFileType"):
         raise FormatError("not a TRC file: the first line must start with 'PathFileType'", path, 1)
     first = lines[0].rstrip(" \t").split("\t")
@@ -108,13 +108,14 @@ def read(source, name: str | None = None) -> MarkerTake:
                           path, 4)
 
     # Line 5 (X1 Y1 Z1 ...) is optional in some writers; data starts after it and any blank lines.
-    start = 4
-    if start < len(lines) and not _looks_like_data(lines[start]):
-        start += 1
-    while start < len(lines) and not lines[start].strip():
-        start += 1
     columns = 2 + 3 * n_markers
-    table = _parse_table(lines, start, columns, path)
+    if len(lines) < 5:
+        body, first_line = "", 5
+    elif _looks_like_data(lines[4]):
+        body, first_line = "\n".join(lines[4:]), 5
+    else:
+        body, first_line = (lines[5] if len(lines) > 5 else ""), 6
+    table = _parse_table(body, first_line, columns, path)
 
     positions = table[:, 2:].reshape(-1, n_markers, 3)
     metadata = {"trc_header": header}
@@ -140,14 +141,32 @@ def _looks_like_data(line: str) -> bool:
     return True
 
 
-def _parse_table(lines: list[str], start: int, columns: int, path: str) -> np.ndarray:
-    """``(rows, columns)`` float64 from the data lines, empty cells NaN, in bulk."""
-    body_lines = lines[start:]
-    # Drop blank lines (the file's end, a blank line between frames) but keep line numbers.
-    numbers = [start + 1 + i for i, ln in enumerate(body_lines) if ln.strip()]
+def _parse_table(body: str, first_line: int, columns: int, path: str) -> np.ndarray:
+    """``(rows, columns)`` float64 from the data block, empty cells NaN, in bulk."""
+    # Cut leading blank lines and trailing newlines by index: one copy of the block at most.
+    begin = 0
+    while True:
+        nl = body.find("\n", begin)
+        if nl < 0 or body[begin:nl].strip():
+            break
+        begin = nl + 1
+        first_line += 1
+    end = len(body)
+    while end > begin and body[end - 1] == "\n":
+        end -= 1
+    if end - begin > 1 and body[end - 1] == "\t" and body[end - 2] != "\t":
+        end -= 1  # a single trailing tab: what the trailing-tab pass below would remove
+    if begin or end < len(body):
+        body = body[begin:end]
+    if _BLANK_LINE.search(body) or not body.rpartition("\n")[2].strip():
+        # Blank lines among the rows (or after them): drop them, keep the line numbers.
+        lines = body.split("\n")
+        numbers = [first_line + i for i, ln in enumerate(lines) if ln.strip()]
+        body = "\n".join(lines[n - first_line] for n in numbers)
+    else:
+        numbers = range(first_line, first_line + body.count("\n") + 1)
     if not numbers:
         return np.empty((0, columns))
-    body = "\n".join(lines[n - 1] for n in numbers)
     if " " in body:  # blank-padded cells: the general (regex) path
         body = _TRAILING_BLANKS.sub("", body)
         body = _EMPTY_CELL.sub(r"\1nan", body)
@@ -186,8 +205,10 @@ def _parse_table(lines: list[str], start: int, columns: int, path: str) -> np.nd
 def _loadtxt(body: str) -> np.ndarray | None:
     """numpy's C parser over the whole block; None if it refuses (bad cell, ragged rows)."""
     try:
-        return np.loadtxt(io.StringIO(body), delimiter="\t", dtype=np.float64, ndmin=2,
-                          comments=None)
+        # numpy's C parser reads a byte stream faster than a text one; cells are ASCII
+        # (anything else is no number and fails here, then is located by _locate_bad_cell).
+        return np.loadtxt(io.BytesIO(body.encode("utf-8", "replace")), delimiter="\t",
+                          dtype=np.float64, ndmin=2, comments=None, encoding="latin-1")
     except ValueError:
         return None
 

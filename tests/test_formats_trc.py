@@ -149,3 +149,18 @@ def test_precision_none_writes_every_number_exactly():
     trc.write(take, buf, precision=None)
     back = trc.read(io.BytesIO(buf.getvalue()))
     np.testing.assert_array_equal(back.positions, take.positions)
+
+
+def test_blank_lines_among_rows_are_skipped_and_lines_still_counted():
+    take = trc.read(small_file("1\t0\t1\t2\t3\t4\t5\t6\r\n\r\n \r\n2\t0.01\t1\t2\t3\t4\t5\t6\r\n\r\n"),
+                    name="t.trc")
+    assert take.frame_count == 2
+    with pytest.raises(FormatError, match=r"^t.trc:10: cell 'y'"):
+        trc.read(small_file("1\t0\t1\t2\t3\t4\t5\t6\r\n\r\n \r\n2\t0.01\t1\ty\t3\t4\t5\t6\r\n"),
+                 name="t.trc")
+
+
+def test_no_line_5_and_no_blank_line_before_the_data():
+    text = HEADER.replace("\t\tX1\tY1\tZ1\tX2\tY2\tZ2\t\r\n\r\n", "") + "1\t0\t1\t2\t3\t4\t5\tz\r\n"
+    with pytest.raises(FormatError, match=r"^t.trc:5: cell 'z'"):
+        trc.read(io.BytesIO(text.encode()), name="t.trc")

@@ -61,7 +61,9 @@ def main():
 
         ours_full = best(lambda: trc.read(d / "full.trc"), args.repeat)
         ours_gaps = best(lambda: trc.read(d / "gaps.trc"), args.repeat)
-        floor = best(lambda: np.loadtxt(d / "full.trc", skiprows=6, delimiter="\t"), args.repeat)
+        cols = range(2 + 3 * args.markers)  # our writer ends rows with a tab, as OpenSim does
+        floor = best(lambda: np.loadtxt(d / "full.trc", skiprows=6, delimiter="\t", usecols=cols),
+                     args.repeat)
         print(f"TRC  ours, no gaps            {ours_full:7.3f} s")
         print(f"TRC  ours, 5% empty cells     {ours_gaps:7.3f} s")
         print(f"TRC  np.loadtxt (no gaps)     {floor:7.3f} s   ours/loadtxt = {ours_full / floor:.2f}")
