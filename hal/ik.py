@@ -1,0 +1,422 @@
+"""Inverse kinematics: joint angles from marker positions, one marker per joint.
+
+The paper's optical-to-mechanical direction (AOA → BVH): given a
+:class:`formats.model.Skeleton` and world positions ``(F, J, 3)`` where marker
+i belongs to joint i, find every joint's local rotation (and the root's
+translation) so that forward kinematics (``hal.kinematics.reference``) puts
+each joint on its marker. Everything is vectorised over frames; the loop runs
+over joints only.
+
+Per joint j, with its parent's world rotation ``W_p`` already solved (the
+identity for a root), the local rotation ``R_j`` makes ``W_p · R_j`` carry
+the rest vectors of j's *targets* onto the observed vectors ``p_t - p_j``:
+
+* targets are j's children whose OFFSET is not zero. When every child has a
+  zero OFFSET (CMU's Hips → LHipJoint, RHipJoint, LowerBack) the search
+  reaches through them to the first descendants off the joint, with the
+  summed OFFSETs as rest vectors; the zero-length joints in between then get
+  the rotation that puts their own descendants in place;
+* two or more targets whose rest vectors are not all parallel: the least
+  squares rotation (Kabsch, by SVD, a proper rotation with det +1);
+* one target (or parallel ones): the rotation of least twist, the shortest
+  arc from the rest bone to the observed bone, in the parent's frame;
+* no target (a leaf without End Site, a joint whose descendants have no
+  marker): the identity.
+
+Position channels take the observed local translation (the root's from the
+root marker; any other joint with position channels likewise), with
+``replace`` or ``add`` semantics as in ``hal.kinematics.reference``. Bone
+lengths are not changed to fit the markers: their disagreement with the
+hierarchy is measured and reported, as are the missing markers filled by
+linear interpolation before solving.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from formats.model import POSITION_CHANNELS, Joint, Skeleton
+from hal.errors import KinematicsError
+from hal.rotations import check_order, matrix_to_euler, unwrap_degrees
+
+#: bone lengths may differ from the hierarchy by this fraction of the
+#: skeleton's height before :meth:`IKReport.notes` mentions it.
+DEFAULT_TOLERANCE = 1e-3
+
+# A rest vector shorter than this fraction of the skeleton's height has no
+# direction (a zero OFFSET); observed vectors shorter than it leave the joint
+# at the identity in that frame.
+_ZERO = 1e-9
+
+
+# --------------------------------------------------------------------------- report
+
+@dataclass
+class IKReport:
+    """What the solver had to do and how well the markers fit the hierarchy.
+
+    Lengths are in the markers' units. ``bone_max``/``bone_mean`` are the
+    largest and mean ``| |p_child - p_parent| - |OFFSET| |`` over every frame
+    and every bone of fixed length (a child without position channels);
+    ``residual_max`` is the largest distance between a marker and where
+    forward kinematics of the solution puts its joint.
+    """
+
+    frames: int
+    height: float
+    filled: int = 0  # marker positions (frame, marker) filled by interpolation
+    gaps: int = 0  # runs of consecutive missing frames that were filled
+    unobserved: list[str] = field(default_factory=list)  # joints never seen
+    bone_max: float = 0.0
+    bone_mean: float = 0.0
+    bone_worst: str | None = None
+    residual_max: float = 0.0
+    tolerance: float = DEFAULT_TOLERANCE
+
+    @property
+    def lengths_disagree(self) -> bool:
+        return self.bone_max > self.tolerance * self.height
+
+    def notes(self) -> list[str]:
+        """One line each for what a user should know (empty when nothing happened)."""
+        out = []
+        if self.filled:
+            out.append(f"filled {self.filled} missing marker positions "
+                       f"({self.gaps} gaps) by linear interpolation")
+        if self.unobserved:
+            out.append(f"no marker for {len(self.unobserved)} joints (left unposed): "
+                       + ", ".join(self.unobserved))
+        if self.lengths_disagree:
+            out.append(f"bone lengths differ from the hierarchy: max {self.bone_max:.6g} "
+                       f"({self.bone_worst}), mean {self.bone_mean:.6g} "
+                       f"(skeleton height {self.height:.6g})")
+        if self.residual_max > self.tolerance * self.height:
+            out.append(f"markers are up to {self.residual_max:.6g} from their joints after IK")
+        return out
+
+
+@dataclass
+class IKResult:
+    skeleton: Skeleton  # the hierarchy with the channels written
+    channels: np.ndarray  # (F, skeleton.channel_count)
+    report: IKReport
+
+
+# --------------------------------------------------------------------------- geometry
+
+def rest_positions(skeleton: Skeleton) -> np.ndarray:
+    """``(J, 3)`` joint positions of the rest pose: OFFSETs summed down the tree."""
+    pos = np.zeros((len(skeleton), 3))
+    for j, p in enumerate(skeleton.parents):
+        pos[j] = skeleton.offsets[j] + (pos[p] if p >= 0 else 0.0)
+    return pos
+
+
+def rest_height(skeleton: Skeleton) -> float:
+    """The extent of the rest pose: the longest side of its bounding box (1.0 if it is a point)."""
+    pos = rest_positions(skeleton)
+    h = float(np.max(pos.max(axis=0) - pos.min(axis=0))) if len(pos) else 0.0
+    return h if h > 0 else 1.0
+
+
+def min_rotation(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``(F, 3, 3)`` rotations of least twist taking direction ``a (3,)`` onto ``b (F, 3)``.
+
+    The shortest arc (axis ``a × b``); opposite directions turn half way
+    round an axis perpendicular to ``a``; a zero ``b`` gives the identity.
+    """
+    a = np.asarray(a, dtype=np.float64)
+    a = a / np.linalg.norm(a)
+    b = np.asarray(b, dtype=np.float64)
+    nb = np.linalg.norm(b, axis=-1)
+    small = nb <= _ZERO * max(1.0, float(nb.max(initial=0.0)))
+    bu = b / np.where(small, 1.0, nb)[..., None]
+    v = np.cross(a, bu)
+    c = np.einsum("i,fi->f", a, bu)
+    k = _skew(v)
+    opposite = (1.0 + c) < 1e-12
+    scale = 1.0 / np.where(opposite, 1.0, 1.0 + c)
+    r = np.eye(3) + k + (k @ k) * scale[:, None, None]
+    if np.any(opposite):
+        n = _perpendicular(a)
+        r[opposite] = 2.0 * np.outer(n, n) - np.eye(3)
+    if np.any(small):
+        r[small] = np.eye(3)
+    return r
+
+
+def kabsch(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``(F, 3, 3)`` proper rotations R minimising ``sum_k |R a_k - b_fk|^2``.
+
+    ``a`` is ``(K, 3)`` rest vectors, ``b`` is ``(F, K, 3)`` observed ones.
+    """
+    h = np.einsum("ka,fkb->fab", np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64))
+    u, _, vt = np.linalg.svd(h)
+    v = np.swapaxes(vt, -1, -2)
+    ut = np.swapaxes(u, -1, -2)
+    d = np.sign(np.linalg.det(v @ ut))
+    d = np.where(d == 0, 1.0, d)
+    v = v.copy()
+    v[..., :, 2] *= d[:, None]
+    return v @ ut
+
+
+def _skew(v: np.ndarray) -> np.ndarray:
+    k = np.zeros(v.shape[:-1] + (3, 3))
+    k[..., 0, 1], k[..., 0, 2] = -v[..., 2], v[..., 1]
+    k[..., 1, 0], k[..., 1, 2] = v[..., 2], -v[..., 0]
+    k[..., 2, 0], k[..., 2, 1] = -v[..., 1], v[..., 0]
+    return k
+
+
+def _perpendicular(a: np.ndarray) -> np.ndarray:
+    e = np.zeros(3)
+    e[int(np.argmin(np.abs(a)))] = 1.0
+    n = np.cross(a, e)
+    return n / np.linalg.norm(n)
+
+
+# --------------------------------------------------------------------------- gaps
+
+def fill_gaps(positions: np.ndarray) -> tuple[np.ndarray, int, int, np.ndarray]:
+    """Fill missing markers (any NaN coordinate) by linear interpolation over frames.
+
+    Before a marker's first and after its last sighting, the nearest seen
+    position is held. Returns ``(filled, count, gaps, seen)``: the array, how
+    many (frame, marker) positions were filled, in how many runs, and a
+    ``(M,)`` mask of markers seen at least once (those never seen stay NaN).
+    """
+    pos = np.array(positions, dtype=np.float64, copy=True)
+    valid = np.all(np.isfinite(pos), axis=-1)  # (F, M)
+    seen = valid.any(axis=0)
+    missing = ~valid & seen[None, :]
+    count = int(missing.sum())
+    gaps = 0
+    if count:
+        frames = np.arange(pos.shape[0])
+        for m in np.flatnonzero(missing.any(axis=0)):
+            ok = valid[:, m]
+            gaps += int(np.count_nonzero(np.diff(np.concatenate([[0], (~ok).astype(np.int8)])) == 1))
+            for axis in range(3):
+                pos[~ok, m, axis] = np.interp(frames[~ok], frames[ok], pos[ok, m, axis])
+    return pos, count, gaps, seen
+
+
+# --------------------------------------------------------------------------- solver
+
+@dataclass(frozen=True)
+class _Plan:
+    """What each joint is solved from, worked out once from the hierarchy."""
+
+    targets: list  # per joint: list of (target joint, rest vector in the joint's frame)
+    method: list  # per joint: "none" | "one" | "kabsch"
+
+
+def _plan(skeleton: Skeleton, seen: np.ndarray, eps: float) -> _Plan:
+    offsets = skeleton.offsets
+    children = skeleton.children
+    targets, methods = [], []
+    for j in range(len(skeleton)):
+        direct = [(c, offsets[c]) for c in children[j]
+                  if seen[c] and np.linalg.norm(offsets[c]) > eps]
+        if not direct:  # every child is on the joint: reach through them
+            stack = [(c, offsets[c]) for c in reversed(children[j])]
+            while stack:
+                c, v = stack.pop()
+                if np.linalg.norm(v) > eps:
+                    if seen[c]:
+                        direct.append((c, v))
+                    continue
+                stack.extend((d, v + offsets[d]) for d in reversed(children[c]))
+        if skeleton.joints[j].end_site or not direct:
+            methods.append("none")
+            targets.append([])
+            continue
+        vecs = np.array([v for _, v in direct])
+        longest = vecs[int(np.argmax(np.linalg.norm(vecs, axis=1)))]
+        unit = longest / np.linalg.norm(longest)
+        spread = np.linalg.norm(np.cross(vecs, unit), axis=1).max()
+        methods.append("kabsch" if len(direct) >= 2 and spread > eps else "one")
+        targets.append(direct)
+    return _Plan(targets, methods)
+
+
+def default_order(skeleton: Skeleton) -> str:
+    """The rotation order most joints of ``skeleton`` use (``ZXY`` if none has three)."""
+    counts: dict[str, int] = {}
+    for i in range(len(skeleton)):
+        o = skeleton.rotation_order(i)
+        if len(o) == 3:
+            counts[o] = counts.get(o, 0) + 1
+    return max(counts, key=counts.get) if counts else "ZXY"
+
+
+def solve(skeleton: Skeleton, positions: np.ndarray, rotation_order: str | None = None,
+          position_channels: str = "replace", tolerance: float = DEFAULT_TOLERANCE) -> IKResult:
+    """Joint angles putting every joint of ``skeleton`` on its marker.
+
+    ``positions`` is ``(F, J, 3)``, marker i for joint i, NaN where a marker
+    was not seen (filled first; a joint never seen gets no constraint, which
+    is an error for a joint other joints hang from). The result's skeleton
+    has three rotation channels, in the joint's own order or
+    ``rotation_order``, on every joint that had a target, and position
+    channels on every root.
+    """
+    from hal.kinematics.reference import POSITION_MODES
+
+    if position_channels not in POSITION_MODES:
+        raise ValueError(f"position_channels must be one of {POSITION_MODES}")
+    order_override = check_order(rotation_order) if rotation_order else None
+    pos = np.asarray(positions, dtype=np.float64)
+    n = len(skeleton)
+    if pos.ndim != 3 or pos.shape[1:] != (n, 3):
+        raise KinematicsError(f"markers have shape {pos.shape}, the skeleton needs (frames, {n}, 3)")
+    frames = pos.shape[0]
+    height = rest_height(skeleton)
+    eps = _ZERO * height
+    pos, filled, gaps, seen = fill_gaps(pos)
+
+    parents = skeleton.parents
+    children = skeleton.children
+    for j in range(n):
+        needed = parents[j] < 0 or any(seen[c] for c in children[j])
+        if needed and not seen[j] and frames:
+            raise KinematicsError(f"joint {skeleton.names[j]!r} has no marker in any frame, "
+                                  "but its position is needed to pose the skeleton")
+    plan = _plan(skeleton, seen, eps)
+
+    # Solve rotations root to leaves.
+    eye = np.broadcast_to(np.eye(3), (frames, 3, 3))
+    world = [None] * n
+    local = [None] * n
+    for j in range(n):
+        wp = eye if parents[j] < 0 else world[parents[j]]
+        method = plan.method[j]
+        if method == "none":
+            r = eye
+        else:
+            tj = plan.targets[j]
+            obs = pos[:, [c for c, _ in tj]] - pos[:, j:j + 1]  # (F, K, 3) world
+            obs = np.einsum("fba,fkb->fka", wp, obs)  # into the parent's frame
+            rest = np.array([v for _, v in tj])
+            if method == "kabsch":
+                r = kabsch(rest, obs)
+            else:
+                unit = rest[int(np.argmax(np.linalg.norm(rest, axis=1)))]
+                unit = unit / np.linalg.norm(unit)
+                weights = rest @ unit  # signed lengths along the common direction
+                r = min_rotation(unit, np.einsum("k,fka->fa", weights, obs))
+        local[j] = r
+        world[j] = r if parents[j] < 0 else wp @ r
+
+    out_skel = _with_channels(skeleton, [plan.method[j] != "none" for j in range(n)], order_override)
+    channels = np.zeros((frames, out_skel.channel_count))
+    starts = out_skel.channel_starts
+    offsets = skeleton.offsets
+    for j, joint in enumerate(out_skel.joints):
+        rot_cols = [starts[j] + k for k, c in enumerate(joint.channels) if c.endswith("rotation")]
+        if len(rot_cols) == 3 and plan.method[j] != "none":
+            channels[:, rot_cols] = unwrap_degrees(matrix_to_euler(local[j], out_skel.rotation_order(j)))
+        pos_cols = [(starts[j] + k, POSITION_CHANNELS.index(c)) for k, c in enumerate(joint.channels)
+                    if c.endswith("position")]
+        if pos_cols and seen[j]:
+            if parents[j] < 0:
+                t = pos[:, j]
+            else:
+                p = parents[j]
+                t = np.einsum("fba,fb->fa", world[p], pos[:, j] - pos[:, p])
+            for col, axis in pos_cols:
+                channels[:, col] = t[:, axis] - (offsets[j, axis] if position_channels == "add" else 0.0)
+        elif pos_cols and position_channels == "replace":
+            for col, axis in pos_cols:  # no marker: keep the joint at its OFFSET
+                channels[:, col] = offsets[j, axis]
+
+    report = IKReport(frames=frames, height=height, filled=filled, gaps=gaps,
+                      unobserved=[skeleton.names[j] for j in range(n)
+                                  if not seen[j] and not skeleton.joints[j].end_site],
+                      tolerance=tolerance)
+    _bone_report(report, skeleton, pos, seen)
+    if frames:
+        from hal.kinematics.reference import forward
+
+        fk = forward(out_skel, channels, position_channels)
+        d = np.linalg.norm(fk[:, seen] - pos[:, seen], axis=-1)
+        report.residual_max = float(d.max()) if d.size else 0.0
+    return IKResult(out_skel, channels, report)
+
+
+def _bone_report(report: IKReport, skeleton: Skeleton, pos: np.ndarray, seen: np.ndarray) -> None:
+    bones = [j for j in range(len(skeleton)) if skeleton.parents[j] >= 0 and seen[j]
+             and seen[skeleton.parents[j]]
+             and not any(c.endswith("position") for c in skeleton.joints[j].channels)]
+    if not bones or not pos.shape[0]:
+        return
+    b = np.array(bones)
+    obs = np.linalg.norm(pos[:, b] - pos[:, skeleton.parents[b]], axis=-1)  # (F, B)
+    dev = np.abs(obs - np.linalg.norm(skeleton.offsets[b], axis=-1))
+    worst = np.unravel_index(int(np.argmax(dev)), dev.shape)
+    report.bone_max = float(dev[worst])
+    report.bone_mean = float(dev.mean())
+    report.bone_worst = skeleton.names[bones[worst[1]]]
+
+
+def _with_channels(skeleton: Skeleton, posed: list[bool], order: str | None) -> Skeleton:
+    """The hierarchy with the channels IK writes.
+
+    Position channels stay as they are (a root gets all three); a posed
+    joint gets three rotation channels in ``order``, its own order, or the
+    skeleton's most common one; an unposed joint keeps its rotation
+    channels (re-ordered to ``order`` when it has three).
+    """
+    fallback = order or default_order(skeleton)
+    joints = []
+    for j, joint in enumerate(skeleton.joints):
+        if joint.end_site:
+            joints.append(joint)
+            continue
+        pos = [c for c in joint.channels if c.endswith("position")]
+        if joint.parent < 0:
+            pos += [c for c in POSITION_CHANNELS if c not in pos]
+        own = skeleton.rotation_order(j)
+        if posed[j] or len(own) == 3:
+            rot_order = order or (own if len(own) == 3 else fallback)
+            rot = [f"{a}rotation" for a in rot_order]
+        else:
+            rot = [c for c in joint.channels if c.endswith("rotation")]
+        joints.append(Joint(joint.name, joint.parent, joint.offset, tuple(pos + rot), joint.end_site))
+    return Skeleton(tuple(joints))
+
+
+# --------------------------------------------------------------------------- re-expressing
+
+def reorder_rotations(skeleton: Skeleton, channels: np.ndarray, order: str) -> tuple[Skeleton, np.ndarray]:
+    """The same motion with every joint's rotation written as three channels in ``order``.
+
+    Forward kinematics is unchanged (to rounding); angles are unwrapped
+    across frames. Position channels keep their values; a joint without
+    rotation channels gets none.
+    """
+    from hal.kinematics.reference import local_rotations
+
+    order = check_order(order)
+    channels = np.asarray(channels, dtype=np.float64)
+    rot = local_rotations(skeleton, channels)
+    joints = []
+    for j, joint in enumerate(skeleton.joints):
+        pos = [c for c in joint.channels if c.endswith("position")]
+        rot_ch = [f"{a}rotation" for a in order] if skeleton.rotation_order(j) else []
+        joints.append(Joint(joint.name, joint.parent, joint.offset, tuple(pos + rot_ch), joint.end_site))
+    out = Skeleton(tuple(joints))
+    values = np.zeros((channels.shape[0], out.channel_count))
+    s_in, s_out = skeleton.channel_starts, out.channel_starts
+    for j, joint in enumerate(skeleton.joints):
+        names_in = list(joint.channels)
+        for k, c in enumerate(out.joints[j].channels):
+            if c.endswith("position"):
+                values[:, s_out[j] + k] = channels[:, s_in[j] + names_in.index(c)]
+        if out.rotation_order(j):
+            cols = [s_out[j] + k for k, c in enumerate(out.joints[j].channels) if c.endswith("rotation")]
+            values[:, cols] = unwrap_degrees(matrix_to_euler(rot[:, j], order))
+    return out, values
