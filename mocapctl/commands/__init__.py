@@ -7,4 +7,5 @@ Third-party commands register in the entry-point group ``mocapctl.commands``.
 """
 
 BUILTIN = {
+    "convert": "mocapctl.commands.convert:convert",
 }

@@ -1,0 +1,54 @@
+"""``mocapctl convert INPUT OUTPUT``: between motion files, marker files and streams."""
+
+from __future__ import annotations
+
+import click
+
+_ORDERS = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")
+
+
+@click.command("convert")
+@click.argument("input_path", metavar="INPUT")
+@click.argument("output_path", metavar="OUTPUT")
+@click.option("--from", "from_format", metavar="FORMAT",
+              help="Input format (bvh, aoa, stream, ...) instead of INPUT's extension.")
+@click.option("--to", "to_format", metavar="FORMAT",
+              help="Output format instead of OUTPUT's extension.")
+@click.option("--hierarchy", metavar="FILE",
+              help="Skeleton (e.g. a BVH file) the input markers belong to: marker i is joint i.")
+@click.option("--map", "marker_map", metavar="FILE", type=click.Path(exists=True, dir_okay=False),
+              help="Which marker is which joint: one 'MARKER JOINT' per line (marker index from 0, "
+                   "or marker name); '#' comments.")
+@click.option("--markers", type=click.Choice(["all", "joints"]), default="all", show_default=True,
+              help="Motion to markers: a marker per joint and End Site, or per joint only.")
+@click.option("--rotation-order", type=click.Choice(_ORDERS, case_sensitive=False),
+              help="Write every joint's rotation in this order (the pose is unchanged).")
+@click.option("--scale", type=float, help="Multiply lengths (offsets, positions) by this.")
+@click.option("--units", metavar="UNIT",
+              help="Output unit of length (mm, cm, m, in, ft): converts from the input's units "
+                   "when it states them, else (or with --scale) only labels the output.")
+@click.option("--precision", type=click.IntRange(0, 17), help="Decimals in text output files.")
+@click.option("--force", is_flag=True, help="Replace OUTPUT if it exists.")
+def convert(input_path, output_path, from_format, to_format, hierarchy, marker_map, markers,
+            rotation_order, scale, units, precision, force):
+    """Convert INPUT to OUTPUT; formats from the extensions ('-' is a stream).
+
+    \b
+    Motion (BVH) to markers (AOA): forward kinematics, a marker per joint.
+    Markers to motion: inverse kinematics against --hierarchy (or the
+    skeleton in an input stream's header).
+    Notes (markers filled, bone lengths off) go to stderr, one line each.
+
+    \b
+      mocapctl convert walk.bvh walk.aoa
+      mocapctl convert walk.aoa walk.bvh --hierarchy walk.bvh
+      mocapctl capture --device bvh:walk.bvh | mocapctl convert - walk.aoa
+    """
+    from mocapctl.convert import Options, convert as run
+
+    opts = Options(hierarchy=hierarchy, marker_map=marker_map, markers=markers,
+                   rotation_order=rotation_order.upper() if rotation_order else None,
+                   scale=scale, units=units, precision=precision, force=force)
+    run(input_path, output_path, opts, from_format, to_format)
+    for note in opts.notes:
+        click.echo(f"mocapctl convert: {note}", err=True)
