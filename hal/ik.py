@@ -134,11 +134,19 @@ def min_rotation(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     small = nb <= _ZERO * max(1.0, float(nb.max(initial=0.0)))
     bu = b / np.where(small, 1.0, nb)[..., None]
     v = np.cross(a, bu)
-    c = np.einsum("i,fi->f", a, bu)
-    k = _skew(v)
+    c = bu @ a
     opposite = (1.0 + c) < 1e-12
-    scale = 1.0 / np.where(opposite, 1.0, 1.0 + c)
-    r = np.eye(3) + k + (k @ k) * scale[:, None, None]
+    # Rodrigues for the shortest arc: R = c I + [v]x + v v^T / (1 + c)
+    r = v[:, :, None] * (v / np.where(opposite, 1.0, 1.0 + c)[:, None])[:, None, :]
+    r[:, 0, 0] += c
+    r[:, 1, 1] += c
+    r[:, 2, 2] += c
+    r[:, 0, 1] -= v[:, 2]
+    r[:, 0, 2] += v[:, 1]
+    r[:, 1, 0] += v[:, 2]
+    r[:, 1, 2] -= v[:, 0]
+    r[:, 2, 0] -= v[:, 1]
+    r[:, 2, 1] += v[:, 0]
     if np.any(opposite):
         n = _perpendicular(a)
         r[opposite] = 2.0 * np.outer(n, n) - np.eye(3)
@@ -161,14 +169,6 @@ def kabsch(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     v = v.copy()
     v[..., :, 2] *= d[:, None]
     return v @ ut
-
-
-def _skew(v: np.ndarray) -> np.ndarray:
-    k = np.zeros(v.shape[:-1] + (3, 3))
-    k[..., 0, 1], k[..., 0, 2] = -v[..., 2], v[..., 1]
-    k[..., 1, 0], k[..., 1, 2] = v[..., 2], -v[..., 0]
-    k[..., 2, 0], k[..., 2, 1] = -v[..., 1], v[..., 0]
-    return k
 
 
 def _perpendicular(a: np.ndarray) -> np.ndarray:
@@ -254,7 +254,8 @@ def default_order(skeleton: Skeleton) -> str:
 
 
 def solve(skeleton: Skeleton, positions: np.ndarray, rotation_order: str | None = None,
-          position_channels: str = "replace", tolerance: float = DEFAULT_TOLERANCE) -> IKResult:
+          position_channels: str = "replace", tolerance: float = DEFAULT_TOLERANCE,
+          check: bool = True) -> IKResult:
     """Joint angles putting every joint of ``skeleton`` on its marker.
 
     ``positions`` is ``(F, J, 3)``, marker i for joint i, NaN where a marker
@@ -262,7 +263,8 @@ def solve(skeleton: Skeleton, positions: np.ndarray, rotation_order: str | None 
     is an error for a joint other joints hang from). The result's skeleton
     has three rotation channels, in the joint's own order or
     ``rotation_order``, on every joint that had a target, and position
-    channels on every root.
+    channels on every root. ``check`` runs forward kinematics on the result
+    to measure :attr:`IKReport.residual_max` (about a third of the time).
     """
     from hal.kinematics.reference import POSITION_MODES
 
@@ -299,7 +301,8 @@ def solve(skeleton: Skeleton, positions: np.ndarray, rotation_order: str | None 
         else:
             tj = plan.targets[j]
             obs = pos[:, [c for c, _ in tj]] - pos[:, j:j + 1]  # (F, K, 3) world
-            obs = np.einsum("fba,fkb->fka", wp, obs)  # into the parent's frame
+            if parents[j] >= 0:
+                obs = obs @ wp  # into the parent's frame: wp^T applied to each vector
             rest = np.array([v for _, v in tj])
             if method == "kabsch":
                 r = kabsch(rest, obs)
@@ -307,7 +310,7 @@ def solve(skeleton: Skeleton, positions: np.ndarray, rotation_order: str | None 
                 unit = rest[int(np.argmax(np.linalg.norm(rest, axis=1)))]
                 unit = unit / np.linalg.norm(unit)
                 weights = rest @ unit  # signed lengths along the common direction
-                r = min_rotation(unit, np.einsum("k,fka->fa", weights, obs))
+                r = min_rotation(unit, obs[:, 0] if len(tj) == 1 else np.einsum("k,fka->fa", weights, obs))
         local[j] = r
         world[j] = r if parents[j] < 0 else wp @ r
 
@@ -326,7 +329,7 @@ def solve(skeleton: Skeleton, positions: np.ndarray, rotation_order: str | None 
                 t = pos[:, j]
             else:
                 p = parents[j]
-                t = np.einsum("fba,fb->fa", world[p], pos[:, j] - pos[:, p])
+                t = ((pos[:, j] - pos[:, p])[:, None, :] @ world[p])[:, 0]
             for col, axis in pos_cols:
                 channels[:, col] = t[:, axis] - (offsets[j, axis] if position_channels == "add" else 0.0)
         elif pos_cols and position_channels == "replace":
@@ -338,7 +341,7 @@ def solve(skeleton: Skeleton, positions: np.ndarray, rotation_order: str | None 
                                   if not seen[j] and not skeleton.joints[j].end_site],
                       tolerance=tolerance)
     _bone_report(report, skeleton, pos, seen)
-    if frames:
+    if check and frames:
         from hal.kinematics.reference import forward
 
         fk = forward(out_skel, channels, position_channels)
