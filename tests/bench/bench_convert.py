@@ -1,0 +1,178 @@
+"""How fast inverse kinematics and ``mocapctl convert`` run, against baselines measured in the same run.
+
+    /work/venv/bin/python tests/bench/bench_convert.py [--frames 20000] [--repeat 3]
+
+Uses the corpus file cmu_01_01_cgspeed_mb.bvh (31 joints + 7 End Sites, 96
+channels), its frames tiled to ``--frames``. Times, best of ``--repeat``:
+
+- ``hal.ik.solve`` on the FK markers of every joint (the work of AOA → BVH),
+  with and without the residual check (one forward kinematics of the result);
+- forward kinematics (``hal.kinematics.forward`` when it exists, else the
+  numpy reference) — the BVH → AOA direction;
+- baselines: parsing the same frames as an optical stream with our codec
+  (``StreamReader`` + ``positions_array``) and with bare ``orjson.loads`` on
+  each line (no checks at all): the per-stage target is the stream parse;
+- a peer for the Kabsch step: scipy's ``Rotation.align_vectors``, one frame
+  per call (it is not vectorised), on a slice;
+- end-to-end pipelines as real processes: ``convert cmu.bvh - | convert -
+  out.aoa`` and, when the ``capture`` and ``fk`` commands exist,
+  ``capture --device bvh:... | fk | convert - out.aoa``.
+
+Prints frames/s and ratios. Not collected by pytest (no test_ prefix).
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT))
+CORPUS = Path(os.environ.get("MOCAPCTL_CORPUS", ROOT.parent / "shared" / "corpus"))
+if not CORPUS.is_dir():
+    CORPUS = Path("/work/shared/corpus")
+
+
+def best(fn, repeat):
+    times = []
+    out = None
+    for _ in range(repeat):
+        t = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t)
+    return min(times), out
+
+
+def fk_function():
+    import hal.kinematics as kin
+
+    fast = getattr(kin, "forward", None)
+    if fast is not None:
+        return fast, "hal.kinematics.forward"
+    from hal.kinematics.reference import forward
+
+    return forward, "hal.kinematics.reference.forward"
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--frames", type=int, default=20000)
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--peer-frames", type=int, default=2000)
+    args = ap.parse_args()
+
+    from formats import bvh
+    from formats.model import Motion
+    from hal import ik
+    from hal.kinematics.reference import forward as reference_forward
+    from mocapctl import convert as conv
+    from mocapctl.stream import StreamReader, positions_array
+
+    import orjson
+
+    src = CORPUS / "cmu_01_01_cgspeed_mb.bvh"
+    motion = bvh.read(str(src))
+    reps = -(-args.frames // motion.frame_count)
+    channels = np.concatenate([motion.channels] * reps)[:args.frames]
+    motion = Motion(motion.skeleton, channels, motion.frame_time)
+    skel = motion.skeleton
+    frames = args.frames
+    print(f"{src.name}: {len(skel)} joints ({sum(not j.end_site for j in skel.joints)} without End Sites), "
+          f"{skel.channel_count} channels, tiled to {frames} frames")
+
+    fk, fk_name = fk_function()
+    fk(skel, channels[:10])  # compile or load a cached kernel
+    rows = []
+
+    t_fk, markers = best(lambda: fk(skel, channels), args.repeat)
+    rows.append((f"FK {fk_name}", frames / t_fk))
+    if fk is not reference_forward:
+        t_ref, _ = best(lambda: reference_forward(skel, channels), args.repeat)
+        rows.append(("FK hal.kinematics.reference.forward", frames / t_ref))
+
+    t_ik, result = best(lambda: ik.solve(skel, markers), args.repeat)
+    rows.append(("IK hal.ik.solve (with residual check)", frames / t_ik))
+    t_ik0, _ = best(lambda: ik.solve(skel, markers, check=False), args.repeat)
+    rows.append(("IK hal.ik.solve (check=False)", frames / t_ik0))
+    err = np.abs(reference_forward(result.skeleton, result.channels) - markers).max()
+    print(f"IK round trip: max marker error {err:.2e} ({err / ik.rest_height(skel):.1e} of the height)")
+
+    # baselines: parse the optical stream of the same frames
+    buf = io.BytesIO()
+    conv.write_stream(conv.fk_markers(motion), buf)
+    data = buf.getvalue()
+    print(f"optical stream: {len(data) / 1e6:.1f} MB")
+
+    def parse_ours():
+        reader = StreamReader(io.BytesIO(data), "bench")
+        return np.concatenate([positions_array(b, len(skel)) for b in reader.chunks(4096)])
+
+    def parse_orjson():
+        for line in io.BytesIO(data):
+            orjson.loads(line)
+
+    t_ours, _ = best(parse_ours, args.repeat)
+    t_orjson, _ = best(parse_orjson, args.repeat)
+    rows.append(("baseline: stream parse, StreamReader + positions_array", frames / t_ours))
+    rows.append(("baseline: stream parse, bare orjson.loads per line", frames / t_orjson))
+
+    # peer for the Kabsch step: scipy, one frame per call
+    try:
+        from scipy.spatial.transform import Rotation
+    except ImportError:
+        Rotation = None
+    if Rotation is not None:
+        n = min(args.peer_frames, frames)
+        rng = np.random.default_rng(0)
+        a = rng.normal(size=(3, 3))
+        truth = Rotation.random(n, random_state=1).as_matrix()
+        b = np.einsum("fij,kj->fki", truth, a)
+        t_ours_k, _ = best(lambda: ik.kabsch(a, b), args.repeat)
+        t_scipy, _ = best(lambda: [Rotation.align_vectors(b[f], a) for f in range(n)], 1)
+        rows.append(("Kabsch, 3 vectors: hal.ik.kabsch (vectorised)", n / t_ours_k))
+        rows.append(("Kabsch, 3 vectors: scipy Rotation.align_vectors per frame", n / t_scipy))
+
+    # end-to-end pipelines, real processes
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
+    mocapctl = f'"{sys.executable}" -m mocapctl'
+    from mocapctl.commands import BUILTIN
+
+    with tempfile.TemporaryDirectory() as tmp:
+        big = os.path.join(tmp, "cmu.bvh")
+        bvh.write(motion, big)
+        pipes = [("convert cmu.bvh - | convert - out.aoa",
+                  f"{mocapctl} convert {big} - | {mocapctl} convert - {tmp}/out.aoa --force"),
+                 ("convert cmu.bvh out.aoa (one process)", f"{mocapctl} convert {big} {tmp}/one.aoa --force"),
+                 ("convert out.aoa back.bvh --hierarchy cmu.bvh (IK)",
+                  f"{mocapctl} convert {tmp}/one.aoa {tmp}/back.bvh --hierarchy {big} --force")]
+        if "capture" in BUILTIN and "fk" in BUILTIN:
+            pipes.insert(0, ("capture | fk | convert - out.aoa",
+                             f"{mocapctl} capture --device bvh:{big} | {mocapctl} fk | "
+                             f"{mocapctl} convert - {tmp}/cap.aoa --force"))
+        else:
+            print("capture/fk commands not on this branch: that pipeline is not measured")
+        for name, cmd in pipes:
+            def run():
+                subprocess.run(["bash", "-o", "pipefail", "-c", cmd], check=True, env=env,
+                               stderr=subprocess.DEVNULL)
+            t, _ = best(run, 1)
+            rows.append((f"pipeline: {name}", frames / t))
+
+    base = frames / t_orjson
+    width = max(len(r[0]) for r in rows)
+    print(f"\n{'':{width}}  {'frames/s':>10}  vs orjson parse")
+    for name, fps in rows:
+        print(f"{name:{width}}  {fps:10.0f}  {fps / base:6.2f}x")
+
+
+if __name__ == "__main__":
+    main()
