@@ -74,8 +74,13 @@ def endpoint(path, format_name: str | None = None, writing: bool = False) -> End
         return Endpoint(path, STREAM, STREAM, None, writing)
     try:
         fmt = registry.by_name(name) if name else registry.by_extension(path)
-    except KeyError as e:
-        raise ConvertError(e.args[0], path) from None
+    except KeyError:
+        if name:
+            known = ", ".join(sorted([*registry.FORMATS, STREAM]))
+            raise ConvertError(f"unknown format {name!r} (known: {known})", path) from None
+        known = ", ".join([e for f in registry.FORMATS.values() for e in f.extensions] + list(STREAM_EXTENSIONS))
+        raise ConvertError(f"cannot tell the format from the extension (known: {known}; '-' is a stream); "
+                           "name it with --from/--to", path) from None
     where = files.display_name(path) if not writing or path != "-" else "<stdout>"
     if path == "-":
         raise ConvertError(f"{fmt.name} files cannot be {'written to stdout' if writing else 'read from stdin'}"

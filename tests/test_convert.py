@@ -198,7 +198,7 @@ def test_cli_unknown_extension_is_a_usage_error(run_cli, tmp_path):
     write_stream_file(tmp_path / "a.ndjson", walker())
     res = run_cli("convert", str(tmp_path / "a.ndjson"), str(tmp_path / "out.xyz"))
     assert res.returncode == 2
-    assert "cannot tell the format of" in res.stderr.decode() and "--from/--to" in res.stderr.decode()
+    assert "cannot tell the format from the extension" in res.stderr.decode() and "--from/--to" in res.stderr.decode()
     assert not (tmp_path / "out.xyz").exists()
 
 

@@ -21,8 +21,9 @@ _ORDERS = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")
                    "or marker name); '#' comments.")
 @click.option("--markers", type=click.Choice(["all", "joints"]), default="all", show_default=True,
               help="Motion to markers: a marker per joint and End Site, or per joint only.")
-@click.option("--rotation-order", type=click.Choice(_ORDERS, case_sensitive=False),
-              help="Write every joint's rotation in this order (the pose is unchanged).")
+@click.option("--rotation-order", type=click.Choice(_ORDERS, case_sensitive=False), metavar="ORDER",
+              help="Write every joint's rotation in this order, one of " + ", ".join(_ORDERS)
+                   + " (the pose is unchanged).")
 @click.option("--scale", type=float, help="Multiply lengths (offsets, positions) by this.")
 @click.option("--units", metavar="UNIT",
               help="Output unit of length (mm, cm, m, in, ft): converts from the input's units "
