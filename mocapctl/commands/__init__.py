@@ -8,4 +8,5 @@ Third-party commands register in the entry-point group ``mocapctl.commands``.
 
 BUILTIN = {
     "convert": "mocapctl.commands.convert:convert",
+    "fk": "mocapctl.commands.fk:fk",
 }
