@@ -342,7 +342,7 @@ def solve(skeleton: Skeleton, positions: np.ndarray, rotation_order: str | None 
                       tolerance=tolerance)
     _bone_report(report, skeleton, pos, seen)
     if check and frames:
-        from hal.kinematics.reference import forward
+        from hal.kinematics import forward
 
         fk = forward(out_skel, channels, position_channels)
         d = np.linalg.norm(fk[:, seen] - pos[:, seen], axis=-1)

@@ -263,7 +263,7 @@ def joint_positions(skeleton: Skeleton, take: MarkerTake, marker_map=None, map_p
 
 def fk_markers(motion: Motion, markers: str = "all", position_channels: str = "replace") -> MarkerTake:
     """Marker positions from joint angles: one marker per joint, in hierarchy order."""
-    from hal.kinematics.reference import forward
+    from hal.kinematics import forward
 
     skel = motion.skeleton
     pos = forward(skel, motion.channels, position_channels)

@@ -13,6 +13,7 @@ import os
 import numpy as np
 import pytest
 
+from formats import aoa, bvh
 from formats.model import Joint, MarkerTake, Motion, Skeleton
 from hal import ik
 from hal.kinematics.reference import forward
@@ -74,7 +75,7 @@ def test_a_mechanical_stream_becomes_an_optical_one_and_back(tmp_path):
     write_stream_file(optical, take)
     data = read_stream_file(optical)
     assert data.header.kind == "optical" and data.header.skeleton == motion.skeleton
-    np.testing.assert_array_equal(data.positions, forward(motion.skeleton, motion.channels))
+    np.testing.assert_allclose(data.positions, forward(motion.skeleton, motion.channels), atol=1e-9)
     back = conv.transform(data, conv.endpoint(optical), conv.Endpoint("x", "bvh", "motion"), conv.Options())
     assert max_error(motion, back) < 1e-9
 
@@ -227,16 +228,10 @@ def test_cli_help_lists_convert_and_the_command_module_imports_no_numpy(run_cli)
 
 # --------------------------------------------------------------------------- BVH and AOA files
 
-try:
-    from formats import aoa, bvh
-except ImportError:  # the BVH and AOA modules come from another branch
-    aoa = bvh = None
 
 
 @pytest.fixture
 def walk_bvh(tmp_path):
-    if bvh is None:
-        pytest.skip("formats.bvh / formats.aoa not on this branch yet")
     path = tmp_path / "walk.bvh"
     bvh.write(walker(), str(path), precision=None)
     return path
@@ -274,8 +269,6 @@ def test_round_trip_of_a_synthetic_skeleton(walk_bvh, tmp_path):
 
 @pytest.mark.parametrize("path", corpus_files("*.bvh"), ids=lambda p: p.name)
 def test_round_trip_of_every_corpus_bvh(corpus, path, tmp_path):
-    if bvh is None:
-        pytest.skip("formats.bvh not on this branch yet")
     every = max(1, bvh.read(str(path)).frame_count // 60)  # about 60 frames of each file
     assert roundtrip(path, tmp_path, every) < 1e-6
 
@@ -355,8 +348,7 @@ def test_a_failing_writer_leaves_no_file(runner, walk_bvh, tmp_path, monkeypatch
 
 def test_pipeline_bvh_to_stream_to_aoa_to_bvh(shell, walk_bvh, tmp_path):
     res = shell(f"mocapctl convert {walk_bvh} - | mocapctl convert - {tmp_path}/walk.aoa --precision 12 && "
-                f"mocapctl convert {tmp_path}/walk.aoa - --hierarchy {walk_bvh} "
-                f"| mocapctl convert - {tmp_path}/back.bvh --precision 12")
+                f"mocapctl convert {tmp_path}/walk.aoa {tmp_path}/back.bvh --hierarchy {walk_bvh} --precision 12")
     assert res.returncode == 0, res.stderr
     assert res.stderr == b""
     assert max_error(bvh.read(str(walk_bvh)), bvh.read(str(tmp_path / "back.bvh"))) < 1e-6
