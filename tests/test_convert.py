@@ -354,10 +354,20 @@ def test_pipeline_bvh_to_stream_to_aoa_to_bvh(shell, walk_bvh, tmp_path):
     assert max_error(bvh.read(str(walk_bvh)), bvh.read(str(tmp_path / "back.bvh"))) < 1e-6
 
 
-def test_pipeline_stream_with_skeleton_needs_no_hierarchy(shell, walk_bvh, tmp_path):
-    """An optical stream whose header has the skeleton (from `convert x.bvh --to stream` of markers)."""
-    take = conv.fk_markers(bvh.read(str(walk_bvh)))
-    write_stream_file(tmp_path / "optical.ndjson", take)
-    res = shell(f"cat {tmp_path}/optical.ndjson | mocapctl convert - {tmp_path}/out.bvh")
+def test_pipeline_capture_to_aoa(shell, walk_bvh, tmp_path):
+    """The brief's example: a mechanical device's stream straight into an AOA file."""
+    res = shell(f"mocapctl capture --device bvh:{walk_bvh} | mocapctl convert - {tmp_path}/walk.aoa --precision 9")
     assert res.returncode == 0, res.stderr
-    assert bvh.read(str(tmp_path / "out.bvh")).frame_count == 12
+    assert res.stderr == b""
+    motion = bvh.read(str(walk_bvh))
+    take = aoa.read(str(tmp_path / "walk.aoa"))
+    np.testing.assert_allclose(take.positions, forward(motion.skeleton, motion.channels), atol=1e-8)
+
+
+def test_pipeline_optical_device_with_hierarchy_to_bvh(shell, walk_bvh, tmp_path):
+    """An optical stream whose header carries the skeleton needs no --hierarchy."""
+    aoa.write(conv.fk_markers(bvh.read(str(walk_bvh))), str(tmp_path / "walk.aoa"), precision=12)
+    res = shell(f"mocapctl capture --device 'aoa:{tmp_path}/walk.aoa?hierarchy={walk_bvh}' "
+                f"| mocapctl convert - {tmp_path}/out.bvh --precision 12")
+    assert res.returncode == 0, res.stderr
+    assert max_error(bvh.read(str(walk_bvh)), bvh.read(str(tmp_path / "out.bvh"))) < 1e-6
