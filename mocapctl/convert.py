@@ -17,6 +17,8 @@ Everything here raises typed errors (``FormatError``, ``StreamError``,
 
 from __future__ import annotations
 
+import contextlib
+import gc
 import inspect
 import os
 from dataclasses import dataclass, field, replace
@@ -121,7 +123,26 @@ class StreamData:
     positions: np.ndarray | None
 
 
+@contextlib.contextmanager
+def _no_cyclic_gc():
+    """Parsed records are trees of dicts and lists, freed by reference counting; without this,
+    holding a batch of thousands alive makes the cyclic collector re-scan them over and over
+    (measured: the stream parse 4x slower)."""
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was:
+            gc.enable()
+
+
 def read_stream(fp, name: str) -> StreamData:
+    with _no_cyclic_gc():
+        return _read_stream(fp, name)
+
+
+def _read_stream(fp, name: str) -> StreamData:
     from mocapctl.stream import StreamReader, channels_array, positions_array
 
     reader = StreamReader(fp, name)

@@ -119,8 +119,13 @@ def main():
         for line in io.BytesIO(data):
             orjson.loads(line)
 
+    def parse_convert():
+        return conv.read_stream(io.BytesIO(data), "bench").positions
+
+    t_conv, _ = best(parse_convert, args.repeat)
     t_ours, _ = best(parse_ours, args.repeat)
     t_orjson, _ = best(parse_orjson, args.repeat)
+    rows.append(("stream parse, convert.read_stream (cyclic GC off)", frames / t_conv))
     rows.append(("baseline: stream parse, StreamReader + positions_array", frames / t_ours))
     rows.append(("baseline: stream parse, bare orjson.loads per line", frames / t_orjson))
 
