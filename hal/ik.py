@@ -39,7 +39,7 @@ import numpy as np
 
 from formats.model import POSITION_CHANNELS, Joint, Skeleton
 from hal.errors import KinematicsError
-from hal.rotations import check_order, matrix_to_euler, unwrap_degrees
+from hal.rotations import check_order, matrix_to_euler
 
 #: bone lengths may differ from the hierarchy by this fraction of the
 #: skeleton's height before :meth:`IKReport.notes` mentions it.
@@ -178,6 +178,21 @@ def _perpendicular(a: np.ndarray) -> np.ndarray:
     return n / np.linalg.norm(n)
 
 
+def unwrap_turns(angles: np.ndarray) -> np.ndarray:
+    """Angles ``(F, ...)`` in degrees shifted by whole turns to be continuous along frames.
+
+    What ``hal.rotations.unwrap_degrees`` does, in degrees throughout: a value
+    needing no shift is returned bit for bit.
+    """
+    angles = np.asarray(angles, dtype=np.float64)
+    if angles.shape[0] < 2:
+        return angles.copy()
+    turns = np.cumsum(np.round(np.diff(angles, axis=0) / 360.0), axis=0)
+    out = angles.copy()
+    out[1:] -= 360.0 * turns
+    return out
+
+
 # --------------------------------------------------------------------------- gaps
 
 def fill_gaps(positions: np.ndarray) -> tuple[np.ndarray, int, int, np.ndarray]:
@@ -289,19 +304,20 @@ def solve(skeleton: Skeleton, positions: np.ndarray, rotation_order: str | None 
                                   "but its position is needed to pose the skeleton")
     plan = _plan(skeleton, seen, eps)
 
-    # Solve rotations root to leaves.
+    # Solve rotations root to leaves, on (J, F, 3): each joint's track contiguous.
+    jp = np.ascontiguousarray(pos.transpose(1, 0, 2))
     eye = np.broadcast_to(np.eye(3), (frames, 3, 3))
     world = [None] * n
     local = [None] * n
     for j in range(n):
-        wp = eye if parents[j] < 0 else world[parents[j]]
+        wp = None if parents[j] < 0 else world[parents[j]]
         method = plan.method[j]
         if method == "none":
             r = eye
         else:
             tj = plan.targets[j]
-            obs = pos[:, [c for c, _ in tj]] - pos[:, j:j + 1]  # (F, K, 3) world
-            if parents[j] >= 0:
+            obs = np.stack([jp[c] - jp[j] for c, _ in tj], axis=1)  # (F, K, 3) world
+            if wp is not None:
                 obs = obs @ wp  # into the parent's frame: wp^T applied to each vector
             rest = np.array([v for _, v in tj])
             if method == "kabsch":
@@ -312,7 +328,7 @@ def solve(skeleton: Skeleton, positions: np.ndarray, rotation_order: str | None 
                 weights = rest @ unit  # signed lengths along the common direction
                 r = min_rotation(unit, obs[:, 0] if len(tj) == 1 else np.einsum("k,fka->fa", weights, obs))
         local[j] = r
-        world[j] = r if parents[j] < 0 else wp @ r
+        world[j] = r if wp is None else wp @ r
 
     out_skel = _with_channels(skeleton, [plan.method[j] != "none" for j in range(n)], order_override)
     channels = np.zeros((frames, out_skel.channel_count))
@@ -321,15 +337,15 @@ def solve(skeleton: Skeleton, positions: np.ndarray, rotation_order: str | None 
     for j, joint in enumerate(out_skel.joints):
         rot_cols = [starts[j] + k for k, c in enumerate(joint.channels) if c.endswith("rotation")]
         if len(rot_cols) == 3 and plan.method[j] != "none":
-            channels[:, rot_cols] = unwrap_degrees(matrix_to_euler(local[j], out_skel.rotation_order(j)))
+            channels[:, rot_cols] = unwrap_turns(matrix_to_euler(local[j], out_skel.rotation_order(j)))
         pos_cols = [(starts[j] + k, POSITION_CHANNELS.index(c)) for k, c in enumerate(joint.channels)
                     if c.endswith("position")]
         if pos_cols and seen[j]:
             if parents[j] < 0:
-                t = pos[:, j]
+                t = jp[j]
             else:
                 p = parents[j]
-                t = ((pos[:, j] - pos[:, p])[:, None, :] @ world[p])[:, 0]
+                t = ((jp[j] - jp[p])[:, None, :] @ world[p])[:, 0]
             for col, axis in pos_cols:
                 channels[:, col] = t[:, axis] - (offsets[j, axis] if position_channels == "add" else 0.0)
         elif pos_cols and position_channels == "replace":
@@ -421,5 +437,5 @@ def reorder_rotations(skeleton: Skeleton, channels: np.ndarray, order: str) -> t
                 values[:, s_out[j] + k] = channels[:, s_in[j] + names_in.index(c)]
         if out.rotation_order(j):
             cols = [s_out[j] + k for k, c in enumerate(out.joints[j].channels) if c.endswith("rotation")]
-            values[:, cols] = unwrap_degrees(matrix_to_euler(rot[:, j], order))
+            values[:, cols] = unwrap_turns(matrix_to_euler(rot[:, j], order))
     return out, values
