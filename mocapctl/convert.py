@@ -209,6 +209,10 @@ def read_hierarchy(path: str, format_name: str | None = None) -> Skeleton:
         return skel
     if ep.holds != "motion":
         raise ConvertError(f"a hierarchy must be a file with a skeleton, not {ep.format} markers", path)
+    header_only = getattr(ep.module, "read_skeleton", None)  # BVH: the header, no frames read
+    if header_only is not None:
+        got = header_only(ep.path)
+        return got[0] if isinstance(got, tuple) else got
     return ep.module.read(ep.path).skeleton
 
 

@@ -294,3 +294,13 @@ def test_reorder_rotations_keeps_forward_kinematics(case, order):
     out, values = ik.reorder_rotations(s, ch, order)
     assert all(out.rotation_order(j) in ("", order) for j in range(len(out)))
     assert np.abs(forward(out, values) - forward(s, ch)).max() <= 1e-9 * ik.rest_height(s)
+
+
+def test_unwrap_turns_matches_unwrap_degrees_and_keeps_continuous_values_exact():
+    from hal.rotations import unwrap_degrees
+
+    rng = np.random.default_rng(5)
+    wrapped = (np.cumsum(rng.uniform(-170, 170, size=(300, 3)), axis=0) + 180.0) % 360.0 - 180.0
+    np.testing.assert_allclose(ik.unwrap_turns(wrapped), unwrap_degrees(wrapped), atol=1e-9)
+    smooth = np.linspace(-100.0, 100.0, 50)[:, None] * [1.0, 0.3, -0.7]
+    assert np.array_equal(ik.unwrap_turns(smooth), smooth)

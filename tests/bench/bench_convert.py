@@ -41,13 +41,20 @@ if not CORPUS.is_dir():
     CORPUS = Path("/work/shared/corpus")
 
 
-def best(fn, repeat):
-    times = []
+CPU = {}  # name -> best CPU seconds of this process, for in-process rows
+
+
+def best(fn, repeat, name=None):
+    """Best wall-clock seconds of ``repeat`` runs (and the best CPU seconds, kept under ``name``)."""
+    times, cpu = [], []
     out = None
     for _ in range(repeat):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         out = fn()
         times.append(time.perf_counter() - t)
+        cpu.append(time.process_time() - c)
+    if name:
+        CPU[name] = min(cpu)
     return min(times), out
 
 
@@ -92,15 +99,16 @@ def main():
     fk(skel, channels[:10])  # compile or load a cached kernel
     rows = []
 
-    t_fk, markers = best(lambda: fk(skel, channels), args.repeat)
+    t_fk, markers = best(lambda: fk(skel, channels), args.repeat, f"FK {fk_name}")
     rows.append((f"FK {fk_name}", frames / t_fk))
     if fk is not reference_forward:
-        t_ref, _ = best(lambda: reference_forward(skel, channels), args.repeat)
+        t_ref, _ = best(lambda: reference_forward(skel, channels), args.repeat,
+                        "FK hal.kinematics.reference.forward")
         rows.append(("FK hal.kinematics.reference.forward", frames / t_ref))
 
-    t_ik, result = best(lambda: ik.solve(skel, markers), args.repeat)
+    t_ik, result = best(lambda: ik.solve(skel, markers), args.repeat, "IK hal.ik.solve (with residual check)")
     rows.append(("IK hal.ik.solve (with residual check)", frames / t_ik))
-    t_ik0, _ = best(lambda: ik.solve(skel, markers, check=False), args.repeat)
+    t_ik0, _ = best(lambda: ik.solve(skel, markers, check=False), args.repeat, "IK hal.ik.solve (check=False)")
     rows.append(("IK hal.ik.solve (check=False)", frames / t_ik0))
     err = np.abs(reference_forward(result.skeleton, result.channels) - markers).max()
     print(f"IK round trip: max marker error {err:.2e} ({err / ik.rest_height(skel):.1e} of the height)")
@@ -122,9 +130,9 @@ def main():
     def parse_convert():
         return conv.read_stream(io.BytesIO(data), "bench").positions
 
-    t_conv, _ = best(parse_convert, args.repeat)
-    t_ours, _ = best(parse_ours, args.repeat)
-    t_orjson, _ = best(parse_orjson, args.repeat)
+    t_conv, _ = best(parse_convert, args.repeat, "stream parse, convert.read_stream (cyclic GC off)")
+    t_ours, _ = best(parse_ours, args.repeat, "baseline: stream parse, StreamReader + positions_array")
+    t_orjson, _ = best(parse_orjson, args.repeat, "baseline: stream parse, bare orjson.loads per line")
     rows.append(("stream parse, convert.read_stream (cyclic GC off)", frames / t_conv))
     rows.append(("baseline: stream parse, StreamReader + positions_array", frames / t_ours))
     rows.append(("baseline: stream parse, bare orjson.loads per line", frames / t_orjson))
@@ -165,6 +173,11 @@ def main():
                              f"{mocapctl} convert - {tmp}/cap.aoa --force"))
         else:
             print("capture/fk commands not on this branch: that pipeline is not measured")
+        tiny = os.path.join(tmp, "tiny.bvh")
+        bvh.write(Motion(skel, channels[:1], motion.frame_time), tiny)
+        t0, _ = best(lambda: subprocess.run(["bash", "-c", f"{mocapctl} convert {tiny} {tmp}/tiny.aoa --force"],
+                                             check=True, env=env), 1)
+        print(f"fixed cost of one process (convert of a 1-frame BVH): {t0:.2f} s")
         for name, cmd in pipes:
             def run():
                 subprocess.run(["bash", "-o", "pipefail", "-c", cmd], check=True, env=env,
@@ -173,10 +186,15 @@ def main():
             rows.append((f"pipeline: {name}", frames / t))
 
     base = frames / t_orjson
+    base_cpu = frames / CPU["baseline: stream parse, bare orjson.loads per line"]
     width = max(len(r[0]) for r in rows)
-    print(f"\n{'':{width}}  {'frames/s':>10}  vs orjson parse")
+    print(f"\n{'':{width}}  {'frames/s':>10}  {'ratio':>7}  {'CPU f/s':>10}  {'ratio':>7}")
+    print(f"{'':{width}}  {'(wall)':>10}  {'':>7}  {'(this proc)':>10}")
     for name, fps in rows:
-        print(f"{name:{width}}  {fps:10.0f}  {fps / base:6.2f}x")
+        cpu = CPU.get(name)
+        extra = f"  {frames / cpu:10.0f}  {frames / cpu / base_cpu:6.2f}x" if cpu else ""
+        print(f"{name:{width}}  {fps:10.0f}  {fps / base:6.2f}x{extra}")
+    print("ratios are against the bare orjson parse of the same frames (wall and CPU respectively)")
 
 
 if __name__ == "__main__":
