@@ -346,9 +346,11 @@ def test_a_failing_writer_leaves_no_file(runner, walk_bvh, tmp_path, monkeypatch
     assert sorted(p.name for p in tmp_path.iterdir()) == ["walk.bvh"]
 
 
-def test_pipeline_bvh_to_stream_to_aoa_to_bvh(shell, walk_bvh, tmp_path):
-    res = shell(f"mocapctl convert {walk_bvh} - | mocapctl convert - {tmp_path}/walk.aoa --precision 12 && "
-                f"mocapctl convert {tmp_path}/walk.aoa {tmp_path}/back.bvh --hierarchy {walk_bvh} --precision 12")
+def test_pipeline_aoa_with_hierarchy_to_stream_to_bvh(shell, walk_bvh, tmp_path):
+    """Markers with --hierarchy to a stream: solved there, so the stream is mechanical."""
+    conv.convert(walk_bvh, tmp_path / "walk.aoa", conv.Options(precision=12))
+    res = shell(f"mocapctl convert {tmp_path}/walk.aoa - --hierarchy {walk_bvh} "
+                f"| mocapctl convert - {tmp_path}/back.bvh --precision 12")
     assert res.returncode == 0, res.stderr
     assert res.stderr == b""
     assert max_error(bvh.read(str(walk_bvh)), bvh.read(str(tmp_path / "back.bvh"))) < 1e-6
