@@ -158,17 +158,22 @@ def min_rotation(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 def kabsch(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``(F, 3, 3)`` proper rotations R minimising ``sum_k |R a_k - b_fk|^2``.
 
-    ``a`` is ``(K, 3)`` rest vectors, ``b`` is ``(F, K, 3)`` observed ones.
+    ``a`` is ``(K, 3)`` rest vectors, ``b`` is ``(F, K, 3)`` observed ones;
+    a frame where every observed vector is zero gets the identity.
     """
     h = np.einsum("ka,fkb->fab", np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64))
-    u, _, vt = np.linalg.svd(h)
+    u, sv, vt = np.linalg.svd(h)
     v = np.swapaxes(vt, -1, -2)
     ut = np.swapaxes(u, -1, -2)
     d = np.sign(np.linalg.det(v @ ut))
     d = np.where(d == 0, 1.0, d)
     v = v.copy()
     v[..., :, 2] *= d[:, None]
-    return v @ ut
+    r = v @ ut
+    void = sv[:, 0] <= 1e-300  # nothing observed (every vector zero): no rotation
+    if np.any(void):
+        r[void] = np.eye(3)
+    return r
 
 
 def _perpendicular(a: np.ndarray) -> np.ndarray:

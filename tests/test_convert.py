@@ -318,6 +318,24 @@ def test_cli_rotation_order_and_scale_bvh_to_bvh(runner, walk_bvh, tmp_path):
                                atol=1e-7)
 
 
+def test_cli_position_channels_add_is_used_by_fk_and_ik_alike(runner, tmp_path):
+    """The paper's Fig. 8 semantics: the root's position channels are added to its OFFSET."""
+    s = Skeleton((Joint("root", -1, (5.0, 0.0, 0.0), ROOT_CH), Joint("a", 0, (0.0, 2.0, 0.0), ROT),
+                  Joint("a_End", 1, (1.0, 0.0, 0.0), (), True)))
+    ch = np.array([[1.0, 2.0, 3.0, 10.0, 20.0, 30.0, 40.0, 50.0, 60.0]])
+    bvh.write(Motion(s, ch, 0.1), str(tmp_path / "add.bvh"), precision=None)
+    args = ["--position-channels", "add", "--precision", "12"]
+    res = runner.invoke(cli, ["convert", str(tmp_path / "add.bvh"), str(tmp_path / "add.aoa"), *args])
+    assert res.exit_code == 0, res.output
+    np.testing.assert_allclose(aoa.read(str(tmp_path / "add.aoa")).positions[0, 0], [6.0, 2.0, 3.0])
+    res = runner.invoke(cli, ["convert", str(tmp_path / "add.aoa"), str(tmp_path / "back.bvh"),
+                              "--hierarchy", str(tmp_path / "add.bvh"), *args])
+    assert res.exit_code == 0, res.output
+    back = bvh.read(str(tmp_path / "back.bvh"))
+    np.testing.assert_allclose(back.channels[0, :3], [1.0, 2.0, 3.0], atol=1e-9)
+    np.testing.assert_allclose(forward(back.skeleton, back.channels, "add"), forward(s, ch, "add"), atol=1e-9)
+
+
 def test_cli_precision_is_refused_for_streams(run_cli, walk_bvh):
     res = run_cli("convert", str(walk_bvh), "-", "--precision", "3")
     assert res.returncode == 2 and b"written exactly" in res.stderr

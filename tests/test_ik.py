@@ -94,6 +94,11 @@ def test_kabsch_gives_a_proper_rotation_even_for_mirrored_data():
     np.testing.assert_allclose(r[0] @ r[0].T, np.eye(3), atol=1e-12)
 
 
+def test_kabsch_of_nothing_observed_is_the_identity():
+    a = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+    np.testing.assert_array_equal(ik.kabsch(a, np.zeros((2, 2, 3))), np.broadcast_to(np.eye(3), (2, 3, 3)))
+
+
 def test_kabsch_is_the_least_squares_fit_for_two_noisy_children():
     """Two bones at 90 degrees observed 10 degrees further apart: the fit splits the difference."""
     a = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
