@@ -8,6 +8,7 @@ Third-party commands register in the entry-point group ``mocapctl.commands``.
 
 BUILTIN = {
     "capture": "mocapctl.commands.capture:capture",
+    "convert": "mocapctl.commands.convert:convert",
     "devices": "mocapctl.commands.devices:devices",
     "fk": "mocapctl.commands.fk:fk",
     "info": "mocapctl.commands.info:info",
