@@ -12,4 +12,5 @@ BUILTIN = {
     "devices": "mocapctl.commands.devices:devices",
     "fk": "mocapctl.commands.fk:fk",
     "info": "mocapctl.commands.info:info",
+    "render": "mocapctl.commands.render:render",
 }
