@@ -7,4 +7,9 @@ Third-party commands register in the entry-point group ``mocapctl.commands``.
 """
 
 BUILTIN = {
+    "gapfill": "mocapctl.commands.gapfill:gapfill",
+    "normalise": "mocapctl.commands.normalise:normalise",
+    "resample": "mocapctl.commands.resample:resample",
+    "smooth": "mocapctl.commands.smooth:smooth",
+    "trim": "mocapctl.commands.trim:trim",
 }

@@ -1,0 +1,52 @@
+"""``mocapctl gapfill``: fill short gaps in marker trajectories."""
+
+from __future__ import annotations
+
+import click
+
+from mocapctl.commands.filter_options import run_filter, stream_io
+
+
+@click.command("gapfill")
+@stream_io
+@click.option("--max-gap", type=click.IntRange(min=1), default=10, show_default=True,
+              help="Longest gap (frames) filled by the spline.")
+@click.option("--method", type=click.Choice(["cubic", "linear"]), default="cubic", show_default=True,
+              help="cubic: through two frames either side; linear: between the neighbours.")
+@click.option("--rigid", "clusters", multiple=True, metavar="M1,M2,M3,M4[,...]",
+              help="Markers on one rigid body (4 or more, comma-separated; repeatable): a missing one "
+                   "is placed from three or more seen ones, any gap length.")
+def gapfill(input, output, force, batch, max_gap, method, clusters):
+    """Fill gaps in marker (or joint) positions where markers were not seen (null).
+
+    A gap of up to --max-gap frames with seen frames on both sides is filled
+    by the cubic through the two frames before and the two after (linear when
+    only one is seen on a side, or with --method linear). With --rigid, a
+    marker missing while three or more markers of its cluster are seen is
+    first placed by the rigid transform (Kabsch) of those markers from the
+    last frame where the whole cluster was seen. Longer gaps, and gaps at the
+    take's first or last frame, stay missing and are counted on stderr.
+
+    A mechanical stream without positions is refused (run fk first).
+
+    Latency: MAX_GAP + 3 frames (+ the 256-frame window it works in).
+    """
+    groups = []
+    for spec in clusters:
+        names = [n.strip() for n in spec.split(",") if n.strip()]
+        if len(set(names)) < 4:
+            raise click.BadParameter(f"{spec!r}: a rigid cluster needs at least four markers", param_hint="--rigid")
+        groups.append(names)
+
+    def make(header):
+        from mocapctl.filters.gapfill import GapFill
+
+        return GapFill(header, max_gap, method, groups)
+
+    filt = run_filter(input, output, force, batch, make)
+    rep = filt.report
+    if rep.left:
+        click.echo(f"gapfill: filled {rep.filled} gaps ({rep.filled_frames} marker-frames"
+                   f"{f', {rep.rigid_frames} rigidly' if rep.rigid_frames else ''}); left {rep.left} missing: "
+                   f"{rep.too_long} longer than {max_gap} frames, {rep.at_edges} at the take's start or end",
+                   err=True)

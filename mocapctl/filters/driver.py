@@ -1,0 +1,180 @@
+"""The streaming driver every filter runs under, and the base classes of filters.
+
+A :class:`Filter` gets frames in batches (``push``) and returns the frames it
+can already emit; ``finish`` returns the rest. Its output header
+(``out_header``) may be known at once or only after some frames were seen
+(``normalise --floor`` looks ahead); the driver writes the header as soon as
+it is known. :class:`Windowed` is the base of filters that need a bounded
+history and look-ahead around each output frame (``smooth``, ``gapfill``).
+"""
+
+from __future__ import annotations
+
+from typing import IO
+
+import numpy as np
+
+from mocapctl.stream import Header, StreamError, StreamReader, StreamWriter, TruncatedStreamError
+
+DEFAULT_BATCH = 256
+
+
+class FilterError(StreamError):
+    """A stream this filter cannot apply to (``name: message``; the CLI exits 2)."""
+
+    def __init__(self, message: str, name: str = "<stream>"):
+        super().__init__(message, name, None)
+
+
+class Filter:
+    """Base class: pass-through. Subclasses override ``push`` (and ``finish``)."""
+
+    #: frames of delay the method itself adds (batching comes on top)
+    latency: int = 0
+
+    def __init__(self, header: Header):
+        self.in_header = header
+        self.out_header: Header | None = header
+
+    def push(self, frames: list[dict]) -> list[dict]:
+        return frames
+
+    def finish(self) -> list[dict]:
+        return []
+
+    def done(self) -> bool:
+        """True when no further input can change the output (``trim --end``): the
+        driver then stops reading and ends the stream as ``stopped``."""
+        return False
+
+
+def run(filt: Filter, reader: StreamReader, fp: IO[bytes], batch: int = DEFAULT_BATCH) -> int:
+    """Push every frame of ``reader`` through ``filt`` and write the result to ``fp``.
+
+    The output is flushed after every batch so a pipeline keeps moving. A
+    truncated input is passed on truncated: what the filter still holds is
+    written, then the :class:`TruncatedStreamError` propagates with no end
+    record written. Returns the number of frames written.
+    """
+    writer: StreamWriter | None = None
+
+    def emit(frames):
+        nonlocal writer
+        if writer is None:
+            if filt.out_header is None:
+                if frames:
+                    raise AssertionError("filter emitted frames before its header was known")
+                return
+            writer = StreamWriter(fp, filt.out_header)
+        for f in frames:
+            writer.write(f)
+        fp.flush()
+
+    reason = None
+    try:
+        emit([])
+        for chunk in reader.chunks(max(1, batch)):
+            emit(filt.push(chunk))
+            if filt.done():
+                reason = None if reader.end is not None else "stopped"
+                break
+    except TruncatedStreamError:
+        emit(filt.finish())
+        raise
+    emit(filt.finish())
+    if writer is None:  # no frames and the header waited for them: it must be known now
+        raise AssertionError("filter gave no header")
+    writer.end(reason or reader.end_reason)
+    return writer.frames_written
+
+
+# --------------------------------------------------------------------------- windows
+
+class Windowed(Filter):
+    """A filter whose output frame n depends on input frames n-history .. n+lookahead.
+
+    Subclasses set ``history``, ``lookahead`` and ``step`` (output frames per
+    window, at least) and implement ``encode`` (frames -> feature rows),
+    ``process`` (a window of features -> output rows) and ``decode`` (output
+    rows back into the frame dicts). ``process`` is told whether the window
+    starts at the take's first frame and ends at its last; everything else
+    is a cut made by the windowing, which the method must treat as such.
+    Memory holds at most ``history + step + 2 * lookahead + batch`` frames.
+    """
+
+    history = 0
+    lookahead = 0
+    step = 256
+
+    def __init__(self, header: Header):
+        super().__init__(header)
+        self._frames: list[dict] = []  # frames not yet emitted: indices [o, b)
+        self._feat: list[np.ndarray] = []  # feature rows [a, b)
+        self._aux: list[np.ndarray] = []
+        self._a = 0  # take index of the first kept feature row
+        self._o = 0  # take index of the next frame to emit
+        self._b = 0  # take index one past the last frame seen
+
+    @property
+    def latency(self) -> int:
+        return self.step + self.lookahead
+
+    def encode(self, frames: list[dict]) -> tuple[np.ndarray, np.ndarray | None]:
+        raise NotImplementedError
+
+    def process(self, feat: np.ndarray, first: bool, last: bool, lo: int, hi: int) -> np.ndarray:
+        raise NotImplementedError
+
+    def decode(self, frames: list[dict], rows: np.ndarray, aux: np.ndarray | None) -> list[dict]:
+        raise NotImplementedError
+
+    def push(self, frames):
+        if not frames:
+            return []
+        feat, aux = self.encode(frames)
+        self._frames.extend(frames)
+        self._feat.append(feat)
+        if aux is not None:
+            self._aux.append(aux)
+        self._b += len(frames)
+        out = []
+        while self._b - self._o >= self.step + self.lookahead:
+            out.extend(self._window(last=False))
+        return out
+
+    def finish(self):
+        if self._b == self._o:
+            return []
+        return self._window(last=True)
+
+    def _window(self, last: bool) -> list[dict]:
+        feat = np.concatenate(self._feat) if len(self._feat) > 1 else self._feat[0]
+        aux = None
+        if self._aux:
+            aux = np.concatenate(self._aux) if len(self._aux) > 1 else self._aux[0]
+        lo = self._o - self._a
+        end = self._b if last else self._b - self.lookahead
+        hi = end - self._a
+        rows = self.process(feat, self._a == 0, last, lo, hi)
+        n_out = end - self._o
+        out = self.decode(self._frames[:n_out], rows, None if aux is None else aux[lo:hi])
+        del self._frames[:n_out]
+        self._o = end
+        keep_from = max(self._a, self._o - self.history) - self._a
+        self._feat = [feat[keep_from:]]
+        if aux is not None:
+            self._aux = [aux[keep_from:]]
+        self._a += keep_from
+        return out
+
+
+def frame_arrays(header: Header, frames: list[dict]):
+    """``(channels (F, C) or None, positions (F, M, 3) or None)`` of a batch."""
+    from mocapctl.stream import channels_array, positions_array
+
+    ch = pos = None
+    if frames and frames[0].get("channels") is not None and header.skeleton is not None:
+        ch = channels_array(frames, header.channel_count)
+    if frames and frames[0].get("positions") is not None:
+        pos = positions_array(frames, header.position_count)
+    return ch, pos

@@ -1,0 +1,205 @@
+"""Fill short gaps in marker trajectories (``mocapctl gapfill``).
+
+A gap is a run of frames in which a marker is missing (null). A gap of at
+most ``max_gap`` frames with observed frames on both sides is filled:
+
+* ``cubic``: the cubic through the two observed frames before and the two
+  after the gap (exact for any polynomial motion up to degree 3, so for
+  straight lines and constant acceleration); with only one observed frame
+  on a side, linear;
+* ``linear``: the straight line between the frames either side.
+
+Gaps at the very start or end of the take (no frame on one side) and gaps
+longer than ``max_gap`` are left missing and counted (``report``).
+
+Rigid fill (``clusters``): for each group of markers on one rigid body, a
+marker missing in a frame where at least three others of its group are seen
+is placed by the rigid transform (Kabsch: least-squares rotation and
+translation) that takes those markers from the latest earlier frame in which
+the whole group was seen to this frame. This runs first, on any gap length;
+the spline fill then treats rigid-filled positions as observed. Frames
+before the group's first complete frame are not rigid-filled.
+
+Streaming: a frame leaves after the next ``max_gap + 3`` frames arrived;
+``max_gap + 3`` frames of history are kept for the spline's context.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from mocapctl.filters.driver import FilterError, Windowed, frame_arrays
+
+METHODS = ("cubic", "linear")
+
+
+@dataclass
+class GapReport:
+    filled: int = 0  # gaps filled by spline/line
+    filled_frames: int = 0  # marker-frames filled (spline/line)
+    rigid_frames: int = 0  # marker-frames filled rigidly
+    too_long: int = 0  # gaps longer than max_gap left missing
+    at_edges: int = 0  # gaps touching the take's first or last frame, left missing
+
+    @property
+    def left(self) -> int:
+        return self.too_long + self.at_edges
+
+
+def kabsch(src: np.ndarray, dst: np.ndarray):
+    """Rotation ``R`` and translation ``t`` with ``dst ≈ src @ R.T + t`` (least squares)."""
+    cs, cd = src.mean(axis=0), dst.mean(axis=0)
+    h = (src - cs).T @ (dst - cd)
+    u, s, vt = np.linalg.svd(h)
+    d = np.sign(np.linalg.det(vt.T @ u.T)) or 1.0
+    r = vt.T @ np.diag([1.0, 1.0, d]) @ u.T
+    return r, cd - r @ cs, s
+
+
+def fill_gap(p: np.ndarray, miss: np.ndarray, s: int, e: int, method: str) -> np.ndarray | None:
+    """Values for frames ``s..e-1`` of one marker's ``p (N, 3)``, from its neighbours."""
+    t = np.arange(s, e, dtype=np.float64)
+    n = len(p)
+    if method == "cubic" and s >= 2 and e + 1 < n and not miss[s - 2] and not miss[e + 1]:
+        knots = np.array([s - 2, s - 1, e, e + 1], dtype=np.float64)
+        vals = p[[s - 2, s - 1, e, e + 1]]
+        out = np.zeros((len(t), 3))
+        for a in range(4):  # Lagrange form of the cubic through the four knots
+            w = np.ones_like(t)
+            for b in range(4):
+                if b != a:
+                    w *= (t - knots[b]) / (knots[a] - knots[b])
+            out += w[:, None] * vals[a]
+        return out
+    f = ((t - (s - 1)) / (e - (s - 1)))[:, None]
+    return p[s - 1] + f * (p[e] - p[s - 1])
+
+
+class GapFill(Windowed):
+    """``mocapctl gapfill``: fill gaps up to ``max_gap`` frames (and rigidly, by cluster)."""
+
+    def __init__(self, header, max_gap: int = 10, method: str = "cubic", clusters=()):
+        super().__init__(header)
+        if method not in METHODS:
+            raise ValueError(f"method must be one of {METHODS}")
+        if header.markers is None and header.skeleton is None:
+            raise FilterError("gapfill needs marker positions, and the header names no markers",
+                              header.source or "<stream>")
+        self.out_header = None  # written once the first frame shows there are positions
+        self.max_gap, self.method = int(max_gap), method
+        self.history = self.lookahead = self.max_gap + 3
+        self.step = 256
+        self.count = header.position_count
+        names = header.markers or header.skeleton.names
+        self.clusters = [self._cluster(c, names) for c in clusters]
+        self._ref = [None] * len(self.clusters)  # latest complete positions of each cluster
+        self.report = GapReport()
+        self._checked = False
+
+    @staticmethod
+    def _cluster(spec, names) -> np.ndarray:
+        idx = []
+        for name in spec:
+            if isinstance(name, (int, np.integer)):
+                idx.append(int(name))
+            elif name in names:
+                idx.append(names.index(name))
+            else:
+                raise ValueError(f"no marker named {name!r} (markers: {', '.join(names[:8])}"
+                                 f"{' ...' if len(names) > 8 else ''})")
+        if len(set(idx)) < 4:
+            raise ValueError("a rigid cluster needs at least four markers (one to fill from three)")
+        return np.array(sorted(set(idx)))
+
+    def push(self, frames):
+        if frames and self.out_header is None:
+            if frames[0].get("positions") is None:
+                what = "joint angles" if frames[0].get("channels") is not None else "no data"
+                raise FilterError(f"gapfill fills missing positions, and this {self.in_header.kind} stream "
+                                  f"has {what} but no positions (run `mocapctl fk` first)",
+                                  self.in_header.source or "<stream>")
+            self.out_header = self.in_header
+        return super().push(frames)
+
+    def finish(self):
+        self.out_header = self.out_header or self.in_header
+        return super().finish()
+
+    def encode(self, frames):
+        _, pos = frame_arrays(self.in_header, frames)
+        if pos is None:
+            raise FilterError("gapfill needs 'positions' in every frame (run `mocapctl fk` first)",
+                              self.in_header.source or "<stream>")
+        return self.encode_array(pos), None
+
+    def encode_array(self, pos):
+        for c, idx in enumerate(self.clusters):
+            self._rigid(pos, c, idx)
+        return pos.reshape(len(pos), -1)
+
+    def _rigid(self, pos, c, idx):
+        sub = pos[:, idx]  # (F, K, 3)
+        seen = np.isfinite(sub).all(axis=-1)
+        for n in range(len(pos)):
+            row = seen[n]
+            if row.all():
+                self._ref[c] = sub[n].copy()
+                continue
+            ref = self._ref[c]
+            if ref is None or row.sum() < 3:
+                continue
+            r, t, sv = kabsch(ref[row], sub[n, row])
+            if sv[1] < 1e-9 * max(sv[0], 1e-300):  # the seen markers are collinear
+                continue
+            fill = ref[~row] @ r.T + t
+            pos[n, idx[~row]] = fill
+            self.report.rigid_frames += int((~row).sum())
+
+    def process(self, feat, first, last, lo, hi):
+        p = feat.reshape(len(feat), self.count, 3)
+        out = p[lo:hi].copy()
+        miss = ~np.isfinite(p).all(axis=-1)
+        n = len(p)
+        rep = self.report
+        for m in np.flatnonzero(miss[lo:hi].any(axis=0)):
+            col = miss[:, m]
+            edges = np.flatnonzero(np.diff(np.concatenate([[0], col.astype(np.int8), [0]])))
+            for s, e in zip(edges[::2], edges[1::2]):
+                if e <= lo or s >= hi:
+                    continue
+                counted = lo <= s < hi
+                if (s == 0 and first) or (e == n and last):
+                    rep.at_edges += int(counted)
+                    continue
+                if s == 0 or e == n or e - s > self.max_gap:  # runs beyond the window: long
+                    rep.too_long += int(counted)
+                    continue
+                vals = fill_gap(p[:, m], col, s, e, self.method)
+                a, b = max(s, lo), min(e, hi)
+                out[a - lo:b - lo, m] = vals[a - s:b - s]
+                if counted:
+                    rep.filled += 1
+                    rep.filled_frames += int(e - s)
+        return out
+
+    def decode(self, frames, rows, aux):
+        for f, r in zip(frames, rows):
+            f["positions"] = r
+        return frames
+
+
+def fill_gaps(positions: np.ndarray, max_gap: int = 10, method: str = "cubic", clusters=()):
+    """Whole-take gap fill of ``(F, M, 3)`` positions: ``(filled copy, GapReport)``."""
+    from mocapctl.stream import Header
+
+    pos = np.array(positions, dtype=np.float64)
+    m = pos.shape[1]
+    head = Header(kind="optical", frame_rate=1.0, markers=[f"m{i}" for i in range(m)])
+    filt = GapFill(head, max_gap, method, [[int(i) for i in c] for c in clusters])
+    if len(pos) == 0:
+        return pos, filt.report
+    feat = filt.encode_array(pos)
+    rows = filt.process(feat, True, True, 0, len(pos))
+    return rows.reshape(pos.shape), filt.report

@@ -1,0 +1,174 @@
+"""Resample a stream to another frame rate, any ratio (``mocapctl resample``).
+
+Output frame k is at time ``k / fps``, i.e. at input position
+``u = k * rate_in / fps`` (input frame i is at ``i / rate_in``; a frame's own
+``time`` is not used, so jittery live timestamps do not bend the grid).
+Between input frames ``i = floor(u)`` and ``i + 1``:
+
+* position channels and world positions are interpolated linearly (a marker
+  missing in either neighbour is missing in the output);
+* a joint's three rotation channels are turned into quaternions and
+  interpolated by slerp, then written back as Euler angles in the joint's own
+  channel order, on the branch nearest the nearer input frame, and shifted
+  by whole turns to be continuous with the previous output frame;
+* where ``u`` falls on an input frame the input values are copied exactly.
+
+Only the last input frame is kept between batches: memory is bounded and the
+latency is one input frame. The stream ends at the last output time that
+does not pass the last input frame.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from formats.model import MarkerTake, Motion
+from hal.rotations import euler_to_quat, slerp
+from mocapctl.filters.driver import Filter, FilterError, frame_arrays
+from mocapctl.filters.layout import ChannelLayout, chain_continuous, euler_near
+
+_SNAP = 1e-9  # input positions this close to a whole frame are that frame
+
+
+def input_position(k: np.ndarray, rate_in: float, fps: float) -> np.ndarray:
+    """Input-frame positions of output frames ``k`` (snapped to whole frames)."""
+    u = np.asarray(k, dtype=np.float64) * rate_in / fps
+    r = np.round(u)
+    return np.where(np.abs(u - r) < _SNAP * np.maximum(1.0, r), r, u)
+
+
+def output_count(frames_in: int, rate_in: float, fps: float) -> int:
+    """How many output frames ``frames_in`` input frames give."""
+    if frames_in <= 0:
+        return 0
+    guess = int(math.floor((frames_in - 1) * fps / rate_in))
+    ks = np.arange(max(0, guess - 2), guess + 3)
+    return int(ks[input_position(ks, rate_in, fps) <= frames_in - 1].max()) + 1
+
+
+def check_fps(fps: float) -> float:
+    if not (isinstance(fps, (int, float)) and math.isfinite(fps) and fps > 0):
+        raise ValueError(f"frame rate must be a positive number, got {fps!r}")
+    return float(fps)
+
+
+class ArrayResampler:
+    """The interpolation on arrays, carried across batches (one frame of state)."""
+
+    def __init__(self, skeleton, rate_in: float, fps: float):
+        self.rate_in, self.fps = float(rate_in), check_fps(fps)
+        self.layout = ChannelLayout.of(skeleton) if skeleton is not None else None
+        self.k = 0  # next output frame
+        self.base = 0  # take index of the first row of the next block (the kept frame)
+        self.prev_ch = self.prev_pos = None  # the last input frame, kept
+        self.prev_out = None  # last output rotation angles, per group (continuity)
+        self.prev_other = None
+
+    def push(self, ch: np.ndarray | None, pos: np.ndarray | None):
+        """Input rows -> (output frame numbers, channels or None, positions or None)."""
+        if self.prev_ch is not None and ch is not None:
+            ch = np.concatenate([self.prev_ch, ch])
+        if self.prev_pos is not None and pos is not None:
+            pos = np.concatenate([self.prev_pos, pos])
+        n = (ch if ch is not None else pos).shape[0]
+        last = self.base + n - 1
+        guess = int(math.floor(last * self.fps / self.rate_in)) + 2
+        ks = np.arange(self.k, max(self.k, guess + 1))
+        u = input_position(ks, self.rate_in, self.fps)
+        keep = u <= last
+        ks, u = ks[keep], u[keep]
+        fl = np.floor(u)
+        f = u - fl
+        i = fl.astype(np.int64) - self.base
+        j = np.minimum(i + 1, n - 1)
+        exact = f == 0.0
+        out_ch = None if ch is None else self._channels(ch, i, j, f, exact)
+        out_pos = None if pos is None else _lerp(pos, i, j, f, exact)
+        if len(ks):
+            self.k = int(ks[-1]) + 1
+        self.base = last
+        self.prev_ch = None if ch is None else ch[-1:].copy()
+        self.prev_pos = None if pos is None else pos[-1:].copy()
+        return ks, out_ch, out_pos
+
+    def _channels(self, ch, i, j, f, exact):
+        lay = self.layout
+        out = _lerp(ch, i, j, f, exact)
+        if self.prev_out is None:
+            self.prev_out = [None] * len(lay.rot_groups)
+        for g, (order, cols) in enumerate(lay.rot_groups):
+            e_i, e_j = ch[i][:, cols], ch[j][:, cols]  # (K, G, 3)
+            q = slerp(euler_to_quat(e_i, order), euler_to_quat(e_j, order), f[:, None])
+            ref = np.where((f < 0.5)[:, None, None], e_i, e_j)
+            ang = np.where(exact[:, None, None], e_i, euler_near(q, order, ref))
+            ang = chain_continuous(self.prev_out[g], ang)
+            if len(ang):
+                self.prev_out[g] = ang[-1]
+            out[:, cols] = ang
+        if len(lay.other_rot_cols):
+            a, b = ch[i][:, lay.other_rot_cols], ch[j][:, lay.other_rot_cols]
+            d = (b - a + 180.0) % 360.0 - 180.0
+            ang = np.where(exact[:, None], a, a + f[:, None] * d)
+            ang = chain_continuous(self.prev_other, ang)
+            if len(ang):
+                self.prev_other = ang[-1]
+            out[:, lay.other_rot_cols] = ang
+        return out
+
+
+def _lerp(x, i, j, f, exact):
+    a, b = x[i], x[j]
+    ff = f.reshape((-1,) + (1,) * (x.ndim - 1))
+    return np.where(exact.reshape(ff.shape), a, a + ff * (b - a))
+
+
+class Resample(Filter):
+    """``mocapctl resample``: the stream at ``fps`` frames per second."""
+
+    latency = 1
+
+    def __init__(self, header, fps: float):
+        super().__init__(header)
+        fps = check_fps(fps)
+        if header.skeleton is None and header.markers is None:
+            raise FilterError("resample needs a skeleton or marker names in the header", header.source or "<stream>")
+        self.core = ArrayResampler(header.skeleton, header.frame_rate, fps)
+        count = header.frame_count
+        self.out_header = header.replace(
+            frame_rate=fps, frame_count=None if count is None else output_count(count, header.frame_rate, fps))
+
+    def push(self, frames):
+        if not frames:
+            return []
+        ch, pos = frame_arrays(self.in_header, frames)
+        ks, out_ch, out_pos = self.core.push(ch, pos)
+        out = []
+        fps = self.core.fps
+        for n, k in enumerate(ks):
+            rec = {"time": float(k) / fps}
+            if out_ch is not None:
+                rec["channels"] = out_ch[n]
+            if out_pos is not None:
+                rec["positions"] = out_pos[n]
+            out.append(rec)
+        return out
+
+
+def resample_motion(motion: Motion, fps: float) -> Motion:
+    """The whole motion at ``fps`` frames per second (the same maths as the stream filter)."""
+    core = ArrayResampler(motion.skeleton, motion.frame_rate, fps)
+    if motion.frame_count == 0:
+        return Motion(motion.skeleton, motion.channels.copy(), 1.0 / core.fps, motion.units, dict(motion.metadata))
+    _, ch, _ = core.push(np.asarray(motion.channels, dtype=np.float64), None)
+    return Motion(motion.skeleton, ch, 1.0 / core.fps, motion.units, dict(motion.metadata))
+
+
+def resample_markers(take: MarkerTake, fps: float) -> MarkerTake:
+    """The whole marker take at ``fps`` frames per second (linear; gaps stay gaps)."""
+    core = ArrayResampler(None, take.frame_rate, fps)
+    pos = np.asarray(take.positions, dtype=np.float64)
+    if take.frame_count:
+        _, _, pos = core.push(None, pos)
+    return MarkerTake(pos, core.fps, take.names, take.units, dict(take.metadata))
