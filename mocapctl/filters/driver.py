@@ -71,16 +71,29 @@ def run(filt: Filter, reader: StreamReader, fp: IO[bytes], batch: int = DEFAULT_
         fp.flush()
 
     reason = None
+    size = max(1, batch)
+    chunk: list[dict] = []
     try:
         emit([])
-        for chunk in reader.chunks(max(1, batch)):
+        for frame in reader:
+            chunk.append(frame)
+            if len(chunk) >= size:
+                emit(filt.push(chunk))
+                chunk = []
+                if filt.done():
+                    reason = "stopped"
+                    break
+        if chunk and reason is None:
             emit(filt.push(chunk))
-            if filt.done():
-                reason = None if reader.end is not None else "stopped"
-                break
-    except TruncatedStreamError:
-        emit(filt.finish())
-        raise
+            if filt.done() and reader.end is None:
+                reason = "stopped"
+    except TruncatedStreamError:  # pass on what arrived before the cut, then report it
+        if chunk:
+            emit(filt.push(chunk))
+        if not filt.done():
+            emit(filt.finish())
+            raise
+        reason = "stopped"
     emit(filt.finish())
     if writer is None:  # no frames and the header waited for them: it must be known now
         raise AssertionError("filter gave no header")
