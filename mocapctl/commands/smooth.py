@@ -28,8 +28,8 @@ def smooth(input, output, force, batch, cutoff, order, window):
     own; run fk after smooth for positions that match the channels.
 
     Latency: up to WINDOW + OVERLAP frames, where OVERLAP is the length
-    after which the filter's impulse response has decayed below 1e-7: about
-    0.9 * order * rate / cutoff frames (141 frames at order 4, 6 Hz, 120 Hz:
+    after which the filter's impulse response has decayed below 1e-7: roughly
+    (1.6 * order + 0.6) * rate / cutoff frames (141 frames at order 4, 6 Hz, 120 Hz:
     397 frames of latency with the default window).
     """
 

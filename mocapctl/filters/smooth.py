@@ -22,8 +22,10 @@ decayed below 1e-7 of its mass (``butterworth.settle_length``). Frames are
 processed in windows of ``step`` output frames with ``overlap`` frames of
 context on each side; at a window cut the passes start from the state of a
 constant signal, whose error has decayed below the tolerance by the time it
-reaches an output frame. At the take's ends and at gaps, odd padding as in
-``scipy.signal.sosfiltfilt``. Latency: up to ``step + overlap`` frames.
+reaches an output frame. At the take's ends and at gaps, an odd reflection
+of ``overlap`` frames (fewer for a shorter segment), as
+``scipy.signal.sosfiltfilt(sos, x, padlen=overlap)`` does: longer than
+scipy's default pad, so the start-up transient dies out inside the padding. Latency: up to ``step + overlap`` frames.
 """
 
 from __future__ import annotations
@@ -45,15 +47,18 @@ def design(cutoff: float, rate: float, order: int = DEFAULT_ORDER):
     return sos, butterworth.settle_length(sos)
 
 
-def filtfilt(sos: np.ndarray, x: np.ndarray, left_cut: bool = False, right_cut: bool = False) -> np.ndarray:
-    """Zero-phase filter the columns of ``x (N, C)`` (numba kernel), NaN segments apart."""
+def filtfilt(sos: np.ndarray, x: np.ndarray, padlen: int | None = None,
+             left_cut: bool = False, right_cut: bool = False) -> np.ndarray:
+    """Zero-phase filter the columns of ``x (N, C)`` (numba kernel), NaN segments apart.
+
+    ``padlen`` defaults to scipy's; the filters use the settle length."""
     from mocapctl.filters.kernels import filtfilt_columns
 
     x = np.ascontiguousarray(x, dtype=np.float64)
     out = np.empty_like(x)
     if x.size:
-        filtfilt_columns(sos, butterworth.sos_zi(sos), x, butterworth.default_padlen(sos),
-                         left_cut, right_cut, out)
+        pad = butterworth.default_padlen(sos) if padlen is None else int(padlen)
+        filtfilt_columns(sos, butterworth.sos_zi(sos), x, pad, left_cut, right_cut, out)
     return out
 
 
@@ -63,7 +68,7 @@ class Smooth(Windowed):
     def __init__(self, header, cutoff: float, order: int = DEFAULT_ORDER, step: int = DEFAULT_STEP):
         super().__init__(header)
         self.sos, overlap = design(cutoff, header.frame_rate, order)
-        self.history = self.lookahead = overlap
+        self.history = self.lookahead = self.padlen = overlap
         self.step = max(1, int(step))
         if header.skeleton is None and header.markers is None:
             raise FilterError("smooth needs a skeleton or marker names in the header", header.source or "<stream>")
@@ -98,7 +103,7 @@ class Smooth(Windowed):
         return np.concatenate(cols, axis=1), ch
 
     def process(self, feat, first, last, lo, hi):
-        return filtfilt(self.sos, feat, left_cut=not first, right_cut=not last)[lo:hi]
+        return filtfilt(self.sos, feat, self.padlen, left_cut=not first, right_cut=not last)[lo:hi]
 
     def decode(self, frames, rows, ch):
         k = 0
@@ -130,6 +135,6 @@ class Smooth(Windowed):
 
 def smooth_array(x: np.ndarray, cutoff: float, rate: float, order: int = DEFAULT_ORDER) -> np.ndarray:
     """One-shot zero-phase filter of a whole array ``(N, ...)`` along frames (NaN segments apart)."""
-    sos, _ = design(cutoff, rate, order)
+    sos, overlap = design(cutoff, rate, order)
     x = np.asarray(x, dtype=np.float64)
-    return filtfilt(sos, x.reshape(len(x), -1)).reshape(x.shape)
+    return filtfilt(sos, x.reshape(len(x), -1), overlap).reshape(x.shape)
