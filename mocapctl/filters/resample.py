@@ -100,7 +100,10 @@ class ArrayResampler:
             self.prev_out = [None] * len(lay.rot_groups)
         for g, (order, cols) in enumerate(lay.rot_groups):
             e_i, e_j = ch[i][:, cols], ch[j][:, cols]  # (K, G, 3)
-            q = slerp(euler_to_quat(e_i, order), euler_to_quat(e_j, order), f[:, None])
+            used = np.unique(np.concatenate([i, j]))  # each input frame converted once
+            q_all = np.empty((len(ch), len(cols), 4))
+            q_all[used] = euler_to_quat(ch[used][:, cols], order)
+            q = slerp(q_all[i], q_all[j], f[:, None])
             ref = np.where((f < 0.5)[:, None, None], e_i, e_j)
             ang = np.where(exact[:, None, None], e_i, euler_near(q, order, ref))
             ang = chain_continuous(self.prev_out[g], ang)
