@@ -144,3 +144,25 @@ def test_real_takes_smooth_like_the_whole_take(corpus):
     assert np.abs(forward(motion.skeleton, out_ch) - forward(motion.skeleton, ch)).max() < 2.0
     _, overlap = design(6.0, motion.frame_rate)
     assert overlap == 141
+
+
+def test_the_kernel_interpreted_without_numba_gives_the_same(tmp_path):
+    """MOCAPCTL_NO_JIT=1 turns the kernel into plain Python (hal/jit.py): same numbers."""
+    import os
+    import subprocess
+    import sys
+
+    from conftest import ROOT
+
+    code = ("import numpy as np, hal.jit as j; assert j.DISABLED\n"
+            "from mocapctl.filters import butterworth as b\n"
+            "from mocapctl.filters.smooth import filtfilt\n"
+            "x = np.random.default_rng(8).normal(size=(120, 3)).cumsum(0); x[30:33, 1] = np.nan\n"
+            "sos = b.butter_sos(4, 8.0, 120.0)\n"
+            "np.save(r'%s', filtfilt(sos, x, 20, True, False))\n" % (tmp_path / "nojit.npy"))
+    env = dict(os.environ, MOCAPCTL_NO_JIT="1", PYTHONPATH=str(ROOT))
+    subprocess.run([sys.executable, "-c", code], check=True, env=env, timeout=120)
+    x = np.random.default_rng(8).normal(size=(120, 3)).cumsum(0)
+    x[30:33, 1] = np.nan
+    compiled = filtfilt(butterworth.butter_sos(4, 8.0, 120.0), x, 20, True, False)
+    assert np.allclose(np.load(tmp_path / "nojit.npy"), compiled, atol=1e-12, equal_nan=True)

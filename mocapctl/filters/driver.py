@@ -10,6 +10,8 @@ history and look-ahead around each output frame (``smooth``, ``gapfill``).
 
 from __future__ import annotations
 
+import contextlib
+import gc
 from typing import IO
 
 import numpy as np
@@ -48,7 +50,29 @@ class Filter:
         return False
 
 
+@contextlib.contextmanager
+def few_collections(gen0: int = 200_000):
+    """Run the cyclic garbage collector less often for a while.
+
+    A batch of parsed frames is tens of thousands of small lists alive at
+    once, none in a reference cycle; at Python's default threshold (700) the
+    collector walks them over and over (half the time of ``smooth`` in the
+    benchmark). Reference counting still frees every frame at once.
+    """
+    old = gc.get_threshold()
+    gc.set_threshold(max(gen0, old[0]), *old[1:])
+    try:
+        yield
+    finally:
+        gc.set_threshold(*old)
+
+
 def run(filt: Filter, reader: StreamReader, fp: IO[bytes], batch: int = DEFAULT_BATCH) -> int:
+    with few_collections():
+        return _run(filt, reader, fp, batch)
+
+
+def _run(filt: Filter, reader: StreamReader, fp: IO[bytes], batch: int) -> int:
     """Push every frame of ``reader`` through ``filt`` and write the result to ``fp``.
 
     The output is flushed after every batch so a pipeline keeps moving. A
