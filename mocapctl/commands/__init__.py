@@ -7,7 +7,11 @@ Third-party commands register in the entry-point group ``mocapctl.commands``.
 """
 
 BUILTIN = {
+    "capture": "mocapctl.commands.capture:capture",
+    "devices": "mocapctl.commands.devices:devices",
+    "fk": "mocapctl.commands.fk:fk",
     "gapfill": "mocapctl.commands.gapfill:gapfill",
+    "info": "mocapctl.commands.info:info",
     "normalise": "mocapctl.commands.normalise:normalise",
     "resample": "mocapctl.commands.resample:resample",
     "smooth": "mocapctl.commands.smooth:smooth",
