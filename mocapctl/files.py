@@ -80,11 +80,29 @@ def atomic_path(path, force: bool = False, suffix: str = "", inputs=()) -> Itera
     os.close(fd)
     try:
         yield tmp
+        os.chmod(tmp, _new_file_mode(path))
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
         raise
+
+
+def _umask() -> int:
+    umask = os.umask(0)
+    os.umask(umask)
+    return umask
+
+
+def _new_file_mode(path: str) -> int:
+    """The mode ``open(path, "w")`` would give: the replaced file's, else 0666 less the umask.
+
+    (``mkstemp`` makes its file 0600, which a rename would otherwise keep.)
+    """
+    try:
+        return os.stat(path).st_mode & 0o7777
+    except OSError:
+        return 0o666 & ~_umask()
 
 
 @contextlib.contextmanager
@@ -111,6 +129,7 @@ def atomic_dir(path, force: bool = False) -> Iterator[str]:
                 os.replace(os.path.join(tmp, name), os.path.join(path, name))
             os.rmdir(tmp)
         else:
+            os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp made it 0700
             os.replace(tmp, path)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
