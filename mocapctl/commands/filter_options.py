@@ -2,7 +2,7 @@
 
 Options, as decorators: ``INPUT`` (a stream file, ``-`` for stdin, the
 default), ``-o/--output`` (``-`` for stdout, the default; a file is written
-atomically), ``--force`` (replace an existing output file), ``--batch``
+atomically), ``-f/--force`` (replace an existing output file), ``--batch``
 (frames read and processed together: a live source sees up to that many
 frames of extra delay; 1 for the least). ``run_filter`` opens the stream,
 builds the filter from its header and drives it.
@@ -17,13 +17,12 @@ BATCH_HELP = ("Frames read and processed together (default 256); a live source "
 
 
 def stream_io(fn):
+    """INPUT, -o/--output, -f/--force (the shared ones from mocapctl.options) and --batch."""
+    from mocapctl.options import force_opt, input_arg, output_opt
+
     fn = click.option("--batch", type=click.IntRange(min=1), default=256, show_default=False,
                       help=BATCH_HELP)(fn)
-    fn = click.option("--force", is_flag=True, help="Replace the output file if it exists.")(fn)
-    fn = click.option("-o", "--output", default="-", metavar="FILE",
-                      help="Where the stream goes (default: - for stdout).")(fn)
-    fn = click.argument("input", default="-", metavar="[INPUT]")(fn)
-    return fn
+    return input_arg(output_opt(force_opt(fn)))
 
 
 def run_filter(input, output, force, batch, make):
