@@ -120,9 +120,6 @@ def atomic_dir(path, force: bool = False) -> Iterator[str]:
     if os.path.isdir(path) and any(os.scandir(path)) and not force:
         raise OutputExistsError(17, "output folder is not empty (use --force to write into it)", path)
     tmp = tempfile.mkdtemp(prefix=".mocapctl-", dir=os.path.dirname(os.path.abspath(path)))
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o777 & ~umask)  # mkdtemp makes it 0700; a folder made by hand would not be
     try:
         yield tmp
         if os.path.isdir(path) and not any(os.scandir(path)):

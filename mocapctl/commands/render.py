@@ -158,11 +158,13 @@ def _write(take, output, kind, opts, force, inputs):
     if fps is None:
         fps = min(take.frame_rate, pipeline.GIF_MAX_FPS) if kind == "gif" else take.frame_rate
     shape = (opts.height, opts.width, 3)
+    renderer = pipeline.renderer_for(take, opts)
     if kind == "folder":
         with files.atomic_dir(output, force) as tmp:
             with writers.EncoderThread(writers.PngSequenceWriter(tmp), shape) as sink:
-                pipeline.render_frames(take, opts, sink, fps)
+                pipeline.render_frames(take, renderer, opts, sink, fps)
         return
     with files.atomic_path(output, force, inputs=inputs) as tmp:
-        with writers.EncoderThread(writers.VideoWriter(tmp, fps, kind, size=(opts.width, opts.height)), shape) as sink:
-            pipeline.render_frames(take, opts, sink, fps)
+        writer = writers.VideoWriter(tmp, fps, kind, size=(opts.width, opts.height))
+        with writers.EncoderThread(writer, shape) as sink:
+            pipeline.render_frames(take, renderer, opts, sink, fps)

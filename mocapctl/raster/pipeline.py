@@ -359,13 +359,24 @@ def posed_mesh(take, frame: int):
     return figure_for(take, framing.scale).trimesh(_pick_frame(take, frame))
 
 
-def render_frames(take, opts: Options, sink, fps: float) -> int:
+def renderer_for(take, opts: Options) -> "Renderer":
+    """The renderer of a whole take: camera framed, meshes made, buffers allocated.
+
+    Made before the output is opened, so that nothing slow or failing happens
+    with a temporary file open (and because ``import trimesh`` swallows a
+    KeyboardInterrupt raised while it imports: a Ctrl-C then must not be lost
+    in the middle of writing).
+    """
+    framing, cam = _setup(take, opts)
+    return Renderer(figure_for(take, framing.scale), cam, framing, opts.ssaa, opts.style)
+
+
+def render_frames(take, renderer: "Renderer", opts: Options, sink, fps: float) -> int:
     """Draw every output frame of ``take`` at ``fps`` into ``sink`` (an EncoderThread); returns the count.
 
     Streams through the take chunk by chunk: memory does not grow with its length.
     """
-    framing, cam = _setup(take, opts)
-    renderer = Renderer(figure_for(take, framing.scale), cam, framing, opts.ssaa, opts.style)
+    framing = renderer.framing
     resample = Resampler(take.frame_rate, fps)
     total = resample.output_count(take.frame_count) if take.frame_count is not None else None
     alpha = 1.0 - math.exp(-1.0 / (take.frame_rate * 0.4))  # --follow: smooth over ~0.4 s

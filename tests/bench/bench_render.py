@@ -84,8 +84,9 @@ def bench_end_to_end(motion, width, height, ssaa, repeat, folder):
         take = takes.from_motion(motion)  # FK included: the command does it too
         opts = pipeline.Options(width=width, height=height, ssaa=ssaa)
         fps = take.frame_rate
+        renderer = pipeline.renderer_for(take, opts)
         with writers.EncoderThread(writers.VideoWriter(path, fps, "mp4"), (height, width, 3)) as sink:
-            n[0] = pipeline.render_frames(take, opts, sink, fps)
+            n[0] = pipeline.render_frames(take, renderer, opts, sink, fps)
 
     run()  # warm up
     return n[0] / best(run, repeat)
