@@ -314,12 +314,18 @@ class Options:
 GIF_MAX_FPS = 25.0  # GIF delays are whole centiseconds and browsers slow down anything under 2
 
 
-def figure_for(take, scale: float):
-    from mocapctl.raster.scene import Figure
+def figure_for(take, scale: float, camera: Camera | None = None, ssaa: int = 1):
+    """The figure of ``take``; with a camera, meshes as fine as the figure's size on screen needs."""
+    from mocapctl.raster.scene import Figure, UnitMeshes
 
+    meshes = None
+    if camera is not None:
+        # pixels per unit of length at the target's distance
+        px = camera.height * ssaa / 2.0 / math.tan(math.radians(camera.fovy) / 2.0) / camera.distance
+        meshes = UnitMeshes.for_pixels(0.02 * scale * px, 0.014 * scale * px)
     if take.markers:
-        return Figure.for_markers(take.count, take.names, take.hierarchy, scale)
-    return Figure.for_skeleton(take.hierarchy, scale)
+        return Figure.for_markers(take.count, take.names, take.hierarchy, scale, meshes=meshes)
+    return Figure.for_skeleton(take.hierarchy, scale, meshes=meshes)
 
 
 def _centroid(pos: np.ndarray):
@@ -350,13 +356,21 @@ def render_still(take, opts: Options):
     """One frame (``opts.frame``) as an ``(H, W, 3)`` image."""
     pos = _pick_frame(take, opts.frame)
     framing, cam = _setup(take, opts, pos)
-    return Renderer(figure_for(take, framing.scale), cam, framing, opts.ssaa, opts.style).render(pos)
+    figure = figure_for(take, framing.scale, cam, opts.ssaa)
+    return Renderer(figure, cam, framing, opts.ssaa, opts.style).render(pos)
 
 
 def posed_mesh(take, frame: int):
     """The figure of one frame as a trimesh mesh (world coordinates, the take's units)."""
     framing = Framing.of(take.head)
-    return figure_for(take, framing.scale).trimesh(_pick_frame(take, frame))
+    from mocapctl.raster.scene import Figure, UnitMeshes
+
+    fine = UnitMeshes.make((16, 8), 2)  # a mesh file is looked at closely
+    if take.markers:
+        figure = Figure.for_markers(take.count, take.names, take.hierarchy, framing.scale, meshes=fine)
+    else:
+        figure = Figure.for_skeleton(take.hierarchy, framing.scale, meshes=fine)
+    return figure.trimesh(_pick_frame(take, frame))
 
 
 def renderer_for(take, opts: Options) -> "Renderer":
@@ -368,7 +382,7 @@ def renderer_for(take, opts: Options) -> "Renderer":
     in the middle of writing).
     """
     framing, cam = _setup(take, opts)
-    return Renderer(figure_for(take, framing.scale), cam, framing, opts.ssaa, opts.style)
+    return Renderer(figure_for(take, framing.scale, cam, opts.ssaa), cam, framing, opts.ssaa, opts.style)
 
 
 def render_frames(take, renderer: "Renderer", opts: Options, sink, fps: float) -> int:

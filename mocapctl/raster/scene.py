@@ -73,6 +73,14 @@ class UnitMeshes:
     sphere_faces: np.ndarray  # (Fs, 3)
 
     @classmethod
+    def for_pixels(cls, joint_px: float, bone_px: float) -> "UnitMeshes":
+        """Meshes as fine as their size on screen needs (radii in pixels): a sphere a few
+        pixels wide does not need 320 triangles, nor one that fills the frame 20."""
+        subdivisions = 0 if joint_px < 4 else 1 if joint_px < 12 else 2
+        sections = (6, 3) if bone_px < 3 else (10, 5) if bone_px < 8 else (16, 8)
+        return cls.make(sections, subdivisions)
+
+    @classmethod
     def make(cls, capsule_sections=(10, 5), sphere_subdivisions=1) -> "UnitMeshes":
         import trimesh
 

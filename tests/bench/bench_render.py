@@ -62,8 +62,7 @@ def bench_raster(take, width, height, ssaa, repeat):
     from mocapctl.raster import pipeline
 
     opts = pipeline.Options(width=width, height=height, ssaa=ssaa)
-    framing, cam = pipeline._setup(take, opts)
-    r = pipeline.Renderer(pipeline.figure_for(take, framing.scale), cam, framing, ssaa)
+    r = pipeline.renderer_for(take, opts)
     out = np.empty((height, width, 3), np.uint8)
     r.render(take.head[0], out)  # compile / load the cache before timing
 
