@@ -85,13 +85,23 @@ def main():
           f"{len(data) / 1e6:.1f} MB; load average {os.getloadavg()[0]:.2f}\n")
 
     rows = []
-    rows.append(("baseline: orjson.loads per line", best(lambda: [orjson.loads(x) for x in lines],
-                                                         args.repeat)))
+    def parse_all():
+        for x in lines:
+            orjson.loads(x)
+
+    def parse_dump_all():
+        for x in lines:
+            orjson.dumps(orjson.loads(x))
+
+    def read_all():
+        for _ in StreamReader(io.BytesIO(data)):
+            pass
+
+    rows.append(("baseline: orjson.loads per line", best(parse_all, args.repeat)))
     base = rows[0][1][1]
     rows.append(("baseline: orjson.loads + orjson.dumps per line (do-nothing filter)",
-                 best(lambda: [orjson.dumps(orjson.loads(x)) for x in lines], args.repeat)))
-    rows.append(("StreamReader iteration", best(lambda: list(StreamReader(io.BytesIO(data))),
-                                                args.repeat)))
+                 best(parse_dump_all, args.repeat)))
+    rows.append(("StreamReader iteration", best(read_all, args.repeat)))
 
     def passthrough():
         r = StreamReader(io.BytesIO(data))
@@ -116,29 +126,38 @@ def main():
     assert np.allclose(got, reference.forward(skel, ch[:100]), rtol=1e-9, atol=1e-9)
 
     env = dict(os.environ, PYTHONPATH=str(ROOT))
+    steady = []  # (name, seconds per frame once started): long run minus a 1-frame run
     with tempfile.TemporaryDirectory() as tmp:
         stream = Path(tmp) / "walk.jsonl"
         stream.write_bytes(data)
-        argv = [sys.executable, "-m", "mocapctl", "fk", str(stream)]
+        one = Path(tmp) / "one.jsonl"
+        one.write_bytes(make_stream(skel, ch[:1]))
 
-        def process():
-            subprocess.run(argv, stdout=subprocess.DEVNULL, check=True, env=env)
+        def process(path):
+            return lambda: subprocess.run([sys.executable, "-m", "mocapctl", "fk", str(path)],
+                                          stdout=subprocess.DEVNULL, check=True, env=env)
 
         rows.append(("mocapctl fk FILE > /dev/null (a process, start-up included)",
-                     best(process, args.repeat)))
+                     best(process(stream), args.repeat)))
+        start = best(process(one), args.repeat)
+        rows.append(("mocapctl fk on a 1-frame FILE (start-up alone)", start))
+        steady.append(("mocapctl fk", rows[-2][1], start))
         has_capture = subprocess.run([sys.executable, "-m", "mocapctl", "capture", "--help"],
                                      capture_output=True, env=env).returncode == 0
         if has_capture:
             bvh = Path(tmp) / "walk.bvh"
             write_bvh(bvh, head, ch)
-            pipe = (f"'{sys.executable}' -m mocapctl capture --device 'bvh:{bvh}' | "
-                    f"'{sys.executable}' -m mocapctl fk > /dev/null")
 
-            def pipeline():
-                subprocess.run(["bash", "-o", "pipefail", "-c", pipe], check=True, env=env)
+            def pipeline(limit=""):
+                pipe = (f"'{sys.executable}' -m mocapctl capture --device 'bvh:{bvh}' {limit} | "
+                        f"'{sys.executable}' -m mocapctl fk > /dev/null")
+                return lambda: subprocess.run(["bash", "-o", "pipefail", "-c", pipe], check=True, env=env)
 
             rows.append(("mocapctl capture --device bvh:FILE | mocapctl fk (two processes)",
-                         best(pipeline, args.repeat)))
+                         best(pipeline(), args.repeat)))
+            start = best(pipeline("--frames 1"), args.repeat)
+            rows.append(("the same with capture --frames 1 (start-up and parse alone)", start))
+            steady.append(("capture | fk", rows[-2][1], start))
         else:
             print("(mocapctl capture is not on this branch: the capture | fk pipeline is not timed)\n")
 
@@ -147,6 +166,10 @@ def main():
         print(f"  {name:72s} {wall:7.3f} s {frames / wall:9.0f}   {cpu:7.3f} s {frames / cpu:9.0f}   "
               f"x{cpu / base:5.2f} of orjson.loads")
     print("\n(CPU of a pipeline is the sum over its processes; wall is what a user waits)")
+    print("\nonce started (the long run minus the 1-frame run, same pipeline):")
+    for name, (wall, cpu), (wall1, cpu1) in steady:
+        print(f"  {name:20s} {frames / max(wall - wall1, 1e-9):9.0f} frames/s wall, "
+              f"{frames / max(cpu - cpu1, 1e-9):9.0f} frames/s of CPU (target >= 20,000 per stage)")
 
 
 if __name__ == "__main__":
