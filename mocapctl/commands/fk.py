@@ -9,9 +9,9 @@ BATCH = 256  # frames per kernel call at most; fewer when the input is slow
 
 @click.command("fk")
 @click.argument("input", default="-", metavar="[INPUT]")
-@click.option("-o", "--output", default="-", show_default=True,
-              help="Where to write the stream (- for stdout).")
-@click.option("--force", is_flag=True, help="Replace an existing output file.")
+@click.option("-o", "--output", default="-", show_default=True, metavar="FILE",
+              help="Write the stream to FILE ('-': standard output).")
+@click.option("-f", "--force", is_flag=True, help="Replace the output file if it exists.")
 @click.option("--position-channels", type=click.Choice(["replace", "add"]), default="replace",
               show_default=True,
               help="A position channel replaces that axis of the joint's OFFSET (Blender) "
@@ -22,13 +22,13 @@ def fk(input, output, force, position_channels, drop_channels):
     """Forward kinematics: world positions of every joint and End Site.
 
     Reads a stream (INPUT, default - for stdin) and writes the same stream
-    with a ``positions`` list ([x, y, z] per skeleton joint, End Sites
+    with a "positions" list ([x, y, z] per skeleton joint, End Sites
     included, in the header's joint order) added to every frame that has
-    ``channels``. The header is passed on unchanged (kind, skeleton, units
+    "channels". The header is passed on unchanged (kind, skeleton, units
     stay: positions are in the skeleton's units); with --drop-channels the
-    frames lose their ``channels``. Frames without channels (an optical
-    stream) pass through unchanged. A frame's old ``positions`` are replaced.
-    A null channel makes the positions it moves null (that joint and those below).
+    frames lose their "channels". Frames without channels (an optical
+    stream) pass through unchanged. A frame's old "positions" are replaced.
+    A null channel makes the positions it moves null.
 
     Frames are computed in batches of what has already arrived, so frames
     from a realtime source go out as soon as they are computed.
