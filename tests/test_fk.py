@@ -167,45 +167,53 @@ def test_pipeline_fk_twice_and_drop_channels(shell, tmp_path):
                                rtol=1e-9, atol=1e-9)
 
 
-SLOW_SOURCE = r"""
-import sys, time
+LOCKSTEP_SOURCE = r"""
+import sys
 sys.path.insert(0, {root!r})
-import numpy as np, orjson
+import numpy as np
 from tests.test_fk import mechanical
-lines = mechanical(np.zeros((8, 15))).splitlines(keepends=True)
+lines = mechanical(np.zeros((5, 15))).splitlines(keepends=True)
 out = sys.stdout.buffer
 out.write(lines[0]); out.flush()
-for line in lines[1:-1]:
-    time.sleep(0.3)
-    rec = orjson.loads(line)
-    rec["wall"] = time.time()  # when this frame was written
-    out.write(orjson.dumps(rec) + b"\n"); out.flush()
-time.sleep(0.3)
-out.write(lines[-1]); out.flush()
+for line in lines[1:]:
+    sys.stdin.readline()  # the test says when to write the next record
+    out.write(line); out.flush()
 """
 
 
-def test_frames_from_a_slow_source_go_out_as_they_arrive():
-    """A source writing a frame every 0.3 s: once fk has started (numba loads while the
-    first frames queue up), each frame comes out long before the next is written."""
+def test_each_frame_of_a_slow_source_goes_out_before_the_next_arrives():
+    """A realtime source that writes the next frame only once fk has passed on the last:
+    fk must not wait to fill a batch (it would wait forever; the test gives up after 60 s)."""
     env = dict(os.environ, PYTHONPATH=str(ROOT))
-    src = subprocess.Popen([sys.executable, "-c", SLOW_SOURCE.format(root=str(ROOT))],
-                           stdout=subprocess.PIPE, env=env)
+    src = subprocess.Popen([sys.executable, "-c", LOCKSTEP_SOURCE.format(root=str(ROOT))],
+                           stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env)
     fk = subprocess.Popen([sys.executable, "-m", "mocapctl", "fk"], stdin=src.stdout,
                           stdout=subprocess.PIPE, env=env)
     src.stdout.close()
+    out = LineSource(fk.stdout.fileno())
+
+    def next_record(timeout=60.0):
+        deadline = time.monotonic() + timeout
+        while not out.has_line():
+            assert time.monotonic() < deadline, "fk held the frame back"
+            time.sleep(0.005)
+        return orjson.loads(out.readline())
+
     try:
-        arrivals = [(time.time(), orjson.loads(line)) for line in fk.stdout]
+        assert next_record()["type"] == "header"
+        for i in range(5):
+            src.stdin.write(b"go\n")
+            src.stdin.flush()
+            rec = next_record()
+            assert rec["type"] == "frame" and rec["index"] == i and len(rec["positions"]) == 5
+        src.stdin.write(b"go\n")
+        src.stdin.flush()
+        assert next_record() == {"type": "end", "frames": 5, "reason": "complete"}
+        src.stdin.close()
         assert fk.wait(60) == 0 and src.wait(60) == 0
     finally:
         fk.kill()
         src.kill()
-    assert [rec["type"] for _, rec in arrivals] == ["header"] + ["frame"] * 8 + ["end"]
-    frames = [(t, rec) for t, rec in arrivals if rec["type"] == "frame"]
-    assert all("positions" in rec for _, rec in frames)
-    delays = np.array([t - rec["wall"] for t, rec in frames])
-    # had fk waited to fill a batch, the last frames would wait for the end record
-    assert (delays[-3:] < 0.25).all(), delays
 
 
 # --------------------------------------------------------------------------- StreamReader.batches
