@@ -78,9 +78,9 @@ def _run(reader, out, position_channels: str, drop_channels: bool) -> None:
             pos = forward(skeleton, channels_array(todo, count), position_channels,
                           out=buffer[:len(todo)])
             unknown = np.isnan(pos).any(axis=2)  # a null channel: that joint and below are unknown
-            for i, (frame, p) in enumerate(zip(todo, pos)):
-                if unknown[i].any():
-                    p = [None if u else xyz for u, xyz in zip(unknown[i], p.tolist())]
+            for frame, p, u, bad in zip(todo, pos, unknown, unknown.any(axis=1).tolist()):
+                if bad:
+                    p = [None if nan else xyz for nan, xyz in zip(u.tolist(), p.tolist())]
                 frame["positions"] = p
                 if drop_channels:
                     del frame["channels"]
