@@ -58,8 +58,17 @@ def _number(cell: str, what: str, path: str, line: int) -> float:
 def read(source, name: str | None = None) -> MarkerTake:
     """Read a TRC file (path or binary file object) into a MarkerTake; FormatError on bad input."""
     path = source_name(source, name)
-    text = _decode(read_bytes(source))
-    lines = text.split("\n", 5)  # five header lines, then the data block as one string
+    raw = read_bytes(source)
+    if b"\r" in raw:
+        raw = raw.replace(b"\r\n", b"\n").replace(b"\r", b"\n")
+    # The five header lines as text; the data block stays bytes for the fast parse.
+    cuts = []
+    while len(cuts) < 5:
+        nl = raw.find(b"\n", cuts[-1] + 1 if cuts else 0)
+        if nl < 0:
+            break
+        cuts.append(nl)
+    lines = _decode(raw[:cuts[-1] if len(cuts) == 5 else len(raw)]).split("\n")
     if len(lines) < 3 or not lines[0].startswith("PathFileType"):
         raise FormatError("not a TRC file: the first line must start with 'PathFileType'", path, 1)
     first = lines[0].rstrip(" \t").split("\t")
@@ -110,12 +119,22 @@ def read(source, name: str | None = None) -> MarkerTake:
     # Line 5 (X1 Y1 Z1 ...) is optional in some writers; data starts after it and any blank lines.
     columns = 2 + 3 * n_markers
     if len(lines) < 5:
-        body, first_line = "", 5
+        offset, first_line = len(raw), 5
     elif _looks_like_data(lines[4]):
-        body, first_line = "\n".join(lines[4:]), 5
+        offset, first_line = cuts[3] + 1, 5
     else:
-        body, first_line = (lines[5] if len(lines) > 5 else ""), 6
-    table = _parse_table(body, first_line, columns, path)
+        offset, first_line = (cuts[4] + 1 if len(cuts) == 5 else len(raw)), 6
+    while offset < len(raw):  # blank lines before the data
+        nl = raw.find(b"\n", offset)
+        end = len(raw) if nl < 0 else nl
+        if raw[offset:end].strip():
+            break
+        offset, first_line = end + 1, first_line + 1
+    table = _fast_table(raw, offset, columns)
+    if table is None or not _table_ok(table):
+        # Empty cells, ragged rows, a bad cell: parse again on the general path, which
+        # knows every row's line number (np.loadtxt skips blank lines silently).
+        table = _parse_table(_decode(raw[offset:]), first_line, columns, path)
 
     positions = table[:, 2:].reshape(-1, n_markers, 3)
     metadata = {"trc_header": header}
@@ -192,6 +211,15 @@ def _parse_table(body: str, first_line: int, columns: int, path: str) -> np.ndar
         table = _loadtxt("\n".join(rows))
         if table is None:
             raise _locate_bad_cell(rows, numbers, path)
+    _check_table(table, numbers, path)
+    return table
+
+
+def _table_ok(table: np.ndarray) -> bool:
+    return bool(np.all(np.isfinite(table[:, :2])) and not np.isinf(table).any())
+
+
+def _check_table(table: np.ndarray, numbers, path: str) -> None:
     if not np.all(np.isfinite(table[:, :2])):
         i = int(np.argmax(~np.all(np.isfinite(table[:, :2]), axis=1)))
         raise FormatError("Frame# and Time must be numbers", path, numbers[i])
@@ -199,7 +227,37 @@ def _parse_table(body: str, first_line: int, columns: int, path: str) -> np.ndar
         i = int(np.argmax(np.isinf(table).any(axis=1)))
         raise FormatError("positions must be finite (an empty cell is a marker not seen)", path,
                           numbers[i])
-    return table
+
+
+def _empty(cell: str) -> float:
+    if cell.strip():
+        raise ValueError(f"cell {cell!r} after the last marker")
+    return 0.0
+
+
+def _fast_table(raw: bytes, offset: int, columns: int) -> np.ndarray | None:
+    """The whole data block by one ``np.loadtxt`` over the bytes, or None.
+
+    numpy refuses empty cells and ragged rows itself (ValueError), so nothing is
+    scanned beforehand: on None the general path parses the block and names the
+    line of any error. Whether rows end with a tab (OpenSim) is seen on the first.
+    """
+    if offset >= len(raw):
+        return None
+    nl = raw.find(b"\n", offset)
+    first_row_end = len(raw) if nl < 0 else nl
+    trailing_tab = raw[first_row_end - 1:first_row_end] == b"\t"
+    fp = io.BytesIO(raw)
+    fp.seek(offset)
+    try:
+        # With a tab ending every row (OpenSim), the empty cell after it must be empty.
+        table = np.loadtxt(fp, delimiter="\t", dtype=np.float64, ndmin=2, comments=None,
+                           converters={columns: _empty} if trailing_tab else None)
+    except ValueError:
+        return None
+    if table.shape[1] != columns + trailing_tab:
+        return None
+    return table[:, :columns] if trailing_tab else table
 
 
 def _loadtxt(body: str) -> np.ndarray | None:
