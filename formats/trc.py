@@ -131,6 +131,11 @@ def read(source, name: str | None = None) -> MarkerTake:
             break
         offset, first_line = end + 1, first_line + 1
     table = _fast_table(raw, offset, columns)
+    if table is None and offset < len(raw):
+        # Empty cells (markers not seen)? Fill them with 'nan' in the bytes, try numpy again.
+        block = _fill_empty_cells(raw, offset)
+        if block is not None:
+            table = _fast_table(block, 0, columns)
     if table is None or not _table_ok(table):
         # Empty cells, ragged rows, a bad cell: parse again on the general path, which
         # knows every row's line number (np.loadtxt skips blank lines silently).
@@ -233,6 +238,32 @@ def _empty(cell: str) -> float:
     if cell.strip():
         raise ValueError(f"cell {cell!r} after the last marker")
     return 0.0
+
+
+def _fill_empty_cells(raw: bytes, offset: int) -> bytes | None:
+    """The data block with ``nan`` in every empty cell, found and inserted by numpy.
+
+    An empty cell starts after a tab or at a line start and ends at the next tab or
+    newline. When the first row ends in a tab (OpenSim's trailing tab), a tab right
+    before a newline ends the row instead of opening a cell. None if nothing is empty.
+    """
+    b = np.frombuffer(raw, dtype=np.uint8, offset=offset)
+    tab = b == 9
+    sep = tab | (b == 10)
+    nl = raw.find(b"\n", offset)
+    trailing_tab = raw[(nl if nl >= 0 else len(raw)) - 1:(nl if nl >= 0 else len(raw))] == b"\t"
+    opens = tab[:-1] | (b[:-1] == 10)  # a cell starts after a tab or a newline
+    at = np.flatnonzero(opens & sep[1:]) + 1
+    if trailing_tab:
+        at = at[b[at] != 10]  # tab-newline: the row's end, not an empty cell
+    elif len(b) and b[-1] == 9:
+        at = np.append(at, len(b))  # an empty last cell of the last row
+    if len(b) and b[0] == 9:
+        at = np.concatenate([[0], at])
+    if not len(at):
+        return None
+    filled = np.insert(b, np.repeat(at, 3), np.tile(np.frombuffer(b"nan", np.uint8), len(at)))
+    return filled.tobytes()
 
 
 def _fast_table(raw: bytes, offset: int, columns: int) -> np.ndarray | None:
