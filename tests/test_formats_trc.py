@@ -164,3 +164,17 @@ def test_no_line_5_and_no_blank_line_before_the_data():
     text = HEADER.replace("\t\tX1\tY1\tZ1\tX2\tY2\tZ2\t\r\n\r\n", "") + "1\t0\t1\t2\t3\t4\t5\tz\r\n"
     with pytest.raises(FormatError, match=r"^t.trc:5: cell 'z'"):
         trc.read(io.BytesIO(text.encode()), name="t.trc")
+
+
+@settings(max_examples=60, deadline=None)
+@given(frames=st.integers(1, 6), markers=st.integers(1, 4), seed=st.integers(0, 2**32 - 1),
+       gaps=st.floats(0, 1), trailing_tab=st.booleans())
+def test_any_pattern_of_unseen_markers_reads_back(frames, markers, seed, gaps, trailing_tab):
+    # Our writer ends rows with a tab (OpenSim); other writers do not: both must read back.
+    rng = np.random.default_rng(seed)
+    pos = np.round(rng.normal(0, 100, (frames, markers, 3)), 6)
+    pos[rng.random((frames, markers)) < gaps] = np.nan
+    buf = io.BytesIO()
+    trc.write(MarkerTake(pos, 60.0, [f"m{i}" for i in range(markers)], "mm"), buf)
+    data = buf.getvalue() if trailing_tab else buf.getvalue().replace(b"\t\n", b"\n")
+    np.testing.assert_array_equal(trc.read(io.BytesIO(data)).positions, pos)
