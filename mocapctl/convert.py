@@ -33,10 +33,6 @@ from mocapctl import files
 STREAM = "stream"
 STREAM_EXTENSIONS = (".ndjson", ".jsonl")
 
-#: metres per unit, for ``--units``
-LENGTH_UNITS = {"mm": 0.001, "cm": 0.01, "dm": 0.1, "m": 1.0, "km": 1000.0,
-                "in": 0.0254, "ft": 0.3048}
-
 
 class ConvertError(FormatError):
     """The inputs do not hold what the conversion needs (one line, names the file)."""
@@ -106,6 +102,7 @@ class Options:
     rotation_order: str | None = None  # re-express every rotation in this order
     scale: float | None = None  # multiply lengths (offsets, positions) by this
     units: str | None = None  # the output's unit of length
+    from_units: str | None = None  # the input's unit, when it does not say
     precision: int | None = None  # decimals, for writers that take them
     position_channels: str = "replace"
     force: bool = False
@@ -334,17 +331,21 @@ def scale_markers(take: MarkerTake, factor: float) -> MarkerTake:
 
 
 def unit_factor(source_units: str | None, target_units: str, path=None) -> float:
-    """How much to scale lengths in ``source_units`` to get ``target_units``."""
-    tu = target_units.lower()
-    if tu not in LENGTH_UNITS:
-        raise ConvertError(f"unknown unit {target_units!r} (known: {', '.join(LENGTH_UNITS)})", path)
+    """How much to scale lengths in ``source_units`` to get ``target_units``.
+
+    An input that does not say its units cannot be converted: the output would
+    be labelled with a unit its numbers are not in.
+    """
+    from formats import units
+
     if source_units is None:
-        return 1.0  # the input does not say: --units only labels the output
-    su = source_units.lower()
-    if su not in LENGTH_UNITS:
-        raise ConvertError(f"cannot convert from the input's unit {source_units!r} "
-                           f"(known: {', '.join(LENGTH_UNITS)})", path)
-    return LENGTH_UNITS[su] / LENGTH_UNITS[tu]
+        raise ConvertError(f"the input does not declare its units, so it cannot be converted to "
+                           f"{target_units}: give --from-units UNIT (or --scale F to scale and label)",
+                           path)
+    try:
+        return units.scale(source_units, target_units)
+    except ValueError as e:
+        raise ConvertError(str(e), path) from None
 
 
 def _want_motion(data, src: Endpoint, opts: Options) -> Motion:
@@ -413,9 +414,10 @@ def transform(data, src: Endpoint, dst: Endpoint, opts: Options):
         skel, channels = reorder_rotations(obj.skeleton, obj.channels, opts.rotation_order)
         obj = replace(obj, skeleton=skel, channels=channels)
     factor = opts.scale if opts.scale is not None else 1.0
-    units = obj.units
+    units = opts.from_units or obj.units
     if opts.units:
-        factor *= unit_factor(obj.units if opts.scale is None else None, opts.units, src.name)
+        if opts.scale is None:  # --scale F --units U: the user gave the factor, U labels it
+            factor = unit_factor(units, opts.units, src.name)
         units = opts.units
     if factor != 1.0:
         obj = scale_motion(obj, factor) if isinstance(obj, Motion) else scale_markers(obj, factor)

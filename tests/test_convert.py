@@ -21,7 +21,7 @@ from mocapctl import convert as conv
 from mocapctl.cli import cli
 from mocapctl.stream import StreamReader
 
-from conftest import corpus_files
+from conftest import ROOT, corpus_files
 
 ROT = ("Zrotation", "Xrotation", "Yrotation")
 ROOT_CH = ("Xposition", "Yposition", "Zposition") + ROT
@@ -106,7 +106,7 @@ def test_scale_multiplies_offsets_and_position_channels_only(tmp_path):
                                forward(motion.skeleton, motion.channels) * 0.01, atol=1e-12)
 
 
-def test_units_convert_when_the_input_states_its_own_and_label_otherwise(tmp_path):
+def test_units_convert_from_declared_units_and_never_just_relabel(tmp_path):
     motion = walker()
     motion.units = "cm"
     write_stream_file(tmp_path / "cm.ndjson", motion)
@@ -114,12 +114,30 @@ def test_units_convert_when_the_input_states_its_own_and_label_otherwise(tmp_pat
     out = conv.stream_motion(read_stream_file(tmp_path / "m.ndjson"))
     assert out.units == "m"
     np.testing.assert_allclose(out.skeleton.offsets, motion.skeleton.offsets / 100)
+
+    # An input that does not say its units is not silently labelled with new ones ...
     motion.units = None
     write_stream_file(tmp_path / "unknown.ndjson", motion)
-    conv.convert(tmp_path / "unknown.ndjson", tmp_path / "labelled.ndjson", conv.Options(units="mm"))
+    with pytest.raises(conv.ConvertError, match="does not declare its units.*--from-units"):
+        conv.convert(tmp_path / "unknown.ndjson", tmp_path / "mm.ndjson", conv.Options(units="mm"))
+    assert not (tmp_path / "mm.ndjson").exists()
+    # ... the user says what they are (--from-units), or gives the factor (--scale).
+    conv.convert(tmp_path / "unknown.ndjson", tmp_path / "mm.ndjson",
+                 conv.Options(units="mm", from_units="in"))
+    out = conv.stream_motion(read_stream_file(tmp_path / "mm.ndjson"))
+    assert out.units == "mm"
+    np.testing.assert_allclose(out.skeleton.offsets, motion.skeleton.offsets * 25.4)
+    conv.convert(tmp_path / "unknown.ndjson", tmp_path / "labelled.ndjson", conv.Options(units="mm", scale=1.0))
     out = conv.stream_motion(read_stream_file(tmp_path / "labelled.ndjson"))
     assert out.units == "mm"
     np.testing.assert_array_equal(out.skeleton.offsets, motion.skeleton.offsets)
+
+
+def test_cli_units_without_declared_input_units_is_a_usage_error(run_cli, tmp_path):
+    res = run_cli("convert", str(ROOT / "data" / "walk.bvh"), str(tmp_path / "w.trc"), "--units", "mm")
+    assert res.returncode == 2
+    assert b"does not declare its units" in res.stderr and len(res.stderr.splitlines()) == 1
+    assert not (tmp_path / "w.trc").exists()
 
 
 def test_markers_map_to_joints_by_index_by_name_or_by_a_map(tmp_path):

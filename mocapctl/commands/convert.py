@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import click
 
+from formats.units import UNITS as _UNITS  # a light module: no numpy
 from mocapctl.options import force_opt
 
 _ORDERS = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")
@@ -27,9 +28,11 @@ _ORDERS = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")
               help="Write every joint's rotation in this order, one of " + ", ".join(_ORDERS)
                    + " (the pose is unchanged).")
 @click.option("--scale", type=float, help="Multiply lengths (offsets, positions) by this.")
-@click.option("--units", metavar="UNIT",
-              help="Output unit of length (mm, cm, m, in, ft): converts from the input's units "
-                   "when it states them, else (or with --scale) only labels the output.")
+@click.option("--units", type=click.Choice(_UNITS), metavar="UNIT",
+              help="Output unit of length (" + ", ".join(_UNITS) + "): converts from the input's "
+                   "declared units (or --from-units); with --scale it only labels the output.")
+@click.option("--from-units", type=click.Choice(_UNITS), metavar="UNIT",
+              help="The input's unit of length, for inputs that do not declare one (BVH, AOA).")
 @click.option("--position-channels", type=click.Choice(["replace", "add"]), default="replace",
               show_default=True,
               help="A position channel replaces that axis of the joint's OFFSET (Blender) or is "
@@ -37,7 +40,7 @@ _ORDERS = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")
 @click.option("--precision", type=click.IntRange(0, 17), help="Decimals in text output files.")
 @force_opt
 def convert(input_path, output_path, from_format, to_format, hierarchy, marker_map, markers,
-            rotation_order, scale, units, position_channels, precision, force):
+            rotation_order, scale, units, from_units, position_channels, precision, force):
     """Convert INPUT to OUTPUT; formats from the extensions ('-' is a stream).
 
     \b
@@ -55,7 +58,7 @@ def convert(input_path, output_path, from_format, to_format, hierarchy, marker_m
 
     opts = Options(hierarchy=hierarchy, marker_map=marker_map, markers=markers,
                    rotation_order=rotation_order.upper() if rotation_order else None,
-                   scale=scale, units=units, precision=precision, force=force,
+                   scale=scale, units=units, from_units=from_units, precision=precision, force=force,
                    position_channels=position_channels)
     run(input_path, output_path, opts, from_format, to_format)
     for note in opts.notes:
