@@ -250,3 +250,43 @@ def test_line_source_reads_long_and_unterminated_lines(tmp_path):
         assert src.has_line()
         assert src.readline() == b"short\n"
         assert src.readline() == b"tail" and src.readline() == b""
+
+
+def test_capture_a_corpus_file_into_fk(shell, corpus):
+    """``capture --device bvh:FILE | fk``: the positions are forward kinematics of the file."""
+    from formats import bvh
+    from hal.kinematics import forward
+
+    path = corpus / "cmu_01_01_cgspeed_mb.bvh"
+    done = shell(f"mocapctl capture --device 'bvh:{path}' --frames 40 | mocapctl fk --drop-channels")
+    assert done.returncode == 0, done.stderr.decode()
+    head, frames, end = parse(done.stdout)
+    assert end == {"type": "end", "frames": 40, "reason": "stopped"}
+    motion = bvh.read(path)
+    assert head.skeleton == motion.skeleton
+    np.testing.assert_allclose([f["positions"] for f in frames],
+                               forward(motion.skeleton, motion.channels[:40]), rtol=1e-9, atol=1e-9)
+
+
+def test_realtime_capture_into_fk(shell):
+    done = shell("mocapctl capture --device 'synth:walk?frames=12' --realtime | mocapctl fk")
+    assert done.returncode == 0, done.stderr.decode()
+    head, frames, end = parse(done.stdout)
+    assert len(frames) == 12 and end["frames"] == 12
+    assert all(len(f["positions"]) == len(head.skeleton) for f in frames)
+
+
+def test_a_null_channel_makes_the_joints_it_moves_null(runner):
+    from mocapctl.cli import cli
+
+    lines = mechanical(channels(2)).splitlines(keepends=True)
+    rec = orjson.loads(lines[1])
+    rec["channels"][6 + 3 + 1] = None  # LeftKnee's Xrotation unknown in frame 0
+    lines[1] = orjson.dumps(rec) + b"\n"
+    result = runner.invoke(cli, ["fk"], input=b"".join(lines))
+    assert result.exit_code == 0, result.output
+    _, frames, _ = parse(result.stdout_bytes)
+    first = frames[0]["positions"]
+    assert all(p is not None for p in first[:3])  # hips, hip, knee: not moved by the knee's angle
+    assert first[3] is None and first[4] is None  # ankle and foot: unknown
+    assert all(p is not None for p in frames[1]["positions"])
