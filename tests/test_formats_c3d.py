@@ -121,3 +121,24 @@ def test_mutated_files_raise_only_format_error(data):
         assert str(err).startswith("fuzz.c3d") and "\n" not in str(err)
     else:
         assert take.positions.ndim == 3
+
+
+def test_integer_c3d_is_scaled_by_point_scale_as_the_library_reads_it(tmp_path):
+    # Integer C3D files store x, y, z as int16 times POINT:SCALE; our writer writes floats,
+    # so this one is written by the library's Writer directly.
+    rng = np.random.default_rng(5)
+    frames, markers = 6, 3
+    pts = np.zeros((frames, markers, 5), np.float32)
+    pts[..., :3] = np.round(rng.normal(0, 200, (frames, markers, 3)))
+    pts[2, 1, 3] = -1  # not seen
+    writer = c3d_library.Writer(point_rate=50.0, point_scale=0.5, point_units="mm  ")
+    writer.set_point_labels(["A", "B", "C"])
+    writer.add_frames([(pts[i], np.zeros((0, 0))) for i in range(frames)])
+    path = tmp_path / "int.c3d"
+    with open(path, "wb") as fp, warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        writer.write(fp)
+    take = ourc3d.read(path)
+    np.testing.assert_array_equal(take.positions, library_points(path))
+    assert np.isnan(take.positions[2, 1]).all() and not np.isnan(take.positions[2, 0]).any()
+    np.testing.assert_allclose(take.positions[0], pts[0, :, :3], atol=0.5)
