@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import io
 import os
 
 
@@ -23,7 +24,16 @@ def read_bytes(source) -> bytes:
     data = source.read()
     if isinstance(data, str):
         data = data.encode("utf-8")
-    return data
+    return bytes(data)
+
+
+def open_binary(source):
+    """``(binary file object, close_it)`` for a path or a (binary or text) file object."""
+    if isinstance(source, (str, os.PathLike)):
+        return open(source, "rb"), True
+    if isinstance(source, io.TextIOBase):
+        return io.BytesIO(source.read().encode("utf-8")), True
+    return source, False
 
 
 def target_name(target) -> str:

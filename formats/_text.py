@@ -1,4 +1,6 @@
-"""Shared helpers for the text formats: sources, numbers, and bulk tables of numbers.
+"""Shared helpers for the text formats: numbers and bulk tables of numbers.
+
+(Opening what a reader is given lives in ``formats._source``.)
 
 ``parse_table`` reads the body of a BVH MOTION section or of an AOA file:
 lines of exactly ``ncols`` whitespace-separated decimal numbers, blank lines
@@ -15,9 +17,7 @@ for missing data), no ``_`` digit separators, no hexadecimal.
 
 from __future__ import annotations
 
-import io
 import math
-import os
 import re
 
 import numpy as np
@@ -28,35 +28,6 @@ BOM = b"\xef\xbb\xbf"
 NUMBER = re.compile(rb"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
 NUMBER_STR = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
 NAN_TOKENS = (b"nan", b"+nan", b"-nan")
-
-
-def source_name(source, name=None) -> str:
-    """What to call ``source`` in messages: ``name``, else the path, else the file's name."""
-    if name is not None:
-        return str(name)
-    if isinstance(source, (str, os.PathLike)):
-        return os.fspath(source)
-    return str(getattr(source, "name", "<input>"))
-
-
-def read_all(source) -> bytes:
-    """All bytes of a path or a (binary or text) file object."""
-    if isinstance(source, (str, os.PathLike)):
-        with open(source, "rb") as fp:
-            return fp.read()
-    data = source.read()
-    if isinstance(data, str):
-        data = data.encode("utf-8")
-    return bytes(data)
-
-
-def open_binary(source):
-    """``(binary file object, close_it)`` for a path or a file object."""
-    if isinstance(source, (str, os.PathLike)):
-        return open(source, "rb"), True
-    if isinstance(source, io.TextIOBase):
-        return io.BytesIO(source.read().encode("utf-8")), True
-    return source, False
 
 
 def number(token: str, path: str, line: int, what: str = "a number") -> float:

@@ -24,7 +24,8 @@ import re
 
 import numpy as np
 
-from formats._text import BOM, decode, number, parse_table, read_all, source_name
+from formats._source import read_bytes as read_all, source_name
+from formats._text import BOM, decode, number, parse_table
 from formats.bvh import _line_count, write_rows
 from formats.errors import FormatError
 from formats.model import MarkerTake

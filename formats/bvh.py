@@ -32,8 +32,8 @@ from collections import deque
 
 import numpy as np
 
-from formats._text import (BOM, decode, number, open_binary, parse_table, read_all,
-                           source_name)
+from formats._source import open_binary, read_bytes as read_all, source_name
+from formats._text import BOM, decode, number, parse_table
 from formats.errors import FormatError
 from formats.model import CHANNEL_NAMES, Joint, Motion, Skeleton
 
