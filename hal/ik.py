@@ -198,6 +198,43 @@ def unwrap_turns(angles: np.ndarray) -> np.ndarray:
     return out
 
 
+def continuous_angles(angles: np.ndarray) -> np.ndarray:
+    """Euler angles ``(F, 3)`` along frames made continuous: branch, then whole turns.
+
+    Every rotation has two Euler triples, ``(a, b, c)`` and ``(a + 180,
+    180 - b, c + 180)`` (any order, this project's convention).
+    ``matrix_to_euler`` always returns the one with ``|b| <= 90``, which
+    jumps by up to 180 degrees where a joint's middle angle passes 90. Here
+    each frame takes the triple nearest the previous frame's choice (frame 0:
+    the first), then :func:`unwrap_turns` removes 360-degree jumps. The
+    choice is a prefix composition of per-frame 2-state maps, computed in
+    log2(F) vectorised steps.
+    """
+    e1 = np.asarray(angles, dtype=np.float64)
+    frames = e1.shape[0]
+    if frames < 2:
+        return unwrap_turns(e1)
+    e2 = np.stack([e1[:, 0] + 180.0, 180.0 - e1[:, 1], e1[:, 2] + 180.0], axis=-1)
+
+    def dist(x, y):
+        return np.abs((x - y + 180.0) % 360.0 - 180.0).sum(axis=-1)
+
+    # step[f, s]: the branch at frame f when frame f - 1 used branch s (stay on a tie)
+    step = np.zeros((frames, 2), dtype=np.intp)
+    step[1:, 0] = dist(e1[:-1], e2[1:]) < dist(e1[:-1], e1[1:])
+    step[1:, 1] = dist(e2[:-1], e2[1:]) <= dist(e2[:-1], e1[1:])
+    # Hillis-Steele scan: after it, prefix[f, s] is frame f's branch for branch s at frame 0 ... -1
+    prefix = step
+    shift = 1
+    while shift < frames:
+        composed = prefix.copy()
+        composed[shift:] = np.take_along_axis(prefix[shift:], prefix[:-shift], axis=1)
+        prefix = composed
+        shift *= 2
+    branch = prefix[:, 0]  # frame 0 maps every state to 0: start on the first branch
+    return unwrap_turns(np.where(branch[:, None] == 1, e2, e1))
+
+
 # --------------------------------------------------------------------------- gaps
 
 def fill_gaps(positions: np.ndarray) -> tuple[np.ndarray, int, int, np.ndarray]:
@@ -342,7 +379,7 @@ def solve(skeleton: Skeleton, positions: np.ndarray, rotation_order: str | None 
     for j, joint in enumerate(out_skel.joints):
         rot_cols = [starts[j] + k for k, c in enumerate(joint.channels) if c.endswith("rotation")]
         if len(rot_cols) == 3 and plan.method[j] != "none":
-            channels[:, rot_cols] = unwrap_turns(matrix_to_euler(local[j], out_skel.rotation_order(j)))
+            channels[:, rot_cols] = continuous_angles(matrix_to_euler(local[j], out_skel.rotation_order(j)))
         pos_cols = [(starts[j] + k, POSITION_CHANNELS.index(c)) for k, c in enumerate(joint.channels)
                     if c.endswith("position")]
         if pos_cols and seen[j]:
@@ -442,5 +479,5 @@ def reorder_rotations(skeleton: Skeleton, channels: np.ndarray, order: str) -> t
                 values[:, s_out[j] + k] = channels[:, s_in[j] + names_in.index(c)]
         if out.rotation_order(j):
             cols = [s_out[j] + k for k, c in enumerate(out.joints[j].channels) if c.endswith("rotation")]
-            values[:, cols] = unwrap_turns(matrix_to_euler(rot[:, j], order))
+            values[:, cols] = continuous_angles(matrix_to_euler(rot[:, j], order))
     return out, values

@@ -309,3 +309,35 @@ def test_unwrap_turns_matches_unwrap_degrees_and_keeps_continuous_values_exact()
     np.testing.assert_allclose(ik.unwrap_turns(wrapped), unwrap_degrees(wrapped), atol=1e-9)
     smooth = np.linspace(-100.0, 100.0, 50)[:, None] * [1.0, 0.3, -0.7]
     assert np.array_equal(ik.unwrap_turns(smooth), smooth)
+
+
+def test_euler_branch_follows_the_motion_through_a_middle_angle_of_90_degrees():
+    """A joint whose middle angle goes 60 -> 120 degrees: matrix_to_euler folds it back at 90
+    (jumping the other two by 180); the continuous angles keep going."""
+    from hal.rotations import matrix_to_euler
+
+    b = np.linspace(60.0, 120.0, 61)
+    truth = np.stack([np.full_like(b, 10.0), b, np.full_like(b, -20.0)], axis=-1)
+    raw = matrix_to_euler(euler_to_matrix(truth, "ZXY"), "ZXY")
+    assert np.abs(np.diff(raw, axis=0)).max() > 150  # the fold
+    smooth = ik.continuous_angles(raw)
+    off_lock = b != 90.0  # at exactly 90 only a - c is defined: the frame may split them otherwise
+    np.testing.assert_allclose(smooth[off_lock], truth[off_lock], atol=1e-6)
+    np.testing.assert_allclose(euler_to_matrix(smooth, "ZXY"), euler_to_matrix(truth, "ZXY"), atol=1e-12)
+
+
+def test_continuous_angles_leave_a_smooth_primary_branch_bit_for_bit():
+    angles = np.stack([np.linspace(-170, 170, 40), np.linspace(-80, 80, 40), np.linspace(0, 50, 40)], -1)
+    assert np.array_equal(ik.continuous_angles(angles), angles)
+
+
+def test_ik_of_an_elbow_bending_past_the_gimbal_gives_continuous_channels():
+    s = skel(("root", -1, (0, 0, 0), ROOT_CH), ("a", 0, (1, 0, 0), ("Zrotation", "Xrotation", "Yrotation")),
+             ("b", 1, (1, 0, 0), ("Zrotation", "Xrotation", "Yrotation")), ("b_End", 2, (1, 0, 0), (), True))
+    frames = 120
+    ch = np.zeros((frames, 12))
+    ch[:, 7] = np.linspace(0, 150, frames)  # 'a' bends about its X
+    ch[:, 3] = np.linspace(0, 60, frames)
+    ch[:, 9] = np.linspace(0, 170, frames)  # 'b' bends about Z past 90
+    result = ik.solve(s, forward(s, ch))
+    assert np.abs(np.diff(result.channels, axis=0)).max() < 20.0
