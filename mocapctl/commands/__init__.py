@@ -11,5 +11,11 @@ BUILTIN = {
     "convert": "mocapctl.commands.convert:convert",
     "devices": "mocapctl.commands.devices:devices",
     "fk": "mocapctl.commands.fk:fk",
+    "gapfill": "mocapctl.commands.gapfill:gapfill",
     "info": "mocapctl.commands.info:info",
+    "normalise": "mocapctl.commands.normalise:normalise",
+    "render": "mocapctl.commands.render:render",
+    "resample": "mocapctl.commands.resample:resample",
+    "smooth": "mocapctl.commands.smooth:smooth",
+    "trim": "mocapctl.commands.trim:trim",
 }

@@ -1,0 +1,217 @@
+"""What is drawn: a posed figure made of unit meshes, and the colours of its sides.
+
+The unit meshes come from trimesh once (``UnitMeshes``); a ``Figure`` fixes
+the topology for a skeleton or marker set (which bones, which spheres, face
+colours, the face index array) once, and ``Figure.pose(positions)`` places
+every instance for one frame with a few vectorised numpy operations:
+
+* a bone (joint and parent; skipped when its rest length is zero, drawn
+  once when several children sit at the same offset) is a
+  capsule from the parent to the joint, tapering towards the joint: each unit
+  capsule vertex is ``(t, offset)`` with t = 0 (parent end) or 1 (joint end)
+  and ``offset`` on the unit sphere around that end, placed at
+  ``p0 + t (p1 - p0) + r(t) R offset`` with R turning +z onto the bone;
+* a joint or marker is an icosphere.
+
+A NaN position (a marker not seen) makes its instances NaN; the kernel skips
+their triangles.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+import numpy as np
+
+LEFT, CENTRE, RIGHT = 0, 1, 2
+# default palette (linear 0..1 RGB): left blue, centre grey, right orange-red
+SIDE_RGB = np.array([[0.22, 0.49, 0.85], [0.62, 0.64, 0.68], [0.89, 0.36, 0.24]])
+JOINT_DARKEN = 0.8  # spheres a little darker than their bones
+
+# the CMU ASF bone names after their l/r prefix (lhumerus, rfemur ...)
+_ASF_PARTS = {"hipjoint", "femur", "tibia", "foot", "toes", "clavicle", "humerus", "radius",
+              "wrist", "hand", "fingers", "thumb"}
+
+
+def side_of(name: str) -> int:
+    """LEFT, RIGHT or CENTRE from a joint or marker name.
+
+    ``LeftArm``, ``mixamorig:LeftHand``, ``LHipJoint``, ``L_Foot``, ``l.hand``,
+    ``LASI``, ``hand.L``, ``Foot_l``, ``Bip01_L_Thigh``, ``lhumerus`` are left (the same with
+    Right/R right); a namespace before ``:`` is ignored. A one-letter prefix
+    counts only before a capital, a digit or a separator (so ``LowerBack``
+    and ``Root`` are centre).
+    """
+    base = name.rsplit(":", 1)[-1].strip()
+    low = base.lower()
+    if not low:
+        return CENTRE
+    tokens = [t for t in re.split(r"[_.\- ]+", low) if t]
+    for word, letter, side in (("left", "l", LEFT), ("right", "r", RIGHT)):
+        if word in tokens or letter in tokens:  # Bip01_L_Thigh, hand.L, L_Foot, BN_Ear_R_01
+            return side
+        if low.startswith(word):  # LeftArm, leftFoot
+            return side
+        if low[0] == letter and len(low) > 1:
+            nxt = base[1]
+            if base[0].isupper() and (nxt.isupper() or nxt.isdigit()):  # LHipJoint, LASI, R1
+                return side
+            if low[1:] in _ASF_PARTS:  # lhumerus, rfemur
+                return side
+    return CENTRE
+
+
+@dataclass
+class UnitMeshes:
+    """Unit capsule and icosphere, made once with trimesh."""
+
+    capsule_t: np.ndarray  # (Vc,) 0 or 1: which end a vertex belongs to
+    capsule_offset: np.ndarray  # (Vc, 3) unit offsets from that end (bone along +z)
+    capsule_faces: np.ndarray  # (Fc, 3)
+    sphere: np.ndarray  # (Vs, 3) unit vertices = normals
+    sphere_faces: np.ndarray  # (Fs, 3)
+
+    @classmethod
+    def make(cls, capsule_sections=(10, 5), sphere_subdivisions=1) -> "UnitMeshes":
+        import trimesh
+
+        cap = trimesh.creation.capsule(height=1.0, radius=1.0, count=list(capsule_sections))
+        v = np.asarray(cap.vertices, dtype=np.float64)
+        t = (v[:, 2] > 0).astype(np.float64)
+        offset = v - np.stack([np.zeros_like(t), np.zeros_like(t), t - 0.5], axis=1)
+        offset /= np.linalg.norm(offset, axis=1, keepdims=True)
+        ico = trimesh.creation.icosphere(subdivisions=sphere_subdivisions, radius=1.0)
+        s = np.asarray(ico.vertices, dtype=np.float64)
+        s /= np.linalg.norm(s, axis=1, keepdims=True)
+        return cls(t, offset, np.asarray(cap.faces, dtype=np.int64), s,
+                   np.asarray(ico.faces, dtype=np.int64))
+
+
+def _bone_frames(d: np.ndarray):
+    """Unit axes ``x, y, z`` ``(B, 3)`` of a frame per bone, z along ``d`` (NaN for zero length).
+
+    Written out component by component: ``np.cross`` and ``np.linalg.norm``
+    cost more in call overhead than the arithmetic on a few dozen bones.
+    """
+    with np.errstate(invalid="ignore", divide="ignore"):
+        z = d / np.sqrt(np.einsum("bi,bi->b", d, d))[:, None]
+        # y = z × helper, the helper being world X, or world Y where z is close to X
+        near_x = np.abs(z[:, 0]) > 0.9
+        y = np.empty_like(z)
+        # z × X = (0, z2, -z1); z × Y = (-z2, 0, z0)
+        y[:, 0] = np.where(near_x, -z[:, 2], 0.0)
+        y[:, 1] = np.where(near_x, 0.0, z[:, 2])
+        y[:, 2] = np.where(near_x, z[:, 0], -z[:, 1])
+        y /= np.sqrt(np.einsum("bi,bi->b", y, y))[:, None]
+    x = np.empty_like(z)  # x = y × z
+    x[:, 0] = y[:, 1] * z[:, 2] - y[:, 2] * z[:, 1]
+    x[:, 1] = y[:, 2] * z[:, 0] - y[:, 0] * z[:, 2]
+    x[:, 2] = y[:, 0] * z[:, 1] - y[:, 1] * z[:, 0]
+    return x, y, z
+
+
+class Figure:
+    """The meshes of one skeleton (bones + joint spheres) or marker set (spheres)."""
+
+    def __init__(self, count: int, parents=None, names=None, rest_offsets=None, *,
+                 joint_radius: float, bone_radius: float, taper: float = 0.35,
+                 meshes: UnitMeshes | None = None, palette=SIDE_RGB):
+        self.meshes = meshes or UnitMeshes.make()
+        m = self.meshes
+        self.count = count
+        self.joint_radius = float(joint_radius)
+        self.bone_radius = float(bone_radius)
+        self.taper = float(taper)
+        names = list(names) if names is not None else [""] * count
+        sides = np.array([side_of(n) for n in names], dtype=np.int64)
+        self.sides = sides
+        bones = []
+        if parents is not None:
+            parents = np.asarray(parents, dtype=np.int64)
+            offsets = None if rest_offsets is None else np.asarray(rest_offsets, dtype=np.float64)
+            lengths = None if offsets is None else np.linalg.norm(offsets, axis=1)
+            kept: dict = {}  # (parent, rest offset) -> index in bones
+            for j, p in enumerate(parents):
+                if p < 0:
+                    continue
+                if lengths is not None and not lengths[j] > 1e-9 * max(lengths.max(), 1.0):
+                    continue  # zero-length bone (e.g. CMU's zero OFFSETs): nothing to draw
+                key = None if offsets is None else (int(p), *np.round(offsets[j], 9))
+                if key is not None and key in kept:
+                    # the same bone twice (Chest -> LeftCollar, RightCollar and Neck all at the
+                    # same offset): draw it once, in the centre colour if one of them is centre
+                    if sides[j] == CENTRE:
+                        bones[kept[key]] = (j, int(p))
+                    continue
+                if key is not None:
+                    kept[key] = len(bones)
+                bones.append((j, int(p)))
+        self.bones = np.array(bones, dtype=np.int64).reshape(-1, 2)  # (B, 2): child, parent
+        nb = len(self.bones)
+        vc, vs = len(m.capsule_t), len(m.sphere)
+        self.vertex_count = nb * vc + count * vs
+        bone_faces = (m.capsule_faces[None] + (np.arange(nb) * vc)[:, None, None]).reshape(-1, 3)
+        sphere_faces = (m.sphere_faces[None] + (nb * vc + np.arange(count) * vs)[:, None, None]).reshape(-1, 3)
+        self.faces = np.ascontiguousarray(np.concatenate([bone_faces, sphere_faces]), dtype=np.int64)
+        palette = np.asarray(palette, dtype=np.float64)
+        bone_rgb = np.repeat(palette[sides[self.bones[:, 0]]] if nb else np.zeros((0, 3)),
+                             len(m.capsule_faces), axis=0)
+        sphere_rgb = np.repeat(palette[sides] * JOINT_DARKEN, len(m.sphere_faces), axis=0)
+        self.face_rgb = np.ascontiguousarray(np.concatenate([bone_rgb, sphere_rgb]), dtype=np.float64)
+        # per-vertex radius along a capsule: r(t) = bone_radius * (1 - taper t)
+        self._cap_r = self.bone_radius * (1.0 - self.taper * m.capsule_t)
+        self._cap_scaled = m.capsule_offset * self._cap_r[:, None]  # (Vc, 3)
+        self._cap5 = np.column_stack([self._cap_scaled, 1.0 - m.capsule_t, m.capsule_t])  # (Vc, 5)
+        self._bone_m = np.zeros((nb, 5, 3))
+        self._sphere4 = np.column_stack([m.sphere * self.joint_radius, np.ones(len(m.sphere))])  # (Vs, 4)
+        self._sphere_m = np.zeros((count, 4, 3))
+        self._sphere_m[:, :3, :] = np.eye(3)
+
+    @classmethod
+    def for_skeleton(cls, skeleton, scale: float, **kw) -> "Figure":
+        return cls(len(skeleton), skeleton.parents, skeleton.names, skeleton.offsets,
+                   joint_radius=0.022 * scale, bone_radius=0.016 * scale, **kw)
+
+    @classmethod
+    def for_markers(cls, count: int, names=None, hierarchy=None, scale: float = 1.0, **kw) -> "Figure":
+        if hierarchy is not None:
+            return cls(count, hierarchy.parents, names if names is not None else hierarchy.names,
+                       hierarchy.offsets, joint_radius=0.018 * scale, bone_radius=0.010 * scale, **kw)
+        return cls(count, None, names, joint_radius=0.018 * scale, bone_radius=0.0, **kw)
+
+    def pose(self, positions: np.ndarray, vertices: np.ndarray | None = None,
+             normals: np.ndarray | None = None):
+        """World ``(V, 3)`` vertices and unit normals for one frame of ``(count, 3)`` positions."""
+        m = self.meshes
+        pos = np.asarray(positions, dtype=np.float64)
+        nb, vc = len(self.bones), len(m.capsule_t)
+        if vertices is None:
+            vertices = np.empty((self.vertex_count, 3))
+            normals = np.empty((self.vertex_count, 3))
+        split = nb * vc
+        if nb:
+            bm = self._bone_m  # rows: the bone's axes x, y, z, then p0 and p1
+            np.take(pos, self.bones[:, 1], axis=0, out=bm[:, 3])
+            np.take(pos, self.bones[:, 0], axis=0, out=bm[:, 4])
+            bm[:, 0], bm[:, 1], bm[:, 2] = _bone_frames(bm[:, 4] - bm[:, 3])
+            # vertex = r(t) (o_x x + o_y y + o_z z) + (1 - t) p0 + t p1: (1, Vc, 5) @ (B, 5, 3)
+            np.matmul(self._cap5[None], bm, out=vertices[:split].reshape(nb, vc, 3))
+            np.matmul(m.capsule_offset[None], bm[:, :3], out=normals[:split].reshape(nb, vc, 3))
+        sm = self._sphere_m  # rows: identity, then the centre
+        sm[:, 3] = pos
+        np.matmul(self._sphere4[None], sm, out=vertices[split:].reshape(self.count, len(m.sphere), 3))
+        normals[split:].reshape(self.count, len(m.sphere), 3)[...] = m.sphere[None]
+        return vertices, normals
+
+    def trimesh(self, positions: np.ndarray):
+        """The posed figure as a ``trimesh.Trimesh`` with face colours (instances with NaN left out)."""
+        import trimesh
+
+        v, _ = self.pose(positions)
+        ok = np.all(np.isfinite(v[self.faces]), axis=(1, 2))
+        rgba = np.concatenate([np.round(self.face_rgb[ok] * 255), np.full((ok.sum(), 1), 255)], axis=1)
+        mesh = trimesh.Trimesh(vertices=np.nan_to_num(v), faces=self.faces[ok],
+                               face_colors=rgba.astype(np.uint8), process=False)
+        mesh.remove_unreferenced_vertices()
+        return mesh
