@@ -106,6 +106,7 @@ class Options:
     rotation_order: str | None = None  # re-express every rotation in this order
     scale: float | None = None  # multiply lengths (offsets, positions) by this
     units: str | None = None  # the output's unit of length
+    fps: float | None = None  # resample to this frame rate (mocapctl.filters.resample)
     precision: int | None = None  # decimals, for writers that take them
     position_channels: str = "replace"
     force: bool = False
@@ -389,7 +390,17 @@ def _want_markers(data, src: Endpoint, opts: Options) -> MarkerTake:
         data = stream_motion(data)
         if data is None:
             raise ConvertError("the stream has neither joint channels nor positions", src.name)
+    if opts.fps is not None:  # resample the joint angles (slerp), not the markers FK gives
+        data = _resample(data, opts.fps)
     return fk_markers(data, opts.markers, opts.position_channels)
+
+
+def _resample(obj, fps: float):
+    if abs(fps - obj.frame_rate) <= 1e-9 * fps:
+        return obj
+    from mocapctl.filters.resample import resample_markers, resample_motion
+
+    return resample_motion(obj, fps) if isinstance(obj, Motion) else resample_markers(obj, fps)
 
 
 def transform(data, src: Endpoint, dst: Endpoint, opts: Options):
@@ -421,6 +432,8 @@ def transform(data, src: Endpoint, dst: Endpoint, opts: Options):
         obj = scale_motion(obj, factor) if isinstance(obj, Motion) else scale_markers(obj, factor)
     if units != obj.units:
         obj = replace(obj, units=units)
+    if opts.fps is not None:  # a no-op when FK above resampled already
+        obj = _resample(obj, opts.fps)
     return obj
 
 

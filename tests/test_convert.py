@@ -336,6 +336,26 @@ def test_cli_position_channels_add_is_used_by_fk_and_ik_alike(runner, tmp_path):
     np.testing.assert_allclose(forward(back.skeleton, back.channels, "add"), forward(s, ch, "add"), atol=1e-9)
 
 
+def test_cli_fps_resamples_joint_angles_before_fk(runner, walk_bvh, tmp_path):
+    """30 -> 15 Hz keeps every other frame exactly; the markers are FK of those frames."""
+    res = runner.invoke(cli, ["convert", str(walk_bvh), str(tmp_path / "half.aoa"), "--fps", "15",
+                              "--precision", "12"])
+    assert res.exit_code == 0, res.output
+    take = aoa.read(str(tmp_path / "half.aoa"))
+    motion = bvh.read(str(walk_bvh))
+    assert take.frame_rate == pytest.approx(15.0) and take.frame_count == 6
+    np.testing.assert_allclose(take.positions, forward(motion.skeleton, motion.channels[::2]), atol=1e-9)
+
+
+def test_cli_fps_upsamples_bvh_through_the_input_frames(runner, walk_bvh, tmp_path):
+    res = runner.invoke(cli, ["convert", str(walk_bvh), str(tmp_path / "double.bvh"), "--fps", "60",
+                              "--precision", "12"])
+    assert res.exit_code == 0, res.output
+    a, b = bvh.read(str(walk_bvh)), bvh.read(str(tmp_path / "double.bvh"))
+    assert b.frame_count == 2 * a.frame_count - 1 and b.frame_time == pytest.approx(1 / 60)
+    assert max_error(a, Motion(b.skeleton, b.channels[::2], a.frame_time)) < 1e-9
+
+
 def test_cli_precision_is_refused_for_streams(run_cli, walk_bvh):
     res = run_cli("convert", str(walk_bvh), "-", "--precision", "3")
     assert res.returncode == 2 and b"written exactly" in res.stderr

@@ -30,6 +30,9 @@ _ORDERS = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")
 @click.option("--units", metavar="UNIT",
               help="Output unit of length (mm, cm, m, in, ft): converts from the input's units "
                    "when it states them, else (or with --scale) only labels the output.")
+@click.option("--fps", type=click.FloatRange(min=0, min_open=True), metavar="RATE",
+              help="Resample to RATE frames per second (as `mocapctl resample`: slerp for "
+                   "rotations, linear for positions).")
 @click.option("--position-channels", type=click.Choice(["replace", "add"]), default="replace",
               show_default=True,
               help="A position channel replaces that axis of the joint's OFFSET (Blender) or is "
@@ -37,7 +40,7 @@ _ORDERS = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")
 @click.option("--precision", type=click.IntRange(0, 17), help="Decimals in text output files.")
 @force_opt
 def convert(input_path, output_path, from_format, to_format, hierarchy, marker_map, markers,
-            rotation_order, scale, units, position_channels, precision, force):
+            rotation_order, scale, units, fps, position_channels, precision, force):
     """Convert INPUT to OUTPUT; formats from the extensions ('-' is a stream).
 
     \b
@@ -56,7 +59,7 @@ def convert(input_path, output_path, from_format, to_format, hierarchy, marker_m
     opts = Options(hierarchy=hierarchy, marker_map=marker_map, markers=markers,
                    rotation_order=rotation_order.upper() if rotation_order else None,
                    scale=scale, units=units, precision=precision, force=force,
-                   position_channels=position_channels)
+                   fps=fps, position_channels=position_channels)
     run(input_path, output_path, opts, from_format, to_format)
     for note in opts.notes:
         click.echo(f"mocapctl convert: {note}", err=True)
