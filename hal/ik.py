@@ -206,32 +206,38 @@ def continuous_angles(angles: np.ndarray) -> np.ndarray:
     ``matrix_to_euler`` always returns the one with ``|b| <= 90``, which
     jumps by up to 180 degrees where a joint's middle angle passes 90. Here
     each frame takes the triple nearest the previous frame's choice (frame 0:
-    the first), then :func:`unwrap_turns` removes 360-degree jumps. The
-    choice is a prefix composition of per-frame 2-state maps, computed in
-    log2(F) vectorised steps.
+    the first; distance: the sum of the three wrapped differences), then
+    :func:`unwrap_turns` removes 360-degree jumps.
     """
     e1 = np.asarray(angles, dtype=np.float64)
     frames = e1.shape[0]
     if frames < 2:
         return unwrap_turns(e1)
-    e2 = np.stack([e1[:, 0] + 180.0, 180.0 - e1[:, 1], e1[:, 2] + 180.0], axis=-1)
 
     def dist(x, y):
-        return np.abs((x - y + 180.0) % 360.0 - 180.0).sum(axis=-1)
+        d = x - y
+        return np.abs(d - 360.0 * np.round(d / 360.0)).sum(axis=-1)
 
-    # step[f, s]: the branch at frame f when frame f - 1 used branch s (stay on a tie)
-    step = np.zeros((frames, 2), dtype=np.intp)
-    step[1:, 0] = dist(e1[:-1], e2[1:]) < dist(e1[:-1], e1[1:])
-    step[1:, 1] = dist(e2[:-1], e2[1:]) <= dist(e2[:-1], e1[1:])
-    # Hillis-Steele scan: after it, prefix[f, s] is frame f's branch for branch s at frame 0 ... -1
-    prefix = step
-    shift = 1
-    while shift < frames:
-        composed = prefix.copy()
-        composed[shift:] = np.take_along_axis(prefix[shift:], prefix[:-shift], axis=1)
-        prefix = composed
-        shift *= 2
-    branch = prefix[:, 0]  # frame 0 maps every state to 0: start on the first branch
+    d11 = dist(e1[:-1], e1[1:])
+    # The two triples of a frame are at least 360 apart, so by the triangle
+    # inequality a step under 180 on the first branch never prefers the second.
+    if d11.max() < 180.0:
+        return unwrap_turns(e1)
+    e2 = np.stack([e1[:, 0] + 180.0, 180.0 - e1[:, 1], e1[:, 2] + 180.0], axis=-1)
+    # Frame f's branch as a function of frame f-1's: stay on a tie.
+    to_second_from_first = dist(e1[:-1], e2[1:]) < d11
+    stay_on_second = dist(e2[:-1], e2[1:]) <= dist(e2[:-1], e1[1:])
+    # Each step is one of four maps: keep, swap, always-first, always-second.
+    # The branch at f is the last constant map's value, flipped once per swap since.
+    const = np.ones(frames, dtype=bool)  # frame 0: always the first branch
+    const[1:] = to_second_from_first == stay_on_second
+    value = np.zeros(frames, dtype=np.int64)  # where const: the branch it always gives
+    value[1:] = to_second_from_first & stay_on_second
+    swap = np.zeros(frames, dtype=np.int64)
+    swap[1:] = to_second_from_first & ~stay_on_second
+    last = np.maximum.accumulate(np.where(const, np.arange(frames), 0))
+    swaps = np.cumsum(swap)
+    branch = (value[last] + swaps - swaps[last]) % 2
     return unwrap_turns(np.where(branch[:, None] == 1, e2, e1))
 
 

@@ -341,3 +341,23 @@ def test_ik_of_an_elbow_bending_past_the_gimbal_gives_continuous_channels():
     ch[:, 9] = np.linspace(0, 170, frames)  # 'b' bends about Z past 90
     result = ik.solve(s, forward(s, ch))
     assert np.abs(np.diff(result.channels, axis=0)).max() < 20.0
+
+
+def test_continuous_angles_is_the_greedy_nearest_branch_frame_by_frame():
+    """The vectorised choice equals the obvious loop on wild input (every kind of step occurs)."""
+    rng = np.random.default_rng(7)
+    raw = rng.uniform(-180, 180, size=(400, 3))
+    raw[:, 1] = rng.uniform(-90, 90, size=400)
+    alt = np.stack([raw[:, 0] + 180.0, 180.0 - raw[:, 1], raw[:, 2] + 180.0], axis=-1)
+
+    def dist(x, y):
+        d = x - y
+        return np.abs(d - 360.0 * np.round(d / 360.0)).sum()
+
+    chosen, on_second = [raw[0]], False
+    for f in range(1, len(raw)):
+        first, second = dist(chosen[-1], raw[f]), dist(chosen[-1], alt[f])
+        on_second = second <= first if on_second else second < first  # stay on a tie
+        chosen.append(alt[f] if on_second else raw[f])
+    expected = ik.unwrap_turns(np.array(chosen))
+    np.testing.assert_allclose(ik.continuous_angles(raw), expected, atol=1e-9)
