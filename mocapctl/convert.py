@@ -163,7 +163,9 @@ def _read_stream(fp, name: str) -> StreamData:
     channels = np.concatenate(chan_parts) if chan_parts else None
     positions = np.concatenate(pos_parts) if pos_parts else None
     if channels is None and h.skeleton is not None and not has_positions:
-        channels = np.zeros((0, h.channel_count))
+        channels = np.zeros((0, h.channel_count))  # no frames: an empty motion
+    if positions is None and not has_channels and h.markers is not None:
+        positions = np.zeros((0, len(h.markers), 3))  # no frames: an empty take
     if positions is not None and channels is not None and len(positions) != len(channels):
         positions = None  # some frames had no positions: use the channels
     return StreamData(h, channels, positions)

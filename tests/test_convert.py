@@ -80,6 +80,19 @@ def test_a_mechanical_stream_becomes_an_optical_one_and_back(tmp_path):
     assert max_error(motion, back) < 1e-9
 
 
+def test_streams_without_frames_convert_to_empty_files(tmp_path):
+    from mocapctl.stream import Header, StreamWriter
+
+    with open(tmp_path / "empty.ndjson", "wb") as fp:
+        StreamWriter(fp, Header(kind="optical", frame_rate=50.0, markers=["a", "b"])).end()
+    conv.convert(tmp_path / "empty.ndjson", tmp_path / "empty.aoa")
+    assert aoa.read(str(tmp_path / "empty.aoa")).positions.shape == (0, 2, 3)
+    skel = walker().skeleton
+    write_stream_file(tmp_path / "still.ndjson", Motion(skel, np.zeros((0, skel.channel_count)), 0.1))
+    conv.convert(tmp_path / "still.ndjson", tmp_path / "still.bvh")
+    assert bvh.read(str(tmp_path / "still.bvh")).frame_count == 0
+
+
 def test_stream_to_stream_keeps_channels_bit_for_bit(tmp_path):
     motion = walker()
     write_stream_file(tmp_path / "a.ndjson", motion)
