@@ -184,6 +184,8 @@ def main():
                                stderr=subprocess.DEVNULL)
             t, _ = best(run, 1)
             rows.append((f"pipeline: {name}", frames / t))
+            if t > t0:  # stages start in parallel: one start-up is the pipeline's fixed cost
+                rows.append((f"  same, less one process start-up ({t0:.1f} s)", frames / (t - t0)))
 
     base = frames / t_orjson
     base_cpu = frames / CPU["baseline: stream parse, bare orjson.loads per line"]
