@@ -2,7 +2,7 @@
 
 Knows devices and nothing of click. Import stays light: numpy-heavy modules
 (``hal.kinematics``, the drivers) are imported when first used, and so are
-``hal.open`` and ``hal.drivers`` (from ``hal.registry``)::
+``hal.open`` and ``hal.query_drivers`` (from ``hal.registry``)::
 
     import hal
     with hal.open("synth:walk?frames=120") as dev:
@@ -12,7 +12,7 @@ Knows devices and nothing of click. Import stays light: numpy-heavy modules
 
 from hal.errors import DeviceError, HalError, KinematicsError, NotSupportedError
 
-__all__ = ["HalError", "DeviceError", "NotSupportedError", "KinematicsError", "open", "drivers"]
+__all__ = ["HalError", "DeviceError", "NotSupportedError", "KinematicsError", "open", "query_drivers"]
 
 
 def __getattr__(name):
@@ -20,8 +20,8 @@ def __getattr__(name):
         from hal.registry import open
 
         return open
-    if name == "drivers":  # the package hal.drivers, callable: hal.drivers() lists them
-        import hal.drivers
+    if name == "query_drivers":
+        from hal.registry import query_drivers
 
-        return hal.drivers
+        return query_drivers
     raise AttributeError(f"module 'hal' has no attribute {name!r}")

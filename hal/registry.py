@@ -1,4 +1,4 @@
-"""Which driver serves which URI scheme; ``open(uri)`` and ``drivers()``.
+"""Which driver serves which URI scheme; ``open(uri)`` and ``query_drivers()``.
 
 A device is named by a URI ``scheme:path?key=value&key=value``::
 
@@ -42,7 +42,7 @@ class MissingLibraryError(DeviceError):
 
 @dataclass(frozen=True)
 class DriverInfo:
-    """What ``drivers()`` reports about one driver, without opening a device."""
+    """What ``query_drivers()`` reports about one driver, without opening a device."""
 
     scheme: str
     target: str  # "module:Class"
@@ -149,7 +149,7 @@ def _describe(scheme: str, target: str, origin: str) -> DriverInfo:
                       options=tuple(cls.all_options()))
 
 
-def drivers() -> list[DriverInfo]:
+def query_drivers() -> list[DriverInfo]:
     """Every driver with its description and static capabilities; opens no device."""
     out = [_describe(s, t, "builtin") for s, t in sorted(BUILTIN.items())]
     for name, ep in sorted(_plugins().items()):

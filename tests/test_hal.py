@@ -87,7 +87,7 @@ def test_a_missing_library_is_told_apart_from_an_unknown_scheme(monkeypatch, tmp
     monkeypatch.setitem(registry.BUILTIN, "fancy", "needs_lib_driver:FancyDevice")
     with pytest.raises(MissingLibraryError, match="needs the Python package 'surely_not_installed_lib'"):
         hal.open("fancy:x")
-    info = {d.scheme: d for d in hal.drivers()}["fancy"]
+    info = {d.scheme: d for d in hal.query_drivers()}["fancy"]
     assert "surely_not_installed_lib" in info.error
     sys.modules.pop("needs_lib_driver", None)
 
@@ -103,11 +103,11 @@ def test_third_party_drivers_come_from_the_entry_point_group(monkeypatch):
     assert "null" in registry.schemes()
     with hal.open("null:?frames=2") as dev:
         assert [f.positions.tolist() for f in dev.frames()] == [[[0.0, 0.0, 0.0]], [[1.0, 1.0, 1.0]]]
-    assert {d.scheme: d.origin for d in hal.drivers()}["null"] == "plugin"
+    assert {d.scheme: d.origin for d in hal.query_drivers()}["null"] == "plugin"
 
 
 def test_drivers_lists_capabilities_and_options_without_opening():
-    found = {d.scheme: d for d in hal.drivers()}
+    found = {d.scheme: d for d in hal.query_drivers()}
     assert {"bvh", "aoa", "synth"} <= set(found)
     assert found["synth"].kind == "mechanical" and found["aoa"].kind == "optical"
     names = [o.name for o in found["synth"].options]

@@ -15,7 +15,7 @@ def devices(as_json):
     """
     import hal
 
-    found = hal.drivers()
+    found = hal.query_drivers()
     if as_json:
         import orjson
 
