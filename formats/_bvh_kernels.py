@@ -14,6 +14,8 @@ Self-contained on purpose (numba's cache does not see other modules' changes).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from hal.jit import jit
@@ -24,6 +26,16 @@ EXCESS_ROW = 2  # a non-blank line beyond ``out``'s rows
 
 _TWO53 = 9007199254740992
 _DIGIT_LIMIT = 100000000000000000  # 1e17: m * 10 + d stays below 2**63
+
+
+@jit
+def count_lines(buf):
+    """Newlines in ``buf`` (uint8), plus one: an upper bound on its rows."""
+    n = 1
+    for i in range(buf.size):
+        if buf[i] == 10:
+            n += 1
+    return n
 
 
 @jit
@@ -141,3 +153,81 @@ def parse_rows(buf, ncols, out, row_line, row_flag, allow_nan):
         i += 1  # past the newline (or past the end)
         line += 1
     return row, OK, line, n
+
+
+_SPLIT = 134217729.0  # 2**27 + 1, Veltkamp's splitter for doubles
+
+
+@jit
+def format_rows(table, precision, sep, out):
+    """Write ``table``'s rows into ``out`` (uint8) as ``"%.{precision}f"`` text.
+
+    Each value is ``sep``-separated, each row ends with ``\\n``; NaN is
+    ``nan``. Rounding is exact (the same digits as Python's ``%`` formatting,
+    ties to even): ``|x| * 10**precision`` is computed exactly as a double
+    sum (Dekker's product) and rounded by its fractional part. The caller
+    guarantees ``precision <= 17``, ``|x| * 10**precision < 2**51`` and
+    ``out`` large enough (``rows * (cols * (precision + 20) + 1)``).
+    Returns the number of bytes written.
+    """
+    scale = 1.0
+    iscale = 1
+    for _ in range(precision):
+        scale *= 10.0
+        iscale *= 10
+    t = _SPLIT * scale
+    sh = t - (t - scale)
+    sl = scale - sh
+    digits = np.empty(24, dtype=np.uint8)
+    pos = 0
+    rows, cols = table.shape
+    for r in range(rows):
+        for c in range(cols):
+            if c:
+                out[pos] = sep
+                pos += 1
+            x = table[r, c]
+            if x != x:
+                out[pos] = 110
+                out[pos + 1] = 97
+                out[pos + 2] = 110
+                pos += 3
+                continue
+            if math.copysign(1.0, x) < 0.0:
+                out[pos] = 45
+                pos += 1
+                x = -x
+            p = x * scale
+            if not p < 2251799813685248.0:  # 2**51 (or inf): not exact here
+                return -1
+            t = _SPLIT * x
+            xh = t - (t - x)
+            xl = x - xh
+            err = ((xh * sh - p) + xh * sl + xl * sh) + xl * sl
+            fl = math.floor(p)
+            frac = p - fl
+            n = np.int64(fl)
+            if frac > 0.5 or (frac == 0.5 and (err > 0.0 or (err == 0.0 and n % 2 == 1))):
+                n += 1
+            whole = n // iscale
+            part = n - whole * iscale
+            nd = 0
+            while True:
+                digits[nd] = 48 + whole % 10
+                nd += 1
+                whole //= 10
+                if whole == 0:
+                    break
+            for k in range(nd - 1, -1, -1):
+                out[pos] = digits[k]
+                pos += 1
+            if precision > 0:
+                out[pos] = 46
+                pos += 1
+                for k in range(precision - 1, -1, -1):
+                    out[pos + k] = 48 + part % 10
+                    part //= 10
+                pos += precision
+        out[pos] = 10
+        pos += 1
+    return pos

@@ -143,7 +143,8 @@ def parse_table(data, ncols: int, max_rows: int, path: str, first_line: int = 1,
     buf = np.frombuffer(data, dtype=np.uint8)
     # Allocate by the data present, never by what a header claims.
     capacity = min(max_rows, buf.size // 2 + 1)  # a row takes >= 2 bytes ("0\n")
-    capacity = min(capacity, int(np.count_nonzero(buf == 10)) + 1)
+    if capacity > 1024:
+        capacity = min(capacity, k.count_lines(buf))
     out = np.empty((capacity, ncols), dtype=np.float64)
     row_line = np.empty(capacity, dtype=np.int64)
     row_flag = np.zeros(capacity, dtype=np.uint8)
@@ -161,3 +162,52 @@ def parse_table(data, ncols: int, max_rows: int, path: str, first_line: int = 1,
                              f"{first_line + err_line}")  # pragma: no cover
     excess = first_line + err_line if status == k.EXCESS_ROW else None
     return out[:nrows], excess
+
+
+def line_count(data) -> int:
+    """Lines in ``data``, a last line without a newline included."""
+    data = bytes(data)
+    return data.count(b"\n") + (1 if data and not data.endswith(b"\n") else 0)
+
+
+# -- writing tables ----------------------------------------------------------
+
+def write_rows(fp, table: np.ndarray, precision, sep=" ", batch=4096, kernel=None):
+    """``table``'s rows as text lines: ``"%.{precision}f"`` values, or ``repr`` for None.
+
+    NaN is written ``nan``. Fixed precision goes through the numba kernel
+    ``format_rows`` (the same digits as ``%`` formatting); a batch of rows
+    with values beyond its exact range, or everything with the JIT disabled,
+    is formatted by Python.
+    """
+    n, c = table.shape
+    if c == 0:
+        return
+    if precision is None:
+        for start in range(0, n, batch):
+            fp.write("".join(sep.join(map(repr, row)) + "\n"
+                             for row in table[start:start + batch].tolist()))
+        return
+    precision = int(precision)
+    from hal.jit import DISABLED
+
+    line = sep.join([f"%.{precision}f"] * c) + "\n"
+    use_kernel = (0 <= precision <= 17 and len(sep) == 1 and sep.isascii()
+                  and (kernel is not None or not DISABLED))
+    if use_kernel:
+        from formats import _bvh_kernels as k
+
+        kernel = kernel or k.format_rows
+        step = max(1, min(batch, (1 << 23) // (c * (precision + 20) + 1)))
+        buf = np.empty(step * (c * (precision + 20) + 1), dtype=np.uint8)
+        for start in range(0, n, step):
+            part = np.ascontiguousarray(table[start:start + step], dtype=np.float64)
+            size = kernel(part, precision, ord(sep), buf)
+            if size >= 0:
+                fp.write(buf[:size].tobytes().decode("ascii"))
+            else:  # values beyond the kernel's exact range: Python formats this batch
+                fp.write((line * len(part)) % tuple(part.ravel().tolist()))
+        return
+    for start in range(0, n, batch):
+        part = table[start:start + batch]
+        fp.write((line * len(part)) % tuple(part.ravel().tolist()))

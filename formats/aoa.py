@@ -24,8 +24,8 @@ import re
 
 import numpy as np
 
-from formats._text import BOM, decode, number, parse_table, read_all, source_name
-from formats.bvh import _line_count, write_rows
+from formats._text import (BOM, decode, line_count, number, parse_table, read_all, source_name,
+                           write_rows)
 from formats.errors import FormatError
 from formats.model import MarkerTake
 
@@ -72,7 +72,7 @@ def loads(data: bytes | str, name: str = "<string>") -> MarkerTake:
         raise FormatError(f"more marker lines than frames = {frames} x markers = {markers}",
                           name, excess)
     if len(rows) < frames * markers:
-        last = line + _line_count(body)
+        last = line + line_count(body)
         raise FormatError(f"frames = {frames} x markers = {markers} needs {frames * markers} "
                           f"marker lines, the file has {len(rows)}", name, last)
     positions = rows.reshape(frames, markers, 3)

@@ -32,8 +32,8 @@ from collections import deque
 
 import numpy as np
 
-from formats._text import (BOM, decode, number, open_binary, parse_table, read_all,
-                           source_name)
+from formats._text import (BOM, decode, line_count, number, open_binary, parse_table,
+                           read_all, source_name, write_rows)
 from formats.errors import FormatError
 from formats.model import CHANNEL_NAMES, Joint, Motion, Skeleton
 
@@ -100,41 +100,57 @@ def iter_chunks(source, frames_per_chunk: int = 4096, name=None):
 
 def _chunks(fp, close, skel, declared, label, first_line, per_chunk):
     ncols = skel.channel_count
-    block = max(1 << 16, per_chunk * max(ncols, 1) * 10)
+    # One reusable buffer: whole lines are parsed in place, the partial last
+    # line moves to the front, the buffer grows only for a longer line.
+    buf = bytearray(max(1 << 16, per_chunk * max(ncols, 1) * 8))
+    filled = 0
     pending: list[np.ndarray] = []
     pending_rows = 0
     done = 0
-    carry = bytearray()
     try:
         while True:
-            more = fp.read(block)
-            carry += more
-            if more:
-                cut = carry.rfind(b"\n") + 1
-                if cut == 0:
-                    continue  # no complete line yet
-                data = bytes(carry[:cut])
-                del carry[:cut]
-            else:
-                data = bytes(carry)
-            rows = _parse_frames(data, skel, declared, label, first_line, final=not more,
+            if filled == len(buf):
+                buf.extend(bytes(len(buf)))
+            view = memoryview(buf)
+            got = _read_into(fp, view[filled:])
+            end = filled + got
+            final = got == 0
+            cut = end if final else buf.rfind(b"\n", 0, end) + 1
+            if cut == 0 and not final:
+                filled = end
+                del view
+                continue  # no complete line yet
+            rows = _parse_frames(view[:cut], skel, declared, label, first_line, final=final,
                                  done=done)
-            first_line += data.count(b"\n")
+            del view
+            first_line += buf.count(b"\n", 0, cut)
+            buf[:end - cut] = buf[cut:end]
+            filled = end - cut
             done += len(rows)
             if len(rows):
                 pending.append(rows)
                 pending_rows += len(rows)
-            while pending_rows >= per_chunk or (not more and pending_rows):
+            while pending_rows >= per_chunk or (final and pending_rows):
                 joined = np.concatenate(pending) if len(pending) > 1 else pending[0]
                 yield joined[:per_chunk]
                 rest = joined[per_chunk:]
                 pending = [rest] if len(rest) else []
                 pending_rows = len(rest)
-            if not more:
+            if final:
                 return
     finally:
         if close:
             fp.close()
+
+
+def _read_into(fp, view) -> int:
+    """Fill ``view`` from ``fp`` as far as one read goes; 0 at the end of the file."""
+    readinto = getattr(fp, "readinto", None)
+    if readinto is not None:
+        return readinto(view) or 0
+    data = fp.read(len(view))
+    view[:len(data)] = data
+    return len(data)
 
 
 def _parse_frames(data, skel, declared, label, first_line, final, done):
@@ -153,16 +169,10 @@ def _parse_frames(data, skel, declared, label, first_line, final, done):
     if excess is not None:
         raise FormatError(f"more frame lines than Frames: {declared} declares", label, excess)
     if final and done + len(rows) < declared:
-        last = first_line - 1 + _line_count(data)
+        last = first_line - 1 + line_count(data)
         raise FormatError(f"Frames: {declared} but the file has only {done + len(rows)} "
                           "frame lines", label, last)
     return rows
-
-
-def _line_count(data) -> int:
-    """Lines in ``data``, a last line without a newline included."""
-    data = bytes(data)
-    return data.count(b"\n") + (1 if data and not data.endswith(b"\n") else 0)
 
 
 class _Header:
@@ -439,19 +449,3 @@ def _write_text(motion: Motion, fp, precision, name=None):
     out.append(f"MOTION\nFrames: {len(channels)}\nFrame Time: {_num(motion.frame_time)}\n")
     fp.write("".join(out))
     write_rows(fp, channels, precision)
-
-
-def write_rows(fp, table: np.ndarray, precision, sep=" ", batch=4096):
-    """Lines of ``table``'s rows to a text file, ``precision`` decimals or repr."""
-    n, c = table.shape
-    if c == 0:
-        return
-    if precision is None:
-        for start in range(0, n, batch):
-            fp.write("".join(sep.join(map(repr, row)) + "\n"
-                             for row in table[start:start + batch].tolist()))
-        return
-    line = sep.join([f"%.{int(precision)}f"] * c) + "\n"
-    for start in range(0, n, batch):
-        part = table[start:start + batch]
-        fp.write((line * len(part)) % tuple(part.ravel().tolist()))

@@ -389,3 +389,33 @@ def test_a_skeleton_not_in_depth_first_order_is_written_with_matching_columns():
     back = bvh.loads(bvh.dumps(m))
     assert back.skeleton.names == ["A", "A2", "B"]
     assert back.channels.tolist() == [[1.0, 3.0, 2.0]]
+
+
+class Trickle:
+    """A pipe-like binary reader: short reads, no readinto, no seek."""
+
+    def __init__(self, data: bytes, step: int):
+        self.data, self.pos, self.step = data, 0, step
+
+    def read(self, n=-1):
+        n = self.step if n is None or n < 0 else min(n, self.step)
+        out = self.data[self.pos:self.pos + n]
+        self.pos += len(out)
+        return out
+
+    def readline(self):
+        end = self.data.find(b"\n", self.pos)
+        end = len(self.data) if end < 0 else end + 1
+        out, self.pos = self.data[self.pos:end], end
+        return out
+
+
+@pytest.mark.parametrize("step", [1, 7, 1 << 20])
+@pytest.mark.parametrize("tail", ["", "\n", "\n\n"])
+def test_iter_chunks_from_a_pipe_with_short_reads(step, tail):
+    body = "\n".join(" ".join([str(i)] * 9) for i in range(50)) + tail
+    text = SMALL.split("Frames")[0] + "Frames: 50\nFrame Time: 0.1\n" + body
+    skel, ft, frames, chunks = bvh.iter_chunks(Trickle(text.encode(), step), frames_per_chunk=16)
+    blocks = list(chunks)
+    assert [len(b) for b in blocks] == [16, 16, 16, 2]
+    assert np.concatenate(blocks)[:, 0].tolist() == list(map(float, range(50)))

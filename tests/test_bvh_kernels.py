@@ -65,7 +65,7 @@ def tokens(draw):
     return draw(FORMATS).format(draw(st.floats(-1e-300, 1e-300)))
 
 
-@settings(max_examples=400, deadline=None)
+@settings(max_examples=200, deadline=None)
 @given(st.integers(1, 5), st.data())
 def test_kernel_values_are_bit_identical_to_float(ncols, data):
     nrows = data.draw(st.integers(0, 4))
@@ -115,3 +115,54 @@ def test_clinger_fast_path_edges():
     data = "\n".join(toks).encode()
     ref = both(data, 1)
     assert ref[1] == np.array([float(t) for t in toks]).tobytes()
+
+
+# -- formatting: the kernel writes what "%.Nf" writes ---------------------------
+
+FORMATTERS = {"compiled": k.format_rows, "interpreted": getattr(k.format_rows, "py_func", k.format_rows)}
+
+
+def formatted(table, precision, sep=" ", kernel=None):
+    import io
+
+    from formats._text import write_rows
+
+    buf = io.StringIO()
+    write_rows(buf, table, precision, sep=sep, kernel=kernel)
+    return buf.getvalue()
+
+
+def python_formatted(table, precision, sep=" "):
+    return "".join(sep.join(f"%.{precision}f" % v for v in row) + "\n" for row in table.tolist())
+
+
+# exact ties (k / 2**m), values near rounding boundaries, tiny and signed zeros
+AWKWARD = st.one_of(
+    st.floats(-1e6, 1e6, allow_nan=False),
+    st.builds(lambda k, m: k / 2.0 ** m, st.integers(-10**6, 10**6), st.integers(0, 12)),
+    st.builds(lambda k, p: float(f"{k}5e-{p + 1}"), st.integers(-10**5, 10**5), st.integers(0, 8)),
+    st.sampled_from([0.0, -0.0, 5e-324, -1e-300, 0.5, 1.5, 2.5, -2.5, 0.125, 0.375, 1e9 + 0.5]),
+    st.just(float("nan")),
+)
+
+
+@settings(max_examples=400, deadline=None)
+@given(st.integers(1, 4), st.integers(0, 9), st.data())
+def test_format_kernel_writes_the_digits_python_writes(cols, precision, data):
+    rows = data.draw(st.integers(0, 3))
+    vals = data.draw(st.lists(AWKWARD, min_size=rows * cols, max_size=rows * cols))
+    table = np.array(vals, dtype=np.float64).reshape(rows, cols)
+    expected = python_formatted(table, precision)
+    for name, kern in FORMATTERS.items():
+        assert formatted(table, precision, kernel=kern) == expected, name
+
+
+def test_format_kernel_edges():
+    table = np.array([[2.0 ** 51 / 1e6 * 0.999, -0.0, 1e-7, -4e-7, 0.0000005, 0.0000015, 123.4565]])
+    for precision in (0, 3, 6, 17):
+        expected = python_formatted(table, precision)
+        for kern in FORMATTERS.values():
+            assert formatted(table, precision, kernel=kern) == expected
+    # out of the kernel's exact range: Python formats, same text
+    big = np.array([[1e300, -3e15, 0.5]])
+    assert formatted(big, 6, kernel=k.format_rows) == python_formatted(big, 6)

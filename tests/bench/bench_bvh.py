@@ -15,6 +15,9 @@ corpus file cmu_01_01_cgspeed_mb.bvh (~19.5 MB), then times, best of
 - a peer, the ``bvh`` package (20tab/bvh-python) on a slice of the file
   (too slow for all of it), with its frames converted to a float array.
 
+Then times writing the same motion with ``%.6f``: ``bvh.dumps`` (the numba
+formatting kernel) against ``np.savetxt`` and Python's ``%`` per row.
+
 Prints MB/s and each one's ratio to ours. Not collected by pytest.
 """
 
@@ -123,8 +126,27 @@ def main():
         assert np.array_equal(pv, bvh.loads(small).channels)
         rows[f"peer bvh 0.3 ({args.peer_frames}-frame slice)"] = (small_mb, t)
 
-    ours_rate = mb / rows["ours: bvh.loads (whole file)"][1]
-    print(f"{'':38s} {'MB':>6s} {'s':>8s} {'MB/s':>8s} {'ours/x':>8s}")
+    report("reading", rows, "ours: bvh.loads (whole file)")
+
+    # writing the same motion, %.6f
+    motion = ours
+    rows = {}
+    t, text = best(lambda: bvh.dumps(motion), args.repeat)
+    out_mb = len(text) / 1e6
+    rows["ours: bvh.dumps (kernel)"] = (out_mb, t)
+
+    t, _ = best(lambda: np.savetxt(io.BytesIO(), motion.channels, fmt="%.6f"), min(args.repeat, 2))
+    rows["np.savetxt(fmt='%.6f') (data only)"] = (out_mb, t)
+    line = " ".join(["%.6f"] * motion.channels.shape[1]) + "\n"
+    t, _ = best(lambda: "".join(line % tuple(r) for r in motion.channels.tolist()), min(args.repeat, 2))
+    rows["Python '%.6f' % row (data only)"] = (out_mb, t)
+    report("writing", rows, "ours: bvh.dumps (kernel)")
+
+
+def report(title, rows, ours_key):
+    size, t = rows[ours_key]
+    ours_rate = size / t
+    print(f"\n{title:38s} {'MB':>6s} {'s':>8s} {'MB/s':>8s} {'ours/x':>8s}")
     for label, (size, t) in rows.items():
         rate = size / t
         print(f"{label:38s} {size:6.1f} {t:8.4f} {rate:8.1f} {ours_rate / rate:8.2f}")
