@@ -43,6 +43,7 @@ _CHANNELS = {c.lower(): c for c in CHANNEL_NAMES}
 _FRAMES = re.compile(r"frames\s*:\s*(.*)", re.IGNORECASE)
 _FRAME_TIME = re.compile(r"frame\s*time\s*:\s*(.*)", re.IGNORECASE)
 _INT = re.compile(r"[0-9]+")
+MAX_INDENT = 64  # tabs at most: deeper joints are not indented further (the size stays linear)
 
 
 # -- reading -----------------------------------------------------------------
@@ -423,7 +424,7 @@ def _write_text(motion: Motion, fp, precision, name=None):
     stack = [(r, 0, False) for r in reversed(skel.roots)]
     while stack:
         i, depth, closing = stack.pop()
-        pad = "\t" * depth
+        pad = "\t" * min(depth, MAX_INDENT)
         if closing:
             out.append(f"{pad}}}\n")
             continue
