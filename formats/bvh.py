@@ -121,8 +121,9 @@ def _chunks(fp, close, skel, declared, label, first_line, per_chunk):
                 filled = end
                 del view
                 continue  # no complete line yet
-            rows = _parse_frames(view[:cut], skel, declared, label, first_line, final=final,
-                                 done=done)
+            # read-only, like bytes: the kernel compiled for loads() serves here too
+            rows = _parse_frames(view[:cut].toreadonly(), skel, declared, label, first_line,
+                                 final=final, done=done)
             del view
             first_line += buf.count(b"\n", 0, cut)
             buf[:end - cut] = buf[cut:end]
