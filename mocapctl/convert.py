@@ -103,6 +103,7 @@ class Options:
     scale: float | None = None  # multiply lengths (offsets, positions) by this
     units: str | None = None  # the output's unit of length
     from_units: str | None = None  # the input's unit, when it does not say
+    fps: float | None = None  # resample to this frame rate (mocapctl.filters.resample)
     precision: int | None = None  # decimals, for writers that take them
     position_channels: str = "replace"
     force: bool = False
@@ -159,7 +160,9 @@ def _read_stream(fp, name: str) -> StreamData:
     channels = np.concatenate(chan_parts) if chan_parts else None
     positions = np.concatenate(pos_parts) if pos_parts else None
     if channels is None and h.skeleton is not None and not has_positions:
-        channels = np.zeros((0, h.channel_count))
+        channels = np.zeros((0, h.channel_count))  # no frames: an empty motion
+    if positions is None and not has_channels and h.markers is not None:
+        positions = np.zeros((0, len(h.markers), 3))  # no frames: an empty take
     if positions is not None and channels is not None and len(positions) != len(channels):
         positions = None  # some frames had no positions: use the channels
     return StreamData(h, channels, positions)
@@ -390,7 +393,17 @@ def _want_markers(data, src: Endpoint, opts: Options) -> MarkerTake:
         data = stream_motion(data)
         if data is None:
             raise ConvertError("the stream has neither joint channels nor positions", src.name)
+    if opts.fps is not None:  # resample the joint angles (slerp), not the markers FK gives
+        data = _resample(data, opts.fps)
     return fk_markers(data, opts.markers, opts.position_channels)
+
+
+def _resample(obj, fps: float):
+    if abs(fps - obj.frame_rate) <= 1e-9 * fps:
+        return obj
+    from mocapctl.filters.resample import resample_markers, resample_motion
+
+    return resample_motion(obj, fps) if isinstance(obj, Motion) else resample_markers(obj, fps)
 
 
 def transform(data, src: Endpoint, dst: Endpoint, opts: Options):
@@ -423,6 +436,8 @@ def transform(data, src: Endpoint, dst: Endpoint, opts: Options):
         obj = scale_motion(obj, factor) if isinstance(obj, Motion) else scale_markers(obj, factor)
     if units != obj.units:
         obj = replace(obj, units=units)
+    if opts.fps is not None:  # a no-op when FK above resampled already
+        obj = _resample(obj, opts.fps)
     return obj
 
 
