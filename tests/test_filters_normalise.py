@@ -143,20 +143,27 @@ def test_perpendicular_axes_are_required(runner):
     assert res.exit_code == 2 and "perpendicular" in res.output
 
 
-def test_normalise_on_real_takes_in_a_pipeline(corpus, shell, tmp_path):
-    bvh = pytest.importorskip("formats.bvh")
-    for name in ("cmu_01_01_cgspeed_mb.bvh", "mocapbank_crlf_zxy.bvh", "truebones_elephant_idle1_allpos.bvh"):
-        motion = bvh.read(corpus / name)
-        ch = motion.channels[:300]
-        src = tmp_path / f"{name}.stream"
-        src.write_bytes(stream_bytes(mech_header(motion.frame_rate, len(ch), motion.skeleton, units=None), ch))
-        res = shell(f"mocapctl normalise --up z --from-units cm --units m --floor < {src} "
-                    f"| mocapctl normalise --root-motion")
-        assert res.returncode == 0, res.stderr
-        h, _, out, _, _ = read_back(res.stdout)
-        world = forward(h.skeleton, out)[:, 1:]
-        b = change_of_basis("y", "z", "z", "-y")
-        expect = 0.01 * forward(motion.skeleton, ch) @ b.T
-        shift = world - expect
-        assert np.allclose(shift[..., :2], 0.0, atol=1e-7)  # only moved vertically
-        assert np.allclose(shift[..., 2], shift[0, 0, 2], atol=1e-7)
+@pytest.mark.parametrize("name", ["cmu_01_01_cgspeed_mb.bvh", "mocapbank_crlf_zxy.bvh",
+                                  "truebones_elephant_idle1_allpos.bvh"])
+def test_normalise_on_real_takes(corpus, name):
+    from formats import bvh
+
+    motion = bvh.read(corpus / name)
+    ch = motion.channels[:300]
+    data = stream_bytes(mech_header(motion.frame_rate, len(ch), motion.skeleton, units=None), ch)
+    there = through(lambda h: Normalise(h, up="z", from_units="cm", units="m", floor=True), data)
+    h, _, out, _, _ = read_back(through(lambda hd: Normalise(hd, root_motion=True), there, 64))
+    world = forward(h.skeleton, out)[:, 1:]
+    b = change_of_basis("y", "z", "z", "-y")
+    shift = world - 0.01 * forward(motion.skeleton, ch) @ b.T
+    assert np.allclose(shift[..., :2], 0.0, atol=1e-7)  # only moved vertically
+    assert np.allclose(shift[..., 2], shift[0, 0, 2], atol=1e-7)
+
+
+def test_normalise_in_a_real_pipeline(corpus, shell):
+    src = corpus / "mocapbank_crlf_zxy.bvh"
+    res = shell(f"mocapctl capture --device bvh:{src} --frames 50 | mocapctl normalise --up z --from-units cm "
+                "--units m --floor --root-motion")
+    assert res.returncode == 0, res.stderr
+    h, frames, _, _, _ = read_back(res.stdout)
+    assert h.skeleton.names[0] == "Root" and h.units == "m" and len(frames) == 50
