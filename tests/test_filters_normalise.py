@@ -167,3 +167,9 @@ def test_normalise_in_a_real_pipeline(corpus, shell):
     assert res.returncode == 0, res.stderr
     h, frames, _, _, _ = read_back(res.stdout)
     assert h.skeleton.names[0] == "Root" and h.units == "m" and len(frames) == 50
+
+
+def test_from_units_alone_corrects_the_headers_label():
+    data = stream_bytes(marker_header("ab", count=2, units=None), positions=np.ones((2, 2, 3)))
+    h, _, _, pos, _ = read_back(through(lambda hd: Normalise(hd, from_units="mm"), data))
+    assert h.units == "mm" and np.array_equal(pos, np.ones((2, 2, 3)))

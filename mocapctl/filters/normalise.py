@@ -148,7 +148,7 @@ class Normalise(Filter):
         self.shift = 0.0
         self._held: list[dict] = []
         self._held_arrays = []
-        base = header.replace(skeleton=skel, units=units or header.units, extra=extra)
+        base = header.replace(skeleton=skel, units=units or src_units, extra=extra)
         self.base_header = base
         self.out_header = None if floor else self._final_header()
         self.latency = 0 if not floor else (self.floor_frames or -1)
