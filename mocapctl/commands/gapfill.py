@@ -29,7 +29,8 @@ def gapfill(input, output, force, batch, max_gap, method, clusters):
 
     A mechanical stream without positions is refused (run fk first).
 
-    Latency: MAX_GAP + 3 frames (+ the 256-frame window it works in).
+    Latency: MAX_GAP + 3 frames of look-ahead, plus up to 16 (it works in
+    steps of at least 16 frames).
     """
     groups = []
     for spec in clusters:

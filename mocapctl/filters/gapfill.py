@@ -20,7 +20,8 @@ the whole group was seen to this frame. This runs first, on any gap length;
 the spline fill then treats rigid-filled positions as observed. Frames
 before the group's first complete frame are not rigid-filled.
 
-Streaming: a frame leaves after the next ``max_gap + 3`` frames arrived;
+Streaming: a frame leaves after the next ``max_gap + 3`` frames arrived (in
+steps of at least 16 frames);
 ``max_gap + 3`` frames of history are kept for the spline's context.
 """
 
@@ -90,7 +91,7 @@ class GapFill(Windowed):
         self.out_header = None  # written once the first frame shows there are positions
         self.max_gap, self.method = int(max_gap), method
         self.history = self.lookahead = self.max_gap + 3
-        self.step = 256
+        self.step = 16  # frames emitted per window at least: latency max_gap + 3 + 16
         self.count = header.position_count
         names = header.markers or header.skeleton.names
         self.clusters = [self._cluster(c, names) for c in clusters]
