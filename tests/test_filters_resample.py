@@ -128,3 +128,11 @@ def test_real_takes_keep_their_poses_at_common_instants(corpus, name):
     lo = forward(motion.skeleton, motion.channels[np.floor(u).astype(int)])
     spread = np.abs(np.diff(forward(motion.skeleton, motion.channels), axis=0)).max()
     assert np.abs(p - lo).max() <= spread + 1e-6
+
+
+def test_a_long_take_resampled_in_blocks_equals_one_go():
+    from mocapctl.filters.resample import ArrayResampler
+
+    motion, _ = spinning_motion(120.0, 9000, omega=500.0)
+    one_go = ArrayResampler(SKEL, 120.0, 50.0).push(motion.channels, None)[1]
+    assert np.array_equal(resample_motion(motion, 50.0).channels, one_go)

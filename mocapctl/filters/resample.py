@@ -164,8 +164,14 @@ def resample_motion(motion: Motion, fps: float) -> Motion:
     core = ArrayResampler(motion.skeleton, motion.frame_rate, fps)
     if motion.frame_count == 0:
         return Motion(motion.skeleton, motion.channels.copy(), 1.0 / core.fps, motion.units, dict(motion.metadata))
-    _, ch, _ = core.push(np.asarray(motion.channels, dtype=np.float64), None)
+    ch = np.concatenate([core.push(block, None)[1] for block in _blocks(motion.channels)])
     return Motion(motion.skeleton, ch, 1.0 / core.fps, motion.units, dict(motion.metadata))
+
+
+def _blocks(x, size: int = 4096):
+    """Row blocks of ``x``: the same interpolation, smaller temporaries (faster than one go)."""
+    x = np.asarray(x, dtype=np.float64)
+    return [x[s:s + size] for s in range(0, len(x), size)]
 
 
 def resample_markers(take: MarkerTake, fps: float) -> MarkerTake:
@@ -173,5 +179,5 @@ def resample_markers(take: MarkerTake, fps: float) -> MarkerTake:
     core = ArrayResampler(None, take.frame_rate, fps)
     pos = np.asarray(take.positions, dtype=np.float64)
     if take.frame_count:
-        _, _, pos = core.push(None, pos)
+        pos = np.concatenate([core.push(None, block)[2] for block in _blocks(pos)])
     return MarkerTake(pos, core.fps, take.names, take.units, dict(take.metadata))
