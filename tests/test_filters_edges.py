@@ -52,3 +52,29 @@ def test_the_whole_chain_in_one_pipeline(shell, tmp_path):
     clean = np.stack([np.stack([100 * t, 50 * np.sin(t) + 30, 10 * t + m], -1) for m in range(4)], 1) * 10
     expect = 0.001 * clean[120:480:2][..., [0, 2, 1]] * [1, -1, 1]
     assert np.abs(out - expect).max() < 0.002  # noise of 0.5 mm, smoothed; 2 mm at most
+
+
+@pytest.mark.parametrize("name, make, latency", [
+    ("smooth", lambda h: Smooth(h, 6.0), 256 + 141),
+    ("smooth, small window", lambda h: Smooth(h, 6.0, 4, 10), 10 + 141),
+    ("gapfill", lambda h: GapFill(h, 10), 16 + 13),
+    ("trim --end -7", lambda h: Trim(h, None, -7), 7),
+    ("normalise --floor", lambda h: Normalise(h, floor=True, floor_window=0.5), 60),
+    ("normalise", lambda h: Normalise(h, up="z"), 0),
+])
+def test_each_filter_keeps_to_its_stated_latency(name, make, latency):
+    """Frames pushed one at a time: output frame n leaves before input frame n + latency + 1 arrives."""
+    from mocapctl.stream import StreamReader
+    import io
+
+    p = np.random.default_rng(2).normal(size=(900, 2, 3)).cumsum(axis=0)
+    p[300:305, 1] = np.nan
+    reader = StreamReader(io.BytesIO(stream_bytes(marker_header("ab", rate=120.0, count=900), positions=p)))
+    filt = make(reader.header)
+    assert filt.latency == latency
+    emitted, worst = 0, 0
+    for n, frame in enumerate(reader, start=1):
+        emitted += len(filt.push([frame]))
+        worst = max(worst, n - emitted)
+    assert worst <= latency
+    assert worst >= latency - 16  # and the statement is not loose

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from hypothesis import given, settings, strategies as st
 
 from filters_support import SKEL, marker_header, mech_header, read_back, stream_bytes, through
 from mocapctl.cli import cli
@@ -174,3 +175,17 @@ def test_a_real_take_with_holes_is_filled_close_to_the_truth(corpus):
     speed = np.abs(np.diff(truth, axis=0)).max()  # cm per frame, the fastest joint
     assert np.abs(filled - truth).max() < speed  # within a frame's travel
     assert np.abs(filled - truth).mean() < 0.01 * speed
+
+
+@settings(max_examples=40, deadline=None)
+@given(coef=st.lists(st.floats(-5, 5), min_size=4, max_size=4), start=st.integers(2, 40),
+       length=st.integers(1, 10), batch=st.integers(1, 40))
+def test_any_cubic_trajectory_is_filled_exactly_in_any_batching(coef, start, length, batch):
+    t = np.arange(60, dtype=float) / 10.0
+    x = sum(c * t ** k for k, c in enumerate(coef))
+    truth = np.stack([x, -x, 2 * x], -1)[:, None]
+    holes = truth.copy()
+    holes[start:start + length] = np.nan
+    data = stream_bytes(marker_header(["m"], count=60), positions=holes)
+    _, _, _, out, _ = read_back(through(lambda h: GapFill(h, 10, "cubic"), data, batch))
+    assert np.allclose(out, truth, atol=1e-6 * (1 + np.abs(truth).max()))

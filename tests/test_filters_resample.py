@@ -136,3 +136,14 @@ def test_a_long_take_resampled_in_blocks_equals_one_go():
     motion, _ = spinning_motion(120.0, 9000, omega=500.0)
     one_go = ArrayResampler(SKEL, 120.0, 50.0).push(motion.channels, None)[1]
     assert np.array_equal(resample_motion(motion, 50.0).channels, one_go)
+
+
+@settings(max_examples=40, deadline=None)
+@given(rate=st.floats(5.0, 500.0), fps=st.floats(5.0, 500.0), frames=st.integers(2, 200), batch=st.integers(1, 50))
+def test_constant_velocity_is_exact_for_any_pair_of_rates(rate, fps, frames, batch):
+    pos = (np.arange(frames)[:, None, None] / rate) * np.array([[[3.0, -1.0, 0.5]]]) + 7.0
+    data = stream_bytes(marker_header(["m"], rate=rate, count=frames), positions=pos)
+    h, got, _, out, _ = read_back(through(lambda hd: Resample(hd, fps), data, batch))
+    t = np.arange(len(got)) / fps
+    assert h.frame_count == len(got)
+    assert np.allclose(out[:, 0], t[:, None] * [3.0, -1.0, 0.5] + 7.0, atol=1e-9)

@@ -31,7 +31,7 @@ class FilterError(StreamError):
 class Filter:
     """Base class: pass-through. Subclasses override ``push`` (and ``finish``)."""
 
-    #: frames of delay the method itself adds (batching comes on top)
+    #: frames of delay the method itself adds at most (batching comes on top; None: the whole take)
     latency: int = 0
 
     def __init__(self, header: Header):

@@ -151,7 +151,7 @@ class Normalise(Filter):
         base = header.replace(skeleton=skel, units=units or src_units, extra=extra)
         self.base_header = base
         self.out_header = None if floor else self._final_header()
-        self.latency = 0 if not floor else (self.floor_frames or -1)
+        self.latency = 0 if not floor else self.floor_frames  # None: the whole take
 
     # ----------------------------------------------------------------- root motion
     def _setup_root_motion(self, name):
