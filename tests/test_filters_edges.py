@@ -78,3 +78,30 @@ def test_each_filter_keeps_to_its_stated_latency(name, make, latency):
         worst = max(worst, n - emitted)
     assert worst <= latency
     assert worst >= latency - 16  # and the statement is not loose
+
+
+def test_a_source_whose_next_frame_has_not_arrived_is_not_held_back():
+    """The driver hands over what has arrived (StreamReader.batches), not full batches only."""
+    import io
+
+    from mocapctl.filters.driver import Filter, run
+    from mocapctl.stream import StreamReader
+
+    class Slow(io.BytesIO):
+        def has_line(self):  # as a LineSource on a realtime pipe: nothing more yet
+            return False
+
+    class Spy(Filter):
+        sizes = []
+
+        def push(self, frames):
+            self.sizes.append(len(frames))
+            return frames
+
+    data = stream_bytes(marker_header("a", count=5), positions=np.zeros((5, 1, 3)))
+    out = io.BytesIO()
+    run(Spy(StreamReader(Slow(data)).header), StreamReader(Slow(data)), out, batch=256)
+    assert Spy.sizes == [1, 1, 1, 1, 1]
+    Spy.sizes.clear()
+    run(Spy(StreamReader(io.BytesIO(data)).header), StreamReader(io.BytesIO(data)), io.BytesIO(), batch=256)
+    assert Spy.sizes == [5]

@@ -3,8 +3,8 @@
 Options, as decorators: ``INPUT`` (a stream file, ``-`` for stdin, the
 default), ``-o/--output`` (``-`` for stdout, the default; a file is written
 atomically), ``--force`` (replace an existing output file), ``--batch``
-(frames read and processed together: a live source sees up to that many
-frames of extra delay; 1 for the least). ``run_filter`` opens the stream,
+(at most that many frames processed together; a batch ends early when the
+next frame has not arrived, so a realtime source is not held back). ``run_filter`` opens the stream,
 builds the filter from its header and drives it.
 """
 
@@ -12,8 +12,8 @@ from __future__ import annotations
 
 import click
 
-BATCH_HELP = ("Frames read and processed together (default 256); a live source "
-              "sees up to this many frames of delay on top of the filter's own.")
+BATCH_HELP = ("At most this many frames processed together (default 256); a batch "
+              "ends early when the next frame has not arrived yet, so a live source adds no delay.")
 
 
 def stream_io(fn):
@@ -34,10 +34,10 @@ def run_filter(input, output, force, batch, make):
     """
     from mocapctl.files import atomic_output, display_name, is_std, open_input, stdout_binary
     from mocapctl.filters.driver import run
-    from mocapctl.stream import StreamReader
+    from mocapctl.stream import LineSource, StreamReader
 
     with open_input(input) as fp:
-        reader = StreamReader(fp, display_name(input))
+        reader = StreamReader(LineSource.wrap(fp), display_name(input))
         try:
             filt = make(reader.header)
         except ValueError as e:

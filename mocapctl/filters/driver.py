@@ -75,7 +75,11 @@ def run(filt: Filter, reader: StreamReader, fp: IO[bytes], batch: int = DEFAULT_
 def _run(filt: Filter, reader: StreamReader, fp: IO[bytes], batch: int) -> int:
     """Push every frame of ``reader`` through ``filt`` and write the result to ``fp``.
 
-    The output is flushed after every batch so a pipeline keeps moving. A
+    Batches are up to ``batch`` frames, fewer when the next frame has not
+    arrived yet (``StreamReader.batches`` over a ``LineSource``), so a
+    realtime source is passed on frame by frame and a file goes in big
+    batches. The output is flushed after every batch so a pipeline keeps
+    moving. A
     truncated input is passed on truncated: what the filter still holds is
     written, then the :class:`TruncatedStreamError` propagates with no end
     record written. Returns the number of frames written.
@@ -95,25 +99,14 @@ def _run(filt: Filter, reader: StreamReader, fp: IO[bytes], batch: int) -> int:
         fp.flush()
 
     reason = None
-    size = max(1, batch)
-    chunk: list[dict] = []
     try:
         emit([])
-        for frame in reader:
-            chunk.append(frame)
-            if len(chunk) >= size:
-                emit(filt.push(chunk))
-                chunk = []
-                if filt.done():
-                    reason = "stopped"
-                    break
-        if chunk and reason is None:
+        for chunk in reader.batches(max(1, batch)):
             emit(filt.push(chunk))
-            if filt.done() and reader.end is None:
-                reason = "stopped"
-    except TruncatedStreamError:  # pass on what arrived before the cut, then report it
-        if chunk:
-            emit(filt.push(chunk))
+            if filt.done():
+                reason = None if reader.end is not None else "stopped"
+                break
+    except TruncatedStreamError:  # the frames before the cut came first; then report it
         if not filt.done():
             emit(filt.finish())
             raise
