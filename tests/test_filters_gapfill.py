@@ -189,3 +189,40 @@ def test_any_cubic_trajectory_is_filled_exactly_in_any_batching(coef, start, len
     data = stream_bytes(marker_header(["m"], count=60), positions=holes)
     _, _, _, out, _ = read_back(through(lambda h: GapFill(h, 10, "cubic"), data, batch))
     assert np.allclose(out, truth, atol=1e-6 * (1 + np.abs(truth).max()))
+
+
+def test_rigid_auto_finds_the_rigid_markers_itself():
+    truth = rigid_take(400)
+    holes = truth.copy()
+    holes[100:300, 0] = np.nan  # rigid with markers 1-4: filled exactly
+    holes[150:250, 5] = np.nan  # a loose marker: nothing moves rigidly with it, left
+    holes[5:8, 2] = np.nan  # too early to know what is rigid: the spline fills it
+    filled, rep = fill_gaps(holes, max_gap=10, rigid_auto=True)
+    assert np.allclose(filled[:, 0], truth[:, 0], atol=1e-9)
+    assert np.isnan(filled[150:250, 5]).all() and rep.too_long == 1
+    assert rep.rigid_frames == 200 and np.isfinite(filled[5:8, 2]).all()
+
+
+@pytest.mark.parametrize("batch", [1, 37, 1000])
+def test_rigid_auto_does_not_depend_on_the_batching(batch):
+    truth = rigid_take(500, seed=11)
+    rng = np.random.default_rng(12)
+    holes = truth.copy()
+    for _ in range(30):
+        m, s, n = rng.integers(0, 7), rng.integers(0, 500), rng.integers(1, 60)
+        holes[s:s + n, m] = np.nan
+    whole, _ = fill_gaps(holes, 10, rigid_auto=True)
+    data = stream_bytes(marker_header([f"m{i}" for i in range(7)], count=500), positions=holes)
+    _, _, _, out, _ = read_back(through(lambda h: GapFill(h, 10, rigid_auto=True), data, batch))
+    assert np.array_equal(out, whole, equal_nan=True)
+
+
+def test_the_cli_takes_rigid_auto(runner):
+    truth = rigid_take(200)
+    holes = truth.copy()
+    holes[100:150, 1] = np.nan
+    data = stream_bytes(marker_header([f"m{i}" for i in range(7)], count=200), positions=holes)
+    res = runner.invoke(cli, ["gapfill", "--rigid", "auto"], input=data)
+    assert res.exit_code == 0, res.output
+    _, _, _, out, _ = read_back(res.stdout_bytes)
+    assert np.allclose(out[:, 1], truth[:, 1], atol=1e-9)

@@ -20,6 +20,14 @@ the whole group was seen to this frame. This runs first, on any gap length;
 the spline fill then treats rigid-filled positions as observed. Frames
 before the group's first complete frame are not rigid-filled.
 
+Automatic rigid fill (``rigid_auto``): no groups given; a missing marker is
+placed from the markers whose distance to it has stayed constant so far in
+the take (standard deviation below ``rigid_tol`` of the mean, over at least
+``rigid_min_frames`` frames in which both were seen), when three or more of
+them are seen, by Kabsch from the last frame in which the marker was seen.
+Only earlier frames count, so it streams with no look-ahead, and it needs
+some frames of the take before it fills anything.
+
 Streaming: a frame leaves after the next ``max_gap + 3`` frames arrived (in
 steps of at least 16 frames);
 ``max_gap + 3`` frames of history are kept for the spline's context.
@@ -81,7 +89,8 @@ def fill_gap(p: np.ndarray, miss: np.ndarray, s: int, e: int, method: str) -> np
 class GapFill(Windowed):
     """``mocapctl gapfill``: fill gaps up to ``max_gap`` frames (and rigidly, by cluster)."""
 
-    def __init__(self, header, max_gap: int = 10, method: str = "cubic", clusters=()):
+    def __init__(self, header, max_gap: int = 10, method: str = "cubic", clusters=(),
+                 rigid_auto: bool = False, rigid_tol: float = 0.02, rigid_min_frames: int = 20):
         super().__init__(header)
         if method not in METHODS:
             raise ValueError(f"method must be one of {METHODS}")
@@ -96,6 +105,12 @@ class GapFill(Windowed):
         names = header.markers or header.skeleton.names
         self.clusters = [self._cluster(c, names) for c in clusters]
         self._ref = [None] * len(self.clusters)  # latest complete positions of each cluster
+        self.rigid_auto, self.rigid_tol, self.rigid_min_frames = rigid_auto, float(rigid_tol), int(rigid_min_frames)
+        m = self.count
+        self._pair_n = np.zeros((m, m))  # frames both seen, and sums of their distance (auto)
+        self._pair_s1 = np.zeros((m, m))
+        self._pair_s2 = np.zeros((m, m))
+        self._last_row = np.full((m, m, 3), np.nan)  # the frame in which marker m was last seen
         self.report = GapReport()
         self._checked = False
 
@@ -138,7 +153,52 @@ class GapFill(Windowed):
     def encode_array(self, pos):
         for c, idx in enumerate(self.clusters):
             self._rigid(pos, c, idx)
+        if self.rigid_auto:
+            self._rigid_auto(pos)
         return pos.reshape(len(pos), -1)
+
+    def _rigid_auto(self, pos):
+        """Fill a marker from the markers whose distance to it has stayed constant
+        (std below ``rigid_tol`` of the mean, over at least ``rigid_min_frames``
+        frames both were seen in, counting every earlier frame of the take), by
+        Kabsch from the last frame it was seen in. Frame by frame in effect
+        (cumulative sums), so the result does not depend on the batching."""
+        obs = pos.copy()
+        seen = np.isfinite(obs).all(axis=-1)  # (F, M)
+        f, m = seen.shape
+        d = np.linalg.norm(obs[:, :, None] - obs[:, None], axis=-1)  # (F, M, M), NaN unless both seen
+        ok = np.isfinite(d)
+        d0 = np.where(ok, d, 0.0)
+        # statistics of the frames *before* each frame: state + cumulative sums shifted by one
+        zero = np.zeros((1, m, m))
+        c_n = np.concatenate([zero, np.cumsum(ok, axis=0)[:-1]]) + self._pair_n
+        c_1 = np.concatenate([zero, np.cumsum(d0, axis=0)[:-1]]) + self._pair_s1
+        c_2 = np.concatenate([zero, np.cumsum(d0 * d0, axis=0)[:-1]]) + self._pair_s2
+        idx = np.where(seen, np.arange(f)[:, None], -1)
+        last = np.concatenate([np.full((1, m), -1), np.maximum.accumulate(idx, axis=0)[:-1]])  # before n
+        todo = np.argwhere(~seen & (seen.sum(axis=1) >= 3)[:, None])
+        for n, k in todo:
+            cnt = c_n[n, k]
+            with np.errstate(invalid="ignore", divide="ignore"):
+                mean = c_1[n, k] / cnt
+                std = np.sqrt(np.maximum(c_2[n, k] / cnt - mean * mean, 0.0))
+            rigid = (cnt >= self.rigid_min_frames) & (std <= self.rigid_tol * mean)
+            rigid[k] = False
+            ref = obs[last[n, k]] if last[n, k] >= 0 else self._last_row[k]
+            part = rigid & seen[n] & np.isfinite(ref).all(axis=-1)
+            if part.sum() < 3 or not np.isfinite(ref[k]).all():
+                continue
+            r, t, sv = kabsch(ref[part], obs[n, part])
+            if sv[1] < 1e-9 * max(sv[0], 1e-300):
+                continue
+            pos[n, k] = r @ ref[k] + t
+            self.report.rigid_frames += 1
+        self._pair_n += ok.sum(axis=0)
+        self._pair_s1 += d0.sum(axis=0)
+        self._pair_s2 += (d0 * d0).sum(axis=0)
+        lastseen = idx.max(axis=0)
+        for k in np.flatnonzero(lastseen >= 0):
+            self._last_row[k] = obs[lastseen[k]]
 
     def _rigid(self, pos, c, idx):
         sub = pos[:, idx]  # (F, K, 3)
@@ -191,14 +251,15 @@ class GapFill(Windowed):
         return frames
 
 
-def fill_gaps(positions: np.ndarray, max_gap: int = 10, method: str = "cubic", clusters=()):
+def fill_gaps(positions: np.ndarray, max_gap: int = 10, method: str = "cubic", clusters=(),
+              rigid_auto: bool = False, rigid_tol: float = 0.02):
     """Whole-take gap fill of ``(F, M, 3)`` positions: ``(filled copy, GapReport)``."""
     from mocapctl.stream import Header
 
     pos = np.array(positions, dtype=np.float64)
     m = pos.shape[1]
     head = Header(kind="optical", frame_rate=1.0, markers=[f"m{i}" for i in range(m)])
-    filt = GapFill(head, max_gap, method, [[int(i) for i in c] for c in clusters])
+    filt = GapFill(head, max_gap, method, [[int(i) for i in c] for c in clusters], rigid_auto, rigid_tol)
     if len(pos) == 0:
         return pos, filt.report
     feat = filt.encode_array(pos)
