@@ -226,3 +226,25 @@ def test_the_cli_takes_rigid_auto(runner):
     assert res.exit_code == 0, res.output
     _, _, _, out, _ = read_back(res.stdout_bytes)
     assert np.allclose(out[:, 1], truth[:, 1], atol=1e-9)
+
+
+def test_rigid_auto_on_a_real_c3d_take_fills_only_what_it_can_fill_well(corpus):
+    """Skin markers are not rigid: auto must stay conservative (figures in docs/filters.md)."""
+    from formats import c3d
+
+    take = c3d.read(corpus / "opensim_test_walking.c3d")
+    p = take.positions
+    seen = np.isfinite(p).all(axis=-1)
+    holes, cut = p.copy(), []
+    for m in range(p.shape[1]):
+        ok = np.flatnonzero(seen[200:700, m]) + 200
+        if len(ok) > 100:
+            s = ok[len(ok) // 2]
+            if seen[s:s + 40, m].all():
+                holes[s:s + 40, m] = np.nan
+                cut.append((m, s))
+    filled, _ = fill_gaps(holes, max_gap=10, rigid_auto=True)
+    err = np.concatenate([np.linalg.norm(filled[s:s + 40, m] - p[s:s + 40, m], axis=-1) for m, s in cut])
+    err = err[np.isfinite(err)]
+    assert len(cut) == 40 and len(err) == 179
+    assert np.median(err) < 1.0 and err.max() < 10.0  # mm

@@ -17,7 +17,7 @@ from mocapctl.commands.filter_options import run_filter, stream_io
               help="Markers on one rigid body (4 or more, comma-separated; repeatable): a missing one "
                    "is placed from three or more seen ones, any gap length. 'auto': find the markers "
                    "that move rigidly with each missing one from the take so far.")
-@click.option("--rigid-tol", type=click.FloatRange(min=0, min_open=True), default=0.02, show_default=True,
+@click.option("--rigid-tol", type=click.FloatRange(min=0, min_open=True), default=0.01, show_default=True,
               help="For --rigid auto: largest standard deviation of a distance, relative to its mean, "
                    "for two markers to count as rigid.")
 def gapfill(input, output, force, batch, max_gap, method, clusters, rigid_tol):

@@ -26,7 +26,11 @@ the take (standard deviation below ``rigid_tol`` of the mean, over at least
 ``rigid_min_frames`` frames in which both were seen), when three or more of
 them are seen, by Kabsch from the last frame in which the marker was seen.
 Only earlier frames count, so it streams with no look-ahead, and it needs
-some frames of the take before it fills anything.
+some frames of the take before it fills anything. Two checks guard against
+markers that only looked rigid (a subject standing still at the start): the
+seen partners must fit the reference frame's shape (RMS residual at most
+``rigid_tol`` of their distance to the marker), and the marker must not lie
+far outside them (within 3 times their spread about their centroid).
 
 Streaming: a frame leaves after the next ``max_gap + 3`` frames arrived (in
 steps of at least 16 frames);
@@ -90,7 +94,7 @@ class GapFill(Windowed):
     """``mocapctl gapfill``: fill gaps up to ``max_gap`` frames (and rigidly, by cluster)."""
 
     def __init__(self, header, max_gap: int = 10, method: str = "cubic", clusters=(),
-                 rigid_auto: bool = False, rigid_tol: float = 0.02, rigid_min_frames: int = 20):
+                 rigid_auto: bool = False, rigid_tol: float = 0.01, rigid_min_frames: int = 20):
         super().__init__(header)
         if method not in METHODS:
             raise ValueError(f"method must be one of {METHODS}")
@@ -191,6 +195,15 @@ class GapFill(Windowed):
             r, t, sv = kabsch(ref[part], obs[n, part])
             if sv[1] < 1e-9 * max(sv[0], 1e-300):
                 continue
+            # not far outside the partners (a small turn error, a large displacement)
+            c = ref[part].mean(axis=0)
+            spread = np.sqrt(np.mean(np.sum((ref[part] - c) ** 2, axis=-1)))
+            if np.linalg.norm(ref[k] - c) > 3.0 * spread:
+                continue
+            # the partners must still be in the reference frame's shape (nothing bent since)
+            resid = np.sqrt(np.mean(np.sum((ref[part] @ r.T + t - obs[n, part]) ** 2, axis=-1)))
+            if resid > self.rigid_tol * np.mean(np.linalg.norm(ref[part] - ref[k], axis=-1)):
+                continue
             pos[n, k] = r @ ref[k] + t
             self.report.rigid_frames += 1
         self._pair_n += ok.sum(axis=0)
@@ -252,7 +265,7 @@ class GapFill(Windowed):
 
 
 def fill_gaps(positions: np.ndarray, max_gap: int = 10, method: str = "cubic", clusters=(),
-              rigid_auto: bool = False, rigid_tol: float = 0.02):
+              rigid_auto: bool = False, rigid_tol: float = 0.01):
     """Whole-take gap fill of ``(F, M, 3)`` positions: ``(filled copy, GapReport)``."""
     from mocapctl.stream import Header
 
