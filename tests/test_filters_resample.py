@@ -101,6 +101,12 @@ def test_a_rate_that_is_not_positive_is_a_usage_error(runner, fps):
     assert res.exit_code == 2
 
 
+def test_upsampling_more_than_a_thousandfold_is_a_usage_error(runner):
+    motion, _ = spinning_motion(30.0, 3)
+    res = runner.invoke(cli, ["resample", "--fps", "30001"], input=stream_bytes(mech_header(30.0, 3), motion.channels))
+    assert res.exit_code == 2 and "1000 times" in res.output
+
+
 def test_resample_in_a_real_pipeline(shell, tmp_path):
     motion, _ = spinning_motion(120.0, 121)
     (tmp_path / "m.stream").write_bytes(stream_bytes(mech_header(120.0, 121), motion.channels))

@@ -30,6 +30,7 @@ from mocapctl.filters.driver import Filter, FilterError, frame_arrays
 from mocapctl.filters.layout import ChannelLayout, chain_continuous, euler_near
 
 _SNAP = 1e-9  # input positions this close to a whole frame are that frame
+MAX_RATIO = 1000  # output frames per input frame, at most (a batch's output is held in memory)
 
 
 def input_position(k: np.ndarray, rate_in: float, fps: float) -> np.ndarray:
@@ -59,6 +60,8 @@ class ArrayResampler:
 
     def __init__(self, skeleton, rate_in: float, fps: float):
         self.rate_in, self.fps = float(rate_in), check_fps(fps)
+        if self.fps > MAX_RATIO * self.rate_in:
+            raise ValueError(f"{self.fps:g} fps is more than {MAX_RATIO} times the input's {self.rate_in:g} fps")
         self.layout = ChannelLayout.of(skeleton) if skeleton is not None else None
         self.k = 0  # next output frame
         self.base = 0  # take index of the first row of the next block (the kept frame)
