@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from hypothesis import given, settings, strategies as st
 
 from filters_support import SKEL, marker_header, mech_header, read_back, stream_bytes, through
 from mocapctl.cli import cli
@@ -174,3 +175,76 @@ def test_a_real_take_with_holes_is_filled_close_to_the_truth(corpus):
     speed = np.abs(np.diff(truth, axis=0)).max()  # cm per frame, the fastest joint
     assert np.abs(filled - truth).max() < speed  # within a frame's travel
     assert np.abs(filled - truth).mean() < 0.01 * speed
+
+
+@settings(max_examples=40, deadline=None)
+@given(coef=st.lists(st.floats(-5, 5), min_size=4, max_size=4), start=st.integers(2, 40),
+       length=st.integers(1, 10), batch=st.integers(1, 40))
+def test_any_cubic_trajectory_is_filled_exactly_in_any_batching(coef, start, length, batch):
+    t = np.arange(60, dtype=float) / 10.0
+    x = sum(c * t ** k for k, c in enumerate(coef))
+    truth = np.stack([x, -x, 2 * x], -1)[:, None]
+    holes = truth.copy()
+    holes[start:start + length] = np.nan
+    data = stream_bytes(marker_header(["m"], count=60), positions=holes)
+    _, _, _, out, _ = read_back(through(lambda h: GapFill(h, 10, "cubic"), data, batch))
+    assert np.allclose(out, truth, atol=1e-6 * (1 + np.abs(truth).max()))
+
+
+def test_rigid_auto_finds_the_rigid_markers_itself():
+    truth = rigid_take(400)
+    holes = truth.copy()
+    holes[100:300, 0] = np.nan  # rigid with markers 1-4: filled exactly
+    holes[150:250, 5] = np.nan  # a loose marker: nothing moves rigidly with it, left
+    holes[5:8, 2] = np.nan  # too early to know what is rigid: the spline fills it
+    filled, rep = fill_gaps(holes, max_gap=10, rigid_auto=True)
+    assert np.allclose(filled[:, 0], truth[:, 0], atol=1e-9)
+    assert np.isnan(filled[150:250, 5]).all() and rep.too_long == 1
+    assert rep.rigid_frames == 200 and np.isfinite(filled[5:8, 2]).all()
+
+
+@pytest.mark.parametrize("batch", [1, 37, 1000])
+def test_rigid_auto_does_not_depend_on_the_batching(batch):
+    truth = rigid_take(500, seed=11)
+    rng = np.random.default_rng(12)
+    holes = truth.copy()
+    for _ in range(30):
+        m, s, n = rng.integers(0, 7), rng.integers(0, 500), rng.integers(1, 60)
+        holes[s:s + n, m] = np.nan
+    whole, _ = fill_gaps(holes, 10, rigid_auto=True)
+    data = stream_bytes(marker_header([f"m{i}" for i in range(7)], count=500), positions=holes)
+    _, _, _, out, _ = read_back(through(lambda h: GapFill(h, 10, rigid_auto=True), data, batch))
+    assert np.array_equal(out, whole, equal_nan=True)
+
+
+def test_the_cli_takes_rigid_auto(runner):
+    truth = rigid_take(200)
+    holes = truth.copy()
+    holes[100:150, 1] = np.nan
+    data = stream_bytes(marker_header([f"m{i}" for i in range(7)], count=200), positions=holes)
+    res = runner.invoke(cli, ["gapfill", "--rigid", "auto"], input=data)
+    assert res.exit_code == 0, res.output
+    _, _, _, out, _ = read_back(res.stdout_bytes)
+    assert np.allclose(out[:, 1], truth[:, 1], atol=1e-9)
+
+
+def test_rigid_auto_on_a_real_c3d_take_fills_only_what_it_can_fill_well(corpus):
+    """Skin markers are not rigid: auto must stay conservative (figures in docs/filters.md)."""
+    from formats import c3d
+
+    take = c3d.read(corpus / "opensim_test_walking.c3d")
+    p = take.positions
+    seen = np.isfinite(p).all(axis=-1)
+    holes, cut = p.copy(), []
+    for m in range(p.shape[1]):
+        ok = np.flatnonzero(seen[200:700, m]) + 200
+        if len(ok) > 100:
+            s = ok[len(ok) // 2]
+            if seen[s:s + 40, m].all():
+                holes[s:s + 40, m] = np.nan
+                cut.append((m, s))
+    filled, _ = fill_gaps(holes, max_gap=10, rigid_auto=True)
+    err = np.concatenate([np.linalg.norm(filled[s:s + 40, m] - p[s:s + 40, m], axis=-1) for m, s in cut])
+    err = err[np.isfinite(err)]
+    assert len(cut) == 40 and len(err) == 179
+    assert np.median(err) < 1.0 and err.max() < 10.0  # mm

@@ -101,6 +101,12 @@ def test_a_rate_that_is_not_positive_is_a_usage_error(runner, fps):
     assert res.exit_code == 2
 
 
+def test_upsampling_more_than_a_thousandfold_is_a_usage_error(runner):
+    motion, _ = spinning_motion(30.0, 3)
+    res = runner.invoke(cli, ["resample", "--fps", "30001"], input=stream_bytes(mech_header(30.0, 3), motion.channels))
+    assert res.exit_code == 2 and "1000 times" in res.output
+
+
 def test_resample_in_a_real_pipeline(shell, tmp_path):
     motion, _ = spinning_motion(120.0, 121)
     (tmp_path / "m.stream").write_bytes(stream_bytes(mech_header(120.0, 121), motion.channels))
@@ -128,3 +134,22 @@ def test_real_takes_keep_their_poses_at_common_instants(corpus, name):
     lo = forward(motion.skeleton, motion.channels[np.floor(u).astype(int)])
     spread = np.abs(np.diff(forward(motion.skeleton, motion.channels), axis=0)).max()
     assert np.abs(p - lo).max() <= spread + 1e-6
+
+
+def test_a_long_take_resampled_in_blocks_equals_one_go():
+    from mocapctl.filters.resample import ArrayResampler
+
+    motion, _ = spinning_motion(120.0, 9000, omega=500.0)
+    one_go = ArrayResampler(SKEL, 120.0, 50.0).push(motion.channels, None)[1]
+    assert np.array_equal(resample_motion(motion, 50.0).channels, one_go)
+
+
+@settings(max_examples=40, deadline=None)
+@given(rate=st.floats(5.0, 500.0), fps=st.floats(5.0, 500.0), frames=st.integers(2, 200), batch=st.integers(1, 50))
+def test_constant_velocity_is_exact_for_any_pair_of_rates(rate, fps, frames, batch):
+    pos = (np.arange(frames)[:, None, None] / rate) * np.array([[[3.0, -1.0, 0.5]]]) + 7.0
+    data = stream_bytes(marker_header(["m"], rate=rate, count=frames), positions=pos)
+    h, got, _, out, _ = read_back(through(lambda hd: Resample(hd, fps), data, batch))
+    t = np.arange(len(got)) / fps
+    assert h.frame_count == len(got)
+    assert np.allclose(out[:, 0], t[:, None] * [3.0, -1.0, 0.5] + 7.0, atol=1e-9)
