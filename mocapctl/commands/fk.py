@@ -75,7 +75,7 @@ def _run(reader, out, position_channels: str, drop_channels: bool) -> None:
         if todo:
             if forward is None:
                 from hal.kinematics import forward
-            pos = forward(skeleton, channels_array(todo, count), position_channels,
+            pos = forward(skeleton, channels_array(todo, count, reader.name), position_channels,
                           out=buffer[:len(todo)])
             unknown = np.isnan(pos).any(axis=2)  # a null channel: that joint and below are unknown
             for frame, p, u, bad in zip(todo, pos, unknown, unknown.any(axis=1).tolist()):
