@@ -391,9 +391,16 @@ class StreamWriter:
             fp.flush()
 
     def write(self, frame: dict) -> None:
-        """Write one frame; ``index`` is set to the running count."""
-        frame["type"] = "frame"
-        frame["index"] = self.frames_written
+        """Write one frame; ``index`` is set to the running count.
+
+        ``type`` and ``index`` lead the record, as in the spec's examples,
+        whatever order the frame's own keys are in.
+        """
+        if "type" not in frame:  # a frame built by a driver or filter: put the keys first
+            frame = {"type": "frame", "index": self.frames_written, **frame}
+        else:
+            frame["type"] = "frame"
+            frame["index"] = self.frames_written
         self._fp.write(encode(frame))
         self.frames_written += 1
         if self.flush_each:

@@ -130,3 +130,8 @@ def test_chunks_pass_on_the_partial_batch_before_a_truncation():
         for batch in r.chunks(2):
             got.append(len(batch))
     assert got == [2, 2, 1]
+
+
+def test_type_and_index_lead_every_frame_record():
+    lines = write([{"time": 0.0, "channels": [0.0] * 9}]).splitlines()
+    assert lines[1].startswith(b'{"type":"frame","index":0,"time":0.0,')
