@@ -29,6 +29,8 @@ import orjson
 
 VERSION = 1
 MAX_LINE_BYTES = 64 * 1024 * 1024  # a line longer than this is refused before parsing
+MAX_JSON_DEPTH = 1024  # orjson's own limit on nested arrays/objects: deeper is refused, not recursed
+MAX_LINE_ENV = "MOCAPCTL_MAX_LINE_BYTES"  # overrides MAX_LINE_BYTES for every reader of a process
 END_REASONS = ("complete", "stopped", "interrupted")
 _HEADER_KEYS = ("type", "version", "source", "kind", "frame_rate", "frame_count",
                 "units", "skeleton", "markers")
@@ -159,6 +161,26 @@ class Header:
 
 # --------------------------------------------------------------------------- reader
 
+def max_line_bytes() -> int:
+    """The longest line a reader accepts: $MOCAPCTL_MAX_LINE_BYTES, else MAX_LINE_BYTES.
+
+    A reader never holds more than this (plus one read block) of a line in
+    memory: a producer that sends an endless line gets a StreamError, not an
+    out-of-memory kill.
+    """
+    value = os.environ.get(MAX_LINE_ENV)
+    if not value:
+        return MAX_LINE_BYTES
+    try:
+        limit = int(value)
+    except ValueError:
+        limit = 0
+    if limit < 1:
+        raise StreamError(f"${MAX_LINE_ENV} must be a positive number of bytes, got {value!r}",
+                          "<environment>")
+    return limit
+
+
 class StreamReader:
     """Reads a stream from a binary file: the header at once, then frames as you iterate.
 
@@ -168,10 +190,10 @@ class StreamReader:
     :class:`TruncatedStreamError` *after* every frame before the cut was yielded.
     """
 
-    def __init__(self, fp: IO[bytes], name: str = "<stdin>", max_line: int = MAX_LINE_BYTES):
+    def __init__(self, fp: IO[bytes], name: str = "<stdin>", max_line: int | None = None):
         self._fp = fp
         self.name = name
-        self.max_line = max_line
+        self.max_line = max_line_bytes() if max_line is None else max_line
         self.line = 0
         self.frames_read = 0
         self.end: dict | None = None
@@ -193,12 +215,17 @@ class StreamReader:
             return None
         self.line += 1
         if len(raw) > self.max_line:
-            raise StreamError(f"line longer than {self.max_line} bytes", self.name, self.line)
+            raise StreamError(f"line longer than {self.max_line} bytes (the limit; set "
+                              f"${MAX_LINE_ENV} to raise it)", self.name, self.line)
         if not raw.endswith(b"\n"):
             raise TruncatedStreamError(self.name, self.line, self.frames_read, "cut in the middle of a line")
         try:
             return orjson.loads(raw)
         except orjson.JSONDecodeError as e:
+            if "depth limit" in str(e) or "recursion" in str(e).lower():
+                # orjson stops at 1024 levels before building anything: a bounded, clear refusal
+                raise StreamError(f"a record nested more than {MAX_JSON_DEPTH} levels deep "
+                                  f"({e})", self.name, self.line) from None
             raise StreamError(f"not a JSON record: {e}", self.name, self.line) from None
 
     def _bad(self, message: str):
