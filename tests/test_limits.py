@@ -74,3 +74,79 @@ def test_a_10000_level_hierarchy_survives_a_stream_round_trip(deep_motion):
 def test_a_10000_level_hierarchy_writes_back_to_bvh(deep_motion):
     again = bvh.loads(bvh.dumps(deep_motion), "again.bvh")
     assert again.skeleton == deep_motion.skeleton
+
+
+# ------------------------------------------------------------------ long lines
+
+def test_a_1_mb_motion_line_reads():
+    depth = 1000  # 3003 channels of 333 characters each: a 1 MB MOTION line
+    value = "1." + "0" * 330 + "1"
+    text = chain_bvh(depth, frames=0).replace(b"Frames: 0", b"Frames: 1")
+    line = (" ".join([value] * (6 + 3 * (depth - 1))) + "\n").encode()
+    assert len(line) > 1_000_000
+    motion = bvh.loads(text + line, "long.bvh")
+    assert motion.channels.shape == (1, 3003)
+    assert (motion.channels == 1.0).all()
+
+
+def test_a_1_mb_line_of_the_wrong_width_is_one_short_error():
+    text = chain_bvh(10, frames=0).replace(b"Frames: 0", b"Frames: 1")
+    line = b"1 " * 600_000 + b"\n"
+    with pytest.raises(FormatError) as e:
+        bvh.loads(text + line, "wide.bvh")
+    line_no = text.count(b"\n") + 1
+    assert str(e.value) == f"wide.bvh:{line_no}: frame line has 600000 values, expected 33"
+
+
+# ------------------------------------------------------------------ headers that lie
+
+def _peak_bytes(fn) -> int:
+    """Peak Python + numpy allocation while ``fn`` runs (numpy reports to tracemalloc)."""
+    import tracemalloc
+
+    tracemalloc.start()
+    try:
+        fn()
+    except FormatError:
+        pass
+    finally:
+        peak = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+    return peak
+
+
+def test_a_bvh_claiming_10_to_the_12_frames_with_2_lines_is_a_clear_error():
+    text = chain_bvh(3, frames=2, declared=10**12)
+    with pytest.raises(FormatError, match=r"Frames: 1000000000000 but the file has only 2 frame lines"):
+        bvh.loads(text, "liar.bvh")
+    _, _, declared, chunks = bvh.iter_chunks(io.BytesIO(text), 4096, name="liar.bvh")
+    assert declared == 10**12
+    with pytest.raises(FormatError, match=r"only 2 frame lines"):
+        list(chunks)
+    assert _peak_bytes(lambda: bvh.loads(text, "liar.bvh")) < 10 * 2**20  # no 10^12-row array
+
+
+def test_an_aoa_claiming_10_to_the_12_frames_with_2_lines_is_a_clear_error():
+    text = b"frames = 1000000000000 nummarkers = 1 hz = 60\n1 2 3\n4 5 6\n"
+    with pytest.raises(FormatError, match=r"needs 1000000000000 marker lines, the file has 2"):
+        aoa.loads(text, "liar.aoa")
+    huge = b"frames = 1000000000000 nummarkers = 1000000000000 hz = 60\n1 2 3\n"
+    with pytest.raises(FormatError, match=r"the file has 1"):
+        aoa.loads(huge, "liar.aoa")
+    assert _peak_bytes(lambda: aoa.loads(huge, "liar.aoa")) < 10 * 2**20
+
+
+def test_a_stream_frame_count_of_10_to_the_12_is_only_metadata(run_cli):
+    header = (b'{"type":"header","version":1,"kind":"optical","frame_rate":60,'
+              b'"frame_count":1000000000000,"markers":["a"]}\n')
+    frames = b"".join(b'{"type":"frame","index":%d,"time":0,"positions":[[1,2,3]]}\n' % i
+                      for i in range(2))
+    data = header + frames + b'{"type":"end","frames":2,"reason":"complete"}\n'
+    r = run_cli("info", "--json", "-", input=data)
+    assert r.returncode == 0, r.stderr
+    import orjson
+
+    s = orjson.loads(r.stdout)
+    assert (s["frames"], s["declared_frames"]) == (2, 10**12)
+    r = run_cli("fk", input=data)
+    assert r.returncode == 0 and r.stdout.count(b"\n") == 4
