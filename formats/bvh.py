@@ -105,17 +105,19 @@ def _chunks(fp, close, skel, declared, label, first_line, per_chunk):
     pending: list[np.ndarray] = []
     pending_rows = 0
     done = 0
-    carry = b""
+    carry = bytearray()
     try:
         while True:
             more = fp.read(block)
-            data = carry + more
+            carry += more
             if more:
-                cut = data.rfind(b"\n") + 1
+                cut = carry.rfind(b"\n") + 1
                 if cut == 0:
-                    carry = data
-                    continue
-                data, carry = data[:cut], data[cut:]
+                    continue  # no complete line yet
+                data = bytes(carry[:cut])
+                del carry[:cut]
+            else:
+                data = bytes(carry)
             rows = _parse_frames(data, skel, declared, label, first_line, final=not more,
                                  done=done)
             first_line += data.count(b"\n")
@@ -265,12 +267,11 @@ class _Header:
         return m.group(1).strip()
 
     def joint(self, parent: int, kw_line: int):
-        """A ROOT and everything under it. Iterative (an explicit stack, not recursion),
-        so a hierarchy of any depth parses without RecursionError."""
-        stack = [self._begin_joint(parent, kw_line)]
+        """A ROOT and everything in it; a loop over a stack, so no depth limit."""
+        stack = [self.open_joint(parent, kw_line)]
         while stack:
-            top = stack[-1]
-            entry, index = top[0], top[1]
+            frame = stack[-1]  # [index, entry, End Sites so far]
+            index, entry = frame[0], frame[1]
             name = entry[0]
             tok, line = self.next(f"'}}' closing joint {name!r}")
             up = tok.upper()
@@ -284,14 +285,14 @@ class _Header:
                 entry[3] = self.channels(line)
             elif up == "JOINT":
                 self.need_offset(entry, line)
-                stack.append(self._begin_joint(index, line))
+                stack.append(self.open_joint(index, line))
             elif up == "END":
                 site, site_line = self.next("Site")
                 if site.upper() != "SITE" or site_line != line:
                     self.fail(f"expected 'End Site', got 'End {site}'", line)
                 self.need_offset(entry, line)
-                top[2] += 1
-                self.end_site(index, name, top[2], line)
+                frame[2] += 1
+                self.end_site(index, name, frame[2], line)
             elif tok == "}":
                 self.need_offset(entry, line)
                 stack.pop()
@@ -301,16 +302,14 @@ class _Header:
                 self.fail(f"expected OFFSET, CHANNELS, JOINT, End Site or '}}' in joint {name!r}, "
                           f"got {tok!r}", line)
 
-    def _begin_joint(self, parent: int, kw_line: int) -> list:
-        """Read a joint's name and '{'; ``[entry, index, end sites so far]``."""
+    def open_joint(self, parent: int, kw_line: int):
         name, line = self.next("a joint name")
         if not name or line != kw_line:
             self.fail("expected a joint name", kw_line)
         self.open_brace(name)
-        index = len(self.joints)
         entry = [name, parent, None, (), False]
         self.joints.append(entry)
-        return [entry, index, 0]
+        return [len(self.joints) - 1, entry, 0]
 
     def need_offset(self, entry, line):
         if entry[2] is None:
@@ -403,36 +402,41 @@ def _write_text(motion: Motion, fp, precision, name=None):
     out = ["HIERARCHY\n"]
     kids = skel.children
     name_of = name
-    for name in (j.name for j in skel.joints):
-        if not name or name != name.strip() or "\n" in name or "{" in name:
-            raise FormatError(f"joint name {name!r} cannot be written to BVH", name_of)
+    for j in skel.joints:
+        jn = j.name
+        if not jn or jn != jn.strip() or "\n" in jn or "\r" in jn or jn.endswith("{"):
+            raise FormatError(f"joint name {jn!r} cannot be written to BVH", name_of)
 
-    def emit(root):
-        # An explicit stack, not recursion: a hierarchy of any depth writes.
-        # An int on the stack opens that joint; ("}", depth) closes one.
-        stack: list = [(root, 0)]
-        while stack:
-            i, depth = stack.pop()
-            if i == "}":
-                out.append("\t" * min(depth, MAX_INDENT) + "}\n")
-                continue
-            j = skel.joints[i]
-            pad = "\t" * min(depth, MAX_INDENT)
-            off = " ".join(_num(v) for v in j.offset)
-            if j.end_site:
-                out.append(f"{pad}End Site\n{pad}{{\n{pad}\tOFFSET {off}\n{pad}}}\n")
-                continue
-            kw = "ROOT" if j.parent < 0 else "JOINT"
-            out.append(f"{pad}{kw} {j.name}\n{pad}{{\n{pad}\tOFFSET {off}\n")
-            if j.channels:
-                out.append(f"{pad}\tCHANNELS {len(j.channels)} {' '.join(j.channels)}\n")
-            stack.append(("}", depth))
-            stack.extend((k, depth + 1) for k in reversed(kids[i]))
-
-    for r in skel.roots:
-        if skel.joints[r].end_site:
-            raise FormatError("an End Site cannot be a root", name_of)
-        emit(r)
+    # Depth first, iteratively (no recursion limit). The joints' channels are
+    # written in that order, which is the joint order of any skeleton read from
+    # a file; other orders have their columns permuted to match.
+    order: list[int] = []
+    stack = [(r, 0, False) for r in reversed(skel.roots)]
+    while stack:
+        i, depth, closing = stack.pop()
+        pad = "\t" * min(depth, MAX_INDENT)
+        if closing:
+            out.append(f"{pad}}}\n")
+            continue
+        j = skel.joints[i]
+        off = " ".join(_num(v) for v in j.offset)
+        if j.end_site:
+            if j.parent < 0 or kids[i] or j.channels:
+                raise FormatError(f"End Site {j.name!r} must be a leaf without channels "
+                                  "under a joint", name_of)
+            out.append(f"{pad}End Site\n{pad}{{\n{pad}\tOFFSET {off}\n{pad}}}\n")
+            continue
+        order.append(i)
+        kw = "ROOT" if j.parent < 0 else "JOINT"
+        out.append(f"{pad}{kw} {j.name}\n{pad}{{\n{pad}\tOFFSET {off}\n")
+        if j.channels:
+            out.append(f"{pad}\tCHANNELS {len(j.channels)} {' '.join(j.channels)}\n")
+        stack.append((i, depth, True))
+        stack.extend((k, depth + 1, False) for k in reversed(kids[i]))
+    if order != sorted(order):
+        starts = skel.channel_starts
+        cols = [c for i in order for c in range(starts[i], starts[i + 1])]
+        channels = channels[:, cols]
     out.append(f"MOTION\nFrames: {len(channels)}\nFrame Time: {_num(motion.frame_time)}\n")
     fp.write("".join(out))
     write_rows(fp, channels, precision)
