@@ -109,6 +109,7 @@ class Options:
     precision: int | None = None  # decimals, for writers that take them
     position_channels: str = "replace"
     force: bool = False
+    partial: bool = False  # a truncated input stream: convert the frames that arrived (else an error)
     notes: list[str] = field(default_factory=list)  # filled in: one line each, for stderr
 
 
@@ -137,28 +138,52 @@ def _no_cyclic_gc():
             gc.enable()
 
 
-def read_stream(fp, name: str) -> StreamData:
+def read_stream(fp, name: str, partial: bool = False, notes: list | None = None) -> StreamData:
+    """The whole stream. A truncated one raises TruncatedStreamError, unless ``partial``:
+    then the frames that arrived are kept and a note says how many (into ``notes``)."""
     with _no_cyclic_gc():
-        return _read_stream(fp, name)
+        return _read_stream(fp, name, partial, notes)
 
 
-def _read_stream(fp, name: str) -> StreamData:
-    from mocapctl.stream import StreamReader, channels_array, positions_array
+def _read_stream(fp, name: str, partial: bool = False, notes: list | None = None) -> StreamData:
+    from mocapctl.stream import StreamReader, TruncatedStreamError
 
     reader = StreamReader(fp, name)
+    try:
+        return _read_frames(reader)
+    except TruncatedStreamError as e:
+        if not partial:
+            raise
+        if notes is not None:
+            notes.append(f"{e} (--partial: converted the {e.frames} frames that arrived)")
+        return e.partial
+
+
+def _read_frames(reader) -> StreamData:
+    from mocapctl.stream import TruncatedStreamError, channels_array, positions_array
+
+    name = reader.name
     h = reader.header
     chan_parts, pos_parts = [], []
     has_channels = has_positions = False
     count = h.position_count or None
-    for batch in reader.chunks(4096):
-        has_channels = has_channels or "channels" in batch[0]
-        has_positions = has_positions or "positions" in batch[0]
-        if h.skeleton is not None and has_channels:
-            chan_parts.append(channels_array(batch, h.channel_count))
-        if has_positions:
-            if count is None:
-                count = len(batch[0]["positions"])
-            pos_parts.append(positions_array(batch, count))
+    try:
+        for batch in reader.chunks(4096):
+            has_channels = has_channels or "channels" in batch[0]
+            has_positions = has_positions or "positions" in batch[0]
+            if h.skeleton is not None and has_channels:
+                chan_parts.append(channels_array(batch, h.channel_count, name))
+            if has_positions:
+                if count is None:
+                    count = len(batch[0]["positions"])
+                pos_parts.append(positions_array(batch, count, name))
+    except TruncatedStreamError as e:  # what arrived, for --partial
+        e.partial = _stream_data(h, chan_parts, pos_parts, has_positions)
+        raise
+    return _stream_data(h, chan_parts, pos_parts, has_positions)
+
+
+def _stream_data(h, chan_parts, pos_parts, has_positions) -> StreamData:
     channels = np.concatenate(chan_parts) if chan_parts else None
     positions = np.concatenate(pos_parts) if pos_parts else None
     if channels is None and h.skeleton is not None and not has_positions:
@@ -168,11 +193,12 @@ def _read_stream(fp, name: str) -> StreamData:
     return StreamData(h, channels, positions)
 
 
-def read(ep: Endpoint):
+def read(ep: Endpoint, opts: Options | None = None):
     """What ``ep`` holds: a Motion, a MarkerTake or (for a stream) StreamData."""
     if ep.format == STREAM:
         with files.open_input(ep.path) as fp:
-            return read_stream(fp, files.display_name(ep.path))
+            return read_stream(fp, files.display_name(ep.path), opts is not None and opts.partial,
+                               None if opts is None else opts.notes)
     return ep.module.read(ep.path)
 
 
@@ -478,12 +504,12 @@ def convert(input_path, output_path, opts: Options | None = None, from_format: s
     inputs = [p for p in (src.path, opts.hierarchy, opts.marker_map) if p is not None]
     write_options = _writer_options(opts, dst)
     if dst.is_std:
-        obj = transform(read(src), src, dst, opts)
+        obj = transform(read(src, opts), src, dst, opts)
         write_stream(obj, files.stdout_binary(), source=_source(src))
         return opts
     # The temporary output exists from here on, and is removed if anything fails.
     with files.atomic_path(dst.path, opts.force, inputs=inputs) as tmp:
-        obj = transform(read(src), src, dst, opts)
+        obj = transform(read(src, opts), src, dst, opts)
         if dst.format == STREAM:
             with open(tmp, "wb") as fp:
                 write_stream(obj, fp, source=_source(src))

@@ -35,9 +35,12 @@ _ORDERS = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")
               help="A position channel replaces that axis of the joint's OFFSET (Blender) or is "
                    "added to it (three.js, the 2007 paper's Fig. 8); for FK and IK alike.")
 @click.option("--precision", type=click.IntRange(0, 17), help="Decimals in text output files.")
+@click.option("--partial", is_flag=True,
+              help="An input stream cut off before its end record: convert the frames that "
+                   "arrived (a note says how many) instead of failing with exit 1 and no output.")
 @force_opt
 def convert(input_path, output_path, from_format, to_format, hierarchy, marker_map, markers,
-            rotation_order, scale, units, position_channels, precision, force):
+            rotation_order, scale, units, position_channels, precision, partial, force):
     """Convert INPUT to OUTPUT; formats from the extensions ('-' is a stream).
 
     \b
@@ -56,7 +59,7 @@ def convert(input_path, output_path, from_format, to_format, hierarchy, marker_m
     opts = Options(hierarchy=hierarchy, marker_map=marker_map, markers=markers,
                    rotation_order=rotation_order.upper() if rotation_order else None,
                    scale=scale, units=units, precision=precision, force=force,
-                   position_channels=position_channels)
+                   position_channels=position_channels, partial=partial)
     run(input_path, output_path, opts, from_format, to_format)
     for note in opts.notes:
         click.echo(f"mocapctl convert: {note}", err=True)
