@@ -83,3 +83,10 @@ def test_a_filter_passes_on_what_arrived_then_reports_the_cut(run_cli, whole):
     assert b"stream truncated after 10 frames" in r.stderr
     types = [orjson.loads(x)["type"] for x in r.stdout.splitlines()]
     assert types[0] == "header" and "end" not in types
+
+
+def test_a_stream_cut_inside_its_header_is_truncated_after_0_frames(run_cli, whole):
+    r = run_cli("info", "-", input=whole[:50])
+    assert r.returncode == 1
+    assert r.stderr.decode() == ("mocapctl: error: <stdin>:1: stream truncated after 0 frames "
+                                 "(cut in the middle of a line)\n")

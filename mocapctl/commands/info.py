@@ -51,7 +51,8 @@ def info(input, as_json):
             try:
                 s = summary.summarize_stream(StreamReader(fp, name))
             except TruncatedStreamError as e:
-                show(e.summary)
+                if getattr(e, "summary", None) is not None:  # none when the header itself was cut
+                    show(e.summary)
                 raise
             show(s)
             return
