@@ -85,7 +85,9 @@ def summarize_motion(motion, source: str, fmt: str = "bvh") -> dict:
 def summarize_take(take, source: str, fmt: str = "aoa") -> dict:
     names = take.names if take.names is not None else [None] * take.marker_count
     out = _base(source, fmt, "optical", take.frame_rate, None, names, take.units)
-    out["declared_frames"] = take.frame_count
+    # a header count the reader does not enforce (TRC NumFrames) is shown beside the real one
+    declared = take.metadata.get("num_frames_declared")
+    out["declared_frames"] = declared if isinstance(declared, int) else take.frame_count
     box = _Box()
     box.add(take.positions)
     box.into(out)
