@@ -2,8 +2,8 @@
 
 Seeds are small valid files (tests/fuzz/targets.py); hypothesis truncates
 them, deletes spans, inserts bytes and format tokens, flips bytes and
-duplicates or drops lines. Whatever comes out, BVH and AOA readers return or
-raise ``FormatError``; the stream reader returns or raises ``StreamError``
+duplicates or drops lines. Whatever comes out, the BVH and AOA readers return or
+raise ``FormatError`` (TRC, C3D, CSV and ASF/AMC too); the stream reader returns or raises ``StreamError``
 (and what ``info -`` and ``fk`` do with a stream raises nothing else, or a
 ``KinematicsError`` for a skeleton FK cannot use). Through the CLI, such an
 error is one line on stderr and exit 2 (1 for a truncated stream).
@@ -125,6 +125,10 @@ def _fuzz(name):
 
 test_bvh_reader_raises_only_format_error = _fuzz("bvh")
 test_aoa_reader_raises_only_format_error = _fuzz("aoa")
+test_trc_reader_raises_only_format_error = _fuzz("trc")
+test_c3d_reader_raises_only_format_error = _fuzz("c3d")
+test_csv_reader_raises_only_format_error = _fuzz("csv")
+test_asf_amc_reader_raises_only_format_error = _fuzz("asf-amc")
 test_stream_reader_raises_only_stream_error = _fuzz("stream")
 test_info_and_fk_on_a_mutated_stream_raise_only_typed_errors = _fuzz("stream-consumers")
 
@@ -175,3 +179,29 @@ def test_positions_of_the_wrong_count_without_a_declared_count_are_a_stream_erro
             b'{"type":"end","frames":2}\n')
     with pytest.raises(StreamError, match=r"x:3: frame 1: 'positions' must be a list of 1"):
         summary.summarize_stream(StreamReader(io.BytesIO(data), "x"))
+
+
+# ------------------------------------------------------------------ through the CLI
+
+_FILES = {"bvh": "take.bvh", "aoa": "take.aoa", "trc": "take.trc", "c3d": "take.c3d",
+          "csv": "take.csv", "asf-amc": "take.asf"}
+
+
+@pytest.mark.parametrize("name", sorted(_FILES))
+def test_a_damaged_file_is_one_line_and_exit_2_through_the_cli(run_cli, tmp_path, name):
+    """The first seed cut to 60% of its length: each format notices, says where, exits 2."""
+    seed = TARGETS[name][2][0]
+    if name == "asf-amc":
+        seed = seed.partition(fuzz_targets.ASF_AMC_SPLIT)[0]
+    path = tmp_path / _FILES[name]
+    path.write_bytes(seed[:len(seed) * 6 // 10])
+    if name == "trc":  # TRC's NumFrames is not enforced (docs/formats.md): info tells the difference
+        r = run_cli("info", str(path))
+        assert r.returncode == 0 and b"frames       1 (header declared 3)" in r.stdout, r.stdout
+        path.write_bytes(seed[:len(seed) * 3 // 10])  # cut inside the marker names
+    for args in (["info", str(path)], ["convert", str(path), str(tmp_path / "out.ndjson")]):
+        r = run_cli(*args)
+        err = r.stderr.decode()
+        assert r.returncode == 2, (args, err)
+        assert err.startswith(f"mocapctl: error: {path}") and err.count("\n") == 1, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == [path.name]  # convert wrote nothing

@@ -2,8 +2,8 @@
 
     /work/venv/bin/python tests/fuzz/fuzz_readers.py TARGET CRASH_DIR [libFuzzer args...]
 
-TARGET is one of tests/fuzz/targets.py's (bvh, aoa, stream,
-stream-consumers). The readers are imported instrumented, so libFuzzer
+TARGET is one of tests/fuzz/targets.py's (bvh, aoa, trc, c3d, csv,
+asf-amc, stream, stream-consumers). The readers are imported instrumented, so libFuzzer
 steers mutations toward new branches of their code. An input that makes a
 reader raise anything but its own typed error is a crash: its traceback's
 last line and the input are saved to CRASH_DIR (one file per distinct
@@ -26,7 +26,11 @@ import atheris
 with atheris.instrument_imports(include=["formats", "mocapctl", "hal"]):
     import targets  # noqa: E402  (this folder is sys.path[0]; it puts the checkout on sys.path)
     import formats.aoa  # noqa: F401
+    import formats.asf_amc  # noqa: F401
     import formats.bvh  # noqa: F401
+    import formats.c3d  # noqa: F401
+    import formats.csv  # noqa: F401
+    import formats.trc  # noqa: F401
     import mocapctl.commands.fk  # noqa: F401
     import mocapctl.stream  # noqa: F401
     import mocapctl.summary  # noqa: F401

@@ -71,6 +71,95 @@ def small_streams() -> list[bytes]:
     return out
 
 
+def _small_take():
+    from formats import aoa
+
+    take = aoa.loads(small_aoa(3), "walk.aoa")
+    take.positions = take.positions[:, :4].copy()
+    take.positions[1, 2] = float("nan")  # a gap
+    take.names = ["LASI", "RASI", "LPSI", "RPSI"]
+    take.units = "mm"
+    return take
+
+
+def _written(module, take, **kw) -> bytes:
+    buf = io.BytesIO()
+    module.write(take, buf, **kw)
+    return buf.getvalue()
+
+
+def small_trc() -> bytes:
+    from formats import trc
+
+    return _written(trc, _small_take())
+
+
+def small_c3d() -> bytes:
+    from formats import c3d
+
+    return _written(c3d, _small_take())
+
+
+def small_csv() -> bytes:
+    from formats import csv
+
+    return _written(csv, _small_take())
+
+
+ASF_AMC_SPLIT = b"\n%%AMC%%\n"
+
+SMALL_ASF = b"""# a two-bone leg
+:version 1.10
+:name TEST
+:units
+  mass 1.0
+  length 0.45
+  angle deg
+:root
+   order TX TY TZ RX RY RZ
+   axis XYZ
+   position 0 0 0
+   orientation 0 0 0
+:bonedata
+  begin
+     id 1
+     name femur
+     direction 0.34202 -0.939693 0
+     length 7.0
+     axis 0 0 20  XYZ
+    dof rx ry rz
+    limits (-160.0 20.0)
+           (-70.0 70.0)
+           (-60.0 70.0)
+  end
+  begin
+     id 2
+     name tibia
+     direction 0 -1 0
+     length 7.5
+     axis -90 10 20  XYZ
+    dof rx rz
+  end
+:hierarchy
+  begin
+    root femur
+    femur tibia
+  end
+"""
+
+SMALL_AMC = b""":FULLY-SPECIFIED
+:DEGREES
+1
+root 1 2 3 10 -20 30
+femur 15 -5 40
+tibia 60 -12
+2
+root 1.5 2 3 12 -22 31
+femur 17 -4 35
+tibia 65 -10
+"""
+
+
 # ------------------------------------------------------------------ targets
 
 def run_bvh(data: bytes) -> None:
@@ -87,6 +176,35 @@ def run_aoa(data: bytes) -> None:
     from formats import aoa
 
     aoa.loads(data, "fuzz.aoa")
+
+
+def run_trc(data: bytes) -> None:
+    from formats import trc
+
+    trc.read(io.BytesIO(data), "fuzz.trc")
+
+
+def run_c3d(data: bytes) -> None:
+    from formats import c3d
+
+    c3d.read(io.BytesIO(data), "fuzz.c3d")
+
+
+def run_csv(data: bytes) -> None:
+    from formats import csv
+
+    csv.read(io.BytesIO(data), "fuzz.csv", frame_rate=60.0)
+
+
+def run_asf_amc(data: bytes) -> None:
+    """An ASF, then (after ``ASF_AMC_SPLIT``, if present) an AMC motion for it."""
+    from formats import asf_amc
+
+    asf_part, _, amc_part = data.partition(ASF_AMC_SPLIT)
+    asf = asf_amc.read_asf(io.BytesIO(asf_part), "fuzz.asf")
+    asf_amc.skeleton(asf)
+    if amc_part:
+        asf_amc.read_amc(io.BytesIO(amc_part), asf, "fuzz.amc")
 
 
 def run_stream(data: bytes) -> None:
@@ -148,6 +266,10 @@ def targets() -> dict:
     return {
         "bvh": (run_bvh, _format_error(), [small_bvh(3), small_bvh(0)]),
         "aoa": (run_aoa, _format_error(), [small_aoa(2)]),
+        "trc": (run_trc, _format_error(), [small_trc()]),
+        "c3d": (run_c3d, _format_error(), [small_c3d()]),
+        "csv": (run_csv, _format_error(), [small_csv()]),
+        "asf-amc": (run_asf_amc, _format_error(), [SMALL_ASF + ASF_AMC_SPLIT + SMALL_AMC, SMALL_ASF]),
         "stream": (run_stream, _stream_error(), streams),
         "stream-consumers": (run_stream_consumers, _stream_or_kinematics_error(), streams),
     }
