@@ -20,7 +20,7 @@ import sys
 
 import click
 
-from mocapctl import __version__
+from mocapctl import __version__, signals
 from mocapctl.commands import BUILTIN
 
 _DEBUG = False
@@ -135,6 +135,7 @@ def main(argv: list[str] | None = None) -> None:
     global _DEBUG
     args = sys.argv[1:] if argv is None else list(argv)
     _DEBUG = "--debug" in args or os.environ.get("MOCAPCTL_DEBUG") == "1"
+    signals.install_sigterm()  # SIGTERM unwinds like Ctrl-C: temporary files are removed
     try:
         rv = cli.main(args=args, prog_name="mocapctl", standalone_mode=False)
     except click.exceptions.Exit as e:
@@ -142,11 +143,15 @@ def main(argv: list[str] | None = None) -> None:
     except click.ClickException as e:
         e.show()
         sys.exit(e.exit_code)
-    except click.Abort:
+    except click.Abort as e:
         click.echo("Aborted.", err=True)
-        sys.exit(130)
+        sys.exit(143 if isinstance(e.__cause__, signals.Terminated) else 130)
+    except signals.Terminated:
+        sys.exit(143)
     except KeyboardInterrupt:
         sys.exit(130)
+    except signals.Interrupted as e:  # a signal while a command waited for its input
+        sys.exit(signals.EXIT_SIGNAL_BASE + int(e.signum))
     except (BrokenPipeError, _ReaderGone):
         _quiet_broken_pipe()
         sys.exit(0)

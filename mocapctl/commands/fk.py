@@ -33,34 +33,44 @@ def fk(input, output, force, position_channels, drop_channels):
     Frames are computed in batches of what has already arrived, so frames
     from a realtime source go out as soon as they are computed.
 
+    SIGINT or SIGTERM stops fk between frames: the stream ends with an end
+    record whose reason is "interrupted" (as does an input stream that ended
+    so), and the exit status is 130 or 143.
+
     \b
       mocapctl capture --device bvh:walk.bvh | mocapctl fk | mocapctl render -o walk.mp4
     """
-    from mocapctl import files
+    from mocapctl import files, signals
     from mocapctl.stream import LineSource, StreamReader
 
-    with files.open_input(input) as fp:
+    with signals.deferred() as stop, files.open_input(input) as fp:
         source = LineSource.wrap(fp)
-        reader = StreamReader(source, files.display_name(input))
+        with stop.waiting():  # a signal before the header came: nothing written, exit 130/143
+            reader = StreamReader(source, files.display_name(input))
         if files.is_std(output):
-            _run(reader, files.stdout_binary(), position_channels, drop_channels)
+            _run(reader, files.stdout_binary(), position_channels, drop_channels, stop)
         else:
             with files.atomic_output(output, force, inputs=(input,)) as out:
-                _run(reader, out, position_channels, drop_channels)
+                _run(reader, out, position_channels, drop_channels, stop)
+    stop.exit_if_signalled()
 
 
-def _run(reader, out, position_channels: str, drop_channels: bool) -> None:
+def _run(reader, out, position_channels: str, drop_channels: bool, stop=None) -> None:
+    from mocapctl.signals import Stop
     from mocapctl.stream import StreamWriter
 
+    stop = stop or Stop()
     header = reader.header
     writer = StreamWriter(out, header)
     out.flush()
     skeleton = header.skeleton
     if skeleton is None or skeleton.channel_count == 0:
-        for batch in reader.batches(BATCH):  # nothing to compute: pass through
+        for batch in stop.pull(reader.batches(BATCH)):  # nothing to compute: pass through
             writer.write_all(batch)
             out.flush()
-        writer.end(reader.end_reason)
+            if stop.signum:
+                break
+        writer.end("interrupted" if stop.signum else reader.end_reason)
         return
 
     import numpy as np
@@ -70,7 +80,7 @@ def _run(reader, out, position_channels: str, drop_channels: bool) -> None:
     forward = None  # imported with the first frame that has channels (numba loads then)
     count = skeleton.channel_count
     buffer = np.empty((BATCH, len(skeleton), 3))
-    for batch in reader.batches(BATCH):
+    for batch in stop.pull(reader.batches(BATCH)):
         todo = [f for f in batch if f.get("channels") is not None]
         if todo:
             if forward is None:
@@ -86,4 +96,6 @@ def _run(reader, out, position_channels: str, drop_channels: bool) -> None:
                     del frame["channels"]
         writer.write_all(batch)
         out.flush()
-    writer.end(reader.end_reason)
+        if stop.signum:
+            break
+    writer.end("interrupted" if stop.signum else reader.end_reason)

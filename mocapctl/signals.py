@@ -1,0 +1,131 @@
+"""SIGINT and SIGTERM as a clean stop: between records, never in the middle of one.
+
+The CLI edge (``mocapctl.cli.main``) makes SIGTERM behave like Ctrl-C for
+every command: it raises :class:`Terminated` (a ``KeyboardInterrupt``), so
+``with`` blocks unwind, temporary files (``.mocapctl-*.part``) are removed and
+the exit status is 143 (130 for SIGINT).
+
+A command that writes a stream wants more: the stream it has begun should
+end with an ``end`` record whose reason is ``interrupted``, and no line may
+be cut in half. :func:`deferred` does that: inside it a signal only sets a
+flag, which the command checks between records (``stop.signum``); only while
+the command waits for input (``with stop.waiting():``) does a signal raise
+:class:`Interrupted` at once, since nothing is half-written then::
+
+    with signals.deferred() as stop:
+        for batch in stop.pull(reader.batches(256)):
+            writer.write_all(batch)
+            if stop.signum:
+                break
+        writer.end("interrupted" if stop.signum else reader.end_reason)
+    stop.exit_if_signalled()   # exit status 130 / 143
+
+A second signal while a write is blocked (a reader that stopped reading)
+raises at once: the user insisted.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import signal
+import threading
+from typing import Iterator
+
+EXIT_SIGNAL_BASE = 128  # exit status 128 + signal number: 130 SIGINT, 143 SIGTERM
+SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised like Ctrl-C's KeyboardInterrupt so that cleanup runs."""
+
+    signum = signal.SIGTERM
+
+
+class Interrupted(Exception):
+    """A signal arrived while a :func:`deferred` block waited for input."""
+
+    def __init__(self, signum: int):
+        self.signum = signum
+        super().__init__(f"interrupted by signal {signum}")
+
+
+def raise_terminated(signum, _frame):
+    raise Terminated()
+
+
+def install_sigterm() -> None:
+    """SIGTERM raises :class:`Terminated` (main thread only; the CLI edge calls this)."""
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, raise_terminated)
+
+
+class Stop:
+    """What :func:`deferred` yields: the signal caught (``signum``, None until one came)."""
+
+    def __init__(self):
+        self.signum: int | None = None
+        self._waiting = False
+
+    def _handler(self, signum, _frame):
+        first = self.signum is None
+        if first:
+            self.signum = signum
+        if self._waiting or not first:
+            self._waiting = False
+            raise Interrupted(signum)
+
+    @contextlib.contextmanager
+    def waiting(self):
+        """A blocking read: a signal inside raises :class:`Interrupted` (one already caught too)."""
+        if self.signum is not None:
+            raise Interrupted(self.signum)
+        self._waiting = True
+        try:
+            yield
+        finally:
+            self._waiting = False
+
+    def pull(self, iterator) -> Iterator:
+        """``iterator``'s items, each fetched inside :meth:`waiting`; stops quietly on a signal."""
+        it = iter(iterator)
+        while True:
+            try:
+                with self.waiting():
+                    item = next(it)
+            except StopIteration:
+                return
+            except Interrupted:
+                close = getattr(it, "close", None)
+                if close is not None:
+                    close()
+                return
+            yield item
+
+    @property
+    def exit_code(self) -> int | None:
+        return None if self.signum is None else EXIT_SIGNAL_BASE + int(self.signum)
+
+    def exit_if_signalled(self) -> None:
+        """Exit with 128 + the signal number if a signal came."""
+        if self.signum is not None:
+            import click
+
+            raise click.exceptions.Exit(self.exit_code)
+
+
+@contextlib.contextmanager
+def deferred() -> Iterator[Stop]:
+    """While inside, SIGINT and SIGTERM set ``stop.signum`` (see the module doc).
+
+    Outside the main thread (no signals there) it yields a Stop that never fires.
+    """
+    stop = Stop()
+    if threading.current_thread() is not threading.main_thread():
+        yield stop
+        return
+    previous = {s: signal.signal(s, stop._handler) for s in SIGNALS}
+    try:
+        yield stop
+    finally:
+        for s, h in previous.items():
+            signal.signal(s, h)

@@ -1,0 +1,215 @@
+"""Signals and pipes: a pipeline stopped any way stops cleanly.
+
+Real processes, real signals. Each test waits for a sign of progress (the
+first output lines, a temporary file appearing) before it signals, never
+for a fixed time, so a loaded machine only makes it slower. What is checked:
+
+* a reader that goes away (``| head``) ends the writer quietly, exit 0;
+* SIGINT / SIGTERM mid-stream: the stream gets an ``end`` record with
+  reason ``interrupted`` and the exit status is 130 / 143; a filter whose
+  input ended ``interrupted`` passes that reason on;
+* a file being written is then complete or absent, and no temporary file
+  (``.mocapctl-*``) is left behind.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import tempfile
+import threading
+import time
+
+import orjson
+import pytest
+
+from conftest import ROOT, mocapctl_argv
+
+ENV = dict(os.environ, PYTHONPATH=str(ROOT))
+CODES = {signal.SIGINT: 130, signal.SIGTERM: 143}
+WAIT = 120  # seconds: generous, for a loaded 2-core machine
+
+
+def popen(*args, **kw):
+    """mocapctl ARGS; stderr goes to a temporary file (read it with :func:`drain`)."""
+    kw.setdefault("stdout", subprocess.PIPE)
+    kw.setdefault("stderr", tempfile.TemporaryFile())
+    proc = subprocess.Popen(mocapctl_argv(*args), env=ENV, cwd=ROOT, **kw)
+    proc.err_file = kw["stderr"]
+    return proc
+
+
+def drain(proc) -> tuple[bytes, bytes]:
+    """The rest of ``proc``'s stdout (after lines already read from it: not ``communicate``,
+    which would skip what the file object has buffered) and its stderr, once it exited.
+    A watchdog kills it after WAIT seconds."""
+    watchdog = threading.Timer(WAIT, proc.kill)
+    watchdog.start()
+    try:
+        rest = proc.stdout.read() if proc.stdout is not None else b""
+        proc.wait()
+    finally:
+        watchdog.cancel()
+    proc.err_file.seek(0)
+    return rest, proc.err_file.read()
+
+
+def finish(*procs):
+    """Wait for every process; kill any still running after WAIT seconds (the test then fails)."""
+    for p in procs:
+        try:
+            p.wait(WAIT)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+
+
+def records(data: bytes) -> list[dict]:
+    return [orjson.loads(line) for line in data.splitlines()]
+
+
+def wait_for_file(folder, pattern_start: str, timeout: float = WAIT) -> str:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        found = [p for p in os.listdir(folder) if p.startswith(pattern_start)]
+        if found:
+            return found[0]
+        time.sleep(0.05)
+    raise AssertionError(f"no {pattern_start}* file appeared in {folder}")
+
+
+def leftovers(folder) -> list[str]:
+    return [p for p in os.listdir(folder) if p.startswith(".mocapctl-")]
+
+
+# ------------------------------------------------------------------ pipes
+
+def test_capture_and_fk_into_head_exit_quietly(shell):
+    res = shell("mocapctl capture -d synth:walk --loop | mocapctl fk | head -n 5 >/dev/null && "
+                "mocapctl capture -d synth:walk --loop --realtime | head -n 3 >/dev/null")
+    assert res.returncode == 0, res.stderr  # pipefail: every process exited 0
+    assert res.stderr == b""
+
+
+# ------------------------------------------------------------------ fk
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_fk_signalled_mid_stream_ends_its_output_interrupted(sig):
+    cap = popen("capture", "-d", "synth:walk", "--loop", "--realtime")
+    fk = popen("fk", stdin=cap.stdout)
+    cap.stdout.close()
+    try:
+        head = [fk.stdout.readline() for _ in range(4)]  # the header and 3 frames
+        fk.send_signal(sig)
+        rest, err = drain(fk)
+        cap.send_signal(signal.SIGINT)
+    finally:
+        finish(fk, cap)
+    assert fk.returncode == CODES[sig], err
+    recs = records(b"".join(head) + rest)
+    frames = [r for r in recs if r["type"] == "frame"]
+    assert recs[-1] == {"type": "end", "frames": len(frames), "reason": "interrupted"}
+    assert all("positions" in f for f in frames)
+
+
+def test_fk_passes_on_an_upstream_interruption():
+    cap = popen("capture", "-d", "synth:walk", "--loop", "--realtime")
+    fk = popen("fk", stdin=cap.stdout)
+    cap.stdout.close()
+    try:
+        head = [fk.stdout.readline() for _ in range(3)]  # frames are flowing through both
+        cap.send_signal(signal.SIGINT)
+        rest, err = drain(fk)
+    finally:
+        finish(fk, cap)
+    assert cap.returncode == 130
+    assert fk.returncode == 0, err  # fk itself was not interrupted: its input ended so
+    assert records(b"".join(head) + rest)[-1]["reason"] == "interrupted"
+
+
+def test_fk_into_a_file_signalled_leaves_a_complete_stream_and_no_temporary(tmp_path):
+    out = tmp_path / "positions.ndjson"
+    cap = popen("capture", "-d", "synth:walk", "--loop", "--realtime")
+    fk = popen("fk", "-o", str(out), stdin=cap.stdout)
+    cap.stdout.close()
+    try:
+        part = tmp_path / wait_for_file(tmp_path, ".mocapctl-")
+        deadline = time.monotonic() + WAIT
+        while part.exists() and part.stat().st_size < 20_000 and time.monotonic() < deadline:
+            time.sleep(0.05)  # a few frames written
+        fk.send_signal(signal.SIGTERM)
+        _, err = drain(fk)
+        cap.send_signal(signal.SIGINT)
+    finally:
+        finish(fk, cap)
+    assert fk.returncode == 143, err
+    recs = records(out.read_bytes())
+    assert recs[0]["type"] == "header" and recs[-1]["reason"] == "interrupted"
+    assert recs[-1]["frames"] == len(recs) - 2 > 0
+    assert leftovers(tmp_path) == []
+
+
+# ------------------------------------------------------------------ convert
+
+def _header_and_frames(n: int) -> bytes:
+    r = subprocess.run(mocapctl_argv("capture", "-d", "synth:walk", "-n", str(n)), env=ENV, cwd=ROOT,
+                       capture_output=True, check=True)
+    return b"".join(r.stdout.splitlines(keepends=True)[:-1])  # no end record: more is "coming"
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_convert_signalled_while_reading_writes_nothing(tmp_path, sig):
+    out = tmp_path / "take.bvh"
+    proc = popen("convert", "-", str(out), stdin=subprocess.PIPE)
+    try:
+        proc.stdin.write(_header_and_frames(20))
+        proc.stdin.flush()  # the stream stays open: convert waits for more
+        wait_for_file(tmp_path, ".mocapctl-")  # convert has begun its output
+        proc.send_signal(sig)
+        _, err = drain(proc)
+    finally:
+        proc.stdin.close()
+        finish(proc)
+    assert proc.returncode == CODES[sig], err
+    assert os.listdir(tmp_path) == []  # no output, no temporary file
+
+
+# ------------------------------------------------------------------ render
+
+@pytest.fixture(scope="module")
+def long_take(tmp_path_factory):
+    path = tmp_path_factory.mktemp("render") / "walk.ndjson"
+    subprocess.run(mocapctl_argv("capture", "-d", "synth:walk", "-n", "3000", "-o", str(path)),
+                   env=ENV, cwd=ROOT, check=True, capture_output=True)
+    return path
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM])  # SIGINT takes the same path (Terminated is a KeyboardInterrupt)
+def test_render_signalled_while_encoding_leaves_no_video_and_no_temporary(tmp_path, long_take, sig):
+    out = tmp_path / "walk.mp4"
+    with open(long_take, "rb") as fp:
+        proc = popen("render", "-", "-o", str(out), "--size", "64x48", stdin=fp)
+        try:
+            wait_for_file(tmp_path, ".mocapctl-")  # the stream is read; frames are being encoded
+            proc.send_signal(sig)
+            _, err = drain(proc)
+        finally:
+            finish(proc)
+    assert proc.returncode == CODES[sig], err
+    assert os.listdir(tmp_path) == []
+
+
+def test_render_whose_producer_dies_reports_the_cut_and_writes_nothing(tmp_path):
+    out = tmp_path / "walk.mp4"
+    render = popen("render", "-", "-o", str(out), "--size", "64x48", stdin=subprocess.PIPE)
+    try:
+        data = _header_and_frames(30)
+        render.stdin.write(data + data.splitlines(keepends=True)[-1][:25])  # then dies mid-line
+        render.stdin.close()
+        _, err = drain(render)
+    finally:
+        finish(render)
+    assert render.returncode == 1, err
+    assert b"stream truncated after 30 frames (cut in the middle of a line)" in err
+    assert os.listdir(tmp_path) == []
