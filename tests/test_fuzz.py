@@ -24,6 +24,7 @@ from hypothesis import strategies as st
 
 sys.path.insert(0, str(Path(__file__).parent / "fuzz"))
 import targets as fuzz_targets  # noqa: E402
+from hardening_support import main_cli  # noqa: E402
 
 TARGETS = fuzz_targets.targets()
 
@@ -157,10 +158,9 @@ def _stream(*frames, end=b'{"type":"end","frames":1}'):
     ("info", b'{"type":"frame","index":0,"time":0,"channels":[1,2,3],"positions":[[1,2,"z"]]}',
      "position 0 must be [x, y, z]"),
 ])
-def test_a_frame_value_that_is_not_a_number_is_a_stream_error_naming_the_line(run_cli, command, frame,
-                                                                             message):
+def test_a_frame_value_that_is_not_a_number_is_a_stream_error_naming_the_line(command, frame, message):
     # was: ValueError "could not convert string to float" from fk / info (an internal error)
-    r = run_cli(command, "-", input=_stream(frame))
+    r = main_cli(command, "-", input=_stream(frame))
     err = r.stderr.decode()
     assert r.returncode == 2, err
     assert err.startswith("mocapctl: error: <stdin>:2: frame 0: ") and message in err, err
@@ -189,18 +189,20 @@ _FILES = {"bvh": "take.bvh", "aoa": "take.aoa", "trc": "take.trc", "c3d": "take.
 
 @pytest.mark.parametrize("name", sorted(_FILES))
 def test_a_damaged_file_is_one_line_and_exit_2_through_the_cli(run_cli, tmp_path, name):
-    """The first seed cut to 60% of its length: each format notices, says where, exits 2."""
+    """The first seed cut to 60% of its length: each format notices, says where, exits 2
+    (the CLI edge in this process; a real process for BVH)."""
+    run = run_cli if name == "bvh" else main_cli
     seed = TARGETS[name][2][0]
     if name == "asf-amc":
         seed = seed.partition(fuzz_targets.ASF_AMC_SPLIT)[0]
     path = tmp_path / _FILES[name]
     path.write_bytes(seed[:len(seed) * 6 // 10])
     if name == "trc":  # TRC's NumFrames is not enforced (docs/formats.md): info tells the difference
-        r = run_cli("info", str(path))
+        r = run("info", str(path))
         assert r.returncode == 0 and b"frames       1 (header declared 3)" in r.stdout, r.stdout
         path.write_bytes(seed[:len(seed) * 3 // 10])  # cut inside the marker names
     for args in (["info", str(path)], ["convert", str(path), str(tmp_path / "out.ndjson")]):
-        r = run_cli(*args)
+        r = run(*args)
         err = r.stderr.decode()
         assert r.returncode == 2, (args, err)
         assert err.startswith(f"mocapctl: error: {path}") and err.count("\n") == 1, err

@@ -8,6 +8,7 @@ from __future__ import annotations
 import io
 
 import pytest
+from hardening_support import main_cli
 
 from mocapctl.stream import StreamError, StreamReader
 
@@ -15,12 +16,12 @@ HEADER = b'{"type":"header","version":1,"kind":"optical","frame_rate":60,"marker
 FRAME = b'{"type":"frame","index":0,"time":0,"positions":[[1,2,3]]}\n'
 
 
-def test_an_end_record_with_an_unknown_reason_is_a_stream_error(run_cli):
+def test_an_end_record_with_an_unknown_reason_is_a_stream_error():
     # was: fk passed the reason on to StreamWriter.end -> ValueError (an internal error)
     data = HEADER + FRAME + b'{"type":"end","frames":1,"reason":"exploded"}\n'
     with pytest.raises(StreamError, match=r"s:3: end record reason 'exploded' is not one of"):
         list(StreamReader(io.BytesIO(data), "s"))
-    r = run_cli("fk", input=data)
+    r = main_cli("fk", input=data)
     assert r.returncode == 2
     assert r.stderr.decode().startswith("mocapctl: error: <stdin>:3: end record reason")
 
@@ -81,15 +82,15 @@ def test_the_line_limit_can_be_set_for_a_pipeline_by_environment(run_cli, monkey
     assert r.stderr.decode() == ("mocapctl: error: <stdin>:2: line longer than 100000 bytes (the limit; "
                                  "set $MOCAPCTL_MAX_LINE_BYTES to raise it)\n")
     monkeypatch.setenv("MOCAPCTL_MAX_LINE_BYTES", "lots")
-    bad = run_cli("info", "-", input=HEADER)
+    bad = main_cli("info", "-", input=HEADER)
     assert bad.returncode == 2 and b"MOCAPCTL_MAX_LINE_BYTES must be a positive number" in bad.stderr
 
 
-def test_a_1_mb_line_passes_through_fk_unchanged(run_cli):
+def test_a_1_mb_line_passes_through_fk_unchanged():
     note = "n" * (1 << 20)
     frame = b'{"type":"frame","index":0,"time":0,"positions":[[1,2,3]],"note":"%s"}\n' % note.encode()
     data = HEADER + frame + b'{"type":"end","frames":1,"reason":"complete"}\n'
-    r = run_cli("fk", input=data)
+    r = main_cli("fk", input=data)
     assert r.returncode == 0, r.stderr
     import orjson
 

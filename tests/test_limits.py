@@ -136,17 +136,19 @@ def test_an_aoa_claiming_10_to_the_12_frames_with_2_lines_is_a_clear_error():
     assert _peak_bytes(lambda: aoa.loads(huge, "liar.aoa")) < 10 * 2**20
 
 
-def test_a_stream_frame_count_of_10_to_the_12_is_only_metadata(run_cli):
+def test_a_stream_frame_count_of_10_to_the_12_is_only_metadata():
+    from hardening_support import main_cli
+
     header = (b'{"type":"header","version":1,"kind":"optical","frame_rate":60,'
               b'"frame_count":1000000000000,"markers":["a"]}\n')
     frames = b"".join(b'{"type":"frame","index":%d,"time":0,"positions":[[1,2,3]]}\n' % i
                       for i in range(2))
     data = header + frames + b'{"type":"end","frames":2,"reason":"complete"}\n'
-    r = run_cli("info", "--json", "-", input=data)
+    r = main_cli("info", "--json", "-", input=data)
     assert r.returncode == 0, r.stderr
     import orjson
 
     s = orjson.loads(r.stdout)
     assert (s["frames"], s["declared_frames"]) == (2, 10**12)
-    r = run_cli("fk", input=data)
+    r = main_cli("fk", input=data)
     assert r.returncode == 0 and r.stdout.count(b"\n") == 4

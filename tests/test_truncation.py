@@ -9,20 +9,17 @@ from __future__ import annotations
 
 import orjson
 import pytest
+from hardening_support import main_cli
 
 FRAMES = 10
 
 
 @pytest.fixture(scope="module")
 def whole():
-    import os
-    import subprocess
+    from conftest import DATA
 
-    from conftest import ROOT, mocapctl_argv
-
-    r = subprocess.run(mocapctl_argv("capture", "-d", f"bvh:{ROOT / 'data' / 'walk.bvh'}", "-n", str(FRAMES)),
-                       capture_output=True, check=True, cwd=ROOT,
-                       env={**os.environ, "PYTHONPATH": str(ROOT)})
+    r = main_cli("capture", "-d", f"bvh:{DATA / 'walk.bvh'}", "-n", str(FRAMES))
+    assert r.returncode == 0, r.stderr
     return r.stdout
 
 
@@ -39,8 +36,8 @@ def no_end(stream: bytes) -> bytes:
     (lambda s: cut_mid_line(s, 4), 4, "cut in the middle of a line"),
     (no_end, FRAMES, "no end record"),
 ])
-def test_info_reports_a_cut_stream_with_the_frames_that_arrived(run_cli, whole, cut, frames, detail):
-    r = run_cli("info", "--json", "-", input=cut(whole))
+def test_info_reports_a_cut_stream_with_the_frames_that_arrived(whole, cut, frames, detail):
+    r = main_cli("info", "--json", "-", input=cut(whole))
     assert r.returncode == 1
     assert orjson.loads(r.stdout)["frames"] == frames
     assert orjson.loads(r.stdout)["end_reason"] == "truncated"
@@ -55,38 +52,38 @@ def test_fk_passes_on_what_arrived_then_reports_the_cut(run_cli, whole):
     assert b"stream truncated after 4 frames" in r.stderr
 
 
-def test_convert_from_a_cut_stream_writes_nothing(run_cli, whole, tmp_path):
+def test_convert_from_a_cut_stream_writes_nothing(whole, tmp_path):
     out = tmp_path / "take.bvh"
-    r = run_cli("convert", "-", str(out), input=no_end(whole))
+    r = main_cli("convert", "-", str(out), input=no_end(whole))
     assert r.returncode == 1
     assert r.stderr.decode().startswith("mocapctl: error: <stdin>:")
     assert b"stream truncated after 10 frames" in r.stderr
     assert list(tmp_path.iterdir()) == []  # no output, no temporary file left
-    r = run_cli("convert", "-", "-", input=no_end(whole))
+    r = main_cli("convert", "-", "-", input=no_end(whole))
     assert r.returncode == 1 and r.stdout == b""
 
 
-def test_convert_partial_writes_the_frames_that_arrived(run_cli, whole, tmp_path):
+def test_convert_partial_writes_the_frames_that_arrived(whole, tmp_path):
     from formats import bvh
 
     out = tmp_path / "take.bvh"
-    r = run_cli("convert", "--partial", "-", str(out), input=cut_mid_line(whole, 4))
+    r = main_cli("convert", "--partial", "-", str(out), input=cut_mid_line(whole, 4))
     assert r.returncode == 0, r.stderr
     assert b"stream truncated after 4 frames" in r.stderr and b"--partial" in r.stderr
     assert bvh.read(out).frame_count == 4
     assert [p.name for p in tmp_path.iterdir()] == ["take.bvh"]
 
 
-def test_a_filter_passes_on_what_arrived_then_reports_the_cut(run_cli, whole):
-    r = run_cli("trim", "--start", "1", input=no_end(whole))
+def test_a_filter_passes_on_what_arrived_then_reports_the_cut(whole):
+    r = main_cli("trim", "--start", "1", input=no_end(whole))
     assert r.returncode == 1
     assert b"stream truncated after 10 frames" in r.stderr
     types = [orjson.loads(x)["type"] for x in r.stdout.splitlines()]
     assert types[0] == "header" and "end" not in types
 
 
-def test_a_stream_cut_inside_its_header_is_truncated_after_0_frames(run_cli, whole):
-    r = run_cli("info", "-", input=whole[:50])
+def test_a_stream_cut_inside_its_header_is_truncated_after_0_frames(whole):
+    r = main_cli("info", "-", input=whole[:50])
     assert r.returncode == 1
     assert r.stderr.decode() == ("mocapctl: error: <stdin>:1: stream truncated after 0 frames "
                                  "(cut in the middle of a line)\n")
