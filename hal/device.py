@@ -298,6 +298,11 @@ class Pacer:
             return None
         return max(0.0, self.clock() - due)
 
+    def behind(self, index: int) -> float:
+        """Seconds since frame ``index`` was due (negative: not yet due)."""
+        due = self.due(index)
+        return self.clock() - due
+
 
 # ------------------------------------------------------------------ the device
 
@@ -366,6 +371,8 @@ class Device(abc.ABC):
         self._thread_error: BaseException | None = None
         self.end_reason: str | None = None  # "complete", "stopped" or "interrupted" once ended
         self.frames_delivered = 0
+        self.frames_dropped = 0  # realtime only: frames skipped to stay on the clock
+        self.pacer: Pacer | None = None  # the realtime schedule of the current capture
 
     def __repr__(self) -> str:
         return f"<{type(self).__name__} {self.uri!r}>"
@@ -534,6 +541,7 @@ class Device(abc.ABC):
         self._thread_error = None
         self.end_reason = None
         self.frames_delivered = 0
+        self.frames_dropped = 0
 
     def _loop(self) -> Iterator[Frame]:
         """The one capture loop behind ``frames()`` and ``start()``."""
@@ -543,6 +551,8 @@ class Device(abc.ABC):
         loop = self.settings["loop"]
         # a live device (realtime_capable False) delivers at its own pace already
         pacer = Pacer(rate) if self.settings["realtime"] and self.realtime_capable else None
+        self.pacer = pacer
+        period = 1.0 / rate
         index = 0
         reason = "stopped"  # if the consumer abandons the iterator
         try:
@@ -558,6 +568,15 @@ class Device(abc.ABC):
                             return
                         wall = latency = None
                         if pacer is not None:
+                            if index and pacer.behind(index) > period:
+                                # The consumer held us up by more than a frame period:
+                                # skip this frame (counted) so the stream stays on the clock.
+                                index += 1
+                                passed += 1
+                                self.frames_dropped += 1
+                                if limit is not None and index >= limit:
+                                    return  # reason "stopped"
+                                continue
                             latency = pacer.wait(index, self._sleep)
                             if latency is None:
                                 reason = self._stop_request or "stopped"
@@ -570,7 +589,7 @@ class Device(abc.ABC):
                             self._callback(frame)
                         index += 1
                         passed += 1
-                        self.frames_delivered = index
+                        self.frames_delivered += 1
                         yield frame
                         if self._stop_request is not None:
                             reason = self._stop_request

@@ -139,5 +139,6 @@ def test_ctrl_c_on_a_realtime_capture_into_a_pipe_ends_the_stream():
             proc.kill()
     assert proc.returncode == 130, err
     header, frames, end = read_stream(b"".join(lines) + rest)
-    assert len(frames) >= 5 and end == {"type": "end", "frames": len(frames), "reason": "interrupted"}
+    assert len(frames) >= 5 and end == {"type": "end", "frames": len(frames), "reason": "interrupted",
+                                        "dropped": end["dropped"]}  # realtime: frames skipped, counted
     assert err == b""

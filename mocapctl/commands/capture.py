@@ -55,8 +55,12 @@ def _output(path, force):
 @options.loop_opt
 @options.output_opt
 @options.force_opt
+@click.option("--stats", is_flag=True,
+              help="At the end, print on stderr the frames written and dropped and, with "
+                   "--realtime, each frame's lateness after it was written (mean, p99, max) "
+                   "and the last frame's (drift).")
 @click.pass_context
-def capture(ctx, device, frames, realtime, loop, output, force):
+def capture(ctx, device, frames, realtime, loop, output, force, stats):
     """Capture frames from a device and write them as a frame stream.
 
     The stream (header, frames, end record) goes to standard output or
@@ -67,6 +71,11 @@ def capture(ctx, device, frames, realtime, loop, output, force):
     an end record whose reason is "interrupted" (an output file is kept),
     and the exit status is 130 (SIGINT) or 143 (SIGTERM), as for any
     interrupted command.
+
+    With --realtime the stream stays on the clock: when the reader holds the
+    capture up by more than a frame period, the frames whose time has passed
+    are skipped, not queued (their "time" values are left out of the stream,
+    the index stays gapless), and the end record counts them in "dropped".
 
     \b
       mocapctl capture --device bvh:data/walk.bvh | mocapctl info -
@@ -87,13 +96,24 @@ def capture(ctx, device, frames, realtime, loop, output, force):
         header = Header(kind=caps.kind, frame_rate=caps.frame_rate, source=device,
                         frame_count=caps.frame_count, units=caps.units,
                         skeleton=dev.skeleton, markers=dev.markers)
+        paced = dev.settings["realtime"]
+        meter = None
+        if stats:
+            from mocapctl.pacing import PacingStats
+
+            meter = PacingStats(dev)
         with _output(output, force) as fp, _stop_on_signals(dev) as caught:
-            writer = StreamWriter(fp, header, flush_each=dev.settings["realtime"])
+            writer = StreamWriter(fp, header, flush_each=paced)
             if not caught:
                 for frame in dev.frames():
                     writer.write(frame.to_record())
+                    if meter is not None:
+                        meter.add(frame)
                     if caught:
                         break
-            writer.end("interrupted" if caught else (dev.end_reason or "complete"))
+            extra = {"dropped": dev.frames_dropped} if paced else {}
+            writer.end("interrupted" if caught else (dev.end_reason or "complete"), **extra)
+    if meter is not None:
+        click.echo(meter.report(), err=True)
     if caught:
         ctx.exit(EXIT_SIGNAL_BASE + caught[0])

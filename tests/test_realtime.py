@@ -1,0 +1,96 @@
+"""Realtime pacing: a slow consumer makes the device skip frames (counted), never queue them.
+
+With ``realtime``, frame i is due at ``t0 + i / rate``. When the consumer
+holds the capture up by more than a frame period, the frames whose time
+has passed are dropped and counted (``Device.frames_dropped``, ``dropped``
+in the end record), so the stream stays on the clock instead of blocking
+and then bursting. How close to the clock it stays over a minute is
+measured by tests/bench/bench_realtime.py, not here (no timed assertions).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+import time
+
+import orjson
+
+import hal
+from conftest import ROOT, mocapctl_argv
+from hardening_support import main_cli
+
+
+def test_a_consumer_that_stalls_makes_the_device_drop_frames_and_count_them():
+    rate, limit = 100.0, 40
+    with hal.open("synth:walk", realtime=True, loop=True, limit=limit, rate=rate) as dev:
+        got = []
+        for frame in dev.frames():
+            got.append(frame)
+            if frame.index == 3:
+                time.sleep(0.1)  # ten frame periods
+        assert dev.end_reason == "stopped"
+    indices = [f.index for f in got]
+    dropped = dev.frames_dropped
+    assert dropped >= 9  # at least the frames due while we slept, past one period of slack
+    assert len(got) + dropped == limit == dev.frames_delivered + dropped
+    assert indices[:4] == [0, 1, 2, 3] and indices[4] >= 4 + 9
+    assert all(f.time == f.index / rate for f in got)  # times stay those of the schedule
+
+
+def test_without_realtime_nothing_is_dropped():
+    with hal.open("synth:walk", loop=True, limit=50) as dev:
+        for frame in dev.frames():
+            if frame.index == 3:
+                time.sleep(0.05)
+    assert dev.frames_dropped == 0 and dev.frames_delivered == 50
+
+
+CONSUMER = r"""
+import sys, time
+inp = sys.stdin.buffer
+sys.stdout.buffer.write(inp.readline()); sys.stdout.flush()
+time.sleep(1.0)   # stalls: capture fills the pipe, then blocks
+sys.stdout.buffer.write(inp.read())
+"""
+
+
+def test_a_slow_reader_of_capture_gets_a_gapless_stream_on_the_clock_and_the_count_of_drops():
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    cap = subprocess.Popen(mocapctl_argv("capture", "-d", "synth:walk?rate=200", "--realtime", "--loop",
+                                         "-n", "400"), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                           env=env)
+    consumer = subprocess.run([sys.executable, "-c", CONSUMER], stdin=cap.stdout, capture_output=True,
+                              timeout=120)
+    cap.stdout.close()
+    cap.wait(120)
+    assert cap.returncode == 0, cap.stderr.read()
+    recs = [orjson.loads(line) for line in consumer.stdout.splitlines()]
+    frames = [r for r in recs if r["type"] == "frame"]
+    end = recs[-1]
+    assert end["type"] == "end" and end["frames"] == len(frames)
+    assert end["dropped"] > 0 and len(frames) + end["dropped"] == 400  # every frame accounted for
+    assert [f["index"] for f in frames] == list(range(len(frames)))  # the stream index has no gaps
+    steps = [round((b["time"] - a["time"]) * 200) for a, b in zip(frames, frames[1:])]
+    assert min(steps) >= 1 and max(steps) > 1  # times on the 200 Hz grid, a jump where frames went
+
+
+def test_capture_stats_reports_lateness_drift_and_drops_on_stderr():
+    r = main_cli("capture", "-d", "synth:walk?frames=30&rate=500", "--realtime", "--stats")
+    assert r.returncode == 0
+    assert re.fullmatch(r"capture: 30 frames, 0 dropped, [0-9.]+ s; lateness after write: "
+                        r"mean [0-9.]+ ms, p99 [0-9.]+ ms, max [0-9.]+ ms; "
+                        r"last frame \(drift\) [0-9.]+ ms after its scheduled time\n", r.stderr.decode()) \
+        or re.search(r"capture: \d+ frames, [1-9]\d* dropped", r.stderr.decode()), r.stderr
+    end = orjson.loads(r.stdout.splitlines()[-1])
+    assert end["frames"] + end["dropped"] == 30
+
+
+def test_capture_stats_without_realtime_says_it_was_not_paced():
+    r = main_cli("capture", "-d", "synth:walk?frames=30", "--stats")
+    assert r.returncode == 0
+    assert re.fullmatch(r"capture: 30 frames, 0 dropped, [0-9.]+ s \(\d+ frames/s; not paced: "
+                        r"--realtime measures lateness\)\n", r.stderr.decode()), r.stderr
+    assert "dropped" not in orjson.loads(r.stdout.splitlines()[-1])  # only realtime streams say
