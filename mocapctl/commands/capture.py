@@ -38,14 +38,22 @@ def _stop_on_signals(device):
 
 
 @contextlib.contextmanager
-def _output(path, force):
+def _output(path, force, inputs=()):
     from mocapctl import files
 
     if files.is_std(path):
         yield files.stdout_binary()
     else:
-        with files.atomic_output(path, force=force) as fp:
+        with files.atomic_output(path, force=force, inputs=inputs) as fp:
             yield fp
+
+
+def _device_files(dev) -> list[str]:
+    """The files a device reads (its path, file options like ``hierarchy=``): never outputs."""
+    import os
+
+    found = [dev.path] + [v for v in dev.settings.values() if isinstance(v, str)]
+    return [p for p in found if p and os.path.isfile(p)]
 
 
 @click.command("capture")
@@ -102,7 +110,7 @@ def capture(ctx, device, frames, realtime, loop, output, force, stats):
             from mocapctl.pacing import PacingStats
 
             meter = PacingStats(dev)
-        with _output(output, force) as fp, _stop_on_signals(dev) as caught:
+        with _output(output, force, _device_files(dev)) as fp, _stop_on_signals(dev) as caught:
             writer = StreamWriter(fp, header, flush_each=paced)
             if not caught:
                 for frame in dev.frames():
