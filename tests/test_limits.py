@@ -152,3 +152,53 @@ def test_a_stream_frame_count_of_10_to_the_12_is_only_metadata():
     assert (s["frames"], s["declared_frames"]) == (2, 10**12)
     r = main_cli("fk", input=data)
     assert r.returncode == 0 and r.stdout.count(b"\n") == 4
+
+
+# ------------------------------------------------------------------ unbounded input: the code paths stream
+
+def _output_begins_before_input_ends(*command) -> list[dict]:
+    """Feed ``mocapctl COMMAND`` 300 frames and keep its input open; return the records it
+    wrote before the input ended. Memory bounded by the input's length is impractical to
+    assert in a test (tests/bench/bench_limits.py measures a 5 GB stream); this shows the
+    command does not wait for the end of its input, so it cannot be holding all of it."""
+    import os
+    import subprocess
+    import threading
+
+    import orjson
+
+    from conftest import ROOT, mocapctl_argv
+    from hardening_support import main_cli
+
+    stream = main_cli("capture", "-d", "synth:walk", "--loop", "-n", "300").stdout.splitlines(keepends=True)
+    assert len(stream) == 302
+    proc = subprocess.Popen(mocapctl_argv(*command), stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                            stderr=subprocess.DEVNULL, env=dict(os.environ, PYTHONPATH=str(ROOT)))
+    watchdog = threading.Timer(120, proc.stdin.close)  # if it never answers, end its input: the test fails
+    watchdog.start()
+    try:
+        proc.stdin.write(b"".join(stream[:-1]))  # all frames, no end record yet
+        proc.stdin.flush()
+        seen = [orjson.loads(proc.stdout.readline()) for _ in range(101)]  # header + 100 frames
+        ended_early = not proc.stdin.closed
+        proc.stdin.write(stream[-1])
+        proc.stdin.close()
+        rest = proc.stdout.read()
+        assert proc.wait(120) == 0
+    finally:
+        watchdog.cancel()
+        if proc.poll() is None:
+            proc.kill()
+    assert ended_early, "no output until the input ended"
+    assert orjson.loads(rest.splitlines()[-1])["type"] == "end"
+    return seen
+
+
+def test_fk_output_begins_before_its_input_ends():
+    seen = _output_begins_before_input_ends("fk")
+    assert seen[0]["type"] == "header" and all("positions" in r for r in seen[1:])
+
+
+def test_a_filter_output_begins_before_its_input_ends():
+    seen = _output_begins_before_input_ends("trim", "--start", "10")
+    assert seen[1]["type"] == "frame" and seen[1]["index"] == 0
