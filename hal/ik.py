@@ -198,6 +198,49 @@ def unwrap_turns(angles: np.ndarray) -> np.ndarray:
     return out
 
 
+def continuous_angles(angles: np.ndarray) -> np.ndarray:
+    """Euler angles ``(F, 3)`` along frames made continuous: branch, then whole turns.
+
+    Every rotation has two Euler triples, ``(a, b, c)`` and ``(a + 180,
+    180 - b, c + 180)`` (any order, this project's convention).
+    ``matrix_to_euler`` always returns the one with ``|b| <= 90``, which
+    jumps by up to 180 degrees where a joint's middle angle passes 90. Here
+    each frame takes the triple nearest the previous frame's choice (frame 0:
+    the first; distance: the sum of the three wrapped differences), then
+    :func:`unwrap_turns` removes 360-degree jumps.
+    """
+    e1 = np.asarray(angles, dtype=np.float64)
+    frames = e1.shape[0]
+    if frames < 2:
+        return unwrap_turns(e1)
+
+    def dist(x, y):
+        d = x - y
+        return np.abs(d - 360.0 * np.round(d / 360.0)).sum(axis=-1)
+
+    d11 = dist(e1[:-1], e1[1:])
+    # The two triples of a frame are at least 360 apart, so by the triangle
+    # inequality a step under 180 on the first branch never prefers the second.
+    if d11.max() < 180.0:
+        return unwrap_turns(e1)
+    e2 = np.stack([e1[:, 0] + 180.0, 180.0 - e1[:, 1], e1[:, 2] + 180.0], axis=-1)
+    # Frame f's branch as a function of frame f-1's: stay on a tie.
+    to_second_from_first = dist(e1[:-1], e2[1:]) < d11
+    stay_on_second = dist(e2[:-1], e2[1:]) <= dist(e2[:-1], e1[1:])
+    # Each step is one of four maps: keep, swap, always-first, always-second.
+    # The branch at f is the last constant map's value, flipped once per swap since.
+    const = np.ones(frames, dtype=bool)  # frame 0: always the first branch
+    const[1:] = to_second_from_first == stay_on_second
+    value = np.zeros(frames, dtype=np.int64)  # where const: the branch it always gives
+    value[1:] = to_second_from_first & stay_on_second
+    swap = np.zeros(frames, dtype=np.int64)
+    swap[1:] = to_second_from_first & ~stay_on_second
+    last = np.maximum.accumulate(np.where(const, np.arange(frames), 0))
+    swaps = np.cumsum(swap)
+    branch = (value[last] + swaps - swaps[last]) % 2
+    return unwrap_turns(np.where(branch[:, None] == 1, e2, e1))
+
+
 # --------------------------------------------------------------------------- gaps
 
 def fill_gaps(positions: np.ndarray) -> tuple[np.ndarray, int, int, np.ndarray]:
@@ -342,7 +385,7 @@ def solve(skeleton: Skeleton, positions: np.ndarray, rotation_order: str | None 
     for j, joint in enumerate(out_skel.joints):
         rot_cols = [starts[j] + k for k, c in enumerate(joint.channels) if c.endswith("rotation")]
         if len(rot_cols) == 3 and plan.method[j] != "none":
-            channels[:, rot_cols] = unwrap_turns(matrix_to_euler(local[j], out_skel.rotation_order(j)))
+            channels[:, rot_cols] = continuous_angles(matrix_to_euler(local[j], out_skel.rotation_order(j)))
         pos_cols = [(starts[j] + k, POSITION_CHANNELS.index(c)) for k, c in enumerate(joint.channels)
                     if c.endswith("position")]
         if pos_cols and seen[j]:
@@ -442,5 +485,5 @@ def reorder_rotations(skeleton: Skeleton, channels: np.ndarray, order: str) -> t
                 values[:, s_out[j] + k] = channels[:, s_in[j] + names_in.index(c)]
         if out.rotation_order(j):
             cols = [s_out[j] + k for k, c in enumerate(out.joints[j].channels) if c.endswith("rotation")]
-            values[:, cols] = unwrap_turns(matrix_to_euler(rot[:, j], order))
+            values[:, cols] = continuous_angles(matrix_to_euler(rot[:, j], order))
     return out, values
