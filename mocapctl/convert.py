@@ -176,12 +176,12 @@ def _read_frames(reader) -> StreamData:
                     count = len(batch[0]["positions"])
                 pos_parts.append(positions_array(batch, count, name))
     except TruncatedStreamError as e:  # what arrived, for --partial
-        e.partial = _stream_data(h, chan_parts, pos_parts, has_positions)
+        e.partial = _stream_data(h, chan_parts, pos_parts, has_channels, has_positions)
         raise
-    return _stream_data(h, chan_parts, pos_parts, has_positions)
+    return _stream_data(h, chan_parts, pos_parts, has_channels, has_positions)
 
 
-def _stream_data(h, chan_parts, pos_parts, has_positions) -> StreamData:
+def _stream_data(h, chan_parts, pos_parts, has_channels, has_positions) -> StreamData:
     channels = np.concatenate(chan_parts) if chan_parts else None
     positions = np.concatenate(pos_parts) if pos_parts else None
     if channels is None and h.skeleton is not None and not has_positions:
