@@ -33,10 +33,6 @@ from mocapctl import files
 STREAM = "stream"
 STREAM_EXTENSIONS = (".ndjson", ".jsonl")
 
-#: metres per unit, for ``--units``
-LENGTH_UNITS = {"mm": 0.001, "cm": 0.01, "dm": 0.1, "m": 1.0, "km": 1000.0,
-                "in": 0.0254, "ft": 0.3048}
-
 
 class ConvertError(FormatError):
     """The inputs do not hold what the conversion needs (one line, names the file)."""
@@ -106,9 +102,12 @@ class Options:
     rotation_order: str | None = None  # re-express every rotation in this order
     scale: float | None = None  # multiply lengths (offsets, positions) by this
     units: str | None = None  # the output's unit of length
+    from_units: str | None = None  # the input's unit, when it does not say
+    fps: float | None = None  # resample to this frame rate (mocapctl.filters.resample)
     precision: int | None = None  # decimals, for writers that take them
     position_channels: str = "replace"
     force: bool = False
+    partial: bool = False  # a truncated input stream: convert the frames that arrived (else an error)
     notes: list[str] = field(default_factory=list)  # filled in: one line each, for stderr
 
 
@@ -137,42 +136,69 @@ def _no_cyclic_gc():
             gc.enable()
 
 
-def read_stream(fp, name: str) -> StreamData:
+def read_stream(fp, name: str, partial: bool = False, notes: list | None = None) -> StreamData:
+    """The whole stream. A truncated one raises TruncatedStreamError, unless ``partial``:
+    then the frames that arrived are kept and a note says how many (into ``notes``)."""
     with _no_cyclic_gc():
-        return _read_stream(fp, name)
+        return _read_stream(fp, name, partial, notes)
 
 
-def _read_stream(fp, name: str) -> StreamData:
-    from mocapctl.stream import StreamReader, channels_array, positions_array
+def _read_stream(fp, name: str, partial: bool = False, notes: list | None = None) -> StreamData:
+    from mocapctl.stream import StreamReader, TruncatedStreamError
 
     reader = StreamReader(fp, name)
+    try:
+        return _read_frames(reader)
+    except TruncatedStreamError as e:
+        if not partial:
+            raise
+        if notes is not None:
+            notes.append(f"{e} (--partial: converted the {e.frames} frames that arrived)")
+        return e.partial
+
+
+def _read_frames(reader) -> StreamData:
+    from mocapctl.stream import TruncatedStreamError, channels_array, positions_array
+
+    name = reader.name
     h = reader.header
     chan_parts, pos_parts = [], []
     has_channels = has_positions = False
     count = h.position_count or None
-    for batch in reader.chunks(4096):
-        has_channels = has_channels or "channels" in batch[0]
-        has_positions = has_positions or "positions" in batch[0]
-        if h.skeleton is not None and has_channels:
-            chan_parts.append(channels_array(batch, h.channel_count))
-        if has_positions:
-            if count is None:
-                count = len(batch[0]["positions"])
-            pos_parts.append(positions_array(batch, count))
+    try:
+        for batch in reader.chunks(4096):
+            has_channels = has_channels or "channels" in batch[0]
+            has_positions = has_positions or "positions" in batch[0]
+            if h.skeleton is not None and has_channels:
+                chan_parts.append(channels_array(batch, h.channel_count, name))
+            if has_positions:
+                if count is None:
+                    count = len(batch[0]["positions"])
+                pos_parts.append(positions_array(batch, count, name))
+    except TruncatedStreamError as e:  # what arrived, for --partial
+        e.partial = _stream_data(h, chan_parts, pos_parts, has_channels, has_positions)
+        raise
+    return _stream_data(h, chan_parts, pos_parts, has_channels, has_positions)
+
+
+def _stream_data(h, chan_parts, pos_parts, has_channels, has_positions) -> StreamData:
     channels = np.concatenate(chan_parts) if chan_parts else None
     positions = np.concatenate(pos_parts) if pos_parts else None
     if channels is None and h.skeleton is not None and not has_positions:
-        channels = np.zeros((0, h.channel_count))
+        channels = np.zeros((0, h.channel_count))  # no frames: an empty motion
+    if positions is None and not has_channels and h.markers is not None:
+        positions = np.zeros((0, len(h.markers), 3))  # no frames: an empty take
     if positions is not None and channels is not None and len(positions) != len(channels):
         positions = None  # some frames had no positions: use the channels
     return StreamData(h, channels, positions)
 
 
-def read(ep: Endpoint):
+def read(ep: Endpoint, opts: Options | None = None):
     """What ``ep`` holds: a Motion, a MarkerTake or (for a stream) StreamData."""
     if ep.format == STREAM:
         with files.open_input(ep.path) as fp:
-            return read_stream(fp, files.display_name(ep.path))
+            return read_stream(fp, files.display_name(ep.path), opts is not None and opts.partial,
+                               None if opts is None else opts.notes)
     return ep.module.read(ep.path)
 
 
@@ -334,17 +360,21 @@ def scale_markers(take: MarkerTake, factor: float) -> MarkerTake:
 
 
 def unit_factor(source_units: str | None, target_units: str, path=None) -> float:
-    """How much to scale lengths in ``source_units`` to get ``target_units``."""
-    tu = target_units.lower()
-    if tu not in LENGTH_UNITS:
-        raise ConvertError(f"unknown unit {target_units!r} (known: {', '.join(LENGTH_UNITS)})", path)
+    """How much to scale lengths in ``source_units`` to get ``target_units``.
+
+    An input that does not say its units cannot be converted: the output would
+    be labelled with a unit its numbers are not in.
+    """
+    from formats import units
+
     if source_units is None:
-        return 1.0  # the input does not say: --units only labels the output
-    su = source_units.lower()
-    if su not in LENGTH_UNITS:
-        raise ConvertError(f"cannot convert from the input's unit {source_units!r} "
-                           f"(known: {', '.join(LENGTH_UNITS)})", path)
-    return LENGTH_UNITS[su] / LENGTH_UNITS[tu]
+        raise ConvertError(f"the input does not declare its units, so it cannot be converted to "
+                           f"{target_units}: give --from-units UNIT (or --scale F to scale and label)",
+                           path)
+    try:
+        return units.scale(source_units, target_units)
+    except ValueError as e:
+        raise ConvertError(str(e), path) from None
 
 
 def _want_motion(data, src: Endpoint, opts: Options) -> Motion:
@@ -389,7 +419,17 @@ def _want_markers(data, src: Endpoint, opts: Options) -> MarkerTake:
         data = stream_motion(data)
         if data is None:
             raise ConvertError("the stream has neither joint channels nor positions", src.name)
+    if opts.fps is not None:  # resample the joint angles (slerp), not the markers FK gives
+        data = _resample(data, opts.fps)
     return fk_markers(data, opts.markers, opts.position_channels)
+
+
+def _resample(obj, fps: float):
+    if abs(fps - obj.frame_rate) <= 1e-9 * fps:
+        return obj
+    from mocapctl.filters.resample import resample_markers, resample_motion
+
+    return resample_motion(obj, fps) if isinstance(obj, Motion) else resample_markers(obj, fps)
 
 
 def transform(data, src: Endpoint, dst: Endpoint, opts: Options):
@@ -413,14 +453,17 @@ def transform(data, src: Endpoint, dst: Endpoint, opts: Options):
         skel, channels = reorder_rotations(obj.skeleton, obj.channels, opts.rotation_order)
         obj = replace(obj, skeleton=skel, channels=channels)
     factor = opts.scale if opts.scale is not None else 1.0
-    units = obj.units
+    units = opts.from_units or obj.units
     if opts.units:
-        factor *= unit_factor(obj.units if opts.scale is None else None, opts.units, src.name)
+        if opts.scale is None:  # --scale F --units U: the user gave the factor, U labels it
+            factor = unit_factor(units, opts.units, src.name)
         units = opts.units
     if factor != 1.0:
         obj = scale_motion(obj, factor) if isinstance(obj, Motion) else scale_markers(obj, factor)
     if units != obj.units:
         obj = replace(obj, units=units)
+    if opts.fps is not None:  # a no-op when FK above resampled already
+        obj = _resample(obj, opts.fps)
     return obj
 
 
@@ -478,12 +521,12 @@ def convert(input_path, output_path, opts: Options | None = None, from_format: s
     inputs = [p for p in (src.path, opts.hierarchy, opts.marker_map) if p is not None]
     write_options = _writer_options(opts, dst)
     if dst.is_std:
-        obj = transform(read(src), src, dst, opts)
+        obj = transform(read(src, opts), src, dst, opts)
         write_stream(obj, files.stdout_binary(), source=_source(src))
         return opts
     # The temporary output exists from here on, and is removed if anything fails.
     with files.atomic_path(dst.path, opts.force, inputs=inputs) as tmp:
-        obj = transform(read(src), src, dst, opts)
+        obj = transform(read(src, opts), src, dst, opts)
         if dst.format == STREAM:
             with open(tmp, "wb") as fp:
                 write_stream(obj, fp, source=_source(src))

@@ -2,8 +2,8 @@
 
 Seeds are small valid files (tests/fuzz/targets.py); hypothesis truncates
 them, deletes spans, inserts bytes and format tokens, flips bytes and
-duplicates or drops lines. Whatever comes out, BVH and AOA readers return or
-raise ``FormatError``; the stream reader returns or raises ``StreamError``
+duplicates or drops lines. Whatever comes out, the BVH and AOA readers return or
+raise ``FormatError`` (TRC, C3D, CSV and ASF/AMC too); the stream reader returns or raises ``StreamError``
 (and what ``info -`` and ``fk`` do with a stream raises nothing else, or a
 ``KinematicsError`` for a skeleton FK cannot use). Through the CLI, such an
 error is one line on stderr and exit 2 (1 for a truncated stream).
@@ -24,6 +24,7 @@ from hypothesis import strategies as st
 
 sys.path.insert(0, str(Path(__file__).parent / "fuzz"))
 import targets as fuzz_targets  # noqa: E402
+from hardening_support import main_cli  # noqa: E402
 
 TARGETS = fuzz_targets.targets()
 
@@ -125,6 +126,10 @@ def _fuzz(name):
 
 test_bvh_reader_raises_only_format_error = _fuzz("bvh")
 test_aoa_reader_raises_only_format_error = _fuzz("aoa")
+test_trc_reader_raises_only_format_error = _fuzz("trc")
+test_c3d_reader_raises_only_format_error = _fuzz("c3d")
+test_csv_reader_raises_only_format_error = _fuzz("csv")
+test_asf_amc_reader_raises_only_format_error = _fuzz("asf-amc")
 test_stream_reader_raises_only_stream_error = _fuzz("stream")
 test_info_and_fk_on_a_mutated_stream_raise_only_typed_errors = _fuzz("stream-consumers")
 
@@ -153,10 +158,9 @@ def _stream(*frames, end=b'{"type":"end","frames":1}'):
     ("info", b'{"type":"frame","index":0,"time":0,"channels":[1,2,3],"positions":[[1,2,"z"]]}',
      "position 0 must be [x, y, z]"),
 ])
-def test_a_frame_value_that_is_not_a_number_is_a_stream_error_naming_the_line(run_cli, command, frame,
-                                                                             message):
+def test_a_frame_value_that_is_not_a_number_is_a_stream_error_naming_the_line(command, frame, message):
     # was: ValueError "could not convert string to float" from fk / info (an internal error)
-    r = run_cli(command, "-", input=_stream(frame))
+    r = main_cli(command, "-", input=_stream(frame))
     err = r.stderr.decode()
     assert r.returncode == 2, err
     assert err.startswith("mocapctl: error: <stdin>:2: frame 0: ") and message in err, err
@@ -175,3 +179,31 @@ def test_positions_of_the_wrong_count_without_a_declared_count_are_a_stream_erro
             b'{"type":"end","frames":2}\n')
     with pytest.raises(StreamError, match=r"x:3: frame 1: 'positions' must be a list of 1"):
         summary.summarize_stream(StreamReader(io.BytesIO(data), "x"))
+
+
+# ------------------------------------------------------------------ through the CLI
+
+_FILES = {"bvh": "take.bvh", "aoa": "take.aoa", "trc": "take.trc", "c3d": "take.c3d",
+          "csv": "take.csv", "asf-amc": "take.asf"}
+
+
+@pytest.mark.parametrize("name", sorted(_FILES))
+def test_a_damaged_file_is_one_line_and_exit_2_through_the_cli(run_cli, tmp_path, name):
+    """The first seed cut to 60% of its length: each format notices, says where, exits 2
+    (the CLI edge in this process; a real process for BVH)."""
+    run = run_cli if name == "bvh" else main_cli
+    seed = TARGETS[name][2][0]
+    if name == "asf-amc":
+        seed = seed.partition(fuzz_targets.ASF_AMC_SPLIT)[0]
+    path = tmp_path / _FILES[name]
+    path.write_bytes(seed[:len(seed) * 6 // 10])
+    if name == "trc":  # TRC's NumFrames is not enforced (docs/formats.md): info tells the difference
+        r = run("info", str(path))
+        assert r.returncode == 0 and b"frames       1 (header declared 3)" in r.stdout, r.stdout
+        path.write_bytes(seed[:len(seed) * 3 // 10])  # cut inside the marker names
+    for args in (["info", str(path)], ["convert", str(path), str(tmp_path / "out.ndjson")]):
+        r = run(*args)
+        err = r.stderr.decode()
+        assert r.returncode == 2, (args, err)
+        assert err.startswith(f"mocapctl: error: {path}") and err.count("\n") == 1, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == [path.name]  # convert wrote nothing

@@ -30,6 +30,7 @@ from mocapctl.filters.driver import Filter, FilterError, frame_arrays
 from mocapctl.filters.layout import ChannelLayout, chain_continuous, euler_near
 
 _SNAP = 1e-9  # input positions this close to a whole frame are that frame
+MAX_RATIO = 1000  # output frames per input frame, at most (a batch's output is held in memory)
 
 
 def input_position(k: np.ndarray, rate_in: float, fps: float) -> np.ndarray:
@@ -59,6 +60,8 @@ class ArrayResampler:
 
     def __init__(self, skeleton, rate_in: float, fps: float):
         self.rate_in, self.fps = float(rate_in), check_fps(fps)
+        if self.fps > MAX_RATIO * self.rate_in:
+            raise ValueError(f"{self.fps:g} fps is more than {MAX_RATIO} times the input's {self.rate_in:g} fps")
         self.layout = ChannelLayout.of(skeleton) if skeleton is not None else None
         self.k = 0  # next output frame
         self.base = 0  # take index of the first row of the next block (the kept frame)
@@ -164,8 +167,14 @@ def resample_motion(motion: Motion, fps: float) -> Motion:
     core = ArrayResampler(motion.skeleton, motion.frame_rate, fps)
     if motion.frame_count == 0:
         return Motion(motion.skeleton, motion.channels.copy(), 1.0 / core.fps, motion.units, dict(motion.metadata))
-    _, ch, _ = core.push(np.asarray(motion.channels, dtype=np.float64), None)
+    ch = np.concatenate([core.push(block, None)[1] for block in _blocks(motion.channels)])
     return Motion(motion.skeleton, ch, 1.0 / core.fps, motion.units, dict(motion.metadata))
+
+
+def _blocks(x, size: int = 4096):
+    """Row blocks of ``x``: the same interpolation, smaller temporaries (faster than one go)."""
+    x = np.asarray(x, dtype=np.float64)
+    return [x[s:s + size] for s in range(0, len(x), size)]
 
 
 def resample_markers(take: MarkerTake, fps: float) -> MarkerTake:
@@ -173,5 +182,5 @@ def resample_markers(take: MarkerTake, fps: float) -> MarkerTake:
     core = ArrayResampler(None, take.frame_rate, fps)
     pos = np.asarray(take.positions, dtype=np.float64)
     if take.frame_count:
-        _, _, pos = core.push(None, pos)
+        pos = np.concatenate([core.push(None, block)[2] for block in _blocks(pos)])
     return MarkerTake(pos, core.fps, take.names, take.units, dict(take.metadata))
