@@ -25,19 +25,12 @@ from __future__ import annotations
 
 import argparse
 import io
-import os
-import sys
 import time
 import warnings
-from pathlib import Path
 
+from common import CORPUS  # noqa: E402  (puts the checkout on sys.path)
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(ROOT))
-CORPUS = Path(os.environ.get("MOCAPCTL_CORPUS", ROOT.parent / "shared" / "corpus"))
-if not CORPUS.is_dir():
-    CORPUS = Path("/work/shared/corpus")
 
 
 def build(frames: int) -> bytes:

@@ -24,18 +24,11 @@ from __future__ import annotations
 import argparse
 import io
 import os
-import sys
 import tempfile
-import time
-from pathlib import Path
 
+from common import CORPUS, best  # noqa: E402  (puts the checkout on sys.path)
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(ROOT))
-CORPUS = Path(os.environ.get("MOCAPCTL_CORPUS", ROOT.parent / "shared" / "corpus"))
-if not CORPUS.is_dir():
-    CORPUS = Path("/work/shared/corpus")
 
 
 def build(frames: int) -> bytes:
@@ -45,15 +38,6 @@ def build(frames: int) -> bytes:
     reps = -(-frames // len(lines))
     data = b"\n".join((lines * reps)[:frames]) + b"\n"
     return head + b"MOTION\n" + f"Frames: {frames}\nFrame Time: .0083333\n".encode() + data
-
-
-def best(fn, repeat):
-    times = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return min(times)
 
 
 def header_for(skeleton, rate, count):

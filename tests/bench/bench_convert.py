@@ -30,15 +30,10 @@ import subprocess
 import sys
 import tempfile
 import time
-from pathlib import Path
 
+from common import CORPUS, ROOT  # noqa: E402  (puts the checkout on sys.path)
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(ROOT))
-CORPUS = Path(os.environ.get("MOCAPCTL_CORPUS", ROOT.parent / "shared" / "corpus"))
-if not CORPUS.is_dir():
-    CORPUS = Path("/work/shared/corpus")
 
 
 CPU = {}  # name -> best CPU seconds of this process, for in-process rows

@@ -19,19 +19,14 @@ from __future__ import annotations
 
 import argparse
 import os
-import sys
 import tempfile
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(ROOT))
 
+from common import CORPUS  # noqa: E402  (puts the checkout on sys.path)
 import numpy as np  # noqa: E402
 
-CORPUS = Path(os.environ.get("MOCAPCTL_CORPUS", ROOT.parent / "shared" / "corpus"))
-if not CORPUS.is_dir():
-    CORPUS = Path("/work/shared/corpus")
 CMU = CORPUS / "cmu_01_01_cgspeed_mb.bvh"
 
 

@@ -13,28 +13,17 @@ when installed. Prints seconds (best of --repeat) and ratios.
 from __future__ import annotations
 
 import argparse
-import sys
 import tempfile
-import time
 import warnings
 from pathlib import Path
 
+from common import best  # noqa: E402  (puts the checkout on sys.path)
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 from formats import c3d as ourc3d  # noqa: E402
 from formats import trc  # noqa: E402
 from formats.model import MarkerTake  # noqa: E402
-
-
-def best(fn, repeat):
-    times = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return min(times)
 
 
 def main():
