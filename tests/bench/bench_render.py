@@ -28,25 +28,11 @@ import os
 import sys
 import tempfile
 import time
-from pathlib import Path
 
 import numpy as np
+from common import CORPUS, best  # puts the checkout on sys.path
 
-ROOT = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(ROOT))
-CORPUS = Path(os.environ.get("MOCAPCTL_CORPUS", ROOT.parent / "shared" / "corpus"))
-if not CORPUS.is_dir():
-    CORPUS = Path("/work/shared/corpus")
 CLIP = CORPUS / "cmu_01_01_cgspeed_mb.bvh"
-
-
-def best(fn, repeat: int) -> float:
-    times = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return min(times)
 
 
 def load(frames: int):
@@ -66,11 +52,15 @@ def bench_raster(take, width, height, ssaa, repeat):
     out = np.empty((height, width, 3), np.uint8)
     r.render(take.head[0], out)  # compile / load the cache before timing
 
+    cpu = []
+
     def run():
+        c = time.process_time()
         for p in take.head:
             r.render(p, out)
+        cpu.append((time.process_time() - c) * 1000 / len(take.head))
 
-    return len(take.head) / best(run, repeat)
+    return len(take.head) / best(run, repeat), min(cpu)
 
 
 def bench_end_to_end(motion, width, height, ssaa, repeat, folder):
@@ -189,10 +179,10 @@ def main() -> None:
             runs: dict[str, list[float]] = {}
             cpu_ms: list[float] = []
             for _ in range(args.repeat):  # one of each per round, so each sees the same machine load
-                c = time.process_time()
-                runs.setdefault("r1", []).append(bench_raster(take, w, h, 1, 1))
-                cpu_ms.append((time.process_time() - c) * 1000 / len(take.head))
-                runs.setdefault("r2", []).append(bench_raster(take, w, h, 2, 1))
+                fps1, cpu1 = bench_raster(take, w, h, 1, 1)
+                runs.setdefault("r1", []).append(fps1)
+                cpu_ms.append(cpu1)
+                runs.setdefault("r2", []).append(bench_raster(take, w, h, 2, 1)[0])
                 runs.setdefault("floor", []).append(bench_floor(args.frames, w, h, 1, folder, fps, ours=True))
                 runs.setdefault("e1", []).append(bench_end_to_end(motion, w, h, 1, 1, folder))
                 runs.setdefault("e2", []).append(bench_end_to_end(motion, w, h, 2, 1, folder))
