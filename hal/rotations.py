@@ -141,3 +141,27 @@ def unwrap_degrees(angles: np.ndarray, axis: int = 0) -> np.ndarray:
 def continuous_euler(prev: np.ndarray, angles: np.ndarray) -> np.ndarray:
     """Shift each angle by whole turns to lie within 180° of ``prev`` (same shape)."""
     return angles - 360.0 * np.round((angles - prev) / 360.0)
+
+
+# --------------------------------------------------------------------------- axis conventions
+
+AXES = ("x", "y", "z", "-x", "-y", "-z")
+
+
+def axis_vector(name: str) -> np.ndarray:
+    name = name.strip().lower()
+    if name not in AXES:
+        raise ValueError(f"axis {name!r} is not one of {', '.join(AXES)}")
+    v = np.zeros(3)
+    v["xyz".index(name[-1])] = -1.0 if name.startswith("-") else 1.0
+    return v
+
+
+def change_of_basis(from_up: str, from_forward: str, to_up: str, to_forward: str) -> np.ndarray:
+    """``B`` with ``B·from_up = to_up``, ``B·from_forward = to_forward``, ``det B = +1``."""
+    fu, ff, tu, tf = (axis_vector(a) for a in (from_up, from_forward, to_up, to_forward))
+    if abs(fu @ ff) > 0 or abs(tu @ tf) > 0:
+        raise ValueError("the up and forward axes must be perpendicular")
+    src = np.stack([ff, fu, np.cross(ff, fu)], axis=1)
+    dst = np.stack([tf, tu, np.cross(tf, tu)], axis=1)
+    return dst @ src.T

@@ -9,7 +9,8 @@ from formats.model import Joint, Skeleton
 from hal.kinematics.reference import forward
 from hal.rotations import euler_to_matrix
 from mocapctl.cli import cli
-from mocapctl.filters.normalise import Normalise, change_of_basis
+from hal.rotations import change_of_basis
+from mocapctl.filters.normalise import Normalise
 
 # one joint with a partial set of position channels and a two-channel joint, to test renaming
 ODD = Skeleton((

@@ -36,40 +36,13 @@ from __future__ import annotations
 import numpy as np
 
 from formats.model import Joint, Skeleton
-from hal.rotations import axis_matrix, euler_to_matrix, matrix_to_euler
+from formats.units import scale as units_scale
+from hal.rotations import axis_matrix, axis_vector, change_of_basis, euler_to_matrix, matrix_to_euler
 from mocapctl.filters.driver import Filter, FilterError, frame_arrays
 from mocapctl.filters.layout import ChannelLayout, chain_continuous
 
-UNITS = {"mm": 0.001, "cm": 0.01, "m": 1.0, "in": 0.0254}
-AXES = ("x", "y", "z", "-x", "-y", "-z")
 DEFAULT_FORWARD = {"y": "z", "z": "-y", "x": "z"}
 FOOT_WORDS = ("foot", "toe", "ankle", "heel")
-
-
-def axis_vector(name: str) -> np.ndarray:
-    name = name.strip().lower()
-    if name not in AXES:
-        raise ValueError(f"axis {name!r} is not one of {', '.join(AXES)}")
-    v = np.zeros(3)
-    v["xyz".index(name[-1])] = -1.0 if name.startswith("-") else 1.0
-    return v
-
-
-def change_of_basis(from_up: str, from_forward: str, to_up: str, to_forward: str) -> np.ndarray:
-    """``B`` with ``B·from_up = to_up``, ``B·from_forward = to_forward``, ``det B = +1``."""
-    fu, ff, tu, tf = (axis_vector(a) for a in (from_up, from_forward, to_up, to_forward))
-    if abs(fu @ ff) > 0 or abs(tu @ tf) > 0:
-        raise ValueError("the up and forward axes must be perpendicular")
-    src = np.stack([ff, fu, np.cross(ff, fu)], axis=1)
-    dst = np.stack([tf, tu, np.cross(tf, tu)], axis=1)
-    return dst @ src.T
-
-
-def unit_scale(from_units: str, to_units: str) -> float:
-    for u in (from_units, to_units):
-        if u not in UNITS:
-            raise ValueError(f"unit {u!r} is not one of {', '.join(UNITS)}")
-    return UNITS[from_units] / UNITS[to_units]
 
 
 def _axis_map(b: np.ndarray, axis: int) -> tuple[int, float]:
@@ -126,7 +99,7 @@ class Normalise(Filter):
         src_units = from_units or header.units
         if units is not None and src_units is None:
             raise FilterError(f"the stream does not say its units; give --from-units to convert to {units}", name)
-        self.scale = unit_scale(src_units, units) if units is not None else 1.0
+        self.scale = units_scale(src_units, units) if units is not None else 1.0
         extra = dict(header.extra)
         extra.update(up=to_up, forward=forward)
         skel = header.skeleton
