@@ -386,3 +386,17 @@ def test_input_files_that_cannot_be_rendered(run_cli, tmp_path):
     res = run_cli("render", str(tmp_path / "missing.bvh"), "-o", str(tmp_path / "x.png"))
     assert res.returncode == 2 and b"does not exist" in res.stderr
     assert sorted(os.listdir(tmp_path)) == ["take.xyz"]
+
+
+def test_a_z_up_stream_is_turned_y_up_before_drawing(shell, tmp_path):
+    """normalise --up z writes the header key 'up'; render honours it, so the figure
+    stands exactly as before (a signed axis permutation is exact in floating point)."""
+    src = "mocapctl capture --device 'synth:walk?frames=5' | mocapctl fk"
+    for name, extra in (("y.png", ""), ("z.png", " | mocapctl normalise --up z")):
+        res = shell(f"{src}{extra} | mocapctl render -o {tmp_path / name} --frame 3 --size 96x54 -q")
+        assert res.returncode == 0, res.stderr
+    import imageio.v3 as iio
+
+    y, z = iio.imread(tmp_path / "y.png"), iio.imread(tmp_path / "z.png")
+    assert (y != y[0, 0]).any()  # something was drawn
+    np.testing.assert_array_equal(y, z)

@@ -1,7 +1,9 @@
 """What to render: positions frame by frame, from a file or a stream.
 
 A ``Take`` knows its frame rate, the names and hierarchy of its points, and
-yields ``(n, count, 3)`` position chunks from the start. Its ``head`` holds
+yields ``(n, count, 3)`` position chunks from the start, Y up (a stream whose
+header declares another ``up``, as ``mocapctl normalise`` writes, is turned
+first). Its ``head`` holds
 the first second (at most) for automatic framing; a streamed take keeps only
 that in memory. A mechanical take (joint angles) goes through forward
 kinematics here, a chunk at a time.
@@ -91,6 +93,25 @@ def _check_hierarchy(hierarchy, count: int, source: str) -> None:
                           f"{count} markers (marker i is drawn as joint i)")
 
 
+#: the forward axis assumed for an ``up`` given without one (as ``mocapctl normalise`` writes them)
+DEFAULT_FORWARD = {"y": "z", "z": "-y", "x": "z"}
+
+
+def y_up_basis(up, forward, name: str = "<stream>"):
+    """The rotation that turns a stream declaring ``up``/``forward`` into render's Y up, +Z
+    forward; None when it is that already (or says nothing: the HAL's convention is Y up)."""
+    from hal.rotations import change_of_basis
+
+    up = str(up or "y").lower()
+    forward = str(forward or DEFAULT_FORWARD.get(up.lstrip("-"), "z")).lower()
+    if (up, forward) == ("y", "z"):
+        return None
+    try:
+        return change_of_basis(up, forward, "y", "z")
+    except ValueError as e:
+        raise RenderError(f"{name}: header axes up={up!r} forward={forward!r}: {e}") from None
+
+
 def from_stream(reader, hierarchy=None) -> Take:
     """A take read from a ``mocapctl.stream.StreamReader``, buffering only its first second."""
     from mocapctl.stream import channels_array, positions_array
@@ -125,6 +146,9 @@ def from_stream(reader, hierarchy=None) -> Take:
         return out
 
     chunks = (to_positions(c) for c in reader.chunks(CHUNK))
+    basis = y_up_basis(h.extra.get("up"), h.extra.get("forward"), name)
+    if basis is not None:
+        chunks = (c @ basis.T for c in chunks)
     head_frames = max(1, int(round(h.frame_rate)))
     head: list[np.ndarray] = []
     got = 0
