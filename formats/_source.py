@@ -49,3 +49,23 @@ def open_target(target):
             yield fp
     else:
         yield target
+
+
+def marker_table(take, target) -> tuple:
+    """``(positions (F, M, 3) float64, names)`` of a MarkerTake about to be written.
+
+    Names default to ``M1``, ``M2``, …; a wrong shape or name count is a
+    FormatError naming ``target``.
+    """
+    import numpy as np
+
+    from formats.errors import FormatError
+
+    pos = np.asarray(take.positions, dtype=np.float64)
+    if pos.ndim != 3 or pos.shape[2] != 3:
+        raise FormatError(f"positions must be (frames, markers, 3), not {pos.shape}", target_name(target))
+    markers = pos.shape[1]
+    names = list(take.names) if take.names else [f"M{i + 1}" for i in range(markers)]
+    if len(names) != markers:
+        raise FormatError(f"{len(names)} names for {markers} markers", target_name(target))
+    return pos, names

@@ -28,7 +28,7 @@ import warnings
 
 import numpy as np
 
-from formats._source import open_target, read_bytes, source_name, target_name as _target_name
+from formats._source import marker_table, open_target, read_bytes, source_name, target_name as _target_name
 from formats.errors import FormatError
 from formats.model import MarkerTake
 from formats.units import normalise
@@ -186,16 +186,10 @@ def write(take: MarkerTake, target) -> None:
     first frame number is ``take.metadata["first_frame"]`` (default 1).
     """
     lib = _library()
-    pos = np.asarray(take.positions, dtype=np.float64)
-    if pos.ndim != 3 or pos.shape[2] != 3:
-        raise FormatError(f"positions must be (frames, markers, 3), not {pos.shape}",
-                          _target_name(target))
+    pos, names = marker_table(take, target)
     frames, markers = pos.shape[:2]
     if frames == 0 or markers == 0:
         raise FormatError("C3D cannot hold a take without frames or markers", _target_name(target))
-    names = list(take.names) if take.names else [f"M{i + 1}" for i in range(markers)]
-    if len(names) != markers:
-        raise FormatError(f"{len(names)} names for {markers} markers", _target_name(target))
     units = (take.units or "mm").ljust(4)
     writer = lib.Writer(point_rate=float(take.frame_rate), point_scale=-1.0, point_units=units)
     writer.set_point_labels(names)

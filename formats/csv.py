@@ -24,7 +24,7 @@ import re
 
 import numpy as np
 
-from formats._source import open_target, read_bytes, source_name, target_name as _target_name
+from formats._source import marker_table, open_target, read_bytes, source_name
 from formats.errors import FormatError
 from formats.model import MarkerTake
 
@@ -121,14 +121,8 @@ def write(take: MarkerTake, target, precision: int | None = 6) -> None:
 
     Times are ``metadata["start_time"]`` (default 0) plus frame / rate.
     """
-    pos = np.asarray(take.positions, dtype=np.float64)
-    if pos.ndim != 3 or pos.shape[2] != 3:
-        raise FormatError(f"positions must be (frames, markers, 3), not {pos.shape}",
-                          _target_name(target))
+    pos, names = marker_table(take, target)
     frames, markers = pos.shape[:2]
-    names = list(take.names) if take.names else [f"M{i + 1}" for i in range(markers)]
-    if len(names) != markers:
-        raise FormatError(f"{len(names)} names for {markers} markers", _target_name(target))
     header = io.StringIO()
     _csv.writer(header, lineterminator="\n").writerow(
         ["time"] + [f"{n}{a}" for n in names for a in _AXES])
