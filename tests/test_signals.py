@@ -94,10 +94,13 @@ def test_capture_and_fk_into_head_exit_quietly(shell):
 
 # ------------------------------------------------------------------ fk
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
-def test_fk_signalled_mid_stream_ends_its_output_interrupted(sig):
+@pytest.mark.parametrize("sig, command", [(signal.SIGINT, ["fk"]), (signal.SIGTERM, ["fk"]),
+                                          (signal.SIGTERM, ["trim", "--start", "1"])],
+                         ids=["fk-SIGINT", "fk-SIGTERM", "filter-SIGTERM"])
+def test_fk_signalled_mid_stream_ends_its_output_interrupted(sig, command):
+    """fk, and a filter (through the filter driver) the same way."""
     cap = popen("capture", "-d", "synth:walk", "--loop", "--realtime")
-    fk = popen("fk", stdin=cap.stdout)
+    fk = popen(*command, stdin=cap.stdout)
     cap.stdout.close()
     try:
         head = [fk.stdout.readline() for _ in range(4)]  # the header and 3 frames
@@ -110,7 +113,7 @@ def test_fk_signalled_mid_stream_ends_its_output_interrupted(sig):
     recs = records(b"".join(head) + rest)
     frames = [r for r in recs if r["type"] == "frame"]
     assert recs[-1] == {"type": "end", "frames": len(frames), "reason": "interrupted"}
-    assert all("positions" in f for f in frames)
+    assert all("positions" in f for f in frames) or command[0] != "fk"
 
 
 def test_fk_passes_on_an_upstream_interruption():

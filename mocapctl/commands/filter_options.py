@@ -32,12 +32,23 @@ def run_filter(input, output, force, batch, make):
     ``make`` may raise ValueError for an option that does not fit this stream
     (a cutoff above this stream's Nyquist frequency): it becomes a usage error.
     """
+    from mocapctl import signals
+
+    # SIGINT/SIGTERM end the output stream between batches, reason "interrupted" (exit 130/143)
+    with signals.deferred() as stop:
+        filt = _run_filter(input, output, force, batch, make, stop)
+    stop.exit_if_signalled()
+    return filt
+
+
+def _run_filter(input, output, force, batch, make, stop):
     from mocapctl.files import atomic_output, display_name, is_std, open_input, stdout_binary
     from mocapctl.filters.driver import run
     from mocapctl.stream import LineSource, StreamReader
 
     with open_input(input) as fp:
-        reader = StreamReader(LineSource.wrap(fp), display_name(input))
+        with stop.waiting():
+            reader = StreamReader(LineSource.wrap(fp), display_name(input))
         try:
             filt = make(reader.header)
         except ValueError as e:
@@ -47,8 +58,8 @@ def run_filter(input, output, force, batch, make):
                 raise
             raise click.UsageError(str(e)) from None
         if is_std(output):
-            run(filt, reader, stdout_binary(), batch)
+            run(filt, reader, stdout_binary(), batch, stop)
         else:
             with atomic_output(output, force, inputs=(input,)) as out:
-                run(filt, reader, out, batch)
+                run(filt, reader, out, batch, stop)
     return filt

@@ -67,12 +67,15 @@ def few_collections(gen0: int = 200_000):
         gc.set_threshold(*old)
 
 
-def run(filt: Filter, reader: StreamReader, fp: IO[bytes], batch: int = DEFAULT_BATCH) -> int:
+def run(filt: Filter, reader: StreamReader, fp: IO[bytes], batch: int = DEFAULT_BATCH,
+        stop=None) -> int:
+    """``stop``: a ``mocapctl.signals.Stop`` (from ``signals.deferred()``): a signal ends
+    the output stream between batches with reason ``interrupted``."""
     with few_collections():
-        return _run(filt, reader, fp, batch)
+        return _run(filt, reader, fp, batch, stop)
 
 
-def _run(filt: Filter, reader: StreamReader, fp: IO[bytes], batch: int) -> int:
+def _run(filt: Filter, reader: StreamReader, fp: IO[bytes], batch: int, stop=None) -> int:
     """Push every frame of ``reader`` through ``filt`` and write the result to ``fp``.
 
     Batches are up to ``batch`` frames, fewer when the next frame has not
@@ -98,14 +101,21 @@ def _run(filt: Filter, reader: StreamReader, fp: IO[bytes], batch: int) -> int:
             writer.write(f)
         fp.flush()
 
+    from mocapctl.signals import Stop
+
+    stop = stop or Stop()
     reason = None
     try:
         emit([])
-        for chunk in reader.batches(max(1, batch)):
+        for chunk in stop.pull(reader.batches(max(1, batch))):
             emit(filt.push(chunk))
             if filt.done():
                 reason = None if reader.end is not None else "stopped"
                 break
+            if stop.signum:
+                break
+        if stop.signum and reason is None:
+            reason = "interrupted"
     except TruncatedStreamError:  # the frames before the cut came first; then report it
         if not filt.done():
             emit(filt.finish())
