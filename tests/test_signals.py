@@ -216,3 +216,34 @@ def test_render_whose_producer_dies_reports_the_cut_and_writes_nothing(tmp_path)
     assert render.returncode == 1, err
     assert b"stream truncated after 30 frames (cut in the middle of a line)" in err
     assert os.listdir(tmp_path) == []
+
+
+# ------------------------------------------------------------------ mocapctl.signals itself
+
+def test_a_deferred_signal_only_sets_a_flag_between_records():
+    from mocapctl.signals import deferred
+
+    with deferred() as stop:
+        os.kill(os.getpid(), signal.SIGTERM)
+        for _ in range(1000):  # the handler runs between bytecodes: give it some
+            pass
+        assert stop.signum == signal.SIGTERM and stop.exit_code == 143
+    assert signal.getsignal(signal.SIGTERM) is not stop._handler  # restored on the way out
+
+
+def test_a_signal_while_waiting_for_input_raises_at_once():
+    from mocapctl.signals import Interrupted, deferred
+
+    r, w = os.pipe()
+    try:
+        with deferred() as stop:
+            timer = threading.Timer(0.2, os.kill, (os.getpid(), signal.SIGINT))
+            timer.start()
+            with pytest.raises(Interrupted):
+                with stop.waiting():
+                    os.read(r, 1)  # blocks: nothing is ever written
+            timer.join()
+        assert stop.signum == signal.SIGINT
+    finally:
+        os.close(r)
+        os.close(w)
