@@ -207,3 +207,19 @@ def test_a_damaged_file_is_one_line_and_exit_2_through_the_cli(run_cli, tmp_path
         assert r.returncode == 2, (args, err)
         assert err.startswith(f"mocapctl: error: {path}") and err.count("\n") == 1, err
     assert sorted(p.name for p in tmp_path.iterdir()) == [path.name]  # convert wrote nothing
+
+
+# ------------------------------------------------------------------ inputs the atheris fuzzer crashed
+
+REGRESSIONS = sorted((Path(__file__).parent / "fuzz" / "regressions").glob("*.input"))
+
+
+@pytest.mark.parametrize("path", REGRESSIONS, ids=[p.stem for p in REGRESSIONS])
+def test_inputs_that_once_crashed_a_reader_raise_only_typed_errors(path):
+    """``tests/fuzz/regressions/TARGET-HASH.input``: saved by tests/fuzz/run_fuzz.py when a
+    reader raised something else (positions of the wrong length in positions_array, an
+    unknown end reason passed on by fk); each must now fail cleanly."""
+    target = path.stem.rsplit("-", 1)[0]
+    run, allowed, _ = TARGETS[target]
+    with pytest.raises(allowed):
+        run(path.read_bytes())
