@@ -181,10 +181,12 @@ def test_bad_output_paths_exit_2(run_cli, tmp_path, swing, output, message):
     assert sorted(os.listdir(tmp_path)) == ([] if "/" not in output else [])
 
 
-def test_frame_past_the_end_exits_2(run_cli, tmp_path, swing):
+def test_frame_past_the_end_is_a_render_error(runner, tmp_path, swing):
+    from mocapctl.raster.errors import RenderError  # exit 2 at the CLI edge
+
     out = tmp_path / "x.png"
-    res = run_cli("render", "-o", str(out), "--frame", "99", *SMALL, input=swing)
-    assert res.returncode == 2 and b"past the end" in res.stderr
+    res = runner.invoke(cli, ["render", "-o", str(out), "--frame", "99", *SMALL], input=swing)
+    assert isinstance(res.exception, RenderError) and "past the end" in str(res.exception)
     assert not out.exists()
 
 
@@ -193,30 +195,194 @@ def test_odd_size_is_a_usage_error(runner, tmp_path, swing):
     assert res.exit_code == 2 and "even" in res.output
 
 
-def test_a_cut_stream_leaves_no_half_written_video(run_cli, tmp_path, swing):
+def test_a_cut_stream_leaves_no_half_written_video(runner, tmp_path, swing):
+    from mocapctl.stream import TruncatedStreamError  # exit 1 at the CLI edge
+
     out = tmp_path / "x.mp4"
     cut = b"".join(swing.splitlines(keepends=True)[:8])  # header + 7 frames, no end record
-    res = run_cli("render", "-o", str(out), *SMALL, input=cut)
-    assert res.returncode == 1 and b"truncated" in res.stderr
+    res = runner.invoke(cli, ["render", "-o", str(out), *SMALL], input=cut)
+    assert isinstance(res.exception, TruncatedStreamError)
     assert not out.exists() and leftovers(tmp_path) == []
 
 
-def test_an_existing_output_needs_force(run_cli, tmp_path, swing):
+def test_an_existing_output_needs_force(runner, tmp_path, swing):
     out = tmp_path / "x.png"
     out.write_bytes(b"keep me")
-    assert run_cli("render", "-o", str(out), *SMALL, input=swing).returncode == 1
+    res = runner.invoke(cli, ["render", "-o", str(out), *SMALL], input=swing)
+    assert isinstance(res.exception, FileExistsError)  # an OSError: exit 1 at the CLI edge
     assert out.read_bytes() == b"keep me"
-    assert run_cli("render", "-o", str(out), "--force", *SMALL, input=swing).returncode == 0
+    assert invoke(runner, ["render", "-o", str(out), "--force", *SMALL], input=swing).exit_code == 0
     assert out.read_bytes()[:4] == b"\x89PNG"
 
 
 # --------------------------------------------------------------------------- pipelines
 
-def test_a_stream_with_positions_renders_in_a_pipeline_quietly(shell, tmp_path, swing):
-    src = tmp_path / "walk.jsonl"
-    src.write_bytes(stream_bytes(swing_motion(12, 30.0), positions=True))
-    res = shell(f"cat {src} | mocapctl render -o {tmp_path / 'walk.mp4'} --size 64x36", cwd=tmp_path)
+def test_a_stream_with_positions_is_drawn_as_it_is(runner, tmp_path):
+    """Positions that come with the frames are used; the channels are not run through FK again."""
+    import imageio.v3 as iio
+
+    m = swing_motion(12, 30.0)
+    with_pos = stream_bytes(m, positions=True)
+    # the same stream with the positions moved sideways: the picture must move
+    import orjson
+
+    lines = [orjson.loads(x) for x in with_pos.splitlines()]
+    for rec in lines[1:-1]:
+        rec["positions"] = (np.array(rec["positions"]) + [0.3, 0, 0]).tolist()
+    shifted = b"".join(orjson.dumps(r) + b"\n" for r in lines)
+    a, b = tmp_path / "a.png", tmp_path / "b.png"
+    assert invoke(runner, ["render", "-o", str(a), "--frame", "6", *SMALL], input=with_pos).exit_code == 0
+    assert invoke(runner, ["render", "-o", str(b), "--frame", "6", *SMALL], input=shifted).exit_code == 0
+    assert (iio.imread(a) != iio.imread(b)).any()
+
+
+def test_capture_piped_into_render(shell, tmp_path):
+    """The pipeline of the README: capture's mechanical stream, forward kinematics done by render."""
+    out = tmp_path / "walk.mp4"
+    res = shell(f"mocapctl capture --device synth:walk --frames 30 | mocapctl render -o {out} --size 64x36")
     assert res.returncode == 0, res.stderr
     assert res.stderr == b""  # no progress bar when stderr is not a terminal
-    _, frames = read_video(tmp_path / "walk.mp4")
-    assert len(frames) == 12
+    meta, frames = read_video(out)
+    assert len(frames) == 30 and frames.shape[1:] == (36, 64, 3)
+    assert meta["fps"] == 60.0  # the synth walk's rate
+
+
+def test_render_does_what_fk_would(runner, tmp_path):
+    """``capture | render`` and ``capture | fk | render`` give the same pixels."""
+    captured = invoke(runner, ["capture", "--device", "synth:walk", "--frames", "10"]).stdout_bytes
+    with_fk = invoke(runner, ["fk"], input=captured).stdout_bytes
+    a, b = tmp_path / "a.png", tmp_path / "b.png"
+    assert invoke(runner, ["render", "-o", str(a), "--frame", "9", *SMALL], input=captured).exit_code == 0
+    assert invoke(runner, ["render", "-o", str(b), "--frame", "9", *SMALL], input=with_fk).exit_code == 0
+    assert a.read_bytes() == b.read_bytes()
+
+
+def test_bvh_and_aoa_files_with_a_hierarchy(runner, tmp_path):
+    import imageio.v3 as iio
+
+    from conftest import DATA
+
+    bvh_png, aoa_png, bare_png = tmp_path / "bvh.png", tmp_path / "aoa.png", tmp_path / "bare.png"
+    walk_bvh, walk_aoa = str(DATA / "walk.bvh"), str(DATA / "walk.aoa")
+    assert invoke(runner, ["render", walk_bvh, "-o", str(bvh_png), "--frame", "20", *SMALL]).exit_code == 0
+    assert invoke(runner, ["render", walk_aoa, "--hierarchy", walk_bvh, "-o", str(aoa_png),
+                           "--frame", "20", *SMALL]).exit_code == 0
+    assert invoke(runner, ["render", walk_aoa, "-o", str(bare_png), "--frame", "20", *SMALL]).exit_code == 0
+    a, b, c = (iio.imread(p).astype(int) for p in (bvh_png, aoa_png, bare_png))
+    # the AOA holds the BVH's forward kinematics (3 decimals): drawn with its bones it looks alike,
+    # thinner; without a hierarchy only spheres, so fewer pixels differ from the background
+    assert np.abs(a - b).mean() < 3.0
+    assert np.abs(b - c).sum() > 0
+
+
+def test_hierarchy_must_match_the_markers(runner, tmp_path):
+    from conftest import DATA
+
+    res = runner.invoke(cli, ["render", "-o", str(tmp_path / "x.png"), "--hierarchy", str(DATA / "walk.bvh"),
+                              *SMALL], input=marker_stream_bytes(np.zeros((2, 5, 3))))
+    assert "23 joints but the take has 5 markers" in str(res.exception)
+    assert os.listdir(tmp_path) == []
+
+
+def test_follow_keeps_a_travelling_figure_in_the_middle(runner, tmp_path):
+    import imageio.v3 as iio
+
+    from conftest import DATA
+
+    walk = str(DATA / "walk.bvh")
+    for follow in (False, True):
+        out = tmp_path / f"f{follow}.png"
+        args = ["render", walk, "-o", str(out), "--frame", "170", "--size", "96x54", "-q"]
+        assert invoke(runner, args + (["--follow"] if follow else [])).exit_code == 0
+    still, followed = iio.imread(tmp_path / "fFalse.png"), iio.imread(tmp_path / "fTrue.png")
+
+    def figure_columns(img):  # columns holding saturated (bone) colours
+        rgb = img.astype(int)
+        sat = rgb.max(axis=2) - rgb.min(axis=2)
+        return np.nonzero((sat > 60).any(axis=0))[0]
+
+    cols = figure_columns(followed)
+    assert abs(cols.mean() - 48) < 12
+    assert len(cols) > len(figure_columns(still))  # closer: the figure, not the whole path, is framed
+
+
+def test_background_colour(runner, tmp_path, swing):
+    import imageio.v3 as iio
+
+    out = tmp_path / "bg.png"
+    assert invoke(runner, ["render", "-o", str(out), "--background", "#102030", *SMALL], input=swing).exit_code == 0
+    assert tuple(iio.imread(out)[0, 0]) == (0x10, 0x20, 0x30)
+
+
+def test_progress_only_on_a_terminal(tmp_path, swing):
+    import pty
+    import subprocess
+
+    from conftest import ROOT, mocapctl_argv
+
+    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    master, slave = pty.openpty()
+    try:
+        res = subprocess.run(mocapctl_argv("render", "-o", str(tmp_path / "x.mp4"), "--size", "64x36"),
+                             input=swing, stdout=subprocess.PIPE, stderr=slave, env=env, timeout=120)
+        shown = os.read(master, 65536)
+    finally:
+        os.close(master)
+        os.close(slave)
+    assert res.returncode == 0
+    assert b"render: frame 12/12" in shown
+
+
+def test_real_world_files_render(runner, tmp_path, corpus):
+    """Colon names (mixamorig:), zero OFFSETs (CMU), an elephant in metres."""
+    import imageio.v3 as iio
+
+    for name in ("mixamo_mixamorig_freebvh.bvh", "cmu_01_01_cgspeed_mb.bvh",
+                 "truebones_elephant_idle1_allpos.bvh"):
+        out = tmp_path / (name + ".png")
+        res = invoke(runner, ["render", str(corpus / name), "-o", str(out), "--frame", "1", "--follow", *SMALL])
+        assert res.exit_code == 0, (name, res.output)
+        img = iio.imread(out).astype(int)
+        assert ((img[..., 2] - img[..., 0]) > 60).any(), name  # a blue (left) bone
+        assert ((img[..., 0] - img[..., 2]) > 60).any(), name  # a red (right) bone
+
+
+def test_ctrl_c_leaves_no_half_written_video(tmp_path):
+    """SIGINT while frames are still coming: exit 130, no output, no temporary file left."""
+    import signal
+    import subprocess
+    import time
+
+    from conftest import ROOT, mocapctl_argv
+
+    data = stream_bytes(swing_motion(400, 30.0), frame_count=False)
+    lines = data.splitlines(keepends=True)
+    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    out = tmp_path / "x.mp4"
+    proc = subprocess.Popen(mocapctl_argv("render", "-o", str(out), "--size", "64x36"),
+                            stdin=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
+    try:
+        proc.stdin.write(b"".join(lines[:100]))  # header + 99 frames, and the stream stays open
+        proc.stdin.flush()
+        deadline = time.monotonic() + 60
+        while not leftovers(tmp_path) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert leftovers(tmp_path), "the encoder never started"
+        time.sleep(0.3)
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(60) == 130, proc.stderr.read()
+    finally:
+        proc.kill()
+        proc.stdin.close()
+        proc.stderr.close()
+    assert not out.exists() and leftovers(tmp_path) == []
+
+
+def test_input_files_that_cannot_be_rendered(run_cli, tmp_path):
+    odd = tmp_path / "take.xyz"
+    odd.write_text("1 2 3\n")
+    res = run_cli("render", str(odd), "-o", str(tmp_path / "x.png"))
+    assert res.returncode == 2 and b"cannot tell what the file holds" in res.stderr
+    res = run_cli("render", str(tmp_path / "missing.bvh"), "-o", str(tmp_path / "x.png"))
+    assert res.returncode == 2 and b"does not exist" in res.stderr
+    assert sorted(os.listdir(tmp_path)) == ["take.xyz"]
