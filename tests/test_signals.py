@@ -247,3 +247,30 @@ def test_a_signal_while_waiting_for_input_raises_at_once():
     finally:
         os.close(r)
         os.close(w)
+
+
+def _catches_sigterm(pid: int) -> bool:
+    """Has the process installed a SIGTERM handler yet (``SigCgt`` in /proc/PID/status)?"""
+    try:
+        with open(f"/proc/{pid}/status") as fp:
+            caught = next(line for line in fp if line.startswith("SigCgt:"))
+    except (OSError, StopIteration):
+        return False
+    return bool(int(caught.split()[1], 16) & (1 << (signal.SIGTERM - 1)))
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/status"), reason="needs /proc")
+def test_fk_signalled_before_its_input_began_writes_nothing_and_exits_143(tmp_path):
+    out = tmp_path / "positions.ndjson"
+    proc = popen("fk", "-o", str(out), stdin=subprocess.PIPE)
+    try:
+        deadline = time.monotonic() + WAIT
+        while not _catches_sigterm(proc.pid) and time.monotonic() < deadline:
+            time.sleep(0.02)  # the CLI edge is up; fk is (about to be) waiting for a header
+        proc.send_signal(signal.SIGTERM)
+        _, err = drain(proc)
+    finally:
+        proc.stdin.close()
+        finish(proc)
+    assert proc.returncode == 143, err
+    assert os.listdir(tmp_path) == []
