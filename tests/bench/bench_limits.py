@@ -31,8 +31,7 @@ import tempfile
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(ROOT))
+from common import ROOT  # the checkout on sys.path
 
 GENERATOR = r"""
 import sys, orjson

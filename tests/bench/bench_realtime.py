@@ -27,10 +27,8 @@ import os
 import re
 import subprocess
 import sys
-import tempfile
-from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[2]
+from common import ROOT
 
 CONSUMER = r"""
 import sys, time, orjson
