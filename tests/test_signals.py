@@ -94,10 +94,13 @@ def test_capture_and_fk_into_head_exit_quietly(shell):
 
 # ------------------------------------------------------------------ fk
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
-def test_fk_signalled_mid_stream_ends_its_output_interrupted(sig):
+@pytest.mark.parametrize("sig, command", [(signal.SIGINT, ["fk"]), (signal.SIGTERM, ["fk"]),
+                                          (signal.SIGTERM, ["trim", "--start", "1"])],
+                         ids=["fk-SIGINT", "fk-SIGTERM", "filter-SIGTERM"])
+def test_fk_signalled_mid_stream_ends_its_output_interrupted(sig, command):
+    """fk, and a filter (through the filter driver) the same way."""
     cap = popen("capture", "-d", "synth:walk", "--loop", "--realtime")
-    fk = popen("fk", stdin=cap.stdout)
+    fk = popen(*command, stdin=cap.stdout)
     cap.stdout.close()
     try:
         head = [fk.stdout.readline() for _ in range(4)]  # the header and 3 frames
@@ -110,7 +113,7 @@ def test_fk_signalled_mid_stream_ends_its_output_interrupted(sig):
     recs = records(b"".join(head) + rest)
     frames = [r for r in recs if r["type"] == "frame"]
     assert recs[-1] == {"type": "end", "frames": len(frames), "reason": "interrupted"}
-    assert all("positions" in f for f in frames)
+    assert all("positions" in f for f in frames) or command[0] != "fk"
 
 
 def test_fk_passes_on_an_upstream_interruption():
@@ -212,4 +215,62 @@ def test_render_whose_producer_dies_reports_the_cut_and_writes_nothing(tmp_path)
         finish(render)
     assert render.returncode == 1, err
     assert b"stream truncated after 30 frames (cut in the middle of a line)" in err
+    assert os.listdir(tmp_path) == []
+
+
+# ------------------------------------------------------------------ mocapctl.signals itself
+
+def test_a_deferred_signal_only_sets_a_flag_between_records():
+    from mocapctl.signals import deferred
+
+    with deferred() as stop:
+        os.kill(os.getpid(), signal.SIGTERM)
+        for _ in range(1000):  # the handler runs between bytecodes: give it some
+            pass
+        assert stop.signum == signal.SIGTERM and stop.exit_code == 143
+    assert signal.getsignal(signal.SIGTERM) is not stop._handler  # restored on the way out
+
+
+def test_a_signal_while_waiting_for_input_raises_at_once():
+    from mocapctl.signals import Interrupted, deferred
+
+    r, w = os.pipe()
+    try:
+        with deferred() as stop:
+            timer = threading.Timer(0.2, os.kill, (os.getpid(), signal.SIGINT))
+            timer.start()
+            with pytest.raises(Interrupted):
+                with stop.waiting():
+                    os.read(r, 1)  # blocks: nothing is ever written
+            timer.join()
+        assert stop.signum == signal.SIGINT
+    finally:
+        os.close(r)
+        os.close(w)
+
+
+def _catches_sigterm(pid: int) -> bool:
+    """Has the process installed a SIGTERM handler yet (``SigCgt`` in /proc/PID/status)?"""
+    try:
+        with open(f"/proc/{pid}/status") as fp:
+            caught = next(line for line in fp if line.startswith("SigCgt:"))
+    except (OSError, StopIteration):
+        return False
+    return bool(int(caught.split()[1], 16) & (1 << (signal.SIGTERM - 1)))
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/status"), reason="needs /proc")
+def test_fk_signalled_before_its_input_began_writes_nothing_and_exits_143(tmp_path):
+    out = tmp_path / "positions.ndjson"
+    proc = popen("fk", "-o", str(out), stdin=subprocess.PIPE)
+    try:
+        deadline = time.monotonic() + WAIT
+        while not _catches_sigterm(proc.pid) and time.monotonic() < deadline:
+            time.sleep(0.02)  # the CLI edge is up; fk is (about to be) waiting for a header
+        proc.send_signal(signal.SIGTERM)
+        _, err = drain(proc)
+    finally:
+        proc.stdin.close()
+        finish(proc)
+    assert proc.returncode == 143, err
     assert os.listdir(tmp_path) == []
