@@ -9,21 +9,7 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
-
-
-def _find_corpus() -> Path:
-    """$MOCAPCTL_CORPUS, else ``shared/corpus`` beside the checkout or one folder up."""
-    if os.environ.get("MOCAPCTL_CORPUS"):
-        return Path(os.environ["MOCAPCTL_CORPUS"])
-    for base in (ROOT.parent, ROOT.parent.parent):
-        if (base / "shared" / "corpus").is_dir():
-            return base / "shared" / "corpus"
-    return ROOT.parent / "shared" / "corpus"
-
-
-CORPUS = _find_corpus()
-DATA = ROOT / "data"
+from tests.paths import CORPUS, DATA, ROOT  # noqa: F401 (tests import them from here)
 
 
 def corpus_files(pattern: str) -> list[Path]:

@@ -7,7 +7,6 @@ sys.path already.
 
 from __future__ import annotations
 
-import os
 import sys
 import time
 from pathlib import Path
@@ -17,17 +16,7 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 
-def find_corpus() -> Path:
-    """$MOCAPCTL_CORPUS, else ``shared/corpus`` beside the checkout or one folder up (as tests/conftest.py)."""
-    if os.environ.get("MOCAPCTL_CORPUS"):
-        return Path(os.environ["MOCAPCTL_CORPUS"])
-    for base in (ROOT.parent, ROOT.parent.parent):
-        if (base / "shared" / "corpus").is_dir():
-            return base / "shared" / "corpus"
-    return ROOT.parent / "shared" / "corpus"
-
-
-CORPUS = find_corpus()
+from tests.paths import CORPUS  # noqa: E402,F401 (after the checkout is on sys.path)
 
 
 def best(fn, repeat: int) -> float:

@@ -108,56 +108,15 @@ def small_csv() -> bytes:
 
 ASF_AMC_SPLIT = b"\n%%AMC%%\n"
 
-SMALL_ASF = b"""# a two-bone leg
-:version 1.10
-:name TEST
-:units
-  mass 1.0
-  length 0.45
-  angle deg
-:root
-   order TX TY TZ RX RY RZ
-   axis XYZ
-   position 0 0 0
-   orientation 0 0 0
-:bonedata
-  begin
-     id 1
-     name femur
-     direction 0.34202 -0.939693 0
-     length 7.0
-     axis 0 0 20  XYZ
-    dof rx ry rz
-    limits (-160.0 20.0)
-           (-70.0 70.0)
-           (-60.0 70.0)
-  end
-  begin
-     id 2
-     name tibia
-     direction 0 -1 0
-     length 7.5
-     axis -90 10 20  XYZ
-    dof rx rz
-  end
-:hierarchy
-  begin
-    root femur
-    femur tibia
-  end
-"""
 
-SMALL_AMC = b""":FULLY-SPECIFIED
-:DEGREES
-1
-root 1 2 3 10 -20 30
-femur 15 -5 40
-tibia 60 -12
-2
-root 1.5 2 3 12 -22 31
-femur 17 -4 35
-tibia 65 -10
-"""
+def _asf_amc_sample() -> tuple[bytes, bytes]:
+    """The two-bone leg of tests/test_formats_asf_amc.py (one sample, not two copies)."""
+    from tests.test_formats_asf_amc import AMC, ASF
+
+    return ASF.encode(), AMC.encode()
+
+
+SMALL_ASF, SMALL_AMC = _asf_amc_sample()
 
 
 # ------------------------------------------------------------------ targets

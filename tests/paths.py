@@ -1,0 +1,22 @@
+"""Where the checkout, its sample data and the real-world corpus are (tests and benches alike)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+DATA = ROOT / "data"
+
+
+def find_corpus() -> Path:
+    """$MOCAPCTL_CORPUS, else ``shared/corpus`` beside the checkout or one folder up."""
+    if os.environ.get("MOCAPCTL_CORPUS"):
+        return Path(os.environ["MOCAPCTL_CORPUS"])
+    for base in (ROOT.parent, ROOT.parent.parent):
+        if (base / "shared" / "corpus").is_dir():
+            return base / "shared" / "corpus"
+    return ROOT.parent / "shared" / "corpus"
+
+
+CORPUS = find_corpus()
