@@ -133,7 +133,10 @@ def test_ctrl_c_on_a_realtime_capture_into_a_pipe_ends_the_stream():
     try:
         lines = [proc.stdout.readline() for _ in range(6)]  # the header and 5 frames, as they come
         proc.send_signal(signal.SIGINT)
-        rest, err = proc.communicate(timeout=60)
+        proc.wait(timeout=60)  # only the end record follows: it fits in the pipe
+        # read through the file objects, not communicate(): it reads the raw pipe and would
+        # skip whatever readline() had already buffered
+        rest, err = proc.stdout.read(), proc.stderr.read()
     finally:
         if proc.poll() is None:
             proc.kill()
