@@ -1,6 +1,6 @@
 """Before/after plots for docs/filters.md, made by running the project's filters.
 
-    /work/venv/bin/python docs/make_plots.py     # writes docs/img/filters_*.png
+    python docs/make_plots.py     # writes docs/img/filters_*.png
 
 matplotlib is needed for this script only (the docs build), not by mocapctl.
 Every "after" curve comes from the filter classes in mocapctl/filters run over

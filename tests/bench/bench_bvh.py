@@ -1,6 +1,6 @@
 """How fast formats.bvh reads a long BVH file, against baselines measured in the same run.
 
-    /work/venv/bin/python tests/bench/bench_bvh.py [--frames 20000] [--repeat 5]
+    python tests/bench/bench_bvh.py [--frames 20000] [--repeat 5]
 
 Builds a 20,000-frame, 31-joint (96-channel) file by tiling the frames of the
 corpus file cmu_01_01_cgspeed_mb.bvh (~19.5 MB), then times, best of

@@ -1,6 +1,6 @@
 """How much the HAL costs on the way from a BVH file to a stream, and how well realtime pacing keeps time.
 
-    /work/venv/bin/python tests/bench/bench_capture.py [--frames 20000] [--repeat 3] [--rt-seconds 3]
+    python tests/bench/bench_capture.py [--frames 20000] [--repeat 3] [--rt-seconds 3]
 
 Throughput, best of ``--repeat``, on a 20,000-frame 96-channel file made by
 tiling the corpus file cmu_01_01_cgspeed_mb.bvh, writing the stream into

@@ -1,6 +1,6 @@
 """How fast inverse kinematics and ``mocapctl convert`` run, against baselines measured in the same run.
 
-    /work/venv/bin/python tests/bench/bench_convert.py [--frames 20000] [--repeat 3]
+    python tests/bench/bench_convert.py [--frames 20000] [--repeat 3]
 
 Uses the corpus file cmu_01_01_cgspeed_mb.bvh (31 joints + 7 End Sites, 96
 channels), its frames tiled to ``--frames``. Times, best of ``--repeat``:

@@ -1,6 +1,6 @@
 """Throughput of the stream filters, frames per second, against the codec's pass-through.
 
-    /work/venv/bin/python tests/bench/bench_filters.py [--frames 100000]
+    python tests/bench/bench_filters.py [--frames 100000]
 
 The take: 31 joints (a CMU-like tree: root with 6 channels, 30 joints with 3,
 96 channels) with world positions from forward kinematics, so every frame

@@ -1,6 +1,6 @@
 """Forward-kinematics throughput: numba kernel vs the numpy reference vs a peer library.
 
-    /work/venv/bin/python tests/bench/bench_fk.py [--frames 20000,200000] [--peer-frames 300]
+    python tests/bench/bench_fk.py [--frames 20000,200000] [--peer-frames 300]
 
 The skeleton and motion are the CMU take in the corpus
 (cmu_01_01_cgspeed_mb.bvh: 31 joints with channels, 96 channels, plus its End

@@ -1,6 +1,6 @@
 """``mocapctl fk`` as a pipeline stage: frames per second, against orjson parsing alone.
 
-    /work/venv/bin/python tests/bench/bench_fk_pipeline.py [--frames 20000] [--repeat 3]
+    python tests/bench/bench_fk_pipeline.py [--frames 20000] [--repeat 3]
 
 Builds a stream of the CMU take (corpus cmu_01_01_cgspeed_mb.bvh, tiled to
 ``--frames``) and measures, in one run:

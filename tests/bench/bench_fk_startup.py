@@ -1,6 +1,6 @@
 """Start-up cost of ``mocapctl fk`` on a short stream, with a warm numba cache.
 
-    /work/venv/bin/python tests/bench/bench_fk_startup.py [--frames 100] [--runs 7]
+    python tests/bench/bench_fk_startup.py [--frames 100] [--runs 7]
 
 Baselines in the same run: ``python -c pass``, ``import numpy``, ``import
 numba``, and a trivial cached ``numba.njit`` function called once (what any

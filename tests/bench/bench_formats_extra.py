@@ -1,6 +1,6 @@
 """Reading big TRC and C3D files: our bulk numpy readers against baselines, in the same run.
 
-    /work/venv/bin/python tests/bench/bench_formats_extra.py [--frames 100000] [--markers 41]
+    python tests/bench/bench_formats_extra.py [--frames 100000] [--markers 41]
 
 TRC: ours vs ``np.loadtxt`` on the same data block (the floor: numpy's C parser
 alone, which cannot read empty cells, so it gets a gap-free file) and vs the

@@ -1,6 +1,6 @@
 """Limits measured: memory of a 5 GB stream through real pipelines, a 1 GB line, a 10,000-level chain.
 
-    /work/venv/bin/python tests/bench/bench_limits.py [--gigabytes 5] [--skip-line] [--skip-deep]
+    python tests/bench/bench_limits.py [--gigabytes 5] [--skip-line] [--skip-deep]
 
 Nothing is written to disk: a generator process makes the stream on the
 fly (synth:walk frames, 57 channels, ~1.3 KB a line, gapless indices) and

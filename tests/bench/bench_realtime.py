@@ -1,6 +1,6 @@
 """Realtime pacing over a long capture: does the last frame leave on time?
 
-    /work/venv/bin/python tests/bench/bench_realtime.py [--seconds 60] [--rate 120]
+    python tests/bench/bench_realtime.py [--seconds 60] [--rate 120]
 
 Runs ``mocapctl capture -d synth:walk --loop --realtime --stats`` for
 ``--seconds`` at ``--rate`` Hz into a consumer process that timestamps every

@@ -1,6 +1,6 @@
 """How fast ``mocapctl render`` draws and encodes, against baselines measured in the same run.
 
-    /work/venv/bin/python tests/bench/bench_render.py [--frames 300] [--repeat 3] [--sizes 640x360,1280x720]
+    python tests/bench/bench_render.py [--frames 300] [--repeat 3] [--sizes 640x360,1280x720]
 
 The clip: the first ``--frames`` frames of the corpus file
 cmu_01_01_cgspeed_mb.bvh (31 joints, 120 Hz), forward kinematics done once

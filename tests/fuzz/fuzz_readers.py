@@ -1,6 +1,6 @@
 """Coverage-guided fuzzing of the readers with atheris (libFuzzer for Python).
 
-    /work/venv/bin/python tests/fuzz/fuzz_readers.py TARGET CRASH_DIR [libFuzzer args...]
+    python tests/fuzz/fuzz_readers.py TARGET CRASH_DIR [libFuzzer args...]
 
 TARGET is one of tests/fuzz/targets.py's (bvh, aoa, trc, c3d, csv,
 asf-amc, stream, stream-consumers). The readers are imported instrumented, so libFuzzer

@@ -1,6 +1,6 @@
 """Run the atheris fuzzer (tests/fuzz/fuzz_readers.py) on every reader for a fixed budget.
 
-    /work/venv/bin/python tests/fuzz/run_fuzz.py [--runs N] [--targets bvh,aoa,...] [--keep DIR]
+    python tests/fuzz/run_fuzz.py [--runs N] [--targets bvh,aoa,...] [--keep DIR]
 
 Each target gets the seeds of tests/fuzz/targets.py as its starting corpus,
 the format tokens of tests/test_fuzz.py as a libFuzzer dictionary, and
