@@ -426,7 +426,7 @@ def test_pipeline_aoa_with_hierarchy_to_stream_to_bvh(shell, walk_bvh, tmp_path)
 
 
 def test_pipeline_capture_to_aoa(shell, walk_bvh, tmp_path):
-    """The brief's example: a mechanical device's stream straight into an AOA file."""
+    """The README's example: a mechanical device's stream straight into an AOA file."""
     res = shell(f"mocapctl capture --device bvh:{walk_bvh} | mocapctl convert - {tmp_path}/walk.aoa --precision 9")
     assert res.returncode == 0, res.stderr
     assert res.stderr == b""
