@@ -19,12 +19,11 @@ from __future__ import annotations
 
 import io
 import math
-import os
 import re
 
 import numpy as np
 
-from formats._source import read_bytes as read_all, source_name
+from formats._source import text_target, read_bytes as read_all, source_name
 from formats._text import BOM, decode, line_count, number, parse_table, write_rows
 from formats.errors import FormatError
 from formats.model import MarkerTake
@@ -116,18 +115,8 @@ def dumps(take: MarkerTake, precision: int | None = 3) -> str:
 
 def write(take: MarkerTake, target, precision: int | None = 3) -> None:
     """Write ``take`` to a path or a text/binary file object."""
-    if isinstance(target, (str, os.PathLike)):
-        with open(target, "w", encoding="utf-8", newline="\n") as fp:
-            _write_text(take, fp, precision, os.fspath(target))
-    elif isinstance(target, io.TextIOBase):
-        _write_text(take, target, precision)
-    else:
-        text = io.TextIOWrapper(target, encoding="utf-8", newline="\n", write_through=True)
-        try:
-            _write_text(take, text, precision)
-            text.flush()
-        finally:
-            text.detach()
+    with text_target(target) as (fp, name):
+        _write_text(take, fp, precision, name)
 
 
 def _rate(hz: float) -> str:

@@ -26,13 +26,12 @@ from __future__ import annotations
 
 import io
 import math
-import os
 import re
 from collections import deque
 
 import numpy as np
 
-from formats._source import open_binary, read_bytes as read_all, source_name
+from formats._source import text_target, open_binary, read_bytes as read_all, source_name
 from formats._text import BOM, decode, line_count, number, parse_table, write_rows
 from formats.errors import FormatError
 from formats.model import CHANNEL_NAMES, Joint, Motion, Skeleton
@@ -382,18 +381,8 @@ def dumps(motion: Motion, precision: int | None = 6) -> str:
 
 def write(motion: Motion, target, precision: int | None = 6) -> None:
     """Write ``motion`` to a path or a text/binary file object."""
-    if isinstance(target, (str, os.PathLike)):
-        with open(target, "w", encoding="utf-8", newline="\n") as fp:
-            _write_text(motion, fp, precision, os.fspath(target))
-    elif isinstance(target, io.TextIOBase):
-        _write_text(motion, target, precision)
-    else:
-        text = io.TextIOWrapper(target, encoding="utf-8", newline="\n", write_through=True)
-        try:
-            _write_text(motion, text, precision)
-            text.flush()
-        finally:
-            text.detach()
+    with text_target(target) as (fp, name):
+        _write_text(motion, fp, precision, name)
 
 
 def _num(x: float) -> str:

@@ -287,7 +287,9 @@ class StreamReader:
         file behaves like :meth:`chunks`). On truncation the frames before the cut
         are yielded first, then :class:`TruncatedStreamError` is raised.
         """
-        ready = getattr(self._fp, "has_line", None)
+        return self._batches(size, getattr(self._fp, "has_line", None))
+
+    def _batches(self, size: int, ready) -> Iterator[list[dict]]:
         batch: list[dict] = []
         try:
             for frame in self:
@@ -303,24 +305,9 @@ class StreamReader:
             yield batch
 
     def chunks(self, size: int) -> Iterator[list[dict]]:
-        """Frames in lists of up to ``size``; a short last list before the end.
-
-        On a truncated stream the frames before the cut are yielded first,
-        then :class:`TruncatedStreamError` is raised.
-        """
-        batch: list[dict] = []
-        try:
-            for frame in self:
-                batch.append(frame)
-                if len(batch) >= size:
-                    yield batch
-                    batch = []
-        except TruncatedStreamError:
-            if batch:
-                yield batch
-            raise
-        if batch:
-            yield batch
+        """Frames in lists of exactly ``size`` (a short last list before the end), whatever
+        has arrived; like :meth:`batches` otherwise, truncation included."""
+        return self._batches(size, None)
 
 
 class LineSource:
