@@ -2,7 +2,6 @@
 on corpus takes and on an AOA take made with missing markers."""
 
 import numpy as np
-import pytest
 
 from filters_support import read_back
 from formats.model import MarkerTake

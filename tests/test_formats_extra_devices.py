@@ -7,7 +7,6 @@ import orjson
 import pytest
 
 from formats import aoa, asf_amc, c3d, trc
-from hal.kinematics.reference import forward
 from mocapctl.cli import cli
 from mocapctl.stream import StreamReader, positions_array
 

@@ -14,7 +14,6 @@ tests/test_fuzz.py.
 from __future__ import annotations
 
 import argparse
-import os
 import re
 import subprocess
 import sys
