@@ -31,7 +31,6 @@ from formats.model import MarkerTake, Motion, Skeleton
 from mocapctl import files
 
 STREAM = "stream"
-STREAM_EXTENSIONS = (".ndjson", ".jsonl")
 
 
 class ConvertError(FormatError):
@@ -65,8 +64,7 @@ def endpoint(path, format_name: str | None = None, writing: bool = False) -> End
     path = os.fspath(path) if not files.is_std(path) else "-"
     name = format_name.lower() if format_name else None
     if name is None:
-        ext = os.path.splitext(path)[1].lower()
-        if path == "-" or ext in STREAM_EXTENSIONS:
+        if files.is_stream_path(path):
             name = STREAM
     if name == STREAM:
         return Endpoint(path, STREAM, STREAM, None, writing)
@@ -76,7 +74,7 @@ def endpoint(path, format_name: str | None = None, writing: bool = False) -> End
         if name:
             known = ", ".join(sorted([*registry.FORMATS, STREAM]))
             raise ConvertError(f"unknown format {name!r} (known: {known})", path) from None
-        known = ", ".join([e for f in registry.FORMATS.values() for e in f.extensions] + list(STREAM_EXTENSIONS))
+        known = ", ".join([e for f in registry.FORMATS.values() for e in f.extensions] + list(files.STREAM_EXTENSIONS))
         raise ConvertError(f"cannot tell the format from the extension (known: {known}; '-' is a stream); "
                            "name it with --from/--to", path) from None
     where = files.display_name(path) if not writing or path != "-" else "<stdout>"

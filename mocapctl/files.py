@@ -20,8 +20,17 @@ class OutputExistsError(FileExistsError):
     """An output file exists and ``--force`` was not given."""
 
 
+#: files that hold a frame stream (``docs/stream.md``)
+STREAM_EXTENSIONS = (".ndjson", ".jsonl")
+
+
 def is_std(path) -> bool:
     return path is None or str(path) == "-"
+
+
+def is_stream_path(path) -> bool:
+    """``-`` (stdin/stdout) or a file named as a stream (``.ndjson``, ``.jsonl``)."""
+    return is_std(path) or os.path.splitext(str(path))[1].lower() in STREAM_EXTENSIONS
 
 
 def display_name(path) -> str:

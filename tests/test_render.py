@@ -400,3 +400,12 @@ def test_a_z_up_stream_is_turned_y_up_before_drawing(shell, tmp_path):
     y, z = iio.imread(tmp_path / "y.png"), iio.imread(tmp_path / "z.png")
     assert (y != y[0, 0]).any()  # something was drawn
     np.testing.assert_array_equal(y, z)
+
+
+def test_a_stream_file_renders_like_the_same_stream_on_stdin(runner, tmp_path, swing):
+    (tmp_path / "take.ndjson").write_bytes(swing)
+    for args, stdin in (([str(tmp_path / "take.ndjson")], None), (["-"], swing)):
+        out = tmp_path / ("stdin.png" if stdin else "file.png")
+        res = invoke(runner, ["render", *args, "-o", str(out), "--frame", "2"], input=stdin)
+        assert res.exit_code == 0, res.output
+    assert (tmp_path / "file.png").read_bytes() == (tmp_path / "stdin.png").read_bytes()

@@ -4,8 +4,6 @@ import click
 
 from mocapctl import options
 
-STREAM_EXTENSIONS = (".ndjson", ".jsonl")
-
 
 def _looks_like_stream(fp) -> bool:
     head = fp.peek(64)[:64] if hasattr(fp, "peek") else b""
@@ -29,7 +27,6 @@ def info(input, as_json):
       mocapctl info data/walk.bvh
       mocapctl capture --device bvh:data/walk.bvh | mocapctl info -
     """
-    import os
 
     from mocapctl import files, summary
     from mocapctl.stream import StreamReader, TruncatedStreamError
@@ -43,7 +40,7 @@ def info(input, as_json):
             click.echo(summary.format_text(s))
 
     name = files.display_name(input)
-    is_stream = files.is_std(input) or os.path.splitext(input)[1].lower() in STREAM_EXTENSIONS
+    is_stream = files.is_stream_path(input)
     with files.open_input(input) as fp:
         if not is_stream and _looks_like_stream(fp):
             is_stream = True

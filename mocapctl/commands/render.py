@@ -85,7 +85,7 @@ class _Progress:
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
 def render(input, output, frame, size, fps, azimuth, elevation, distance, follow, ssaa, background,
            hierarchy, force, quiet):
-    """Render a take (a stream on stdin, or a BVH/AOA file) offscreen.
+    """Render a take (a stream: stdin or a .ndjson file; or a motion/marker file) offscreen.
 
     \b
       mocapctl capture --device synth:walk | mocapctl render -o walk.mp4
@@ -127,7 +127,7 @@ def render(input, output, frame, size, fps, azimuth, elevation, distance, follow
 
     inputs = [input] + ([hierarchy] if hierarchy else [])
     try:
-        if files.is_std(input):
+        if files.is_stream_path(input):
             from mocapctl.stream import StreamReader
 
             with files.open_input(input) as fp:
