@@ -96,16 +96,31 @@ def _as_table(rows, ncols):
     return np.array(rows, dtype=np.float64).reshape(len(rows), ncols)
 
 
-def parse_table(data, ncols: int, max_rows: int, path: str, first_line: int = 1,
-                allow_nan: bool = False, what: str = "line", kernel=None):
-    """``parse_table_reference``'s result, computed by the numba kernel when enabled.
+#: Files smaller than this are parsed and written in plain Python (about 10 MB/s):
+#: quicker than importing numba and loading the cached kernels (about 0.5 s), so
+#: ``mocapctl info walk.bvh`` answers at once. Larger ones go through the kernels.
+JIT_MIN_BYTES = 2_000_000
 
+
+def use_kernel(nbytes: int | None) -> bool:
+    """Whether a file of ``nbytes`` (None: not known, e.g. a pipe) is worth the numba kernels."""
+    from hal.jit import DISABLED
+
+    return not DISABLED and (nbytes is None or nbytes >= JIT_MIN_BYTES)
+
+
+def parse_table(data, ncols: int, max_rows: int, path: str, first_line: int = 1,
+                allow_nan: bool = False, what: str = "line", kernel=None, jit: bool | None = None):
+    """``parse_table_reference``'s result, computed by the numba kernel when it pays.
+
+    ``jit``: use the kernel (None: decide by ``len(data)``, see :func:`use_kernel`;
+    a reader of a long file in chunks decides once for the whole file).
     ``kernel`` (tests only) substitutes another ``parse_rows``, e.g. its
     interpreted ``py_func``.
     """
-    from hal.jit import DISABLED
-
-    if kernel is None and (DISABLED or ncols == 0):
+    if jit is None:
+        jit = use_kernel(len(data))
+    if kernel is None and (not jit or ncols == 0):
         return parse_table_reference(data, ncols, max_rows, path, first_line, allow_nan, what)
     from formats import _bvh_kernels as k
 
@@ -160,12 +175,10 @@ def write_rows(fp, table: np.ndarray, precision, sep=" ", batch=4096, kernel=Non
                              for row in table[start:start + batch].tolist()))
         return
     precision = int(precision)
-    from hal.jit import DISABLED
-
     line = sep.join([f"%.{precision}f"] * c) + "\n"
-    use_kernel = (0 <= precision <= 17 and len(sep) == 1 and sep.isascii()
-                  and (kernel is not None or not DISABLED))
-    if use_kernel:
+    fast = (0 <= precision <= 17 and len(sep) == 1 and sep.isascii()
+            and (kernel is not None or use_kernel(table.size * (precision + 4))))  # ~ bytes written
+    if fast:
         from formats import _bvh_kernels as k
 
         kernel = kernel or k.format_rows

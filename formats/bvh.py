@@ -26,13 +26,15 @@ from __future__ import annotations
 
 import io
 import math
+import os
 import re
+import stat
 from collections import deque
 
 import numpy as np
 
 from formats._source import text_target, open_binary, read_bytes as read_all, source_name
-from formats._text import BOM, decode, line_count, number, parse_table, write_rows
+from formats._text import BOM, decode, line_count, number, parse_table, use_kernel, write_rows
 from formats.errors import FormatError
 from formats.model import CHANNEL_NAMES, Joint, Motion, Skeleton
 
@@ -60,7 +62,8 @@ def loads(data: bytes | str, name: str = "<string>") -> Motion:
     skel, frame_time, declared, line = _Header(fp, name).parse()
     start = fp.tell()
     body = memoryview(data)[start:]
-    channels = _parse_frames(body, skel, declared, name, line + 1, final=True, done=0)
+    channels = _parse_frames(body, skel, declared, name, line + 1, final=True, done=0,
+                             jit=use_kernel(len(data)))
     return Motion(skel, channels, frame_time)
 
 
@@ -95,10 +98,21 @@ def iter_chunks(source, frames_per_chunk: int = 4096, name=None):
             fp.close()
         raise
     return skel, frame_time, declared, _chunks(fp, close, skel, declared, label, line + 1,
-                                               frames_per_chunk)
+                                               frames_per_chunk, use_kernel(_size(fp)))
 
 
-def _chunks(fp, close, skel, declared, label, first_line, per_chunk):
+def _size(fp) -> int | None:
+    """Bytes in the file behind ``fp``, None when it cannot be known (a pipe)."""
+    if isinstance(fp, io.BytesIO):
+        return fp.getbuffer().nbytes
+    try:
+        st = os.fstat(fp.fileno())
+    except (AttributeError, OSError, ValueError, io.UnsupportedOperation):
+        return None
+    return st.st_size if stat.S_ISREG(st.st_mode) else None
+
+
+def _chunks(fp, close, skel, declared, label, first_line, per_chunk, jit):
     ncols = skel.channel_count
     # One reusable buffer: whole lines are parsed in place, the partial last
     # line moves to the front, the buffer grows only for a longer line.
@@ -122,7 +136,7 @@ def _chunks(fp, close, skel, declared, label, first_line, per_chunk):
                 continue  # no complete line yet
             # read-only, like bytes: the kernel compiled for loads() serves here too
             rows = _parse_frames(view[:cut].toreadonly(), skel, declared, label, first_line,
-                                 final=final, done=done)
+                                 final=final, done=done, jit=jit)
             del view
             first_line += buf.count(b"\n", 0, cut)
             buf[:end - cut] = buf[cut:end]
@@ -154,7 +168,7 @@ def _read_into(fp, view) -> int:
     return len(data)
 
 
-def _parse_frames(data, skel, declared, label, first_line, final, done):
+def _parse_frames(data, skel, declared, label, first_line, final, done, jit):
     """Frame lines of ``data`` (whole lines) as an array; checks against ``Frames:``."""
     ncols = skel.channel_count
     remaining = declared - done
@@ -166,7 +180,7 @@ def _parse_frames(data, skel, declared, label, first_line, final, done):
             raise FormatError(f"Frames: {declared} but the skeleton has no channels",
                               label, first_line)
         return np.zeros((0, 0))
-    rows, excess = parse_table(data, ncols, remaining, label, first_line, what="frame line")
+    rows, excess = parse_table(data, ncols, remaining, label, first_line, what="frame line", jit=jit)
     if excess is not None:
         raise FormatError(f"more frame lines than Frames: {declared} declares", label, excess)
     if final and done + len(rows) < declared:

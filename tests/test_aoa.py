@@ -154,3 +154,17 @@ def test_fuzz_mutated_files_only_ever_raise_format_error(edits):
         assert str(err).startswith("fuzz.aoa")
     else:
         assert take.positions.ndim == 3 and take.positions.shape[2] == 3
+
+
+def test_small_and_large_file_paths_read_the_same(monkeypatch):
+    """The sample AOA through the plain-Python path (its default: a small file) and the kernel."""
+    from formats import _text
+    from tests.conftest import DATA
+
+    data = (DATA / "walk.aoa").read_bytes()
+    monkeypatch.setattr(_text, "JIT_MIN_BYTES", 10 ** 12)
+    plain = aoa.loads(data)
+    monkeypatch.setattr(_text, "JIT_MIN_BYTES", 0)
+    kernel = aoa.loads(data)
+    assert plain.positions.tobytes() == kernel.positions.tobytes()
+    assert aoa.dumps(plain) == aoa.dumps(kernel)

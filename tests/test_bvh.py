@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import io
 import re
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -11,7 +13,7 @@ from hypothesis import HealthCheck, given, settings, strategies as st
 
 from formats import FormatError, bvh
 from formats.model import Joint, Motion, Skeleton
-from tests.conftest import corpus_files
+from tests.conftest import DATA, ROOT, corpus_files
 
 SMALL = """HIERARCHY
 ROOT Hips
@@ -419,3 +421,34 @@ def test_iter_chunks_from_a_pipe_with_short_reads(step, tail):
     blocks = list(chunks)
     assert [len(b) for b in blocks] == [16, 16, 16, 2]
     assert np.concatenate(blocks)[:, 0].tolist() == list(map(float, range(50)))
+
+
+@pytest.mark.parametrize("path", corpus_files("*.bvh") + [DATA / "walk.bvh"], ids=lambda p: p.name)
+def test_small_and_large_file_paths_read_the_same(path, monkeypatch):
+    """Files under formats._text.JIT_MIN_BYTES are parsed in plain Python (no numba
+    import), larger ones by the kernel: both give the same values, bit for bit."""
+    from formats import _text
+
+    data = path.read_bytes()
+    monkeypatch.setattr(_text, "JIT_MIN_BYTES", 10 ** 12)  # always the plain-Python path
+    plain = bvh.loads(data, path.name)
+    chunked_plain = np.concatenate(list(bvh.iter_chunks(path, 500)[3]) or [np.zeros((0, 0))])
+    monkeypatch.setattr(_text, "JIT_MIN_BYTES", 0)  # always the kernel
+    kernel = bvh.loads(data, path.name)
+    chunked_kernel = np.concatenate(list(bvh.iter_chunks(path, 500)[3]) or [np.zeros((0, 0))])
+    assert plain.skeleton == kernel.skeleton
+    for a in (kernel.channels, chunked_plain.reshape(kernel.channels.shape),
+              chunked_kernel.reshape(kernel.channels.shape)):
+        assert a.tobytes() == plain.channels.tobytes()
+    assert bvh.dumps(plain) == bvh.dumps(kernel)  # the writer's two paths too
+
+
+def test_a_small_file_needs_no_numba():
+    """`mocapctl info data/walk.bvh` answers without importing numba (a 0.5 s cost)."""
+    probe = ("import sys; sys.argv = ['mocapctl', 'info', %r]\n"
+             "from mocapctl.cli import main\n"
+             "try:\n    main()\nexcept SystemExit as e:\n    assert e.code == 0, e.code\n"
+             "assert 'numba' not in sys.modules, 'numba was imported'\n") % str(DATA / "walk.bvh")
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, cwd=str(ROOT))
+    assert out.returncode == 0, out.stderr
+    assert b"23 (5 End Sites)" in out.stdout
