@@ -62,6 +62,21 @@ def token_value(tok: bytes, path: str, line: int, allow_nan: bool) -> float:
     raise FormatError(f"expected a number, got {decode(tok[:40])!r}", path, line)
 
 
+#: a table cell the TRC and CSV readers take for a number (numpy's grammar: nan and inf
+#: are spelled out, the readers refuse inf later)
+CELL_NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?|[+-]?(nan|inf|infinity)", re.I)
+
+
+def locate_bad_cell(rows, numbers, path, sep: str) -> FormatError:
+    """The slow path, only after a bulk parse failed: the first ``sep``-separated cell of
+    ``rows`` (file lines ``numbers``) that is no number, as a FormatError naming its line."""
+    for row, n in zip(rows, numbers):
+        for cell in row.split(sep):
+            if not CELL_NUMBER.fullmatch(cell.strip()):
+                return FormatError(f"cell {cell.strip()!r} is not a number", path, n)
+    return FormatError("the data block does not parse as numbers", path, numbers[0])
+
+
 def _check_count(n: int, ncols: int, path: str, line: int, what: str):
     if n != ncols:
         raise FormatError(f"{what} has {n} values, expected {ncols}", path, line)

@@ -25,11 +25,11 @@ import re
 import numpy as np
 
 from formats._source import marker_table, open_target, read_bytes, source_name
+from formats._text import locate_bad_cell
 from formats.errors import FormatError
 from formats.model import MarkerTake
 
 # What np.loadtxt reads as a number (nan: an unseen marker; inf is refused later).
-_NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?|[+-]?(nan|inf|infinity)", re.I)
 _EMPTY_CELL = re.compile(r"(^|,)[ ]*(?=,|$)", re.M)
 _AXES = ("_x", "_y", "_z")
 
@@ -82,7 +82,7 @@ def read(source, name: str | None = None, frame_rate: float | None = None,
             table = np.loadtxt(io.StringIO(rows_text), delimiter=",", dtype=np.float64, ndmin=2,
                                comments=None)
         except ValueError:
-            raise _locate_bad_cell(rows, numbers, path) from None
+            raise locate_bad_cell(rows, numbers, path, ",") from None
     else:
         table = np.empty((0, columns))
     if np.isinf(table).any():
@@ -105,13 +105,6 @@ def read(source, name: str | None = None, frame_rate: float | None = None,
                       units=units, metadata=metadata)
 
 
-def _locate_bad_cell(rows, numbers, path) -> FormatError:
-    """The slow path, only after the bulk parse failed: find the first cell that is no number."""
-    for row, n in zip(rows, numbers):
-        for cell in row.split(","):
-            if not _NUMBER.fullmatch(cell.strip()):
-                return FormatError(f"cell {cell.strip()!r} is not a number", path, n)
-    return FormatError("the data block does not parse as numbers", path, numbers[0])
 
 
 def write(take: MarkerTake, target, precision: int | None = 6) -> None:

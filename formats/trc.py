@@ -25,6 +25,7 @@ import re
 import numpy as np
 
 from formats._source import marker_table, open_target, read_bytes, source_name, target_name as _target_name
+from formats._text import locate_bad_cell
 from formats.errors import FormatError
 from formats.model import MarkerTake
 from formats.units import normalise
@@ -32,7 +33,6 @@ from formats.units import normalise
 _TRAILING_BLANKS = re.compile(r"[ \t]+$", re.M)
 # An empty (or all-blank) cell: at a line's start or after a tab, up to the next tab or the line's end.
 # What np.loadtxt reads as a number (nan: an unseen marker; inf is refused later).
-_NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?|[+-]?(nan|inf|infinity)", re.I)
 _EMPTY_CELL = re.compile(r"(^|\t)[ ]*(?=\t|$)", re.M)
 _BLANK_LINE = re.compile(r"\n[ \t]*(\n|$)")
 
@@ -215,7 +215,7 @@ def _parse_table(body: str, first_line: int, columns: int, path: str) -> np.ndar
             rows[i] += "\tnan" * int(columns - counts[i])
         table = _loadtxt("\n".join(rows))
         if table is None:
-            raise _locate_bad_cell(rows, numbers, path)
+            raise locate_bad_cell(rows, numbers, path, "\t")
     _check_table(table, numbers, path)
     return table
 
@@ -295,20 +295,13 @@ def _loadtxt(body: str) -> np.ndarray | None:
     """numpy's C parser over the whole block; None if it refuses (bad cell, ragged rows)."""
     try:
         # numpy's C parser reads a byte stream faster than a text one; cells are ASCII
-        # (anything else is no number and fails here, then is located by _locate_bad_cell).
+        # (anything else is no number and fails here, then is located by formats._text.locate_bad_cell).
         return np.loadtxt(io.BytesIO(body.encode("utf-8", "replace")), delimiter="\t",
                           dtype=np.float64, ndmin=2, comments=None, encoding="latin-1")
     except ValueError:
         return None
 
 
-def _locate_bad_cell(rows, numbers, path) -> FormatError:
-    """The slow path, only after the bulk parse failed: find the first cell that is no number."""
-    for row, n in zip(rows, numbers):
-        for cell in row.split("\t"):
-            if not _NUMBER.fullmatch(cell.strip()):
-                return FormatError(f"cell {cell.strip()!r} is not a number", path, n)
-    return FormatError("the data block does not parse as numbers", path, numbers[0])
 
 
 def write(take: MarkerTake, target, precision: int | None = 6, filename: str | None = None) -> None:
