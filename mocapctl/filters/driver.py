@@ -218,3 +218,14 @@ def frame_arrays(header: Header, frames: list[dict]):
     if frames and frames[0].get("positions") is not None:
         pos = positions_array(frames, header.position_count)
     return ch, pos
+
+
+def put_frame_arrays(frames: list[dict], channels, positions) -> list[dict]:
+    """The inverse of :func:`frame_arrays`: row n of each array (None: leave the key)
+    into frame n; returns ``frames``."""
+    for n, f in enumerate(frames):
+        if channels is not None:
+            f["channels"] = channels[n]
+        if positions is not None:
+            f["positions"] = positions[n]
+    return frames

@@ -38,7 +38,7 @@ import numpy as np
 from formats.model import Joint, Skeleton
 from formats.units import scale as units_scale
 from hal.rotations import axis_matrix, axis_vector, change_of_basis, euler_to_matrix, matrix_to_euler
-from mocapctl.filters.driver import Filter, FilterError, frame_arrays
+from mocapctl.filters.driver import Filter, FilterError, frame_arrays, put_frame_arrays
 from mocapctl.filters.layout import ChannelLayout, chain_continuous
 
 DEFAULT_FORWARD = {"y": "z", "z": "-y", "x": "z"}
@@ -272,12 +272,7 @@ class Normalise(Filter):
         ch, pos = self._apply_floor(ch, pos)
         if self.root_motion and ch is not None:
             ch, pos = self._root_motion(ch, pos)
-        for n, f in enumerate(frames):
-            if ch is not None:
-                f["channels"] = ch[n]
-            if pos is not None:
-                f["positions"] = pos[n]
-        return frames
+        return put_frame_arrays(frames, ch, pos)
 
     def push(self, frames):
         if not frames:

@@ -34,7 +34,7 @@ import numpy as np
 
 from hal.rotations import continuous_euler, euler_to_quat
 from mocapctl.filters import butterworth
-from mocapctl.filters.driver import FilterError, Windowed, frame_arrays
+from mocapctl.filters.driver import FilterError, Windowed, frame_arrays, put_frame_arrays
 from mocapctl.filters.layout import ChannelLayout, euler_near, sign_continuous
 
 DEFAULT_ORDER = 4
@@ -125,12 +125,7 @@ class Smooth(Windowed):
                 out_ch[:, lay.other_rot_cols] = continuous_euler(ch[:, lay.other_rot_cols], rows[:, k:k + o])
                 k += o
         pos = rows[:, k:].reshape(len(rows), -1, 3) if self._has[1] else None
-        for n, f in enumerate(frames):
-            if out_ch is not None:
-                f["channels"] = out_ch[n]
-            if pos is not None:
-                f["positions"] = pos[n]
-        return frames
+        return put_frame_arrays(frames, out_ch, pos)
 
 
 def smooth_array(x: np.ndarray, cutoff: float, rate: float, order: int = DEFAULT_ORDER) -> np.ndarray:
