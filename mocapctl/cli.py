@@ -131,10 +131,25 @@ def _quiet_broken_pipe() -> None:
         pass
 
 
+def _import_orjson_with_signals_held() -> None:
+    """Import orjson (every stream command needs it) while SIGINT/SIGTERM only set a flag.
+
+    orjson's module initialisation crashes the interpreter (a segmentation fault)
+    when an import it makes fails (ijl/orjson#310), and a KeyboardInterrupt
+    landing in the middle of it is such a failure: seen as ``fk`` killed by
+    SIGTERM at start-up. A signal that came during the import is acted on after.
+    """
+    with signals.deferred() as held:
+        import orjson  # noqa: F401
+    if held.signum is not None:
+        sys.exit(held.exit_code)
+
+
 def main(argv: list[str] | None = None) -> None:
     global _DEBUG
     args = sys.argv[1:] if argv is None else list(argv)
     _DEBUG = "--debug" in args or os.environ.get("MOCAPCTL_DEBUG") == "1"
+    _import_orjson_with_signals_held()
     signals.install_sigterm()  # SIGTERM unwinds like Ctrl-C: temporary files are removed
     try:
         rv = cli.main(args=args, prog_name="mocapctl", standalone_mode=False)

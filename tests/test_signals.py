@@ -17,6 +17,7 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
+import sys
 import tempfile
 import threading
 import time
@@ -274,3 +275,23 @@ def test_fk_signalled_before_its_input_began_writes_nothing_and_exits_143(tmp_pa
         finish(proc)
     assert proc.returncode == 143, err
     assert os.listdir(tmp_path) == []
+
+
+def test_a_signal_while_orjson_is_imported_is_held_then_obeyed():
+    """orjson's module init crashes the interpreter when an import inside it fails
+    (ijl/orjson#310), as a KeyboardInterrupt landing there would: under load
+    `fk` died of SIGSEGV when SIGTERM came at start-up. The CLI edge imports it
+    with signals held; this sends SIGTERM exactly then."""
+    probe = (
+        "import builtins, os, signal, sys\n"
+        "real = builtins.__import__\n"
+        "def imp(name, *a, **k):\n"
+        "    if name == 'orjson' and 'orjson' not in sys.modules:\n"
+        "        os.kill(os.getpid(), signal.SIGTERM)\n"
+        "    return real(name, *a, **k)\n"
+        "builtins.__import__ = imp\n"
+        "from mocapctl.cli import main\n"
+        "main(['--version'])\n")
+    res = subprocess.run([sys.executable, "-c", probe], env=ENV, cwd=ROOT, capture_output=True, timeout=WAIT)
+    assert res.returncode == 143, res.stderr
+    assert b"Traceback" not in res.stderr
