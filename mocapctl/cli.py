@@ -150,7 +150,7 @@ def main(argv: list[str] | None = None) -> None:
     args = sys.argv[1:] if argv is None else list(argv)
     _DEBUG = "--debug" in args or os.environ.get("MOCAPCTL_DEBUG") == "1"
     _import_orjson_with_signals_held()
-    signals.install_sigterm()  # SIGTERM unwinds like Ctrl-C: temporary files are removed
+    signals.install_handlers()  # SIGTERM unwinds like Ctrl-C: temporary files are removed
     try:
         rv = cli.main(args=args, prog_name="mocapctl", standalone_mode=False)
     except click.exceptions.Exit as e:
@@ -180,4 +180,6 @@ def main(argv: list[str] | None = None) -> None:
             sys.exit(1)
         click.echo(f"mocapctl: error: {_message(e)}", err=True)
         sys.exit(code)
+    if signals.pending is not None:  # a signal whose exception something swallowed
+        sys.exit(signals.EXIT_SIGNAL_BASE + int(signals.pending))
     sys.exit(rv if isinstance(rv, int) else 0)

@@ -49,14 +49,35 @@ class Interrupted(Exception):
         super().__init__(f"interrupted by signal {signum}")
 
 
-def raise_terminated(signum, _frame):
-    raise Terminated()
+#: the signal that came (None: none yet). The exception a signal raises can be
+#: lost: raised inside a finalizer (``__del__``, e.g. numba's LLVM objects) or a
+#: library's blanket ``except``, Python drops it; :func:`check` raises it again.
+pending: int | None = None
 
 
-def install_sigterm() -> None:
-    """SIGTERM raises :class:`Terminated` (main thread only; the CLI edge calls this)."""
+def _exception(signum: int) -> KeyboardInterrupt:
+    return Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
+
+
+def raise_signal(signum, _frame):
+    global pending
+    pending = signum
+    raise _exception(signum)
+
+
+def install_handlers() -> None:
+    """SIGINT raises KeyboardInterrupt, SIGTERM :class:`Terminated`, both remembered in
+    :data:`pending` (main thread only; the CLI edge calls this)."""
     if threading.current_thread() is threading.main_thread():
-        signal.signal(signal.SIGTERM, raise_terminated)
+        for s in SIGNALS:
+            signal.signal(s, raise_signal)
+
+
+def check() -> None:
+    """Raise the pending signal's exception again: long loops call this once per item,
+    so a signal whose first exception was swallowed still stops them."""
+    if pending is not None:
+        raise _exception(pending)
 
 
 class Stop:

@@ -295,3 +295,41 @@ def test_a_signal_while_orjson_is_imported_is_held_then_obeyed():
     res = subprocess.run([sys.executable, "-c", probe], env=ENV, cwd=ROOT, capture_output=True, timeout=WAIT)
     assert res.returncode == 143, res.stderr
     assert b"Traceback" not in res.stderr
+
+
+def test_a_signal_whose_exception_was_swallowed_still_stops_render(tmp_path, long_take):
+    """Python drops an exception raised inside a finalizer (seen: SIGTERM's, inside
+    numba's ObjectRef.__del__, and render then finished with exit 0). The signal is
+    remembered, and render checks for it every frame: here frame 3 'receives' a
+    SIGTERM whose exception is lost, and render still stops, writes nothing, exits 143."""
+    out = tmp_path / "walk.mp4"
+    probe = (
+        "import signal, sys\n"
+        "from mocapctl import signals\n"
+        "from mocapctl.raster import pipeline\n"
+        "draw = pipeline.Renderer.render\n"
+        "count = [0]\n"
+        "def render(self, pos, buf):\n"
+        "    count[0] += 1\n"
+        "    if count[0] == 3:\n"
+        "        signals.pending = signal.SIGTERM  # what the handler leaves when its raise is lost\n"
+        "    return draw(self, pos, buf)\n"
+        "pipeline.Renderer.render = render\n"
+        "from mocapctl.cli import main\n"
+        f"main(['render', {str(long_take)!r}, '-o', {str(out)!r}, '--size', '64x48', '-q'])\n")
+    res = subprocess.run([sys.executable, "-c", probe], env=ENV, cwd=ROOT, capture_output=True, timeout=WAIT)
+    assert res.returncode == 143, res.stderr
+    assert os.listdir(tmp_path) == []  # no video, no temporary
+
+
+def test_check_raises_the_pending_signal_again(monkeypatch):
+    from mocapctl import signals
+
+    monkeypatch.setattr(signals, "pending", None)
+    signals.check()  # nothing pending: nothing happens
+    monkeypatch.setattr(signals, "pending", signal.SIGTERM)
+    with pytest.raises(signals.Terminated):
+        signals.check()
+    monkeypatch.setattr(signals, "pending", signal.SIGINT)
+    with pytest.raises(KeyboardInterrupt):
+        signals.check()

@@ -7,6 +7,8 @@ import sys
 
 import click
 
+from mocapctl import signals
+
 NAMED_COLOURS = {"white": "ffffff", "black": "000000", "grey": "808080", "gray": "808080",
                  "light": "e8eaf0", "dark": "22252b"}
 
@@ -114,7 +116,7 @@ def render(input, output, frame, size, fps, azimuth, elevation, distance, follow
     progress = _Progress() if show else None
     opts = pipeline.Options(width=size[0], height=size[1], fps=fps, azimuth=azimuth, elevation=elevation,
                             distance=distance, follow=follow, ssaa=ssaa, frame=frame, style=style,
-                            progress=progress)
+                            progress=progress, check=signals.check)
     from mocapctl import files
 
     skeleton = None

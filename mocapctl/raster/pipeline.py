@@ -309,6 +309,7 @@ class Options:
     frame: int = 0
     style: Style = field(default_factory=Style)
     progress: object = None  # callable(done, total | None) or None
+    check: object = None  # callable() once per output frame; raises to stop (the CLI: signals.check)
 
 
 GIF_MAX_FPS = 25.0  # GIF delays are whole centiseconds and browsers slow down anything under 2
@@ -419,4 +420,6 @@ def render_frames(take, renderer: "Renderer", opts: Options, sink, fps: float) -
             written += n
             if opts.progress is not None:
                 opts.progress(written, total)
+            if opts.check is not None:
+                opts.check()
     return written
