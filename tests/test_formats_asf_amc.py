@@ -11,6 +11,7 @@ from formats import FormatError, asf_amc
 from formats.registry import by_extension
 from hal.kinematics.reference import forward
 from hal.rotations import axis_matrix
+from tests.mutations import flip_cut_insert
 
 ASF = """# a two-bone leg
 :version 1.10
@@ -191,19 +192,7 @@ def test_bad_amc_names_file_and_line(old, new, line, message):
 
 
 def _mutate(data, text: str) -> bytes:
-    raw = bytearray(text.encode())
-    for _ in range(data.draw(st.integers(1, 4))):
-        at = data.draw(st.integers(0, len(raw) - 1))
-        kind = data.draw(st.sampled_from(["flip", "cut", "insert"]))
-        if kind == "flip":
-            raw[at] = data.draw(st.sampled_from(b" \n:#-.0e9xXabr()"))
-        elif kind == "cut":
-            del raw[at:at + data.draw(st.integers(1, 30))]
-        else:
-            raw[at:at] = data.draw(st.binary(min_size=1, max_size=6))
-        if not raw:
-            raw = bytearray(b"\n")
-    return bytes(raw)
+    return flip_cut_insert(data, text.encode(), b" \n:#-.0e9xXabr()")
 
 
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])

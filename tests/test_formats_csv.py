@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 from formats import FormatError
 from formats import csv as poscsv
 from formats.model import MarkerTake
+from tests.mutations import flip_cut_insert
 
 
 def take_with_gaps(seed=0, frames=6, markers=3):
@@ -59,20 +60,9 @@ def test_bad_input_names_file_and_line(text, line, message):
 def test_mutated_files_raise_only_format_error(data):
     buf = io.BytesIO()
     poscsv.write(take_with_gaps(frames=3), buf)
-    raw = bytearray(buf.getvalue())
-    for _ in range(data.draw(st.integers(1, 4))):
-        at = data.draw(st.integers(0, len(raw) - 1))
-        kind = data.draw(st.sampled_from(["flip", "cut", "insert"]))
-        if kind == "flip":
-            raw[at] = data.draw(st.sampled_from(b',\r\n ."-e0x'))
-        elif kind == "cut":
-            del raw[at:at + data.draw(st.integers(1, 30))]
-        else:
-            raw[at:at] = data.draw(st.binary(min_size=1, max_size=6))
-        if not raw:
-            break
+    raw = flip_cut_insert(data, buf.getvalue(), b',\r\n ."-e0x')
     try:
-        poscsv.read(io.BytesIO(bytes(raw)), name="fuzz.csv")
+        poscsv.read(io.BytesIO(raw), name="fuzz.csv")
     except FormatError as err:
         assert str(err).startswith("fuzz.csv:") and "\n" not in str(err)
 

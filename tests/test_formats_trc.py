@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 from formats import FormatError, trc
 from formats.model import MarkerTake
 from tests.conftest import corpus_files
+from tests.mutations import flip_cut_insert
 
 HEADER = ("PathFileType\t4\t(X/Y/Z)\tt.trc\r\n"
           "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames\r\n"
@@ -123,18 +124,9 @@ def _valid_bytes() -> bytes:
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.data())
 def test_mutated_files_raise_only_format_error(data):
-    raw = bytearray(_valid_bytes())
-    for _ in range(data.draw(st.integers(1, 4))):
-        kind = data.draw(st.sampled_from(["flip", "cut", "insert"]))
-        at = data.draw(st.integers(0, max(len(raw) - 1, 0)))
-        if kind == "flip" and raw:
-            raw[at] = data.draw(st.sampled_from(b"\t\r\n .-eE0129xX#"))
-        elif kind == "cut":
-            del raw[at:at + data.draw(st.integers(1, 40))]
-        else:
-            raw[at:at] = data.draw(st.binary(min_size=1, max_size=8))
+    raw = flip_cut_insert(data, _valid_bytes(), b"\t\r\n .-eE0129xX#", cut=40, insert=8)
     try:
-        take = trc.read(io.BytesIO(bytes(raw)), name="fuzz.trc")
+        take = trc.read(io.BytesIO(raw), name="fuzz.trc")
     except FormatError as err:
         assert str(err).startswith("fuzz.trc:") and "\n" not in str(err)
     else:
