@@ -24,9 +24,9 @@ import numpy as np  # noqa: E402
 
 from formats.model import Joint, Skeleton  # noqa: E402
 from hal.kinematics.reference import forward  # noqa: E402
-from hal.rotations import euler_to_matrix, matrix_to_euler  # noqa: E402
+from formats.rotations import euler_to_matrix, matrix_to_euler  # noqa: E402
 from mocapctl.filters.driver import run  # noqa: E402
-from mocapctl.stream import Header, StreamReader, StreamWriter, channels_array, positions_array  # noqa: E402
+from formats.stream import Header, StreamReader, StreamWriter, channels_array, positions_array  # noqa: E402
 
 IMG = ROOT / "docs" / "img"
 plt.rcParams.update({"figure.dpi": 80, "font.size": 9, "axes.grid": True, "grid.alpha": 0.3})

@@ -1,10 +1,22 @@
-"""File readers and writers for motion-capture formats. Knows files, nothing of the CLI.
+"""The data layer: file formats, the frame stream, the take model and the maths every layer shares.
 
-Modules: ``model`` (the in-memory containers every reader returns), ``bvh``,
-``aoa`` and further formats, one module each. Import the one you need;
-this package's import stays light.
+Knows files and numbers, nothing of devices or the CLI; imports nothing from
+``hal`` or ``mocapctl``. ``formats.open(path)`` is the one way into any file
+or stream (``formats.registry``); ``model`` holds the take (``Header``,
+``Motion``, ``MarkerTake``, ``Skeleton``); one module per format (``bvh``,
+``aoa``, ``trc``, ``c3d``, ``csv``, ``asf_amc``, and the ``stream`` package);
+what the layers above share: ``rotations``, ``units``, ``conventions``, ``jit``.
+This package's import stays light: modules load when first used.
 """
 
-from formats.errors import FormatError
+from formats.errors import FormatError, MissingLibraryError
 
-__all__ = ["FormatError"]
+__all__ = ["FormatError", "MissingLibraryError", "open", "read_hierarchy"]
+
+
+def __getattr__(name):
+    if name in ("open", "read_hierarchy"):
+        from formats import registry
+
+        return getattr(registry, name)
+    raise AttributeError(f"module 'formats' has no attribute {name!r}")

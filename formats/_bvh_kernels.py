@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-from hal.jit import jit
+from formats.jit import jit
 
 OK = 0
 BAD_LINE = 1  # a line with a bad token or the wrong number of values

@@ -119,7 +119,7 @@ JIT_MIN_BYTES = 2_000_000
 
 def use_kernel(nbytes: int | None) -> bool:
     """Whether a file of ``nbytes`` (None: not known, e.g. a pipe) is worth the numba kernels."""
-    from hal.jit import DISABLED
+    from formats.jit import DISABLED
 
     return not DISABLED and (nbytes is None or nbytes >= JIT_MIN_BYTES)
 

@@ -106,6 +106,7 @@ def _header(text: str, name: str, line: int):
     return int(pairs["frames"]), int(pairs["markers"]), hz
 
 
+
 def dumps(take: MarkerTake, precision: int | None = 3) -> str:
     """AOA text of ``take``: ``precision`` decimals (None: exact repr); NaN as ``nan``."""
     buf = io.StringIO()

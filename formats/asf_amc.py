@@ -19,7 +19,7 @@ What we turn it into (docs/formats.md#asfamc):
   replace mode) reproduces the ASF/AMC pose. A bone's local rotation is
   ``L = C · M · C⁻¹`` with ``C`` from its ``axis`` and ``M`` from the AMC dof
   values, each applied in the listed order (``XYZ`` / ``rx ry rz`` → ``Rz·Ry·Rx``);
-  ``L`` is written as ZYX Euler angles (``hal.rotations.matrix_to_euler``).
+  ``L`` is written as ZYX Euler angles (``formats.rotations.matrix_to_euler``).
   ZYX is also what the CMU BVH conversions use, so for a bone whose axis is
   ``0 0 0`` the channels are the AMC values themselves.
 * units: the CMU reading of ``:units length 0.45`` is "file lengths are
@@ -31,17 +31,17 @@ What we turn it into (docs/formats.md#asfamc):
   direction × length unchanged.
 * AMC files do not say their frame rate: ``frame_rate=120.0`` (the CMU rate) by default.
 
-Reading: ``read("01.asf")`` (skeleton, no frames), ``read("01.asf", motion="01_01.amc")``,
-``read("01.asf?motion=01_01.amc")`` (a relative AMC path is taken from the
-current folder if it is there, else from the ASF's folder), or ``read("01_01.amc")`` which looks for its ASF beside it
+Reading: ``read("01.asf")`` (skeleton, no frames), ``read("01.asf", motion="01_01.amc")``
+(a relative AMC path is taken from the current folder if it is there, else from
+the ASF's folder), or ``read("01_01.amc")`` which looks for its ASF beside it
 (``01.asf``, the part of the name before the last ``_``, or the only ``.asf``
-there). Also ``read_asf(path) -> Asf`` and ``read_amc(path, asf) -> Motion``.
+there). ``formats.open("01.asf?motion=01_01.amc")`` passes the query as options.
+Also ``read_asf(path) -> Asf`` and ``read_amc(path, asf) -> Motion``.
 """
 
 from __future__ import annotations
 
 import os
-import re
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -50,7 +50,7 @@ from formats._source import read_bytes, source_name
 from formats.errors import FormatError
 from formats.model import Joint, Motion, Skeleton
 from formats.units import normalise, scale as unit_scale
-from hal.rotations import axis_matrix, matrix_to_euler
+from formats.rotations import axis_matrix, matrix_to_euler
 
 ROTATION_ORDER = "ZYX"
 _BONE_CHANNELS = ("Zrotation", "Yrotation", "Xrotation")
@@ -452,9 +452,6 @@ def _locate_bad_number(body, per, path) -> FormatError:
     return FormatError("values do not parse as numbers", path, body[0][0])
 
 
-_QUERY = re.compile(r"^(?P<asf>.*?\.asf)\?motion=(?P<amc>.+)$", re.I)
-
-
 def _find_asf(amc_path: str) -> str | None:
     folder = os.path.dirname(amc_path) or "."
     stem = os.path.splitext(os.path.basename(amc_path))[0]
@@ -469,21 +466,31 @@ def _find_asf(amc_path: str) -> str | None:
     return os.path.join(folder, found[0]) if len(found) == 1 else None
 
 
+def motion_path(asf_path, motion) -> str:
+    """Where a ``motion=`` given with ``asf_path`` is: as given when it exists (or is
+    absolute), else beside the ASF file."""
+    motion = os.fspath(motion)
+    beside = os.path.join(os.path.dirname(os.fspath(asf_path)), motion)
+    if not os.path.isabs(motion) and not os.path.isfile(motion) and os.path.isfile(beside):
+        return beside
+    return motion
+
+
 def read(source, name: str | None = None, motion=None, units: str | None = "in",
-         frame_rate: float = 120.0) -> Motion:
-    """Read an ASF skeleton (and an AMC motion) into a Motion; see the module docstring."""
-    if units is not None:
-        units = normalise(units)
+         rate: float = 120.0) -> Motion:
+    """Read an ASF skeleton (and an AMC motion) into a Motion; see the module docstring.
+
+    ``source`` is the ASF, or an AMC whose ASF lies beside it. ``motion``: the AMC
+    to play on the ASF (a relative path: see :func:`motion_path`). ``units``: the
+    length unit of the result (``None`` or ``"file"``: the file's own numbers).
+    ``rate``: frames per second (AMC files do not say).
+    """
+    units = None if units in (None, "file") else normalise(units)
     if isinstance(source, (str, os.PathLike)):
         text = os.fspath(source)
-        m = _QUERY.match(text)
-        if m and motion is None:
-            source = m.group("asf")
-            motion = m.group("amc")
-            beside = os.path.join(os.path.dirname(source), motion)
-            if not os.path.isabs(motion) and not os.path.isfile(motion) and os.path.isfile(beside):
-                motion = beside
-        elif text.lower().endswith(".amc") and motion is None:
+        if motion is not None:
+            motion = motion_path(text, motion)
+        elif text.lower().endswith(".amc"):
             asf_path = _find_asf(text)
             if asf_path is None:
                 raise FormatError("an AMC file needs its ASF skeleton: none found beside it; "
@@ -493,7 +500,10 @@ def read(source, name: str | None = None, motion=None, units: str | None = "in",
     if motion is None:
         skel = skeleton(asf, units)
         return Motion(skeleton=skel, channels=np.zeros((0, skel.channel_count)),
-                      frame_time=1.0 / frame_rate, units=units,
+                      frame_time=1.0 / rate, units=units,
                       metadata={"asf_name": asf.name, "asf_length_unit": asf.length_unit,
                                 "rotation_order": ROTATION_ORDER})
-    return read_amc(motion, asf, units=units, frame_rate=frame_rate)
+    if not os.path.isfile(motion):
+        raise FormatError(f"no such file (the motion of {os.fspath(source)})", os.fspath(motion))
+    return read_amc(motion, asf, units=units, frame_rate=rate)
+

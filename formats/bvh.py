@@ -36,9 +36,9 @@ import numpy as np
 from formats._source import text_target, open_binary, read_bytes as read_all, source_name
 from formats._text import BOM, decode, line_count, number, parse_table, use_kernel, write_rows
 from formats.errors import FormatError
-from formats.model import CHANNEL_NAMES, Joint, Motion, Skeleton
+from formats.model import CHANNEL_NAMES, Header, Joint, Motion, Skeleton
 
-__all__ = ["read", "loads", "read_skeleton", "iter_chunks", "write", "dumps"]
+__all__ = ["read", "loads", "read_header", "read_skeleton", "iter_chunks", "read_blocks", "write", "dumps"]
 
 _CHANNELS = {c.lower(): c for c in CHANNEL_NAMES}
 _FRAMES = re.compile(r"frames\s*:\s*(.*)", re.IGNORECASE)
@@ -76,6 +76,25 @@ def read_skeleton(source, name=None):
         if close:
             fp.close()
     return skel, frame_time, declared
+
+
+def read_header(source, name=None) -> Header:
+    """The file's :class:`Header` (skeleton, rate, declared frame count); no frame data read.
+    BVH files declare no units and no axes (Y up by convention)."""
+    skel, frame_time, declared = read_skeleton(source, name)
+    return Header(kind="mechanical", frame_rate=1.0 / frame_time if frame_time > 0 else 0.0,
+                  frame_count=declared, skeleton=skel)
+
+
+def read_blocks(source, size: int = 4096, name=None):
+    """``(channels, None)`` blocks of up to ``size`` frames, read in bounded memory
+    (what ``formats.File.blocks`` yields for every format)."""
+    _, _, _, chunks = iter_chunks(source, size, name)
+    try:
+        for block in chunks:
+            yield block, None
+    finally:
+        chunks.close()
 
 
 def iter_chunks(source, frames_per_chunk: int = 4096, name=None):

@@ -178,6 +178,7 @@ def _decode_points(data: bytes, info: dict, path: str) -> MarkerTake:
                       metadata=metadata)
 
 
+
 def write(take: MarkerTake, target) -> None:
     """Write ``take`` as a float (Intel) C3D through the ``c3d`` library's Writer.
 

@@ -9,7 +9,7 @@
 An empty cell is a position not known in that frame (NaN). The header row is
 written with Python's ``csv`` quoting, so marker names may hold commas; the
 numbers are parsed in bulk (``np.loadtxt``). CSV declares no units and no frame
-rate: ``read`` infers the rate from the time column (``frame_rate=`` overrides
+rate: ``read`` infers the rate from the time column (``rate=`` overrides
 it) and returns ``units=None`` unless ``units=`` is given.
 
 CSV holds marker positions (``MarkerTake``); a Motion is turned into joint
@@ -34,9 +34,13 @@ _EMPTY_CELL = re.compile(r"(^|,)[ ]*(?=,|$)", re.M)
 _AXES = ("_x", "_y", "_z")
 
 
-def read(source, name: str | None = None, frame_rate: float | None = None,
+def read(source, name: str | None = None, rate: float | None = None,
          units: str | None = None) -> MarkerTake:
-    """Read a positions CSV into a MarkerTake; FormatError (file:line) on bad input."""
+    """Read a positions CSV into a MarkerTake; FormatError (file:line) on bad input.
+
+    ``rate``: frames per second (default: from the time column); ``units``: what the
+    numbers are in (CSV does not say)."""
+    frame_rate = rate
     path = source_name(source, name)
     data = read_bytes(source)
     try:
@@ -103,6 +107,7 @@ def read(source, name: str | None = None, frame_rate: float | None = None,
     positions = table[:, 1:].reshape(len(table), len(names), 3)
     return MarkerTake(positions=positions, frame_rate=float(frame_rate), names=names,
                       units=units, metadata=metadata)
+
 
 
 

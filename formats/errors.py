@@ -1,4 +1,4 @@
-"""The one error type every file reader and writer raises."""
+"""The errors every file reader and writer raises: FormatError, and MissingLibraryError."""
 
 from __future__ import annotations
 
@@ -8,8 +8,10 @@ class FormatError(ValueError):
 
     ``str(err)`` is one line, ``file:line: what was expected`` (or
     ``file: ...`` when no line applies, ``file@offset: ...`` for binary files),
-    ready to show a user as it is.
+    ready to show a user as it is. Bad input data: the CLI exits 2.
     """
+
+    exit_code = 2
 
     def __init__(self, message: str, path: str | None = None, line: int | None = None,
                  offset: int | None = None):
@@ -26,3 +28,16 @@ class FormatError(ValueError):
         elif self.offset is not None:
             where = f"{where}@{self.offset}"
         return f"{where}: {self.message}"
+
+
+class MissingLibraryError(FormatError):
+    """A format's module needs a Python package that is not installed (exit 1: the
+    installation, not the input, is at fault)."""
+
+    exit_code = 1
+
+    def __init__(self, message: str):
+        super().__init__(message)
+
+    def _render(self) -> str:
+        return self.message

@@ -1,7 +1,15 @@
-"""What motion files hold, in memory: a skeleton, joint-angle motion, marker takes.
+"""The one model of a take, in memory: a skeleton, its header, joint-angle motion, marker takes.
 
-These containers are shared by every reader and writer in ``formats`` and by
-the HAL above it. They are plain data: no file, device or CLI knowledge.
+Every reader and writer in ``formats`` (the frame stream included), every
+HAL driver and every command share these containers. They are plain data:
+no file, device or CLI knowledge.
+
+* :class:`Header` describes a take (what a stream's first record says, what
+  ``formats.open(path).read_header()`` returns for any file);
+* :class:`Motion` is joint angles on a skeleton (a mechanical take: BVH, ASF/AMC),
+  :class:`MarkerTake` marker positions (an optical take: AOA, TRC, C3D, CSV).
+  A stream holds either, or both (``Motion.positions``: world positions carried
+  with the angles, as after ``mocapctl fk``).
 
 Conventions (the same as the stream, ``../shared/spec/stream-v1.md``):
 
@@ -18,6 +26,7 @@ Conventions (the same as the stream, ``../shared/spec/stream-v1.md``):
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -114,6 +123,51 @@ class Skeleton:
 
 
 @dataclass
+class Header:
+    """What a take is: a stream's first record, a file's header (``File.read_header()``).
+
+    ``kind`` is ``"mechanical"`` (joint angles), ``"optical"`` (marker
+    positions) or a word a driver declares. ``up``/``forward`` name the take's
+    axes (``formats.conventions.AXES``); None: not declared, which means the
+    HAL's convention, Y up and +Z forward. ``units`` is the length unit of
+    every offset and position (``formats.units``), None when the source does
+    not say. ``extra`` keeps header keys this version does not know.
+    """
+
+    kind: str
+    frame_rate: float
+    source: str = ""
+    frame_count: int | None = None
+    units: str | None = None
+    skeleton: Skeleton | None = None
+    markers: list[str] | None = None
+    up: str | None = None
+    forward: str | None = None
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def channel_count(self) -> int:
+        return self.skeleton.channel_count if self.skeleton is not None else 0
+
+    @property
+    def position_count(self) -> int:
+        """How many ``[x, y, z]`` a frame's ``positions`` holds."""
+        if self.markers is not None:
+            return len(self.markers)
+        return len(self.skeleton) if self.skeleton is not None else 0
+
+    @property
+    def names(self) -> list[str]:
+        """The names of the positions in a frame (markers, else joints), or ``[]``."""
+        if self.markers is not None:
+            return list(self.markers)
+        return list(self.skeleton.names) if self.skeleton is not None else []
+
+    def replace(self, **changes) -> "Header":
+        return dataclasses.replace(self, **changes)
+
+
+@dataclass
 class Motion:
     """Joint-angle motion: what a BVH file holds."""
 
@@ -122,6 +176,16 @@ class Motion:
     frame_time: float  # seconds per frame
     units: str | None = None  # None: the file does not say
     metadata: dict = field(default_factory=dict)
+    positions: np.ndarray | None = None  # (frames, joints, 3) world positions, when the source carried them
+    up: str | None = None  # declared axes (Header.up/forward); None: Y up, +Z forward
+    forward: str | None = None
+
+    def header(self, source: str | None = None) -> Header:
+        """The stream header of this take (``source``: default ``metadata["source"]``)."""
+        return Header(kind="mechanical", frame_rate=self.frame_rate,
+                      source=self.metadata.get("source", "") if source is None else source,
+                      frame_count=self.frame_count, units=self.units, skeleton=self.skeleton,
+                      up=self.up, forward=self.forward)
 
     @property
     def frame_count(self) -> int:
@@ -141,6 +205,21 @@ class MarkerTake:
     names: list[str] | None = None  # None: the file has no names
     units: str | None = None
     metadata: dict = field(default_factory=dict)
+    skeleton: Skeleton | None = None  # a hierarchy whose joint i marker i belongs to (None: none)
+    up: str | None = None
+    forward: str | None = None
+
+    def header(self, source: str | None = None) -> Header:
+        """The stream header of this take (``source``: default ``metadata["source"]``);
+        markers without names take the hierarchy's joint names, else M1, M2, …"""
+        skeleton = self.skeleton if self.skeleton is not None and len(self.skeleton) == self.marker_count else None
+        names = (list(self.names) if self.names is not None else
+                 list(skeleton.names) if skeleton is not None else
+                 [f"M{i + 1}" for i in range(self.marker_count)])
+        return Header(kind="optical", frame_rate=self.frame_rate,
+                      source=self.metadata.get("source", "") if source is None else source,
+                      frame_count=self.frame_count, units=self.units, skeleton=skeleton,
+                      markers=names, up=self.up, forward=self.forward)
 
     @property
     def frame_count(self) -> int:

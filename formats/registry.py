@@ -1,64 +1,353 @@
-"""Which module reads and writes which file format, by name and by extension.
+"""Which module reads and writes which format, and ``open(path)``: one interface for all.
 
-Each format module offers ``read(path) -> Motion | MarkerTake`` and, when it
-can write, ``write(obj, path, **options)``. ``holds`` says what ``read``
-returns: ``"motion"`` (a skeleton with joint angles) or ``"markers"``
-(marker positions). Modules are imported when first asked for.
+``formats.open(path, format=None, **options)`` is the one way into a file, in
+the spirit of imageio v3's ``imopen``. The format is chosen in a fixed order:
+the ``format`` argument (a name), a ``format=`` in the path's ``?query``, the
+extension, then the first bytes of the file. ``-`` is the frame stream on
+stdin (reading) or stdout (writing), and so is a ``.ndjson``/``.jsonl`` file:
+"stream" is a format like the others. The rest of a ``?query`` are the
+format's options (``subject.asf?motion=take.amc``)::
+
+    f = formats.open("walk.bvh")
+    f.properties.holds           # "motion"
+    header = f.read_header()     # formats.model.Header: the header only
+    motion = f.read()            # formats.model.Motion
+    formats.open("walk.aoa").write(take, precision=3)
+
+Every format module offers the same functions: ``read(source, name=None,
+**options)`` and, when it can write, ``write(take, target, precision=...)``;
+those that can read a header without the frames (BVH, the stream) also
+``read_header``, and BVH ``read_blocks`` (a long file in bounded memory).
+:class:`FileFormat` (the ``properties``) says which of these a format has,
+what it holds, and which options it knows. Modules are imported when first used.
 """
 
 from __future__ import annotations
 
+import builtins
 import importlib
 import os
-from dataclasses import dataclass
+import sys
+from dataclasses import dataclass, field
+
+from formats.errors import FormatError, MissingLibraryError
+
+STREAM = "stream"
+#: files that hold a frame stream (``docs/stream.md``)
+STREAM_EXTENSIONS = (".ndjson", ".jsonl")
+
+
+@dataclass(frozen=True)
+class FormatOption:
+    """An option a format's reader takes (in a ``?query`` or as a keyword of ``open``)."""
+
+    name: str
+    type: type  # str, float
+    help: str
+    choices: tuple[str, ...] | None = None
+    default: object = None  # what the reader uses when the option is not given
+
+    def parse(self, value, where: str):
+        if self.type is float and isinstance(value, str):
+            try:
+                value = float(value)
+            except ValueError:
+                raise FormatError(f"option {self.name!r} expects a number, got {value!r}", where) from None
+            if not value > 0 or value == float("inf"):
+                raise FormatError(f"option {self.name!r} expects a positive number, got {value!r}", where)
+        if self.choices is not None and value not in self.choices:
+            raise FormatError(f"option {self.name!r} is one of {', '.join(self.choices)}, got {value!r}", where)
+        return value
 
 
 @dataclass(frozen=True)
 class FileFormat:
+    """What a format is and can do: the ``properties`` of an opened file."""
+
     name: str
     extensions: tuple[str, ...]
     module: str
-    holds: str  # "motion" | "markers"
+    holds: str  # "motion" | "markers" | "stream" (either, or both)
     can_read: bool = True
     can_write: bool = True
+    precision: bool = False  # the writer takes a number of decimals
     description: str = ""
+    options: tuple[FormatOption, ...] = ()
+    library: str | None = None  # a PyPI package the module needs
+    header_only: bool = False  # the module reads the header without the frames (``read_header``)
+    blocks: bool = False  # the module reads a long file a block at a time (``read_blocks``)
 
     def load(self):
-        return importlib.import_module(self.module)
+        try:
+            return importlib.import_module(self.module)
+        except ImportError as e:
+            if self.library and getattr(e, "name", None) == self.library:
+                raise MissingLibraryError(f"reading {self.name} files needs the Python package "
+                                          f"{self.library!r}: pip install {self.library}") from None
+            raise
 
+
+_ASF_OPTIONS = (
+    FormatOption("motion", str, "the .amc motion to play on the skeleton (relative: to the current "
+                                "folder, else the ASF's folder)"),
+    FormatOption("units", str, "length unit of the result; 'file' keeps the file's numbers",
+                 choices=("in", "mm", "cm", "m", "file"), default="in"),
+    FormatOption("rate", float, "frames per second (AMC files do not say)", default=120.0),
+)
 
 FORMATS: dict[str, FileFormat] = {
-    "bvh": FileFormat("bvh", (".bvh",), "formats.bvh", "motion",
+    "bvh": FileFormat("bvh", (".bvh",), "formats.bvh", "motion", precision=True, header_only=True, blocks=True,
                       description="Biovision hierarchy: skeleton + joint angles"),
-    "aoa": FileFormat("aoa", (".aoa",), "formats.aoa", "markers",
+    "aoa": FileFormat("aoa", (".aoa",), "formats.aoa", "markers", precision=True,
                       description="Adaptive Optics marker positions"),
-    "trc": FileFormat("trc", (".trc",), "formats.trc", "markers",
+    "trc": FileFormat("trc", (".trc",), "formats.trc", "markers", precision=True,
                       description="OpenSim / Motion Analysis marker table (tab-separated)"),
-    "c3d": FileFormat("c3d", (".c3d",), "formats.c3d", "markers",
+    "c3d": FileFormat("c3d", (".c3d",), "formats.c3d", "markers", library="c3d",
                       description="C3D biomechanics binary (points; analog not read)"),
-    "csv": FileFormat("csv", (".csv",), "formats.csv", "markers",
-                      description="positions table: time, <name>_x, <name>_y, <name>_z"),
-    "asf": FileFormat("asf", (".asf",), "formats.asf_amc", "motion", can_write=False,
+    "csv": FileFormat("csv", (".csv",), "formats.csv", "markers", precision=True,
+                      description="positions table: time, <name>_x, <name>_y, <name>_z",
+                      options=(FormatOption("rate", float, "frames per second (default: from the time column)"),
+                               FormatOption("units", str, "the unit of the numbers (CSV does not say)",
+                                            choices=("mm", "cm", "m", "in")))),
+    "asf": FileFormat("asf", (".asf",), "formats.asf_amc", "motion", can_write=False, options=_ASF_OPTIONS,
                       description="Acclaim skeleton (CMU); 'subject.asf?motion=take.amc' adds a motion"),
-    "amc": FileFormat("amc", (".amc",), "formats.asf_amc", "motion", can_write=False,
+    "amc": FileFormat("amc", (".amc",), "formats.asf_amc", "motion", can_write=False, options=_ASF_OPTIONS,
                       description="Acclaim motion; its .asf is found beside it or given as "
                                   "'subject.asf?motion=take.amc'"),
+    STREAM: FileFormat(STREAM, STREAM_EXTENSIONS, "formats.stream", STREAM, header_only=True,
+                       description="the mocapctl frame stream (NDJSON); '-' is stdin/stdout"),
 }
 
 
-def by_name(name: str) -> FileFormat:
+def is_std(path) -> bool:
+    """``-`` (or None): standard input or output."""
+    return path is None or str(path) == "-"
+
+
+def is_stream_path(path) -> bool:
+    """``-`` (stdin/stdout) or a file named as a stream (``.ndjson``, ``.jsonl``)."""
+    return is_std(path) or os.path.splitext(str(path))[1].lower() in STREAM_EXTENSIONS
+
+
+def display_name(path, writing: bool = False) -> str:
+    """What messages call ``path``: itself, or ``<stdin>``/``<stdout>`` for ``-``."""
+    return ("<stdout>" if writing else "<stdin>") if is_std(path) else os.fspath(path)
+
+
+def by_name(name: str, where: str | None = None) -> FileFormat:
     try:
         return FORMATS[name.lower()]
     except KeyError:
-        known = ", ".join(sorted(FORMATS))
-        raise KeyError(f"unknown format {name!r} (known: {known})") from None
+        raise FormatError(f"unknown format {name!r} (known: {', '.join(sorted(FORMATS))})", where) from None
 
 
-def by_extension(path) -> FileFormat:
+def by_extension(path) -> FileFormat | None:
     ext = os.path.splitext(str(path))[1].lower()
     for fmt in FORMATS.values():
         if ext in fmt.extensions:
             return fmt
-    known = ", ".join(e for f in FORMATS.values() for e in f.extensions)
-    raise KeyError(f"cannot tell the format of {path!s} from its extension (known: {known}); "
-                   "name it with --from/--to")
+    return None
+
+
+def sniff(head: bytes) -> FileFormat | None:
+    """The format whose files start like ``head`` (the first KB of a file), or None."""
+    text = head.lstrip(b"\xef\xbb\xbf").lstrip()
+    if len(head) >= 512 and head[1:2] == b"\x50" and head[0] >= 2:
+        return FORMATS["c3d"]
+    if text.startswith(b"{"):
+        return FORMATS[STREAM]
+    upper = text[:64].upper()
+    if upper.startswith(b"HIERARCHY"):
+        return FORMATS["bvh"]
+    if text.startswith(b"PathFileType"):
+        return FORMATS["trc"]
+    if text.lower().startswith(b"time,"):
+        return FORMATS["csv"]
+    if b":bonedata" in text or (text.startswith(b"#") and b":root" in text):
+        return FORMATS["asf"]
+    if upper.startswith(b":FULLY-SPECIFIED") or b"\n:DEGREES" in head.upper():
+        return FORMATS["amc"]
+    for line in text.split(b"\n")[:10]:
+        low = line.lower()
+        if b"frames" in low and b"=" in low and b"hz" in low:
+            return FORMATS["aoa"]
+    return None
+
+
+def _split_query(path: str) -> tuple[str, dict[str, str]]:
+    """``"subject.asf?motion=take.amc"`` -> ``("subject.asf", {"motion": "take.amc"})``;
+    a path that names an existing file is taken whole."""
+    from urllib.parse import parse_qsl
+
+    if "?" not in path or os.path.exists(path):
+        return path, {}
+    base, _, query = path.partition("?")
+    pairs = parse_qsl(query, keep_blank_values=True)
+    if not pairs:
+        raise FormatError(f"cannot read the options {query!r} (expected key=value&...)", base)
+    options: dict[str, str] = {}
+    for key, value in pairs:
+        if key in options:
+            raise FormatError(f"option {key!r} given twice", base)
+        options[key] = value
+    return base, options
+
+
+def open(path, format: str | None = None, writing: bool = False, **options) -> "File":  # noqa: A001
+    """The file (or ``-``) at ``path`` as a :class:`File` of its format; see the module doc.
+
+    ``writing``: the file is to be written (it need not exist; its format must
+    come from ``format`` or the extension). Raises :class:`FormatError` for an
+    unknown format, an option the format does not take, or a format that cannot
+    be read (written) at all.
+    """
+    text = "-" if is_std(path) else os.fspath(path)
+    text, query = _split_query(text)
+    where = display_name(text, writing)
+    format = format or query.pop("format", None)
+    if format:
+        fmt = by_name(format, where)
+    elif is_stream_path(text):
+        fmt = FORMATS[STREAM]
+    else:
+        fmt = by_extension(text)
+        if fmt is None and not writing and os.path.isfile(text):
+            with builtins.open(text, "rb") as fp:
+                fmt = sniff(fp.read(1024))
+        if fmt is None:
+            known = ", ".join(e for f in FORMATS.values() for e in f.extensions)
+            raise FormatError(f"cannot tell the format from the extension or the contents (known: "
+                              f"{known}; '-' is a stream); name it with --from/--to", where)
+    if is_std(text) and fmt.name != STREAM:
+        raise FormatError(f"{fmt.name} files cannot be {'written to stdout' if writing else 'read from stdin'}"
+                          "; '-' is a mocapctl stream", where)
+    if writing and not fmt.can_write:
+        raise FormatError(f"mocapctl cannot write {fmt.name} files", where)
+    options = {**query, **options}
+    known = {o.name: o for o in fmt.options}
+    for key in options:
+        if key not in known:
+            valid = ", ".join(known) or "none"
+            raise FormatError(f"{fmt.name} files take no option {key!r} (options: {valid})", where)
+    parsed = {k: known[k].parse(v, where) for k, v in options.items()}
+    return File(text, fmt, parsed, writing)
+
+
+
+@dataclass
+class File:
+    """A path (or ``-``) and its format: ``read()``, ``read_header()``, ``reader()``, ``write()``.
+
+    ``properties`` is the :class:`FileFormat`; ``options`` the reader options
+    given (``motion=`` for ASF). Use it as a context manager when you take a
+    :meth:`reader`: the file it opened is closed on exit.
+    """
+
+    path: str
+    properties: FileFormat
+    options: dict = field(default_factory=dict)
+    writing: bool = False
+    _open: list = field(default_factory=list, repr=False)
+    _take: object = field(default=None, repr=False)
+
+    @property
+    def name(self) -> str:
+        """What messages call the file: its path, or ``<stdin>``/``<stdout>``."""
+        return display_name(self.path, self.writing)
+
+    @property
+    def source(self) -> str:
+        """The header's ``source`` of a take read from here (``bvh:walk.bvh``, ``stdin``)."""
+        return "stdin" if is_std(self.path) else f"{self.properties.name}:{self.path}"
+
+    @property
+    def is_stream(self) -> bool:
+        return self.properties.name == STREAM
+
+    def _module(self):
+        return self.properties.load()
+
+    def _input(self):
+        return sys.stdin.buffer if is_std(self.path) else self.path
+
+    def read(self):
+        """The whole take: a :class:`~formats.model.Motion` or :class:`~formats.model.MarkerTake`
+        (its ``metadata["source"]`` says where it came from, as a stream header's ``source``)."""
+        if self._take is None:
+            self._take = self._module().read(self._input(), name=self.name, **self.options)
+            self._take.metadata.setdefault("source", self.source)
+        return self._take
+
+    def read_header(self):
+        """The take's :class:`~formats.model.Header`, reading as little as the format allows:
+        the header alone where the format can (BVH, the stream), else the whole file (kept,
+        so a ``read()`` after it costs nothing)."""
+        if self._take is not None or not self.properties.header_only:
+            return self.read().header()
+        header = self._module().read_header(self._input(), name=self.name, **self.options)
+        return header if header.source else header.replace(source=self.source)
+
+    def reader(self, live: bool = False):
+        """The take as a stream of frames: a :class:`~formats.stream.StreamReader` for a
+        stream (``live``: able to tell when the next frame has not arrived yet, for
+        ``batches``), else a :class:`~formats.stream.TakeReader` over the file's take."""
+        from formats import stream
+
+        if not self.is_stream:
+            return stream.TakeReader(self.read(), self.name, self.source)
+        fp = sys.stdin.buffer if is_std(self.path) else builtins.open(self.path, "rb")
+        if not is_std(self.path):
+            self._open.append(fp)
+        return stream.StreamReader(stream.LineSource.wrap(fp) if live else fp, self.name)
+
+    def blocks(self, size: int):
+        """``(channels or None, positions or None)`` arrays of up to ``size`` frames, in order:
+        what a file device plays. A BVH file is read a block at a time (bounded memory)."""
+        if self.properties.blocks:
+            yield from self._module().read_blocks(self.path, size, name=self.name)
+            return
+        take = self.read()
+        channels = getattr(take, "channels", None)
+        positions = take.positions
+        for lo in range(0, take.frame_count, size):
+            yield (None if channels is None else channels[lo:lo + size],
+                   None if positions is None else positions[lo:lo + size])
+
+    def write(self, take, precision: int | None = None, target=None) -> None:
+        """Write ``take`` (a Motion or MarkerTake) in this format to the path (or ``target``,
+        a binary file object or another path, e.g. a temporary one); ``precision``:
+        decimals, for formats that take them (a FormatError for the others)."""
+        fmt = self.properties
+        if not fmt.can_write:
+            raise FormatError(f"mocapctl cannot write {fmt.name} files", self.name)
+        kwargs = {}
+        if precision is not None:
+            if not fmt.precision:
+                why = "a stream is written exactly" if fmt.name == STREAM else f"{fmt.name} files take none"
+                raise FormatError(f"--precision is for text files; {why}", self.name)
+            kwargs["precision"] = precision
+        if target is None:
+            target = sys.stdout.buffer if is_std(self.path) else self.path
+        self._module().write(take, target, **kwargs)
+
+    def close(self) -> None:
+        while self._open:
+            self._open.pop().close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False
+
+
+def read_hierarchy(path) -> object:
+    """The skeleton of any file or stream that has one (``--hierarchy`` everywhere):
+    BVH and ASF read the header only; FormatError when there is none."""
+    f = open(path)
+    skeleton = f.read_header().skeleton
+    if skeleton is None:
+        raise FormatError(f"a hierarchy must have a skeleton, and this {f.properties.name} "
+                          f"{'stream' if f.is_stream else 'file'} has none", f.name)
+    return skeleton

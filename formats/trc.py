@@ -304,6 +304,7 @@ def _loadtxt(body: str) -> np.ndarray | None:
 
 
 
+
 def write(take: MarkerTake, target, precision: int | None = 6, filename: str | None = None) -> None:
     """Write ``take`` as TRC to a path or binary file object; NaN becomes an empty cell.
 

@@ -1,8 +1,8 @@
 """The motion-capture hardware abstraction layer: devices, skeletons, kinematics.
 
 Knows devices and nothing of click. Two modules are leaves that import
-nothing else of hal: ``hal.rotations`` (Euler/matrix/quaternion maths) and
-``hal.jit`` (the numba decorator); ``formats`` uses them too (the ASF reader's
+nothing else of hal: ``formats.rotations`` (Euler/matrix/quaternion maths) and
+``formats.jit`` (the numba decorator); ``formats`` uses them too (the ASF reader's
 rotations, the BVH parser's kernels) without reaching into devices. Import stays light: numpy-heavy modules
 (``hal.kinematics``, the drivers) are imported when first used, and so are
 ``hal.open`` and ``hal.query_drivers`` (from ``hal.registry``)::

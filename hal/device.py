@@ -11,7 +11,7 @@ downstream converts again:
   There is no silent conversion: a device in millimetres streams millimetres;
 * angles are in **degrees**; each joint's rotation channels compose in the
   order of its channel list (``Zrotation Xrotation Yrotation`` -> Rz·Rx·Ry,
-  column vectors, see ``hal.rotations``);
+  column vectors, see ``formats.rotations``);
 * a frame's ``channels`` are every channel value of the skeleton,
   concatenated in joint order (a BVH MOTION line); its ``positions`` are
   world coordinates ``(M, 3)``, NaN for a marker not seen in that frame;
@@ -151,30 +151,6 @@ class Frame:
     positions: Any = None  # (M, 3) float64 ndarray with NaN for unseen markers, or None
     wall: float | None = None  # Unix time when the frame was delivered (realtime only)
     latency: float | None = None  # seconds behind its schedule (realtime only)
-
-    def to_record(self) -> dict:
-        """The frame as a stream record dict (``mocapctl.stream.StreamWriter.write`` takes it)."""
-        rec: dict = {"type": "frame", "index": self.index, "time": self.time}
-        if self.channels is not None:
-            rec["channels"] = self.channels
-        if self.positions is not None:
-            rec["positions"] = _positions_for_record(self.positions)
-        if self.wall is not None:
-            rec["wall"] = self.wall
-        if self.latency is not None:
-            rec["latency"] = self.latency
-        return rec
-
-
-def _positions_for_record(positions):
-    """The array itself, or, when a marker is unseen, a list with ``None`` for it (the stream's ``null``)."""
-    import numpy as np
-
-    pos = np.asarray(positions, dtype=np.float64)
-    unseen = np.isnan(pos).any(axis=-1)
-    if not unseen.any():
-        return pos
-    return [None if gone else row.tolist() for row, gone in zip(pos, unseen)]
 
 
 class CaptureBuffer:

@@ -5,6 +5,9 @@
     │   │                    unknown scheme, bad option, wrong state)
     │   └── NotSupportedError  the device does not offer this operation
     └── KinematicsError      a skeleton and its data do not fit together
+
+Each carries the exit code the CLI ends with (``exit_code``): 2 where the input
+(a URI, an option, the data) is wrong, 1 for a failure at run time.
 """
 
 from __future__ import annotations
@@ -13,9 +16,13 @@ from __future__ import annotations
 class HalError(Exception):
     """Root of every error the HAL raises."""
 
+    exit_code = 1
+
 
 class DeviceError(HalError):
     """A device cannot be opened or driven; the message says what would have worked."""
+
+    exit_code = 2
 
 
 class NotSupportedError(DeviceError):
@@ -24,3 +31,5 @@ class NotSupportedError(DeviceError):
 
 class KinematicsError(HalError):
     """A skeleton and its motion data do not fit together."""
+
+    exit_code = 2

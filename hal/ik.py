@@ -38,8 +38,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from formats.model import POSITION_CHANNELS, Joint, Skeleton
+from formats.conventions import POSITION_MODES
 from hal.errors import KinematicsError
-from hal.rotations import check_order, matrix_to_euler
+from formats.rotations import check_order, matrix_to_euler
 
 #: bone lengths may differ from the hierarchy by this fraction of the
 #: skeleton's height before :meth:`IKReport.notes` mentions it.
@@ -186,7 +187,7 @@ def _perpendicular(a: np.ndarray) -> np.ndarray:
 def unwrap_turns(angles: np.ndarray) -> np.ndarray:
     """Angles ``(F, ...)`` in degrees shifted by whole turns to be continuous along frames.
 
-    What ``hal.rotations.unwrap_degrees`` does, in degrees throughout: a value
+    What ``formats.rotations.unwrap_degrees`` does, in degrees throughout: a value
     needing no shift is returned bit for bit.
     """
     angles = np.asarray(angles, dtype=np.float64)
@@ -329,8 +330,6 @@ def solve(skeleton: Skeleton, positions: np.ndarray, rotation_order: str | None 
     channels on every root. ``check`` runs forward kinematics on the result
     to measure :attr:`IKReport.residual_max` (about a third of the time).
     """
-    from hal.kinematics.reference import POSITION_MODES
-
     if position_channels not in POSITION_MODES:
         raise ValueError(f"position_channels must be one of {POSITION_MODES}")
     order_override = check_order(rotation_order) if rotation_order else None

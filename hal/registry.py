@@ -25,12 +25,12 @@ from urllib.parse import parse_qsl, unquote
 from hal.errors import DeviceError
 
 BUILTIN: dict[str, str] = {
-    "bvh": "hal.drivers.bvh:BvhDevice",
-    "aoa": "hal.drivers.aoa:AoaDevice",
+    "bvh": "hal.drivers.files:BvhDevice",
+    "aoa": "hal.drivers.files:AoaDevice",
     "synth": "hal.drivers.synth:SynthDevice",
-    "trc": "hal.drivers.markers:TrcDevice",
-    "c3d": "hal.drivers.markers:C3dDevice",
-    "asf": "hal.drivers.asf:AsfDevice",
+    "trc": "hal.drivers.files:TrcDevice",
+    "c3d": "hal.drivers.files:C3dDevice",
+    "asf": "hal.drivers.files:AsfDevice",
 }
 
 ENTRY_POINT_GROUP = "mocapctl.drivers"

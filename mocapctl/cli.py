@@ -6,8 +6,8 @@ that fails to import becomes a command that reports why, instead of breaking
 the whole CLI (as rasterio's ``rio`` does).
 
 This is the only place where exceptions become messages: a typed error from
-``formats``, ``hal`` or the stream turns into one line on stderr and an exit
-code (0 success, 1 runtime failure or truncated input, 2 bad usage or bad
+``formats``, ``hal`` or ``mocapctl`` (each carries its ``exit_code``) turns
+into one line on stderr and that exit code (0 success, 1 runtime failure or truncated input, 2 bad usage or bad
 input data; 130/143 when a signal stopped the command). ``--debug`` shows the
 traceback instead.
 """
@@ -90,35 +90,25 @@ def cli(debug):
 def _classify(exc: BaseException) -> int | None:
     """Exit code for an error we know how to report in one line, else None.
 
-    Only looks at modules already imported: an error of a module that was
-    never loaded cannot have been raised.
+    Every typed error of ``formats``, ``hal`` and ``mocapctl`` carries its code
+    (``exit_code``: 2 bad input or usage, 1 a failure at run time); any other
+    OSError is a failure of the machine (1).
     """
-    mods = sys.modules
-    stream = mods.get("mocapctl.stream")
-    if stream is not None and isinstance(exc, stream.TruncatedStreamError):
-        return 1
-    if stream is not None and isinstance(exc, stream.StreamError):
-        return 2
-    ferr = mods.get("formats.errors")
-    if ferr is not None and isinstance(exc, ferr.FormatError):
-        return 2
-    herr = mods.get("hal.errors")
-    if herr is not None and isinstance(exc, (herr.DeviceError, herr.KinematicsError)):
-        return 2
-    if herr is not None and isinstance(exc, herr.HalError):
-        return 1
-    rerr = mods.get("mocapctl.raster.errors")
-    if rerr is not None and isinstance(exc, rerr.RenderError):
-        return 2
+    code = getattr(exc, "exit_code", None)
+    if isinstance(code, int) and not isinstance(code, bool):
+        return code
     if isinstance(exc, OSError):
         return 1
     return None
 
 
 def _message(exc: BaseException) -> str:
+    """The error as one printable line: its first line, control characters escaped."""
     if isinstance(exc, OSError) and exc.filename and exc.strerror:
-        return f"{exc.filename}: {exc.strerror}"
-    return " ".join(str(exc).split("\n")[:1]) or type(exc).__name__
+        text = f"{exc.filename}: {exc.strerror}"
+    else:
+        text = str(exc).split("\n")[0] or type(exc).__name__
+    return "".join(c if c.isprintable() else c.encode("unicode_escape").decode("ascii") for c in text)
 
 
 def _quiet_broken_pipe() -> None:

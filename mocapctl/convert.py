@@ -115,7 +115,7 @@ class Options:
 class StreamData:
     """A stream read whole: its header and whatever arrays its frames carry."""
 
-    header: object  # mocapctl.stream.Header
+    header: object  # formats.stream.Header
     channels: np.ndarray | None
     positions: np.ndarray | None
 
@@ -142,7 +142,7 @@ def read_stream(fp, name: str, partial: bool = False, notes: list | None = None)
 
 
 def _read_stream(fp, name: str, partial: bool = False, notes: list | None = None) -> StreamData:
-    from mocapctl.stream import StreamReader, TruncatedStreamError
+    from formats.stream import StreamReader, TruncatedStreamError
 
     reader = StreamReader(fp, name)
     try:
@@ -156,7 +156,7 @@ def _read_stream(fp, name: str, partial: bool = False, notes: list | None = None
 
 
 def _read_frames(reader) -> StreamData:
-    from mocapctl.stream import TruncatedStreamError, channels_array, positions_array
+    from formats.stream import TruncatedStreamError, channels_array, positions_array
 
     name = reader.name
     h = reader.header
@@ -224,7 +224,7 @@ def read_hierarchy(path: str, format_name: str | None = None) -> Skeleton:
     """The skeleton of a motion file (BVH, ...) or of a stream's header."""
     ep = endpoint(path, format_name)
     if ep.format == STREAM:
-        from mocapctl.stream import StreamReader
+        from formats.stream import StreamReader
 
         with files.open_input(ep.path) as fp:
             skel = StreamReader(fp, files.display_name(ep.path)).header.skeleton
@@ -477,7 +477,7 @@ def _solved_by_ik(data) -> bool:
 # --------------------------------------------------------------------------- writing
 
 def write_stream(obj, fp, source: str = "") -> None:
-    from mocapctl.stream import Header, StreamWriter
+    from formats.stream import Header, StreamWriter
 
     if isinstance(obj, Motion):
         header = Header(kind="mechanical", frame_rate=obj.frame_rate, source=source,

@@ -16,25 +16,13 @@ import tempfile
 from typing import IO, Iterator
 
 
+from formats.registry import STREAM_EXTENSIONS, display_name, is_std, is_stream_path  # noqa: F401 (one home)
+
+
 class OutputExistsError(FileExistsError):
-    """An output file exists and ``--force`` was not given."""
+    """An output file exists and ``--force`` was not given (exit 1)."""
 
-
-#: files that hold a frame stream (``docs/stream.md``)
-STREAM_EXTENSIONS = (".ndjson", ".jsonl")
-
-
-def is_std(path) -> bool:
-    return path is None or str(path) == "-"
-
-
-def is_stream_path(path) -> bool:
-    """``-`` (stdin/stdout) or a file named as a stream (``.ndjson``, ``.jsonl``)."""
-    return is_std(path) or os.path.splitext(str(path))[1].lower() in STREAM_EXTENSIONS
-
-
-def display_name(path) -> str:
-    return "<stdin>" if is_std(path) else str(path)
+    exit_code = 1
 
 
 @contextlib.contextmanager
@@ -49,6 +37,17 @@ def open_input(path) -> Iterator[IO[bytes]]:
 
 def stdout_binary() -> IO[bytes]:
     return sys.stdout.buffer
+
+
+@contextlib.contextmanager
+def output(path, force: bool = False, inputs=()) -> Iterator[IO[bytes]]:
+    """Where a command writes: stdout for ``-``, else a binary file written atomically
+    (:func:`atomic_output`: kept only when the block succeeds; never one of ``inputs``)."""
+    if is_std(path):
+        yield sys.stdout.buffer
+    else:
+        with atomic_output(path, force=force, inputs=inputs) as fp:
+            yield fp
 
 
 def same_file(a, b) -> bool:

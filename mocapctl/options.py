@@ -8,11 +8,14 @@
     force_opt      -f/--force       replace an existing output file
     json_opt       --json           machine-readable output (one JSON document)
     input_arg      FILE             an input file or stream; "-" (the default) is stdin
+    position_channels_opt  --position-channels replace|add   how a position channel moves its joint
 
 Only click is imported here, so ``mocapctl --help`` stays instant.
 """
 
 import click
+
+from formats.conventions import POSITION_MODES
 
 device_opt = click.option(
     "--device", "-d", "device", required=True, metavar="URI",
@@ -43,3 +46,8 @@ json_opt = click.option(
     "--json", "as_json", is_flag=True, default=False, help="Print one JSON document instead of text.")
 
 input_arg = click.argument("input", default="-", metavar="FILE|-")
+
+position_channels_opt = click.option(
+    "--position-channels", type=click.Choice(POSITION_MODES), default="replace", show_default=True,
+    help="A position channel replaces that axis of the joint's OFFSET (Blender) or is added to "
+         "it (three.js, the 2007 paper's Fig. 8); for FK and IK alike.")

@@ -81,16 +81,23 @@ def check() -> None:
 
 
 class Stop:
-    """What :func:`deferred` yields: the signal caught (``signum``, None until one came)."""
+    """What :func:`deferred` yields: the signal caught (``signum``, None until one came).
 
-    def __init__(self):
+    ``on_signal(signum)``, if given, runs in the handler at the first signal: it
+    must only set flags (``device.stop``, which a realtime device's sleep sees).
+    """
+
+    def __init__(self, on_signal=None):
         self.signum: int | None = None
         self._waiting = False
+        self._on_signal = on_signal
 
     def _handler(self, signum, _frame):
         first = self.signum is None
         if first:
             self.signum = signum
+            if self._on_signal is not None:
+                self._on_signal(signum)
         if self._waiting or not first:
             self._waiting = False
             raise Interrupted(signum)
@@ -135,12 +142,13 @@ class Stop:
 
 
 @contextlib.contextmanager
-def deferred() -> Iterator[Stop]:
-    """While inside, SIGINT and SIGTERM set ``stop.signum`` (see the module doc).
+def deferred(on_signal=None) -> Iterator[Stop]:
+    """While inside, SIGINT and SIGTERM set ``stop.signum`` (see the module doc) and call
+    ``on_signal(signum)`` once, if given.
 
     Outside the main thread (no signals there) it yields a Stop that never fires.
     """
-    stop = Stop()
+    stop = Stop(on_signal)
     if threading.current_thread() is not threading.main_thread():
         yield stop
         return

@@ -95,12 +95,12 @@ def summarize_take(take, source: str, fmt: str = "aoa") -> dict:
 
 
 def summarize_stream(reader) -> dict:
-    """Reads ``reader`` (a ``mocapctl.stream.StreamReader``) to its end.
+    """Reads ``reader`` (a ``formats.stream.StreamReader``) to its end.
 
     A truncated stream raises ``TruncatedStreamError`` with the summary of
     what arrived in its ``summary`` attribute.
     """
-    from mocapctl.stream import TruncatedStreamError, positions_array
+    from formats.stream import TruncatedStreamError, positions_array
 
     h = reader.header
     out = _base(reader.name, "stream", h.kind, h.frame_rate, h.skeleton, h.markers, h.units)

@@ -8,7 +8,7 @@ import numpy as np
 
 from formats.model import Joint, Skeleton
 from mocapctl.filters.driver import run
-from mocapctl.stream import Header, StreamReader, StreamWriter, channels_array, positions_array
+from formats.stream import Header, StreamReader, StreamWriter, channels_array, positions_array
 
 SKEL = Skeleton((
     Joint("Hips", -1, (0.0, 90.0, 0.0), ("Xposition", "Yposition", "Zposition",

@@ -7,7 +7,7 @@ import io
 import numpy as np
 
 from formats.model import Joint, Motion, Skeleton
-from mocapctl.stream import Header, StreamWriter
+from formats.stream import Header, StreamWriter
 
 ROOT6 = ("Xposition", "Yposition", "Zposition", "Zrotation", "Xrotation", "Yrotation")
 ROT3 = ("Zrotation", "Xrotation", "Yrotation")

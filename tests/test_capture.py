@@ -10,7 +10,7 @@ import orjson
 import pytest
 
 from mocapctl.cli import cli
-from mocapctl.stream import StreamReader
+from formats.stream import StreamReader
 from tests.conftest import ROOT, mocapctl_argv
 
 

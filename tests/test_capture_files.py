@@ -16,7 +16,7 @@ from formats import aoa, bvh
 from formats.model import MarkerTake, Skeleton
 from hal.errors import DeviceError, NotSupportedError
 from mocapctl.cli import cli
-from mocapctl.stream import StreamReader, channels_array, positions_array
+from formats.stream import StreamReader, channels_array, positions_array
 from tests.conftest import DATA, corpus_files
 
 BVH_FILES = corpus_files("*.bvh")

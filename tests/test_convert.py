@@ -19,7 +19,7 @@ from hal import ik
 from hal.kinematics.reference import forward
 from mocapctl import convert as conv
 from mocapctl.cli import cli
-from mocapctl.stream import StreamReader
+from formats.stream import StreamReader
 
 from conftest import ROOT, corpus_files
 
@@ -81,7 +81,7 @@ def test_a_mechanical_stream_becomes_an_optical_one_and_back(tmp_path):
 
 
 def test_streams_without_frames_convert_to_empty_files(tmp_path):
-    from mocapctl.stream import Header, StreamWriter
+    from formats.stream import Header, StreamWriter
 
     with open(tmp_path / "empty.ndjson", "wb") as fp:
         StreamWriter(fp, Header(kind="optical", frame_rate=50.0, markers=["a", "b"])).end()

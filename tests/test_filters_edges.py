@@ -64,7 +64,7 @@ def test_the_whole_chain_in_one_pipeline(shell, tmp_path):
 ])
 def test_each_filter_keeps_to_its_stated_latency(name, make, latency):
     """Frames pushed one at a time: output frame n leaves before input frame n + latency + 1 arrives."""
-    from mocapctl.stream import StreamReader
+    from formats.stream import StreamReader
     import io
 
     p = np.random.default_rng(2).normal(size=(900, 2, 3)).cumsum(axis=0)
@@ -85,7 +85,7 @@ def test_a_source_whose_next_frame_has_not_arrived_is_not_held_back():
     import io
 
     from mocapctl.filters.driver import Filter, run
-    from mocapctl.stream import StreamReader
+    from formats.stream import StreamReader
 
     class Slow(io.BytesIO):
         def has_line(self):  # as a LineSource on a realtime pipe: nothing more yet

@@ -50,7 +50,7 @@ def test_long_gaps_and_gaps_at_the_edges_stay_missing_and_are_counted():
 
 def random_rotations(n, rng):
     q = rng.normal(size=(n, 4))
-    from hal.rotations import quat_to_matrix
+    from formats.rotations import quat_to_matrix
 
     return quat_to_matrix(q)
 
@@ -60,7 +60,7 @@ def rigid_take(frames=200, seed=4):
     rng = np.random.default_rng(seed)
     body = rng.normal(scale=50.0, size=(5, 3))
     t = np.arange(frames) / 100.0
-    from hal.rotations import euler_to_matrix
+    from formats.rotations import euler_to_matrix
 
     rot = euler_to_matrix(np.stack([40 * t, 90 * np.sin(t), 25 * t], -1), "ZXY")
     trans = np.stack([300 * t, 100 + 20 * np.sin(3 * t), -50 * t], -1)

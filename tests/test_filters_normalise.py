@@ -7,9 +7,9 @@ import pytest
 from filters_support import SKEL, marker_header, mech_header, read_back, stream_bytes, through
 from formats.model import Joint, Skeleton
 from hal.kinematics.reference import forward
-from hal.rotations import euler_to_matrix
+from formats.rotations import euler_to_matrix
 from mocapctl.cli import cli
-from hal.rotations import change_of_basis
+from formats.rotations import change_of_basis
 from mocapctl.filters.normalise import Normalise
 
 # one joint with a partial set of position channels and a two-channel joint, to test renaming
@@ -54,7 +54,7 @@ def test_mechanical_streams_stay_mechanical_and_fk_turns_with_the_basis(skel, up
 
     h, _, out, _, _ = read_back(through(make, stream_bytes(mech_header(count=len(ch), skeleton=skel), ch), 50))
     b = filt[0].b
-    assert h.kind == "mechanical" and h.units == (units or "cm") and h.extra["up"] == up
+    assert h.kind == "mechanical" and h.units == (units or "cm") and h.up == up
     assert np.allclose(forward_(h.skeleton, out), scale * forward_(skel, ch) @ b.T, atol=1e-8)
     rot_cols = [i for i, n in enumerate(h.skeleton.channel_names) if n.endswith("rotation")]
     assert np.abs(np.diff(out[:, rot_cols], axis=0)).max() < 180  # continuous

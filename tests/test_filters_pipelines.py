@@ -17,7 +17,7 @@ def test_a_corpus_bvh_through_the_whole_chain(corpus, shell):
                 "| mocapctl trim --from 1s")
     assert res.returncode == 0, res.stderr
     h, frames, ch, pos, end = read_back(res.stdout)
-    assert (h.frame_rate, h.units, h.kind, h.extra["up"]) == (60.0, "m", "mechanical", "z")
+    assert (h.frame_rate, h.units, h.kind, h.up) == (60.0, "m", "mechanical", "z")
     # Frame Time .0083333 is 120.0005 Hz: 601 frames span 4.99998 s, so 300 frames at 60 Hz, 240 after 1 s
     assert len(frames) == h.frame_count == 240 and end["reason"] == "stopped"  # --frames stopped the capture
     motion = bvh.read(src)

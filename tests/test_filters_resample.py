@@ -7,7 +7,7 @@ from hypothesis import given, settings, strategies as st
 
 from filters_support import SKEL, marker_header, mech_header, read_back, stream_bytes, through
 from formats.model import MarkerTake, Motion
-from hal.rotations import euler_to_matrix, matrix_to_euler
+from formats.rotations import euler_to_matrix, matrix_to_euler
 from mocapctl.cli import cli
 from mocapctl.filters.resample import Resample, output_count, resample_markers, resample_motion
 

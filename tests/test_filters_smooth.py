@@ -6,7 +6,7 @@ import pytest
 import scipy.signal as ss
 
 from filters_support import SKEL, marker_header, mech_header, read_back, stream_bytes, through
-from hal.rotations import euler_to_matrix, matrix_to_euler
+from formats.rotations import euler_to_matrix, matrix_to_euler
 from mocapctl.cli import cli
 from mocapctl.filters import butterworth
 from mocapctl.filters.kernels import filtfilt_columns
@@ -154,7 +154,7 @@ def test_the_kernel_interpreted_without_numba_gives_the_same(tmp_path):
 
     from conftest import ROOT
 
-    code = ("import numpy as np, hal.jit as j; assert j.DISABLED\n"
+    code = ("import numpy as np, formats.jit as j; assert j.DISABLED\n"
             "from mocapctl.filters import butterworth as b\n"
             "from mocapctl.filters.smooth import filtfilt\n"
             "x = np.random.default_rng(8).normal(size=(120, 3)).cumsum(0); x[30:33, 1] = np.nan\n"

@@ -15,7 +15,7 @@ import pytest
 
 from formats.model import Joint, Skeleton
 from hal.kinematics import reference
-from mocapctl.stream import Header, LineSource, StreamReader, StreamWriter
+from formats.stream import Header, LineSource, StreamReader, StreamWriter
 
 ROOT = Path(__file__).resolve().parent.parent
 POS = ("Xposition", "Yposition", "Zposition")

@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from formats import FormatError, asf_amc
 from formats.registry import by_extension
 from hal.kinematics.reference import forward
-from hal.rotations import axis_matrix
+from formats.rotations import axis_matrix
 from tests.mutations import flip_cut_insert
 
 ASF = """# a two-bone leg

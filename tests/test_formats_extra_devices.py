@@ -8,7 +8,7 @@ import pytest
 
 from formats import aoa, asf_amc, c3d, trc
 from mocapctl.cli import cli
-from mocapctl.stream import StreamReader, positions_array
+from formats.stream import StreamReader, positions_array
 
 
 def read_stream(data: bytes):

@@ -170,7 +170,7 @@ def test_a_frame_value_that_is_not_a_number_is_a_stream_error_naming_the_line(co
 def test_positions_of_the_wrong_count_without_a_declared_count_are_a_stream_error():
     # was: IndexError / ValueError from positions_array when the header declares no markers
     from mocapctl import summary
-    from mocapctl.stream import StreamError, StreamReader
+    from formats.stream import StreamError, StreamReader
     import io
 
     data = (b'{"type":"header","version":1,"kind":"optical","frame_rate":60}\n'

@@ -10,7 +10,7 @@ import io
 import pytest
 from hardening_support import main_cli
 
-from mocapctl.stream import StreamError, StreamReader
+from formats.stream import StreamError, StreamReader
 
 HEADER = b'{"type":"header","version":1,"kind":"optical","frame_rate":60,"markers":["a"]}\n'
 FRAME = b'{"type":"frame","index":0,"time":0,"positions":[[1,2,3]]}\n'
@@ -46,7 +46,7 @@ def test_an_endless_line_is_refused_after_the_limit_without_reading_the_rest():
     import os
     import threading
 
-    from mocapctl.stream import LineSource
+    from formats.stream import LineSource
 
     r, w = os.pipe()
     os.write(w, HEADER)

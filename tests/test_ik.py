@@ -16,7 +16,7 @@ from formats.model import Joint, Skeleton
 from hal import ik
 from hal.errors import KinematicsError
 from hal.kinematics.reference import forward
-from hal.rotations import ORDERS, euler_to_matrix
+from formats.rotations import ORDERS, euler_to_matrix
 
 ROT = ("Zrotation", "Xrotation", "Yrotation")
 ROOT_CH = ("Xposition", "Yposition", "Zposition") + ROT
@@ -302,7 +302,7 @@ def test_reorder_rotations_keeps_forward_kinematics(case, order):
 
 
 def test_unwrap_turns_matches_unwrap_degrees_and_keeps_continuous_values_exact():
-    from hal.rotations import unwrap_degrees
+    from formats.rotations import unwrap_degrees
 
     rng = np.random.default_rng(5)
     wrapped = (np.cumsum(rng.uniform(-170, 170, size=(300, 3)), axis=0) + 180.0) % 360.0 - 180.0
@@ -314,7 +314,7 @@ def test_unwrap_turns_matches_unwrap_degrees_and_keeps_continuous_values_exact()
 def test_euler_branch_follows_the_motion_through_a_middle_angle_of_90_degrees():
     """A joint whose middle angle goes 60 -> 120 degrees: matrix_to_euler folds it back at 90
     (jumping the other two by 180); the continuous angles keep going."""
-    from hal.rotations import matrix_to_euler
+    from formats.rotations import matrix_to_euler
 
     b = np.linspace(60.0, 120.0, 61)
     truth = np.stack([np.full_like(b, 10.0), b, np.full_like(b, -20.0)], axis=-1)

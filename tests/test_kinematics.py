@@ -21,7 +21,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 from scipy.spatial.transform import Rotation
 
-import hal.jit
+import formats.jit
 from formats.model import Joint, Skeleton
 from hal import KinematicsError
 from hal.kinematics import BLOCK, forward, prepare, reference, run_kernels
@@ -71,15 +71,15 @@ def assert_close(actual, expected):
 def python_kernels():
     """A fresh copy of hal.kinematics.kernels built with MOCAPCTL_NO_JIT semantics
     (plain Python functions, ``prange`` = ``range``), so the uncompiled path is tested too."""
-    saved = hal.jit.DISABLED
-    hal.jit.DISABLED = True
+    saved = formats.jit.DISABLED
+    formats.jit.DISABLED = True
     try:
         path = ROOT / "hal" / "kinematics" / "kernels.py"
         spec = importlib.util.spec_from_file_location("hal.kinematics._kernels_python", path)
         module = importlib.util.module_from_spec(spec)
         spec.loader.exec_module(module)
     finally:
-        hal.jit.DISABLED = saved
+        formats.jit.DISABLED = saved
     assert not hasattr(module.fk_serial, "py_func"), "expected plain Python functions"
     return module
 

@@ -15,7 +15,7 @@ import pytest
 
 from formats import aoa, bvh
 from formats.errors import FormatError
-from mocapctl.stream import (Header, StreamReader, StreamWriter)
+from formats.stream import (Header, StreamReader, StreamWriter)
 
 DEPTH = 10_000
 

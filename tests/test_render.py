@@ -138,7 +138,7 @@ def test_a_long_stream_is_not_kept_in_memory(swing):
     import io
 
     from mocapctl.raster import takes
-    from mocapctl.stream import StreamReader
+    from formats.stream import StreamReader
 
     data = stream_bytes(swing_motion(300, 30.0), frame_count=False)
     take = takes.from_stream(StreamReader(io.BytesIO(data), "<test>"))
@@ -196,7 +196,7 @@ def test_odd_size_is_a_usage_error(runner, tmp_path, swing):
 
 
 def test_a_cut_stream_leaves_no_half_written_video(runner, tmp_path, swing):
-    from mocapctl.stream import TruncatedStreamError  # exit 1 at the CLI edge
+    from formats.stream import TruncatedStreamError  # exit 1 at the CLI edge
 
     out = tmp_path / "x.mp4"
     cut = b"".join(swing.splitlines(keepends=True)[:8])  # header + 7 frames, no end record

@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given, strategies as st
 
 from formats.model import Joint, Skeleton
-from mocapctl.stream import (Header, StreamError, StreamReader, StreamWriter,
+from formats.stream import (Header, StreamError, StreamReader, StreamWriter,
                              TruncatedStreamError, positions_array)
 
 SKEL = Skeleton((

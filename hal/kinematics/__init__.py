@@ -19,7 +19,7 @@ import numpy as np
 
 from hal.errors import KinematicsError
 
-POSITION_MODES = ("replace", "add")
+from formats.conventions import POSITION_MODES  # noqa: E402 (a re-export for callers)
 PARALLEL_MIN_FRAMES = 2048  # below this, threads cost more than they save
 BLOCK = 64  # frames per kernel block (sines and cosines of a block stay in cache)
 

@@ -30,7 +30,7 @@ import math
 
 import numpy as np
 
-from hal.jit import DISABLED, jit
+from formats.jit import DISABLED, jit
 
 if DISABLED:
     prange = range

@@ -19,9 +19,9 @@ from __future__ import annotations
 import numpy as np
 
 from hal.errors import KinematicsError
-from hal.rotations import euler_to_matrix
+from formats.rotations import euler_to_matrix
 
-POSITION_MODES = ("replace", "add")
+from formats.conventions import POSITION_MODES
 
 
 def _channels(skeleton, channels) -> np.ndarray:
@@ -65,7 +65,7 @@ def local_rotations(skeleton, channels: np.ndarray) -> np.ndarray:
         if len(cols) == 3:
             rot[:, j] = euler_to_matrix(channels[:, cols], order)
         elif cols:  # fewer than three rotation channels: multiply the ones present
-            from hal.rotations import axis_matrix
+            from formats.rotations import axis_matrix
 
             for axis_name, c in zip(order, cols):
                 rot[:, j] = rot[:, j] @ axis_matrix("XYZ".index(axis_name), np.radians(channels[:, c]))

@@ -1,51 +1,8 @@
 """``mocapctl capture``: open a device and write its frames as a stream."""
 
-import contextlib
-
 import click
 
 from mocapctl import options
-
-EXIT_SIGNAL_BASE = 128  # exit status 128 + signal number after an interruption (130, 143)
-
-
-@contextlib.contextmanager
-def _stop_on_signals(device):
-    """While inside, SIGINT and SIGTERM stop ``device`` instead of killing the process.
-
-    Yields a list that holds the signal number once one arrived.
-    """
-    import signal
-    import threading
-
-    caught: list[int] = []
-    if threading.current_thread() is not threading.main_thread():
-        yield caught
-        return
-
-    def handler(signum, _frame):
-        if not caught:
-            caught.append(signum)
-        device.stop("interrupted")  # only sets a flag: safe in a handler
-
-    wanted = [signal.SIGINT, signal.SIGTERM]
-    previous = {s: signal.signal(s, handler) for s in wanted}
-    try:
-        yield caught
-    finally:
-        for s, h in previous.items():
-            signal.signal(s, h)
-
-
-@contextlib.contextmanager
-def _output(path, force, inputs=()):
-    from mocapctl import files
-
-    if files.is_std(path):
-        yield files.stdout_binary()
-    else:
-        with files.atomic_output(path, force=force, inputs=inputs) as fp:
-            yield fp
 
 
 def _device_files(dev) -> list[str]:
@@ -67,8 +24,7 @@ def _device_files(dev) -> list[str]:
               help="At the end, print on stderr the frames written and dropped and, with "
                    "--realtime, each frame's lateness after it was written (mean, p99, max) "
                    "and the last frame's (drift).")
-@click.pass_context
-def capture(ctx, device, frames, realtime, loop, output, force, stats):
+def capture(device, frames, realtime, loop, output, force, stats):
     """Capture frames from a device and write them as a frame stream.
 
     The stream (header, frames, end record) goes to standard output or
@@ -90,7 +46,9 @@ def capture(ctx, device, frames, realtime, loop, output, force, stats):
       mocapctl capture --device synth:walk --loop --realtime --frames 600 -o take.ndjson
     """
     import hal
-    from mocapctl.stream import Header, StreamWriter
+    from formats.model import Header
+    from formats.stream import StreamWriter
+    from mocapctl import files, signals
 
     settings = {}
     if realtime:
@@ -110,18 +68,25 @@ def capture(ctx, device, frames, realtime, loop, output, force, stats):
             from mocapctl.pacing import PacingStats
 
             meter = PacingStats(dev)
-        with _output(output, force, _device_files(dev)) as fp, _stop_on_signals(dev) as caught:
+        # a signal stops the device (a flag its realtime sleep sees): the frame being
+        # delivered is the last, the stream ends "interrupted", the exit status is 130/143
+        with files.output(output, force, _device_files(dev)) as fp, \
+                signals.deferred(on_signal=lambda _: dev.stop("interrupted")) as stop:
             writer = StreamWriter(fp, header, flush_each=paced)
-            if not caught:
+            if not stop.signum:
                 for frame in dev.frames():
-                    writer.write(frame.to_record())
+                    record = {"time": frame.time}
+                    for key in ("channels", "positions", "wall", "latency"):
+                        value = getattr(frame, key)
+                        if value is not None:
+                            record[key] = value
+                    writer.write(record)
                     if meter is not None:
                         meter.add(frame)
-                    if caught:
+                    if stop.signum:
                         break
             extra = {"dropped": dev.frames_dropped} if paced else {}
-            writer.end("interrupted" if caught else (dev.end_reason or "complete"), **extra)
+            writer.end("interrupted" if stop.signum else (dev.end_reason or "complete"), **extra)
     if meter is not None:
         click.echo(meter.report(), err=True)
-    if caught:
-        ctx.exit(EXIT_SIGNAL_BASE + caught[0])
+    stop.exit_if_signalled()

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import click
 
-from formats.units import UNITS as _UNITS  # a light module: no numpy
-from mocapctl.options import force_opt
+from formats.conventions import ORDERS as _ORDERS  # light modules: no numpy
+from formats.units import UNITS as _UNITS
+from mocapctl.options import force_opt, position_channels_opt
 
-_ORDERS = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")
 
 
 @click.command("convert")
@@ -36,10 +36,7 @@ _ORDERS = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")
 @click.option("--fps", type=click.FloatRange(min=0, min_open=True), metavar="RATE",
               help="Resample to RATE frames per second (as `mocapctl resample`: slerp for "
                    "rotations, linear for positions).")
-@click.option("--position-channels", type=click.Choice(["replace", "add"]), default="replace",
-              show_default=True,
-              help="A position channel replaces that axis of the joint's OFFSET (Blender) or is "
-                   "added to it (three.js, the 2007 paper's Fig. 8); for FK and IK alike.")
+@position_channels_opt
 @click.option("--precision", type=click.IntRange(0, 17), help="Decimals in text output files.")
 @click.option("--partial", is_flag=True,
               help="An input stream cut off before its end record: convert the frames that "

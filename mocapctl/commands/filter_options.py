@@ -44,7 +44,7 @@ def run_filter(input, output, force, batch, make):
 def _run_filter(input, output, force, batch, make, stop):
     from mocapctl.files import atomic_output, display_name, is_std, open_input, stdout_binary
     from mocapctl.filters.driver import run
-    from mocapctl.stream import LineSource, StreamReader
+    from formats.stream import LineSource, StreamReader
 
     with open_input(input) as fp:
         with stop.waiting():
@@ -52,7 +52,7 @@ def _run_filter(input, output, force, batch, make, stop):
         try:
             filt = make(reader.header)
         except ValueError as e:
-            from mocapctl.stream import StreamError
+            from formats.stream import StreamError
 
             if isinstance(e, StreamError):  # the stream itself (FilterError): exit 2 at the CLI edge
                 raise

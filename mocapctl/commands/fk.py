@@ -41,7 +41,7 @@ def fk(input, output, force, position_channels, drop_channels):
       mocapctl capture --device bvh:walk.bvh | mocapctl fk | mocapctl render -o walk.mp4
     """
     from mocapctl import files, signals
-    from mocapctl.stream import LineSource, StreamReader
+    from formats.stream import LineSource, StreamReader
 
     with signals.deferred() as stop, files.open_input(input) as fp:
         source = LineSource.wrap(fp)
@@ -57,7 +57,7 @@ def fk(input, output, force, position_channels, drop_channels):
 
 def _run(reader, out, position_channels: str, drop_channels: bool, stop=None) -> None:
     from mocapctl.signals import Stop
-    from mocapctl.stream import StreamWriter
+    from formats.stream import StreamWriter
 
     stop = stop or Stop()
     header = reader.header
@@ -75,7 +75,7 @@ def _run(reader, out, position_channels: str, drop_channels: bool, stop=None) ->
 
     import numpy as np
 
-    from mocapctl.stream import channels_array
+    from formats.stream import channels_array
 
     forward = None  # imported with the first frame that has channels (numba loads then)
     count = skeleton.channel_count

@@ -29,7 +29,7 @@ def info(input, as_json):
     """
 
     from mocapctl import files, summary
-    from mocapctl.stream import StreamReader, TruncatedStreamError
+    from formats.stream import StreamReader, TruncatedStreamError
 
     def show(s):
         if as_json:

@@ -4,19 +4,19 @@ from __future__ import annotations
 
 import click
 
+from formats.conventions import AXES, UP_AXES
+from formats.units import UNITS
 from mocapctl.commands.filter_options import run_filter, stream_io
 
-AXES = ["x", "y", "z", "-x", "-y", "-z"]
-UNITS = ["mm", "cm", "m", "in"]
 
 
 @click.command("normalise")
 @stream_io
-@click.option("--up", type=click.Choice(["x", "y", "z"]), default=None,
+@click.option("--up", type=click.Choice(UP_AXES), default=None,
               help="Target up axis (BVH: y; Blender, C3D labs: z).")
 @click.option("--forward", type=click.Choice(AXES), default=None,
               help="Target forward axis (default: kept if it is not the new up, else -y for z-up, z for y-up).")
-@click.option("--from-up", type=click.Choice(["x", "y", "z"]), default=None,
+@click.option("--from-up", type=click.Choice(UP_AXES), default=None,
               help="Source up axis if the header does not say (default y).")
 @click.option("--from-forward", type=click.Choice(AXES), default=None,
               help="Source forward axis if the header does not say (default z).")

@@ -130,7 +130,7 @@ def render(input, output, frame, size, fps, azimuth, elevation, distance, follow
     inputs = [input] + ([hierarchy] if hierarchy else [])
     try:
         if files.is_stream_path(input):
-            from mocapctl.stream import StreamReader
+            from formats.stream import StreamReader
 
             with files.open_input(input) as fp:
                 take = takes.from_stream(StreamReader(fp, files.display_name(input)), skeleton)

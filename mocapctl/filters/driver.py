@@ -16,7 +16,7 @@ from typing import IO
 
 import numpy as np
 
-from mocapctl.stream import Header, StreamError, StreamReader, StreamWriter, TruncatedStreamError
+from formats.stream import Header, StreamError, StreamReader, StreamWriter, TruncatedStreamError
 
 DEFAULT_BATCH = 256
 
@@ -206,26 +206,3 @@ class Windowed(Filter):
             self._aux = [aux[keep_from:]]
         self._a += keep_from
         return out
-
-
-def frame_arrays(header: Header, frames: list[dict]):
-    """``(channels (F, C) or None, positions (F, M, 3) or None)`` of a batch."""
-    from mocapctl.stream import channels_array, positions_array
-
-    ch = pos = None
-    if frames and frames[0].get("channels") is not None and header.skeleton is not None:
-        ch = channels_array(frames, header.channel_count)
-    if frames and frames[0].get("positions") is not None:
-        pos = positions_array(frames, header.position_count)
-    return ch, pos
-
-
-def put_frame_arrays(frames: list[dict], channels, positions) -> list[dict]:
-    """The inverse of :func:`frame_arrays`: row n of each array (None: leave the key)
-    into frame n; returns ``frames``."""
-    for n, f in enumerate(frames):
-        if channels is not None:
-            f["channels"] = channels[n]
-        if positions is not None:
-            f["positions"] = positions[n]
-    return frames

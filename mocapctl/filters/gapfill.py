@@ -43,7 +43,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mocapctl.filters.driver import FilterError, Windowed, frame_arrays
+from formats.stream.arrays import frame_arrays
+from mocapctl.filters.driver import FilterError, Windowed
 
 METHODS = ("cubic", "linear")
 
@@ -267,7 +268,7 @@ class GapFill(Windowed):
 def fill_gaps(positions: np.ndarray, max_gap: int = 10, method: str = "cubic", clusters=(),
               rigid_auto: bool = False, rigid_tol: float = 0.01):
     """Whole-take gap fill of ``(F, M, 3)`` positions: ``(filled copy, GapReport)``."""
-    from mocapctl.stream import Header
+    from formats.stream import Header
 
     pos = np.array(positions, dtype=np.float64)
     m = pos.shape[1]

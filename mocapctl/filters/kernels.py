@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hal.jit import jit
+from formats.jit import jit
 
 
 @jit

@@ -2,7 +2,7 @@
 
 Rotation channels are never treated as plain numbers by the filters: a
 joint with three rotation channels is turned into quaternions
-(``hal.rotations``), and back into Euler angles in the joint's own channel
+(``formats.rotations``), and back into Euler angles in the joint's own channel
 order, on the same branch as a reference (the input frame) and without
 360-degree jumps. Joints with one or two rotation channels (rare) are
 handled as unwrapped angles.
@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hal.rotations import continuous_euler, quat_to_euler
+from formats.rotations import continuous_euler, quat_to_euler
 
 
 @dataclass
@@ -67,7 +67,7 @@ def chain_continuous(prev: np.ndarray | None, angles: np.ndarray) -> np.ndarray:
     """Shift angles ``(F, ...)`` by whole turns so each frame lies within 180 degrees
     of the one before, starting from ``prev`` (the frame before, or None).
 
-    The same as applying ``hal.rotations.continuous_euler`` frame after frame.
+    The same as applying ``formats.rotations.continuous_euler`` frame after frame.
     """
     if len(angles) == 0:
         return angles

@@ -35,13 +35,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from formats.conventions import DEFAULT_FORWARD
 from formats.model import Joint, Skeleton
 from formats.units import scale as units_scale
-from hal.rotations import axis_matrix, axis_vector, change_of_basis, euler_to_matrix, matrix_to_euler
-from mocapctl.filters.driver import Filter, FilterError, frame_arrays, put_frame_arrays
+from formats.rotations import axis_matrix, axis_vector, change_of_basis, euler_to_matrix, matrix_to_euler
+from formats.stream.arrays import frame_arrays, put_frame_arrays
+from mocapctl.filters.driver import Filter, FilterError
 from mocapctl.filters.layout import ChannelLayout, chain_continuous
 
-DEFAULT_FORWARD = {"y": "z", "z": "-y", "x": "z"}
 FOOT_WORDS = ("foot", "toe", "ankle", "heel")
 
 
@@ -87,8 +88,8 @@ class Normalise(Filter):
                  from_up=None, from_forward=None, floor=False, floor_window=2.0, root_motion=False):
         super().__init__(header)
         name = header.source or "<stream>"
-        src_up = str(from_up or header.extra.get("up") or "y").lower()
-        src_fwd = str(from_forward or header.extra.get("forward") or "z").lower()
+        src_up = str(from_up or header.up or "y").lower()
+        src_fwd = str(from_forward or header.forward or "z").lower()
         to_up = (up or src_up).lower()
         if forward is None:
             forward = src_fwd if abs(axis_vector(src_fwd) @ axis_vector(to_up)) == 0 else DEFAULT_FORWARD[to_up[-1]]
@@ -100,8 +101,6 @@ class Normalise(Filter):
         if units is not None and src_units is None:
             raise FilterError(f"the stream does not say its units; give --from-units to convert to {units}", name)
         self.scale = units_scale(src_units, units) if units is not None else 1.0
-        extra = dict(header.extra)
-        extra.update(up=to_up, forward=forward)
         skel = header.skeleton
         self.col_factor = None
         if skel is not None:
@@ -121,7 +120,7 @@ class Normalise(Filter):
         self.shift = 0.0
         self._held: list[dict] = []
         self._held_arrays = []
-        base = header.replace(skeleton=skel, units=units or src_units, extra=extra)
+        base = header.replace(skeleton=skel, units=units or src_units, up=to_up, forward=forward)
         self.base_header = base
         self.out_header = None if floor else self._final_header()
         self.latency = 0 if not floor else self.floor_frames  # None: the whole take
@@ -242,7 +241,7 @@ class Normalise(Filter):
         rot = euler_to_matrix(ch[:, rcols], self.hips_order)
         up = np.zeros(3)
         up[self.up_axis] = 1.0
-        fwd = axis_vector(self.base_header.extra["forward"])
+        fwd = axis_vector(self.base_header.forward)
         v = rot @ fwd
         v = v - np.outer(v @ up, up)
         heading = np.degrees(np.arctan2(np.cross(fwd, v) @ up, v @ fwd))

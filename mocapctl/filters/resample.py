@@ -25,8 +25,9 @@ import math
 import numpy as np
 
 from formats.model import MarkerTake, Motion
-from hal.rotations import euler_to_quat, slerp
-from mocapctl.filters.driver import Filter, FilterError, frame_arrays
+from formats.rotations import euler_to_quat, slerp
+from formats.stream.arrays import frame_arrays
+from mocapctl.filters.driver import Filter, FilterError
 from mocapctl.filters.layout import ChannelLayout, chain_continuous, euler_near
 
 _SNAP = 1e-9  # input positions this close to a whole frame are that frame

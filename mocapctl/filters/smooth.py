@@ -32,9 +32,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from hal.rotations import continuous_euler, euler_to_quat
+from formats.rotations import continuous_euler, euler_to_quat
 from mocapctl.filters import butterworth
-from mocapctl.filters.driver import FilterError, Windowed, frame_arrays, put_frame_arrays
+from formats.stream.arrays import frame_arrays, put_frame_arrays
+from mocapctl.filters.driver import FilterError, Windowed
 from mocapctl.filters.layout import ChannelLayout, euler_near, sign_continuous
 
 DEFAULT_ORDER = 4

@@ -5,3 +5,5 @@ from __future__ import annotations
 
 class RenderError(ValueError):
     """The input cannot be rendered as asked (no frames, no positions, bad frame number...)."""
+
+    exit_code = 2

@@ -22,7 +22,7 @@ import math
 
 import numpy as np
 
-from hal.jit import jit
+from formats.jit import jit
 
 
 @jit(nogil=True)

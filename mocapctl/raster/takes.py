@@ -93,14 +93,11 @@ def _check_hierarchy(hierarchy, count: int, source: str) -> None:
                           f"{count} markers (marker i is drawn as joint i)")
 
 
-#: the forward axis assumed for an ``up`` given without one (as ``mocapctl normalise`` writes them)
-DEFAULT_FORWARD = {"y": "z", "z": "-y", "x": "z"}
-
-
 def y_up_basis(up, forward, name: str = "<stream>"):
     """The rotation that turns a stream declaring ``up``/``forward`` into render's Y up, +Z
     forward; None when it is that already (or says nothing: the HAL's convention is Y up)."""
-    from hal.rotations import change_of_basis
+    from formats.conventions import DEFAULT_FORWARD
+    from formats.rotations import change_of_basis
 
     up = str(up or "y").lower()
     forward = str(forward or DEFAULT_FORWARD.get(up.lstrip("-"), "z")).lower()
@@ -113,8 +110,8 @@ def y_up_basis(up, forward, name: str = "<stream>"):
 
 
 def from_stream(reader, hierarchy=None) -> Take:
-    """A take read from a ``mocapctl.stream.StreamReader``, buffering only its first second."""
-    from mocapctl.stream import channels_array, positions_array
+    """A take read from a ``formats.stream.StreamReader``, buffering only its first second."""
+    from formats.stream import channels_array, positions_array
 
     h = reader.header
     name = reader.name
@@ -146,7 +143,7 @@ def from_stream(reader, hierarchy=None) -> Take:
         return out
 
     chunks = (to_positions(c) for c in reader.chunks(CHUNK))
-    basis = y_up_basis(h.extra.get("up"), h.extra.get("forward"), name)
+    basis = y_up_basis(h.up, h.forward, name)
     if basis is not None:
         chunks = (c @ basis.T for c in chunks)
     head_frames = max(1, int(round(h.frame_rate)))

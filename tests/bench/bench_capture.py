@@ -41,14 +41,14 @@ def build(frames: int) -> bytes:
 
 
 def header_for(skeleton, rate, count):
-    from mocapctl.stream import Header
+    from formats.stream import Header
 
     return Header(kind="mechanical", frame_rate=rate, source="bench", frame_count=count, skeleton=skeleton)
 
 
 def baseline(path):
     from formats import bvh
-    from mocapctl.stream import StreamWriter
+    from formats.stream import StreamWriter
 
     skel, ft, count, chunks = bvh.iter_chunks(path, 256)
     w = StreamWriter(io.BytesIO(), header_for(skel, 1 / ft, count))
@@ -62,7 +62,7 @@ def baseline(path):
 
 def ours(uri, callback=False, buffer=False):
     import hal
-    from mocapctl.stream import StreamWriter
+    from formats.stream import StreamWriter
 
     with hal.open(uri) as dev:
         caps = dev.caps()

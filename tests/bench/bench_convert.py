@@ -76,7 +76,7 @@ def main():
     from hal import ik
     from hal.kinematics.reference import forward as reference_forward
     from mocapctl import convert as conv
-    from mocapctl.stream import StreamReader, positions_array
+    from formats.stream import StreamReader, positions_array
 
     import orjson
 

@@ -28,7 +28,7 @@ import numpy as np  # noqa: E402
 from formats.model import Joint, Skeleton  # noqa: E402
 from hal.kinematics.reference import forward  # noqa: E402
 from mocapctl.filters.driver import run  # noqa: E402
-from mocapctl.stream import Header, StreamReader, StreamWriter  # noqa: E402
+from formats.stream import Header, StreamReader, StreamWriter  # noqa: E402
 
 
 class Sink:

@@ -56,7 +56,7 @@ def best(fn, repeat):
 
 
 def make_stream(skel, ch, frame_rate=120.0) -> bytes:
-    from mocapctl.stream import Header, StreamWriter
+    from formats.stream import Header, StreamWriter
 
     buf = io.BytesIO()
     w = StreamWriter(buf, Header(kind="mechanical", frame_rate=frame_rate, source=f"bvh:{CMU.name}",
@@ -74,7 +74,7 @@ def main():
     args = ap.parse_args()
 
     from mocapctl.commands.fk import _run
-    from mocapctl.stream import StreamReader, StreamWriter
+    from formats.stream import StreamReader, StreamWriter
 
     skel, cmu, head, how = load_cmu()
     ch = tile(cmu, args.frames)

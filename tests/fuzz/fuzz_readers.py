@@ -32,7 +32,7 @@ with atheris.instrument_imports(include=["formats", "mocapctl", "hal"]):
     import formats.csv  # noqa: F401
     import formats.trc  # noqa: F401
     import mocapctl.commands.fk  # noqa: F401
-    import mocapctl.stream  # noqa: F401
+    import formats.stream  # noqa: F401
     import mocapctl.summary  # noqa: F401
 
 

@@ -46,7 +46,7 @@ def small_streams() -> list[bytes]:
 
     from formats import aoa, bvh
     from hal.kinematics import forward
-    from mocapctl.stream import Header, StreamWriter
+    from formats.stream import Header, StreamWriter
 
     out = []
     motion = bvh.loads(small_bvh(2), "walk.bvh")
@@ -152,7 +152,7 @@ def run_c3d(data: bytes) -> None:
 def run_csv(data: bytes) -> None:
     from formats import csv
 
-    csv.read(io.BytesIO(data), "fuzz.csv", frame_rate=60.0)
+    csv.read(io.BytesIO(data), "fuzz.csv", rate=60.0)
 
 
 def run_asf_amc(data: bytes) -> None:
@@ -167,7 +167,7 @@ def run_asf_amc(data: bytes) -> None:
 
 
 def run_stream(data: bytes) -> None:
-    from mocapctl.stream import LineSource, StreamReader
+    from formats.stream import LineSource, StreamReader
 
     reader = StreamReader(io.BytesIO(data), "fuzz.ndjson")
     for _ in reader.chunks(2):
@@ -194,7 +194,7 @@ def run_stream_consumers(data: bytes) -> None:
     """What ``info -`` and ``fk`` do with a stream: summarise it, add positions to it."""
     from mocapctl import summary
     from mocapctl.commands import fk
-    from mocapctl.stream import StreamReader
+    from formats.stream import StreamReader
 
     summary.summarize_stream(StreamReader(io.BytesIO(data), "fuzz.ndjson"))
     fk._run(StreamReader(io.BytesIO(data), "fuzz.ndjson"), io.BytesIO(), "replace", False)
@@ -207,14 +207,14 @@ def _format_error():
 
 
 def _stream_error():
-    from mocapctl.stream import StreamError
+    from formats.stream import StreamError
 
     return (StreamError,)
 
 
 def _stream_or_kinematics_error():
     from hal.errors import KinematicsError
-    from mocapctl.stream import StreamError
+    from formats.stream import StreamError
 
     return (StreamError, KinematicsError)
 

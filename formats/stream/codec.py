@@ -1,8 +1,8 @@
-"""The mocapctl frame stream, version 1 (``docs/stream.md``): the one reader and writer.
+"""The mocapctl frame stream (``docs/stream.md``): the one reader and the one writer.
 
-Every subcommand that reads or writes a stream goes through this module, so
-framing, validation and error messages live in one place (like cligj's
-``features.py``). Commands only iterate records::
+Every command, filter and driver that reads or writes a stream goes through
+this module, so framing, validation and error messages live in one place
+(like cligj's ``features.py``). Callers only iterate records::
 
     reader = StreamReader(sys.stdin.buffer, "<stdin>")
     writer = StreamWriter(sys.stdout.buffer, reader.header)
@@ -11,33 +11,40 @@ framing, validation and error messages live in one place (like cligj's
     writer.end(reader.end_reason)
 
 Frames are plain dicts (``index``, ``time``, ``channels``, ``positions`` …).
-A writer accepts numpy arrays for ``channels`` and ``positions`` (NaN is
-written as ``null``). Floats are written as the shortest repr that reads back
-bit for bit, so a value that passes through unchanged stays exact.
+The writer takes numpy arrays for ``channels`` and ``positions`` and is the
+only place where a NaN row (a marker not seen) becomes ``null``. Floats are
+written as the shortest repr that reads back bit for bit, so a value that
+passes through unchanged stays exact. The header is a
+:class:`formats.model.Header`.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import os
+import re
 import select
-from dataclasses import dataclass, field
 from typing import IO, Iterator
 
 import orjson
 
-VERSION = 1
+from formats.conventions import AXES
+from formats.model import Header, Joint, Skeleton
+
+VERSION = "1.1"  # what the writer writes; the reader takes 1 and every 1.x
+_VERSION = re.compile(r"1(\.[0-9]+)?")
 MAX_LINE_BYTES = 64 * 1024 * 1024  # a line longer than this is refused before parsing
 MAX_JSON_DEPTH = 1024  # orjson's own limit on nested arrays/objects: deeper is refused, not recursed
 MAX_LINE_ENV = "MOCAPCTL_MAX_LINE_BYTES"  # overrides MAX_LINE_BYTES for every reader of a process
 END_REASONS = ("complete", "stopped", "interrupted")
 _HEADER_KEYS = ("type", "version", "source", "kind", "frame_rate", "frame_count",
-                "units", "skeleton", "markers")
+                "units", "skeleton", "markers", "up", "forward")
 
 
 class StreamError(ValueError):
-    """A stream record is malformed: ``name:line: message``."""
+    """A stream record is malformed: ``name:line: message`` (bad input data: exit 2)."""
+
+    exit_code = 2
 
     def __init__(self, message: str, name: str = "<stream>", line: int | None = None):
         self.message, self.name, self.line = message, name, line
@@ -46,7 +53,9 @@ class StreamError(ValueError):
 
 
 class TruncatedStreamError(StreamError):
-    """The stream ended without its ``end`` record; ``frames`` arrived before the cut."""
+    """The stream ended without its ``end`` record; ``frames`` arrived before the cut (exit 1)."""
+
+    exit_code = 1
 
     def __init__(self, name: str, line: int, frames: int, detail: str = "no end record"):
         self.frames = frames
@@ -67,8 +76,6 @@ def skeleton_to_record(skeleton) -> dict:
 
 
 def skeleton_from_record(obj, name: str = "<stream>", line: int | None = 1):
-    from formats.model import Joint, Skeleton
-
     if not isinstance(obj, dict) or not isinstance(obj.get("joints"), list):
         raise StreamError("header 'skeleton' must be null or an object with a 'joints' list", name, line)
     joints = []
@@ -88,75 +95,65 @@ def skeleton_from_record(obj, name: str = "<stream>", line: int | None = 1):
         raise StreamError(f"skeleton: {e}", name, line) from None
 
 
-@dataclass
-class Header:
-    """The first record of a stream. ``extra`` keeps keys this version does not know."""
+def header_to_record(header: Header) -> dict:
+    """The header as the stream's first record (version :data:`VERSION`)."""
+    rec = {"type": "header", "version": VERSION, "source": header.source,
+           "kind": header.kind, "frame_rate": float(header.frame_rate),
+           "frame_count": header.frame_count, "units": header.units,
+           "skeleton": None if header.skeleton is None else skeleton_to_record(header.skeleton),
+           "markers": None if header.markers is None else list(header.markers)}
+    if header.up is not None:
+        rec["up"] = header.up
+    if header.forward is not None:
+        rec["forward"] = header.forward
+    for k, v in header.extra.items():
+        rec.setdefault(k, v)
+    return rec
 
-    kind: str
-    frame_rate: float
-    source: str = ""
-    frame_count: int | None = None
-    units: str | None = None
-    skeleton: object | None = None  # formats.model.Skeleton
-    markers: list[str] | None = None
-    extra: dict = field(default_factory=dict)
-    version: int = VERSION
 
-    @property
-    def channel_count(self) -> int:
-        return self.skeleton.channel_count if self.skeleton is not None else 0
+def _axis(rec: dict, key: str, name: str, line: int) -> str | None:
+    value = rec.get(key)
+    if value is None:
+        return None
+    if not isinstance(value, str) or value.lower() not in AXES:
+        raise StreamError(f"header {key!r} must be null or one of {', '.join(AXES)}, got "
+                          f"{str(value)[:40]!r}", name, line)
+    return value.lower()
 
-    @property
-    def position_count(self) -> int:
-        """How many ``[x, y, z]`` a frame's ``positions`` holds."""
-        if self.markers is not None:
-            return len(self.markers)
-        return len(self.skeleton) if self.skeleton is not None else 0
 
-    def replace(self, **changes) -> "Header":
-        return dataclasses.replace(self, **changes)
-
-    def to_record(self) -> dict:
-        rec = {"type": "header", "version": self.version, "source": self.source,
-               "kind": self.kind, "frame_rate": float(self.frame_rate),
-               "frame_count": self.frame_count, "units": self.units,
-               "skeleton": None if self.skeleton is None else skeleton_to_record(self.skeleton),
-               "markers": None if self.markers is None else list(self.markers)}
-        for k, v in self.extra.items():
-            rec.setdefault(k, v)
-        return rec
-
-    @classmethod
-    def from_record(cls, rec: dict, name: str = "<stream>", line: int = 1) -> "Header":
-        if not isinstance(rec, dict) or rec.get("type") != "header":
-            raise StreamError("expected a header record first ({\"type\": \"header\", ...})", name, line)
-        version = rec.get("version")
-        if version != VERSION:
-            raise StreamError(f"stream version {version!r} is not supported (this reads version {VERSION})",
-                              name, line)
-        kind = rec.get("kind")
-        if not isinstance(kind, str) or not kind:
-            raise StreamError("header 'kind' must be a non-empty string", name, line)
-        rate = rec.get("frame_rate")
-        if isinstance(rate, bool) or not isinstance(rate, (int, float)) or not rate > 0:
-            raise StreamError(f"header 'frame_rate' must be a positive number, got {rate!r}", name, line)
-        count = rec.get("frame_count")
-        if count is not None and (isinstance(count, bool) or not isinstance(count, int) or count < 0):
-            raise StreamError(f"header 'frame_count' must be null or a count, got {count!r}", name, line)
-        skel = rec.get("skeleton")
-        skeleton = None if skel is None else skeleton_from_record(skel, name, line)
-        markers = rec.get("markers")
-        if markers is not None and (not isinstance(markers, list)
-                                    or not all(isinstance(m, str) for m in markers)):
-            raise StreamError("header 'markers' must be null or a list of names", name, line)
-        if markers is not None and skeleton is not None and len(markers) != len(skeleton):
-            raise StreamError(f"header has {len(markers)} markers but a skeleton of {len(skeleton)} joints",
-                              name, line)
-        units = rec.get("units")
-        return cls(kind=kind, frame_rate=float(rate), source=str(rec.get("source") or ""),
-                   frame_count=count, units=units if isinstance(units, str) else None,
-                   skeleton=skeleton, markers=markers,
-                   extra={k: v for k, v in rec.items() if k not in _HEADER_KEYS})
+def header_from_record(rec: dict, name: str = "<stream>", line: int = 1) -> Header:
+    """The :class:`Header` a first record describes; :class:`StreamError` if it is not one."""
+    if not isinstance(rec, dict) or rec.get("type") != "header":
+        raise StreamError("expected a header record first ({\"type\": \"header\", ...})", name, line)
+    version = rec.get("version")
+    if not (version == 1 and not isinstance(version, bool)) and not (
+            isinstance(version, str) and _VERSION.fullmatch(version)):
+        raise StreamError(f"stream version {repr(version)[:20]} is not supported (this reads "
+                          f"version 1 and 1.x)", name, line)
+    kind = rec.get("kind")
+    if not isinstance(kind, str) or not kind:
+        raise StreamError("header 'kind' must be a non-empty string", name, line)
+    rate = rec.get("frame_rate")
+    if isinstance(rate, bool) or not isinstance(rate, (int, float)) or not rate > 0 or not math.isfinite(rate):
+        raise StreamError(f"header 'frame_rate' must be a positive number, got {rate!r}", name, line)
+    count = rec.get("frame_count")
+    if count is not None and (isinstance(count, bool) or not isinstance(count, int) or count < 0):
+        raise StreamError(f"header 'frame_count' must be null or a count, got {count!r}", name, line)
+    skel = rec.get("skeleton")
+    skeleton = None if skel is None else skeleton_from_record(skel, name, line)
+    markers = rec.get("markers")
+    if markers is not None and (not isinstance(markers, list)
+                                or not all(isinstance(m, str) for m in markers)):
+        raise StreamError("header 'markers' must be null or a list of names", name, line)
+    if markers is not None and skeleton is not None and len(markers) != len(skeleton):
+        raise StreamError(f"header has {len(markers)} markers but a skeleton of {len(skeleton)} joints",
+                          name, line)
+    units = rec.get("units")
+    return Header(kind=kind, frame_rate=float(rate), source=str(rec.get("source") or ""),
+                  frame_count=count, units=units if isinstance(units, str) else None,
+                  skeleton=skeleton, markers=markers, up=_axis(rec, "up", name, line),
+                  forward=_axis(rec, "forward", name, line),
+                  extra={k: v for k, v in rec.items() if k not in _HEADER_KEYS})
 
 
 # --------------------------------------------------------------------------- reader
@@ -200,7 +197,7 @@ class StreamReader:
         first = self._next_record()
         if first is None:
             raise StreamError("empty stream: expected a header record", name, 1)
-        self.header = Header.from_record(first, name, self.line)
+        self.header = header_from_record(first, name, self.line)
         self._channels = self.header.channel_count if self.header.skeleton is not None else None
         self._positions = self.header.position_count if (
             self.header.skeleton is not None or self.header.markers is not None) else None
@@ -275,6 +272,9 @@ class StreamReader:
                 self._bad("frame 'positions' must be a list")
             if self._positions is not None and len(pos) != self._positions:
                 self._bad(f"frame has {len(pos)} positions, the header declares {self._positions}")
+            bad = first_bad_position(pos)
+            if bad is not None:
+                self._bad(f"position {bad} must be null or [x, y, z] numbers, got {str(pos[bad])[:40]}")
         if ch is None and pos is None:
             self._bad("frame has neither 'channels' nor 'positions'")
 
@@ -308,6 +308,23 @@ class StreamReader:
         """Frames in lists of exactly ``size`` (a short last list before the end), whatever
         has arrived; like :meth:`batches` otherwise, truncation included."""
         return self._batches(size, None)
+
+
+_NUMBER = (float, int)
+
+
+def first_bad_position(positions: list) -> int | None:
+    """The index of the first entry of a frame's ``positions`` that is neither ``null``
+    nor ``[x, y, z]`` numbers (``[null, 1, 2]``, ``[1, 2]``, ``true``…), else None."""
+    for i, p in enumerate(positions):
+        if p is None:
+            continue
+        if p.__class__ is not list or len(p) != 3:
+            return i
+        x, y, z = p
+        if x.__class__ not in _NUMBER or y.__class__ not in _NUMBER or z.__class__ not in _NUMBER:
+            return i
+    return None
 
 
 class LineSource:
@@ -400,7 +417,7 @@ class StreamWriter:
         self.flush_each = flush_each
         self.frames_written = 0
         self.closed = False
-        fp.write(encode(header.to_record()))
+        fp.write(encode(header_to_record(header)))
         if flush_each:
             fp.flush()
 
@@ -408,8 +425,13 @@ class StreamWriter:
         """Write one frame; ``index`` is set to the running count.
 
         ``type`` and ``index`` lead the record, as in the spec's examples,
-        whatever order the frame's own keys are in.
+        whatever order the frame's own keys are in. ``positions`` may be an
+        ``(M, 3)`` array: a row with a NaN (a marker not seen) is written
+        ``null``. ``channels`` may be an array: NaN is written ``null``.
         """
+        pos = frame.get("positions")
+        if pos is not None and pos.__class__ is not list:
+            frame["positions"] = positions_for_record(pos)
         if "type" not in frame:  # a frame built by a driver or filter: put the keys first
             frame = {"type": "frame", "index": self.frames_written, **frame}
         else:
@@ -436,66 +458,13 @@ class StreamWriter:
         self.closed = True
 
 
-# --------------------------------------------------------------------------- arrays
-
-def _bad_value(frame: dict, name: str, what: str) -> StreamError:
-    """A frame value the arrays cannot hold; the line is where a gapless stream has that frame."""
-    index = frame.get("index")
-    line = index + 2 if isinstance(index, int) and not isinstance(index, bool) else None
-    return StreamError(f"frame {index}: {what}", name, line)
-
-
-def positions_array(frames: list[dict], count: int, name: str = "<stream>"):
-    """``(len(frames), count, 3)`` float64 from the frames' ``positions``; NaN for null.
-
-    A position that is not null or three numbers raises :class:`StreamError`
-    naming the frame (``name`` is the stream's, for the message).
-    """
+def positions_for_record(positions):
+    """An ``(M, 3)`` array as the stream writes it: the array itself when every
+    marker was seen, else a list with ``None`` (``null``) for each row with a NaN."""
     import numpy as np
 
-    out = np.full((len(frames), count, 3), np.nan)
-    for i, f in enumerate(frames):
-        pos = f.get("positions")
-        if pos is None:
-            continue
-        try:
-            out[i] = pos
-        except (ValueError, TypeError):  # some markers are null (or the frame is malformed)
-            if not isinstance(pos, list) or len(pos) != count:
-                raise _bad_value(f, name, f"'positions' must be a list of {count} entries") from None
-            for m, p in enumerate(pos):
-                if p is None:
-                    continue
-                try:
-                    out[i, m] = p
-                except (ValueError, TypeError):
-                    raise _bad_value(f, name, f"position {m} must be [x, y, z] numbers or null, "
-                                              f"got {str(p)[:40]}") from None
-    return out
-
-
-def channels_array(frames: list[dict], count: int, name: str = "<stream>"):
-    """``(len(frames), count)`` float64 from the frames' ``channels``; NaN for null.
-
-    A channel value that is not a number or null raises :class:`StreamError`
-    naming the frame (``name`` is the stream's, for the message).
-    """
-    import numpy as np
-
-    try:
-        return np.array([f["channels"] for f in frames], dtype=np.float64).reshape(len(frames), count)
-    except (ValueError, TypeError, KeyError):
-        out = np.full((len(frames), count), np.nan)
-        for i, f in enumerate(frames):
-            ch = f.get("channels") or ()
-            if not isinstance(ch, (list, tuple)) or len(ch) > count:
-                raise _bad_value(f, name, f"'channels' must be a list of {count} values") from None
-            for c, v in enumerate(ch):
-                if v is None:
-                    continue
-                try:
-                    out[i, c] = v
-                except (ValueError, TypeError):
-                    raise _bad_value(f, name, f"channel {c} must be a number or null, "
-                                              f"got {str(v)[:40]}") from None
-        return out
+    pos = np.asarray(positions, dtype=np.float64)
+    unseen = np.isnan(pos).any(axis=-1)
+    if not unseen.any():
+        return pos
+    return [None if gone else row for row, gone in zip(pos.tolist(), unseen.tolist())]

@@ -14,8 +14,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from formats.conventions import AXES, ORDERS
+
 _AXIS = {"X": 0, "Y": 1, "Z": 2}
-ORDERS = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")
 
 
 def check_order(order: str) -> str:
@@ -144,8 +145,6 @@ def continuous_euler(prev: np.ndarray, angles: np.ndarray) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------- axis conventions
-
-AXES = ("x", "y", "z", "-x", "-y", "-z")
 
 
 def axis_vector(name: str) -> np.ndarray:

@@ -1,0 +1,157 @@
+"""File playback: one :class:`FileDevice` over ``formats.open``, and the schemes it serves.
+
+The paper emulates its devices with files: an optical system by playing an
+AOA marker file, a mechanical one by playing a BVH. Every file format
+``formats.open`` reads plays the same way here: ``_open`` reads the file's
+header (``File.read_header``: hierarchy, rate, frame count, units, marker
+names), ``_frames`` plays ``File.blocks`` (a BVH a block at a time, in bounded
+memory; the other formats read whole, they are bulk numpy). Values pass
+through exactly as the file has them, in the units the file declares.
+
+* ``bvh:walk.bvh`` joint angles (mechanical); ``?chunk=`` frames read at a time;
+* ``asf:subject.asf?motion=take.amc`` an ASF skeleton with an AMC motion
+  (``asf:take.amc`` finds its ASF beside it); ``units``, ``rate`` as the format takes them;
+* ``aoa:take.aoa`` marker positions (optical); ``?hierarchy=FILE`` links any
+  file or stream with a skeleton to the markers, marker i to joint i (the
+  paper's optical emulation), as does ``set_hierarchy(skeleton)``;
+* ``trc:take.trc`` and ``c3d:trial.c3d`` named markers (optical; ``?hierarchy=`` too).
+"""
+
+from __future__ import annotations
+
+import os
+
+from hal.device import Device, Option, Setup
+from hal.errors import DeviceError, NotSupportedError
+
+
+def _format_options(format_name: str) -> tuple[Option, ...]:
+    """The options the format's reader takes, as device options (``asf:…?motion=``)."""
+    from formats.registry import FORMATS
+
+    return tuple(Option(o.name, o.type, o.default, o.help, minimum=1e-9 if o.type is float else None,
+                        choices=o.choices) for o in FORMATS[format_name].options)
+
+
+_HIERARCHY = Option("hierarchy", str, None,
+                    "a file or stream with a skeleton whose joints the markers belong to, one each")
+_CHUNK = Option("chunk", int, 256, "frames read from the file at a time", minimum=1)
+
+
+class FileDevice(Device):
+    """A device emulated by a file of ``format_name`` (any format ``formats.open`` reads)."""
+
+    format_name = ""
+    path_help = "a file"
+
+    def _open(self) -> Setup:
+        import formats
+        from formats.errors import FormatError
+
+        if not self.path:
+            raise DeviceError(f"{self.scheme}: no file given ({self.scheme}:FILE)")
+        if not os.path.isfile(self.path):
+            raise DeviceError(f"{self.path}: no such file (device {self.uri})")
+        reader_options = {o.name: self.settings[o.name] for o in self.options
+                          if o not in (_HIERARCHY, _CHUNK) and self.settings[o.name] is not None}
+        try:
+            self._file = formats.open(self.path, format=self.format_name, **reader_options)
+        except FormatError as e:
+            raise DeviceError(f"{self.uri}: {e.message}") from None
+        self._header = header = self._file.read_header()
+        if not header.frame_rate > 0:
+            raise DeviceError(f"{self.path}: the frame rate must be positive to play it, "
+                              f"got {header.frame_rate!r}")
+        hierarchy = self.settings.get("hierarchy")
+        if hierarchy:
+            if not os.path.isfile(hierarchy):
+                raise DeviceError(f"{hierarchy}: no such file (the hierarchy of {self.uri})")
+            return self._set_hierarchy(formats.read_hierarchy(hierarchy))
+        return self._setup_for(header.skeleton)
+
+    def _setup_for(self, skeleton) -> Setup:
+        h = self._header
+        mechanical = self.kind == "mechanical"
+        if mechanical:
+            markers = None
+        else:
+            markers = list(skeleton.names) if skeleton is not None else h.markers
+        return Setup(frame_rate=h.frame_rate, frame_count=h.frame_count, skeleton=skeleton,
+                     markers=markers, units=h.units, streams_channels=mechanical,
+                     description=f"{self.format_name.upper()} file {self.path}")
+
+    def _set_hierarchy(self, skeleton) -> Setup:
+        if self.kind == "mechanical":
+            raise NotSupportedError(f"{self.scheme}: this device's hierarchy is fixed by its source "
+                                    "(set_hierarchy is not supported)")
+        count = self._header.position_count
+        if len(skeleton) != count:
+            raise DeviceError(f"{self.path}: {count} markers, but the hierarchy has "
+                              f"{len(skeleton)} joints (End Sites included); marker i must be joint i")
+        return self._setup_for(skeleton)
+
+    def _frames(self, start: int):
+        size = self.settings.get("chunk") or 256
+        for channels, positions in self._file.blocks(size):
+            block = channels if channels is not None else positions
+            for i in range(len(block)):
+                yield (None if channels is None else channels[i],
+                       None if positions is None else positions[i])
+
+    def _close(self) -> None:
+        self._file = None
+
+
+class BvhDevice(FileDevice):
+    """A mechanical device emulated by a BVH file (joint angles per frame)."""
+
+    scheme = format_name = "bvh"
+    kind = "mechanical"
+    description = "mechanical emulation: plays a BVH file's joint angles (paper, sec. IV)"
+    path_help = "a .bvh file"
+    options = (_CHUNK,)
+
+
+class AsfDevice(FileDevice):
+    """A mechanical device emulated by an ASF/AMC pair (joint angles per frame)."""
+
+    scheme = format_name = "asf"
+    kind = "mechanical"
+    description = "mechanical emulation: plays an ASF skeleton with its AMC motion (CMU database)"
+    path_help = "an .asf file (with ?motion=take.amc) or an .amc file with its .asf beside it"
+    options = _format_options("asf")
+
+    def _open(self) -> Setup:
+        if self.path.lower().endswith(".amc"):
+            self.format_name = "amc"
+        return super()._open()
+
+
+class AoaDevice(FileDevice):
+    """An optical device emulated by an AOA file (marker positions per frame)."""
+
+    scheme = format_name = "aoa"
+    kind = "optical"
+    description = "optical emulation: plays an AOA file's marker positions (paper, sec. IV)"
+    path_help = "an .aoa file"
+    options = (_HIERARCHY,)
+
+
+class TrcDevice(FileDevice):
+    """An optical device emulated by a TRC marker table."""
+
+    scheme = format_name = "trc"
+    kind = "optical"
+    description = "optical emulation: plays a TRC file's marker positions (OpenSim, Motion Analysis)"
+    path_help = "a .trc file"
+    options = (_HIERARCHY,)
+
+
+class C3dDevice(FileDevice):
+    """An optical device emulated by a C3D file's points (analog channels are not read)."""
+
+    scheme = format_name = "c3d"
+    kind = "optical"
+    description = "optical emulation: plays a C3D file's points (analog channels not read)"
+    path_help = "a .c3d file"
+    options = (_HIERARCHY,)
