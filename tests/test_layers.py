@@ -1,0 +1,45 @@
+"""Imports run one way: formats <- hal <- mocapctl, and inside mocapctl library <- commands/.
+
+Lazy imports inside functions count too: every ``import``/``from`` line is read,
+wherever it stands (docs/architecture.md).
+"""
+
+from __future__ import annotations
+
+import re
+
+import pytest
+
+from tests.conftest import ROOT
+
+IMPORT = re.compile(r"^\s*(?:from|import)\s+([A-Za-z_][\w.]*)", re.M)
+
+
+def _imports(folder: str):
+    for path in sorted((ROOT / folder).rglob("*.py")):
+        for m in IMPORT.finditer(path.read_text(encoding="utf-8")):
+            line = path.read_text(encoding="utf-8").count("\n", 0, m.start()) + 1
+            yield path.relative_to(ROOT), line, m.group(1)
+
+
+@pytest.mark.parametrize("folder, forbidden", [
+    ("formats", ("hal", "mocapctl")),
+    ("hal", ("mocapctl",)),
+])
+def test_a_layer_never_imports_the_layers_above_it(folder, forbidden):
+    upward = [f"{path}:{line}: {mod}" for path, line, mod in _imports(folder)
+              if mod.split(".")[0] in forbidden]
+    assert upward == [], "imports running up the layers:\n" + "\n".join(upward)
+
+
+def test_mocapctl_library_modules_never_import_the_commands():
+    upward = [f"{path}:{line}: {mod}" for path, line, mod in _imports("mocapctl")
+              if mod.startswith("mocapctl.commands") and "commands" not in path.parts
+              and path.name not in ("cli.py",)]
+    assert upward == [], "library modules importing commands:\n" + "\n".join(upward)
+
+
+def test_the_checker_sees_a_lazy_import(tmp_path):
+    """The pattern catches an import indented inside a function, as the issue asks."""
+    text = "def f():\n    from hal.device import Device\n    import mocapctl.files\n"
+    assert [m.group(1) for m in IMPORT.finditer(text)] == ["hal.device", "mocapctl.files"]
