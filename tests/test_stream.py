@@ -1,4 +1,4 @@
-"""The frame stream codec (spec: ../shared/spec/stream-v1.md)."""
+"""The frame stream codec (docs/stream.md, version 1.1; version 1 streams still read)."""
 
 import io
 
@@ -54,6 +54,7 @@ def test_header_matches_the_spec_example_keys():
     rec = orjson.loads(line)
     assert list(rec) == ["type", "version", "source", "kind", "frame_rate", "frame_count",
                          "units", "skeleton", "markers"]
+    assert rec["version"] == "1.1"
     assert rec["skeleton"]["joints"][2] == {"name": "LeftHip_End", "parent": 1,
                                             "offset": [0.0, -3.5, -1.5], "channels": [],
                                             "end_site": True}
@@ -66,12 +67,49 @@ def test_floats_survive_bit_for_bit(values):
 
 
 def test_nan_positions_are_written_as_null_and_read_back_as_nan():
-    pos = np.array([[0.0, 1.0, 2.0], [np.nan] * 3, [5.0, 19.0, -0.2]])
+    pos = np.array([[0.0, 1.0, 2.0], [np.nan] * 3, [5.0, np.nan, -0.2]])
     data = write([{"time": 0.0, "positions": pos}])
-    assert b"null" in data.splitlines()[1]
+    record = orjson.loads(data.splitlines()[1])
+    # a row with any NaN is one null: never [null, null, null], never a half-seen marker
+    assert record["positions"] == [[0.0, 1.0, 2.0], None, None]
+    assert b"[null" not in data
     r = StreamReader(io.BytesIO(data))
     arr = positions_array(list(r), 3)
-    assert np.isnan(arr[0, 1]).all() and arr[0, 2, 1] == 19.0
+    assert np.isnan(arr[0, 1:]).all() and arr[0, 0].tolist() == [0.0, 1.0, 2.0]
+
+
+def test_a_fully_seen_frame_is_written_exactly():
+    pos = np.array([[0.1 + 0.2, 1e-300, -2.5]])
+    record = orjson.loads(write([{"time": 0.0, "positions": pos}]).splitlines()[1])
+    assert record["positions"] == [[0.1 + 0.2, 1e-300, -2.5]]
+
+
+@pytest.mark.parametrize("position, index", [
+    ("[null, 1, 2]", 1), ("[1, 2]", 1), ("[1, 2, 3, 4]", 1), ("true", 1), ('"x"', 1),
+    ("{}", 1), ("[true, 1, 2]", 1), ('[1, "2", 3]', 1), ("[[1, 2, 3], 4, 5]", 1),
+])
+def test_a_position_that_is_not_null_or_three_numbers_is_refused_naming_the_line(position, index):
+    head = header(skeleton=None, markers=["a", "b"], kind="optical")
+    frame = b'{"type": "frame", "index": 0, "time": 0.0, "positions": [[0, 0, 0], ' + position.encode() + b']}\n'
+    data = write([], head, reason=None) + frame
+    with pytest.raises(StreamError, match=rf"<t>:2: position {index} must be null or \[x, y, z\] numbers"):
+        list(StreamReader(io.BytesIO(data), "<t>"))
+
+
+def test_version_1_streams_still_read_and_1x_too():
+    for version in (b"1", b'"1"', b'"1.1"', b'"1.7"'):
+        first = b'{"type": "header", "version": ' + version + b', "kind": "x", "frame_rate": 1}\n'
+        r = StreamReader(io.BytesIO(first + b'{"type": "end", "frames": 0}\n'), "<t>")
+        assert r.header.kind == "x" and list(r) == []
+
+
+def test_up_and_forward_are_typed_header_fields():
+    data = write([], header(up="z", forward="-y"), reason=None)
+    rec = orjson.loads(data.splitlines()[0])
+    assert (rec["up"], rec["forward"]) == ("z", "-y")
+    h = StreamReader(io.BytesIO(data), "<t>").header
+    assert (h.up, h.forward, h.extra) == ("z", "-y", {})
+    assert "up" not in orjson.loads(write([], reason=None).splitlines()[0])  # absent: the HAL's Y up
 
 
 def test_missing_end_is_truncation_after_every_frame_was_passed_on():
@@ -109,6 +147,9 @@ def test_bad_records_name_the_line(line, message):
     (b"", "empty stream"),
     (b'{"type": "frame"}\n', "expected a header"),
     (b'{"type": "header", "version": 2, "kind": "x", "frame_rate": 1}\n', "version 2"),
+    (b'{"type": "header", "version": "2.0", "kind": "x", "frame_rate": 1}\n', "version '2.0'"),
+    (b'{"type": "header", "version": true, "kind": "x", "frame_rate": 1}\n', "version True"),
+    (b'{"type": "header", "version": 1, "kind": "x", "frame_rate": 1, "up": "w"}\n', "'up' must be"),
     (b'{"type": "header", "version": 1, "kind": "x", "frame_rate": 0}\n', "frame_rate"),
 ])
 def test_bad_headers(first, message):
