@@ -159,7 +159,7 @@ def test_fuzz_mutated_files_only_ever_raise_format_error(edits):
 def test_small_and_large_file_paths_read_the_same(monkeypatch):
     """The sample AOA through the plain-Python path (its default: a small file) and the kernel."""
     from formats import _text
-    from tests.conftest import DATA
+    from tests.support.paths import DATA
 
     data = (DATA / "walk.aoa").read_bytes()
     monkeypatch.setattr(_text, "JIT_MIN_BYTES", 10 ** 12)

@@ -13,7 +13,7 @@ from hypothesis import HealthCheck, given, settings, strategies as st
 
 from formats import FormatError, bvh
 from formats.model import Joint, Motion, Skeleton
-from tests.conftest import DATA, ROOT, corpus_files
+from tests.support.paths import DATA, ROOT, corpus_files
 
 SMALL = """HIERARCHY
 ROOT Hips

@@ -11,7 +11,8 @@ import pytest
 
 from mocapctl.cli import cli
 from formats.stream import StreamReader
-from tests.conftest import ROOT, mocapctl_argv
+from tests.support.cli import mocapctl_argv
+from tests.support.paths import ROOT
 
 
 def read_stream(data: bytes):

@@ -17,7 +17,7 @@ from formats.model import MarkerTake, Skeleton
 from hal.errors import DeviceError, NotSupportedError
 from mocapctl.cli import cli
 from formats.stream import StreamReader, channels_array, positions_array
-from tests.conftest import DATA, corpus_files
+from tests.support.paths import DATA, corpus_files
 
 BVH_FILES = corpus_files("*.bvh")
 

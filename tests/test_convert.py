@@ -21,7 +21,7 @@ from mocapctl import convert as conv
 from mocapctl.cli import cli
 from formats.stream import StreamReader
 
-from conftest import ROOT, corpus_files
+from tests.support.paths import ROOT, corpus_files
 
 ROT = ("Zrotation", "Xrotation", "Yrotation")
 ROOT_CH = ("Xposition", "Yposition", "Zposition") + ROT

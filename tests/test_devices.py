@@ -7,7 +7,7 @@ import orjson
 import pytest
 
 from mocapctl.cli import cli
-from tests.conftest import ROOT
+from tests.support.paths import ROOT
 
 HEAVY = ("numpy", "numba", "imageio", "trimesh")
 

@@ -152,7 +152,7 @@ def test_the_kernel_interpreted_without_numba_gives_the_same(tmp_path):
     import subprocess
     import sys
 
-    from conftest import ROOT
+    from tests.support.paths import ROOT
 
     code = ("import numpy as np, formats.jit as j; assert j.DISABLED\n"
             "from mocapctl.filters import butterworth as b\n"

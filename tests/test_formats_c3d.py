@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from formats import FormatError
 from formats import c3d as ourc3d
 from formats.model import MarkerTake
-from tests.conftest import corpus_files
+from tests.support.paths import corpus_files
 
 c3d_library = pytest.importorskip("c3d")
 

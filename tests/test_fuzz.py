@@ -24,7 +24,7 @@ from hypothesis import strategies as st
 
 sys.path.insert(0, str(Path(__file__).parent / "fuzz"))
 import targets as fuzz_targets  # noqa: E402
-from hardening_support import main_cli  # noqa: E402
+from tests.support.cli import main_cli  # noqa: E402
 
 TARGETS = fuzz_targets.targets()
 

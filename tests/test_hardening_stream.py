@@ -8,7 +8,7 @@ from __future__ import annotations
 import io
 
 import pytest
-from hardening_support import main_cli
+from tests.support.cli import main_cli
 
 from formats.stream import StreamError, StreamReader
 

@@ -66,7 +66,7 @@ def capture_lines():
     import subprocess
     import sys
 
-    from tests.conftest import ROOT
+    from tests.support.paths import ROOT
 
     out = subprocess.run([sys.executable, "-m", "mocapctl", "capture", "-d", "synth:walk?frames=10"],
                          capture_output=True, check=True, cwd=ROOT)

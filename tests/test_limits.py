@@ -136,7 +136,7 @@ def test_an_aoa_claiming_10_to_the_12_frames_with_2_lines_is_a_clear_error():
 
 
 def test_a_stream_frame_count_of_10_to_the_12_is_only_metadata():
-    from hardening_support import main_cli
+    from tests.support.cli import main_cli
 
     header = (b'{"type":"header","version":1,"kind":"optical","frame_rate":60,'
               b'"frame_count":1000000000000,"markers":["a"]}\n')
@@ -166,8 +166,8 @@ def _output_begins_before_input_ends(*command) -> list[dict]:
 
     import orjson
 
-    from conftest import ROOT, mocapctl_argv
-    from hardening_support import main_cli
+    from tests.support.cli import main_cli, mocapctl_argv
+    from tests.support.paths import ROOT
 
     stream = main_cli("capture", "-d", "synth:walk", "--loop", "-n", "300").stdout.splitlines(keepends=True)
     assert len(stream) == 302

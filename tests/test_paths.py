@@ -13,9 +13,9 @@ import shutil
 
 import orjson
 import pytest
-from hardening_support import main_cli
+from tests.support.cli import main_cli
 
-from conftest import DATA
+from tests.support.paths import DATA
 
 REFUSED = "refusing to overwrite an input file"
 

@@ -19,8 +19,8 @@ import time
 import orjson
 
 import hal
-from conftest import ROOT, mocapctl_argv
-from hardening_support import main_cli
+from tests.support.cli import main_cli, mocapctl_argv
+from tests.support.paths import ROOT
 
 
 def test_a_consumer_that_stalls_makes_the_device_drop_frames_and_count_them():

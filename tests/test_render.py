@@ -260,7 +260,7 @@ def test_render_does_what_fk_would(runner, tmp_path):
 def test_bvh_and_aoa_files_with_a_hierarchy(runner, tmp_path):
     import imageio.v3 as iio
 
-    from conftest import DATA
+    from tests.support.paths import DATA
 
     bvh_png, aoa_png, bare_png = tmp_path / "bvh.png", tmp_path / "aoa.png", tmp_path / "bare.png"
     walk_bvh, walk_aoa = str(DATA / "walk.bvh"), str(DATA / "walk.aoa")
@@ -276,7 +276,7 @@ def test_bvh_and_aoa_files_with_a_hierarchy(runner, tmp_path):
 
 
 def test_hierarchy_must_match_the_markers(runner, tmp_path):
-    from conftest import DATA
+    from tests.support.paths import DATA
 
     res = runner.invoke(cli, ["render", "-o", str(tmp_path / "x.png"), "--hierarchy", str(DATA / "walk.bvh"),
                               *SMALL], input=marker_stream_bytes(np.zeros((2, 5, 3))))
@@ -287,7 +287,7 @@ def test_hierarchy_must_match_the_markers(runner, tmp_path):
 def test_follow_keeps_a_travelling_figure_in_the_middle(runner, tmp_path):
     import imageio.v3 as iio
 
-    from conftest import DATA
+    from tests.support.paths import DATA
 
     walk = str(DATA / "walk.bvh")
     for follow in (False, True):
@@ -318,7 +318,8 @@ def test_progress_only_on_a_terminal(tmp_path, swing):
     import pty
     import subprocess
 
-    from conftest import ROOT, mocapctl_argv
+    from tests.support.cli import mocapctl_argv
+    from tests.support.paths import ROOT
 
     env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     master, slave = pty.openpty()
@@ -353,7 +354,8 @@ def test_ctrl_c_leaves_no_half_written_video(tmp_path):
     import subprocess
     import time
 
-    from conftest import ROOT, mocapctl_argv
+    from tests.support.cli import mocapctl_argv
+    from tests.support.paths import ROOT
 
     data = stream_bytes(swing_motion(400, 30.0), frame_count=False)
     lines = data.splitlines(keepends=True)

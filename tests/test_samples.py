@@ -2,7 +2,7 @@
 
 import runpy
 
-from tests.conftest import DATA
+from tests.support.paths import DATA
 
 
 def test_the_generator_reproduces_the_committed_samples():

@@ -25,7 +25,8 @@ import time
 import orjson
 import pytest
 
-from conftest import ROOT, mocapctl_argv
+from tests.support.cli import mocapctl_argv
+from tests.support.paths import ROOT
 
 ENV = dict(os.environ, PYTHONPATH=str(ROOT))
 CODES = {signal.SIGINT: 130, signal.SIGTERM: 143}

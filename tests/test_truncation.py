@@ -9,14 +9,14 @@ from __future__ import annotations
 
 import orjson
 import pytest
-from hardening_support import main_cli
+from tests.support.cli import main_cli
 
 FRAMES = 10
 
 
 @pytest.fixture(scope="module")
 def whole():
-    from conftest import DATA
+    from tests.support.paths import DATA
 
     r = main_cli("capture", "-d", f"bvh:{DATA / 'walk.bvh'}", "-n", str(FRAMES))
     assert r.returncode == 0, r.stderr
