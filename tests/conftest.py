@@ -1,20 +1,16 @@
-"""Shared fixtures: the real-world corpus, a CliRunner, subprocess pipelines."""
+"""Shared fixtures: the real-world corpus, a CliRunner, subprocess pipelines.
+
+Only fixtures live here; the helpers they are built on are in tests/support/.
+"""
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
-from tests.paths import CORPUS, DATA, ROOT  # noqa: F401 (tests import them from here)
-
-
-def corpus_files(pattern: str) -> list[Path]:
-    """Corpus files matching ``pattern`` (empty when the corpus is absent)."""
-    return sorted(CORPUS.glob(pattern)) if CORPUS.is_dir() else []
+from tests.support.cli import run_mocapctl, run_shell
+from tests.support.paths import CORPUS
 
 
 @pytest.fixture
@@ -32,33 +28,13 @@ def runner():
     return CliRunner()
 
 
-def mocapctl_argv(*args: str) -> list[str]:
-    """argv that runs this checkout's mocapctl in a subprocess."""
-    return [sys.executable, "-m", "mocapctl", *args]
-
-
 @pytest.fixture
 def run_cli():
     """Run ``mocapctl ARGS`` as a real process: ``run_cli("info", "-", input=b"...")``."""
-
-    def run(*args: str, input: bytes | None = None, timeout: float = 120, **kw):
-        env = dict(os.environ)
-        env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
-        return subprocess.run(mocapctl_argv(*args), input=input, capture_output=True,
-                              timeout=timeout, env=env, **kw)
-
-    return run
+    return run_mocapctl
 
 
 @pytest.fixture
 def shell():
     """Run a shell pipeline in which ``mocapctl`` is this checkout's CLI."""
-
-    def run(command: str, timeout: float = 180, cwd=None):
-        env = dict(os.environ)
-        env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
-        prelude = f'mocapctl() {{ "{sys.executable}" -m mocapctl "$@"; }}\n'
-        return subprocess.run(["bash", "-o", "pipefail", "-c", prelude + command],
-                              capture_output=True, timeout=timeout, env=env, cwd=cwd or ROOT)
-
-    return run
+    return run_shell

@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 DATA = ROOT / "data"
 
 
@@ -20,3 +20,8 @@ def find_corpus() -> Path:
 
 
 CORPUS = find_corpus()
+
+
+def corpus_files(pattern: str) -> list[Path]:
+    """Corpus files matching ``pattern`` (empty when the corpus is absent)."""
+    return sorted(CORPUS.glob(pattern)) if CORPUS.is_dir() else []
