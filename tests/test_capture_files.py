@@ -84,6 +84,39 @@ def test_aoa_with_a_hierarchy_carries_the_skeleton(runner):
     assert (summary["joints"], summary["markers"], summary["channels"]) == (23, 23, 0)
 
 
+def test_the_hierarchy_may_be_any_file_or_stream_with_a_skeleton(runner, run_cli, tmp_path):
+    """One hierarchy reader (formats.read_hierarchy) serves aoa:?hierarchy= as it serves
+    --hierarchy: a stream, or a BVH with another extension, works like the BVH itself."""
+    stream = tmp_path / "walk.ndjson"
+    stream.write_bytes(res_bytes(runner, f"bvh:{DATA / 'walk.bvh'}"))
+    renamed = tmp_path / "walk.skeleton"
+    renamed.write_bytes((DATA / "walk.bvh").read_bytes())
+    want = captured(runner, f"aoa:{DATA / 'walk.aoa'}?hierarchy={DATA / 'walk.bvh'}")
+    for hierarchy in (stream, renamed):
+        got = captured(runner, f"aoa:{DATA / 'walk.aoa'}?hierarchy={hierarchy}")
+        assert got[0].skeleton == want[0].skeleton and got[1] == want[1]
+    res = run_cli("capture", "--device", f"aoa:{DATA / 'walk.aoa'}?hierarchy={DATA / 'walk.aoa'}")
+    assert res.returncode == 2 and b"a hierarchy must have a skeleton, and this aoa file has none" in res.stderr
+
+
+def test_every_file_device_plays_what_formats_open_reads(runner, tmp_path):
+    """trc:, c3d: (and aoa:) are one FileDevice: the same take comes out of each."""
+    from formats import open as fopen
+
+    take = fopen(DATA / "walk.aoa").read()
+    take.positions[5, 3] = np.nan
+    streams = {}
+    for scheme in ("aoa", "trc", "c3d"):
+        path = tmp_path / f"walk.{scheme}"
+        fopen(path, writing=True).write(take)
+        header, frames, end = captured(runner, f"{scheme}:{path}")
+        assert header.kind == "optical" and header.frame_count == 180 and end["reason"] == "complete"
+        streams[scheme] = positions_array(frames, 23)
+        assert frames[5]["positions"][3] is None
+    np.testing.assert_allclose(streams["trc"], streams["aoa"], atol=5e-4)
+    np.testing.assert_allclose(streams["c3d"], streams["aoa"], atol=1e-4)
+
+
 def test_aoa_markers_are_the_forward_kinematics_of_the_bvh():
     from hal.kinematics.reference import forward
 
