@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from filters_support import marker_header, read_back, stream_bytes, through
+from tests.support.streams import marker_header, read_back, stream_bytes, through
 from mocapctl.filters.gapfill import GapFill
 from mocapctl.filters.normalise import Normalise
 from mocapctl.filters.resample import Resample

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from filters_support import SKEL, marker_header, mech_header, read_back, stream_bytes, through
+from tests.support.streams import SKEL, marker_header, mech_header, read_back, stream_bytes, through
 from mocapctl.cli import cli
 from mocapctl.filters.gapfill import GapFill, fill_gaps, kabsch
 

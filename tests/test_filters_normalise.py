@@ -4,7 +4,7 @@ import numpy as np
 import orjson
 import pytest
 
-from filters_support import SKEL, marker_header, mech_header, read_back, stream_bytes, through
+from tests.support.streams import SKEL, marker_header, mech_header, read_back, stream_bytes, through
 from formats.model import Joint, Skeleton
 from hal.kinematics.reference import forward
 from formats.rotations import euler_to_matrix

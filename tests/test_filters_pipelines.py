@@ -3,7 +3,7 @@ on corpus takes and on an AOA take made with missing markers."""
 
 import numpy as np
 
-from filters_support import read_back
+from tests.support.streams import read_back
 from formats.model import MarkerTake
 from hal.kinematics.reference import forward
 

@@ -5,7 +5,7 @@ import orjson
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from filters_support import SKEL, marker_header, mech_header, read_back, stream_bytes, through
+from tests.support.streams import SKEL, marker_header, mech_header, read_back, stream_bytes, through
 from formats.model import MarkerTake, Motion
 from formats.rotations import euler_to_matrix, matrix_to_euler
 from mocapctl.cli import cli

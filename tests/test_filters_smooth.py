@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 import scipy.signal as ss
 
-from filters_support import SKEL, marker_header, mech_header, read_back, stream_bytes, through
+from tests.support.streams import SKEL, marker_header, mech_header, read_back, stream_bytes, through
 from formats.rotations import euler_to_matrix, matrix_to_euler
 from mocapctl.cli import cli
 from mocapctl.filters import butterworth

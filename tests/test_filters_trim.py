@@ -5,7 +5,7 @@ import orjson
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from filters_support import marker_header, read_back, stream_bytes, through
+from tests.support.streams import marker_header, read_back, stream_bytes, through
 from mocapctl.cli import cli
 from mocapctl.filters.trim import Trim, parse_time
 

@@ -17,7 +17,7 @@ from mocapctl.raster import kernels, reference
 from mocapctl.raster.camera import Camera, lookat, perspective, viewport
 from mocapctl.raster.pipeline import Framing, Renderer, Resampler, camera_for
 from mocapctl.raster.scene import CENTRE, LEFT, RIGHT, Figure, UnitMeshes, side_of
-from render_helpers import tpose_skeleton
+from tests.support.streams import tpose_skeleton
 
 GOLDEN = Path(__file__).parent / "data" / "render_tpose_96x54.png"
 
@@ -322,7 +322,7 @@ def test_a_whole_frame_is_the_same_with_the_kernels_and_the_reference():
 def test_redrawing_only_what_changed_gives_the_same_frames_as_drawing_all():
     """Buffers handed round (as to the encoder) are restored only where the last frame drew."""
     from hal.kinematics.reference import forward
-    from render_helpers import swing_motion
+    from tests.support.streams import swing_motion
 
     m = swing_motion(8)
     pos = forward(m.skeleton, m.channels)

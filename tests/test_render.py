@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from mocapctl.cli import cli
-from render_helpers import marker_stream_bytes, stream_bytes, swing_motion
+from tests.support.streams import marker_stream_bytes, motion_stream_bytes, swing_motion
 
 SMALL = ["--size", "64x36", "-q"]
 
@@ -17,7 +17,7 @@ SMALL = ["--size", "64x36", "-q"]
 @pytest.fixture(scope="module")
 def swing() -> bytes:
     """A mechanical stream (channels only) of 12 frames at 30 Hz."""
-    return stream_bytes(swing_motion(12, 30.0))
+    return motion_stream_bytes(swing_motion(12, 30.0))
 
 
 def invoke(runner, args, input=None):
@@ -140,7 +140,7 @@ def test_a_long_stream_is_not_kept_in_memory(swing):
     from mocapctl.raster import takes
     from formats.stream import StreamReader
 
-    data = stream_bytes(swing_motion(300, 30.0), frame_count=False)
+    data = motion_stream_bytes(swing_motion(300, 30.0), frame_count=False)
     take = takes.from_stream(StreamReader(io.BytesIO(data), "<test>"))
     assert 30 <= len(take.head) < 30 + takes.CHUNK
     assert sum(len(c) for c in take.chunks()) == 300
@@ -149,7 +149,7 @@ def test_a_long_stream_is_not_kept_in_memory(swing):
 # --------------------------------------------------------------------------- bad input
 
 def header_only() -> bytes:
-    data = stream_bytes(swing_motion(1, 30.0))
+    data = motion_stream_bytes(swing_motion(1, 30.0))
     lines = data.splitlines(keepends=True)
     return lines[0] + b'{"type": "end", "frames": 0, "reason": "complete"}\n'
 
@@ -157,7 +157,7 @@ def header_only() -> bytes:
 BAD_STREAMS = {
     "empty stream": b"",
     "no frames": header_only(),
-    "no positions and no skeleton": stream_bytes(swing_motion(3), skeleton=False),
+    "no positions and no skeleton": motion_stream_bytes(swing_motion(3), skeleton=False),
 }
 
 
@@ -222,7 +222,7 @@ def test_a_stream_with_positions_is_drawn_as_it_is(runner, tmp_path):
     import imageio.v3 as iio
 
     m = swing_motion(12, 30.0)
-    with_pos = stream_bytes(m, positions=True)
+    with_pos = motion_stream_bytes(m, positions=True)
     # the same stream with the positions moved sideways: the picture must move
     import orjson
 
@@ -357,7 +357,7 @@ def test_ctrl_c_leaves_no_half_written_video(tmp_path):
     from tests.support.cli import mocapctl_argv
     from tests.support.paths import ROOT
 
-    data = stream_bytes(swing_motion(400, 30.0), frame_count=False)
+    data = motion_stream_bytes(swing_motion(400, 30.0), frame_count=False)
     lines = data.splitlines(keepends=True)
     env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     out = tmp_path / "x.mp4"
