@@ -1,11 +1,22 @@
 """The motion-capture hardware abstraction layer: devices, skeletons, kinematics.
 
-Knows devices and nothing of click. Two modules are leaves that import
-nothing else of hal: ``formats.rotations`` (Euler/matrix/quaternion maths) and
-``formats.jit`` (the numba decorator); ``formats`` uses them too (the ASF reader's
-rotations, the BVH parser's kernels) without reaching into devices. Import stays light: numpy-heavy modules
-(``hal.kinematics``, the drivers) are imported when first used, and so are
-``hal.open`` and ``hal.query_drivers`` (from ``hal.registry``)::
+Knows devices and nothing of click. It sits on ``formats`` (the take model,
+the file formats, and the maths both layers need: ``formats.rotations``,
+``formats.jit``, ``formats.units``) and below ``mocapctl``, which it never
+imports. Its modules:
+
+* ``hal.device``: ``Device`` (the paper's IMoCapDevice) and its capture loop,
+  ``Setup``, ``DeviceCaps``, ``Frame``: what a driver subclasses and returns;
+* ``hal.options``: ``Option``, the common options and the parsing of option
+  values; ``hal.buffer``: the capture buffer (MoCapClass); ``hal.pacing``: the
+  realtime schedule;
+* ``hal.registry``: URI schemes to drivers (``hal.drivers``, plug-ins);
+* ``hal.errors``, ``hal.skeletons``, ``hal.kinematics`` (forward kinematics),
+  ``hal.ik`` (inverse kinematics).
+
+Import stays light: numpy-heavy modules (``hal.kinematics``, the drivers) are
+imported when first used, and so are ``hal.open`` and ``hal.query_drivers``
+(from ``hal.registry``)::
 
     import hal
     with hal.open("synth:walk?frames=120") as dev:

@@ -1,5 +1,12 @@
 """The device interface: the paper's ``IMoCapDevice`` (Fig. 2) as a Python ABC.
 
+This module has what a driver writer needs (``from hal.device import Device,
+Option, Setup``): :class:`Device` and its capture loop, :class:`Setup` (what a
+driver's ``_open`` returns), :class:`DeviceCaps`, :class:`Frame`, and
+:class:`Option`, re-exported from ``hal.options`` where it lives with the
+common options and their parsing. The capture buffer is ``hal.buffer``, the
+realtime schedule ``hal.pacing``.
+
 Convention (once, for every driver; after VRPN's ``vrpn_Tracker.h``)
 -------------------------------------------------------------------
 Every driver translates its native data into this form, and nothing
@@ -22,9 +29,9 @@ The interface (``docs/hal.md`` maps it to the paper)
 ``caps()`` (GetDeviceCaps), ``init()`` (InitSystem), ``set_hierarchy()``
 (SetSensingHierarchy), ``on_frame()`` (SetUserDrawingCallback), ``start()``
 (StartCapturingRec), ``stop()`` (StopRec), ``create_buffer()`` /
-``get_buffer()`` (CreateBuffer / GetBuffer, a :class:`CaptureBuffer` standing
-for the paper's MoCapClass), plus ``frames()``, a pull iterator, and use as a
-context manager.
+``get_buffer()`` (CreateBuffer / GetBuffer, a ``hal.buffer.CaptureBuffer``
+standing for the paper's MoCapClass), plus ``frames()``, a pull iterator, and
+use as a context manager.
 
 The callback and the iterator are two faces of one mechanism (as in
 python-sounddevice): one internal pump produces each frame, records it in the
@@ -41,86 +48,17 @@ yields raw frames (``_frames``).
 from __future__ import annotations
 
 import abc
-import collections
 import threading
 import time
 from dataclasses import dataclass, field
 from typing import Any, Callable, ClassVar, Iterator
 
+from hal.buffer import CaptureBuffer
 from hal.errors import DeviceError, NotSupportedError
+from hal.options import COMMON_OPTIONS, Option, parse_options
+from hal.pacing import Pacer
 
-# ------------------------------------------------------------------ options
-
-_TRUE = {"1", "true", "yes", "on"}
-_FALSE = {"0", "false", "no", "off"}
-_TYPE_WORDS = {int: "an integer", float: "a number", bool: "true or false", str: "a string"}
-
-
-@dataclass(frozen=True)
-class Option:
-    """One option a driver accepts (in the URI query or as a keyword of ``hal.open``)."""
-
-    name: str
-    type: type  # int, float, bool or str
-    default: Any
-    help: str
-    minimum: float | None = None  # inclusive lower bound for numbers
-    choices: tuple[str, ...] | None = None
-
-    @property
-    def type_name(self) -> str:
-        return self.type.__name__
-
-    def parse(self, value, scheme: str = "device"):
-        """``value`` (a URI string or a Python value) converted and checked, else DeviceError."""
-        bad = DeviceError(f"{scheme}: option {self.name!r} expects {_TYPE_WORDS[self.type]}"
-                          + (f" >= {self.minimum:g}" if self.minimum is not None else "")
-                          + (f" (one of {', '.join(self.choices)})" if self.choices else "")
-                          + f", got {value!r}")
-        if value is None:
-            return None
-        if self.type is bool:
-            if isinstance(value, bool):
-                out = value
-            elif isinstance(value, str) and value.lower() in _TRUE | _FALSE:
-                out = value.lower() in _TRUE
-            else:
-                raise bad
-        elif self.type is int:
-            if isinstance(value, bool):
-                raise bad
-            try:
-                out = int(value) if isinstance(value, (int, str)) else None
-            except ValueError:
-                raise bad from None
-            if out is None:
-                raise bad
-        elif self.type is float:
-            if isinstance(value, bool):
-                raise bad
-            try:
-                out = float(value)
-            except (TypeError, ValueError):
-                raise bad from None
-            if out != out or out in (float("inf"), float("-inf")):
-                raise bad
-        else:
-            out = str(value)
-        if self.minimum is not None and out < self.minimum:
-            raise bad
-        if self.choices is not None and out not in self.choices:
-            raise bad
-        return out
-
-
-#: Options every device takes, handled by :class:`Device` itself.
-COMMON_OPTIONS = (
-    Option("realtime", bool, False,
-           "pace frames at the device rate by the wall clock (default: as fast as read)"),
-    Option("loop", bool, False, "repeat the take endlessly (frame_count becomes unknown)"),
-    Option("limit", int, None, "stop after this many frames (end reason 'stopped')", minimum=0),
-)
-
+__all__ = ["Device", "DeviceCaps", "Frame", "Setup", "Option"]  # Option: the driver API, from hal.options
 
 # ------------------------------------------------------------------ records
 
@@ -143,7 +81,11 @@ class DeviceCaps:
 
 @dataclass(slots=True)
 class Frame:
-    """One frame as a device delivers it."""
+    """One frame as a device delivers it.
+
+    Arrays, not records: ``mocapctl capture`` gives them to
+    ``formats.stream.StreamWriter``, which writes an unseen marker ``null``.
+    """
 
     index: int
     time: float  # seconds from the first frame (index / frame_rate)
@@ -151,82 +93,6 @@ class Frame:
     positions: Any = None  # (M, 3) float64 ndarray with NaN for unseen markers, or None
     wall: float | None = None  # Unix time when the frame was delivered (realtime only)
     latency: float | None = None  # seconds behind its schedule (realtime only)
-
-
-class CaptureBuffer:
-    """Captured frames and what they mean: the paper's MoCapClass (Fig. 3).
-
-    ``skeleton`` is its BVHNode (the hierarchy), the recorded frames its
-    MotionNode, ``data_per_frame``, ``marker_count`` and ``frame_rate`` its
-    ``m_dataPerFrame``, ``m_numMarkers`` and ``m_frameRate``. With a
-    ``capacity`` only the latest that many frames are kept.
-    """
-
-    def __init__(self, caps: DeviceCaps, skeleton=None, markers=None, capacity: int | None = None):
-        self.caps = caps
-        self.skeleton = skeleton
-        self.markers = None if markers is None else list(markers)
-        self.capacity = capacity
-        self._frames: collections.deque = collections.deque(maxlen=capacity)
-        self._lock = threading.Lock()
-
-    frame_rate = property(lambda self: self.caps.frame_rate)
-    data_per_frame = property(lambda self: self.caps.channel_count)
-    marker_count = property(lambda self: self.caps.marker_count)
-    units = property(lambda self: self.caps.units)
-
-    def append(self, frame: Frame) -> None:
-        with self._lock:
-            self._frames.append(frame)
-
-    def clear(self) -> None:
-        with self._lock:
-            self._frames.clear()
-
-    def __len__(self) -> int:
-        return len(self._frames)
-
-    @property
-    def frames(self) -> list[Frame]:
-        with self._lock:
-            return list(self._frames)
-
-    def channels(self):
-        """``(F, data_per_frame)`` float64 of the recorded frames."""
-        import numpy as np
-
-        frames = self.frames
-        out = np.empty((len(frames), self.data_per_frame))
-        for i, f in enumerate(frames):
-            out[i] = np.nan if f.channels is None else f.channels
-        return out
-
-    def positions(self):
-        """``(F, marker_count, 3)`` float64 of the recorded frames, NaN where unseen."""
-        import numpy as np
-
-        frames = self.frames
-        out = np.full((len(frames), self.marker_count, 3), np.nan)
-        for i, f in enumerate(frames):
-            if f.positions is not None:
-                out[i] = f.positions
-        return out
-
-    def to_motion(self):
-        """The recorded frames as a :class:`formats.model.Motion` (needs a skeleton)."""
-        from formats.model import Motion
-
-        if self.skeleton is None or self.data_per_frame == 0:
-            raise NotSupportedError(f"{self.caps.scheme}: this buffer holds no joint channels")
-        return Motion(self.skeleton, self.channels(), 1.0 / self.frame_rate, self.units)
-
-    def to_take(self):
-        """The recorded frames as a :class:`formats.model.MarkerTake` (needs positions)."""
-        from formats.model import MarkerTake
-
-        if self.marker_count == 0:
-            raise NotSupportedError(f"{self.caps.scheme}: this buffer holds no positions")
-        return MarkerTake(self.positions(), self.frame_rate, self.markers, self.units)
 
 
 @dataclass(frozen=True)
@@ -243,46 +109,10 @@ class Setup:
     extra: dict = field(default_factory=dict)
 
 
-# ------------------------------------------------------------------ pacing
-
-class Pacer:
-    """Frame ``i`` is due at ``t0 + i / rate`` on ``clock`` (an absolute schedule).
-
-    Each due time is computed from the index, never by adding periods, so
-    the lateness of one frame (a slow reader, a late wake-up) does not shift
-    the frames after it and a long take does not drift.
-    """
-
-    def __init__(self, rate: float, clock: Callable[[], float] = time.monotonic):
-        self.rate = float(rate)
-        self.clock = clock
-        self.t0: float | None = None
-
-    def due(self, index: int) -> float:
-        if self.t0 is None:
-            self.t0 = self.clock()
-        return self.t0 + index / self.rate
-
-    def wait(self, index: int, sleep: Callable[[float], bool]) -> float | None:
-        """Sleep until frame ``index`` is due; its lateness in seconds, None if ``sleep`` says stop.
-
-        ``sleep(seconds)`` returns True to stop early (as ``threading.Event.wait`` does).
-        """
-        due = self.due(index)
-        delay = due - self.clock()
-        if delay > 0 and sleep(delay):
-            return None
-        return max(0.0, self.clock() - due)
-
-    def behind(self, index: int) -> float:
-        """Seconds since frame ``index`` was due (negative: not yet due)."""
-        due = self.due(index)
-        return self.clock() - due
-
-
 # ------------------------------------------------------------------ the device
 
 _SLEEP_SLICE = 0.02  # seconds: how soon a realtime device notices stop()
+
 
 class Device(abc.ABC):
     """A motion-capture device (IMoCapDevice). Drivers subclass it.
@@ -330,13 +160,7 @@ class Device(abc.ABC):
     def __init__(self, path: str = "", **options):
         self.path = path
         self.uri = f"{self.scheme}:{path}"
-        specs = {o.name: o for o in self.all_options()}
-        unknown = sorted(set(options) - set(specs))
-        if unknown:
-            raise DeviceError(f"{self.scheme}: unknown option {unknown[0]!r} "
-                              f"(valid: {', '.join(sorted(specs))})")
-        self.settings = {name: (spec.parse(options[name], self.scheme) if name in options
-                                else spec.default) for name, spec in specs.items()}
+        self.settings = parse_options(self.all_options(), options, self.scheme)
         self._setup: Setup | None = None
         self._caps: DeviceCaps | None = None
         self._callback: Callable[[Frame], Any] | None = None
@@ -528,7 +352,6 @@ class Device(abc.ABC):
         # a live device (realtime_capable False) delivers at its own pace already
         pacer = Pacer(rate) if self.settings["realtime"] and self.realtime_capable else None
         self.pacer = pacer
-        period = 1.0 / rate
         index = 0
         reason = "stopped"  # if the consumer abandons the iterator
         try:
@@ -544,7 +367,7 @@ class Device(abc.ABC):
                             return
                         wall = latency = None
                         if pacer is not None:
-                            if index and pacer.behind(index) > period:
+                            if index and pacer.overdue(index):
                                 # The consumer held us up by more than a frame period:
                                 # skip this frame (counted) so the stream stays on the clock.
                                 index += 1

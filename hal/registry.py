@@ -51,7 +51,7 @@ class DriverInfo:
     kind: str = ""
     path_help: str = ""
     realtime_capable: bool = True
-    options: tuple = ()  # hal.device.Option, common ones included
+    options: tuple = ()  # hal.options.Option, the common ones first
     error: str | None = None  # why the driver could not be loaded
 
     def to_dict(self) -> dict:

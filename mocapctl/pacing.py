@@ -1,7 +1,7 @@
 """How well a realtime capture kept time: what ``mocapctl capture --stats`` prints.
 
 For every frame written, its *lateness* is how long after its scheduled time
-(``t0 + index / rate``, the HAL's absolute schedule, ``hal.device.Pacer``) it
+(``t0 + index / rate``, the HAL's absolute schedule, ``hal.pacing.Pacer``) it
 had been written and flushed, i.e. when it left. Reported: frames, frames
 dropped (skipped by the device to stay on the clock), the mean, 99th
 percentile and maximum lateness, and the lateness of the last frame (the
@@ -21,6 +21,13 @@ BINS = 100_000  # up to 1 s
 
 
 class PacingStats:
+    """Frames written from ``device`` (a ``hal.device.Device``) and how late each left.
+
+    Lateness is read against ``device.pacer`` (the ``hal.pacing.Pacer`` the
+    device made for this capture, on the same ``clock``); a capture without
+    ``realtime`` has none, and only frames and drops are counted.
+    """
+
     def __init__(self, device, clock=time.monotonic):
         self.device = device
         self.clock = clock

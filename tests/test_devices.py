@@ -26,6 +26,30 @@ def test_devices_json(runner):
     assert {o["name"] for o in found["bvh"]["options"]} >= {"realtime", "loop", "limit"}
 
 
+def test_every_builtin_driver_is_listed_with_every_option_it_takes(runner):
+    from hal.options import COMMON_OPTIONS
+    from hal.registry import BUILTIN, driver_class
+
+    text = runner.invoke(cli, ["devices"]).output
+    found = {d["scheme"]: d for d in orjson.loads(runner.invoke(cli, ["devices", "--json"]).stdout_bytes)}
+    assert set(found) >= set(BUILTIN) and len(BUILTIN) >= 6  # bvh asf aoa trc c3d synth, at least
+    blocks: dict[str, list[str]] = {}  # the lines under each "scheme  (origin)" line
+    for line in text.splitlines():
+        if line.startswith(" "):
+            blocks[head].append(line.strip())
+        else:
+            head = line
+            blocks[head] = []
+    for scheme in BUILTIN:
+        options = driver_class(scheme).all_options()
+        assert options[:len(COMMON_OPTIONS)] == COMMON_OPTIONS and len(options) > len(COMMON_OPTIONS)
+        assert found[scheme]["error"] is None
+        assert [o["name"] for o in found[scheme]["options"]] == [o.name for o in options]
+        assert [o["type"] for o in found[scheme]["options"]] == [o.type.__name__ for o in options]
+        listed = [line.split("=")[0] for line in blocks[f"{scheme}  (builtin)"][3:]]
+        assert listed == [o.name for o in options]
+
+
 def imported_modules(*args):
     res = subprocess.run([sys.executable, "-X", "importtime", "-m", "mocapctl", *args],
                          capture_output=True, text=True, cwd=ROOT)

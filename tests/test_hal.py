@@ -1,13 +1,18 @@
-"""The HAL: the device interface (the paper's IMoCapDevice), the registry, the synth driver."""
+"""The HAL: the device interface (the paper's IMoCapDevice), its options and buffer, the
+registry, the synth driver. The realtime schedule (``hal.pacing``) is tests/test_realtime.py."""
 
+import io
 import threading
 
 import numpy as np
+import orjson
 import pytest
 
 import hal
-from hal.device import COMMON_OPTIONS, CaptureBuffer, Device, Frame, Option, Pacer, Setup
+from hal.buffer import CaptureBuffer
+from hal.device import Device, Option, Setup  # the driver API, as a plug-in imports it (docs/hal.md)
 from hal.errors import DeviceError, NotSupportedError
+from hal.options import COMMON_OPTIONS, parse_options
 from hal.registry import MissingLibraryError, parse_uri
 from hal.skeletons import REST_HEIGHT, human23
 
@@ -113,6 +118,32 @@ def test_drivers_lists_capabilities_and_options_without_opening():
     names = [o.name for o in found["synth"].options]
     assert names[:3] == [o.name for o in COMMON_OPTIONS] and "frames" in names
     assert found["aoa"].to_dict()["options"][-1]["name"] == "hierarchy"
+
+
+# ------------------------------------------------------------------ the options
+
+def test_the_driver_api_keeps_option_beside_device_and_setup():
+    import hal.device
+    import hal.options
+
+    assert hal.device.Option is hal.options.Option  # one class; plug-ins importing it from hal.device keep working
+    assert {"Device", "Setup", "Option"} <= set(hal.device.__all__)
+
+
+def test_options_are_parsed_from_uri_text_or_python_values_and_default_otherwise():
+    specs = COMMON_OPTIONS + (Option("rate", float, 60.0, "frames per second", minimum=1e-3),
+                              Option("motion", str, "walk", "what", choices=("walk", "rest")))
+    assert parse_options(specs, {"loop": "yes", "limit": "7", "rate": "120"}, "synth") == \
+        {"realtime": False, "loop": True, "limit": 7, "rate": 120.0, "motion": "walk"}
+    assert parse_options(specs, {"realtime": True, "limit": 0, "rate": 1}) == \
+        {"realtime": True, "loop": False, "limit": 0, "rate": 1.0, "motion": "walk"}
+    with pytest.raises(DeviceError, match=r"synth: unknown option 'fps' \(valid: limit, loop, motion, rate"):
+        parse_options(specs, {"fps": "3"}, "synth")
+    with pytest.raises(DeviceError, match=r"'motion' expects a string \(one of walk, rest\), got 'jog'"):
+        parse_options(specs, {"motion": "jog"}, "synth")
+    for bad in ({"limit": True}, {"limit": "-1"}, {"rate": "nan"}, {"rate": "inf"}, {"loop": 1}):
+        with pytest.raises(DeviceError, match="expects"):
+            parse_options(specs, bad)
 
 
 def test_import_hal_stays_light():
@@ -309,9 +340,52 @@ def test_abandoning_the_iterator_ends_the_capture():
     assert not dev.running and dev.end_reason == "stopped"
 
 
-def test_frame_record_is_a_stream_frame():
-    rec = Frame(3, 0.1, np.zeros(2), None).to_record()
-    assert rec["type"] == "frame" and rec["index"] == 3 and "positions" not in rec and "wall" not in rec
+def test_a_devices_frame_is_written_as_a_stream_frame(runner):
+    from mocapctl.cli import cli
+
+    with hal.open("synth:walk?frames=4") as dev:
+        delivered = list(dev.frames())
+    res = runner.invoke(cli, ["capture", "--device", "synth:walk?frames=4"])
+    assert res.exit_code == 0, res.output
+    rec = orjson.loads(res.stdout_bytes.splitlines()[1 + 3])  # after the header
+    assert list(rec)[:2] == ["type", "index"] and rec["type"] == "frame" and rec["index"] == 3
+    assert rec["time"] == delivered[3].time and rec["channels"] == delivered[3].channels.tolist()
+    assert "positions" not in rec and "wall" not in rec and "latency" not in rec
+
+
+# Frame 1: marker B not seen, C without its Y (an empty cell); frame 2: all seen.
+GAP_TRC = ("PathFileType\t4\t(X/Y/Z)\tgap.trc\n"
+           "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames\n"
+           "100.00\t100.00\t2\t3\tmm\t100.00\t1\t2\n"
+           "Frame#\tTime\tA\t\t\tB\t\t\tC\t\t\n"
+           "\t\tX1\tY1\tZ1\tX2\tY2\tZ2\tX3\tY3\tZ3\n"
+           "\n"
+           "1\t0.00\t1234.5678\t0.1\t-0.0025\t\t\t\t4\t\t6\n"
+           "2\t0.01\t1234.5678\t0.1\t-0.0025\t7\t8\t9\t4\t5\t6\n")
+
+
+def test_an_unseen_marker_is_nan_in_the_frame_and_null_in_the_stream(runner, tmp_path):
+    from formats.stream import StreamReader, positions_array
+    from mocapctl.cli import cli
+
+    path = tmp_path / "gap.trc"
+    path.write_text(GAP_TRC)
+    with hal.open(f"trc:{path}") as dev:
+        delivered = [f.positions for f in dev.frames()]
+    assert np.isnan(delivered[0]).tolist() == [[False] * 3, [True] * 3, [False, True, False]]
+
+    res = runner.invoke(cli, ["capture", "--device", f"trc:{path}"])
+    assert res.exit_code == 0, res.output
+    out = res.stdout_bytes
+    first, second = (orjson.loads(line) for line in out.splitlines()[1:3])
+    assert first["positions"] == [[1234.5678, 0.1, -0.0025], None, None]  # a NaN anywhere: the marker is null
+    assert b'"positions":[[1234.5678,0.1,-0.0025],null,null]' in out
+    assert b"[null,null,null]" not in out and b"NaN" not in out
+    # every marker seen: the numbers exactly as the device delivered them
+    assert second["positions"] == delivered[1].tolist() == [[1234.5678, 0.1, -0.0025], [7.0, 8.0, 9.0],
+                                                              [4.0, 5.0, 6.0]]
+    read = positions_array(list(StreamReader(io.BytesIO(out), "<capture>")), 3)
+    assert np.isnan(read[0, 1:]).all() and np.array_equal(read[1], delivered[1])
 
 
 def test_buffer_is_the_papers_mocapclass():
@@ -323,49 +397,6 @@ def test_buffer_is_the_papers_mocapclass():
 
 # ------------------------------------------------------------------ realtime pacing
 
-class FakeClock:
-    """A clock whose sleeps overshoot, like a busy machine's."""
-
-    def __init__(self, overshoot=0.004):
-        self.now = 1000.0
-        self.overshoot = overshoot
-        self.sleeps = []
-
-    def __call__(self):
-        return self.now
-
-    def sleep(self, seconds):
-        self.sleeps.append(seconds)
-        self.now += seconds + self.overshoot
-        return False
-
-
-def test_pacer_schedule_is_absolute_so_lateness_does_not_accumulate():
-    clock = FakeClock(overshoot=0.004)  # every wake-up 4 ms late
-    pacer = Pacer(100.0, clock=clock)
-    late = [pacer.wait(i, clock.sleep) for i in range(10_000)]
-    # After 100 s of frames the schedule has not drifted: frame i is still due at t0 + i/100
-    assert pacer.due(9_999) == pytest.approx(1000.0 + 99.99)
-    assert max(late) == pytest.approx(0.004, abs=1e-9)
-    assert clock.now - pacer.due(9_999) == pytest.approx(0.004, abs=1e-6)
-
-
-def test_pacer_does_not_sleep_when_the_reader_is_behind():
-    clock = FakeClock(overshoot=0.0)
-    pacer = Pacer(10.0, clock=clock)
-    pacer.wait(0, clock.sleep)
-    clock.now += 1.0  # the consumer took a second over frame 0
-    assert pacer.wait(5, clock.sleep) == pytest.approx(0.5)
-    assert clock.sleeps == []  # frames 1..5 are overdue: delivered at once, not rescheduled
-    assert pacer.wait(11, clock.sleep) == 0.0 and clock.sleeps[-1] == pytest.approx(0.1)
-
-
-def test_pacer_stops_when_sleep_says_so():
-    pacer = Pacer(1.0, clock=FakeClock())
-    pacer.wait(0, lambda s: True)
-    assert pacer.wait(1, lambda s: True) is None
-
-
 def test_realtime_capture_takes_about_as_long_as_the_take():
     import time
 
@@ -375,14 +406,6 @@ def test_realtime_capture_takes_about_as_long_as_the_take():
         elapsed = time.monotonic() - t0
     assert elapsed >= 0.19 - 0.02  # 19 frame periods at least (generous: never flaky on a slow box)
     assert all(f.wall is not None and f.latency >= 0 for f in frames)
-
-
-def test_an_unseen_marker_becomes_a_null_marker_in_the_record():
-    pos = np.array([[1.0, 2.0, 3.0], [np.nan, np.nan, np.nan], [4.0, np.nan, 6.0]])
-    rec = Frame(0, 0.0, None, pos).to_record()
-    assert rec["positions"] == [[1.0, 2.0, 3.0], None, None]
-    seen = Frame(0, 0.0, None, pos[:1]).to_record()
-    assert isinstance(seen["positions"], np.ndarray)  # no NaN: the array goes to the writer as is
 
 
 # ------------------------------------------------------------------ the URI parser, by property

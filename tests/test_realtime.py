@@ -1,6 +1,7 @@
 """Realtime pacing: a slow consumer makes the device skip frames (counted), never queue them.
 
-With ``realtime``, frame i is due at ``t0 + i / rate``. When the consumer
+With ``realtime``, frame i is due at ``t0 + i / rate`` (``hal.pacing.Pacer``,
+tested first with a fake clock). When the consumer
 holds the capture up by more than a frame period, the frames whose time
 has passed are dropped and counted (``Device.frames_dropped``, ``dropped``
 in the end record), so the stream stays on the clock instead of blocking
@@ -17,10 +18,64 @@ import sys
 import time
 
 import orjson
+import pytest
 
 import hal
+from hal.pacing import Pacer
 from tests.support.cli import main_cli, mocapctl_argv
 from tests.support.paths import ROOT
+
+
+class FakeClock:
+    """A clock whose sleeps overshoot, like a busy machine's."""
+
+    def __init__(self, overshoot=0.004):
+        self.now = 1000.0
+        self.overshoot = overshoot
+        self.sleeps = []
+
+    def __call__(self):
+        return self.now
+
+    def sleep(self, seconds):
+        self.sleeps.append(seconds)
+        self.now += seconds + self.overshoot
+        return False
+
+
+def test_pacer_schedule_is_absolute_so_lateness_does_not_accumulate():
+    clock = FakeClock(overshoot=0.004)  # every wake-up 4 ms late
+    pacer = Pacer(100.0, clock=clock)
+    late = [pacer.wait(i, clock.sleep) for i in range(10_000)]
+    # After 100 s of frames the schedule has not drifted: frame i is still due at t0 + i/100
+    assert pacer.due(9_999) == pytest.approx(1000.0 + 99.99)
+    assert max(late) == pytest.approx(0.004, abs=1e-9)
+    assert clock.now - pacer.due(9_999) == pytest.approx(0.004, abs=1e-6)
+
+
+def test_pacer_does_not_sleep_when_the_reader_is_behind():
+    clock = FakeClock(overshoot=0.0)
+    pacer = Pacer(10.0, clock=clock)
+    pacer.wait(0, clock.sleep)
+    clock.now += 1.0  # the consumer took a second over frame 0
+    assert pacer.wait(5, clock.sleep) == pytest.approx(0.5)
+    assert clock.sleeps == []  # frames 1..5 are overdue: delivered at once, not rescheduled
+    assert pacer.wait(11, clock.sleep) == 0.0 and clock.sleeps[-1] == pytest.approx(0.1)
+
+
+def test_pacer_stops_when_sleep_says_so():
+    pacer = Pacer(1.0, clock=FakeClock())
+    pacer.wait(0, lambda s: True)
+    assert pacer.wait(1, lambda s: True) is None
+
+
+def test_a_frame_is_overdue_once_its_time_passed_by_more_than_a_period():
+    clock = FakeClock(overshoot=0.0)
+    pacer = Pacer(10.0, clock=clock)
+    assert not pacer.overdue(0) and pacer.t0 == 1000.0  # the first question fixes the schedule
+    clock.now += 0.25  # frame 2 was due 0.05 s ago, frame 1 0.15 s ago: more than one 0.1 s period
+    assert [pacer.overdue(i) for i in range(5)] == [True, True, False, False, False]
+    assert pacer.behind(1) == pytest.approx(0.15) and pacer.behind(3) == pytest.approx(-0.05)
 
 
 def test_a_consumer_that_stalls_makes_the_device_drop_frames_and_count_them():

@@ -8,9 +8,9 @@ memory:
 
 - baseline: ``formats.bvh.iter_chunks`` straight into ``StreamWriter`` (one
   dict per row): the least any capture must do;
-- ours: ``hal.open("bvh:...")`` -> ``frames()`` -> ``Frame.to_record()`` ->
-  ``StreamWriter`` (what ``mocapctl capture`` does), and the same with a
-  callback and a buffer attached;
+- ours: ``hal.open("bvh:...")`` -> ``frames()`` -> a record of the frame's
+  arrays -> ``StreamWriter`` (what ``mocapctl capture`` does), and the same
+  with a callback and a buffer attached;
 - the synth driver generating the walk (57 channels) the same way.
 
 Realtime: a ``synth:walk`` take at 100 Hz for ``--rt-seconds``, paced with
@@ -71,8 +71,13 @@ def ours(uri, callback=False, buffer=False):
         if buffer:
             dev.create_buffer()
         w = StreamWriter(io.BytesIO(), header_for(dev.skeleton, caps.frame_rate, caps.frame_count))
-        for f in dev.frames():
-            w.write(f.to_record())
+        for f in dev.frames():  # the record as mocapctl/commands/capture.py builds it
+            record = {"time": f.time}
+            for key in ("channels", "positions", "wall", "latency"):
+                value = getattr(f, key)
+                if value is not None:
+                    record[key] = value
+            w.write(record)
         w.end(dev.end_reason)
 
 

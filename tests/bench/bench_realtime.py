@@ -14,7 +14,7 @@ line as it arrives, and reports:
 - baseline, in the same run: a naive pacer (``time.sleep(1 / rate)`` after
   each frame, what a hand-written loop does) writing the same records into
   the same consumer. Its last frame drifts by the sum of every oversleep;
-  the ratio says how much the absolute schedule saves.
+  the ratio says how much the absolute schedule (``hal.pacing.Pacer``) saves.
 
 The goal: the last frame within 5 ms of its scheduled time. Not collected
 by pytest (no timed assertions in the suite).
