@@ -11,59 +11,8 @@ from formats import FormatError, asf_amc
 from formats.registry import by_extension
 from hal.kinematics.reference import forward
 from formats.rotations import axis_matrix
-from tests.mutations import flip_cut_insert
-
-ASF = """# a two-bone leg
-:version 1.10
-:name TEST
-:units
-  mass 1.0
-  length 0.45
-  angle deg
-:root
-   order TX TY TZ RX RY RZ
-   axis XYZ
-   position 0 0 0
-   orientation 0 0 0
-:bonedata
-  begin
-     id 1
-     name femur
-     direction 0.34202 -0.939693 0
-     length 7.0
-     axis 0 0 20  XYZ
-    dof rx ry rz
-    limits (-160.0 20.0)
-           (-70.0 70.0)
-           (-60.0 70.0)
-  end
-  begin
-     id 2
-     name tibia
-     direction 0 -1 0
-     length 7.5
-     axis -90 10 20  XYZ
-    dof rx rz
-  end
-:hierarchy
-  begin
-    root femur
-    femur tibia
-  end
-"""
-
-AMC = """:FULLY-SPECIFIED
-:DEGREES
-1
-root 1 2 3 10 -20 30
-femur 15 -5 40
-tibia 60 -12
-2
-root 1.5 2 3 12 -22 31
-femur 17 -4 35
-tibia 65 -10
-"""
-
+from tests.support.mutations import flip_cut_insert
+from tests.support.samples import AMC, ASF
 
 def direct_bone_ends(asf, amc_table, frame):
     """Bone ends the way CMU's viewer computes them: world matrices down the tree, ends = start + W·dir·len.

@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from formats import FormatError
 from formats import csv as poscsv
 from formats.model import MarkerTake
-from tests.mutations import flip_cut_insert
+from tests.support.mutations import flip_cut_insert
 
 
 def take_with_gaps(seed=0, frames=6, markers=3):

@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from formats import FormatError, trc
 from formats.model import MarkerTake
 from tests.support.paths import corpus_files
-from tests.mutations import flip_cut_insert
+from tests.support.mutations import flip_cut_insert
 
 HEADER = ("PathFileType\t4\t(X/Y/Z)\tt.trc\r\n"
           "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames\r\n"

@@ -16,22 +16,9 @@ import pytest
 from formats import aoa, bvh
 from formats.errors import FormatError
 from formats.stream import (Header, StreamReader, StreamWriter)
+from tests.support.samples import chain_bvh
 
 DEPTH = 10_000
-
-
-def chain_bvh(depth: int, frames: int = 2, declared: int | None = None) -> bytes:
-    """A BVH whose hierarchy is one chain ``depth`` joints deep (each 1 unit above its parent)."""
-    out = ["HIERARCHY\nROOT j0\n{\nOFFSET 0 0 0\n"
-           "CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n"]
-    for i in range(1, depth):
-        out.append(f"JOINT j{i}\n{{\nOFFSET 0 1 0\nCHANNELS 3 Zrotation Xrotation Yrotation\n")
-    out.append("End Site\n{\nOFFSET 0 1 0\n}\n")
-    out.append("}\n" * depth)
-    out.append(f"MOTION\nFrames: {frames if declared is None else declared}\nFrame Time: 0.01\n")
-    line = " ".join(["0"] * (6 + 3 * (depth - 1))) + "\n"
-    out.append(line * frames)
-    return "".join(out).encode()
 
 
 @pytest.fixture(scope="module")
