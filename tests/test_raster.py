@@ -15,7 +15,8 @@ from hypothesis import strategies as st
 from mocapctl.raster import camera as cam_mod
 from mocapctl.raster import kernels, reference
 from mocapctl.raster.camera import Camera, lookat, perspective, viewport
-from mocapctl.raster.pipeline import Framing, Renderer, Resampler, camera_for
+from mocapctl.raster.job import Resampler
+from mocapctl.raster.renderer import Framing, Renderer, camera_for
 from mocapctl.raster.scene import CENTRE, LEFT, RIGHT, Figure, UnitMeshes, side_of
 from tests.support.streams import tpose_skeleton
 

@@ -133,17 +133,29 @@ def test_markers_without_hierarchy_are_spheres(runner, tmp_path):
     assert iio.imread(out).shape == (36, 64, 3)
 
 
-def test_a_long_stream_is_not_kept_in_memory(swing):
+def test_a_long_stream_is_not_kept_in_memory(tmp_path):
     """Only the first second is buffered (for framing); the rest is read as it is drawn."""
-    import io
-
+    import formats
     from mocapctl.raster import takes
-    from formats.stream import StreamReader
 
-    data = motion_stream_bytes(swing_motion(300, 30.0), frame_count=False)
-    take = takes.from_stream(StreamReader(io.BytesIO(data), "<test>"))
-    assert 30 <= len(take.head) < 30 + takes.CHUNK
-    assert sum(len(c) for c in take.chunks()) == 300
+    path = tmp_path / "long.ndjson"
+    path.write_bytes(motion_stream_bytes(swing_motion(300, 30.0), frame_count=False))
+    with formats.open(path) as f:
+        take = takes.from_file(f)
+        assert 30 <= len(take.head) < 30 + takes.CHUNK
+        assert sum(len(c) for c in take.chunks()) == 300
+
+
+def test_a_file_is_framed_whole(tmp_path):
+    """A file is read whole anyway: its head (what the camera frames) is every frame."""
+    import formats
+    from mocapctl.raster import takes
+
+    path = tmp_path / "long.bvh"
+    formats.open(path, writing=True).write(swing_motion(300, 30.0))
+    with formats.open(path) as f:
+        take = takes.from_file(f)
+        assert len(take.head) == 300 and take.frame_count == 300
 
 
 # --------------------------------------------------------------------------- bad input
@@ -384,7 +396,8 @@ def test_input_files_that_cannot_be_rendered(run_cli, tmp_path):
     odd = tmp_path / "take.xyz"
     odd.write_text("1 2 3\n")
     res = run_cli("render", str(odd), "-o", str(tmp_path / "x.png"))
-    assert res.returncode == 2 and b"cannot tell what the file holds" in res.stderr
+    assert res.returncode == 2 and b"cannot tell the format" in res.stderr
+    assert res.stderr.count(b"\n") == 1 and res.stderr.startswith(b"mocapctl: error: ")
     res = run_cli("render", str(tmp_path / "missing.bvh"), "-o", str(tmp_path / "x.png"))
     assert res.returncode == 2 and b"does not exist" in res.stderr
     assert sorted(os.listdir(tmp_path)) == ["take.xyz"]
@@ -411,3 +424,150 @@ def test_a_stream_file_renders_like_the_same_stream_on_stdin(runner, tmp_path, s
         res = invoke(runner, ["render", *args, "-o", str(out), "--frame", "2"], input=stdin)
         assert res.exit_code == 0, res.output
     assert (tmp_path / "file.png").read_bytes() == (tmp_path / "stdin.png").read_bytes()
+
+
+# --------------------------------------------------------------------------- any file formats.open reads
+
+def amc_text(frames: int) -> str:
+    """A motion of the ASF's leg: the root drifting, the knee bending."""
+    lines = [":FULLY-SPECIFIED", ":DEGREES"]
+    for i in range(frames):
+        lines += [str(i + 1), f"root {i * 0.2} 15 0 0 {i * 3} 0", f"femur {-10 - 2 * i} -5 20", f"tibia {3 * i} -12"]
+    return "\n".join(lines) + "\n"
+
+
+@pytest.fixture
+def leg(tmp_path):
+    """``subject.asf`` and ``take.amc`` (24 frames) side by side; the query form that names both."""
+    from tests.support.samples import ASF
+
+    (tmp_path / "subject.asf").write_text(ASF)
+    (tmp_path / "take.amc").write_text(amc_text(24))
+    return f"{tmp_path / 'subject.asf'}?motion=take.amc"
+
+
+def test_an_asf_with_its_amc_renders_like_the_same_take_as_a_stream(runner, tmp_path, leg):
+    import imageio.v3 as iio
+
+    import formats
+
+    formats.open(tmp_path / "take.ndjson", writing=True).write(formats.open(leg).read())
+    for name, source in (("asf.png", leg), ("stream.png", str(tmp_path / "take.ndjson"))):
+        res = invoke(runner, ["render", source, "-o", str(tmp_path / name), "--frame", "20", *SMALL])
+        assert res.exit_code == 0, res.output
+    img = iio.imread(tmp_path / "asf.png")
+    assert (img != img[0, 0]).any()  # something was drawn
+    assert (tmp_path / "asf.png").read_bytes() == (tmp_path / "stream.png").read_bytes()
+
+
+def test_an_amc_that_is_not_there_is_an_error(run_cli, tmp_path, leg):
+    res = run_cli("render", leg.replace("take.amc", "other.amc"), "-o", str(tmp_path / "x.png"))
+    assert res.returncode == 2 and res.stderr.count(b"\n") == 1 and b"other.amc: no such file" in res.stderr
+    assert not (tmp_path / "x.png").exists()
+
+
+TRC = ("PathFileType\t4\t(X/Y/Z)\tt.trc\r\n"
+       "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames\r\n"
+       "30.00\t30.00\t4\t3\tmm\t30.00\t1\t4\r\n"
+       "Frame#\tTime\tLASI\t\t\tRASI\t\t\tC7\t\t\t\r\n"
+       "\t\tX1\tY1\tZ1\tX2\tY2\tZ2\tX3\tY3\tZ3\t\r\n"
+       "\r\n")
+
+CSV = "time,LASI_x,LASI_y,LASI_z,RASI_x,RASI_y,RASI_z,C7_x,C7_y,C7_z\n"
+
+
+def marker_rows(frames: int = 4) -> np.ndarray:
+    """Three markers walking along +Z; C7 not seen in frame 2."""
+    pos = np.array([[[120.0, 950.0, 0.0], [-120.0, 950.0, 0.0], [0.0, 1450.0, -40.0]]] * frames)
+    pos[:, :, 2] += 50.0 * np.arange(frames)[:, None]
+    pos[2, 2] = np.nan
+    return pos
+
+
+def marker_file_text(ext: str, pos: np.ndarray, rate: float = 30.0) -> str:
+    def cell(v):
+        return "" if np.isnan(v) else f"{v:g}"
+
+    rows = []
+    for i, frame in enumerate(pos):
+        cells = [cell(v) for v in frame.ravel()]
+        rows.append(f"{i + 1}\t{i / rate:.6f}\t" + "\t".join(cells) + "\r\n" if ext == "trc"
+                    else f"{i / rate:.6f}," + ",".join(cells) + "\n")
+    return (TRC if ext == "trc" else CSV) + "".join(rows)
+
+
+@pytest.mark.parametrize("ext", ["trc", "csv"])
+def test_a_marker_file_renders_like_the_same_markers_streamed(runner, tmp_path, ext):
+    pos = marker_rows()
+    path = tmp_path / f"take.{ext}"
+    path.write_text(marker_file_text(ext, pos))
+    stream = marker_stream_bytes(pos, names=["LASI", "RASI", "C7"])
+    for name, args, stdin in (("file.png", [str(path)], None), ("stream.png", [], stream)):
+        res = invoke(runner, ["render", *args, "-o", str(tmp_path / name), "--frame", "2", *SMALL], input=stdin)
+        assert res.exit_code == 0, res.output
+    assert (tmp_path / "file.png").read_bytes() == (tmp_path / "stream.png").read_bytes()
+
+
+def test_a_format_named_in_the_query_renders_a_file_of_any_name(runner, tmp_path):
+    pos = marker_rows()
+    (tmp_path / "take.txt").write_text(marker_file_text("trc", pos))
+    (tmp_path / "take.trc").write_text(marker_file_text("trc", pos))
+    for name, source in (("txt.png", "take.txt?format=trc"), ("trc.png", "take.trc")):
+        res = invoke(runner, ["render", str(tmp_path / source), "-o", str(tmp_path / name), *SMALL])
+        assert res.exit_code == 0, res.output
+    assert (tmp_path / "txt.png").read_bytes() == (tmp_path / "trc.png").read_bytes()
+
+
+def test_hierarchy_from_a_stream_draws_what_the_bvh_draws(runner, tmp_path):
+    """--hierarchy takes any file or stream with a skeleton: the BVH's header as a stream file."""
+    import formats
+    from tests.support.paths import DATA
+
+    walk_bvh, walk_aoa = str(DATA / "walk.bvh"), str(DATA / "walk.aoa")
+    formats.open(tmp_path / "walk.ndjson", writing=True).write(formats.open(walk_bvh).read())
+    for name, hierarchy in (("bvh.png", walk_bvh), ("stream.png", str(tmp_path / "walk.ndjson"))):
+        res = invoke(runner, ["render", walk_aoa, "--hierarchy", hierarchy, "-o", str(tmp_path / name),
+                              "--frame", "20", *SMALL])
+        assert res.exit_code == 0, res.output
+    assert (tmp_path / "bvh.png").read_bytes() == (tmp_path / "stream.png").read_bytes()
+
+
+def test_hierarchy_from_an_asf_gives_markers_its_bones(runner, tmp_path, leg):
+    """The leg's joint positions as markers: with the ASF as --hierarchy they are drawn with
+    the leg's bones, much like the ASF/AMC itself; without it, as spheres only."""
+    import imageio.v3 as iio
+
+    import formats
+    from hal.kinematics import forward
+
+    motion = formats.open(leg).read()
+    markers = marker_stream_bytes(forward(motion.skeleton, motion.channels), rate=motion.frame_rate,
+                                  names=motion.skeleton.names)
+    (tmp_path / "leg.ndjson").write_bytes(markers)
+    asf = str(tmp_path / "subject.asf")
+    runs = {"leg.png": [leg], "boned.png": [str(tmp_path / "leg.ndjson"), "--hierarchy", asf],
+            "bare.png": [str(tmp_path / "leg.ndjson")]}
+    for name, args in runs.items():
+        res = invoke(runner, ["render", *args, "-o", str(tmp_path / name), "--frame", "20", "--size", "160x90"])
+        assert res.exit_code == 0, res.output
+    leg_img, boned, bare = (iio.imread(tmp_path / n).astype(int) for n in runs)
+    assert np.abs(leg_img - boned).mean() < np.abs(leg_img - bare).mean()  # about half, frame to frame
+    assert np.abs(boned - bare).sum() > 0
+
+
+def test_a_hierarchy_that_is_missing_or_has_no_skeleton_is_refused(run_cli, tmp_path):
+    (tmp_path / "take.trc").write_text(marker_file_text("trc", marker_rows()))
+    res = run_cli("render", str(tmp_path / "take.trc"), "--hierarchy", str(tmp_path / "take.trc"),
+                  "-o", str(tmp_path / "x.png"))
+    assert res.returncode == 2 and b"must have a skeleton" in res.stderr and res.stderr.count(b"\n") == 1
+    res = run_cli("render", str(tmp_path / "take.trc"), "--hierarchy", str(tmp_path / "missing.asf"),
+                  "-o", str(tmp_path / "x.png"))
+    assert res.returncode == 2 and b"does not exist" in res.stderr
+    assert not (tmp_path / "x.png").exists()
+
+
+def test_a_hierarchy_for_a_take_with_its_own_skeleton_is_refused(runner, tmp_path, leg):
+    res = runner.invoke(cli, ["render", leg, "--hierarchy", str(tmp_path / "subject.asf"),
+                              "-o", str(tmp_path / "x.png"), *SMALL])
+    assert res.exit_code != 0 and "has its own skeleton" in str(res.exception)
+    assert not (tmp_path / "x.png").exists()

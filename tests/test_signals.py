@@ -307,15 +307,15 @@ def test_a_signal_whose_exception_was_swallowed_still_stops_render(tmp_path, lon
     probe = (
         "import signal, sys\n"
         "from mocapctl import signals\n"
-        "from mocapctl.raster import pipeline\n"
-        "draw = pipeline.Renderer.render\n"
+        "from mocapctl.raster.renderer import Renderer\n"
+        "draw = Renderer.render\n"
         "count = [0]\n"
         "def render(self, pos, buf):\n"
         "    count[0] += 1\n"
         "    if count[0] == 3:\n"
         "        signals.pending = signal.SIGTERM  # what the handler leaves when its raise is lost\n"
         "    return draw(self, pos, buf)\n"
-        "pipeline.Renderer.render = render\n"
+        "Renderer.render = render\n"
         "from mocapctl.cli import main\n"
         f"main(['render', {str(long_take)!r}, '-o', {str(out)!r}, '--size', '64x48', '-q'])\n")
     res = subprocess.run([sys.executable, "-c", probe], env=ENV, cwd=ROOT, capture_output=True, timeout=WAIT)

@@ -24,6 +24,17 @@ def _size(ctx, param, value):
     return w, h
 
 
+def _existing(ctx, param, value):
+    """A path that exists (a ``?query`` after it: the format's options); INPUT may be ``-``."""
+    if value is None or (value == "-" and param.name == "input"):
+        return value
+    if value == "-":
+        raise click.BadParameter("stdin is for the take; give the hierarchy as a file")
+    if os.path.exists(value) or os.path.exists(value.partition("?")[0]):
+        return value
+    raise click.BadParameter(f"{value!r} does not exist")
+
+
 def _colour(ctx, param, value):
     if value is None:
         return None
@@ -61,8 +72,7 @@ class _Progress:
 
 
 @click.command("render")
-@click.argument("input", default="-", metavar="[INPUT]",
-                type=click.Path(exists=True, dir_okay=False, allow_dash=True))
+@click.argument("input", default="-", metavar="[INPUT]", callback=_existing)
 @click.option("-o", "--output", "output", required=True, metavar="OUT",
               help="OUT.mp4 (H.264), OUT.gif, OUT.png (one frame), a folder (PNG per frame), "
                    "or OUT.glb/.obj/.ply (the posed figure of one frame as a mesh).")
@@ -81,92 +91,48 @@ class _Progress:
 @click.option("--ssaa", type=click.IntRange(1, 4), default=1, show_default=True,
               help="Supersampling anti-aliasing: draw at N times the size and downsample.")
 @click.option("--background", callback=_colour, default=None, help="Background colour, #rrggbb.")
-@click.option("--hierarchy", type=click.Path(exists=True, dir_okay=False), default=None,
-              help="A BVH whose joints give bones between markers (marker i = joint i).")
+@click.option("--hierarchy", metavar="FILE", callback=_existing, default=None,
+              help="Any file or stream with a skeleton (BVH, ASF, a stream...) whose joints give "
+                   "bones between markers (marker i = joint i).")
 @click.option("-f", "--force", is_flag=True, help="Replace OUT if it exists.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
 def render(input, output, frame, size, fps, azimuth, elevation, distance, follow, ssaa, background,
            hierarchy, force, quiet):
-    """Render a take (a stream: stdin or a .ndjson file; or a motion/marker file) offscreen.
+    """Render a take offscreen: a stream (stdin or a .ndjson file) or any motion or marker
+    file (.bvh, .asf?motion=take.amc, .aoa, .trc, .c3d, .csv).
 
     \b
       mocapctl capture --device synth:walk | mocapctl render -o walk.mp4
       mocapctl render data/walk.bvh -o walk.png --frame 30 --size 1280x720 --ssaa 2
+      mocapctl render 'subject.asf?motion=take.amc' -o take.mp4
 
     Bones are tapered capsules and joints spheres, left side blue, right
     side red, on a checkered ground with soft contact shadows; the camera
-    frames the whole take (a stream: its first second). A stream without
+    frames the whole take (a stream: its first second). A take without
     positions goes through forward kinematics first.
     """
-    from mocapctl.raster import pipeline
+    from mocapctl.raster import job
+    from mocapctl.raster.renderer import Style
 
-    kind = pipeline.output_kind(output)
+    kind = job.output_kind(output)
     parent = os.path.dirname(os.path.abspath(output.rstrip("/") or output))
     if not os.path.isdir(parent):
         raise click.BadParameter(f"{output}: the folder {parent} does not exist", param_hint="-o/--output")
     if not os.access(parent, os.W_OK):
         raise click.BadParameter(f"{output}: the folder {parent} is not writable", param_hint="-o/--output")
 
-    style = pipeline.Style()
+    style = Style()
     if background is not None:
         import numpy as np
 
         style.background = np.array(background)
     show = not quiet and sys.stderr.isatty() and kind not in ("png", "mesh")
     progress = _Progress() if show else None
-    opts = pipeline.Options(width=size[0], height=size[1], fps=fps, azimuth=azimuth, elevation=elevation,
-                            distance=distance, follow=follow, ssaa=ssaa, frame=frame, style=style,
-                            progress=progress, check=signals.check)
-    from mocapctl import files
-
-    skeleton = None
-    if hierarchy is not None:
-        from formats import bvh
-
-        skeleton = bvh.read_skeleton(hierarchy)[0]  # the header only: no frames needed
-
-    from mocapctl.raster import takes
-
-    inputs = [input] + ([hierarchy] if hierarchy else [])
+    opts = job.Options(width=size[0], height=size[1], fps=fps, azimuth=azimuth, elevation=elevation,
+                       distance=distance, follow=follow, ssaa=ssaa, frame=frame, style=style,
+                       progress=progress, check=signals.check)
     try:
-        if files.is_stream_path(input):
-            from formats.stream import StreamReader
-
-            with files.open_input(input) as fp:
-                take = takes.from_stream(StreamReader(fp, files.display_name(input)), skeleton)
-                _write(take, output, kind, opts, force, inputs)
-        else:
-            _write(takes.from_file(input, skeleton), output, kind, opts, force, inputs)
+        job.render(input, output, opts, hierarchy, force)
     finally:
         if progress is not None:
             progress.finish()
-
-
-def _write(take, output, kind, opts, force, inputs):
-    from mocapctl import files
-    from mocapctl.raster import pipeline, writers
-
-    if kind == "png":
-        image = pipeline.render_still(take, opts)
-        with files.atomic_path(output, force, inputs=inputs) as tmp:
-            writers.write_png(tmp, image)
-        return
-    if kind == "mesh":
-        mesh = pipeline.posed_mesh(take, opts.frame)
-        with files.atomic_path(output, force, inputs=inputs) as tmp:
-            mesh.export(tmp, file_type=os.path.splitext(output)[1].lstrip(".").lower())
-        return
-    fps = opts.fps
-    if fps is None:
-        fps = min(take.frame_rate, pipeline.GIF_MAX_FPS) if kind == "gif" else take.frame_rate
-    shape = (opts.height, opts.width, 3)
-    renderer = pipeline.renderer_for(take, opts)
-    if kind == "folder":
-        with files.atomic_dir(output, force) as tmp:
-            with writers.EncoderThread(writers.PngSequenceWriter(tmp), shape) as sink:
-                pipeline.render_frames(take, renderer, opts, sink, fps)
-        return
-    with files.atomic_path(output, force, inputs=inputs) as tmp:
-        writer = writers.VideoWriter(tmp, fps, kind, size=(opts.width, opts.height))
-        with writers.EncoderThread(writer, shape) as sink:
-            pipeline.render_frames(take, renderer, opts, sink, fps)

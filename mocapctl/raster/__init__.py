@@ -9,7 +9,10 @@ Built like tinyrenderer, in layers that are each tested on their own:
   downsampling), writing into buffers passed in;
 * ``reference`` – the same in plain numpy, what the tests compare the kernels with;
 * ``scene``     – unit meshes made once with trimesh, posed per frame with numpy;
-* ``pipeline``  – a frame renderer owning its buffers, and the frame-rate resampler;
+* ``renderer``  – framing, the camera for it, and a frame renderer owning its buffers:
+  positions -> pixels (the rendering API);
+* ``takes``     – what to render: any file or stream ``formats.open`` reads, as positions;
+* ``job``       – the render job: a take -> frames (resampled to the output rate) -> a sink;
 * ``writers``   – mp4 / gif / png / png-folder writers and the background encoder thread.
 
 No module here knows click; errors are :class:`mocapctl.raster.errors.RenderError`.

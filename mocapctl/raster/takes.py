@@ -1,36 +1,30 @@
-"""What to render: positions frame by frame, from a file or a stream.
+"""What to render: positions frame by frame, from anything ``formats.open`` reads.
 
 A ``Take`` knows its frame rate, the names and hierarchy of its points, and
-yields ``(n, count, 3)`` position chunks from the start, Y up (a stream whose
+yields ``(n, count, 3)`` position chunks from the start, Y up (a take whose
 header declares another ``up``, as ``mocapctl normalise`` writes, is turned
-first). Its ``head`` holds
-the first second (at most) for automatic framing; a streamed take keeps only
-that in memory. A mechanical take (joint angles) goes through forward
-kinematics here, a chunk at a time.
+first). Its ``head`` holds what automatic framing looks at: the first second
+(at most) of a stream, which keeps only that in memory; all of a file, which
+is read whole anyway.
+
+There is one way in, :func:`from_file`, and one way from frames to positions:
+the file's :meth:`~formats.registry.File.reader` (a stream's frames as they
+arrive, any other file's take as frames), chunk by chunk; positions that
+come with the frames are kept, joint angles without them go through
+``hal.kinematics.forward``.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable, Iterator
+from typing import Iterator
 
 import numpy as np
 
+from hal import kinematics
 from mocapctl.raster.errors import RenderError
 
 CHUNK = 32
-
-
-def forward_kinematics() -> Callable:
-    """``hal.kinematics.forward`` (the numba kernel) when it exists, else the numpy reference."""
-    import hal.kinematics as kin
-
-    fk = getattr(kin, "forward", None)
-    if callable(fk):
-        return fk
-    from hal.kinematics.reference import forward
-
-    return forward
 
 
 @dataclass
@@ -40,10 +34,10 @@ class Take:
     names: list[str] | None
     hierarchy: object | None  # formats.model.Skeleton: bones between points (marker i = joint i)
     markers: bool  # spheres for markers (no skeleton of their own)
-    head: np.ndarray  # (h, count, 3): the first second, or everything for a file
+    head: np.ndarray  # (h, count, 3): the first second of a stream, or all of a file
     rest: Iterator[np.ndarray]  # the chunks after ``head``
     frame_count: int | None = None  # None: not known (a stream without frame_count)
-    source: str = ""
+    source: str = ""  # what messages call it: the file's name, or <stdin>
 
     def chunks(self) -> Iterator[np.ndarray]:
         """Every frame's positions from the start, in chunks (call once)."""
@@ -52,49 +46,67 @@ class Take:
         yield from self.rest
 
 
-def from_motion(motion, source: str = "") -> Take:
-    sk = motion.skeleton
-    if motion.frame_count == 0:
-        raise RenderError(f"{source}: the take has no frames")
-    pos = forward_kinematics()(sk, motion.channels)
-    return Take(motion.frame_rate, len(sk), sk.names, sk, False, pos, iter(()),
-                motion.frame_count, source)
+def from_file(f, hierarchy=None) -> Take:
+    """The take of ``f``, a :class:`formats.registry.File` (``formats.open(path)``; keep it
+    open while the take is drawn: a stream is read as it is drawn).
+
+    ``hierarchy``: a Skeleton whose joints give bones between markers (marker i = joint i).
+    """
+    reader = f.reader()
+    head = max(1, int(round(reader.header.frame_rate))) if f.is_stream else None
+    return from_reader(reader, hierarchy, head)
 
 
-def from_markers(take, hierarchy=None, source: str = "") -> Take:
-    if take.frame_count == 0:
-        raise RenderError(f"{source}: the take has no frames")
-    _check_hierarchy(hierarchy, take.marker_count, source)
-    return Take(take.frame_rate, take.marker_count, take.names, hierarchy, True, take.positions,
-                iter(()), take.frame_count, source)
+def from_reader(reader, hierarchy=None, head: int | None = None) -> Take:
+    """The take of ``reader`` (what ``File.reader()`` gives: a StreamReader or a TakeReader),
+    buffering ``head`` frames for framing (None: every frame)."""
+    from formats.stream import channels_array, positions_array
 
+    h = reader.header
+    name = reader.name
+    skeleton = h.skeleton
+    markers = h.markers is not None
+    count = h.position_count
+    if count == 0:
+        raise RenderError(f"{name}: the take has neither a skeleton nor markers: nothing to draw")
+    if hierarchy is not None:
+        if not markers:
+            raise RenderError(f"{name}: --hierarchy is for marker takes; this one has its own skeleton")
+        if len(hierarchy) != count:
+            raise RenderError(f"{name}: --hierarchy has {len(hierarchy)} joints but the take has "
+                              f"{count} markers (marker i is drawn as joint i)")
 
-def from_file(path: str, hierarchy=None) -> Take:
-    from formats import registry
+    def to_positions(frames: list[dict]) -> np.ndarray:
+        if all(f.get("positions") is not None for f in frames):
+            return positions_array(frames, count, name)
+        if skeleton is None or markers:
+            raise RenderError(f"{name}: frame {frames[0]['index']} has no positions and the take "
+                              "has no skeleton to compute them from")
+        out = kinematics.forward(skeleton, channels_array(frames, skeleton.channel_count, name))
+        have = [i for i, f in enumerate(frames) if f.get("positions") is not None]
+        if have:  # a mixed chunk: keep the positions that came with the frames
+            out[have] = positions_array([frames[i] for i in have], count, name)
+        return out
 
-    try:
-        fmt = registry.by_extension(path)
-    except KeyError:
-        known = ", ".join(e for f in registry.FORMATS.values() if f.can_read for e in f.extensions)
-        raise RenderError(f"{path}: cannot tell what the file holds from its extension "
-                          f"(render reads {known}, or a stream on stdin)") from None
-    obj = fmt.load().read(path)
-    if fmt.holds == "motion":
-        take = from_motion(obj, str(path))
-        if hierarchy is not None:
-            raise RenderError(f"{path}: --hierarchy is for marker takes; this file has its own skeleton")
-        return take
-    return from_markers(obj, hierarchy, str(path))
-
-
-def _check_hierarchy(hierarchy, count: int, source: str) -> None:
-    if hierarchy is not None and len(hierarchy) != count:
-        raise RenderError(f"{source}: --hierarchy has {len(hierarchy)} joints but the take has "
-                          f"{count} markers (marker i is drawn as joint i)")
+    chunks = (to_positions(c) for c in reader.chunks(CHUNK))
+    basis = y_up_basis(h.up, h.forward, name)
+    if basis is not None:
+        chunks = (c @ basis.T for c in chunks)
+    buffered: list[np.ndarray] = []
+    got = 0
+    for c in chunks:
+        buffered.append(c)
+        got += len(c)
+        if head is not None and got >= head:
+            break
+    if got == 0:
+        raise RenderError(f"{name}: the take has no frames")
+    return Take(h.frame_rate, count, h.names, hierarchy if hierarchy is not None else skeleton, markers,
+                np.concatenate(buffered), chunks, h.frame_count, name)
 
 
 def y_up_basis(up, forward, name: str = "<stream>"):
-    """The rotation that turns a stream declaring ``up``/``forward`` into render's Y up, +Z
+    """The rotation that turns a take declaring ``up``/``forward`` into render's Y up, +Z
     forward; None when it is that already (or says nothing: the HAL's convention is Y up)."""
     from formats.conventions import DEFAULT_FORWARD
     from formats.rotations import change_of_basis
@@ -107,54 +119,3 @@ def y_up_basis(up, forward, name: str = "<stream>"):
         return change_of_basis(up, forward, "y", "z")
     except ValueError as e:
         raise RenderError(f"{name}: header axes up={up!r} forward={forward!r}: {e}") from None
-
-
-def from_stream(reader, hierarchy=None) -> Take:
-    """A take read from a ``formats.stream.StreamReader``, buffering only its first second."""
-    from formats.stream import channels_array, positions_array
-
-    h = reader.header
-    name = reader.name
-    skeleton = h.skeleton
-    markers = h.markers is not None
-    count = h.position_count
-    if count == 0:
-        raise RenderError(f"{name}: the stream has neither a skeleton nor markers: nothing to draw")
-    if hierarchy is not None:
-        if not markers:
-            raise RenderError(f"{name}: --hierarchy is for marker streams; this stream has a skeleton")
-        _check_hierarchy(hierarchy, count, name)
-    bones = hierarchy if hierarchy is not None else skeleton
-    fk = None
-
-    def to_positions(frames: list[dict]) -> np.ndarray:
-        nonlocal fk
-        if all(f.get("positions") is not None for f in frames):
-            return positions_array(frames, count)
-        if skeleton is None or markers:
-            raise RenderError(f"{name}: frame {frames[0]['index']} has no positions and the stream "
-                              "has no skeleton to compute them from")
-        if fk is None:
-            fk = forward_kinematics()
-        out = np.array(fk(skeleton, channels_array(frames, skeleton.channel_count)))
-        have = [i for i, f in enumerate(frames) if f.get("positions") is not None]
-        if have:  # a mixed chunk: keep the positions that came with the frames
-            out[have] = positions_array([frames[i] for i in have], count)
-        return out
-
-    chunks = (to_positions(c) for c in reader.chunks(CHUNK))
-    basis = y_up_basis(h.up, h.forward, name)
-    if basis is not None:
-        chunks = (c @ basis.T for c in chunks)
-    head_frames = max(1, int(round(h.frame_rate)))
-    head: list[np.ndarray] = []
-    got = 0
-    for c in chunks:
-        head.append(c)
-        got += len(c)
-        if got >= head_frames:
-            break
-    if got == 0:
-        raise RenderError(f"{name}: the stream has no frames")
-    return Take(h.frame_rate, count, h.markers if markers else skeleton.names, bones, markers,
-                np.concatenate(head), chunks, h.frame_count, h.source or name)

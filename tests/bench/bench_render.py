@@ -9,7 +9,8 @@ before timing. For each size, single process, best of ``--repeat``:
 - raster: ``Renderer.render`` alone into a reused buffer (ssaa 1 and 2);
 - end to end: the take -> frames -> background encoder thread -> ffmpeg
   (libx264, yuv420p, our preset) -> a finished .mp4, exactly what the
-  command runs after reading its input (``pipeline.render_frames``);
+  command runs after opening its input (``takes.from_reader`` over the file's
+  frames, forward kinematics included, then ``job.render_frames``);
 - the encoding floor: the same writer fed the same number of constant frames
   (nothing drawn), with our x264 settings and with imageio-ffmpeg's defaults;
 - matplotlib 3D, the way Python users do it: one ``Axes3D``, one line per
@@ -37,18 +38,26 @@ CLIP = CORPUS / "cmu_01_01_cgspeed_mb.bvh"
 
 def load(frames: int):
     from formats import bvh
-    from mocapctl.raster import takes
 
     motion = bvh.read(str(CLIP))
     motion.channels = motion.channels[:frames]
-    return motion, takes.from_motion(motion, str(CLIP))
+    return motion, take_of(motion)
+
+
+def take_of(motion):
+    """The render take of ``motion`` the way the command makes it of a file: its frames
+    read through a TakeReader (what ``formats.open(path).reader()`` gives), FK included."""
+    from formats.stream import TakeReader
+    from mocapctl.raster import takes
+
+    return takes.from_reader(TakeReader(motion, str(CLIP)))
 
 
 def bench_raster(take, width, height, ssaa, repeat):
-    from mocapctl.raster import pipeline
+    from mocapctl.raster import job
 
-    opts = pipeline.Options(width=width, height=height, ssaa=ssaa)
-    r = pipeline.renderer_for(take, opts)
+    opts = job.Options(width=width, height=height, ssaa=ssaa)
+    r = job.renderer_for(take, opts)
     out = np.empty((height, width, 3), np.uint8)
     r.render(take.head[0], out)  # compile / load the cache before timing
 
@@ -64,18 +73,18 @@ def bench_raster(take, width, height, ssaa, repeat):
 
 
 def bench_end_to_end(motion, width, height, ssaa, repeat, folder):
-    from mocapctl.raster import pipeline, takes, writers
+    from mocapctl.raster import job, writers
 
     path = os.path.join(folder, f"e2e_{width}.mp4")
     n = [0]
 
     def run():
-        take = takes.from_motion(motion)  # FK included: the command does it too
-        opts = pipeline.Options(width=width, height=height, ssaa=ssaa)
+        take = take_of(motion)  # FK included: the command does it too
+        opts = job.Options(width=width, height=height, ssaa=ssaa)
         fps = take.frame_rate
-        renderer = pipeline.renderer_for(take, opts)
+        renderer = job.renderer_for(take, opts)
         with writers.EncoderThread(writers.VideoWriter(path, fps, "mp4"), (height, width, 3)) as sink:
-            n[0] = pipeline.render_frames(take, renderer, opts, sink, fps)
+            n[0] = job.render_frames(take, renderer, opts, sink, fps)
 
     run()  # warm up
     return n[0] / best(run, repeat)
