@@ -571,3 +571,14 @@ def test_a_hierarchy_for_a_take_with_its_own_skeleton_is_refused(runner, tmp_pat
                               "-o", str(tmp_path / "x.png"), *SMALL])
     assert res.exit_code != 0 and "has its own skeleton" in str(res.exception)
     assert not (tmp_path / "x.png").exists()
+
+
+def test_a_c3d_file_renders(runner, tmp_path, corpus):
+    """The markers are drawn: two frames of the walk differ (the ground and camera do not move)."""
+    import imageio.v3 as iio
+
+    for frame in ("3", "600"):
+        res = invoke(runner, ["render", str(corpus / "opensim_test_walking.c3d"), "-o", str(tmp_path / f"{frame}.png"),
+                              "--frame", frame, *SMALL])
+        assert res.exit_code == 0, res.output
+    assert (iio.imread(tmp_path / "3.png") != iio.imread(tmp_path / "600.png")).any()
