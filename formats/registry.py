@@ -320,15 +320,19 @@ class File:
         fmt = self.properties
         if not fmt.can_write:
             raise FormatError(f"mocapctl cannot write {fmt.name} files", self.name)
-        kwargs = {}
-        if precision is not None:
-            if not fmt.precision:
-                why = "a stream is written exactly" if fmt.name == STREAM else f"{fmt.name} files take none"
-                raise FormatError(f"--precision is for text files; {why}", self.name)
-            kwargs["precision"] = precision
+        self.check_precision(precision)
+        kwargs = {} if precision is None else {"precision": precision}
         if target is None:
             target = sys.stdout.buffer if is_std(self.path) else self.path
         self._module().write(take, target, **kwargs)
+
+    def check_precision(self, precision: int | None) -> None:
+        """A FormatError if ``precision`` is given and this format's writer takes none (what
+        :meth:`write` checks; asked first, it spares the work of making the take)."""
+        fmt = self.properties
+        if precision is not None and not fmt.precision:
+            why = "a stream is written exactly" if fmt.name == STREAM else f"{fmt.name} files take none"
+            raise FormatError(f"--precision is for text files; {why}", self.name)
 
     def close(self) -> None:
         while self._open:

@@ -9,17 +9,23 @@ from __future__ import annotations
 
 import io
 import os
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
-from formats import aoa, bvh
+import formats
+from formats import aoa, bvh, stream
+from formats.errors import FormatError
 from formats.model import Joint, MarkerTake, Motion, Skeleton
+from formats.stream import StreamReader
 from hal import ik
 from hal.kinematics.reference import forward
 from mocapctl import convert as conv
 from mocapctl.cli import cli
-from formats.stream import StreamReader
+from mocapctl.convert.markers import joint_positions, read_marker_map
+from mocapctl.convert.scaling import scale_motion
+from mocapctl.convert.transform import fk_markers, transform
 
 from tests.support.paths import ROOT, corpus_files
 
@@ -50,13 +56,11 @@ def walker(frames: int = 12, seed: int = 0) -> Motion:
 
 
 def write_stream_file(path, obj) -> None:
-    with open(path, "wb") as fp:
-        conv.write_stream(obj, fp, source="test")
+    stream.write(obj, path, source="test")
 
 
 def read_stream_file(path):
-    with open(path, "rb") as fp:
-        return conv.read_stream(fp, str(path))
+    return stream.read(path)
 
 
 def max_error(motion_a: Motion, motion_b: Motion) -> float:
@@ -71,12 +75,13 @@ def max_error(motion_a: Motion, motion_b: Motion) -> float:
 def test_a_mechanical_stream_becomes_an_optical_one_and_back(tmp_path):
     motion = walker()
     optical = tmp_path / "optical.ndjson"
-    take = conv.fk_markers(motion)
+    take = fk_markers(motion)
     write_stream_file(optical, take)
+    header = stream.read_header(optical)
+    assert header.kind == "optical" and header.skeleton == motion.skeleton
     data = read_stream_file(optical)
-    assert data.header.kind == "optical" and data.header.skeleton == motion.skeleton
     np.testing.assert_allclose(data.positions, forward(motion.skeleton, motion.channels), atol=1e-9)
-    back = conv.transform(data, conv.endpoint(optical), conv.Endpoint("x", "bvh", "motion"), conv.Options())
+    back = transform(data, formats.open(optical), "motion", conv.Options())
     assert max_error(motion, back) < 1e-9
 
 
@@ -104,14 +109,14 @@ def test_rotation_order_re_expresses_a_stream_without_moving_a_joint(tmp_path):
     motion = walker()
     write_stream_file(tmp_path / "a.ndjson", motion)
     conv.convert(tmp_path / "a.ndjson", tmp_path / "b.ndjson", conv.Options(rotation_order="XYZ"))
-    out = conv.stream_motion(read_stream_file(tmp_path / "b.ndjson"))
+    out = read_stream_file(tmp_path / "b.ndjson")
     assert {out.skeleton.rotation_order(j) for j in range(len(out.skeleton))} == {"XYZ", ""}
     assert max_error(motion, out) < 1e-12
 
 
 def test_scale_multiplies_offsets_and_position_channels_only(tmp_path):
     motion = walker()
-    out = conv.scale_motion(motion, 0.01)
+    out = scale_motion(motion, 0.01)
     np.testing.assert_allclose(out.skeleton.offsets, motion.skeleton.offsets * 0.01)
     np.testing.assert_allclose(out.channels[:, :3], motion.channels[:, :3] * 0.01)
     np.testing.assert_array_equal(out.channels[:, 3:], motion.channels[:, 3:])
@@ -124,7 +129,7 @@ def test_units_convert_from_declared_units_and_never_just_relabel(tmp_path):
     motion.units = "cm"
     write_stream_file(tmp_path / "cm.ndjson", motion)
     conv.convert(tmp_path / "cm.ndjson", tmp_path / "m.ndjson", conv.Options(units="m"))
-    out = conv.stream_motion(read_stream_file(tmp_path / "m.ndjson"))
+    out = read_stream_file(tmp_path / "m.ndjson")
     assert out.units == "m"
     np.testing.assert_allclose(out.skeleton.offsets, motion.skeleton.offsets / 100)
 
@@ -137,11 +142,11 @@ def test_units_convert_from_declared_units_and_never_just_relabel(tmp_path):
     # ... the user says what they are (--from-units), or gives the factor (--scale).
     conv.convert(tmp_path / "unknown.ndjson", tmp_path / "mm.ndjson",
                  conv.Options(units="mm", from_units="in"))
-    out = conv.stream_motion(read_stream_file(tmp_path / "mm.ndjson"))
+    out = read_stream_file(tmp_path / "mm.ndjson")
     assert out.units == "mm"
     np.testing.assert_allclose(out.skeleton.offsets, motion.skeleton.offsets * 25.4)
     conv.convert(tmp_path / "unknown.ndjson", tmp_path / "labelled.ndjson", conv.Options(units="mm", scale=1.0))
-    out = conv.stream_motion(read_stream_file(tmp_path / "labelled.ndjson"))
+    out = read_stream_file(tmp_path / "labelled.ndjson")
     assert out.units == "mm"
     np.testing.assert_array_equal(out.skeleton.offsets, motion.skeleton.offsets)
 
@@ -159,49 +164,86 @@ def test_markers_map_to_joints_by_index_by_name_or_by_a_map(tmp_path):
     full = forward(skel, motion.channels)
     joints = [j for j in range(len(skel)) if not skel.joints[j].end_site]
     # all joints, unnamed: marker i is joint i
-    np.testing.assert_array_equal(conv.joint_positions(skel, MarkerTake(full, 30.0)), full)
+    np.testing.assert_array_equal(joint_positions(skel, MarkerTake(full, 30.0)), full)
     # joints only: End Sites get no marker
-    pos = conv.joint_positions(skel, MarkerTake(full[:, joints], 30.0))
+    pos = joint_positions(skel, MarkerTake(full[:, joints], 30.0))
     np.testing.assert_array_equal(pos[:, joints], full[:, joints])
     assert np.isnan(pos[:, skel.index("Head_End")]).all()
     # named, shuffled: by name
     order = joints[::-1]
     named = MarkerTake(full[:, order], 30.0, [skel.names[j] for j in order])
-    np.testing.assert_array_equal(conv.joint_positions(skel, named)[:, joints], full[:, joints])
+    np.testing.assert_array_equal(joint_positions(skel, named)[:, joints], full[:, joints])
     # a map file: index or name, comments
     (tmp_path / "map.txt").write_text("# marker joint\n0 Head\nSpine Hips  # by name\n")
-    mapping = conv.read_marker_map(str(tmp_path / "map.txt"))
+    mapping = read_marker_map(str(tmp_path / "map.txt"))
     take = MarkerTake(full[:, [9, 8]], 30.0, ["head", "Spine"])
-    pos = conv.joint_positions(skel, take, mapping)
+    pos = joint_positions(skel, take, mapping)
     np.testing.assert_array_equal(pos[:, skel.index("Head")], full[:, 9])
     np.testing.assert_array_equal(pos[:, skel.index("Hips")], full[:, 8])
 
 
 def test_a_map_naming_an_unknown_joint_points_at_its_line(tmp_path):
     (tmp_path / "map.txt").write_text("0 Hips\n1 Elbow\n")
-    mapping = conv.read_marker_map(str(tmp_path / "map.txt"))
-    with pytest.raises(conv.FormatError, match=r"map.txt:2: the hierarchy has no joint named 'Elbow'"):
-        conv.joint_positions(walker().skeleton, MarkerTake(np.zeros((1, 2, 3)), 30.0), mapping,
+    mapping = read_marker_map(str(tmp_path / "map.txt"))
+    with pytest.raises(FormatError, match=r"map.txt:2: the hierarchy has no joint named 'Elbow'"):
+        joint_positions(walker().skeleton, MarkerTake(np.zeros((1, 2, 3)), 30.0), mapping,
                              str(tmp_path / "map.txt"))
 
 
 def test_a_marker_count_that_fits_no_rule_asks_for_a_map():
     with pytest.raises(conv.ConvertError, match="give --map FILE"):
-        conv.joint_positions(walker().skeleton, MarkerTake(np.zeros((1, 3, 3)), 30.0), take_path="x.aoa")
+        joint_positions(walker().skeleton, MarkerTake(np.zeros((1, 3, 3)), 30.0), take_path="x.aoa")
 
 
 def test_stream_input_with_holes_notes_the_filled_markers(tmp_path):
     motion = walker(frames=6)
     motion.channels[:] = motion.channels[0]  # holding still: the filled positions are exact
-    take = conv.fk_markers(motion)
+    take = fk_markers(motion)
     take.positions[2:4, 3] = np.nan
     write_stream_file(tmp_path / "holes.ndjson", take)
     opts = conv.convert(tmp_path / "holes.ndjson", tmp_path / "solved.ndjson", to_format="stream")
     assert opts.notes == []  # stream to stream: no IK, nothing filled
     opts = conv.Options()
     data = read_stream_file(tmp_path / "holes.ndjson")
-    conv.transform(data, conv.endpoint(tmp_path / "holes.ndjson"), conv.Endpoint("x", "bvh", "motion"), opts)
+    transform(data, formats.open(tmp_path / "holes.ndjson"), "motion", opts)
     assert opts.notes == ["filled 2 missing marker positions (1 gaps) by linear interpolation"]
+
+
+def test_a_stream_carrying_channels_and_positions_gives_each_to_the_output_that_holds_it(tmp_path):
+    """As after ``mocapctl fk``: markers take the positions the frames carry (not FK of the
+    channels); motion and a stream take the channels, and convert never writes both."""
+    motion = walker(frames=4)
+    carried = forward(motion.skeleton, motion.channels) + 1.0  # not what FK of the channels gives
+    write_stream_file(tmp_path / "both.ndjson", replace(motion, positions=carried))
+    conv.convert(tmp_path / "both.ndjson", tmp_path / "all.aoa", conv.Options(precision=12))
+    np.testing.assert_allclose(aoa.read(str(tmp_path / "all.aoa")).positions, carried, atol=1e-9)
+    conv.convert(tmp_path / "both.ndjson", tmp_path / "joints.aoa", conv.Options(markers="joints", precision=12))
+    joints = [j for j in range(len(motion.skeleton)) if not motion.skeleton.joints[j].end_site]
+    np.testing.assert_allclose(aoa.read(str(tmp_path / "joints.aoa")).positions, carried[:, joints], atol=1e-9)
+    conv.convert(tmp_path / "both.ndjson", tmp_path / "out.ndjson")
+    with open(tmp_path / "out.ndjson", "rb") as fp:
+        frames = list(StreamReader(fp, "out"))
+    assert len(frames) == 4 and not any("positions" in f for f in frames)
+    np.testing.assert_array_equal(read_stream_file(tmp_path / "out.ndjson").channels, motion.channels)
+
+
+def test_header_fields_survive_fps_scale_and_ik(run_cli, tmp_path):
+    """up, forward, units and the skeleton the markers belong to are kept (the skeleton scaled)."""
+    motion = walker()
+    take = replace(fk_markers(motion), up="z", forward="x", units="cm")
+    buf = io.BytesIO()
+    stream.write(take, buf)
+    res = run_cli("convert", "-", "-", "--fps", "15", "--scale", "2", input=buf.getvalue())
+    assert res.returncode == 0, res.stderr
+    reader = StreamReader(io.BytesIO(res.stdout), "out")
+    h = reader.header
+    assert (h.kind, h.up, h.forward, h.units, len(list(reader))) == ("optical", "z", "x", "cm", 6)
+    np.testing.assert_allclose(h.skeleton.offsets, motion.skeleton.offsets * 2)
+    write_stream_file(tmp_path / "walk.ndjson", motion)
+    res = run_cli("convert", "-", "-", "--hierarchy", str(tmp_path / "walk.ndjson"), input=buf.getvalue())
+    assert res.returncode == 0, res.stderr
+    h = StreamReader(io.BytesIO(res.stdout), "out").header
+    assert (h.kind, h.up, h.forward, h.units) == ("mechanical", "z", "x", "cm")
 
 
 # --------------------------------------------------------------------------- CLI, streams only
@@ -236,13 +278,41 @@ def test_cli_unknown_extension_is_a_usage_error(run_cli, tmp_path):
 
 def test_cli_stdin_to_stdout_is_a_filter(run_cli):
     buf = io.BytesIO()
-    conv.write_stream(walker(), buf)
+    stream.write(walker(), buf)
     res = run_cli("convert", "-", "-", "--rotation-order", "yzx", input=buf.getvalue())
     assert res.returncode == 0, res.stderr
     assert res.stderr == b""
     reader = StreamReader(io.BytesIO(res.stdout), "out")
     frames = list(reader)
     assert len(frames) == 12 and reader.header.skeleton.rotation_order(0) == "YZX"
+
+
+def test_a_stream_keeps_its_source_through_stdin(run_cli, shell, walk_bvh):
+    """The output header names where the take came from: the file, or the source the input
+    stream's header gave (``stdin`` when it gave none)."""
+    res = shell(f"mocapctl convert {walk_bvh} - | mocapctl convert - - --rotation-order xyz")
+    assert res.returncode == 0, res.stderr
+    assert StreamReader(io.BytesIO(res.stdout), "out").header.source == f"bvh:{walk_bvh}"
+    buf = io.BytesIO()
+    stream.write(walker(), buf, source="")
+    res = run_cli("convert", "-", "-", input=buf.getvalue())
+    assert res.returncode == 0, res.stderr
+    assert StreamReader(io.BytesIO(res.stdout), "out").header.source == "stdin"
+
+
+def test_cli_precision_for_a_stream_is_refused_before_the_input_is_read(run_cli, tmp_path):
+    res = run_cli("convert", "-", str(tmp_path / "out.ndjson"), "--precision", "3", input=b"not a stream\n")
+    assert res.returncode == 2 and b"written exactly" in res.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_cli_partial_with_a_stream_cut_inside_its_header_writes_nothing(run_cli, tmp_path):
+    buf = io.BytesIO()
+    stream.write(walker(), buf)
+    res = run_cli("convert", "--partial", "-", str(tmp_path / "out.bvh"), input=buf.getvalue()[:50])
+    assert res.returncode == 1
+    assert res.stderr.decode().startswith("mocapctl: error: <stdin>:1: stream truncated after 0 frames")
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_cli_help_lists_convert_and_the_command_module_imports_no_numpy(run_cli):
@@ -314,6 +384,19 @@ def test_aoa_with_joint_markers_only_solves_against_the_full_hierarchy(walk_bvh,
     assert np.abs(a - b).max() < 1e-5
 
 
+def test_hierarchy_is_any_file_or_stream_with_a_skeleton(run_cli, walk_bvh, tmp_path):
+    conv.convert(walk_bvh, tmp_path / "walk.aoa", conv.Options(precision=12))
+    conv.convert(walk_bvh, tmp_path / "walk.ndjson")
+    conv.convert(tmp_path / "walk.aoa", tmp_path / "back.bvh", conv.Options(hierarchy=str(tmp_path / "walk.ndjson")))
+    assert max_error(bvh.read(str(walk_bvh)), bvh.read(str(tmp_path / "back.bvh"))) < 1e-6
+    res = run_cli("convert", str(tmp_path / "walk.aoa"), str(tmp_path / "no.bvh"),
+                  "--hierarchy", str(tmp_path / "walk.aoa"))
+    assert res.returncode == 2
+    lines = res.stderr.decode().splitlines()
+    assert len(lines) == 1 and "a hierarchy must have a skeleton" in lines[0] and str(tmp_path / "walk.aoa") in lines[0]
+    assert not (tmp_path / "no.bvh").exists()
+
+
 def test_cli_aoa_without_hierarchy_says_what_is_missing(run_cli, walk_bvh, tmp_path):
     conv.convert(walk_bvh, tmp_path / "walk.aoa")
     res = run_cli("convert", str(tmp_path / "walk.aoa"), str(tmp_path / "walk2.bvh"))
@@ -326,7 +409,7 @@ def test_cli_aoa_without_hierarchy_says_what_is_missing(run_cli, walk_bvh, tmp_p
 
 def test_cli_notes_on_stderr_one_line_each(runner, walk_bvh, tmp_path):
     motion = bvh.read(str(walk_bvh))
-    take = conv.fk_markers(motion)
+    take = fk_markers(motion)
     take.positions[3:5, 2] = np.nan  # a gap
     take.positions[:, 3] *= 1.1  # LeftLeg off its bone length
     aoa.write(take, str(tmp_path / "holes.aoa"), precision=9)
@@ -437,7 +520,7 @@ def test_pipeline_capture_to_aoa(shell, walk_bvh, tmp_path):
 
 def test_pipeline_optical_device_with_hierarchy_to_bvh(shell, walk_bvh, tmp_path):
     """An optical stream whose header carries the skeleton needs no --hierarchy."""
-    aoa.write(conv.fk_markers(bvh.read(str(walk_bvh))), str(tmp_path / "walk.aoa"), precision=12)
+    aoa.write(fk_markers(bvh.read(str(walk_bvh))), str(tmp_path / "walk.aoa"), precision=12)
     res = shell(f"mocapctl capture --device 'aoa:{tmp_path}/walk.aoa?hierarchy={walk_bvh}' "
                 f"| mocapctl convert - {tmp_path}/out.bvh --precision 12")
     assert res.returncode == 0, res.stderr

@@ -9,16 +9,16 @@ from formats.units import UNITS as _UNITS
 from mocapctl.options import force_opt, position_channels_opt
 
 
-
 @click.command("convert")
 @click.argument("input_path", metavar="INPUT")
 @click.argument("output_path", metavar="OUTPUT")
 @click.option("--from", "from_format", metavar="FORMAT",
-              help="Input format (bvh, aoa, stream, ...) instead of INPUT's extension.")
+              help="Input format (bvh, aoa, stream, ...) instead of INPUT's extension or contents.")
 @click.option("--to", "to_format", metavar="FORMAT",
               help="Output format instead of OUTPUT's extension.")
 @click.option("--hierarchy", metavar="FILE",
-              help="Skeleton (e.g. a BVH file) the input markers belong to: marker i is joint i.")
+              help="Skeleton the input markers belong to (any file or stream that has one: BVH, "
+                   "ASF, a stream): marker i is joint i.")
 @click.option("--map", "marker_map", metavar="FILE", type=click.Path(exists=True, dir_okay=False),
               help="Which marker is which joint: one 'MARKER JOINT' per line (marker index from 0, "
                    "or marker name); '#' comments.")

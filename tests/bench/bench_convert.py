@@ -75,8 +75,9 @@ def main():
     from formats.model import Motion
     from hal import ik
     from hal.kinematics.reference import forward as reference_forward
-    from mocapctl import convert as conv
+    from formats import stream
     from formats.stream import StreamReader, positions_array
+    from mocapctl.convert.transform import fk_markers
 
     import orjson
 
@@ -110,7 +111,7 @@ def main():
 
     # baselines: parse the optical stream of the same frames
     buf = io.BytesIO()
-    conv.write_stream(conv.fk_markers(motion), buf)
+    stream.write(fk_markers(motion), buf)
     data = buf.getvalue()
     print(f"optical stream: {len(data) / 1e6:.1f} MB")
 
@@ -122,13 +123,13 @@ def main():
         for line in io.BytesIO(data):
             orjson.loads(line)
 
-    def parse_convert():
-        return conv.read_stream(io.BytesIO(data), "bench").positions
+    def parse_convert():  # what convert's File.read() of a stream does
+        return stream.read(io.BytesIO(data), "bench").positions
 
-    t_conv, _ = best(parse_convert, args.repeat, "stream parse, convert.read_stream (cyclic GC off)")
+    t_conv, _ = best(parse_convert, args.repeat, "stream parse, formats.stream.read (cyclic GC off)")
     t_ours, _ = best(parse_ours, args.repeat, "baseline: stream parse, StreamReader + positions_array")
     t_orjson, _ = best(parse_orjson, args.repeat, "baseline: stream parse, bare orjson.loads per line")
-    rows.append(("stream parse, convert.read_stream (cyclic GC off)", frames / t_conv))
+    rows.append(("stream parse, formats.stream.read (cyclic GC off)", frames / t_conv))
     rows.append(("baseline: stream parse, StreamReader + positions_array", frames / t_ours))
     rows.append(("baseline: stream parse, bare orjson.loads per line", frames / t_orjson))
 
