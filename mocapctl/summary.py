@@ -1,7 +1,10 @@
 """What a motion file or frame stream holds, in numbers: what ``mocapctl info`` prints.
 
-``summarize_motion``, ``summarize_take`` and ``summarize_stream`` return the
-same plain dict (JSON-ready, the ``--json`` output):
+``summarize(path)`` opens any input ``formats.open`` knows (a stream, ``-``,
+``walk.bvh``, ``take.c3d``, ``subject.asf?motion=take.amc``, a file whose
+format only its contents tell); ``summarize_motion``, ``summarize_take`` and
+``summarize_stream`` do the work for a Motion, a MarkerTake and a stream
+reader. All return the same plain dict (JSON-ready, the ``--json`` output):
 
     source, format, kind, frames, declared_frames, frame_rate, frame_time,
     duration (frames / frame_rate, seconds), units, joints (End Sites
@@ -10,7 +13,10 @@ same plain dict (JSON-ready, the ``--json`` output):
     markers, missing_positions (null [x, y, z] entries), bounding_box
     ({"min": [x, y, z], "max": [x, y, z]} over every position seen, or null
     when there are no positions), end_reason (streams: "complete",
-    "stopped", "interrupted" or "truncated"; files: null).
+    "stopped", "interrupted" or "truncated"; files: null), joint_names
+    (the skeleton's joints in order, End Sites included; [] without one),
+    marker_names (the markers' names in order; [] without markers, null
+    when the file does not name them).
 
 No click here: the command module only prints.
 """
@@ -40,6 +46,8 @@ def _base(source: str, fmt: str, kind: str, frame_rate: float, skeleton, markers
         "rotation_orders": dict(sorted(orders.items())),
         "markers": 0 if markers is None else len(markers),
         "missing_positions": 0, "bounding_box": None, "end_reason": None,
+        "joint_names": [] if skeleton is None else list(skeleton.names),
+        "marker_names": [] if markers is None else (None if None in markers else list(markers)),
     }
 
 
@@ -74,6 +82,28 @@ class _Box:
         out["missing_positions"] = self.missing
         if self.lo is not None:
             out["bounding_box"] = {"min": [float(v) for v in self.lo], "max": [float(v) for v in self.hi]}
+
+
+def summarize(path) -> dict:
+    """The summary of the input at ``path`` (see the module doc): a stream is read
+    frame by frame, any other file whole (``File.read()``).
+
+    ``formats.FormatError`` when the format cannot be told or the file is bad; a
+    truncated stream raises ``TruncatedStreamError`` with the summary of what
+    arrived in its ``summary`` attribute.
+    """
+    import formats
+    from formats.model import Motion
+    from formats.registry import display_name
+
+    with formats.open(path) as f:
+        if f.is_stream:
+            return summarize_stream(f.reader())
+        take = f.read()
+        name = display_name(path)  # as given: with its ?motion= if it has one
+        if isinstance(take, Motion):
+            return summarize_motion(take, name, f.properties.name)
+        return summarize_take(take, name, f.properties.name)
 
 
 def summarize_motion(motion, source: str, fmt: str = "bvh") -> dict:
@@ -136,8 +166,9 @@ def _num(v: float) -> str:
     return f"{v:.6g}"
 
 
-def format_text(s: dict) -> str:
-    """The summary as aligned ``key  value`` lines for people."""
+def format_text(s: dict, names: bool = False) -> str:
+    """The summary as aligned ``key  value`` lines for people; ``names``: then the joint
+    names and the marker names, one per line."""
     lines = [f"{s['source']}: {s['format']}, {s['kind']}"]
 
     def row(key, value):
@@ -166,4 +197,15 @@ def format_text(s: dict) -> str:
                                       for a, lo, hi in zip("xyz", box["min"], box["max"])))
     if s["end_reason"] is not None:
         row("end", s["end_reason"])
+    if names:
+        lines.extend(_names("joint names", s["joints"], s["joint_names"]))
+        lines.extend(_names("marker names", s["markers"], s["marker_names"]))
     return "\n".join(lines)
+
+
+def _names(title: str, count: int, names) -> list[str]:
+    if not count:
+        return [f"{title}: none"]
+    if names is None:
+        return [f"{title}: none in the file ({count} unnamed)"]
+    return [f"{title} ({count}):", *(f"  {n}" for n in names)]

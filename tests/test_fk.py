@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -214,6 +215,37 @@ def test_each_frame_of_a_slow_source_goes_out_before_the_next_arrives():
     finally:
         fk.kill()
         src.kill()
+
+
+def _wait_until_reading_a_pipe(pid: int, timeout: float = 60.0) -> None:
+    """Until process ``pid`` blocks reading a pipe (its stdin: Linux's /proc wchan tells)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        try:
+            wchan = Path(f"/proc/{pid}/wchan").read_text()
+        except OSError:
+            pytest.skip("/proc/PID/wchan is not readable here")
+        if "pipe_read" in wchan or wchan == "pipe_wait":
+            return
+        time.sleep(0.02)
+    pytest.skip(f"cannot tell that fk waits for its input (wchan {wchan!r})")
+
+
+@pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)],
+                         ids=["SIGINT", "SIGTERM"])
+def test_a_signal_before_the_header_came_writes_nothing(sig, code):
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    fk = subprocess.Popen([sys.executable, "-m", "mocapctl", "fk"], stdin=subprocess.PIPE,
+                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
+    try:
+        _wait_until_reading_a_pipe(fk.pid)
+        fk.send_signal(sig)
+        out, err = fk.communicate(timeout=60)
+    finally:
+        fk.kill()
+        fk.wait()
+    assert fk.returncode == code, err.decode()
+    assert out == b"" and err == b""
 
 
 # --------------------------------------------------------------------------- StreamReader.batches

@@ -151,19 +151,20 @@ def _stream(*frames, end=b'{"type":"end","frames":1}'):
 
 
 @pytest.mark.parametrize("command, frame, message", [
-    ("fk", b'{"type":"frame","index":0,"time":0,"channels":[1,"x",3]}', "channel 1 must be a number"),
-    ("fk", b'{"type":"frame","index":0,"time":0,"channels":[1,{},3]}', "channel 1 must be a number"),
+    ("fk", b'{"type":"frame","index":0,"time":0,"channels":[1,"x",3]}', "frame 0: channel 1 must be a number"),
+    ("fk", b'{"type":"frame","index":0,"time":0,"channels":[1,{},3]}', "frame 0: channel 1 must be a number"),
+    # positions: the reader itself refuses them (every command alike), by line
     ("info", b'{"type":"frame","index":0,"time":0,"channels":[1,2,3],"positions":[[1,2]]}',
-     "position 0 must be [x, y, z]"),
+     "position 0 must be null or [x, y, z] numbers"),
     ("info", b'{"type":"frame","index":0,"time":0,"channels":[1,2,3],"positions":[[1,2,"z"]]}',
-     "position 0 must be [x, y, z]"),
+     "position 0 must be null or [x, y, z] numbers"),
 ])
 def test_a_frame_value_that_is_not_a_number_is_a_stream_error_naming_the_line(command, frame, message):
     # was: ValueError "could not convert string to float" from fk / info (an internal error)
     r = main_cli(command, "-", input=_stream(frame))
     err = r.stderr.decode()
     assert r.returncode == 2, err
-    assert err.startswith("mocapctl: error: <stdin>:2: frame 0: ") and message in err, err
+    assert err.startswith(f"mocapctl: error: <stdin>:2: {message}"), err
     assert err.count("\n") == 1
 
 

@@ -1,8 +1,13 @@
 """``mocapctl info``: what a file or stream holds."""
 
+import numpy as np
 import orjson
 
+from formats.model import MarkerTake
 from mocapctl.cli import cli
+from tests.support.cli import main_cli
+from tests.support.paths import DATA
+from tests.support.samples import AMC, ASF
 
 
 def capture(runner, uri):
@@ -73,8 +78,78 @@ def capture_lines():
     return out.stdout.splitlines()
 
 
-def test_info_of_an_unknown_extension_is_a_usage_error(runner, tmp_path):
+def test_info_of_an_unknown_extension_is_a_usage_error(tmp_path):
     path = tmp_path / "take.xyz"
     path.write_text("hello\n")
-    res = runner.invoke(cli, ["info", str(path)])
-    assert res.exit_code == 2 and "cannot tell the format" in res.output
+    res = main_cli("info", str(path))
+    err = res.stderr.decode()
+    assert res.returncode == 2, err
+    assert err.startswith(f"mocapctl: error: {path}: cannot tell the format from the extension or "
+                          "the contents") and err.count("\n") == 1, err
+
+
+def test_info_tells_a_file_with_an_unknown_extension_by_its_contents(runner, tmp_path):
+    path = tmp_path / "walk.motion"
+    path.write_bytes((DATA / "walk.bvh").read_bytes())
+    s = orjson.loads(runner.invoke(cli, ["info", "--json", str(path)]).stdout_bytes)
+    assert (s["format"], s["kind"], s["frames"], s["joints"]) == ("bvh", "mechanical", 180, 23)
+
+
+def test_info_of_an_asf_with_its_motion_in_the_query(runner, tmp_path):
+    (tmp_path / "leg.asf").write_text(ASF)
+    (tmp_path / "walk.amc").write_text(AMC)
+    skeleton_only = orjson.loads(runner.invoke(cli, ["info", "--json", str(tmp_path / "leg.asf")]).stdout_bytes)
+    assert skeleton_only["frames"] == 0
+    res = runner.invoke(cli, ["info", "--json", f"{tmp_path}/leg.asf?motion={tmp_path}/walk.amc"])
+    assert res.exit_code == 0, res.output
+    s = orjson.loads(res.stdout_bytes)
+    assert (s["format"], s["kind"], s["frames"], s["frame_rate"]) == ("asf", "mechanical", 2, 120.0)
+    assert s["source"] == f"{tmp_path}/leg.asf?motion={tmp_path}/walk.amc"
+    assert s["joint_names"][:3] == ["root", "femur", "tibia"] and s["marker_names"] == []
+
+
+def test_info_of_the_cmu_asf_and_amc(runner, corpus):
+    res = runner.invoke(cli, ["info", f"{corpus}/cmu_01.asf?motion={corpus}/cmu_01_01.amc"])
+    assert res.exit_code == 0, res.output
+    assert "asf, mechanical" in res.output and "frames       2751 at 120 Hz" in res.output
+    assert "joints       38 (7 End Sites), 96 channels" in res.output
+
+
+def _c3d_with_names(path):
+    from formats import c3d
+
+    pos = np.arange(4 * 3 * 3, dtype=np.float64).reshape(4, 3, 3)
+    pos[1, 2] = np.nan
+    c3d.write(MarkerTake(pos, 100.0, ["LASI", "RASI", "C7"], "mm"), path)
+
+
+def test_info_names_lists_the_markers_and_json_always_has_them(runner, tmp_path):
+    path = tmp_path / "take.c3d"
+    _c3d_with_names(path)
+    res = runner.invoke(cli, ["info", "--names", str(path)])
+    assert res.exit_code == 0, res.output
+    assert res.output.endswith("joint names: none\nmarker names (3):\n  LASI\n  RASI\n  C7\n"), res.output
+    assert "markers      3 (1 positions missing)" in res.output
+    plain = runner.invoke(cli, ["info", str(path)]).output
+    assert "LASI" not in plain and "marker names" not in plain
+    s = orjson.loads(runner.invoke(cli, ["info", "--json", str(path)]).stdout_bytes)
+    assert s["marker_names"] == ["LASI", "RASI", "C7"] and s["joint_names"] == []
+
+
+def test_info_names_of_a_skeleton_and_of_unnamed_markers(runner):
+    bvh = runner.invoke(cli, ["info", "--names", str(DATA / "walk.bvh")]).output
+    assert "joint names (23):\n  Hips\n  LeftHip\n" in bvh and bvh.endswith("marker names: none\n")
+    aoa = runner.invoke(cli, ["info", "--names", str(DATA / "walk.aoa")]).output
+    assert aoa.endswith("marker names: none in the file (23 unnamed)\n"), aoa
+    assert orjson.loads(runner.invoke(cli, ["info", "--json", str(DATA / "walk.aoa")]).stdout_bytes)[
+        "marker_names"] is None
+    stream = capture(runner, "synth:walk?frames=3")
+    s = orjson.loads(runner.invoke(cli, ["info", "--json", "-"], input=stream).stdout_bytes)
+    assert len(s["joint_names"]) == 23 and s["joint_names"][0] == "Hips" and s["marker_names"] == []
+
+
+def test_info_names_of_a_corpus_c3d(runner, corpus):
+    res = runner.invoke(cli, ["info", "--names", str(corpus / "opensim_test_walking.c3d")])
+    assert res.exit_code == 0, res.output
+    names = res.output.split("marker names (40):\n")[1].split()
+    assert len(names) == 40 and names[0] == "C7"

@@ -158,11 +158,10 @@ class TakeReader:
 
     def chunks(self, size: int) -> Iterator[list[dict]]:
         for batch in frames_of(self.take, size, self.frames_read):
-            for f in batch:
-                f["type"] = "frame"
-                f["index"] = self.frames_read
-                self.frames_read += 1
-            yield batch
+            n = self.frames_read
+            self.frames_read += len(batch)
+            # "type" and "index" first, as a parsed stream frame has them (and the writer keeps)
+            yield [{"type": "frame", "index": n + i, **f} for i, f in enumerate(batch)]
         self.end = {"type": "end", "frames": self.frames_read, "reason": "complete"}
 
     batches = chunks

@@ -1,12 +1,13 @@
-"""What every stream-filter command (trim, resample, smooth, gapfill, normalise) shares.
+"""What every stream-filter command (trim, resample, smooth, gapfill, normalise, fk) shares.
 
-Options, as decorators: ``INPUT`` (a stream file, ``-`` for stdin, the
-default), ``-o/--output`` (``-`` for stdout, the default; a file is written
-atomically), ``-f/--force`` (replace an existing output file), ``--batch``
+Options, as decorators: ``INPUT`` (a stream, ``-`` for stdin, the default,
+or any file ``formats.open`` reads: ``walk.bvh``, ``take.c3d``,
+``subject.asf?motion=take.amc``), ``-o/--output`` (``-`` for stdout, the
+default; a file is written atomically), ``-f/--force`` (replace an existing output file), ``--batch``
 (at most that many frames processed together; a batch ends early when the
 next frame has not arrived, so a realtime source is not held back).
-``run_filter`` opens the stream, builds the filter from its header and
-drives it.
+``run_filter`` opens the input, builds the filter from its header and
+drives it (``mocapctl.filters.driver.filter_file``).
 """
 
 from __future__ import annotations
@@ -27,39 +28,26 @@ def stream_io(fn):
 
 
 def run_filter(input, output, force, batch, make):
-    """Read ``input``, ``make(header)`` a filter, write the filtered stream to ``output``.
+    """Read ``input``, ``make(header)`` a filter, write the filtered stream to ``output``
+    (``mocapctl.filters.driver.filter_file``); returns the filter.
 
     ``make`` may raise ValueError for an option that does not fit this stream
     (a cutoff above this stream's Nyquist frequency): it becomes a usage error.
+    SIGINT/SIGTERM end the output stream between batches, reason "interrupted"
+    (exit 130/143); before the header came, nothing is written.
     """
     from mocapctl import signals
+    from mocapctl.filters.driver import filter_file
 
-    # SIGINT/SIGTERM end the output stream between batches, reason "interrupted" (exit 130/143)
-    with signals.deferred() as stop:
-        filt = _run_filter(input, output, force, batch, make, stop)
-    stop.exit_if_signalled()
-    return filt
-
-
-def _run_filter(input, output, force, batch, make, stop):
-    from mocapctl.files import atomic_output, display_name, is_std, open_input, stdout_binary
-    from mocapctl.filters.driver import run
-    from formats.stream import LineSource, StreamReader
-
-    with open_input(input) as fp:
-        with stop.waiting():
-            reader = StreamReader(LineSource.wrap(fp), display_name(input))
+    def checked(header):
         try:
-            filt = make(reader.header)
+            return make(header)
         except ValueError as e:
-            from formats.stream import StreamError
-
-            if isinstance(e, StreamError):  # the stream itself (FilterError): exit 2 at the CLI edge
+            if getattr(e, "exit_code", None) is not None:  # a typed error (FilterError): as it is
                 raise
             raise click.UsageError(str(e)) from None
-        if is_std(output):
-            run(filt, reader, stdout_binary(), batch, stop)
-        else:
-            with atomic_output(output, force, inputs=(input,)) as out:
-                run(filt, reader, out, batch, stop)
+
+    with signals.deferred() as stop:
+        filt = filter_file(input, output, checked, force, batch, stop)
+    stop.exit_if_signalled()
     return filt

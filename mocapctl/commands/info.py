@@ -5,31 +5,31 @@ import click
 from mocapctl import options
 
 
-def _looks_like_stream(fp) -> bool:
-    head = fp.peek(64)[:64] if hasattr(fp, "peek") else b""
-    return head.lstrip().startswith(b"{")
-
-
 @click.command("info")
 @options.input_arg
 @options.json_opt
-def info(input, as_json):
+@click.option("--names", is_flag=True, help="Also list the joint names and the marker names.")
+def info(input, as_json, names):
     """Show joints, markers, frames, rate, duration, rotation orders and extent of FILE.
 
-    FILE is a motion file (.bvh, .aoa, ... by its extension) or a frame
-    stream (.ndjson, .jsonl, or any file starting with '{'); '-' (the
-    default) reads a stream from standard input. The bounding box is shown
-    when the data has positions (optical takes, streams after `mocapctl fk`).
-    A stream cut off before its end record is summarised, then reported as
-    truncated (exit 1).
+    FILE is any file mocapctl reads (.bvh, .aoa, .trc, .c3d, .csv, .asf,
+    'subject.asf?motion=take.amc', ... by its extension, else by its
+    contents) or a frame stream (.ndjson, .jsonl, or any file starting with
+    '{'); '-' (the default) reads a stream from standard input. The bounding
+    box is shown when the data has positions (optical takes, streams after
+    `mocapctl fk`). A stream cut off before its end record is summarised,
+    then reported as truncated (exit 1). --names lists the joint and marker
+    names after the summary; --json always has them ("joint_names",
+    "marker_names").
 
     \b
       mocapctl info data/walk.bvh
+      mocapctl info --names take.c3d
+      mocapctl info 'subject.asf?motion=take.amc'
       mocapctl capture --device bvh:data/walk.bvh | mocapctl info -
     """
-
-    from mocapctl import files, summary
-    from formats.stream import StreamReader, TruncatedStreamError
+    from formats.stream import TruncatedStreamError
+    from mocapctl import summary
 
     def show(s):
         if as_json:
@@ -37,30 +37,12 @@ def info(input, as_json):
 
             click.echo(orjson.dumps(s, option=orjson.OPT_INDENT_2).decode())
         else:
-            click.echo(summary.format_text(s))
-
-    name = files.display_name(input)
-    is_stream = files.is_stream_path(input)
-    with files.open_input(input) as fp:
-        if not is_stream and _looks_like_stream(fp):
-            is_stream = True
-        if is_stream:
-            try:
-                s = summary.summarize_stream(StreamReader(fp, name))
-            except TruncatedStreamError as e:
-                if getattr(e, "summary", None) is not None:  # none when the header itself was cut
-                    show(e.summary)
-                raise
-            show(s)
-            return
-    from formats import registry
+            click.echo(summary.format_text(s, names=names))
 
     try:
-        fmt = registry.by_extension(input)
-    except KeyError as e:
-        raise click.BadParameter(e.args[0], param_hint="FILE") from None
-    data = fmt.load().read(input)
-    if fmt.holds == "motion":
-        show(summary.summarize_motion(data, name, fmt.name))
-    else:
-        show(summary.summarize_take(data, name, fmt.name))
+        s = summary.summarize(input)
+    except TruncatedStreamError as e:
+        if getattr(e, "summary", None) is not None:  # none when the header itself was cut
+            show(e.summary)
+        raise
+    show(s)

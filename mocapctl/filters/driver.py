@@ -4,7 +4,10 @@ A :class:`Filter` gets frames in batches (``push``) and returns the frames it
 can already emit; ``finish`` returns the rest. Its output header
 (``out_header``) may be known at once or only after some frames were seen
 (``normalise --floor`` looks ahead); the driver writes the header as soon as
-it is known. :class:`Windowed` is the base of filters that need a bounded
+it is known. :func:`run` drives a filter from a reader to a binary file;
+:func:`filter_file` from any input ``formats.open`` knows (a stream, or a
+whole file offered as one) to a stream on stdout or in a file written
+atomically. :class:`Windowed` is the base of filters that need a bounded
 history and look-ahead around each output frame (``smooth``, ``gapfill``).
 """
 
@@ -126,6 +129,31 @@ def _run(filt: Filter, reader: StreamReader, fp: IO[bytes], batch: int, stop=Non
         raise AssertionError("filter gave no header")
     writer.end(reason or reader.end_reason)
     return writer.frames_written
+
+
+def filter_file(input, output, make, force: bool = False, batch: int = DEFAULT_BATCH, stop=None) -> Filter:
+    """Read ``input``, ``make(header)`` a filter, write the filtered stream to ``output``.
+
+    ``input`` is a stream (``-`` for stdin, ``.ndjson``, ``.jsonl``) or any file
+    ``formats.open`` reads (``walk.bvh``, ``take.c3d``, ``subject.asf?motion=take.amc``),
+    whose take is then offered frame by frame. ``output`` is ``-`` (stdout) or a file
+    written atomically (``mocapctl.files.output``: ``force`` replaces one that exists;
+    never the input). ``stop``: as for :func:`run`; a signal while the input is opened
+    (before the header came) raises ``mocapctl.signals.Interrupted`` and nothing is
+    written. Returns the filter (its report, for ``gapfill``).
+    """
+    import formats
+    from mocapctl import files
+    from mocapctl.signals import Stop
+
+    stop = stop or Stop()
+    with formats.open(input) as source:
+        with stop.waiting():
+            reader = source.reader(live=True)
+        filt = make(reader.header)
+        with files.output(output, force, inputs=(source.path,)) as out:
+            run(filt, reader, out, batch, stop)
+    return filt
 
 
 # --------------------------------------------------------------------------- windows

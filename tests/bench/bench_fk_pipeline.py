@@ -8,7 +8,8 @@ Builds a stream of the CMU take (corpus cmu_01_01_cgspeed_mb.bvh, tiled to
 * baseline: ``orjson.loads`` of every line (what any stage must at least do),
   and ``orjson.loads`` + ``orjson.dumps`` of every line (a do-nothing filter);
 * ``StreamReader`` iteration alone and reader + writer pass-through;
-* the fk stage in-process (reader, kernel, writer; the command's own loop);
+* the fk stage in-process (reader, kernel, writer: the ``ForwardKinematics`` filter
+  under ``mocapctl.filters.driver.run``, what the command runs);
 * ``mocapctl fk`` as a process (``< stream > /dev/null``; includes start-up);
 * ``mocapctl capture --device bvh:FILE | mocapctl fk`` when ``capture`` exists.
 
@@ -73,8 +74,9 @@ def main():
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
 
-    from mocapctl.commands.fk import _run
     from formats.stream import StreamReader, StreamWriter
+    from mocapctl.filters.driver import run
+    from mocapctl.filters.fk import ForwardKinematics
 
     skel, cmu, head, how = load_cmu()
     ch = tile(cmu, args.frames)
@@ -114,7 +116,8 @@ def main():
 
     def fk_stage():
         out = io.BytesIO()
-        _run(StreamReader(io.BytesIO(data)), out, "replace", False)
+        reader = StreamReader(io.BytesIO(data))
+        run(ForwardKinematics(reader.header), reader, out)
         return out
 
     fk_stage()  # load the kernel
