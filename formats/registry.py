@@ -217,7 +217,7 @@ def open(path, format: str | None = None, writing: bool = False, **options) -> "
         if fmt is None:
             known = ", ".join(e for f in FORMATS.values() for e in f.extensions)
             raise FormatError(f"cannot tell the format from the extension or the contents (known: "
-                              f"{known}; '-' is a stream); name it with --from/--to", where)
+                              f"{known}; '-' is a stream); name it: FILE?format=NAME (convert: --from/--to)", where)
     if is_std(text) and fmt.name != STREAM:
         raise FormatError(f"{fmt.name} files cannot be {'written to stdout' if writing else 'read from stdin'}"
                           "; '-' is a mocapctl stream", where)

@@ -86,6 +86,15 @@ def test_info_of_an_unknown_extension_is_a_usage_error(tmp_path):
     assert res.returncode == 2, err
     assert err.startswith(f"mocapctl: error: {path}: cannot tell the format from the extension or "
                           "the contents") and err.count("\n") == 1, err
+    assert "name it: FILE?format=NAME" in err
+
+
+def test_info_of_a_file_whose_format_is_named_in_the_query(runner, tmp_path):
+    path = tmp_path / "walk.xyz"
+    path.write_bytes((DATA / "walk.aoa").read_bytes())
+    res = runner.invoke(cli, ["info", "--json", f"{path}?format=aoa"])
+    assert res.exit_code == 0, res.output
+    assert orjson.loads(res.stdout_bytes)["format"] == "aoa"
 
 
 def test_info_tells_a_file_with_an_unknown_extension_by_its_contents(runner, tmp_path):
