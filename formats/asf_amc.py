@@ -50,7 +50,7 @@ from formats._source import read_bytes, source_name
 from formats.errors import FormatError
 from formats.model import Joint, Motion, Skeleton
 from formats.units import normalise, scale as unit_scale
-from formats.rotations import axis_matrix, matrix_to_euler
+from formats.rotations import axis_matrix, matrix_to_euler, unwrap_degrees
 
 ROTATION_ORDER = "ZYX"
 _BONE_CHANNELS = ("Zrotation", "Yrotation", "Xrotation")
@@ -355,8 +355,7 @@ def read_amc(source, asf: Asf, name: str | None = None, units: str | None = "in"
         local = c @ m @ c.T
         euler = matrix_to_euler(local, ROTATION_ORDER) if frames else np.zeros((0, 3))
         euler[np.abs(euler) < 1e-12] = 0.0
-        channels[:, first:first + 3] = np.degrees(np.unwrap(np.radians(euler), axis=0)) \
-            if frames > 1 else euler
+        channels[:, first:first + 3] = unwrap_degrees(euler)
     metadata = {"asf_name": asf.name, "asf_length_unit": asf.length_unit,
                 "rotation_order": ROTATION_ORDER, "first_frame": int(frames_numbers[0])
                 if len(frames_numbers) else 1,

@@ -7,7 +7,14 @@ order. This is what Blender's BVH importer and fairmotion compute, and equals
 ``scipy.spatial.transform.Rotation.from_euler("ZXY", angles, degrees=True)``.
 
 Every function takes arrays with any leading shape: ``angles (..., 3)``,
-matrices ``(..., 3, 3)``, quaternions ``(..., 4)`` as ``(w, x, y, z)``.
+matrices ``(..., 3, 3)``, quaternions ``(..., 4)`` as ``(w, x, y, z)``; the
+``unwrap_*`` functions work along the first axis (frames).
+
+Also here, the one home of each: the choice among the Euler triples and
+quaternion signs of a rotation (``other_branch``, ``nearest_*``, ``unwrap_*``:
+continuity from frame to frame), the least-squares rotation between vector
+sets (``kabsch``, ``rigid_transform``), and the axis conventions
+(``change_of_basis``).
 """
 
 from __future__ import annotations
@@ -134,14 +141,167 @@ def slerp(q0: np.ndarray, q1: np.ndarray, t: np.ndarray) -> np.ndarray:
     return out / np.linalg.norm(out, axis=-1, keepdims=True)
 
 
-def unwrap_degrees(angles: np.ndarray, axis: int = 0) -> np.ndarray:
-    """Remove 360° jumps along ``axis`` (frames), so filters see a continuous signal."""
-    return np.degrees(np.unwrap(np.radians(angles), axis=axis))
+# --------------------------------------------------------------------------- continuity
+#
+# One rotation has many Euler triples: every angle may move by whole turns,
+# and ``(a, b, c)`` and ``(a + 180, 180 - b, c + 180)`` are the same rotation
+# (``other_branch``); ``q`` and ``-q`` are the same quaternion. The functions
+# below pick among them: ``nearest_*`` the one closest to a reference,
+# frame by frame; ``unwrap_*`` along the frames (axis 0), each frame the one
+# closest to the frame before.
 
 
-def continuous_euler(prev: np.ndarray, angles: np.ndarray) -> np.ndarray:
-    """Shift each angle by whole turns to lie within 180° of ``prev`` (same shape)."""
-    return angles - 360.0 * np.round((angles - prev) / 360.0)
+def other_branch(angles: np.ndarray) -> np.ndarray:
+    """The second Euler triple of the same rotation: ``(a + 180, 180 - b, c + 180)``.
+
+    True in every order of this project's convention (``R_i(180) R_j(180) = R_k(180)``
+    and ``R_k(180)`` turns the middle axis round). Angles ``(..., 3)`` in degrees.
+    """
+    a, b, c = angles[..., 0], angles[..., 1], angles[..., 2]
+    return np.stack([a + 180.0, 180.0 - b, c + 180.0], axis=-1)
+
+
+def nearest_turn(angles: np.ndarray, ref: np.ndarray) -> np.ndarray:
+    """Each angle shifted by whole turns to lie within 180 degrees of ``ref`` (broadcast)."""
+    return angles - 360.0 * np.round((angles - ref) / 360.0)
+
+
+def nearest_euler(q: np.ndarray, order: str, ref: np.ndarray) -> np.ndarray:
+    """Euler angles ``(..., 3)`` of quaternions ``q (..., 4)`` in ``order``: of the two
+    branches and all whole turns, the triple nearest ``ref`` (degrees, summed absolute
+    difference; the principal branch on a tie)."""
+    a = quat_to_euler(q, order)
+    b = nearest_turn(other_branch(a), ref)
+    a = nearest_turn(a, ref)
+    da = np.abs(a - ref).sum(axis=-1, keepdims=True)
+    db = np.abs(b - ref).sum(axis=-1, keepdims=True)
+    return np.where(db < da, b, a)
+
+
+def unwrap_degrees(angles: np.ndarray, prev: np.ndarray | None = None) -> np.ndarray:
+    """Angles ``(F, ...)`` in degrees shifted by whole turns so that each frame lies
+    within 180 degrees of the one before (360-degree jumps removed), the first
+    frame within 180 of ``prev`` (the frame before these, already unwrapped) if given.
+
+    ``nearest_turn`` applied frame after frame, computed at once. A value that
+    needs no shift is returned bit for bit, a shifted one is moved by an exact
+    multiple of 360. A missing value (NaN) is no step: the frames after it keep
+    the shift of the frames before it.
+    """
+    angles = np.asarray(angles, dtype=np.float64)
+    if prev is None:
+        if angles.shape[0] < 2:
+            return angles.copy()
+        steps = np.diff(angles, axis=0)
+    else:
+        steps = np.diff(np.concatenate([np.asarray(prev, dtype=np.float64)[None], angles]), axis=0)
+    turns = np.round(steps / 360.0)
+    turns[np.isnan(turns)] = 0.0
+    turns = np.cumsum(turns, axis=0)
+    out = angles.copy()
+    if prev is None:
+        out[1:] -= 360.0 * turns
+    else:
+        out -= 360.0 * turns
+    return out
+
+
+def unwrap_euler(angles: np.ndarray) -> np.ndarray:
+    """Euler triples ``(F, 3)`` along frames made continuous: branch, then whole turns.
+
+    ``matrix_to_euler`` always returns the branch with ``|b| <= 90``, which
+    jumps by up to 180 degrees where a joint's middle angle passes 90. Here
+    each frame takes the triple (of its two, :func:`other_branch`) nearest the
+    previous frame's choice (frame 0: the first; distance: the sum of the three
+    differences, each taken modulo a turn; on a tie the branch stays), then
+    :func:`unwrap_degrees` removes 360-degree jumps. Angles needing neither
+    are returned bit for bit.
+    """
+    e1 = np.asarray(angles, dtype=np.float64)
+    frames = e1.shape[0]
+    if frames < 2:
+        return unwrap_degrees(e1)
+
+    def dist(x, y):
+        d = x - y
+        return np.abs(d - 360.0 * np.round(d / 360.0)).sum(axis=-1)
+
+    d11 = dist(e1[:-1], e1[1:])
+    # The two triples of a frame are at least 360 apart, so by the triangle
+    # inequality a step under 180 on the first branch never prefers the second.
+    if d11.max() < 180.0:
+        return unwrap_degrees(e1)
+    e2 = other_branch(e1)
+    # Frame f's branch as a function of frame f-1's: stay on a tie.
+    to_second_from_first = dist(e1[:-1], e2[1:]) < d11
+    stay_on_second = dist(e2[:-1], e2[1:]) <= dist(e2[:-1], e1[1:])
+    # Each step is one of four maps: keep, swap, always-first, always-second.
+    # The branch at f is the last constant map's value, flipped once per swap since.
+    const = np.ones(frames, dtype=bool)  # frame 0: always the first branch
+    const[1:] = to_second_from_first == stay_on_second
+    value = np.zeros(frames, dtype=np.int64)  # where const: the branch it always gives
+    value[1:] = to_second_from_first & stay_on_second
+    swap = np.zeros(frames, dtype=np.int64)
+    swap[1:] = to_second_from_first & ~stay_on_second
+    last = np.maximum.accumulate(np.where(const, np.arange(frames), 0))
+    swaps = np.cumsum(swap)
+    branch = (value[last] + swaps - swaps[last]) % 2
+    return unwrap_degrees(np.where(branch[:, None] == 1, e2, e1))
+
+
+def unwrap_quat(q: np.ndarray, prev: np.ndarray | None = None) -> np.ndarray:
+    """Quaternions ``(F, ..., 4)`` with signs flipped so each lies in the same
+    hemisphere as the one before (the first as ``prev``, if given): ``q`` and
+    ``-q`` are the same rotation, and a filter must not see the jump between them."""
+    if len(q) == 0:
+        return q
+    first = q[:1] if prev is None else np.asarray(prev)[None]
+    x = np.concatenate([first, q], axis=0)
+    dots = np.sum(x[1:] * x[:-1], axis=-1)
+    signs = np.cumprod(np.where(dots < 0, -1.0, 1.0), axis=0)
+    return q * signs[..., None]
+
+
+# --------------------------------------------------------------------------- fitting
+
+
+def kabsch(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Proper rotations ``R`` (det +1) minimising ``sum_k |R a_k - b_k|^2``, by SVD.
+
+    ``a`` and ``b`` are vectors ``(..., K, 3)`` whose leading shapes broadcast:
+    ``(K, 3)`` rest vectors against ``(F, K, 3)`` observed ones give ``(F, 3, 3)``.
+    Returns ``(R, sv)``, ``sv (..., 3)`` the singular values of ``sum_k a_k b_kᵀ``,
+    largest first: ``sv[..., 1]`` near 0 means the vectors are (nearly) collinear and
+    the turn about their line is not determined. Where every vector is zero
+    (``sv[..., 0] == 0``) ``R`` is the identity. A reflection fits mirrored data
+    better; the result is still a rotation (the best one).
+    """
+    a = np.asarray(a, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
+    h = np.swapaxes(a, -1, -2) @ b
+    u, sv, vt = np.linalg.svd(h)
+    v = np.swapaxes(vt, -1, -2)
+    ut = np.swapaxes(u, -1, -2)
+    d = np.sign(np.linalg.det(v @ ut))
+    d = np.where(d == 0, 1.0, d)
+    v = v.copy()
+    v[..., :, 2] *= d[..., None]
+    r = v @ ut
+    void = sv[..., 0] <= 1e-300  # nothing observed (every vector zero): no rotation
+    if np.any(void):
+        r = np.where(void[..., None, None], np.eye(3), r)
+    return r, sv
+
+
+def rigid_transform(src: np.ndarray, dst: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rotation ``R``, translation ``t`` with ``dst ≈ src @ R.T + t`` (least squares) for
+    points ``(K, 3)``: :func:`kabsch` of the points about their centroids. Returns
+    ``(R, t, sv)``; ``sv[1]`` near 0: the points are collinear (see :func:`kabsch`)."""
+    src = np.asarray(src, dtype=np.float64)
+    dst = np.asarray(dst, dtype=np.float64)
+    cs, cd = src.mean(axis=0), dst.mean(axis=0)
+    r, sv = kabsch(src - cs, dst - cd)
+    return r, cd - r @ cs, sv
 
 
 # --------------------------------------------------------------------------- axis conventions

@@ -17,7 +17,8 @@ the rest vectors of j's *targets* onto the observed vectors ``p_t - p_j``:
   summed OFFSETs as rest vectors; the zero-length joints in between then get
   the rotation that puts their own descendants in place;
 * two or more targets whose rest vectors are not all parallel: the least
-  squares rotation (Kabsch, by SVD, a proper rotation with det +1);
+  squares rotation (``formats.rotations.kabsch``, by SVD, a proper rotation
+  with det +1);
 * one target (or parallel ones): the rotation of least twist, the shortest
   arc from the rest bone to the observed bone, in the parent's frame;
 * no target (a leaf without End Site, a joint whose descendants have no
@@ -28,7 +29,9 @@ root marker; any other joint with position channels likewise), with
 ``replace`` or ``add`` semantics as in ``hal.kinematics.reference``. Bone
 lengths are not changed to fit the markers: their disagreement with the
 hierarchy is measured and reported, as are the missing markers filled by
-linear interpolation before solving.
+linear interpolation before solving (``hal.gaps``, the first and last
+sightings held); the angles are made continuous along the frames
+(``formats.rotations.unwrap_euler``).
 """
 
 from __future__ import annotations
@@ -37,10 +40,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from formats.model import POSITION_CHANNELS, Joint, Skeleton
 from formats.conventions import POSITION_MODES
+from formats.model import POSITION_CHANNELS, Joint, Skeleton
+from formats.rotations import check_order, kabsch, matrix_to_euler, unwrap_euler
+from hal import gaps
 from hal.errors import KinematicsError
-from formats.rotations import check_order, matrix_to_euler
 
 #: bone lengths may differ from the hierarchy by this fraction of the
 #: skeleton's height before :meth:`IKReport.notes` mentions it.
@@ -156,116 +160,11 @@ def min_rotation(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return r
 
 
-def kabsch(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``(F, 3, 3)`` proper rotations R minimising ``sum_k |R a_k - b_fk|^2``.
-
-    ``a`` is ``(K, 3)`` rest vectors, ``b`` is ``(F, K, 3)`` observed ones;
-    a frame where every observed vector is zero gets the identity.
-    """
-    h = np.einsum("ka,fkb->fab", np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64))
-    u, sv, vt = np.linalg.svd(h)
-    v = np.swapaxes(vt, -1, -2)
-    ut = np.swapaxes(u, -1, -2)
-    d = np.sign(np.linalg.det(v @ ut))
-    d = np.where(d == 0, 1.0, d)
-    v = v.copy()
-    v[..., :, 2] *= d[:, None]
-    r = v @ ut
-    void = sv[:, 0] <= 1e-300  # nothing observed (every vector zero): no rotation
-    if np.any(void):
-        r[void] = np.eye(3)
-    return r
-
-
 def _perpendicular(a: np.ndarray) -> np.ndarray:
     e = np.zeros(3)
     e[int(np.argmin(np.abs(a)))] = 1.0
     n = np.cross(a, e)
     return n / np.linalg.norm(n)
-
-
-def unwrap_turns(angles: np.ndarray) -> np.ndarray:
-    """Angles ``(F, ...)`` in degrees shifted by whole turns to be continuous along frames.
-
-    What ``formats.rotations.unwrap_degrees`` does, in degrees throughout: a value
-    needing no shift is returned bit for bit.
-    """
-    angles = np.asarray(angles, dtype=np.float64)
-    if angles.shape[0] < 2:
-        return angles.copy()
-    turns = np.cumsum(np.round(np.diff(angles, axis=0) / 360.0), axis=0)
-    out = angles.copy()
-    out[1:] -= 360.0 * turns
-    return out
-
-
-def continuous_angles(angles: np.ndarray) -> np.ndarray:
-    """Euler angles ``(F, 3)`` along frames made continuous: branch, then whole turns.
-
-    Every rotation has two Euler triples, ``(a, b, c)`` and ``(a + 180,
-    180 - b, c + 180)`` (any order, this project's convention).
-    ``matrix_to_euler`` always returns the one with ``|b| <= 90``, which
-    jumps by up to 180 degrees where a joint's middle angle passes 90. Here
-    each frame takes the triple nearest the previous frame's choice (frame 0:
-    the first; distance: the sum of the three wrapped differences), then
-    :func:`unwrap_turns` removes 360-degree jumps.
-    """
-    e1 = np.asarray(angles, dtype=np.float64)
-    frames = e1.shape[0]
-    if frames < 2:
-        return unwrap_turns(e1)
-
-    def dist(x, y):
-        d = x - y
-        return np.abs(d - 360.0 * np.round(d / 360.0)).sum(axis=-1)
-
-    d11 = dist(e1[:-1], e1[1:])
-    # The two triples of a frame are at least 360 apart, so by the triangle
-    # inequality a step under 180 on the first branch never prefers the second.
-    if d11.max() < 180.0:
-        return unwrap_turns(e1)
-    e2 = np.stack([e1[:, 0] + 180.0, 180.0 - e1[:, 1], e1[:, 2] + 180.0], axis=-1)
-    # Frame f's branch as a function of frame f-1's: stay on a tie.
-    to_second_from_first = dist(e1[:-1], e2[1:]) < d11
-    stay_on_second = dist(e2[:-1], e2[1:]) <= dist(e2[:-1], e1[1:])
-    # Each step is one of four maps: keep, swap, always-first, always-second.
-    # The branch at f is the last constant map's value, flipped once per swap since.
-    const = np.ones(frames, dtype=bool)  # frame 0: always the first branch
-    const[1:] = to_second_from_first == stay_on_second
-    value = np.zeros(frames, dtype=np.int64)  # where const: the branch it always gives
-    value[1:] = to_second_from_first & stay_on_second
-    swap = np.zeros(frames, dtype=np.int64)
-    swap[1:] = to_second_from_first & ~stay_on_second
-    last = np.maximum.accumulate(np.where(const, np.arange(frames), 0))
-    swaps = np.cumsum(swap)
-    branch = (value[last] + swaps - swaps[last]) % 2
-    return unwrap_turns(np.where(branch[:, None] == 1, e2, e1))
-
-
-# --------------------------------------------------------------------------- gaps
-
-def fill_gaps(positions: np.ndarray) -> tuple[np.ndarray, int, int, np.ndarray]:
-    """Fill missing markers (any NaN coordinate) by linear interpolation over frames.
-
-    Before a marker's first and after its last sighting, the nearest seen
-    position is held. Returns ``(filled, count, gaps, seen)``: the array, how
-    many (frame, marker) positions were filled, in how many runs, and a
-    ``(M,)`` mask of markers seen at least once (those never seen stay NaN).
-    """
-    pos = np.array(positions, dtype=np.float64, copy=True)
-    valid = np.all(np.isfinite(pos), axis=-1)  # (F, M)
-    seen = valid.any(axis=0)
-    missing = ~valid & seen[None, :]
-    count = int(missing.sum())
-    gaps = 0
-    if count:
-        frames = np.arange(pos.shape[0])
-        for m in np.flatnonzero(missing.any(axis=0)):
-            ok = valid[:, m]
-            gaps += int(np.count_nonzero(np.diff(np.concatenate([[0], (~ok).astype(np.int8)])) == 1))
-            for axis in range(3):
-                pos[~ok, m, axis] = np.interp(frames[~ok], frames[ok], pos[ok, m, axis])
-    return pos, count, gaps, seen
 
 
 # --------------------------------------------------------------------------- solver
@@ -340,7 +239,8 @@ def solve(skeleton: Skeleton, positions: np.ndarray, rotation_order: str | None 
     frames = pos.shape[0]
     height = rest_height(skeleton)
     eps = _ZERO * height
-    pos, filled, gaps, seen = fill_gaps(pos)
+    seen = np.all(np.isfinite(pos), axis=-1).any(axis=0)  # (J,) markers seen at least once
+    pos, gap_counts = gaps.fill_gaps(pos)  # linear; before the first and after the last sighting, held
 
     parents = skeleton.parents
     children = skeleton.children
@@ -368,7 +268,7 @@ def solve(skeleton: Skeleton, positions: np.ndarray, rotation_order: str | None 
                 obs = obs @ wp  # into the parent's frame: wp^T applied to each vector
             rest = np.array([v for _, v in tj])
             if method == "kabsch":
-                r = kabsch(rest, obs)
+                r, _ = kabsch(rest, obs)
             else:
                 unit = rest[int(np.argmax(np.linalg.norm(rest, axis=1)))]
                 unit = unit / np.linalg.norm(unit)
@@ -384,7 +284,7 @@ def solve(skeleton: Skeleton, positions: np.ndarray, rotation_order: str | None 
     for j, joint in enumerate(out_skel.joints):
         rot_cols = [starts[j] + k for k, c in enumerate(joint.channels) if c.endswith("rotation")]
         if len(rot_cols) == 3 and plan.method[j] != "none":
-            channels[:, rot_cols] = continuous_angles(matrix_to_euler(local[j], out_skel.rotation_order(j)))
+            channels[:, rot_cols] = unwrap_euler(matrix_to_euler(local[j], out_skel.rotation_order(j)))
         pos_cols = [(starts[j] + k, POSITION_CHANNELS.index(c)) for k, c in enumerate(joint.channels)
                     if c.endswith("position")]
         if pos_cols and seen[j]:
@@ -399,7 +299,7 @@ def solve(skeleton: Skeleton, positions: np.ndarray, rotation_order: str | None 
             for col, axis in pos_cols:  # no marker: keep the joint at its OFFSET
                 channels[:, col] = offsets[j, axis]
 
-    report = IKReport(frames=frames, height=height, filled=filled, gaps=gaps,
+    report = IKReport(frames=frames, height=height, filled=gap_counts.filled_frames, gaps=gap_counts.filled,
                       unobserved=[skeleton.names[j] for j in range(n)
                                   if not seen[j] and not skeleton.joints[j].end_site],
                       tolerance=tolerance)
@@ -484,5 +384,5 @@ def reorder_rotations(skeleton: Skeleton, channels: np.ndarray, order: str) -> t
                 values[:, s_out[j] + k] = channels[:, s_in[j] + names_in.index(c)]
         if out.rotation_order(j):
             cols = [s_out[j] + k for k, c in enumerate(out.joints[j].channels) if c.endswith("rotation")]
-            values[:, cols] = continuous_angles(matrix_to_euler(rot[:, j], order))
+            values[:, cols] = unwrap_euler(matrix_to_euler(rot[:, j], order))
     return out, values

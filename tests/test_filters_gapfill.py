@@ -6,7 +6,7 @@ from hypothesis import given, settings, strategies as st
 
 from tests.support.streams import SKEL, marker_header, mech_header, read_back, stream_bytes, through
 from mocapctl.cli import cli
-from mocapctl.filters.gapfill import GapFill, fill_gaps, kabsch
+from mocapctl.filters.gapfill import GapFill, fill_gaps
 
 NAMES = ["a", "b", "c", "d", "e"]
 
@@ -48,13 +48,6 @@ def test_long_gaps_and_gaps_at_the_edges_stay_missing_and_are_counted():
     assert (rep.filled, rep.too_long, rep.at_edges) == (1, 1, 2)
 
 
-def random_rotations(n, rng):
-    q = rng.normal(size=(n, 4))
-    from formats.rotations import quat_to_matrix
-
-    return quat_to_matrix(q)
-
-
 def rigid_take(frames=200, seed=4):
     """Five markers on one rigid body, turning and moving; two loose markers."""
     rng = np.random.default_rng(seed)
@@ -90,14 +83,6 @@ def test_rigid_fill_needs_three_seen_markers_and_an_earlier_complete_frame():
     assert np.isnan(filled[:5, 0]).all() and np.isnan(filled[20:40, 0:3]).all()
 
 
-def test_kabsch_recovers_a_rotation_and_translation():
-    rng = np.random.default_rng(5)
-    src = rng.normal(size=(6, 3))
-    r = random_rotations(1, rng)[0]
-    got_r, got_t, _ = kabsch(src, src @ r.T + [1.0, 2.0, 3.0])
-    assert np.allclose(got_r, r) and np.allclose(got_t, [1.0, 2.0, 3.0])
-
-
 @pytest.mark.parametrize("batch", [1, 13, 256, 5000])
 def test_the_stream_in_batches_equals_the_whole_take(batch):
     truth = rigid_take(700)
@@ -116,6 +101,29 @@ def test_the_stream_in_batches_equals_the_whole_take(batch):
     data = stream_bytes(marker_header([f"m{i}" for i in range(7)], count=700), positions=holes)
     _, frames, _, out, _ = read_back(through(make, data, batch))
     assert np.array_equal(out, whole, equal_nan=True)
+    assert made[0].report == rep
+
+
+@pytest.mark.parametrize("batch", [1, 50, 1000])
+def test_a_long_gap_reaching_the_end_is_counted_too_long_in_any_batching(batch):
+    """A window cannot see whether a long gap goes on to the take's end: it is too long
+    either way, in the stream as in the whole take."""
+    truth = line(200)
+    holes = truth.copy()
+    holes[150:, 0] = np.nan  # 50 frames, to the end
+    holes[195:, 1] = np.nan  # 5 frames, to the end
+    holes[:30, 1] = np.nan  # 30 frames, from the start
+    whole, rep = fill_gaps(holes, 10)
+    assert (rep.too_long, rep.at_edges, rep.filled) == (2, 1, 0)
+    made = []
+
+    def make(h):
+        made.append(GapFill(h, 10))
+        return made[0]
+
+    data = stream_bytes(marker_header(["a", "b"], count=200), positions=holes)
+    _, _, _, out, _ = read_back(through(make, data, batch))
+    assert np.array_equal(out, whole, equal_nan=True) and np.array_equal(out, holes, equal_nan=True)
     assert made[0].report == rep
 
 

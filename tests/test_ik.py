@@ -51,7 +51,8 @@ def roundtrip_error(skeleton, channels, **kw) -> float:
     return float(np.abs(again - markers).max()) / ik.rest_height(skeleton)
 
 
-# --------------------------------------------------------------------------- the two rotations
+# --------------------------------------------------------------------------- the shortest arc
+# (Kabsch, the other rotation the solver uses, is tested in tests/test_rotations.py)
 
 def test_min_rotation_takes_the_rest_bone_onto_the_observed_one_by_the_shortest_arc():
     a = np.array([0.0, 1.0, 0.0])
@@ -75,36 +76,6 @@ def test_min_rotation_has_no_twist_about_the_bone():
     np.testing.assert_allclose(np.einsum("fij,fj->fi", r, axis), axis, atol=1e-12)
     np.testing.assert_allclose(np.einsum("fij,j->fi", r, a / np.linalg.norm(a)),
                                b / np.linalg.norm(b, axis=1)[:, None], atol=1e-12)
-
-
-def test_kabsch_recovers_a_known_rotation_exactly():
-    rng = np.random.default_rng(2)
-    a = rng.normal(size=(4, 3))
-    truth = euler_to_matrix(rng.uniform(-180, 180, size=(30, 3)), "ZXY")
-    b = np.einsum("fij,kj->fki", truth, a)
-    np.testing.assert_allclose(ik.kabsch(a, b), truth, atol=1e-12)
-
-
-def test_kabsch_gives_a_proper_rotation_even_for_mirrored_data():
-    """A reflection fits mirrored points best; Kabsch must still return det +1."""
-    a = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
-    b = (a * [-1.0, 1.0, 1.0])[None]  # mirrored in x
-    r = ik.kabsch(a, b)
-    np.testing.assert_allclose(np.linalg.det(r), 1.0)
-    np.testing.assert_allclose(r[0] @ r[0].T, np.eye(3), atol=1e-12)
-
-
-def test_kabsch_of_nothing_observed_is_the_identity():
-    a = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
-    np.testing.assert_array_equal(ik.kabsch(a, np.zeros((2, 2, 3))), np.broadcast_to(np.eye(3), (2, 3, 3)))
-
-
-def test_kabsch_is_the_least_squares_fit_for_two_noisy_children():
-    """Two bones at 90 degrees observed 10 degrees further apart: the fit splits the difference."""
-    a = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
-    t = np.radians(5.0)
-    b = np.array([[[np.cos(t), -np.sin(t), 0.0], [-np.sin(t), np.cos(t), 0.0]]])
-    np.testing.assert_allclose(ik.kabsch(a, b)[0], np.eye(3), atol=1e-12)
 
 
 # --------------------------------------------------------------------------- hierarchy cases
@@ -213,16 +184,6 @@ def test_missing_markers_are_filled_linearly_and_counted():
     assert result.report.notes()[0] == "filled 3 missing marker positions (2 gaps) by linear interpolation"
 
 
-def test_fill_gaps_holds_the_ends_and_leaves_never_seen_markers_alone():
-    pos = np.full((4, 2, 3), np.nan)
-    pos[1, 0] = [1, 1, 1]
-    pos[2, 0] = [3, 3, 3]
-    filled, count, gaps, seen = ik.fill_gaps(pos)
-    np.testing.assert_allclose(filled[:, 0, 0], [1, 1, 3, 3])
-    assert (count, gaps, seen.tolist()) == (2, 2, [True, False])
-    assert np.isnan(filled[:, 1]).all()
-
-
 def test_bone_lengths_that_disagree_are_reported_not_absorbed():
     s = skel(("root", -1, (0, 0, 0), ROOT_CH), ("a", 0, (0, 2, 0), ROT), ("a_End", 1, (0, 1, 0), (), True))
     markers = np.array([[[0, 0, 0], [0, 2.2, 0], [0, 3.2, 0]],
@@ -301,36 +262,6 @@ def test_reorder_rotations_keeps_forward_kinematics(case, order):
     assert np.abs(forward(out, values) - forward(s, ch)).max() <= 1e-9 * ik.rest_height(s)
 
 
-def test_unwrap_turns_matches_unwrap_degrees_and_keeps_continuous_values_exact():
-    from formats.rotations import unwrap_degrees
-
-    rng = np.random.default_rng(5)
-    wrapped = (np.cumsum(rng.uniform(-170, 170, size=(300, 3)), axis=0) + 180.0) % 360.0 - 180.0
-    np.testing.assert_allclose(ik.unwrap_turns(wrapped), unwrap_degrees(wrapped), atol=1e-9)
-    smooth = np.linspace(-100.0, 100.0, 50)[:, None] * [1.0, 0.3, -0.7]
-    assert np.array_equal(ik.unwrap_turns(smooth), smooth)
-
-
-def test_euler_branch_follows_the_motion_through_a_middle_angle_of_90_degrees():
-    """A joint whose middle angle goes 60 -> 120 degrees: matrix_to_euler folds it back at 90
-    (jumping the other two by 180); the continuous angles keep going."""
-    from formats.rotations import matrix_to_euler
-
-    b = np.linspace(60.0, 120.0, 61)
-    truth = np.stack([np.full_like(b, 10.0), b, np.full_like(b, -20.0)], axis=-1)
-    raw = matrix_to_euler(euler_to_matrix(truth, "ZXY"), "ZXY")
-    assert np.abs(np.diff(raw, axis=0)).max() > 150  # the fold
-    smooth = ik.continuous_angles(raw)
-    off_lock = b != 90.0  # at exactly 90 only a - c is defined: the frame may split them otherwise
-    np.testing.assert_allclose(smooth[off_lock], truth[off_lock], atol=1e-6)
-    np.testing.assert_allclose(euler_to_matrix(smooth, "ZXY"), euler_to_matrix(truth, "ZXY"), atol=1e-12)
-
-
-def test_continuous_angles_leave_a_smooth_primary_branch_bit_for_bit():
-    angles = np.stack([np.linspace(-170, 170, 40), np.linspace(-80, 80, 40), np.linspace(0, 50, 40)], -1)
-    assert np.array_equal(ik.continuous_angles(angles), angles)
-
-
 def test_ik_of_an_elbow_bending_past_the_gimbal_gives_continuous_channels():
     s = skel(("root", -1, (0, 0, 0), ROOT_CH), ("a", 0, (1, 0, 0), ("Zrotation", "Xrotation", "Yrotation")),
              ("b", 1, (1, 0, 0), ("Zrotation", "Xrotation", "Yrotation")), ("b_End", 2, (1, 0, 0), (), True))
@@ -341,23 +272,3 @@ def test_ik_of_an_elbow_bending_past_the_gimbal_gives_continuous_channels():
     ch[:, 9] = np.linspace(0, 170, frames)  # 'b' bends about Z past 90
     result = ik.solve(s, forward(s, ch))
     assert np.abs(np.diff(result.channels, axis=0)).max() < 20.0
-
-
-def test_continuous_angles_is_the_greedy_nearest_branch_frame_by_frame():
-    """The vectorised choice equals the obvious loop on wild input (every kind of step occurs)."""
-    rng = np.random.default_rng(7)
-    raw = rng.uniform(-180, 180, size=(400, 3))
-    raw[:, 1] = rng.uniform(-90, 90, size=400)
-    alt = np.stack([raw[:, 0] + 180.0, 180.0 - raw[:, 1], raw[:, 2] + 180.0], axis=-1)
-
-    def dist(x, y):
-        d = x - y
-        return np.abs(d - 360.0 * np.round(d / 360.0)).sum()
-
-    chosen, on_second = [raw[0]], False
-    for f in range(1, len(raw)):
-        first, second = dist(chosen[-1], raw[f]), dist(chosen[-1], alt[f])
-        on_second = second <= first if on_second else second < first  # stay on a tie
-        chosen.append(alt[f] if on_second else raw[f])
-    expected = ik.unwrap_turns(np.array(chosen))
-    np.testing.assert_allclose(ik.continuous_angles(raw), expected, atol=1e-9)

@@ -9,14 +9,19 @@ most ``max_gap`` frames with observed frames on both sides is filled:
   on a side, linear;
 * ``linear``: the straight line between the frames either side.
 
-Gaps at the very start or end of the take (no frame on one side) and gaps
-longer than ``max_gap`` are left missing and counted (``report``).
+Gaps longer than ``max_gap`` and gaps at the very start or end of the take
+(no frame on one side) are left missing and counted (``report``: a gap longer
+than ``max_gap`` counts as too long wherever it is, so the stream, which
+cannot see ahead whether a long gap reaches the end, counts as the whole take
+does). The interpolation is ``hal.gaps.fill_gaps`` with ``edges="leave"`` (IK
+uses it too, holding the edges instead).
 
 Rigid fill (``clusters``): for each group of markers on one rigid body, a
 marker missing in a frame where at least three others of its group are seen
 is placed by the rigid transform (Kabsch: least-squares rotation and
 translation) that takes those markers from the latest earlier frame in which
-the whole group was seen to this frame. This runs first, on any gap length;
+the whole group was seen to this frame (``formats.rotations.rigid_transform``).
+This runs first, on any gap length;
 the spline fill then treats rigid-filled positions as observed. Frames
 before the group's first complete frame are not rigid-filled.
 
@@ -43,52 +48,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from formats.rotations import rigid_transform
 from formats.stream.arrays import frame_arrays
+from hal import gaps
 from mocapctl.filters.driver import FilterError, Windowed
-
-METHODS = ("cubic", "linear")
 
 
 @dataclass
-class GapReport:
-    filled: int = 0  # gaps filled by spline/line
-    filled_frames: int = 0  # marker-frames filled (spline/line)
-    rigid_frames: int = 0  # marker-frames filled rigidly
-    too_long: int = 0  # gaps longer than max_gap left missing
-    at_edges: int = 0  # gaps touching the take's first or last frame, left missing
+class GapReport(gaps.GapCounts):
+    """The spline/line counts of ``hal.gaps.GapCounts`` (``filled``, ``filled_frames``,
+    ``too_long``, ``at_edges``, ``left``) and the marker-frames filled rigidly."""
 
-    @property
-    def left(self) -> int:
-        return self.too_long + self.at_edges
-
-
-def kabsch(src: np.ndarray, dst: np.ndarray):
-    """Rotation ``R`` and translation ``t`` with ``dst ≈ src @ R.T + t`` (least squares)."""
-    cs, cd = src.mean(axis=0), dst.mean(axis=0)
-    h = (src - cs).T @ (dst - cd)
-    u, s, vt = np.linalg.svd(h)
-    d = np.sign(np.linalg.det(vt.T @ u.T)) or 1.0
-    r = vt.T @ np.diag([1.0, 1.0, d]) @ u.T
-    return r, cd - r @ cs, s
-
-
-def fill_gap(p: np.ndarray, miss: np.ndarray, s: int, e: int, method: str) -> np.ndarray | None:
-    """Values for frames ``s..e-1`` of one marker's ``p (N, 3)``, from its neighbours."""
-    t = np.arange(s, e, dtype=np.float64)
-    n = len(p)
-    if method == "cubic" and s >= 2 and e + 1 < n and not miss[s - 2] and not miss[e + 1]:
-        knots = np.array([s - 2, s - 1, e, e + 1], dtype=np.float64)
-        vals = p[[s - 2, s - 1, e, e + 1]]
-        out = np.zeros((len(t), 3))
-        for a in range(4):  # Lagrange form of the cubic through the four knots
-            w = np.ones_like(t)
-            for b in range(4):
-                if b != a:
-                    w *= (t - knots[b]) / (knots[a] - knots[b])
-            out += w[:, None] * vals[a]
-        return out
-    f = ((t - (s - 1)) / (e - (s - 1)))[:, None]
-    return p[s - 1] + f * (p[e] - p[s - 1])
+    rigid_frames: int = 0
 
 
 class GapFill(Windowed):
@@ -97,8 +68,8 @@ class GapFill(Windowed):
     def __init__(self, header, max_gap: int = 10, method: str = "cubic", clusters=(),
                  rigid_auto: bool = False, rigid_tol: float = 0.01, rigid_min_frames: int = 20):
         super().__init__(header)
-        if method not in METHODS:
-            raise ValueError(f"method must be one of {METHODS}")
+        if method not in gaps.METHODS:
+            raise ValueError(f"method must be one of {gaps.METHODS}")
         if header.markers is None and header.skeleton is None:
             raise FilterError("gapfill needs marker positions, and the header names no markers",
                               header.source or "<stream>")
@@ -193,7 +164,7 @@ class GapFill(Windowed):
             part = rigid & seen[n] & np.isfinite(ref).all(axis=-1)
             if part.sum() < 3 or not np.isfinite(ref[k]).all():
                 continue
-            r, t, sv = kabsch(ref[part], obs[n, part])
+            r, t, sv = rigid_transform(ref[part], obs[n, part])
             if sv[1] < 1e-9 * max(sv[0], 1e-300):
                 continue
             # not far outside the partners (a small turn error, a large displacement)
@@ -225,7 +196,7 @@ class GapFill(Windowed):
             ref = self._ref[c]
             if ref is None or row.sum() < 3:
                 continue
-            r, t, sv = kabsch(ref[row], sub[n, row])
+            r, t, sv = rigid_transform(ref[row], sub[n, row])
             if sv[1] < 1e-9 * max(sv[0], 1e-300):  # the seen markers are collinear
                 continue
             fill = ref[~row] @ r.T + t
@@ -234,29 +205,9 @@ class GapFill(Windowed):
 
     def process(self, feat, first, last, lo, hi):
         p = feat.reshape(len(feat), self.count, 3)
-        out = p[lo:hi].copy()
-        miss = ~np.isfinite(p).all(axis=-1)
-        n = len(p)
-        rep = self.report
-        for m in np.flatnonzero(miss[lo:hi].any(axis=0)):
-            col = miss[:, m]
-            edges = np.flatnonzero(np.diff(np.concatenate([[0], col.astype(np.int8), [0]])))
-            for s, e in zip(edges[::2], edges[1::2]):
-                if e <= lo or s >= hi:
-                    continue
-                counted = lo <= s < hi
-                if (s == 0 and first) or (e == n and last):
-                    rep.at_edges += int(counted)
-                    continue
-                if s == 0 or e == n or e - s > self.max_gap:  # runs beyond the window: long
-                    rep.too_long += int(counted)
-                    continue
-                vals = fill_gap(p[:, m], col, s, e, self.method)
-                a, b = max(s, lo), min(e, hi)
-                out[a - lo:b - lo, m] = vals[a - s:b - s]
-                if counted:
-                    rep.filled += 1
-                    rep.filled_frames += int(e - s)
+        out, counts = gaps.fill_gaps(p, self.method, self.max_gap, edges="leave",
+                                     first=first, last=last, lo=lo, hi=hi)
+        self.report.add(counts)
         return out
 
     def decode(self, frames, rows, aux):

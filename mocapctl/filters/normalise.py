@@ -38,10 +38,11 @@ import numpy as np
 from formats.conventions import DEFAULT_FORWARD
 from formats.model import Joint, Skeleton
 from formats.units import scale as units_scale
-from formats.rotations import axis_matrix, axis_vector, change_of_basis, euler_to_matrix, matrix_to_euler
+from formats.rotations import (axis_matrix, axis_vector, change_of_basis, euler_to_matrix, matrix_to_euler,
+                               unwrap_degrees)
 from formats.stream.arrays import frame_arrays, put_frame_arrays
 from mocapctl.filters.driver import Filter, FilterError
-from mocapctl.filters.layout import ChannelLayout, chain_continuous
+from mocapctl.filters.layout import ChannelLayout
 
 FOOT_WORDS = ("foot", "toe", "ankle", "heel")
 
@@ -207,7 +208,7 @@ class Normalise(Filter):
                 b = self.b
                 for g, (order, cols) in enumerate(self.layout.rot_groups):
                     r = b @ euler_to_matrix(ch[:, cols], order) @ b.T
-                    ang = chain_continuous(self._prev_rot[g], matrix_to_euler(r, order))
+                    ang = unwrap_degrees(matrix_to_euler(r, order), self._prev_rot[g])
                     if len(ang):
                         self._prev_rot[g] = ang[-1]
                     out[:, cols] = ang
@@ -245,14 +246,14 @@ class Normalise(Filter):
         v = rot @ fwd
         v = v - np.outer(v @ up, up)
         heading = np.degrees(np.arctan2(np.cross(fwd, v) @ up, v @ fwd))
-        heading = chain_continuous(self._prev_heading, heading)
+        heading = unwrap_degrees(heading, self._prev_heading)
         if len(heading):
             self._prev_heading = heading[-1]
         h = axis_matrix(self.up_axis, np.radians(heading))  # (F, 3, 3)
         ground = p - np.outer(p @ up, up)
         local_p = np.einsum("fba,fb->fa", h, p - ground)
         local_r = np.transpose(h, (0, 2, 1)) @ rot
-        hips_ang = chain_continuous(self._prev_hips, matrix_to_euler(local_r, self.hips_order))
+        hips_ang = unwrap_degrees(matrix_to_euler(local_r, self.hips_order), self._prev_hips)
         if len(hips_ang):
             self._prev_hips = hips_ang[-1]
         root_vals = np.zeros((len(ch), len(joint.channels)))

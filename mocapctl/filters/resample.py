@@ -25,10 +25,10 @@ import math
 import numpy as np
 
 from formats.model import MarkerTake, Motion
-from formats.rotations import euler_to_quat, slerp
+from formats.rotations import euler_to_quat, nearest_euler, slerp, unwrap_degrees
 from formats.stream.arrays import frame_arrays
 from mocapctl.filters.driver import Filter, FilterError
-from mocapctl.filters.layout import ChannelLayout, chain_continuous, euler_near
+from mocapctl.filters.layout import ChannelLayout
 
 _SNAP = 1e-9  # input positions this close to a whole frame are that frame
 MAX_RATIO = 1000  # output frames per input frame, at most (a batch's output is held in memory)
@@ -109,8 +109,8 @@ class ArrayResampler:
             q_all[used] = euler_to_quat(ch[used][:, cols], order)
             q = slerp(q_all[i], q_all[j], f[:, None])
             ref = np.where((f < 0.5)[:, None, None], e_i, e_j)
-            ang = np.where(exact[:, None, None], e_i, euler_near(q, order, ref))
-            ang = chain_continuous(self.prev_out[g], ang)
+            ang = np.where(exact[:, None, None], e_i, nearest_euler(q, order, ref))
+            ang = unwrap_degrees(ang, self.prev_out[g])
             if len(ang):
                 self.prev_out[g] = ang[-1]
             out[:, cols] = ang
@@ -118,7 +118,7 @@ class ArrayResampler:
             a, b = ch[i][:, lay.other_rot_cols], ch[j][:, lay.other_rot_cols]
             d = (b - a + 180.0) % 360.0 - 180.0
             ang = np.where(exact[:, None], a, a + f[:, None] * d)
-            ang = chain_continuous(self.prev_other, ang)
+            ang = unwrap_degrees(ang, self.prev_other)
             if len(ang):
                 self.prev_other = ang[-1]
             out[:, lay.other_rot_cols] = ang

@@ -32,11 +32,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from formats.rotations import continuous_euler, euler_to_quat
+from formats.rotations import euler_to_quat, nearest_euler, nearest_turn, unwrap_degrees, unwrap_quat
 from mocapctl.filters import butterworth
 from formats.stream.arrays import frame_arrays, put_frame_arrays
 from mocapctl.filters.driver import FilterError, Windowed
-from mocapctl.filters.layout import ChannelLayout, euler_near, sign_continuous
+from mocapctl.filters.layout import ChannelLayout
 
 DEFAULT_ORDER = 4
 DEFAULT_STEP = 256
@@ -89,14 +89,11 @@ class Smooth(Windowed):
             cols.append(ch[:, lay.position_cols])
             if lay.rot_groups:
                 q = np.concatenate([euler_to_quat(ch[:, c], o) for o, c in lay.rot_groups], axis=1)
-                q = sign_continuous(self._prev_q, q)
+                q = unwrap_quat(q, self._prev_q)
                 self._prev_q = q[-1]
                 cols.append(q.reshape(len(q), -1))
             if len(lay.other_rot_cols):
-                a = ch[:, lay.other_rot_cols]
-                from mocapctl.filters.layout import chain_continuous
-
-                a = chain_continuous(self._prev_other, a)
+                a = unwrap_degrees(ch[:, lay.other_rot_cols], self._prev_other)
                 self._prev_other = a[-1]
                 cols.append(a)
         if pos is not None:
@@ -119,11 +116,11 @@ class Smooth(Windowed):
                 g = len(cols)
                 q = rows[:, k:k + 4 * g].reshape(len(rows), g, 4)
                 k += 4 * g
-                ang = euler_near(q, order, ch[:, cols])
+                ang = nearest_euler(q, order, ch[:, cols])
                 out_ch[:, cols] = np.where(np.isfinite(ang), ang, ch[:, cols])
             o = len(lay.other_rot_cols)
             if o:
-                out_ch[:, lay.other_rot_cols] = continuous_euler(ch[:, lay.other_rot_cols], rows[:, k:k + o])
+                out_ch[:, lay.other_rot_cols] = nearest_turn(rows[:, k:k + o], ch[:, lay.other_rot_cols])
                 k += o
         pos = rows[:, k:].reshape(len(rows), -1, 3) if self._has[1] else None
         return put_frame_arrays(frames, out_ch, pos)

@@ -73,6 +73,7 @@ def main():
 
     from formats import bvh
     from formats.model import Motion
+    from formats.rotations import kabsch
     from hal import ik
     from hal.kinematics.reference import forward as reference_forward
     from formats import stream
@@ -144,9 +145,9 @@ def main():
         a = rng.normal(size=(3, 3))
         truth = Rotation.random(n, random_state=1).as_matrix()
         b = np.einsum("fij,kj->fki", truth, a)
-        t_ours_k, _ = best(lambda: ik.kabsch(a, b), args.repeat)
+        t_ours_k, _ = best(lambda: kabsch(a, b), args.repeat)
         t_scipy, _ = best(lambda: [Rotation.align_vectors(b[f], a) for f in range(n)], 1)
-        rows.append(("Kabsch, 3 vectors: hal.ik.kabsch (vectorised)", n / t_ours_k))
+        rows.append(("Kabsch, 3 vectors: formats.rotations.kabsch (vectorised)", n / t_ours_k))
         rows.append(("Kabsch, 3 vectors: scipy Rotation.align_vectors per frame", n / t_scipy))
 
     # end-to-end pipelines, real processes
