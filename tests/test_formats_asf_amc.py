@@ -7,6 +7,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+import formats
 from formats import FormatError, asf_amc
 from formats.registry import by_extension
 from hal.kinematics.reference import forward
@@ -99,13 +100,16 @@ def test_the_ways_to_name_an_asf_amc_pair_agree():
     asf = _write_pair()
     amc = asf.parent / "07_02.amc"
     a = asf_amc.read(asf, motion=amc)
-    b = asf_amc.read(f"{asf}?motion=07_02.amc")
+    b = formats.open(f"{asf}?motion=07_02.amc").read()  # the query's path: beside the ASF
     c = asf_amc.read(amc)  # finds 07.asf beside it
-    for m in (b, c):
+    d = formats.open(amc).read()
+    e = asf_amc.read(asf, motion="07_02.amc")
+    for m in (b, c, d, e):
         np.testing.assert_array_equal(m.channels, a.channels)
     assert a.frame_count == 2 and a.frame_rate == pytest.approx(120.0)
-    assert by_extension(f"{asf}?motion=07_02.amc").module == "formats.asf_amc"
-    assert by_extension(asf).name == "asf"
+    assert formats.open(f"{asf}?motion=07_02.amc").properties.name == "asf"
+    assert by_extension(asf).name == "asf" and by_extension(amc).module == "formats.asf_amc"
+    assert formats.open(f"{asf}?motion=07_02.amc&rate=60").read().frame_rate == 60.0
 
 
 def test_amc_without_its_asf_is_a_format_error(tmp_path):
