@@ -1,6 +1,6 @@
 """Every reader, fed mutated valid inputs, raises only its own typed error.
 
-Seeds are small valid files (tests/fuzz/targets.py); hypothesis truncates
+Seeds are small valid files (tests/support/fuzz_targets.py); hypothesis truncates
 them, deletes spans, inserts bytes and format tokens, flips bytes and
 duplicates or drops lines. Whatever comes out, the BVH and AOA readers return or
 raise ``FormatError`` (TRC, C3D, CSV and ASF/AMC too); the stream reader returns or raises ``StreamError``
@@ -14,7 +14,6 @@ The coverage-guided version of the same targets is tests/fuzz/fuzz_readers.py.
 from __future__ import annotations
 
 import re
-import sys
 from pathlib import Path
 
 import orjson
@@ -22,23 +21,10 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-sys.path.insert(0, str(Path(__file__).parent / "fuzz"))
-import targets as fuzz_targets  # noqa: E402
-from tests.support.cli import main_cli  # noqa: E402
+from tests.support.cli import main_cli
+from tests.support.fuzz_targets import ASF_AMC_SPLIT, TOKENS, check, targets
 
-TARGETS = fuzz_targets.targets()
-
-#: Tokens that mean something to one of the formats, to insert whole.
-TOKENS = [b"HIERARCHY", b"ROOT", b"JOINT", b"End Site", b"{", b"}", b"OFFSET", b"CHANNELS",
-          b"CHANNELS 7", b"CHANNELS -1", b"Xrotation", b"MOTION", b"Frames:", b"Frames: 99999999999999",
-          b"Frame Time: 0", b"Frame Time: -1", b"nan", b"inf", b"1e999", b"-", b".", b"e5",
-          b"\r", b"\r\n", b"\t", b"\n", b"\x00", b"\xff\xfe", b"\xef\xbb\xbf", b"frames = ",
-          b"nummarkers = 0", b"hz = 0", b"frames = 100000000000000", b"null", b"[]", b"{}",
-          b'"type"', b'"frame"', b'"end"', b'"header"', b'"index": -1', b'"time": "x"',
-          b'"positions": [[1, "x", 2]]', b'"channels": [null, "a", {}]', b'"frame_rate": 0',
-          b'"skeleton": {"joints": [{"name": "a", "parent": 5, "offset": [0,0,0]}]}',
-          b'"frames": 1e300', b"[[[[[[[[", b"1" * 400, b"-0", b"1e-400", b"true"]
-
+TARGETS = targets()
 
 @st.composite
 def mutated(draw, seeds):
@@ -119,7 +105,7 @@ def _fuzz(name):
     @FUZZ
     @given(data=mutated(seeds))
     def test(data):
-        fuzz_targets.check(run, allowed, data)
+        check(run, allowed, data)
 
     return test
 
@@ -195,7 +181,7 @@ def test_a_damaged_file_is_one_line_and_exit_2_through_the_cli(run_cli, tmp_path
     run = run_cli if name == "bvh" else main_cli
     seed = TARGETS[name][2][0]
     if name == "asf-amc":
-        seed = seed.partition(fuzz_targets.ASF_AMC_SPLIT)[0]
+        seed = seed.partition(ASF_AMC_SPLIT)[0]
     path = tmp_path / _FILES[name]
     path.write_bytes(seed[:len(seed) * 6 // 10])
     if name == "trc":  # TRC's NumFrames is not enforced (docs/formats.md): info tells the difference

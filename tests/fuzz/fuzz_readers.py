@@ -2,7 +2,7 @@
 
     python tests/fuzz/fuzz_readers.py TARGET CRASH_DIR [libFuzzer args...]
 
-TARGET is one of tests/fuzz/targets.py's (bvh, aoa, trc, c3d, csv,
+TARGET is one of tests/support/fuzz_targets.py's (bvh, aoa, trc, c3d, csv,
 asf-amc, stream, stream-consumers). The readers are imported instrumented, so libFuzzer
 steers mutations toward new branches of their code. An input that makes a
 reader raise anything but its own typed error is a crash: its traceback's
@@ -20,11 +20,14 @@ import hashlib
 import os
 import sys
 import traceback
+from pathlib import Path
 
 import atheris
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # run as a script: import this checkout
+
 with atheris.instrument_imports(include=["formats", "mocapctl", "hal"]):
-    import targets  # noqa: E402  (this folder is sys.path[0]; it puts the checkout on sys.path)
+    from tests.support.fuzz_targets import targets  # noqa: E402
     import formats.aoa  # noqa: F401
     import formats.asf_amc  # noqa: F401
     import formats.bvh  # noqa: F401
@@ -38,7 +41,7 @@ with atheris.instrument_imports(include=["formats", "mocapctl", "hal"]):
 
 def main() -> None:
     name, crash_dir = sys.argv[1], sys.argv[2]
-    run, allowed, _ = targets.targets()[name]
+    run, allowed, _ = targets()[name]
     os.makedirs(crash_dir, exist_ok=True)
     seen: set[str] = set()
 

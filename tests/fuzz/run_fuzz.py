@@ -2,8 +2,8 @@
 
     python tests/fuzz/run_fuzz.py [--runs N] [--targets bvh,aoa,...] [--keep DIR]
 
-Each target gets the seeds of tests/fuzz/targets.py as its starting corpus,
-the format tokens of tests/test_fuzz.py as a libFuzzer dictionary, and
+Each target gets the seeds of tests/support/fuzz_targets.py as its starting
+corpus, the format tokens there (``TOKENS``) as a libFuzzer dictionary, and
 ``-runs=N`` inputs (default 20000). Prints per target the inputs tried (from
 libFuzzer's "Done N runs"), the distinct crashes found (saved under DIR,
 default a temporary folder) and the seconds it took. Exit status 1 if any
@@ -23,12 +23,11 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
-sys.path.insert(0, str(HERE))
-sys.path.insert(0, str(ROOT / "tests"))
+sys.path.insert(0, str(ROOT))  # run as a script: import this checkout (tests.support)
 
 
 def _dictionary(path: Path) -> None:
-    from test_fuzz import TOKENS
+    from tests.support.fuzz_targets import TOKENS
 
     with open(path, "w") as fp:
         for tok in TOKENS:
@@ -37,16 +36,16 @@ def _dictionary(path: Path) -> None:
 
 
 def main() -> int:
-    import targets
+    from tests.support.fuzz_targets import targets
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--runs", type=int, default=20000)
-    ap.add_argument("--targets", default=",".join(targets.targets()))
+    ap.add_argument("--targets", default=",".join(targets()))
     ap.add_argument("--keep", default=None, help="folder for corpora and crashes (default: temporary)")
     ap.add_argument("--max-len", type=int, default=8192)
     args = ap.parse_args()
     work = Path(args.keep or tempfile.mkdtemp(prefix="mocapctl-fuzz-"))
-    all_targets = targets.targets()
+    all_targets = targets()
     dict_path = work / "tokens.dict"
     work.mkdir(parents=True, exist_ok=True)
     _dictionary(dict_path)

@@ -1,24 +1,32 @@
 """Fuzz targets shared by the hypothesis tests (tests/test_fuzz.py) and the
-coverage-guided atheris fuzzer (tests/fuzz/fuzz_readers.py).
+coverage-guided atheris fuzzer (tests/fuzz/fuzz_readers.py, run by tests/fuzz/run_fuzz.py).
 
 Each target takes arbitrary bytes and feeds them to one reader. The
 contract it checks: the reader returns, or raises its own typed error
 (``FormatError`` for a file format, ``StreamError`` for the stream); any
 other exception is a bug. ``TARGETS`` maps a name to ``(run, allowed,
 seeds)``: ``run(data)`` does the reading, ``allowed`` the exception types
-that are fine, ``seeds`` small valid inputs to mutate.
+that are fine, ``seeds`` small valid inputs to mutate. ``TOKENS`` are what
+both mutators insert whole (run_fuzz.py hands them to libFuzzer as its dictionary).
 """
 
 from __future__ import annotations
 
 import io
-import sys
-from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[2]
-if str(ROOT) not in sys.path:  # run as a script (the atheris fuzzer): import this checkout
-    sys.path.insert(0, str(ROOT))
-DATA = ROOT / "data"
+from tests.support.paths import DATA
+from tests.support.samples import AMC, ASF
+
+#: Tokens that mean something to one of the formats, to insert whole.
+TOKENS = [b"HIERARCHY", b"ROOT", b"JOINT", b"End Site", b"{", b"}", b"OFFSET", b"CHANNELS",
+          b"CHANNELS 7", b"CHANNELS -1", b"Xrotation", b"MOTION", b"Frames:", b"Frames: 99999999999999",
+          b"Frame Time: 0", b"Frame Time: -1", b"nan", b"inf", b"1e999", b"-", b".", b"e5",
+          b"\r", b"\r\n", b"\t", b"\n", b"\x00", b"\xff\xfe", b"\xef\xbb\xbf", b"frames = ",
+          b"nummarkers = 0", b"hz = 0", b"frames = 100000000000000", b"null", b"[]", b"{}",
+          b'"type"', b'"frame"', b'"end"', b'"header"', b'"index": -1', b'"time": "x"',
+          b'"positions": [[1, "x", 2]]', b'"channels": [null, "a", {}]', b'"frame_rate": 0',
+          b'"skeleton": {"joints": [{"name": "a", "parent": 5, "offset": [0,0,0]}]}',
+          b'"frames": 1e300', b"[[[[[[[[", b"1" * 400, b"-0", b"1e-400", b"true"]
 
 
 # ------------------------------------------------------------------ seeds
@@ -65,7 +73,7 @@ def small_streams() -> list[bytes]:
     w = StreamWriter(buf, Header(kind="optical", frame_rate=60.0, source="aoa:walk.aoa",
                                  frame_count=None, markers=[f"M{i}" for i in range(take.marker_count)]))
     for i, p in enumerate(positions):
-        w.write({"time": i / 60, "positions": [None if np.isnan(r).any() else r.tolist() for r in p]})
+        w.write({"time": i / 60, "positions": p})
     w.end("interrupted")
     out.append(buf.getvalue())
     return out
@@ -107,16 +115,7 @@ def small_csv() -> bytes:
 
 
 ASF_AMC_SPLIT = b"\n%%AMC%%\n"
-
-
-def _asf_amc_sample() -> tuple[bytes, bytes]:
-    """The two-bone leg of tests/test_formats_asf_amc.py (one sample, not two copies)."""
-    from tests.test_formats_asf_amc import AMC, ASF
-
-    return ASF.encode(), AMC.encode()
-
-
-SMALL_ASF, SMALL_AMC = _asf_amc_sample()
+SMALL_ASF, SMALL_AMC = ASF.encode(), AMC.encode()  # the two-bone leg of tests/support/samples.py
 
 
 # ------------------------------------------------------------------ targets
