@@ -15,6 +15,7 @@ from formats.rotations import axis_matrix
 from tests.support.mutations import flip_cut_insert
 from tests.support.samples import AMC, ASF
 
+
 def direct_bone_ends(asf, amc_table, frame):
     """Bone ends the way CMU's viewer computes them: world matrices down the tree, ends = start + W·dir·len.
 

@@ -26,6 +26,7 @@ from tests.support.fuzz_targets import ASF_AMC_SPLIT, TOKENS, check, targets
 
 TARGETS = targets()
 
+
 @st.composite
 def mutated(draw, seeds):
     data = bytearray(draw(st.sampled_from(seeds)))

@@ -34,7 +34,7 @@ with atheris.instrument_imports(include=["formats", "mocapctl", "hal"]):
     import formats.c3d  # noqa: F401
     import formats.csv  # noqa: F401
     import formats.trc  # noqa: F401
-    import mocapctl.commands.fk  # noqa: F401
+    import mocapctl.filters.fk  # noqa: F401
     import formats.stream  # noqa: F401
     import mocapctl.summary  # noqa: F401
 

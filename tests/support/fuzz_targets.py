@@ -191,12 +191,14 @@ def run_stream(data: bytes) -> None:
 
 def run_stream_consumers(data: bytes) -> None:
     """What ``info -`` and ``fk`` do with a stream: summarise it, add positions to it."""
-    from mocapctl import summary
-    from mocapctl.commands import fk
     from formats.stream import StreamReader
+    from mocapctl import summary
+    from mocapctl.filters.driver import run
+    from mocapctl.filters.fk import ForwardKinematics
 
     summary.summarize_stream(StreamReader(io.BytesIO(data), "fuzz.ndjson"))
-    fk._run(StreamReader(io.BytesIO(data), "fuzz.ndjson"), io.BytesIO(), "replace", False)
+    reader = StreamReader(io.BytesIO(data), "fuzz.ndjson")
+    run(ForwardKinematics(reader.header, name="fuzz.ndjson"), reader, io.BytesIO())
 
 
 def _format_error():
