@@ -17,8 +17,8 @@ import pytest
 from formats.model import Joint, Skeleton
 from hal.kinematics import reference
 from formats.stream import Header, LineSource, StreamReader, StreamWriter
+from tests.support.paths import ROOT
 
-ROOT = Path(__file__).resolve().parent.parent
 POS = ("Xposition", "Yposition", "Zposition")
 ZXY = ("Zrotation", "Xrotation", "Yrotation")
 SKEL = Skeleton((
@@ -170,10 +170,7 @@ def test_pipeline_fk_twice_and_drop_channels(shell, tmp_path):
 
 LOCKSTEP_SOURCE = r"""
 import sys
-sys.path.insert(0, {root!r})
-import numpy as np
-from tests.test_fk import mechanical
-lines = mechanical(np.zeros((5, 15))).splitlines(keepends=True)
+lines = sys.argv[1].encode().splitlines(keepends=True)  # the stream, from the test
 out = sys.stdout.buffer
 out.write(lines[0]); out.flush()
 for line in lines[1:]:
@@ -186,7 +183,7 @@ def test_each_frame_of_a_slow_source_goes_out_before_the_next_arrives():
     """A realtime source that writes the next frame only once fk has passed on the last:
     fk must not wait to fill a batch (it would wait forever; the test gives up after 60 s)."""
     env = dict(os.environ, PYTHONPATH=str(ROOT))
-    src = subprocess.Popen([sys.executable, "-c", LOCKSTEP_SOURCE.format(root=str(ROOT))],
+    src = subprocess.Popen([sys.executable, "-c", LOCKSTEP_SOURCE, mechanical(np.zeros((5, 15))).decode()],
                            stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env)
     fk = subprocess.Popen([sys.executable, "-m", "mocapctl", "fk"], stdin=src.stdout,
                           stdout=subprocess.PIPE, env=env)

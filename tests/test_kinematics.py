@@ -14,7 +14,6 @@ import os
 import subprocess
 import sys
 import textwrap
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -25,8 +24,8 @@ import formats.jit
 from formats.model import Joint, Skeleton
 from hal import KinematicsError
 from hal.kinematics import BLOCK, forward, prepare, reference, run_kernels
+from tests.support.paths import ROOT
 
-ROOT = Path(__file__).resolve().parent.parent
 POS = ("Xposition", "Yposition", "Zposition")
 ORDERS = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")
 
