@@ -28,7 +28,8 @@ import io
 import time
 import warnings
 
-from common import CORPUS  # noqa: E402  (puts the checkout on sys.path)
+import common  # noqa: F401  (puts the checkout on sys.path)
+from tests.support.paths import CORPUS
 import numpy as np
 
 

@@ -26,7 +26,8 @@ import io
 import os
 import tempfile
 
-from common import CORPUS, best  # noqa: E402  (puts the checkout on sys.path)
+from common import best  # (puts the checkout on sys.path)
+from tests.support.paths import CORPUS
 import numpy as np
 
 

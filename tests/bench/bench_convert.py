@@ -31,7 +31,8 @@ import sys
 import tempfile
 import time
 
-from common import CORPUS, ROOT  # noqa: E402  (puts the checkout on sys.path)
+import common  # noqa: F401  (puts the checkout on sys.path)
+from tests.support.paths import CORPUS, ROOT
 import numpy as np
 
 

@@ -24,7 +24,8 @@ import time
 from pathlib import Path
 
 
-from common import CORPUS  # noqa: E402  (puts the checkout on sys.path)
+import common  # noqa: F401  (puts the checkout on sys.path)
+from tests.support.paths import CORPUS
 import numpy as np  # noqa: E402
 
 CMU = CORPUS / "cmu_01_01_cgspeed_mb.bvh"

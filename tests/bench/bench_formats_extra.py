@@ -17,7 +17,7 @@ import tempfile
 import warnings
 from pathlib import Path
 
-from common import best  # noqa: E402  (puts the checkout on sys.path)
+from common import best  # (puts the checkout on sys.path)
 import numpy as np
 
 

@@ -31,7 +31,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from common import ROOT  # the checkout on sys.path
+import common  # noqa: F401  (puts the checkout on sys.path)
+from tests.support.paths import ROOT
 
 GENERATOR = r"""
 import sys, orjson
@@ -122,7 +123,7 @@ def main() -> None:
               f"({rss / base_rss:.2f}x baseline), {took:.1f} s")
 
     if not args.skip_deep:
-        from tests.test_limits import chain_bvh
+        from tests.support.samples import chain_bvh
 
         with tempfile.TemporaryDirectory() as tmp:
             path = Path(tmp) / "deep.bvh"

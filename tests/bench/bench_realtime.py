@@ -28,7 +28,8 @@ import re
 import subprocess
 import sys
 
-from common import ROOT
+import common  # noqa: F401  (puts the checkout on sys.path)
+from tests.support.paths import ROOT
 
 CONSUMER = r"""
 import sys, time, orjson

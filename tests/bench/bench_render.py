@@ -31,7 +31,8 @@ import tempfile
 import time
 
 import numpy as np
-from common import CORPUS, best  # puts the checkout on sys.path
+from common import best  # (puts the checkout on sys.path)
+from tests.support.paths import CORPUS
 
 CLIP = CORPUS / "cmu_01_01_cgspeed_mb.bvh"
 

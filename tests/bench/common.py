@@ -1,8 +1,10 @@
-"""What the benchmark scripts share: the checkout on sys.path, the corpus, a best-of timer.
+"""What the benchmark scripts share: the checkout on sys.path, and a best-of timer.
 
-Import it first in a bench script (``from common import CORPUS, best``);
-scripts run as ``python tests/bench/bench_x.py``, so this folder is on
-sys.path already.
+Import it first in a bench script (``from common import best``, or
+``import common``); scripts run as ``python tests/bench/bench_x.py``, so this
+folder is on sys.path already, and this puts the checkout there too. After
+it, the test helpers import as they do everywhere else
+(``from tests.support.paths import CORPUS, ROOT``).
 """
 
 from __future__ import annotations
@@ -11,12 +13,9 @@ import sys
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[2]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
-
-
-from tests.paths import CORPUS  # noqa: E402,F401 (after the checkout is on sys.path)
+_CHECKOUT = str(Path(__file__).resolve().parents[2])
+if _CHECKOUT not in sys.path:
+    sys.path.insert(0, _CHECKOUT)
 
 
 def best(fn, repeat: int) -> float:
