@@ -1,0 +1,1 @@
+"""mocapctl's tests (a package, so test modules and tests.support import one way)."""
