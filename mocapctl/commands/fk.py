@@ -16,7 +16,7 @@ from mocapctl.options import position_channels_opt
 def fk(input, output, force, batch, position_channels, drop_channels):
     """Forward kinematics: world positions of every joint and End Site.
 
-    Reads a stream (INPUT, default - for stdin) or any motion file mocapctl
+    Reads a stream (FILE, or - for stdin, the default) or any motion file mocapctl
     reads (walk.bvh, 'subject.asf?motion=take.amc') and writes the stream
     with a "positions" list ([x, y, z] per skeleton joint, End Sites
     included, in the header's joint order) added to every frame that has
