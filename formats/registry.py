@@ -46,6 +46,7 @@ class FormatOption:
     help: str
     choices: tuple[str, ...] | None = None
     default: object = None  # what the reader uses when the option is not given
+    is_path: bool = False  # the value names another file the reader reads (an AMC motion)
 
     def parse(self, value, where: str):
         if self.type is float and isinstance(value, str):
@@ -89,7 +90,7 @@ class FileFormat:
 
 _ASF_OPTIONS = (
     FormatOption("motion", str, "the .amc motion to play on the skeleton (relative: to the current "
-                                "folder, else the ASF's folder)"),
+                                "folder, else the ASF's folder)", is_path=True),
     FormatOption("units", str, "length unit of the result; 'file' keeps the file's numbers",
                  choices=("in", "mm", "cm", "m", "file"), default="in"),
     FormatOption("rate", float, "frames per second (AMC files do not say)", default=120.0),
@@ -257,8 +258,25 @@ class File:
 
     @property
     def source(self) -> str:
-        """The header's ``source`` of a take read from here (``bvh:walk.bvh``, ``stdin``)."""
-        return "stdin" if is_std(self.path) else f"{self.properties.name}:{self.path}"
+        """The header's ``source`` of a take read from here: ``bvh:walk.bvh``,
+        ``asf:subject.asf?motion=take.amc`` (the options given), ``stdin``."""
+        if is_std(self.path):
+            return "stdin"
+        query = "&".join(f"{k}={v}" for k, v in self.options.items())
+        return f"{self.properties.name}:{self.path}" + (f"?{query}" if query else "")
+
+    @property
+    def paths(self) -> list[str]:
+        """Every file reading this takes: the path and the files its options name (an
+        AMC motion, as given and beside the file): what an output must never replace."""
+        if is_std(self.path):
+            return []
+        found = [self.path]
+        for option in self.properties.options:
+            value = self.options.get(option.name)
+            if option.is_path and value:
+                found += [os.fspath(value), os.path.join(os.path.dirname(self.path), os.fspath(value))]
+        return found
 
     @property
     def is_stream(self) -> bool:

@@ -16,6 +16,7 @@ import pytest
 from tests.support.cli import main_cli
 
 from tests.support.paths import DATA
+from tests.support.samples import AMC, ASF
 
 REFUSED = "refusing to overwrite an input file"
 
@@ -27,6 +28,8 @@ def folder(tmp_path):
     d.mkdir()
     shutil.copy(DATA / "walk.bvh", d / "wälk take.bvh")
     shutil.copy(DATA / "walk.aoa", d / "wälk take.aoa")
+    (d / "sübject.asf").write_text(ASF)
+    (d / "täke.amc").write_text(AMC)
     r = main_cli("capture", "-d", f"bvh:{d / 'wälk take.bvh'}", "-n", "5", "-o", str(d / "täke.ndjson"))
     assert r.returncode == 0, r.stderr
     return d
@@ -47,8 +50,11 @@ def _refused(r, folder, before: dict):
     ["convert", "{d}/täke.ndjson", "{d}/täke.ndjson", "--force"],
     ["convert", "{d}/wälk take.bvh", "{d}/wälk take.bvh", "--force"],
     ["convert", "{d}/wälk take.aoa", "{d}/wälk take.bvh", "--hierarchy", "{d}/wälk take.bvh", "--force"],
+    ["convert", "{d}/sübject.asf?motion=täke.amc", "{d}/täke.amc", "--to", "bvh", "--force"],
+    ["smooth", "--cutoff", "6", "{d}/sübject.asf?motion=täke.amc", "-o", "{d}/täke.amc", "--force"],
+    ["trim", "--start", "1", "{d}/wälk take.bvh", "-o", "{d}/wälk take.bvh", "--force"],
 ], ids=["capture-device-file", "capture-hierarchy", "fk", "filter", "convert-stream", "convert-bvh",
-        "convert-hierarchy"])
+        "convert-hierarchy", "convert-amc-motion", "filter-amc-motion", "filter-file"])
 def test_no_command_overwrites_its_input_even_with_force(folder, args):
     # capture did: `capture -d bvh:take.bvh -o take.bvh --force` replaced the take with a stream
     before = {p.name: p.read_bytes() for p in folder.iterdir()}

@@ -40,7 +40,7 @@ def convert(input_path, output_path, opts: Options | None = None, from_format: s
         with files.output(dst.path) as fp:
             dst.write(transform(read(src, opts), src, holds, opts), opts.precision, target=fp)
         return opts
-    inputs = [p for p in (src.path, opts.hierarchy, opts.marker_map) if p is not None]
+    inputs = src.paths + [p for p in (opts.hierarchy, opts.marker_map) if p is not None]
     # The temporary output exists from here on, and is removed if anything fails.
     with files.atomic_path(dst.path, opts.force, inputs=inputs) as tmp:
         dst.write(transform(read(src, opts), src, holds, opts), opts.precision, target=tmp)

@@ -151,7 +151,7 @@ def filter_file(input, output, make, force: bool = False, batch: int = DEFAULT_B
         with stop.waiting():
             reader = source.reader(live=True)
         filt = make(reader.header)
-        with files.output(output, force, inputs=(source.path,)) as out:
+        with files.output(output, force, inputs=source.paths) as out:
             run(filt, reader, out, batch, stop)
     return filt
 
