@@ -26,7 +26,8 @@ from formats.model import Joint, Skeleton  # noqa: E402
 from hal.kinematics.reference import forward  # noqa: E402
 from formats.rotations import euler_to_matrix, matrix_to_euler  # noqa: E402
 from mocapctl.filters.driver import run  # noqa: E402
-from formats.stream import Header, StreamReader, StreamWriter, channels_array, positions_array  # noqa: E402
+from formats.stream import (Header, StreamReader, StreamWriter, channels_array, frame_records,  # noqa: E402
+                             positions_array)
 
 IMG = ROOT / "docs" / "img"
 plt.rcParams.update({"figure.dpi": 80, "font.size": 9, "axes.grid": True, "grid.alpha": 0.3})
@@ -50,14 +51,8 @@ LEG = Skeleton((
 def stream(header, channels=None, positions=None) -> bytes:
     buf = io.BytesIO()
     w = StreamWriter(buf, header)
-    n = len(channels) if channels is not None else len(positions)
-    for i in range(n):
-        rec = {"time": i / header.frame_rate}
-        if channels is not None:
-            rec["channels"] = channels[i]
-        if positions is not None:
-            rec["positions"] = positions[i]
-        w.write(rec)
+    for batch in frame_records(header.frame_rate, channels, positions):
+        w.write_all(batch)
     w.end()
     return buf.getvalue()
 

@@ -8,7 +8,8 @@ take in memory as a stream (:class:`TakeReader`). As a format module it has
 """
 
 from formats.model import Header
-from formats.stream.arrays import channels_array, frame_arrays, frames_of, positions_array, put_frame_arrays
+from formats.stream.arrays import (channels_array, frame_arrays, frame_record, frame_records, frames_of,
+                                   positions_array, put_frame_arrays)
 from formats.stream.codec import (END_REASONS, MAX_JSON_DEPTH, MAX_LINE_BYTES, MAX_LINE_ENV, VERSION,
                                   LineSource, StreamError, StreamReader, StreamWriter,
                                   TruncatedStreamError, encode, header_from_record, header_to_record,
@@ -17,6 +18,6 @@ from formats.stream.take import TakeReader, read, read_frames, read_header, take
 
 __all__ = ["Header", "StreamReader", "StreamWriter", "LineSource", "StreamError", "TruncatedStreamError",
            "TakeReader", "read", "read_header", "write", "read_frames", "take_of", "channels_array",
-           "positions_array", "frame_arrays", "put_frame_arrays", "frames_of", "encode",
+           "positions_array", "frame_arrays", "put_frame_arrays", "frame_record", "frame_records", "frames_of", "encode",
            "header_to_record", "header_from_record", "positions_for_record", "max_line_bytes",
            "VERSION", "MAX_LINE_BYTES", "MAX_LINE_ENV", "MAX_JSON_DEPTH", "END_REASONS"]

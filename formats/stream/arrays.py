@@ -5,8 +5,8 @@ them) becomes ``channels (F, C)`` and ``positions (F, M, 3)`` float64 arrays,
 NaN for ``null``; a value that is not a number (or a position that is not
 ``null`` or three numbers) is a :class:`StreamError` naming the frame and its
 line. :func:`put_frame_arrays` writes rows back into the frames (the writer
-turns NaN rows into ``null``), :func:`frames_of` makes frame records of a
-whole take's arrays.
+turns NaN rows into ``null``); :func:`frame_record` makes one record,
+:func:`frame_records` and :func:`frames_of` the records of whole arrays or a take.
 """
 
 from __future__ import annotations
@@ -100,19 +100,32 @@ def put_frame_arrays(frames: list[dict], channels, positions) -> list[dict]:
     return frames
 
 
-def frames_of(take: Motion | MarkerTake, size: int = 256, start: int = 0) -> Iterator[list[dict]]:
-    """A whole take's frames as records, ``size`` at a time, from frame ``start``: ``time``
-    is index / rate; a Motion's ``channels`` (and ``positions`` when it carries them),
-    a MarkerTake's ``positions``."""
-    if isinstance(take, Motion):
-        channels, positions = take.channels, take.positions
-    else:
-        channels, positions = None, take.positions
-    rate = take.frame_rate
-    frames = take.frame_count
+def frame_record(time: float, channels=None, positions=None, **extra) -> dict:
+    """One frame record for :class:`~formats.stream.codec.StreamWriter`: ``time``, and
+    ``channels``, ``positions`` and each ``extra`` key (``wall``, ``latency``) that is
+    not None. Arrays as they are: the writer turns a NaN position row into ``null``."""
+    record = {"time": time}
+    if channels is not None:
+        record["channels"] = channels
+    if positions is not None:
+        record["positions"] = positions
+    record.update((k, v) for k, v in extra.items() if v is not None)
+    return record
+
+
+def frame_records(rate: float, channels=None, positions=None, size: int = 256,
+                  start: int = 0) -> Iterator[list[dict]]:
+    """Records of whole arrays (``channels (F, C)`` and/or ``positions (F, M, 3)``), ``size``
+    at a time, from frame ``start``; ``time`` is index / ``rate``."""
+    frames = len(channels) if channels is not None else len(positions)
     for lo in range(start, frames, max(1, size)):
         hi = min(frames, lo + size)
-        batch = [{"time": i / rate} for i in range(lo, hi)]
-        put_frame_arrays(batch, None if channels is None else channels[lo:hi],
-                         None if positions is None else positions[lo:hi])
-        yield batch
+        yield [frame_record(i / rate, None if channels is None else channels[i],
+                            None if positions is None else positions[i]) for i in range(lo, hi)]
+
+
+def frames_of(take: Motion | MarkerTake, size: int = 256, start: int = 0) -> Iterator[list[dict]]:
+    """A whole take's frames as records (:func:`frame_records`): a Motion's ``channels``
+    (and ``positions`` when it carries them), a MarkerTake's ``positions``."""
+    channels = take.channels if isinstance(take, Motion) else None
+    return frame_records(take.frame_rate, channels, take.positions, size, start)

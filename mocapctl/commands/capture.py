@@ -47,7 +47,7 @@ def capture(device, frames, realtime, loop, output, force, stats):
     """
     import hal
     from formats.model import Header
-    from formats.stream import StreamWriter
+    from formats.stream import StreamWriter, frame_record
     from mocapctl import files, signals
 
     settings = {}
@@ -75,12 +75,8 @@ def capture(device, frames, realtime, loop, output, force, stats):
             writer = StreamWriter(fp, header, flush_each=paced)
             if not stop.signum:
                 for frame in dev.frames():
-                    record = {"time": frame.time}
-                    for key in ("channels", "positions", "wall", "latency"):
-                        value = getattr(frame, key)
-                        if value is not None:
-                            record[key] = value
-                    writer.write(record)
+                    writer.write(frame_record(frame.time, frame.channels, frame.positions,
+                                              wall=frame.wall, latency=frame.latency))
                     if meter is not None:
                         meter.add(frame)
                     if stop.signum:

@@ -63,7 +63,7 @@ def baseline(path):
 
 def ours(uri, callback=False, buffer=False):
     import hal
-    from formats.stream import StreamWriter
+    from formats.stream import StreamWriter, frame_record
 
     with hal.open(uri) as dev:
         caps = dev.caps()
@@ -72,13 +72,8 @@ def ours(uri, callback=False, buffer=False):
         if buffer:
             dev.create_buffer()
         w = StreamWriter(io.BytesIO(), header_for(dev.skeleton, caps.frame_rate, caps.frame_count))
-        for f in dev.frames():  # the record as mocapctl/commands/capture.py builds it
-            record = {"time": f.time}
-            for key in ("channels", "positions", "wall", "latency"):
-                value = getattr(f, key)
-                if value is not None:
-                    record[key] = value
-            w.write(record)
+        for f in dev.frames():  # as mocapctl/commands/capture.py writes it
+            w.write(frame_record(f.time, f.channels, f.positions, wall=f.wall, latency=f.latency))
         w.end(dev.end_reason)
 
 

@@ -14,7 +14,7 @@ import io
 import numpy as np
 
 from formats.model import Joint, Motion, Skeleton
-from formats.stream import Header, StreamReader, StreamWriter, channels_array, positions_array
+from formats.stream import Header, StreamReader, StreamWriter, channels_array, frame_records, positions_array
 from mocapctl.filters.driver import run
 
 SKEL = Skeleton((
@@ -39,19 +39,17 @@ def marker_header(names, rate=100.0, count=None, units="mm"):
                   units=units, markers=list(names))
 
 
+def _floats(values):
+    return None if values is None else np.asarray(values, dtype=np.float64)
+
+
 def stream_bytes(header, channels=None, positions=None, reason="complete", end=True) -> bytes:
     """A stream of ``header`` and one frame a row of ``channels`` and/or ``positions``
     (NaN rows of positions are unseen markers)."""
     buf = io.BytesIO()
     w = StreamWriter(buf, header)
-    n = len(channels) if channels is not None else len(positions)
-    for i in range(n):
-        rec = {"time": i / header.frame_rate}
-        if channels is not None:
-            rec["channels"] = np.asarray(channels[i], dtype=np.float64)
-        if positions is not None:
-            rec["positions"] = np.asarray(positions[i], dtype=np.float64)
-        w.write(rec)
+    for batch in frame_records(header.frame_rate, _floats(channels), _floats(positions)):
+        w.write_all(batch)
     if end:
         w.end(reason)
     return buf.getvalue()
