@@ -78,6 +78,12 @@ def test_nan_positions_are_written_as_null_and_read_back_as_nan():
     assert np.isnan(arr[0, 1:]).all() and arr[0, 0].tolist() == [0.0, 1.0, 2.0]
 
 
+def test_a_row_with_an_infinity_is_null_too_never_a_row_of_nulls():
+    pos = np.array([[np.inf, 1.0, 2.0], [1.0, 2.0, 3.0], [-np.inf, np.inf, 0.0]])
+    record = orjson.loads(write([{"time": 0.0, "positions": pos}]).splitlines()[1])
+    assert record["positions"] == [None, [1.0, 2.0, 3.0], None]
+
+
 def test_a_fully_seen_frame_is_written_exactly():
     pos = np.array([[0.1 + 0.2, 1e-300, -2.5]])
     record = orjson.loads(write([{"time": 0.0, "positions": pos}]).splitlines()[1])

@@ -462,12 +462,14 @@ class StreamWriter:
 
 
 def positions_for_record(positions):
-    """An ``(M, 3)`` array as the stream writes it: the array itself when every
-    marker was seen, else a list with ``None`` (``null``) for each row with a NaN."""
+    """An ``(M, 3)`` array as the stream writes it: the array itself when every value
+    is finite, else a list with ``None`` (``null``) for each row with a NaN (a marker
+    not seen) or an infinity (JSON has none; orjson would write it ``null`` too)."""
+    total = positions.sum()  # one C loop: NaN if a value is NaN or the values are not all finite
+    if total - total == 0.0:
+        return positions
     import numpy as np
 
     pos = np.asarray(positions, dtype=np.float64)
-    unseen = np.isnan(pos).any(axis=-1)
-    if not unseen.any():
-        return pos
+    unseen = ~np.isfinite(pos).all(axis=-1)
     return [None if gone else row for row, gone in zip(pos.tolist(), unseen.tolist())]
