@@ -26,6 +26,7 @@ import re
 import select
 from typing import IO, Iterator
 
+import numpy as np
 import orjson
 
 from formats.conventions import AXES
@@ -461,15 +462,15 @@ class StreamWriter:
         self.closed = True
 
 
+_isfinite = np.isfinite
+
+
 def positions_for_record(positions):
     """An ``(M, 3)`` array as the stream writes it: the array itself when every value
     is finite, else a list with ``None`` (``null``) for each row with a NaN (a marker
     not seen) or an infinity (JSON has none; orjson would write it ``null`` too)."""
-    total = positions.sum()  # one C loop: NaN if a value is NaN or the values are not all finite
-    if total - total == 0.0:
+    if _isfinite(positions).all():  # the common case in one C loop, no copy
         return positions
-    import numpy as np
-
     pos = np.asarray(positions, dtype=np.float64)
     unseen = ~np.isfinite(pos).all(axis=-1)
     return [None if gone else row for row, gone in zip(pos.tolist(), unseen.tolist())]
