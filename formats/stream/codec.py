@@ -311,23 +311,20 @@ class StreamReader:
         return self._batches(size, None)
 
 
-def first_bad_position(positions: list) -> int | None:
+def first_bad_position(positions: list, F=float, I=int, L=list) -> int | None:  # noqa: E741
     """The index of the first entry of a frame's ``positions`` that is neither ``null``
     nor ``[x, y, z]`` numbers (``[null, 1, 2]``, ``[1, 2]``, ``true``…), else None.
 
     Every frame with positions passes here, so the loop is written for speed (about
-    3 µs for 40 markers, against 4 µs to parse the line): class identity, no calls.
+    2 µs for 40 markers, against 4 µs to parse the line): class identity only, the
+    classes as locals (JSON numbers parse to float or int, never bool).
     """
-    F, I, L = float, int, list  # noqa: E741 - JSON numbers parse to float or int, never bool
-    for i, p in enumerate(positions):
-        if p is None:
-            continue
-        if p.__class__ is not L or len(p) != 3:
-            return i
-        x, y, z = p
-        cx, cy, cz = x.__class__, y.__class__, z.__class__
-        if (cx is not F and cx is not I) or (cy is not F and cy is not I) or (cz is not F and cz is not I):
-            return i
+    for p in positions:
+        if p is not None and not (p.__class__ is L and len(p) == 3 and
+                                  (p[0].__class__ is F or p[0].__class__ is I) and
+                                  (p[1].__class__ is F or p[1].__class__ is I) and
+                                  (p[2].__class__ is F or p[2].__class__ is I)):
+            return next(i for i, q in enumerate(positions) if q is p)  # rare: which one
     return None
 
 
