@@ -275,7 +275,7 @@ class StreamReader:
                 self._bad(f"frame has {len(pos)} positions, the header declares {self._positions}")
             bad = first_bad_position(pos)
             if bad is not None:
-                self._bad(f"position {bad} must be null or [x, y, z] numbers, got {str(pos[bad])[:40]}")
+                self._bad(f"position {bad} must be null or [x, y, z] numbers, got {_brief(pos[bad])}")
         if ch is None and pos is None:
             self._bad("frame has neither 'channels' nor 'positions'")
 
@@ -309,6 +309,15 @@ class StreamReader:
         """Frames in lists of exactly ``size`` (a short last list before the end), whatever
         has arrived; like :meth:`batches` otherwise, truncation included."""
         return self._batches(size, None)
+
+
+def _brief(value, limit: int = 40) -> str:
+    """A parsed JSON value quoted as JSON, cut to ``limit`` characters, for a message."""
+    try:
+        text = orjson.dumps(value).decode()
+    except orjson.JSONEncodeError:  # nested deeper than orjson writes (255): say so briefly
+        text = str(value)
+    return text[:limit]
 
 
 def first_bad_position(positions: list, F=float, I=int, L=list) -> int | None:  # noqa: E741
