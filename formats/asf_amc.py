@@ -475,6 +475,18 @@ def motion_path(asf_path, motion) -> str:
     return motion
 
 
+def companion_files(path, motion=None, **_options) -> list[str]:
+    """The other files reading ``path`` takes: the AMC ``motion`` (where :func:`motion_path`
+    finds it), or the ASF found beside an AMC; what ``formats.File.paths`` lists."""
+    path = os.fspath(path)
+    if motion is not None:
+        return [motion_path(path, motion)]
+    if path.lower().endswith(".amc"):
+        asf = _find_asf(path)
+        return [asf] if asf else []
+    return []
+
+
 def read(source, name: str | None = None, motion=None, units: str | None = "in",
          rate: float = 120.0) -> Motion:
     """Read an ASF skeleton (and an AMC motion) into a Motion; see the module docstring.

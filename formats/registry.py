@@ -46,7 +46,6 @@ class FormatOption:
     help: str
     choices: tuple[str, ...] | None = None
     default: object = None  # what the reader uses when the option is not given
-    is_path: bool = False  # the value names another file the reader reads (an AMC motion)
 
     def parse(self, value, where: str):
         if self.type is float and isinstance(value, str):
@@ -77,6 +76,7 @@ class FileFormat:
     library: str | None = None  # a PyPI package the module needs
     header_only: bool = False  # the module reads the header without the frames (``read_header``)
     blocks: bool = False  # the module reads a long file a block at a time (``read_blocks``)
+    companions: bool = False  # reading takes other files too (``companion_files``: ASF and AMC)
 
     def load(self):
         try:
@@ -90,7 +90,7 @@ class FileFormat:
 
 _ASF_OPTIONS = (
     FormatOption("motion", str, "the .amc motion to play on the skeleton (relative: to the current "
-                                "folder, else the ASF's folder)", is_path=True),
+                                "folder, else the ASF's folder)"),
     FormatOption("units", str, "length unit of the result; 'file' keeps the file's numbers",
                  choices=("in", "mm", "cm", "m", "file"), default="in"),
     FormatOption("rate", float, "frames per second (AMC files do not say)", default=120.0),
@@ -111,8 +111,10 @@ FORMATS: dict[str, FileFormat] = {
                                FormatOption("units", str, "the unit of the numbers (CSV does not say)",
                                             choices=("mm", "cm", "m", "in")))),
     "asf": FileFormat("asf", (".asf",), "formats.asf_amc", "motion", can_write=False, options=_ASF_OPTIONS,
+                      companions=True,
                       description="Acclaim skeleton (CMU); 'subject.asf?motion=take.amc' adds a motion"),
     "amc": FileFormat("amc", (".amc",), "formats.asf_amc", "motion", can_write=False, options=_ASF_OPTIONS,
+                      companions=True,
                       description="Acclaim motion; its .asf is found beside it or given as "
                                   "'subject.asf?motion=take.amc'"),
     STREAM: FileFormat(STREAM, STREAM_EXTENSIONS, "formats.stream", STREAM, header_only=True,
@@ -267,16 +269,13 @@ class File:
 
     @property
     def paths(self) -> list[str]:
-        """Every file reading this takes: the path and the files its options name (an
-        AMC motion, as given and beside the file): what an output must never replace."""
+        """Every file reading this takes: the path and, for ASF/AMC, the other of the pair
+        (``companion_files``): what an output must never replace."""
         if is_std(self.path):
             return []
-        found = [self.path]
-        for option in self.properties.options:
-            value = self.options.get(option.name)
-            if option.is_path and value:
-                found += [os.fspath(value), os.path.join(os.path.dirname(self.path), os.fspath(value))]
-        return found
+        if not self.properties.companions:
+            return [self.path]
+        return [self.path] + self._module().companion_files(self.path, **self.options)
 
     @property
     def is_stream(self) -> bool:

@@ -48,6 +48,7 @@ yields raw frames (``_frames``).
 from __future__ import annotations
 
 import abc
+import os
 import threading
 import time
 from dataclasses import dataclass, field
@@ -284,6 +285,12 @@ class Device(abc.ABC):
         return self._loop()
 
     __iter__ = frames
+
+    def input_files(self) -> list[str]:
+        """The files this device reads, which an output must never replace: its path and
+        every option value that names a file (a driver that knows better overrides it)."""
+        found = [self.path] + [v for v in self.settings.values() if isinstance(v, str)]
+        return [p for p in found if p and os.path.isfile(p)]
 
     def close(self) -> None:
         """Stop and release the device."""

@@ -30,6 +30,7 @@ def folder(tmp_path):
     shutil.copy(DATA / "walk.aoa", d / "wälk take.aoa")
     (d / "sübject.asf").write_text(ASF)
     (d / "täke.amc").write_text(AMC)
+    (d / "sübject_01.amc").write_text(AMC)  # its ASF, found beside it by name: sübject.asf
     r = main_cli("capture", "-d", f"bvh:{d / 'wälk take.bvh'}", "-n", "5", "-o", str(d / "täke.ndjson"))
     assert r.returncode == 0, r.stderr
     return d
@@ -52,9 +53,13 @@ def _refused(r, folder, before: dict):
     ["convert", "{d}/wälk take.aoa", "{d}/wälk take.bvh", "--hierarchy", "{d}/wälk take.bvh", "--force"],
     ["convert", "{d}/sübject.asf?motion=täke.amc", "{d}/täke.amc", "--to", "bvh", "--force"],
     ["smooth", "--cutoff", "6", "{d}/sübject.asf?motion=täke.amc", "-o", "{d}/täke.amc", "--force"],
+    ["capture", "-d", "asf:{d}/sübject.asf?motion=täke.amc", "-n", "1", "-o", "{d}/täke.amc", "--force"],
+    ["capture", "-d", "asf:{d}/sübject_01.amc", "-n", "1", "-o", "{d}/sübject.asf", "--force"],
+    ["convert", "{d}/sübject_01.amc", "{d}/sübject.asf", "--to", "stream", "--force"],
     ["trim", "--start", "1", "{d}/wälk take.bvh", "-o", "{d}/wälk take.bvh", "--force"],
 ], ids=["capture-device-file", "capture-hierarchy", "fk", "filter", "convert-stream", "convert-bvh",
-        "convert-hierarchy", "convert-amc-motion", "filter-amc-motion", "filter-file"])
+        "convert-hierarchy", "convert-amc-motion", "filter-amc-motion", "capture-amc-motion",
+        "capture-asf-beside-amc", "convert-asf-beside-amc", "filter-file"])
 def test_no_command_overwrites_its_input_even_with_force(folder, args):
     # capture did: `capture -d bvh:take.bvh -o take.bvh --force` replaced the take with a stream
     before = {p.name: p.read_bytes() for p in folder.iterdir()}

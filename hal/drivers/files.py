@@ -98,6 +98,12 @@ class FileDevice(Device):
                 yield (None if channels is None else channels[i],
                        None if positions is None else positions[i])
 
+    def input_files(self) -> list[str]:
+        """The file, the other of an ASF/AMC pair (``formats.File.paths``) and the hierarchy."""
+        self.init()
+        hierarchy = self.settings.get("hierarchy")
+        return self._file.paths + ([hierarchy] if hierarchy else [])
+
     def _close(self) -> None:
         self._file = None
 

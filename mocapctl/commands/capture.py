@@ -5,14 +5,6 @@ import click
 from mocapctl import options
 
 
-def _device_files(dev) -> list[str]:
-    """The files a device reads (its path, file options like ``hierarchy=``): never outputs."""
-    import os
-
-    found = [dev.path] + [v for v in dev.settings.values() if isinstance(v, str)]
-    return [p for p in found if p and os.path.isfile(p)]
-
-
 @click.command("capture")
 @options.device_opt
 @options.frames_opt
@@ -70,7 +62,7 @@ def capture(device, frames, realtime, loop, output, force, stats):
             meter = PacingStats(dev)
         # a signal stops the device (a flag its realtime sleep sees): the frame being
         # delivered is the last, the stream ends "interrupted", the exit status is 130/143
-        with files.output(output, force, _device_files(dev)) as fp, \
+        with files.output(output, force, dev.input_files()) as fp, \
                 signals.deferred(on_signal=lambda _: dev.stop("interrupted")) as stop:
             writer = StreamWriter(fp, header, flush_each=paced)
             if not stop.signum:
