@@ -109,7 +109,7 @@ class GapFill(Windowed):
         if frames and self.out_header is None:
             if frames[0].get("positions") is None:
                 what = "joint angles" if frames[0].get("channels") is not None else "no data"
-                raise FilterError(f"gapfill fills missing positions, and this {self.in_header.kind} stream "
+                raise FilterError(f"gapfill fills missing positions, and this {self.in_header.kind} take "
                                   f"has {what} but no positions (run `mocapctl fk` first)",
                                   self.in_header.source or "<stream>")
             self.out_header = self.in_header
