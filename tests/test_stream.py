@@ -102,6 +102,26 @@ def test_a_position_that_is_not_null_or_three_numbers_is_refused_naming_the_line
         list(StreamReader(io.BytesIO(data), "<t>"))
 
 
+_JSON = st.recursive(st.none() | st.booleans() | st.integers() | st.floats(allow_nan=False)
+                     | st.text(max_size=3), lambda kids: st.lists(kids, max_size=4)
+                     | st.dictionaries(st.text(max_size=2), kids, max_size=3), max_leaves=8)
+_POSITION = st.none() | st.lists(st.floats(allow_nan=False) | st.integers(), min_size=3, max_size=3) | _JSON
+
+
+@given(st.lists(_POSITION, max_size=12))
+def test_the_position_check_agrees_with_its_definition(positions):
+    """The fast check against the plain reading of the spec: null, or a list of three
+    JSON numbers (bool is not a number), the first failing entry named."""
+    from formats.stream.codec import first_bad_position
+
+    def ok(p):
+        return p is None or (type(p) is list and len(p) == 3
+                             and all(type(v) in (int, float) for v in p))
+
+    want = next((i for i, p in enumerate(positions) if not ok(p)), None)
+    assert first_bad_position(positions) == want
+
+
 def test_version_1_streams_still_read_and_1x_too():
     for version in (b"1", b'"1"', b'"1.1"', b'"1.7"'):
         first = b'{"type": "header", "version": ' + version + b', "kind": "x", "frame_rate": 1}\n'

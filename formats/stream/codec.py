@@ -320,21 +320,37 @@ def _brief(value, limit: int = 40) -> str:
     return text[:limit]
 
 
-def first_bad_position(positions: list, F=float, I=int, L=list) -> int | None:  # noqa: E741
+def first_bad_position(positions: list) -> int | None:
     """The index of the first entry of a frame's ``positions`` that is neither ``null``
     nor ``[x, y, z]`` numbers (``[null, 1, 2]``, ``[1, 2]``, ``true``…), else None.
 
-    Every frame with positions passes here, so the loop is written for speed (about
-    2 µs for 40 markers, against 4 µs to parse the line): class identity only, the
-    classes as locals (JSON numbers parse to float or int, never bool).
+    Every frame with positions passes here, so :func:`_all_positions_valid` runs
+    first (about 1.7 µs for 40 markers, against 4 µs to parse the line); the
+    entry is looked for only when something is wrong.
     """
-    for p in positions:
-        if p is not None and not (p.__class__ is L and len(p) == 3 and
-                                  (p[0].__class__ is F or p[0].__class__ is I) and
-                                  (p[1].__class__ is F or p[1].__class__ is I) and
-                                  (p[2].__class__ is F or p[2].__class__ is I)):
-            return next(i for i, q in enumerate(positions) if q is p)  # rare: which one
-    return None
+    if _all_positions_valid(positions):
+        return None
+    return next(i for i, p in enumerate(positions) if p is not None and not _valid_position(p))
+
+
+def _all_positions_valid(positions, F=float, I=int, L=list) -> bool:  # noqa: E741
+    # the classes are locals, the triple is unpacked (a wrong length raises): JSON numbers
+    # parse to float or int, never bool; a str or dict of three unpacks, then fails the class test
+    try:
+        for p in positions:
+            if p is not None:
+                x, y, z = p
+                if not (p.__class__ is L and (x.__class__ is F or x.__class__ is I) and
+                        (y.__class__ is F or y.__class__ is I) and (z.__class__ is F or z.__class__ is I)):
+                    return False
+    except (TypeError, ValueError):
+        return False
+    return True
+
+
+def _valid_position(p) -> bool:
+    return (p.__class__ is list and len(p) == 3
+            and all(v.__class__ is float or v.__class__ is int for v in p))
 
 
 class LineSource:
