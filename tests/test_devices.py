@@ -34,12 +34,12 @@ def test_every_builtin_driver_is_listed_with_every_option_it_takes(runner):
     found = {d["scheme"]: d for d in orjson.loads(runner.invoke(cli, ["devices", "--json"]).stdout_bytes)}
     assert set(found) >= set(BUILTIN) and len(BUILTIN) >= 6  # bvh asf aoa trc c3d synth, at least
     blocks: dict[str, list[str]] = {}  # the lines under each "scheme  (origin)" line
+    under: list[str] = []
     for line in text.splitlines():
         if line.startswith(" "):
-            blocks[head].append(line.strip())
+            under.append(line.strip())
         else:
-            head = line
-            blocks[head] = []
+            under = blocks[line] = []
     for scheme in BUILTIN:
         options = driver_class(scheme).all_options()
         assert options[:len(COMMON_OPTIONS)] == COMMON_OPTIONS and len(options) > len(COMMON_OPTIONS)
