@@ -323,8 +323,10 @@ class File:
         if self.properties.blocks:
             yield from self._module().read_blocks(self.path, size, name=self.name)
             return
+        from formats.model import Motion
+
         take = self.read()
-        channels = getattr(take, "channels", None)
+        channels = take.channels if isinstance(take, Motion) else None
         positions = take.positions
         for lo in range(0, take.frame_count, size):
             yield (None if channels is None else channels[lo:lo + size],

@@ -1,7 +1,7 @@
-"""Where streams and files come from and go to: ``-`` for stdin/stdout, atomic outputs.
+"""Where outputs go: ``-`` for stdout, files written atomically.
 
-Every command that opens an input or writes an output file uses these, so
-that ``-`` means the same thing everywhere and no command leaves a
+Every command that writes uses these (inputs are opened by ``formats.open``),
+so that ``-`` means the same thing everywhere and no command leaves a
 half-written file behind: outputs are written to a temporary file beside the
 target and renamed into place only when complete.
 """
@@ -15,28 +15,13 @@ import sys
 import tempfile
 from typing import IO, Iterator
 
-
-from formats.registry import STREAM_EXTENSIONS, display_name, is_std, is_stream_path  # noqa: F401 (one home)
+from formats.registry import is_std
 
 
 class OutputExistsError(FileExistsError):
     """An output file exists and ``--force`` was not given (exit 1)."""
 
     exit_code = 1
-
-
-@contextlib.contextmanager
-def open_input(path) -> Iterator[IO[bytes]]:
-    """A binary file to read: stdin for ``-``."""
-    if is_std(path):
-        yield sys.stdin.buffer
-    else:
-        with open(path, "rb") as fp:
-            yield fp
-
-
-def stdout_binary() -> IO[bytes]:
-    return sys.stdout.buffer
 
 
 @contextlib.contextmanager
