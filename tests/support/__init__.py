@@ -7,6 +7,8 @@
 - ``samples``: small files in the formats' own text (ASF/AMC, deep BVH chains).
 - ``mutations``: small random edits of a valid file, for the readers' property tests.
 - ``fuzz_targets``: every reader as a fuzz target with its seeds (hypothesis and atheris).
+- ``browser``: a headless Chromium driven over the DevTools protocol (load a page, run
+  JavaScript in it, take a screenshot); tests using it skip where no Chromium is installed.
 
 ``tests/conftest.py`` holds only the fixtures, built on these.
 """
