@@ -19,47 +19,15 @@ their triangles.
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass
 
 import numpy as np
 
-LEFT, CENTRE, RIGHT = 0, 1, 2
-# default palette (linear 0..1 RGB): left blue, centre grey, right orange-red
+from formats.conventions import CENTRE, side_of
+
+# default palette (linear 0..1 RGB), indexed by side (formats.conventions.LEFT ...): left blue, centre grey, right orange-red
 SIDE_RGB = np.array([[0.22, 0.49, 0.85], [0.62, 0.64, 0.68], [0.89, 0.36, 0.24]])
 JOINT_DARKEN = 0.8  # spheres a little darker than their bones
-
-# the CMU ASF bone names after their l/r prefix (lhumerus, rfemur ...)
-_ASF_PARTS = {"hipjoint", "femur", "tibia", "foot", "toes", "clavicle", "humerus", "radius",
-              "wrist", "hand", "fingers", "thumb"}
-
-
-def side_of(name: str) -> int:
-    """LEFT, RIGHT or CENTRE from a joint or marker name.
-
-    ``LeftArm``, ``mixamorig:LeftHand``, ``LHipJoint``, ``L_Foot``, ``l.hand``,
-    ``LASI``, ``hand.L``, ``Foot_l``, ``Bip01_L_Thigh``, ``lhumerus`` are left (the same with
-    Right/R right); a namespace before ``:`` is ignored. A one-letter prefix
-    counts only before a capital, a digit or a separator (so ``LowerBack``
-    and ``Root`` are centre).
-    """
-    base = name.rsplit(":", 1)[-1].strip()
-    low = base.lower()
-    if not low:
-        return CENTRE
-    tokens = [t for t in re.split(r"[_.\- ]+", low) if t]
-    for word, letter, side in (("left", "l", LEFT), ("right", "r", RIGHT)):
-        if word in tokens or letter in tokens:  # Bip01_L_Thigh, hand.L, L_Foot, BN_Ear_R_01
-            return side
-        if low.startswith(word):  # LeftArm, leftFoot
-            return side
-        if low[0] == letter and len(low) > 1:
-            nxt = base[1]
-            if base[0].isupper() and (nxt.isupper() or nxt.isdigit()):  # LHipJoint, LASI, R1
-                return side
-            if low[1:] in _ASF_PARTS:  # lhumerus, rfemur
-                return side
-    return CENTRE
 
 
 @dataclass
