@@ -74,6 +74,7 @@ class FileFormat:
     description: str = ""
     options: tuple[FormatOption, ...] = ()
     library: str | None = None  # a PyPI package the module needs
+    extra: str | None = None  # the mocapctl extra that installs it (``pip install 'mocapctl[gltf]'``)
     header_only: bool = False  # the module reads the header without the frames (``read_header``)
     blocks: bool = False  # the module reads a long file a block at a time (``read_blocks``)
     companions: bool = False  # reading takes other files too (``companion_files``: ASF and AMC)
@@ -83,8 +84,10 @@ class FileFormat:
             return importlib.import_module(self.module)
         except ImportError as e:
             if self.library and getattr(e, "name", None) == self.library:
-                raise MissingLibraryError(f"reading {self.name} files needs the Python package "
-                                          f"{self.library!r}: pip install {self.library}") from None
+                verb = "reading" if self.can_read else "writing"
+                install = f"'mocapctl[{self.extra}]'" if self.extra else self.library
+                raise MissingLibraryError(f"{verb} {self.name} files needs the Python package "
+                                          f"{self.library!r}: pip install {install}") from None
             raise
 
 
@@ -117,6 +120,10 @@ FORMATS: dict[str, FileFormat] = {
                       companions=True,
                       description="Acclaim motion; its .asf is found beside it or given as "
                                   "'subject.asf?motion=take.amc'"),
+    "gltf": FileFormat("gltf", (".gltf",), "formats.gltf", "motion", can_read=False, library="pygltflib",
+                       extra="gltf", description="glTF 2.0 JSON (buffer embedded): skinned skeleton + animation"),
+    "glb": FileFormat("glb", (".glb",), "formats.glb", "motion", can_read=False, library="pygltflib",
+                      extra="gltf", description="binary glTF 2.0: skinned skeleton + animation"),
     STREAM: FileFormat(STREAM, STREAM_EXTENSIONS, "formats.stream", STREAM, header_only=True,
                        description="the mocapctl frame stream (NDJSON); '-' is stdin/stdout"),
 }
@@ -226,6 +233,8 @@ def open(path, format: str | None = None, writing: bool = False, **options) -> "
                           "; '-' is a mocapctl stream", where)
     if writing and not fmt.can_write:
         raise FormatError(f"mocapctl cannot write {fmt.name} files", where)
+    if not writing and not fmt.can_read:
+        raise FormatError(f"mocapctl cannot read {fmt.name} files (it writes them)", where)
     options = {**query, **options}
     known = {o.name: o for o in fmt.options}
     for key in options:
@@ -343,7 +352,12 @@ class File:
         kwargs = {} if precision is None else {"precision": precision}
         if target is None:
             target = sys.stdout.buffer if is_std(self.path) else self.path
-        self._module().write(take, target, **kwargs)
+        try:
+            self._module().write(take, target, **kwargs)
+        except FormatError as e:  # about a temporary name the caller gave: say the output's
+            if not isinstance(target, (str, os.PathLike)) or e.path != os.fspath(target) or target == self.path:
+                raise
+            raise FormatError(e.message, self.name, e.line, e.offset) from None
 
     def check_precision(self, precision: int | None) -> None:
         """A FormatError if ``precision`` is given and this format's writer takes none (what

@@ -19,9 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from hal.errors import KinematicsError
-from formats.rotations import euler_to_matrix
-
-from formats.conventions import POSITION_MODES
+from formats import pose
 
 
 def _channels(skeleton, channels) -> np.ndarray:
@@ -34,42 +32,13 @@ def _channels(skeleton, channels) -> np.ndarray:
 
 
 def local_translations(skeleton, channels: np.ndarray, position_channels: str = "replace") -> np.ndarray:
-    """``(F, J, 3)`` local translations: OFFSETs with position channels applied."""
-    if position_channels not in POSITION_MODES:
-        raise ValueError(f"position_channels must be one of {POSITION_MODES}")
-    channels = _channels(skeleton, channels)
-    frames = channels.shape[0]
-    t = np.broadcast_to(skeleton.offsets, (frames, len(skeleton), 3)).copy()
-    starts = skeleton.channel_starts
-    for j, joint in enumerate(skeleton.joints):
-        for k, name in enumerate(joint.channels):
-            if name.endswith("position"):
-                axis = "XYZ".index(name[0])
-                col = channels[:, starts[j] + k]
-                if position_channels == "replace":
-                    t[:, j, axis] = col
-                else:
-                    t[:, j, axis] += col
-    return t
+    """``(F, J, 3)`` local translations: OFFSETs with position channels applied (``formats.pose``)."""
+    return pose.local_translations(skeleton, _channels(skeleton, channels), position_channels)
 
 
 def local_rotations(skeleton, channels: np.ndarray) -> np.ndarray:
-    """``(F, J, 3, 3)`` local rotation matrices from the rotation channels."""
-    channels = _channels(skeleton, channels)
-    frames = channels.shape[0]
-    rot = np.broadcast_to(np.eye(3), (frames, len(skeleton), 3, 3)).copy()
-    starts = skeleton.channel_starts
-    for j, joint in enumerate(skeleton.joints):
-        cols = [starts[j] + k for k, name in enumerate(joint.channels) if name.endswith("rotation")]
-        order = skeleton.rotation_order(j)
-        if len(cols) == 3:
-            rot[:, j] = euler_to_matrix(channels[:, cols], order)
-        elif cols:  # fewer than three rotation channels: multiply the ones present
-            from formats.rotations import axis_matrix
-
-            for axis_name, c in zip(order, cols):
-                rot[:, j] = rot[:, j] @ axis_matrix("XYZ".index(axis_name), np.radians(channels[:, c]))
-    return rot
+    """``(F, J, 3, 3)`` local rotation matrices from the rotation channels (``formats.pose``)."""
+    return pose.local_rotations(skeleton, _channels(skeleton, channels))
 
 
 def forward(skeleton, channels: np.ndarray, position_channels: str = "replace",
