@@ -21,6 +21,7 @@ import sys
 import click
 
 from mocapctl import __version__, signals
+from mocapctl.messages import classify as _classify, message as _message
 from mocapctl.commands import BUILTIN
 
 _DEBUG = False
@@ -85,30 +86,6 @@ def cli(debug):
     """
     global _DEBUG
     _DEBUG = _DEBUG or debug
-
-
-def _classify(exc: BaseException) -> int | None:
-    """Exit code for an error we know how to report in one line, else None.
-
-    Every typed error of ``formats``, ``hal`` and ``mocapctl`` carries its code
-    (``exit_code``: 2 bad input or usage, 1 a failure at run time); any other
-    OSError is a failure of the machine (1).
-    """
-    code = getattr(exc, "exit_code", None)
-    if isinstance(code, int) and not isinstance(code, bool):
-        return code
-    if isinstance(exc, OSError):
-        return 1
-    return None
-
-
-def _message(exc: BaseException) -> str:
-    """The error as one printable line: its first line, control characters escaped."""
-    if isinstance(exc, OSError) and exc.filename and exc.strerror:
-        text = f"{exc.filename}: {exc.strerror}"
-    else:
-        text = str(exc).split("\n")[0] or type(exc).__name__
-    return "".join(c if c.isprintable() else c.encode("unicode_escape").decode("ascii") for c in text)
 
 
 def _quiet_broken_pipe() -> None:

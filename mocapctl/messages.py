@@ -1,0 +1,33 @@
+"""An error as an exit code and one printable line: the classification the CLI edge uses.
+
+``mocapctl/cli.py`` prints these for the command that failed; ``mocapctl batch``
+records them per take in its manifest. Every typed error of ``formats``,
+``hal`` and ``mocapctl`` carries its ``exit_code`` (2 bad input or usage, 1 a
+failure at run time); any other OSError is a failure of the machine (1).
+"""
+
+from __future__ import annotations
+
+
+def classify(exc: BaseException) -> int | None:
+    """Exit code for an error we know how to report in one line, else None."""
+    code = getattr(exc, "exit_code", None)
+    if isinstance(code, int) and not isinstance(code, bool):
+        return code
+    if isinstance(exc, OSError):
+        return 1
+    return None
+
+
+def message(exc: BaseException) -> str:
+    """The error as one printable line: its first line, control characters escaped."""
+    if isinstance(exc, OSError) and exc.filename and exc.strerror:
+        text = f"{exc.filename}: {exc.strerror}"
+    else:
+        text = str(exc).split("\n")[0] or type(exc).__name__
+    return printable(text)
+
+
+def printable(text: str) -> str:
+    """``text`` with control characters (newlines included) escaped."""
+    return "".join(c if c.isprintable() else c.encode("unicode_escape").decode("ascii") for c in text)
