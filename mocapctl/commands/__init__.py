@@ -7,6 +7,7 @@ Third-party commands register in the entry-point group ``mocapctl.commands``.
 """
 
 BUILTIN = {
+    "batch": "mocapctl.commands.batch:batch",
     "capture": "mocapctl.commands.capture:capture",
     "convert": "mocapctl.commands.convert:convert",
     "devices": "mocapctl.commands.devices:devices",

@@ -1,0 +1,242 @@
+"""Run a batch: choose what is to do, run each take as the single command would, record it.
+
+:func:`run_take` is the whole work of one take, in a worker or in this
+process: the command's own click object, run in-process with the argv a
+user would type (``cmd.main(argv, standalone_mode=False)``), so a take's
+output is byte for byte what ``mocapctl COMMAND ...`` writes. It installs no
+signal handler (Dask runs it outside the main thread, where
+``mocapctl.signals`` leaves handlers alone); an error becomes its exit code
+and one line by the CLI edge's own classification (``mocapctl.messages``),
+and what the command says on stderr (convert's notes) is kept as the take's
+notes.
+
+:func:`run` is the loop: takes whose output exists are skipped (unless
+``force``), takes recorded as failed wait for ``retry_failed``; the first
+take to do runs here, in the parent, which compiles (or loads) the numba
+kernels into the cache before any worker starts (concurrent cache writes
+can crash numba); the rest go to the executor of :mod:`.engine`, at most as
+many at once as it has slots, so that Ctrl-C finds only running takes in
+flight: nothing new starts, the running ones finish and are recorded (a
+second Ctrl-C abandons them), and the manifest resumes.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import importlib
+import io
+import os
+import signal
+import threading
+import time
+from collections import deque
+from concurrent.futures import FIRST_COMPLETED, wait
+from dataclasses import dataclass, field
+
+from mocapctl import signals
+from mocapctl.batch import manifest as mf
+from mocapctl.batch.command import FileCommand
+from mocapctl.batch.takes import Take
+from mocapctl.messages import classify, message, printable
+
+WARM_TRIES = 5  # takes tried in the parent for one that succeeds
+_COMMANDS: dict = {}
+
+
+def load_command(spec: str):
+    """The click command ``module:attribute``, imported once per process."""
+    cmd = _COMMANDS.get(spec)
+    if cmd is None:
+        module, attr = spec.split(":")
+        cmd = _COMMANDS[spec] = getattr(importlib.import_module(module), attr)
+    return cmd
+
+
+def run_take(spec: str, argv: list[str]) -> dict:
+    """Run ``mocapctl <command> ARGV`` in this process: ``{"code", "error", "seconds", "notes"}``.
+
+    On the main thread a signal (Ctrl-C) stops the take and is raised again
+    (KeyboardInterrupt, or :class:`mocapctl.signals.Terminated`), as the
+    single command would exit 130/143.
+    """
+    import click
+
+    cmd = load_command(spec)
+    notes = io.StringIO()
+    code, error = 0, None
+    start = time.perf_counter()
+    with contextlib.redirect_stderr(notes):
+        try:
+            rv = cmd.main(argv, prog_name=f"mocapctl {cmd.name}", standalone_mode=False)
+            if isinstance(rv, int) and not isinstance(rv, bool):
+                code = rv
+        except click.Abort as e:  # click's form of a KeyboardInterrupt
+            raise (e.__cause__ if isinstance(e.__cause__, KeyboardInterrupt) else KeyboardInterrupt()) from None
+        except click.exceptions.Exit as e:
+            code = e.exit_code
+        except click.ClickException as e:
+            code, error = e.exit_code, printable(e.format_message().split("\n")[0])
+        except signals.Interrupted as e:
+            raise signals.Terminated() if e.signum == signal.SIGTERM else KeyboardInterrupt() from None
+        except Exception as e:  # noqa: BLE001 - a take's failure is recorded, the batch goes on
+            c = classify(e)
+            code = 1 if c is None else c
+            error = message(e) if c is not None else f"internal error: {type(e).__name__}: {message(e)}"
+    if code >= signals.EXIT_SIGNAL_BASE and threading.current_thread() is threading.main_thread():
+        raise signals.Terminated() if code == signals.EXIT_SIGNAL_BASE + signal.SIGTERM else KeyboardInterrupt()
+    if code and error is None:
+        error = f"exit status {code}"
+    return {"code": code, "error": error, "seconds": time.perf_counter() - start,
+            "notes": [printable(line) for line in notes.getvalue().splitlines() if line.strip()]}
+
+
+@dataclass
+class Options:
+    jobs: int | None = None        # worker processes of the local cluster (default: one per core)
+    scheduler: str | None = None   # tcp://HOST:PORT of an existing Dask scheduler
+    manifest: str | None = None    # default: mocapctl-batch.jsonl in the outputs' folder
+    force: bool = False            # run every take, replacing outputs
+    retry_failed: bool = False     # also run the takes the manifest records as failed
+    dashboard: bool = False        # say where Dask's dashboard is
+
+
+@dataclass
+class Summary:
+    total: int = 0
+    done: int = 0
+    skipped: int = 0
+    failed: int = 0
+    held: int = 0                  # failed in an earlier run, not retried (no --retry-failed)
+    interrupted: int = 0           # 130 / 143 when SIGINT / SIGTERM stopped the run
+    manifest: str = ""
+    seconds: float = 0.0
+    failures: list = field(default_factory=list)   # (take, error), this run's
+
+    @property
+    def exit_code(self) -> int:
+        return self.interrupted or (1 if (self.failed or self.held) else 0)
+
+
+class Reporter:
+    """What the run tells as it goes; the command draws it (a progress bar, one line per failure)."""
+
+    def started(self, summary: Summary, todo: int) -> None: ...
+    def finished(self, take: Take, rec: dict, summary: Summary) -> None: ...
+    def tick(self, summary: Summary) -> None: ...
+    def say(self, text: str) -> None: ...
+    def close(self) -> None: ...
+
+
+def select(takes: list[Take], previous: dict, force: bool, retry_failed: bool):
+    """(to do, skipped: the output exists, held: failed before and not to be retried)."""
+    todo, skipped, held = [], [], []
+    for t in takes:
+        prev = previous.get(mf.key(t.output))
+        if force:
+            todo.append(t)
+        elif os.path.exists(t.output):
+            skipped.append(t)
+        elif prev is not None and prev["status"] == "failed" and not retry_failed:
+            held.append(t)
+        else:
+            todo.append(t)
+    return todo, skipped, held
+
+
+def run(cmd: FileCommand, takes: list[Take], options: list[str], opts: Options,
+        manifest_path: str, reporter: Reporter | None = None) -> Summary:
+    reporter = reporter or Reporter()
+    start = time.perf_counter()
+    summary = Summary(total=len(takes), manifest=manifest_path)
+    manifest = mf.Manifest(manifest_path)
+    todo, skipped, held = select(takes, mf.load(manifest_path), opts.force, opts.retry_failed)
+    summary.held = len(held)
+    for t in skipped:
+        manifest.append(mf.record(cmd.name, options, t.input, t.output, "skipped"))
+    summary.skipped = len(skipped)
+    reporter.started(summary, len(todo))
+
+    def finish(take: Take, out: dict) -> None:
+        rec = mf.record(cmd.name, options, take.input, take.output, "done" if out["code"] == 0 else "failed",
+                        out["seconds"], out["error"], out["code"] or None)
+        if out["notes"]:
+            rec["notes"] = out["notes"]
+        manifest.append(rec)
+        if out["code"] == 0:
+            summary.done += 1
+        else:
+            summary.failed += 1
+            summary.failures.append((take, out["error"]))
+        reporter.finished(take, rec, summary)
+
+    queue = deque(todo)
+    try:
+        for folder in sorted({os.path.dirname(os.path.abspath(t.output)) for t in todo}):
+            os.makedirs(folder, exist_ok=True)
+        # in this process until one take is done: the numba kernels it needs are then in the
+        # cache before a worker starts (a take that fails may not have reached them)
+        for _ in range(WARM_TRIES):
+            if not queue:
+                break
+            take = queue.popleft()
+            out = run_take(cmd.spec, cmd.argv(take, options, opts.force))
+            finish(take, out)
+            if out["code"] == 0:
+                break
+        if queue:
+            _dispatch(cmd, queue, options, opts, finish, summary, reporter)
+    except KeyboardInterrupt as e:  # SIGINT, or SIGTERM as mocapctl.signals.Terminated
+        summary.interrupted = signals.EXIT_SIGNAL_BASE + int(getattr(e, "signum", signal.SIGINT))
+    finally:
+        summary.seconds = time.perf_counter() - start
+        reporter.close()
+        manifest.compact([t.output for t in takes])
+    return summary
+
+
+def _dispatch(cmd, queue, options, opts, finish, summary, reporter) -> None:
+    from mocapctl.batch.engine import open_engine
+
+    with open_engine(opts.jobs, opts.scheduler, opts.dashboard) as engine:
+        if opts.dashboard:
+            reporter.say(f"dashboard: {engine.dashboard}" if engine.dashboard else
+                         "no dashboard: it needs the Python package 'bokeh' on the scheduler")
+        inflight: dict = {}
+        try:
+            while queue or inflight:
+                while queue and len(inflight) < engine.slots:
+                    take = queue.popleft()
+                    inflight[engine.executor.submit(run_take, cmd.spec,
+                                                    cmd.argv(take, options, opts.force))] = take
+                done, _ = wait(list(inflight), timeout=0.5, return_when=FIRST_COMPLETED)
+                for f in done:
+                    finish(inflight.pop(f), _outcome(f))
+                reporter.tick(summary)
+        except KeyboardInterrupt:
+            queue.clear()
+            if inflight:
+                reporter.say(f"interrupted: letting {len(inflight)} running take(s) finish "
+                             "(Ctrl-C again to abandon them)")
+                try:
+                    for f in _as_done(inflight):
+                        finish(inflight.pop(f), _outcome(f))
+                except KeyboardInterrupt:
+                    for f in inflight:
+                        f.cancel()
+                    reporter.say(f"abandoned {len(inflight)} running take(s): not in the manifest")
+            raise
+
+
+def _as_done(inflight: dict):
+    while inflight:
+        done, _ = wait(list(inflight), return_when=FIRST_COMPLETED)
+        yield from done
+
+
+def _outcome(future) -> dict:
+    """A future's result; a take whose worker died is a failure of its own."""
+    try:
+        return future.result()
+    except Exception as e:  # noqa: BLE001 - the worker, not the take, failed: record it, go on
+        return {"code": 1, "error": f"the worker failed: {type(e).__name__}: {message(e)}",
+                "seconds": 0.0, "notes": []}

@@ -1,0 +1,96 @@
+"""``mocapctl batch COMMAND INPUTS... -o TEMPLATE``: one file-to-file command over many takes."""
+
+from __future__ import annotations
+
+import sys
+
+import click
+
+from mocapctl.options import force_opt
+
+_FIELDS = "{stem} {name} {ext} {parent} {relpath} {reldir}"
+
+
+def _spec(command: click.Command) -> str:
+    """"module:attribute" under which ``command`` imports, for the worker processes."""
+    module = sys.modules.get(getattr(command.callback, "__module__", ""), None)
+    for attr, value in vars(module or object()).items():
+        if value is command:
+            return f"{module.__name__}:{attr}"
+    from mocapctl.batch.errors import BatchUsageError
+
+    raise BatchUsageError(f"{command.name!r} cannot be imported by name, so it cannot run in workers")
+
+
+@click.command("batch", context_settings={"ignore_unknown_options": True})
+@click.argument("command", metavar="COMMAND")
+@click.argument("args", nargs=-1, type=click.UNPROCESSED, metavar="INPUTS... [OPTIONS]")
+@click.option("-o", "--output", "template", required=True, metavar="TEMPLATE",
+              help="Each take's output, named by fields of its input: " + _FIELDS
+                   + " (out/{stem}.trc, {parent}/{stem}.mp4, out/{relpath}.trc keeps the tree).")
+@click.option("--from-list", type=click.File("r"), metavar="FILE",
+              help="Read input paths from FILE, one a line ('-': stdin; '#' comments).")
+@click.option("-j", "--jobs", type=click.IntRange(min=1), metavar="N",
+              help="Worker processes of the local Dask cluster (default: one per core).")
+@click.option("--scheduler", metavar="ADDRESS",
+              help="Run on an existing Dask cluster (tcp://HOST:8786) instead of a local one; its "
+                   "workers need mocapctl installed and must see the same paths.")
+@click.option("--manifest", metavar="FILE",
+              help="The JSON-lines record of the takes (default: mocapctl-batch.jsonl in the "
+                   "folder of the outputs).")
+@click.option("--retry-failed", is_flag=True,
+              help="Also run the takes the manifest records as failed (by default they wait).")
+@force_opt
+@click.option("-q", "--quiet", is_flag=True, help="No progress bar and no summary when all went well.")
+@click.option("--dashboard", is_flag=True, help="Print the URL of Dask's dashboard (needs bokeh).")
+@click.pass_context
+def batch(ctx, command, args, template, from_list, jobs, scheduler, manifest, retry_failed, force,
+          quiet, dashboard):
+    """Run COMMAND (convert, render, fk, a filter: any command with an input and an
+    output file) on every input, each output named by TEMPLATE. Every option
+    that is not batch's own goes to COMMAND.
+
+    \b
+      mocapctl batch convert 'cmu/**/*.bvh' -o 'out/{relpath}.trc' --from-units cm
+      mocapctl batch render 'takes/*.bvh' -o 'video/{stem}.mp4' --size 1280x720 --jobs 2
+      mocapctl batch convert --from-list todo.txt -o '{parent}/{stem}.c3d' \\
+          --scheduler tcp://head:8786
+
+    Each take runs the same code as the single command, in Dask worker
+    processes that import once; outputs are byte for byte what the command
+    writes alone. An output that exists is done (skipped unless --force); a
+    take that failed before waits for --retry-failed; the manifest records
+    every take (input, output, its size and mtime, options, version, status,
+    seconds, error). Ctrl-C starts nothing new, lets running takes finish
+    and leaves a manifest that resumes. Exit 0 when every take is done, 1
+    when any failed, 2 for bad usage, 130/143 when interrupted.
+    """
+    from mocapctl.batch import manifest as mf
+    from mocapctl.batch.command import file_command
+    from mocapctl.batch.errors import BatchUsageError
+    from mocapctl.batch.progress import StderrReporter, summary_line
+    from mocapctl.batch.runner import Options, run
+    from mocapctl.batch.takes import expand, plan, read_list, template_folder
+
+    group = ctx.parent.command if ctx.parent is not None else None
+    target = group.get_command(ctx.parent, command) if isinstance(group, click.Group) else None
+    if target is None or command == "batch":
+        raise BatchUsageError(f"no command {command!r} to run in a batch")
+    fc = file_command(command, target, _spec(target))
+    inputs, options = fc.split(list(args))
+    listed = read_list(from_list.read()) if from_list is not None else []
+    if not inputs and from_list is None:
+        raise BatchUsageError("no INPUTS: give files, globs ('cmu/**/*.bvh') or --from-list FILE")
+    takes = plan(expand(inputs, listed), template)
+    if not takes:
+        raise BatchUsageError("--from-list names no file")
+    fc.check(takes[0], options)
+    path = manifest or mf.default_path(template_folder(template))
+    opts = Options(jobs=jobs, scheduler=scheduler, manifest=path, force=force,
+                   retry_failed=retry_failed, dashboard=dashboard)
+    summary = run(fc, takes, options, opts, path,
+                  StderrReporter(command, bar=not quiet and sys.stderr.isatty()))
+    if summary.exit_code or not quiet:
+        click.echo(f"mocapctl batch: {summary_line(summary)}", err=True)
+    if summary.exit_code:
+        raise click.exceptions.Exit(summary.exit_code)

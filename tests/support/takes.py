@@ -1,0 +1,76 @@
+"""Generated BVH takes for the batch tests and bench: many distinct files, no corpus needed.
+
+``cmu_like_bvh``: a take shaped like the CMU library's (cgspeed's BVH
+conversion): 31 joints (Hips ... RThumb) and 7 End Sites, ZYX
+rotations, 96 channels, at 120 Hz; ``frames`` frames of smooth motion that
+``seed`` varies (sums of sines, amplitudes of a walk). Text with 6 decimals,
+as bvh.dumps writes it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+# name, parent, offset (CMU's, in its inches-like units)
+_CMU = (
+    ("Hips", None, (0, 0, 0)),
+    ("LHipJoint", "Hips", (0, 0, 0)), ("LeftUpLeg", "LHipJoint", (1.36, -1.79, 0.84)),
+    ("LeftLeg", "LeftUpLeg", (2.45, -6.73, 0)), ("LeftFoot", "LeftLeg", (2.56, -7.04, 0)),
+    ("LeftToeBase", "LeftFoot", (0.16, -0.43, 2.32)), ("LeftToeBase_End", "LeftToeBase", (0, 0, 1.19)),
+    ("RHipJoint", "Hips", (0, 0, 0)), ("RightUpLeg", "RHipJoint", (-1.31, -1.79, 0.84)),
+    ("RightLeg", "RightUpLeg", (-2.54, -6.98, 0)), ("RightFoot", "RightLeg", (-2.57, -7.06, 0)),
+    ("RightToeBase", "RightFoot", (-0.15, -0.41, 2.25)), ("RightToeBase_End", "RightToeBase", (0, 0, 1.21)),
+    ("LowerBack", "Hips", (0, 0, 0)), ("Spine", "LowerBack", (0.03, 2.04, -0.19)),
+    ("Spine1", "Spine", (0.05, 2.06, -0.1)), ("Neck", "Spine1", (0, 0, 0)),
+    ("Neck1", "Neck", (-0.03, 1.59, 0.09)), ("Head", "Neck1", (-0.01, 1.59, -0.17)),
+    ("Head_End", "Head", (0, 1.6, 0)),
+    ("LeftShoulder", "Spine1", (0, 0, 0)), ("LeftArm", "LeftShoulder", (3.54, 0.9, -0.31)),
+    ("LeftForeArm", "LeftArm", (4.95, 0, 0)), ("LeftHand", "LeftForeArm", (3.29, 0, 0)),
+    ("LeftFingerBase", "LeftHand", (0, 0, 0)), ("LeftHandIndex1", "LeftFingerBase", (0.71, 0, 0)),
+    ("LeftHandIndex1_End", "LeftHandIndex1", (0.57, 0, 0)),
+    ("LThumb", "LeftHand", (0, 0, 0)), ("LThumb_End", "LThumb", (0.58, 0, 0.58)),
+    ("RightShoulder", "Spine1", (0, 0, 0)), ("RightArm", "RightShoulder", (-3.38, 0.75, 0.1)),
+    ("RightForeArm", "RightArm", (-5.05, 0, 0)), ("RightHand", "RightForeArm", (-3.42, 0, 0)),
+    ("RightFingerBase", "RightHand", (0, 0, 0)), ("RightHandIndex1", "RightFingerBase", (-0.69, 0, 0)),
+    ("RightHandIndex1_End", "RightHandIndex1", (-0.56, 0, 0)),
+    ("RThumb", "RightHand", (0, 0, 0)), ("RThumb_End", "RThumb", (-0.58, 0, 0.58)),
+)
+ROOT_CHANNELS = ("Xposition", "Yposition", "Zposition", "Zrotation", "Yrotation", "Xrotation")
+JOINT_CHANNELS = ("Zrotation", "Yrotation", "Xrotation")
+
+
+def cmu_like_skeleton():
+    from formats.model import Joint, Skeleton
+
+    names = [n for n, _, _ in _CMU]
+    joints = []
+    for name, parent, offset in _CMU:
+        end = name.endswith("_End")
+        channels = ROOT_CHANNELS if parent is None else (() if end else JOINT_CHANNELS)
+        joints.append(Joint(name, -1 if parent is None else names.index(parent),
+                            tuple(float(v) for v in offset), channels, end_site=end))
+    return Skeleton(tuple(joints))
+
+
+def cmu_like_motion(frames: int = 2700, seed: int = 0, rate: float = 120.0):
+    from formats.model import Motion
+
+    skeleton = cmu_like_skeleton()
+    rng = np.random.default_rng(seed)
+    count = sum(len(j.channels) for j in skeleton.joints)
+    t = np.arange(frames)[:, None] / rate
+    freq = rng.uniform(0.3, 2.0, (1, count))
+    phase = rng.uniform(0, 2 * np.pi, (1, count))
+    amp = rng.uniform(2.0, 30.0, (1, count))
+    channels = amp * np.sin(2 * np.pi * freq * t + phase)
+    channels[:, 0] = 10.0 * t[:, 0]          # the root walks along X
+    channels[:, 1] = 17.0 + channels[:, 1] / 20
+    channels[:, 2] /= 10
+    return Motion(skeleton, channels, 1.0 / rate)
+
+
+def cmu_like_bvh(frames: int = 2700, seed: int = 0, rate: float = 120.0) -> bytes:
+    """The BVH text of a generated CMU-shaped take (see the module doc)."""
+    from formats import bvh
+
+    return bvh.dumps(cmu_like_motion(frames, seed, rate), precision=6).encode()
