@@ -19,4 +19,5 @@ BUILTIN = {
     "resample": "mocapctl.commands.resample:resample",
     "smooth": "mocapctl.commands.smooth:smooth",
     "trim": "mocapctl.commands.trim:trim",
+    "view": "mocapctl.commands.view:view",
 }

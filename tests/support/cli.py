@@ -10,11 +10,13 @@ import this checkout first.
 
 from __future__ import annotations
 
+import contextlib
 import io
 import os
 import signal
 import subprocess
 import sys
+import time
 from dataclasses import dataclass
 
 from tests.support.paths import ROOT
@@ -90,3 +92,70 @@ def main_cli(*args: str, input: bytes = b"") -> Result:
         sys.stdin, sys.stdout, sys.stderr = saved
         signal.signal(signal.SIGTERM, sigterm)
     return Result(code, stdout.buffer.getvalue(), stderr.buffer.getvalue())
+
+
+class Started:
+    """A bash pipeline running in its own process group, started by :func:`started`.
+
+    ``line``: the first line it printed on stdout (e.g. a server's URL).
+    After :meth:`interrupt` (or the ``with`` block): ``returncode``, bash's, which
+    is the last command's, and ``stderr``, the whole pipeline's.
+    """
+
+    def __init__(self, process: subprocess.Popen, line: str):
+        self.process = process
+        self.line = line
+        self.returncode: int | None = None
+        self.stderr = b""
+
+    def interrupt(self, signum: int = signal.SIGINT, timeout: float = 30) -> int:
+        """Send ``signum`` to the whole pipeline (a terminal's Ctrl-C) and wait for it, bounded."""
+        if self.process.poll() is None:
+            os.killpg(self.process.pid, signum)
+        try:
+            self.stderr += self.process.communicate(timeout=timeout)[1]
+        except subprocess.TimeoutExpired:
+            os.killpg(self.process.pid, signal.SIGKILL)
+            self.stderr += self.process.communicate(timeout=10)[1]
+            raise AssertionError(f"still running {timeout:g} s after signal {signum}: {self.stderr[-500:]!r}")
+        self.returncode = self.process.returncode
+        return self.returncode
+
+
+@contextlib.contextmanager
+def started(command: str, timeout: float = 90):
+    """Run the bash pipeline ``command`` (``mocapctl`` is this checkout's CLI; ``exec
+    "$MOCAPCTL_PYTHON" -m mocapctl ...`` runs one command in bash's place, so that
+    ``returncode`` is its own even for a signal that kills bash) until its first stdout line; yield a :class:`Started`; at the end Ctrl-C the pipeline unless the block did
+    (the group is killed if it does not stop). Every wait is bounded."""
+    import select
+
+    prelude = f'MOCAPCTL_PYTHON="{sys.executable}"\nmocapctl() {{ "$MOCAPCTL_PYTHON" -m mocapctl "$@"; }}\n'
+    process = subprocess.Popen(["bash", "-c", prelude + command], stdin=subprocess.DEVNULL,
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=checkout_env(),
+                               cwd=ROOT, start_new_session=True)
+    run = Started(process, "")
+    done = False
+    try:
+        deadline = time.monotonic() + timeout
+        line = b""
+        while not line.endswith(b"\n"):
+            left = deadline - time.monotonic()
+            if left <= 0 or not select.select([process.stdout], [], [], left)[0]:
+                raise AssertionError(f"no line on stdout within {timeout:g} s from {command!r}")
+            chunk = os.read(process.stdout.fileno(), 1)
+            if not chunk:
+                process.wait(timeout=10)
+                raise AssertionError(f"{command!r} ended (status {process.returncode}) before printing a "
+                                     f"line: {process.stderr.read()[-800:]!r}")
+            line += chunk
+        run.line = line.decode().strip()
+        yield run
+        done = True
+    finally:
+        if run.returncode is None:
+            try:
+                run.interrupt()
+            except AssertionError:
+                if done:  # else the block's own failure is the one to report
+                    raise

@@ -1,0 +1,34 @@
+"""``mocapctl view``: watch a take or a live stream in the browser."""
+
+from __future__ import annotations
+
+import click
+
+
+@click.command("view")
+@click.argument("input", metavar="INPUT")
+@click.option("--port", type=click.IntRange(0, 65535), default=0, show_default=True,
+              help="Port to listen on (0: a free one).")
+@click.option("--host", default="127.0.0.1", show_default=True,
+              help="Address to listen on. Anything but loopback lets other machines watch.")
+@click.option("--open", "open_browser", is_flag=True, help="Open the page in the default browser.")
+def view(input, port, host, open_browser):
+    """Show INPUT in a web page served by mocapctl itself, until Ctrl-C.
+
+    INPUT is any file the other commands read (walk.bvh, take.c3d,
+    take.ndjson ...), played in a loop with a frame slider, or `-`: a stream
+    on stdin, shown live (the latest frame wins: a slow page drops frames,
+    counted on the page, and never holds the source back):
+
+    \b
+      mocapctl view data/walk.bvh
+      mocapctl capture --device synth:walk --realtime | mocapctl fk | mocapctl view -
+
+    The page's URL (http://127.0.0.1:PORT/) is printed on stdout, on its own
+    line; open it in any browser (nothing is fetched from elsewhere). Joint
+    angles without positions go through forward kinematics here. Drag to
+    orbit, shift-drag to pan, the wheel zooms, space plays and pauses.
+    """
+    from mocapctl.view import view as serve
+
+    serve(input, host=host, port=port, open_browser=open_browser)

@@ -1,0 +1,66 @@
+"""``mocapctl view``: watch a take or a live stream in the browser, served by mocapctl itself.
+
+:func:`view` opens the input (``sources``), starts the server (``server``) on
+127.0.0.1 (unless told otherwise) and a free port, hands its URL to
+``on_url`` and serves until SIGINT/SIGTERM (exit 130/143, through
+:mod:`mocapctl.signals`) or until a live input fails (its error is raised).
+The page itself is ``page/index.html`` and ``page/view.js``: a Canvas 2D
+drawing with no dependencies, installed with the package.
+"""
+
+from __future__ import annotations
+
+import sys
+
+from mocapctl import signals
+
+
+def open_source(path: str, stop: signals.Stop):
+    """A FileSource for any file ``formats.open`` reads; a LiveSource for ``-`` (stdin),
+    its header read here (inside ``stop.waiting()``: Ctrl-C while waiting for it stops at once)."""
+    import formats
+    from mocapctl.view.sources import FileSource, LiveSource
+
+    f = formats.open(path)
+    with stop.waiting():
+        if path != "-":
+            return FileSource(f)
+        reader = f.reader(live=True)
+    return LiveSource(reader.header, reader.batches(256), reader.name, lambda: reader.end_reason)
+
+
+def view(path: str, host: str = "127.0.0.1", port: int = 0, open_browser: bool = False,
+         on_url=None, log=None) -> None:
+    """Serve ``path`` (see the module doc); ``on_url(url)`` once it listens (default: print it,
+    flushed, on stdout); ``log(message)``: notes for the user (default: stderr)."""
+    from mocapctl.view.server import ViewServer
+
+    log = log or (lambda m: print(f"mocapctl view: {m}", file=sys.stderr, flush=True))
+    server: ViewServer | None = None
+
+    def interrupted(_signum):
+        if server is not None:
+            server.stop()
+
+    def listening(url):
+        (on_url or (lambda u: print(u, flush=True)))(url)
+        what = (f"{source.frame_count} frames" if source.mode == "file" else "live, the latest frame")
+        log(f"showing {source.name} ({what}) at {url}; Ctrl-C stops")
+        if open_browser:
+            import webbrowser
+
+            webbrowser.open(url)
+
+    def ended():
+        if source.error is None:
+            log(f"input ended ({source.ended}, {source.frames_read} frames); "
+                "the page keeps the last frame until Ctrl-C")
+
+    with signals.deferred(on_signal=interrupted) as stop:
+        source = open_source(path, stop)
+        server = ViewServer(source, host, port, on_end=ended)
+        if stop.signum is None:
+            server.run(listening)
+    if getattr(source, "error", None) is not None:
+        raise source.error
+    stop.exit_if_signalled()

@@ -1,0 +1,195 @@
+"""The viewer's server: one port, the page over HTTP and the frames over a WebSocket.
+
+websockets' asyncio server answers every request: ``process_request`` serves
+the two files of the page (``/`` and ``/view.js``, from ``mocapctl/view/page/``,
+read once; no path ever reaches the file system) and lets only ``/stream``
+through to the WebSocket handshake. Everything else is a 404, traversal forms
+included (``/../../etc/passwd``, ``/%2e%2e/...``). Bound to loopback (the
+default), a request must also name the server as its ``Host`` (no DNS
+rebinding), and a WebSocket opened from a page must come from the viewer's own
+origin (no other site in the browser can read the frames).
+
+On ``/stream`` a page gets the source's header message (JSON), then, for a
+file, every frame in binary blocks; for a live source, the latest frame each
+time one is published and the socket can take it (a page that reads slowly
+gets fewer frames, never older ones), and an ``end`` message when the input ends.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import ipaddress
+import json
+import logging
+from importlib import resources
+
+PAGE_FILES = {"/": ("index.html", "text/html; charset=utf-8"),
+              "/view.js": ("view.js", "text/javascript; charset=utf-8")}
+STREAM_PATH = "/stream"
+HEADERS = [("Cache-Control", "no-store"), ("X-Content-Type-Options", "nosniff"),
+           ("Referrer-Policy", "no-referrer"),
+           ("Content-Security-Policy", "default-src 'self'; connect-src 'self'; img-src 'self' data:; "
+                                       "style-src 'self' 'unsafe-inline'")]
+
+
+def page_files() -> dict[str, tuple[bytes, str]]:
+    """The page's files by URL path: (content, content type), from the installed package."""
+    folder = resources.files("mocapctl.view") / "page"
+    return {path: ((folder / name).read_bytes(), kind) for path, (name, kind) in PAGE_FILES.items()}
+
+
+def is_loopback(host: str) -> bool:
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+def _quiet_logger() -> logging.Logger:
+    """websockets logs each malformed request it refuses; the viewer has nothing to add."""
+    logger = logging.getLogger("mocapctl.view.server")
+    logger.propagate = False
+    if not logger.handlers:
+        logger.addHandler(logging.NullHandler())
+    return logger
+
+
+class ViewServer:
+    """Serve ``source`` (a :class:`~mocapctl.view.sources.FileSource` or ``LiveSource``)
+    on ``host``:``port`` (0: a free port) until :meth:`stop`."""
+
+    def __init__(self, source, host: str = "127.0.0.1", port: int = 0, on_end=None):
+        self.source = source
+        self.on_end = on_end  # called once (in the server's thread) when a live input ends
+        self.host = host
+        self.port = port
+        self.files = page_files()
+        self.clients = 0
+        self._loop: asyncio.AbstractEventLoop | None = None
+        self._stopped: asyncio.Event | None = None
+        self._tick: asyncio.Event | None = None
+        self._stop_requested = False
+
+    # -- called from other threads and signal handlers ----------------------------------
+
+    def stop(self) -> None:
+        """Ask the server to close (safe from a signal handler or another thread)."""
+        self._stop_requested = True  # seen by serve() if the loop is not running yet
+        loop = self._loop
+        if loop is not None and not loop.is_closed():
+            loop.call_soon_threadsafe(self._stopped.set)
+
+    def _published(self) -> None:
+        """The source has a new frame or has ended (called in its reading thread)."""
+        loop = self._loop
+        if loop is not None and not loop.is_closed():
+            try:
+                loop.call_soon_threadsafe(self._wake)
+            except RuntimeError:  # the loop closed in between
+                pass
+
+    def _wake(self) -> None:
+        tick, self._tick = self._tick, asyncio.Event()
+        tick.set()
+        if getattr(self.source, "ended", None) is not None and self.on_end is not None:
+            on_end, self.on_end = self.on_end, None
+            on_end()
+        if getattr(self.source, "error", None) is not None:
+            self._stopped.set()  # the input failed: stop, and the caller raises its error
+
+    # -- HTTP -------------------------------------------------------------------------
+
+    def _allowed_hosts(self) -> set[str] | None:
+        if not is_loopback(self.host):
+            return None  # reachable under names we cannot know
+        return {f"{name}:{self.port}" for name in ("127.0.0.1", "localhost", "[::1]")}
+
+    def process_request(self, connection, request):
+        from websockets.datastructures import Headers
+        from websockets.http11 import Response
+
+        def respond(status: int, reason: str, body: bytes, kind: str = "text/plain; charset=utf-8"):
+            headers = Headers([("Content-Type", kind), ("Content-Length", str(len(body))),
+                               ("Connection", "close"), *HEADERS])
+            return Response(status, reason, headers, body)
+
+        host = request.headers.get("Host", "")
+        allowed = self._allowed_hosts()
+        if allowed is not None and host not in allowed:
+            return respond(421, "Misdirected Request", b"421 not this server's name\n")
+        path = request.path.split("?", 1)[0]
+        if path == STREAM_PATH:
+            origin = request.headers.get("Origin")
+            if origin is not None and origin != f"http://{host}":
+                return respond(403, "Forbidden", b"403 the stream is for the viewer's own page\n")
+            return None  # on to the WebSocket handshake
+        if path in self.files:
+            body, kind = self.files[path]
+            return respond(200, "OK", body, kind)
+        return respond(404, "Not Found", b"404 not found\n")
+
+    # -- the stream -------------------------------------------------------------------
+
+    async def _handler(self, ws) -> None:
+        self.clients += 1
+        try:
+            await ws.send(json.dumps(self.source.message))
+            if self.source.mode == "file":
+                for block in self.source.blocks():
+                    await ws.send(block)
+            else:
+                await self._live(ws)
+            await ws.wait_closed()
+        except Exception:  # noqa: BLE001 - a page that went away; the others go on
+            pass
+        finally:
+            self.clients -= 1
+
+    async def _live(self, ws) -> None:
+        source, seen = self.source, 0
+        while True:
+            latest = source.latest
+            if latest is not None and latest.seq != seen:
+                seen = latest.seq
+                await ws.send(source.frame_message(latest))  # waits while the page is behind
+            elif source.ended is not None:
+                await ws.send(json.dumps(source.end_message()))
+                return
+            else:
+                tick = self._tick
+                await tick.wait()
+
+    # -- running ----------------------------------------------------------------------
+
+    async def serve(self, on_listening) -> None:
+        """Listen, call ``on_listening(url)``, serve until :meth:`stop`, then close every connection."""
+        from websockets.asyncio.server import serve
+
+        self._loop = asyncio.get_running_loop()
+        self._stopped = asyncio.Event()
+        self._tick = asyncio.Event()
+        if self._stop_requested:
+            return
+        if hasattr(self.source, "on_frame"):
+            self.source.on_frame = self.source.on_end = self._published
+        async with serve(self._handler, self.host, self.port, process_request=self.process_request,
+                         logger=_quiet_logger(), close_timeout=2, max_size=2 ** 16,
+                         compression=None) as server:
+            self.port = server.sockets[0].getsockname()[1]
+            if hasattr(self.source, "start"):
+                self.source.start()
+            on_listening(self.url)
+            await self._stopped.wait()
+            server.close()
+            await asyncio.wait_for(server.wait_closed(), timeout=5)
+
+    @property
+    def url(self) -> str:
+        host = f"[{self.host}]" if ":" in self.host else self.host
+        return f"http://{host}:{self.port}/"
+
+    def run(self, on_listening) -> None:
+        """:meth:`serve` in a new event loop, in this thread (returns after :meth:`stop`)."""
+        asyncio.run(self.serve(on_listening))

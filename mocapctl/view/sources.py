@@ -1,0 +1,184 @@
+"""What the viewer shows: a whole take (a file) or the latest frame of a live stream.
+
+Both give the page the same things: a header message (names, each point's
+side for the colours, the bones, the frame rate) and world positions, Y up
+(``mocapctl.raster.takes``: the frames' own positions, or forward kinematics
+when they carry only joint angles; a take declaring other axes is turned).
+
+* :class:`FileSource`: any file ``formats.open`` reads, read whole; the page
+  gets every frame and plays them itself (looping, a slider).
+* :class:`LiveSource`: a stream (``-``, or a device's frames) read in a thread
+  as fast as it comes. Only the latest frame is kept (``latest``): a slow page
+  or a page not there at all never holds the source back; frames it did not
+  draw show as gaps in the index (the page counts them as dropped).
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from formats.conventions import side_of
+from mocapctl.raster.errors import RenderError
+
+#: frames per binary block of a file's take (a message of at most ~BLOCK * points * 12 bytes)
+BLOCK = 512
+
+
+def _palette() -> list[str]:
+    """render's side colours (``mocapctl.raster.scene.SIDE_RGB``) as CSS ``#rrggbb``, by side."""
+    from mocapctl.raster.scene import SIDE_RGB
+
+    return ["#" + "".join(f"{round(float(c) * 255):02x}" for c in rgb) for rgb in SIDE_RGB]
+
+
+def _bones(hierarchy, count: int) -> list[list[int]]:
+    """(parent, child) point pairs: a bone for every joint with a parent and a length."""
+    if hierarchy is None:
+        return []
+    out = []
+    for i, joint in enumerate(hierarchy.joints):
+        if joint.parent >= 0 and i < count and joint.parent < count and any(joint.offset):
+            out.append([joint.parent, i])
+    return out
+
+
+def header_message(*, mode: str, name: str, header, hierarchy, names: list[str], count: int,
+                   markers: bool) -> dict:
+    """The first message to a page: what the points are and how to draw them."""
+    names = list(names) if names else [str(i) for i in range(count)]
+    return {"type": "header", "mode": mode, "name": name, "kind": header.kind,
+            "frame_rate": header.frame_rate, "frame_count": header.frame_count, "units": header.units,
+            "count": count, "names": names, "sides": [side_of(n) for n in names],
+            "palette": _palette(), "bones": _bones(hierarchy, count), "markers": markers}
+
+
+def block_message(first_index: int, positions: np.ndarray, time_s: float = 0.0, wall: float = 0.0) -> bytes:
+    """Frames ``first_index ...`` as one binary message: four little-endian float64
+    (first index, frame count, the first frame's time in s, its wall clock in Unix s,
+    0 when unknown), then the positions as float32 (frames x points x 3, NaN: not seen)."""
+    p = np.ascontiguousarray(positions, dtype="<f4")
+    head = np.array([first_index, len(p), time_s, wall], dtype="<f8")
+    return head.tobytes() + p.tobytes()
+
+
+class FileSource:
+    """A whole take from a file (``formats.open``), its frames sent to each page in blocks."""
+
+    mode = "file"
+
+    def __init__(self, f):
+        from mocapctl.raster.takes import from_file
+
+        take = from_file(f)
+        self.name = take.source
+        self.header = f.read_header()
+        self.positions = np.concatenate(list(take.chunks()))
+        self.frame_count = len(self.positions)
+        self.message = header_message(mode="file", name=self.name, header=self.header,
+                                      hierarchy=take.hierarchy, names=take.names, count=take.count,
+                                      markers=take.markers)
+        self.message["frame_count"] = self.frame_count
+
+    def blocks(self):
+        for start in range(0, self.frame_count, BLOCK):
+            yield block_message(start, self.positions[start:start + BLOCK])
+
+
+@dataclass
+class Latest:
+    """The newest frame of a live source: its sequence number counts frames published."""
+
+    seq: int
+    index: int
+    time: float
+    wall: float
+    positions: np.ndarray
+
+
+class LiveSource:
+    """The latest frame of a stream read in a thread (see the module doc).
+
+    ``header``: the stream's :class:`formats.model.Header`; ``batches``: lists of
+    frame records as they arrive (``StreamReader.batches``); ``name``: what
+    messages call it; ``end_reason()``: the input's end reason once ``batches``
+    is exhausted (a stream's ``end`` record). ``on_frame()`` is called (in the reading thread) after each
+    frame published; ``on_end()`` once when the input ends or fails.
+    """
+
+    mode = "live"
+
+    def __init__(self, header, batches, name: str, end_reason=lambda: "complete"):
+        from formats.stream import positions_array
+        from mocapctl.filters.fk import ForwardKinematics
+        from mocapctl.raster.takes import y_up_basis
+
+        self.header = header
+        self.name = name
+        self.count = header.position_count
+        if self.count == 0:
+            raise RenderError(f"{name}: the stream has neither a skeleton nor markers: nothing to show")
+        self._batches = batches
+        self._end_reason = end_reason
+        self._positions_array = positions_array
+        self._fk = ForwardKinematics(header, name=name)
+        self._basis = y_up_basis(header.up, header.forward, name)
+        self.message = header_message(mode="live", name=name, header=header, hierarchy=header.skeleton,
+                                      names=header.names, count=self.count,
+                                      markers=header.markers is not None)
+        self.latest: Latest | None = None
+        self.frames_read = 0
+        self.ended: str | None = None  # the end reason, once the input ended
+        self.error: BaseException | None = None
+        self.on_frame = lambda: None
+        self.on_end = lambda: None
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="mocapctl-view-input", daemon=True)
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def stop(self) -> None:
+        """Stop publishing (the reading thread may stay blocked in a read; it is a daemon)."""
+        self._stop.set()
+
+    def _positions(self, frame: dict) -> np.ndarray:
+        if frame.get("positions") is None:
+            if self._fk.skeleton is None:
+                raise RenderError(f"{self.name}: frame {frame['index']} has no positions and the stream "
+                                  "has no joint angles to compute them from")
+            self._fk.push([frame])
+        p = self._positions_array([frame], self.count, self.name)[0]
+        return p @ self._basis.T if self._basis is not None else p
+
+    def _run(self) -> None:
+        reason = "complete"
+        try:
+            for batch in self._batches:
+                if self._stop.is_set():
+                    reason = "stopped"
+                    break
+                self.frames_read += len(batch)
+                frame = batch[-1]  # the latest wins: the others are never drawn
+                wall = frame.get("wall")
+                self.latest = Latest(self.frames_read, int(frame["index"]), float(frame["time"]),
+                                     float(wall) if isinstance(wall, (int, float)) else time.time(),
+                                     self._positions(frame))
+                self.on_frame()
+            else:
+                reason = self._end_reason()
+        except BaseException as e:  # noqa: BLE001 - handed to the main thread, which raises it
+            self.error = e
+            reason = "failed"
+        self.ended = reason
+        self.on_end()
+
+    def end_message(self) -> dict:
+        return {"type": "end", "reason": self.ended, "frames": self.frames_read,
+                "error": None if self.error is None else str(self.error).split("\n")[0]}
+
+    def frame_message(self, latest: Latest) -> bytes:
+        return block_message(latest.index, latest.positions[None], latest.time, latest.wall)
