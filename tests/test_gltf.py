@@ -16,11 +16,12 @@ import pytest
 
 import formats
 from formats.errors import FormatError, MissingLibraryError
-from formats.rotations import change_of_basis, euler_to_matrix, matrix_to_euler
+from formats.rotations import change_of_basis
 from hal.kinematics import forward
 from tests.support.cli import main_cli
 from tests.support.node import three_world_positions, validate_gltf
 from tests.support.paths import DATA, corpus_files
+from tests.support.takes import declared_z_up
 
 WALK = DATA / "walk.bvh"
 BVHS = [WALK] + corpus_files("*.bvh")
@@ -116,21 +117,7 @@ def test_rotations_are_unit_quaternions_with_no_sign_flip_between_frames(tmp_pat
 def test_a_z_up_take_is_turned_to_y_up(tmp_path):
     """The same motion declared Z up (offsets and rotations re-expressed) writes the same figure."""
     motion = read_motion(WALK, "m")
-    skel = motion.skeleton
-    c = change_of_basis("y", "z", "z", "-y")  # from the sample's axes to a Z-up lab's
-    joints = tuple(dataclasses.replace(j, offset=tuple(c @ np.array(j.offset))) for j in skel.joints)
-    zup = formats.model.Skeleton(joints)
-    ch = motion.channels.copy()
-    starts = skel.channel_starts
-    for j, joint in enumerate(skel.joints):
-        rot = [starts[j] + k for k, n in enumerate(joint.channels) if n.endswith("rotation")]
-        pos = [starts[j] + k for k, n in enumerate(joint.channels) if n.endswith("position")]
-        if rot:
-            order = skel.rotation_order(j)
-            ch[:, rot] = matrix_to_euler(c @ euler_to_matrix(ch[:, rot], order) @ c.T, order)
-        if pos:
-            ch[:, pos] = ch[:, pos] @ c.T
-    turned = dataclasses.replace(motion, skeleton=zup, channels=ch, up="z", forward="-y")
+    turned = declared_z_up(motion)
     a, b = tmp_path / "y.glb", tmp_path / "z.glb"
     formats.open(a, writing=True).write(motion)
     formats.open(b, writing=True).write(turned)

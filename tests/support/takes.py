@@ -5,9 +5,14 @@ conversion): 31 joints (Hips ... RThumb) and 7 End Sites, ZYX
 rotations, 96 channels, at 120 Hz; ``frames`` frames of smooth motion that
 ``seed`` varies (sums of sines, amplitudes of a walk). Text with 6 decimals,
 as bvh.dumps writes it.
+
+``declared_z_up``: a motion re-expressed in a Z-up lab's axes and declared so
+(the glTF and retarget tests: the same figure in the world).
 """
 
 from __future__ import annotations
+
+import dataclasses
 
 import numpy as np
 
@@ -74,3 +79,24 @@ def cmu_like_bvh(frames: int = 2700, seed: int = 0, rate: float = 120.0) -> byte
     from formats import bvh
 
     return bvh.dumps(cmu_like_motion(frames, seed, rate), precision=6).encode()
+
+
+def declared_z_up(motion):
+    """``motion`` (Y up, +Z forward) re-expressed in a Z-up lab's axes (-Y forward) and declared
+    so: offsets, rotation channels and position channels turned; the same figure in the world."""
+    from formats.model import Skeleton
+    from formats.rotations import change_of_basis, euler_to_matrix, matrix_to_euler
+
+    skel = motion.skeleton
+    c = change_of_basis("y", "z", "z", "-y")
+    zskel = Skeleton(tuple(dataclasses.replace(j, offset=tuple(c @ np.array(j.offset))) for j in skel.joints))
+    ch = np.array(motion.channels, dtype=np.float64, copy=True)
+    for j, joint in enumerate(skel.joints):
+        rot = [skel.channel_starts[j] + k for k, n in enumerate(joint.channels) if n.endswith("rotation")]
+        pos = [skel.channel_starts[j] + k for k, n in enumerate(joint.channels) if n.endswith("position")]
+        if rot:
+            order = skel.rotation_order(j)
+            ch[:, rot] = matrix_to_euler(c @ euler_to_matrix(ch[:, rot], order) @ c.T, order)
+        if pos:  # a full set of X, Y, Z position channels, as roots have
+            ch[:, pos] = ch[:, pos] @ c.T
+    return dataclasses.replace(motion, skeleton=zskel, channels=ch, up="z", forward="-y")
