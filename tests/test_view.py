@@ -155,6 +155,38 @@ def test_it_listens_on_loopback_only(walk_server):
     assert listening_addresses(port) == {"127.0.0.1"}
 
 
+def test_host_and_port_are_chosen_and_the_url_names_them():
+    port = free_port()
+    with started(f"mocapctl view data/walk.bvh --host 127.0.0.2 --port {port}") as run:
+        assert run.line == f"http://127.0.0.2:{port}/"
+        conn = http.client.HTTPConnection("127.0.0.2", port, timeout=10)
+        conn.request("GET", "/")
+        assert conn.getresponse().status == 200
+        conn.close()
+        if os.path.exists("/proc/net/tcp"):
+            assert listening_addresses(port) == {"127.0.0.2"}
+
+
+def test_a_port_in_use_is_one_line_and_status_1():
+    import socket
+
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        r = main_cli("view", str(DATA / "walk.bvh"), "--port", str(port))
+    assert r.returncode == 1 and r.stdout == b"", r
+    assert r.stderr.decode() == f"mocapctl: error: cannot listen on 127.0.0.1 port {port}: address already in use\n"
+
+
+def free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
 def test_ctrl_c_stops_it_with_status_130_and_sigterm_with_143():
     for signum, code in ((signal.SIGINT, 130), (signal.SIGTERM, 143)):
         with started('exec "$MOCAPCTL_PYTHON" -m mocapctl view data/walk.bvh') as run:

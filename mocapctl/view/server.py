@@ -32,6 +32,12 @@ HEADERS = [("Cache-Control", "no-store"), ("X-Content-Type-Options", "nosniff"),
                                        "style-src 'self' 'unsafe-inline'")]
 
 
+class ViewError(RuntimeError):
+    """The viewer cannot serve (its port is taken, the address is not this machine's)."""
+
+    exit_code = 1
+
+
 def page_files() -> dict[str, tuple[bytes, str]]:
     """The page's files by URL path: (content, content type), from the installed package."""
     folder = resources.files("mocapctl.view") / "page"
@@ -104,7 +110,8 @@ class ViewServer:
     def _allowed_hosts(self) -> set[str] | None:
         if not is_loopback(self.host):
             return None  # reachable under names we cannot know
-        return {f"{name}:{self.port}" for name in ("127.0.0.1", "localhost", "[::1]")}
+        names = ("127.0.0.1", "localhost", "[::1]", self.url.split("/")[2].rsplit(":", 1)[0])
+        return {f"{name}:{self.port}" for name in names}
 
     def process_request(self, connection, request):
         from websockets.datastructures import Headers
@@ -174,14 +181,19 @@ class ViewServer:
             return
         if hasattr(self.source, "on_frame"):
             self.source.on_frame = self.source.on_end = self._published
-        async with serve(self._handler, self.host, self.port, process_request=self.process_request,
-                         logger=_quiet_logger(), close_timeout=2, max_size=2 ** 16,
-                         compression=None) as server:
+        try:
+            server = await serve(self._handler, self.host, self.port, process_request=self.process_request,
+                                 logger=_quiet_logger(), close_timeout=2, max_size=2 ** 16, compression=None)
+        except OSError as e:  # asyncio's text: "error while attempting to bind on address ...: why"
+            why = (e.strerror or str(e)).rsplit(": ", 1)[-1]
+            raise ViewError(f"cannot listen on {self.host} port {self.port}: {why}") from None
+        try:
             self.port = server.sockets[0].getsockname()[1]
             if hasattr(self.source, "start"):
                 self.source.start()
             on_listening(self.url)
             await self._stopped.wait()
+        finally:
             server.close()
             await asyncio.wait_for(server.wait_closed(), timeout=5)
 
