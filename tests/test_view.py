@@ -224,6 +224,25 @@ def test_the_header_names_each_side_and_the_bones():
     assert source.positions.shape == (180, 23, 3)
 
 
+def test_a_marker_take_is_dots_and_a_hierarchy_gives_it_bones_and_sides():
+    import formats
+    from mocapctl.raster.errors import RenderError
+    from mocapctl.view.sources import FileSource, LiveSource
+
+    plain = FileSource(formats.open(str(DATA / "walk.aoa"))).message
+    assert plain["markers"] and plain["bones"] == [] and plain["count"] == 23
+    skeleton = formats.read_hierarchy(str(DATA / "walk.bvh"))
+    linked = FileSource(formats.open(str(DATA / "walk.aoa")), skeleton).message
+    assert len(linked["bones"]) == 22
+    assert linked["names"] == plain["names"]  # the file's own (M1, M2 ...), as render colours them
+    with pytest.raises(RenderError, match="marker takes"):
+        FileSource(formats.open(str(DATA / "walk.bvh")), skeleton)
+    header = formats.open(str(DATA / "walk.aoa")).read_header()
+    short = skeleton.__class__(skeleton.joints[:5])
+    with pytest.raises(RenderError, match="5 joints but the take has 23 markers"):
+        LiveSource(header, iter(()), "<test>", hierarchy=short)
+
+
 def test_a_live_source_keeps_only_the_latest_frame_and_counts_what_it_read():
     import formats
     from mocapctl.view.sources import LiveSource

@@ -12,7 +12,10 @@ import click
 @click.option("--host", default="127.0.0.1", show_default=True,
               help="Address to listen on. Anything but loopback lets other machines watch.")
 @click.option("--open", "open_browser", is_flag=True, help="Open the page in the default browser.")
-def view(input, port, host, open_browser):
+@click.option("--hierarchy", metavar="FILE", type=click.Path(dir_okay=False), default=None,
+              help="Any file or stream with a skeleton (BVH, ASF, a stream...) whose joints give "
+                   "bones between markers (marker i = joint i).")
+def view(input, port, host, open_browser, hierarchy):
     """Show INPUT in a web page served by mocapctl itself, until Ctrl-C.
 
     INPUT is any file the other commands read (walk.bvh, take.c3d,
@@ -22,6 +25,7 @@ def view(input, port, host, open_browser):
 
     \b
       mocapctl view data/walk.bvh
+      mocapctl view data/walk.aoa --hierarchy data/walk.bvh
       mocapctl capture --device synth:walk --realtime | mocapctl fk | mocapctl view -
 
     The page's URL (http://127.0.0.1:PORT/) is printed on stdout, on its own
@@ -31,4 +35,4 @@ def view(input, port, host, open_browser):
     """
     from mocapctl.view import view as serve
 
-    serve(input, host=host, port=port, open_browser=open_browser)
+    serve(input, host=host, port=port, open_browser=open_browser, hierarchy=hierarchy)

@@ -67,14 +67,7 @@ def from_reader(reader, hierarchy=None, head: int | None = None) -> Take:
     skeleton = h.skeleton
     markers = h.markers is not None
     count = h.position_count
-    if count == 0:
-        raise RenderError(f"{name}: the take has neither a skeleton nor markers: nothing to draw")
-    if hierarchy is not None:
-        if not markers:
-            raise RenderError(f"{name}: --hierarchy is for marker takes; this one has its own skeleton")
-        if len(hierarchy) != count:
-            raise RenderError(f"{name}: --hierarchy has {len(hierarchy)} joints but the take has "
-                              f"{count} markers (marker i is drawn as joint i)")
+    check_drawable(h, hierarchy, name)
 
     def to_positions(frames: list[dict]) -> np.ndarray:
         if all(f.get("positions") is not None for f in frames):
@@ -103,6 +96,20 @@ def from_reader(reader, hierarchy=None, head: int | None = None) -> Take:
         raise RenderError(f"{name}: the take has no frames")
     return Take(h.frame_rate, count, h.names, hierarchy if hierarchy is not None else skeleton, markers,
                 np.concatenate(buffered), chunks, h.frame_count, name)
+
+
+def check_drawable(header, hierarchy, name: str) -> None:
+    """RenderError unless the take has points to draw and ``hierarchy`` (a Skeleton or None)
+    fits them: only for markers, one joint per marker."""
+    count = header.position_count
+    if count == 0:
+        raise RenderError(f"{name}: the take has neither a skeleton nor markers: nothing to draw")
+    if hierarchy is not None:
+        if header.markers is None:
+            raise RenderError(f"{name}: --hierarchy is for marker takes; this one has its own skeleton")
+        if len(hierarchy) != count:
+            raise RenderError(f"{name}: --hierarchy has {len(hierarchy)} joints but the take has "
+                              f"{count} markers (marker i is drawn as joint i)")
 
 
 def y_up_basis(up, forward, name: str = "<stream>"):

@@ -15,24 +15,28 @@ import sys
 from mocapctl import signals
 
 
-def open_source(path: str, stop: signals.Stop):
+def open_source(path: str, stop: signals.Stop, hierarchy: str | None = None):
     """A FileSource for any file ``formats.open`` reads; a LiveSource for ``-`` (stdin),
-    its header read here (inside ``stop.waiting()``: Ctrl-C while waiting for it stops at once)."""
+    its header read here (inside ``stop.waiting()``: Ctrl-C while waiting for it stops at once).
+    ``hierarchy``: a file with a skeleton whose joints give bones between markers."""
     import formats
     from mocapctl.view.sources import FileSource, LiveSource
 
+    skeleton = formats.read_hierarchy(hierarchy) if hierarchy is not None else None
     f = formats.open(path)
     with stop.waiting():
         if path != "-":
-            return FileSource(f)
+            return FileSource(f, skeleton)
         reader = f.reader(live=True)
-    return LiveSource(reader.header, reader.batches(256), reader.name, lambda: reader.end_reason)
+    return LiveSource(reader.header, reader.batches(256), reader.name, lambda: reader.end_reason,
+                      skeleton)
 
 
 def view(path: str, host: str = "127.0.0.1", port: int = 0, open_browser: bool = False,
-         on_url=None, log=None) -> None:
-    """Serve ``path`` (see the module doc); ``on_url(url)`` once it listens (default: print it,
-    flushed, on stdout); ``log(message)``: notes for the user (default: stderr)."""
+         hierarchy: str | None = None, on_url=None, log=None) -> None:
+    """Serve ``path`` (see the module doc); ``hierarchy``: as for :func:`open_source`;
+    ``on_url(url)`` once it listens (default: print it, flushed, on stdout); ``log(message)``:
+    notes for the user (default: stderr)."""
     from mocapctl.view.server import ViewServer
 
     log = log or (lambda m: print(f"mocapctl view: {m}", file=sys.stderr, flush=True))
@@ -57,7 +61,7 @@ def view(path: str, host: str = "127.0.0.1", port: int = 0, open_browser: bool =
                 "the page keeps the last frame until Ctrl-C")
 
     with signals.deferred(on_signal=interrupted) as stop:
-        source = open_source(path, stop)
+        source = open_source(path, stop, hierarchy)
         server = ViewServer(source, host, port, on_end=ended)
         if stop.signum is None:
             server.run(listening)

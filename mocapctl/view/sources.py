@@ -48,7 +48,10 @@ def _bones(hierarchy, count: int) -> list[list[int]]:
 
 def header_message(*, mode: str, name: str, header, hierarchy, names: list[str], count: int,
                    markers: bool) -> dict:
-    """The first message to a page: what the points are and how to draw them."""
+    """The first message to a page: what the points are and how to draw them (unnamed
+    markers take the names of their hierarchy's joints, as in render)."""
+    if not names and hierarchy is not None:
+        names = hierarchy.names
     names = list(names) if names else [str(i) for i in range(count)]
     return {"type": "header", "mode": mode, "name": name, "kind": header.kind,
             "frame_rate": header.frame_rate, "frame_count": header.frame_count, "units": header.units,
@@ -70,10 +73,10 @@ class FileSource:
 
     mode = "file"
 
-    def __init__(self, f):
+    def __init__(self, f, hierarchy=None):
         from mocapctl.raster.takes import from_file
 
-        take = from_file(f)
+        take = from_file(f, hierarchy)
         self.name = take.source
         self.header = f.read_header()
         self.positions = np.concatenate(list(take.chunks()))
@@ -111,22 +114,22 @@ class LiveSource:
 
     mode = "live"
 
-    def __init__(self, header, batches, name: str, end_reason=lambda: "complete"):
+    def __init__(self, header, batches, name: str, end_reason=lambda: "complete", hierarchy=None):
         from formats.stream import positions_array
         from mocapctl.filters.fk import ForwardKinematics
-        from mocapctl.raster.takes import y_up_basis
+        from mocapctl.raster.takes import check_drawable, y_up_basis
 
+        check_drawable(header, hierarchy, name)
         self.header = header
         self.name = name
         self.count = header.position_count
-        if self.count == 0:
-            raise RenderError(f"{name}: the stream has neither a skeleton nor markers: nothing to show")
         self._batches = batches
         self._end_reason = end_reason
         self._positions_array = positions_array
         self._fk = ForwardKinematics(header, name=name)
         self._basis = y_up_basis(header.up, header.forward, name)
-        self.message = header_message(mode="live", name=name, header=header, hierarchy=header.skeleton,
+        self.message = header_message(mode="live", name=name, header=header,
+                                      hierarchy=header.skeleton if hierarchy is None else hierarchy,
                                       names=header.names, count=self.count,
                                       markers=header.markers is not None)
         self.latest: Latest | None = None
