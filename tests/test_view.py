@@ -197,6 +197,16 @@ def test_ctrl_c_stops_it_with_status_130_and_sigterm_with_143():
             get(port, "/")
 
 
+def test_a_connection_that_never_speaks_does_not_hold_up_ctrl_c():
+    """Chromium opens sockets before it needs them; a stop must not wait out their handshake."""
+    import socket
+
+    with started("mocapctl view data/walk.bvh") as run:
+        with socket.create_connection(("127.0.0.1", port_of(run.line)), timeout=10):
+            time.sleep(0.5)
+            assert run.interrupt(timeout=30) == 130, run.stderr
+
+
 def test_a_bad_input_is_one_line_and_status_2(tmp_path):
     bad = tmp_path / "bad.ndjson"
     bad.write_text('{"type": "header"}\n')

@@ -26,6 +26,7 @@ from importlib import resources
 PAGE_FILES = {"/": ("index.html", "text/html; charset=utf-8"),
               "/view.js": ("view.js", "text/javascript; charset=utf-8")}
 STREAM_PATH = "/stream"
+CLOSE_WAIT = 3  # seconds the server waits for its connections to close when it stops
 HEADERS = [("Cache-Control", "no-store"), ("X-Content-Type-Options", "nosniff"),
            ("Referrer-Policy", "no-referrer"),
            ("Content-Security-Policy", "default-src 'self'; connect-src 'self'; img-src 'self' data:; "
@@ -194,8 +195,13 @@ class ViewServer:
             on_listening(self.url)
             await self._stopped.wait()
         finally:
-            server.close()
-            await asyncio.wait_for(server.wait_closed(), timeout=5)
+            server.close()  # pages get a closing handshake (close_timeout bounds each)
+            try:
+                await asyncio.wait_for(server.wait_closed(), timeout=CLOSE_WAIT)
+            except asyncio.TimeoutError:
+                # a connection still before its handshake (a browser's speculative preconnect
+                # waits out open_timeout): dropped when the loop closes
+                pass
 
     @property
     def url(self) -> str:
