@@ -33,6 +33,14 @@ class Engine:
     client: object          # the distributed.Client (for the worker memory figures of the bench)
 
 
+def _has_bokeh() -> bool:
+    """On the scheduler: is the package the dashboard needs there? (Without it Dask serves
+    a page that says so.)"""
+    import importlib.util
+
+    return importlib.util.find_spec("bokeh") is not None
+
+
 def _distributed():
     try:
         import distributed
@@ -76,15 +84,17 @@ def open_engine(jobs: int | None = None, scheduler: str | None = None,
         else:
             n = jobs or os.cpu_count() or 1
             with _sigint_ignored_in_children():
+                # the scheduler serves HTTP (health, metrics) even without a dashboard: on
+                # 127.0.0.1, on a free port (not 8787, which another cluster may hold)
                 cluster = distributed.LocalCluster(
                     n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                    dashboard_address="127.0.0.1:0" if dashboard else None,
+                    scheduler_kwargs={"dashboard": dashboard, "dashboard_address": "127.0.0.1:0"},
                     silence_logs=logging.ERROR)
             client = distributed.Client(cluster, set_as_default=False)
         link = None
         if dashboard:
-            with contextlib.suppress(Exception):
-                if "dashboard" in client.scheduler_info().get("services", {}):
+            with contextlib.suppress(Exception):  # no dashboard is no reason to fail the batch
+                if client.run_on_scheduler(_has_bokeh) and "dashboard" in client.scheduler_info()["services"]:
                     link = client.dashboard_link
         slots = sum(client.nthreads().values()) or 1
         try:
