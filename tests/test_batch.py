@@ -326,3 +326,70 @@ def test_a_failed_take_is_its_exit_code_and_the_edge_s_one_line(tmp_path):
     usage = run_take("mocapctl.commands.smooth:smooth", [str(bad), "--cutoff", "x", "-o", str(tmp_path / "s.ndjson")])
     assert usage["code"] == 2 and "'x' is not a valid float" in usage["error"]
     assert not os.path.exists(tmp_path / "bad.trc")
+
+
+def test_ctrl_c_starts_nothing_new_lets_running_takes_finish_and_the_manifest_resumes(tmp_path):
+    """SIGINT to the whole process group, as a terminal's Ctrl-C sends it (workers included)."""
+    n = 40
+    _takes(tmp_path / "in", n, frames=200)
+    out = tmp_path / "out"
+    args = ["batch", "convert", str(tmp_path / "in" / "*.bvh"), "-o", str(out / "{stem}.trc"), *FROM_UNITS,
+            "--jobs", "2"]
+    from tests.support.cli import mocapctl_argv
+
+    proc = subprocess.Popen(mocapctl_argv(*args), env=checkout_env(), stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 300
+        while time.monotonic() < deadline and proc.poll() is None:  # the parent's take and a worker's
+            if (out / mf.NAME).exists() and len((out / mf.NAME).read_text().splitlines()) >= 3:
+                break
+            time.sleep(0.05)
+        assert proc.poll() is None, "the batch ended before it could be interrupted"
+        os.killpg(proc.pid, signal.SIGINT)
+        _, stderr = proc.communicate(timeout=300)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait(30)
+    assert proc.returncode == 130, stderr
+    assert b"interrupted" in stderr and b"Traceback" not in stderr, stderr
+    records = _manifest(out / mf.NAME)
+    written = sorted(p.name for p in out.glob("*.trc"))
+    assert sorted(Path(r["output"]).name for r in records) == written  # every output recorded, no other
+    assert all(r["status"] == "done" for r in records) and 3 <= len(records) < n
+    assert not [p for p in out.iterdir() if p.name.startswith(".mocapctl-")]
+
+    again = run_mocapctl(*args, timeout=600)
+    assert again.returncode == 0, again.stderr
+    assert f"{n - len(records)} done, {len(records)} skipped, 0 failed".encode() in again.stderr
+    assert len(list(out.glob("*.trc"))) == n
+
+
+def test_the_progress_line_and_the_failures_on_stderr():
+    import io
+
+    from mocapctl.batch.progress import StderrReporter, summary_line
+    from mocapctl.batch.runner import Summary
+    from mocapctl.batch.takes import Take
+
+    err = io.StringIO()
+    rep = StderrReporter("convert", bar=True, stream=err)
+    s = Summary(total=3, skipped=1, manifest="out/mocapctl-batch.jsonl")
+    rep.started(s, 2)
+    s.done = 1
+    rep.finished(Take("a.bvh", "a.trc"), {"status": "done"}, s)
+    s.failed = 1
+    rep.finished(Take("b.bvh", "b.trc"), {"status": "failed", "error": "b.bvh:3: bad"}, s)
+    rep.close()
+    text = err.getvalue()
+    assert "batch convert: 1/2 run, 0 failed" in text and "takes/s, ETA" in text
+    assert "\rmocapctl batch: failed: b.bvh: b.bvh:3: bad\n" in text.replace("\x1b[K", "")
+    assert text.endswith("\n")
+    assert summary_line(s).startswith("3 takes: 1 done, 1 skipped, 1 failed in ")
+    quiet = io.StringIO()
+    rep = StderrReporter("convert", bar=False, stream=quiet)
+    rep.started(s, 2)
+    rep.finished(Take("a.bvh", "a.trc"), {"status": "done"}, s)
+    rep.close()
+    assert quiet.getvalue() == ""

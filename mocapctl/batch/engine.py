@@ -50,10 +50,12 @@ def _distributed():
 
 
 @contextlib.contextmanager
-def _sigint_ignored_in_children() -> Iterator[None]:
-    """Worker processes started inside ignore SIGINT (Python keeps an ignored SIGINT ignored):
-    Ctrl-C on a terminal goes to the whole process group, and only the parent should
-    decide what it means (cancel what has not started, let running takes finish)."""
+def _sigint_ignored_by_workers() -> Iterator[None]:
+    """SIGINT ignored while the local workers start: they keep it ignored (Python leaves an
+    inherited SIG_IGN alone), so a Ctrl-C on the terminal, which goes to the whole process
+    group, does not kill them under their running takes; only this process decides what it
+    means. (Blocking it instead does not carry over: multiprocessing's children unblock it.)
+    A Ctrl-C during these seconds of start-up is lost."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -83,7 +85,7 @@ def open_engine(jobs: int | None = None, scheduler: str | None = None,
                                  f"(waited {WORKERS_TIMEOUT:g} s)") from None
         else:
             n = jobs or os.cpu_count() or 1
-            with _sigint_ignored_in_children():
+            with _sigint_ignored_by_workers():
                 # the scheduler serves HTTP (health, metrics) even without a dashboard: on
                 # 127.0.0.1, on a free port (not 8787, which another cluster may hold)
                 cluster = distributed.LocalCluster(
