@@ -393,3 +393,28 @@ def test_the_progress_line_and_the_failures_on_stderr():
     rep.finished(Take("a.bvh", "a.trc"), {"status": "done"}, s)
     rep.close()
     assert quiet.getvalue() == ""
+
+
+def _batch_in_a_process(*args: str) -> tuple[int, bool, bytes]:
+    """Run ``mocapctl ARGS`` through the CLI edge in a fresh interpreter: (exit code, whether
+    Dask was imported, stderr)."""
+    code = ("import sys; from mocapctl.cli import main\n"
+            f"try: main({list(args)!r})\n"
+            "except SystemExit as e: rc = e.code\n"
+            "print('RC', rc, 'DASK', 'distributed' in sys.modules)")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, env=checkout_env(), timeout=600)
+    words = r.stdout.split()
+    return int(words[-3]), words[-1] == b"True", r.stderr
+
+
+def test_jobs_1_and_a_rerun_with_nothing_to_do_start_no_cluster(tmp_path):
+    inputs = _takes(tmp_path / "in", 3)
+    expected = _single(tmp_path, inputs, ".trc", *FROM_UNITS)
+    args = ["batch", "convert", str(tmp_path / "in" / "*.bvh"), "-o", str(tmp_path / "out" / "{stem}.trc"),
+            *FROM_UNITS]
+    rc, dask, err = _batch_in_a_process(*args, "--jobs", "1")
+    assert (rc, dask) == (0, False), err
+    assert _outputs(tmp_path / "out", ".trc") == expected
+    rc, dask, err = _batch_in_a_process(*args, "--jobs", "2")
+    assert (rc, dask) == (0, False), err
+    assert b"0 done, 3 skipped" in err

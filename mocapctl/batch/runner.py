@@ -174,14 +174,16 @@ def run(cmd: FileCommand, takes: list[Take], options: list[str], opts: Options,
         for folder in sorted({os.path.dirname(os.path.abspath(t.output)) for t in todo}):
             os.makedirs(folder, exist_ok=True)
         # in this process until one take is done: the numba kernels it needs are then in the
-        # cache before a worker starts (a take that fails may not have reached them)
-        for _ in range(WARM_TRIES):
-            if not queue:
-                break
+        # cache before a worker starts (a take that fails may not have reached them); all of
+        # them with --jobs 1 on no cluster (this process is that one worker, already warm)
+        alone = opts.jobs == 1 and not opts.scheduler
+        tries = 0
+        while queue and (alone or tries < WARM_TRIES):
             take = queue.popleft()
             out = run_take(cmd.spec, cmd.argv(take, options, opts.force))
             finish(take, out)
-            if out["code"] == 0:
+            tries += 1
+            if out["code"] == 0 and not alone:
                 break
         if queue:
             _dispatch(cmd, queue, options, opts, finish, summary, reporter)

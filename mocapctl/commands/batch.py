@@ -31,7 +31,8 @@ def _spec(command: click.Command) -> str:
 @click.option("--from-list", type=click.File("r"), metavar="FILE",
               help="Read input paths from FILE, one a line ('-': stdin; '#' comments).")
 @click.option("-j", "--jobs", type=click.IntRange(min=1), metavar="N",
-              help="Worker processes of the local Dask cluster (default: one per core).")
+              help="Worker processes of the local Dask cluster (default: one per core); 1: the "
+                   "takes run one after another in this process, no cluster.")
 @click.option("--scheduler", metavar="ADDRESS",
               help="Run on an existing Dask cluster (tcp://HOST:8786) instead of a local one; its "
                    "workers need mocapctl installed and must see the same paths.")
