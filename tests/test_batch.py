@@ -210,7 +210,7 @@ def test_every_file_to_file_command_qualifies_by_its_shape():
             continue
         names[name] = fc.output_option
     assert names["convert"] is None  # OUTPUT is its second argument
-    assert names["render"] == names["fk"] == names["smooth"] == names["trim"] == "--output"
+    assert names["render"] == names["fk"] == names["smooth"] == names["trim"] == names["retarget"] == "--output"
     assert not {"capture", "info", "devices", "batch"} & set(names)
 
 
