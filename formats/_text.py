@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 import re
+from decimal import Decimal, InvalidOperation, localcontext
 
 import numpy as np
 
@@ -46,6 +47,116 @@ def decode(raw: bytes) -> str:
         return raw.decode("utf-8")
     except UnicodeDecodeError:
         return raw.decode("latin-1")
+
+
+# -- rates -------------------------------------------------------------------
+
+def frame_time(token: str) -> float:
+    """Seconds per frame as a file prints them: exactly ``1/N`` when the text is ``1/N``
+    for a whole N rounded to the digits printed, and for one N only (``0.016667`` and
+    ``0.0166667`` -> 1/60, ``.0083333`` -> 1/120, ``0.033333`` -> 1/30); any other value
+    as it is (``0.03`` fits 1/32, 1/33 and 1/34: kept). docs/formats.md#rates."""
+    value = float(token)
+    if not (value > 0 and math.isfinite(value)):
+        return value
+    try:
+        printed = Decimal(token.strip())
+    except InvalidOperation:
+        return value
+    with localcontext() as ctx:
+        ctx.prec = 60
+        half = Decimal(1).scaleb(printed.as_tuple().exponent) / 2
+        if printed - half <= 0:
+            return value
+        first = math.ceil(Decimal(1) / (printed + half))
+        last = math.floor(Decimal(1) / (printed - half))
+    return 1.0 / first if first == last and first >= 1 else value
+
+
+def printed_decimals(cells) -> int | None:
+    """The most digits after the point in ``cells`` (texts of numbers), trailing zeros not
+    counted (OpenSim pads times rounded to 3 decimals: ``0.017000``); None when one is
+    written with an exponent (its digits are not a fixed number of decimals)."""
+    most = 0
+    for cell in cells:
+        c = cell.strip().lower()
+        if "e" in c:
+            return None
+        point = c.find(".")
+        if point >= 0:
+            most = max(most, len(c[point + 1:].rstrip("0")))
+    return most
+
+
+def even_rate(times, decimals: int | None) -> float | None:
+    """The frame rate of ``times`` (seconds, increasing) if they are evenly spaced to within
+    the ``decimals`` they were printed with, else None. The rate with the fewest decimals
+    that fits wins (``0.016667 0.033333 ...`` is 60 Hz, a repr-printed 119.88 Hz column
+    119.88 Hz): what the writer most likely meant."""
+    t = np.asarray(times, dtype=np.float64)
+    if len(t) < 2 or not t[-1] > t[0]:
+        return None
+    rate = (len(t) - 1) / (t[-1] - t[0])
+    for k in range(0, 10):
+        r = round(rate, k)
+        if r > 0 and fits_rate(t, r, decimals):
+            return float(r)
+    return None
+
+
+def fits_rate(times, rate: float, decimals: int | None) -> bool:
+    """Whether ``times`` are ``times[0] + i / rate`` to within a unit of the last of the
+    ``decimals`` printed (each time and the first are rounded: half a unit each), and a
+    few units of float round-off."""
+    t = np.asarray(times, dtype=np.float64)
+    if len(t) < 2:
+        return True
+    tol = (0.0 if decimals is None else 10.0 ** -decimals) \
+        + 8 * np.finfo(np.float64).eps * max(abs(t[0]), abs(t[-1]))
+    return bool(np.all(np.abs(t - (t[0] + np.arange(len(t)) / rate)) <= tol))
+
+
+# -- precision of what is written ----------------------------------------------
+
+#: how far a writer's rounding may move a length, relative to the figure's size
+ROUND_TRIP = 1e-9
+
+
+def decimals_for(size: float, rel: float = ROUND_TRIP) -> int:
+    """Decimals whose rounding (half a unit of the last) stays within ``rel * size``
+    (a 1800 mm figure: 6; a 1.8 m one: 9); 6 when the size is not known."""
+    if not (size > 0 and math.isfinite(size)):
+        return 6
+    return min(17, max(0, math.ceil(math.log10(0.5 / (rel * size)))))
+
+
+def figure_size(positions, sample: int = 64) -> float:
+    """The size of what ``(F, N, 3)`` positions show: the largest bounding-box diagonal of
+    one frame (NaN ignored; up to ``sample`` frames looked at), 0 when nothing is seen."""
+    p = np.asarray(positions, dtype=np.float64)
+    if p.ndim != 3 or not p.size:
+        return 0.0
+    step = max(1, len(p) // sample)
+    size = 0.0
+    for f in p[::step]:
+        q = f[np.isfinite(f).all(axis=1)]
+        if len(q):
+            size = max(size, float(np.linalg.norm(q.max(axis=0) - q.min(axis=0))))
+    return size
+
+
+#: a text writer's default ``precision``: decimals chosen from the figure's size (see
+#: :func:`writer_precision`); None writes each number's shortest exact text (``repr``)
+AUTO = "auto"
+
+
+def writer_precision(precision, size: float):
+    """What a text writer uses for ``precision``: :data:`AUTO` becomes the decimals that keep
+    a round trip within ``ROUND_TRIP`` of ``size`` (the figure's, :func:`figure_size`);
+    an int (rounding, as asked) and None (exact ``repr``) stay what they are."""
+    if precision == AUTO:
+        return decimals_for(size)
+    return None if precision is None else int(precision)
 
 
 # -- tables of numbers -------------------------------------------------------

@@ -24,7 +24,7 @@ import re
 import numpy as np
 
 from formats._source import text_target, read_bytes as read_all, source_name
-from formats._text import BOM, decode, line_count, number, parse_table, write_rows
+from formats._text import AUTO, BOM, decode, figure_size, line_count, number, parse_table, write_rows, writer_precision
 from formats.errors import FormatError
 from formats.model import MarkerTake
 
@@ -107,14 +107,16 @@ def _header(text: str, name: str, line: int):
 
 
 
-def dumps(take: MarkerTake, precision: int | None = 3) -> str:
-    """AOA text of ``take``: ``precision`` decimals (None: exact repr); NaN as ``nan``."""
+def dumps(take: MarkerTake, precision: int | str | None = AUTO) -> str:
+    """AOA text of ``take``: ``precision`` decimals (default ``AUTO``: as many as keep a round
+    trip within 1e-9 of the figure's size, ``formats._text.writer_precision``; None: exact
+    repr); NaN as ``nan``."""
     buf = io.StringIO()
     _write_text(take, buf, precision)
     return buf.getvalue()
 
 
-def write(take: MarkerTake, target, precision: int | None = 3) -> None:
+def write(take: MarkerTake, target, precision: int | str | None = AUTO) -> None:
     """Write ``take`` to a path or a text/binary file object."""
     with text_target(target) as (fp, name):
         _write_text(take, fp, precision, name)
@@ -139,4 +141,4 @@ def _write_text(take: MarkerTake, fp, precision, name=None):
     frames, markers = pos.shape[:2]
     fp.write(f"{comment}\nframes = {frames}\tnummarkers = {markers}\thz = {_rate(take.frame_rate)}\n")
     # NaN formats as "nan" (with %f and repr alike): a missing marker is "nan\tnan\tnan".
-    write_rows(fp, pos.reshape(-1, 3), precision, sep="\t")
+    write_rows(fp, pos.reshape(-1, 3), writer_precision(precision, figure_size(pos)), sep="\t")

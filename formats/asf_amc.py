@@ -53,6 +53,8 @@ from formats.units import normalise, scale as unit_scale
 from formats.rotations import axis_matrix, matrix_to_euler, unwrap_degrees
 
 ROTATION_ORDER = "ZYX"
+#: Acclaim's (and the CMU database's) up axis; ASF says nothing of where a subject faces
+UP = "y"
 _BONE_CHANNELS = ("Zrotation", "Yrotation", "Xrotation")
 _ROOT_CHANNELS = ("Xposition", "Yposition", "Zposition") + _BONE_CHANNELS
 _AXIS_INDEX = {"X": 0, "Y": 1, "Z": 2}
@@ -361,7 +363,7 @@ def read_amc(source, asf: Asf, name: str | None = None, units: str | None = "in"
                 if len(frames_numbers) else 1,
                 "frame_rate_assumed": True}
     return Motion(skeleton=skel, channels=channels, frame_time=1.0 / frame_rate,
-                  units=normalise(units) if units else None, metadata=metadata)
+                  units=normalise(units) if units else None, metadata=metadata, up=UP)
 
 
 def _frames(body, asf: Asf, path: str):
@@ -511,7 +513,7 @@ def read(source, name: str | None = None, motion=None, units: str | None = "in",
     if motion is None:
         skel = skeleton(asf, units)
         return Motion(skeleton=skel, channels=np.zeros((0, skel.channel_count)),
-                      frame_time=1.0 / rate, units=units,
+                      frame_time=1.0 / rate, units=units, up=UP,
                       metadata={"asf_name": asf.name, "asf_length_unit": asf.length_unit,
                                 "rotation_order": ROTATION_ORDER})
     if not os.path.isfile(motion):

@@ -34,7 +34,8 @@ from collections import deque
 import numpy as np
 
 from formats._source import text_target, open_binary, read_bytes as read_all, source_name
-from formats._text import BOM, decode, line_count, number, parse_table, use_kernel, write_rows
+from formats._text import AUTO, BOM, decimals_for, decode, frame_time as exact_frame_time, line_count, number, \
+    parse_table, use_kernel, write_rows
 from formats.errors import FormatError
 from formats.model import CHANNEL_NAMES, Header, Joint, Motion, Skeleton
 
@@ -44,6 +45,8 @@ _CHANNELS = {c.lower(): c for c in CHANNEL_NAMES}
 _FRAMES = re.compile(r"frames\s*:\s*(.*)", re.IGNORECASE)
 _FRAME_TIME = re.compile(r"frame\s*time\s*:\s*(.*)", re.IGNORECASE)
 _INT = re.compile(r"[0-9]+")
+#: the axes of every BVH file: the format's convention (Biovision), Y up, facing +Z
+UP, FORWARD = "y", "z"
 MAX_INDENT = 64  # tabs at most: deeper joints are not indented further (the size stays linear)
 
 
@@ -64,7 +67,7 @@ def loads(data: bytes | str, name: str = "<string>") -> Motion:
     body = memoryview(data)[start:]
     channels = _parse_frames(body, skel, declared, name, line + 1, final=True, done=0,
                              jit=use_kernel(len(data)))
-    return Motion(skel, channels, frame_time)
+    return Motion(skel, channels, frame_time, up=UP, forward=FORWARD)
 
 
 def read_skeleton(source, name=None):
@@ -80,10 +83,10 @@ def read_skeleton(source, name=None):
 
 def read_header(source, name=None) -> Header:
     """The file's :class:`Header` (skeleton, rate, declared frame count); no frame data read.
-    BVH files declare no units and no axes (Y up by convention)."""
+    BVH files declare no units; their axes are the format's convention, Y up, +Z forward."""
     skel, frame_time, declared = read_skeleton(source, name)
-    return Header(kind="mechanical", frame_rate=1.0 / frame_time if frame_time > 0 else 0.0,
-                  frame_count=declared, skeleton=skel)
+    motion = Motion(skel, np.zeros((0, skel.channel_count)), frame_time, up=UP, forward=FORWARD)
+    return motion.header().replace(frame_count=declared)
 
 
 def read_blocks(source, size: int = 4096, name=None):
@@ -294,6 +297,7 @@ class _Header:
         frame_time = number(frame_time_text, self.name, self.line, "Frame Time: <seconds>")
         if frame_time < 0:
             self.fail(f"Frame Time must not be negative, got {frame_time_text!r}")
+        frame_time = exact_frame_time(frame_time_text)  # 0.016667 is 1/60 (docs/formats.md#rates)
         joints = tuple(Joint(n, p, o, tuple(c), e) for n, p, o, c, e in self.joints)
         return Skeleton(joints), frame_time, int(declared), self.line
 
@@ -403,16 +407,17 @@ class _Header:
 
 # -- writing -----------------------------------------------------------------
 
-def dumps(motion: Motion, precision: int | None = 6) -> str:
+def dumps(motion: Motion, precision: int | str | None = AUTO) -> str:
     """The BVH text of ``motion``; channel values with ``precision`` decimals
-    (``None``: shortest exact ``repr``). OFFSETs and Frame Time are written
+    (default ``AUTO``: enough that a round trip stays within 1e-9 of the figure's size,
+    :func:`channel_decimals`; ``None``: shortest exact ``repr``). OFFSETs and Frame Time are written
     exactly (``repr``), so the hierarchy and the rate survive a round trip."""
     buf = io.StringIO()
     _write_text(motion, buf, precision)
     return buf.getvalue()
 
 
-def write(motion: Motion, target, precision: int | None = 6) -> None:
+def write(motion: Motion, target, precision: int | str | None = AUTO) -> None:
     """Write ``motion`` to a path or a text/binary file object."""
     with text_target(target) as (fp, name):
         _write_text(motion, fp, precision, name)
@@ -472,4 +477,19 @@ def _write_text(motion: Motion, fp, precision, name=None):
         channels = channels[:, cols]
     out.append(f"MOTION\nFrames: {len(channels)}\nFrame Time: {_num(motion.frame_time)}\n")
     fp.write("".join(out))
-    write_rows(fp, channels, precision)
+    write_rows(fp, channels, channel_decimals(skel) if precision == AUTO else precision)
+
+
+#: decimals of a written angle (degrees): 5e-10 degrees moves the end of a chain of twenty
+#: bones by less than 2e-10 of its length
+ANGLE_DECIMALS = 9
+
+
+def channel_decimals(skel: Skeleton) -> int:
+    """The decimals ``AUTO`` writes: what keeps position channels within 1e-9 of the
+    skeleton's size at rest (``formats._text.decimals_for``), and angles to ``ANGLE_DECIMALS``."""
+    rest = np.zeros((len(skel), 3))
+    for i, j in enumerate(skel.joints):
+        rest[i] = rest[j.parent] + skel.offsets[i] if j.parent >= 0 else skel.offsets[i]
+    size = float(np.linalg.norm(rest.max(axis=0) - rest.min(axis=0))) if len(skel) else 0.0
+    return max(ANGLE_DECIMALS, decimals_for(size))

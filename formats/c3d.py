@@ -99,6 +99,13 @@ def _describe(reader) -> dict:
             continue
         labels.extend(s.strip() for s in param.string_array)
     units_param = reader.get("POINT:UNITS")
+    screen = {}
+    for key in ("X_SCREEN", "Y_SCREEN"):
+        param = reader.get(f"POINT:{key}")
+        try:
+            screen[key] = param.string_value.strip() if param is not None else ""
+        except _LIBRARY_ERRORS:
+            screen[key] = ""
     dtypes = reader._dtypes  # noqa: SLF001 - the library exposes byte orders only here
     return {
         "scale": scale,
@@ -114,6 +121,7 @@ def _describe(reader) -> dict:
         "data_start": (int(reader.header.data_block) - 1) * 512,
         "labels": labels,
         "units": units_param.string_value.strip() if units_param is not None else "",
+        "y_screen": screen["Y_SCREEN"],
         "processor": str(reader.proc_type),
         "float32": dtypes.float32,
         "int16": dtypes.int16,
@@ -170,12 +178,41 @@ def _decode_points(data: bytes, info: dict, path: str) -> MarkerTake:
             units = normalise(info["units"])
         except ValueError:
             metadata["units_declared"] = info["units"]
+    up = _up_axis(info["y_screen"], positions, metadata)
     if info["analog_used"]:
         metadata["analog_channels"] = info["analog_used"]
         metadata["analog_rate"] = info["analog_rate"]
         metadata["note"] = "analog channels (force plates, EMG) are not read"
     return MarkerTake(positions=positions, frame_rate=info["rate"], names=labels, units=units,
-                      metadata=metadata)
+                      metadata=metadata, up=up)
+
+
+def _up_axis(y_screen: str, positions: np.ndarray, metadata: dict) -> str | None:
+    """The take's up axis from ``POINT:Y_SCREEN`` (the axis a viewer shows pointing up:
+    ``+Z`` in most labs), None when absent or not an axis.
+
+    Its letter is trusted, its sign only where the markers agree: exporters differ
+    (ezc3d's FP_Type3.c3d says ``-Z`` of markers 19 to 1180 mm above the floor). Lab
+    markers stand on the floor, so the sign is the side of 0 most of them are on; a
+    note says when that overrules the file.
+    """
+    text = y_screen.strip().upper()
+    if len(text) == 1:
+        text = "+" + text
+    if len(text) != 2 or text[0] not in "+-" or text[1] not in "XYZ":
+        return None
+    axis = "xyz".index(text[1].lower())
+    declared = text[1].lower() if text[0] == "+" else "-" + text[1].lower()
+    with np.errstate(invalid="ignore"):
+        heights = positions[..., axis][np.isfinite(positions[..., axis])]
+    if not heights.size:
+        return declared
+    data_up = text[1].lower() if float(np.median(heights)) >= 0 else "-" + text[1].lower()
+    if data_up != declared:
+        metadata.setdefault("notes", []).append(
+            f"POINT:Y_SCREEN says {y_screen.strip()}, but the markers stand on the other side of "
+            f"the floor: taking {data_up} as up")
+    return data_up
 
 
 
@@ -183,7 +220,8 @@ def write(take: MarkerTake, target) -> None:
     """Write ``take`` as a float (Intel) C3D through the ``c3d`` library's Writer.
 
     NaN positions are written as "not seen" (residual -1); seen ones with
-    residual 0. Units go to ``POINT:UNITS`` (mm when the take has none); the
+    residual 0. Units go to ``POINT:UNITS``: a take whose units are not known is
+    refused (FormatError naming ``--from-units``), never labelled with a guess; the
     first frame number is ``take.metadata["first_frame"]`` (default 1).
     """
     lib = _library()
@@ -191,7 +229,10 @@ def write(take: MarkerTake, target) -> None:
     frames, markers = pos.shape[:2]
     if frames == 0 or markers == 0:
         raise FormatError("C3D cannot hold a take without frames or markers", _target_name(target))
-    units = (take.units or "mm").ljust(4)
+    if take.units is None:
+        raise FormatError("C3D files state their units (POINT:UNITS) and this take does not say "
+                          "its own: give them with --from-units UNIT (mm, cm, m, in)", _target_name(target))
+    units = take.units.ljust(4)
     writer = lib.Writer(point_rate=float(take.frame_rate), point_scale=-1.0, point_units=units)
     writer.set_point_labels(names)
     first = int((take.metadata or {}).get("first_frame", 1))

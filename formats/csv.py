@@ -25,7 +25,7 @@ import re
 import numpy as np
 
 from formats._source import marker_table, open_target, read_bytes, source_name
-from formats._text import locate_bad_cell
+from formats._text import AUTO, even_rate, figure_size, locate_bad_cell, printed_decimals, writer_precision
 from formats.errors import FormatError
 from formats.model import MarkerTake
 
@@ -102,7 +102,10 @@ def read(source, name: str | None = None, rate: float | None = None,
         if len(steps) and np.any(steps <= 0):
             i = int(np.argmax(steps <= 0)) + 1
             raise FormatError("time must increase from row to row", path, numbers[i])
-        frame_rate = float(1.0 / np.median(steps)) if len(steps) else 0.0
+        found = None
+        if len(steps):  # evenly spaced to the digits printed: that rate exactly (60, not 59.9988)
+            found = even_rate(time, printed_decimals(r.partition(",")[0] for r in rows[:200]))
+        frame_rate = found if found is not None else float(1.0 / np.median(steps)) if len(steps) else 0.0
     metadata = {"start_time": float(time[0])} if len(time) else {}
     positions = table[:, 1:].reshape(len(table), len(names), 3)
     return MarkerTake(positions=positions, frame_rate=float(frame_rate), names=names,
@@ -112,12 +115,14 @@ def read(source, name: str | None = None, rate: float | None = None,
 
 
 
-def write(take: MarkerTake, target, precision: int | None = 6) -> None:
+def write(take: MarkerTake, target, precision: int | str | None = AUTO) -> None:
     """Write ``take`` as CSV (path or binary file object); NaN becomes an empty cell.
 
-    ``precision``: decimals per number (None: each number's shortest exact text).
+    ``precision``: decimals per position (default ``AUTO``: as many as keep a round trip
+    within 1e-9 of the figure's size; None: each number's shortest exact text).
 
-    Times are ``metadata["start_time"]`` (default 0) plus frame / rate.
+    Times are ``metadata["start_time"]`` (default 0) plus frame / rate, written exactly
+    (their shortest exact text), so the rate reads back as it was.
     """
     pos, names = marker_table(take, target)
     frames, markers = pos.shape[:2]
@@ -133,8 +138,9 @@ def write(take: MarkerTake, target, precision: int | None = 6) -> None:
         table[:, 0] = start + (np.arange(frames) / rate if rate > 0 else 0.0)
         table[:, 1:] = pos.reshape(frames, -1)
         buf = io.StringIO()
-        fmt = "%s" if precision is None else f"%.{int(precision)}f"
-        np.savetxt(buf, table, fmt=fmt, delimiter=",", newline="\n")
+        decimals = writer_precision(precision, figure_size(pos))
+        cell = "%s" if decimals is None else f"%.{decimals}f"  # %s of a float64: its repr
+        np.savetxt(buf, table, fmt=",".join(["%s"] + [cell] * (3 * markers)), newline="\n")
         out.write(buf.getvalue().replace("nan", ""))
     with open_target(target) as fp:
         fp.write(out.getvalue().encode("utf-8"))

@@ -128,8 +128,10 @@ class Header:
 
     ``kind`` is ``"mechanical"`` (joint angles), ``"optical"`` (marker
     positions) or a word a driver declares. ``up``/``forward`` name the take's
-    axes (``formats.conventions.AXES``); None: not declared, which means the
-    HAL's convention, Y up and +Z forward. ``units`` is the length unit of
+    axes (``formats.conventions.AXES``) as its source declares them: BVH and
+    ASF/AMC Y up, a C3D its ``POINT:Y_SCREEN``; None: not known (TRC, AOA and
+    CSV say nothing; ``render`` then finds the up axis from the data, ``normalise``
+    takes Y unless told ``--from-up``). ``units`` is the length unit of
     every offset and position (``formats.units``), None when the source does
     not say. ``extra`` keeps header keys this version does not know.
     """
@@ -177,7 +179,7 @@ class Motion:
     units: str | None = None  # None: the file does not say
     metadata: dict = field(default_factory=dict)
     positions: np.ndarray | None = None  # (frames, joints, 3) world positions, when the source carried them
-    up: str | None = None  # declared axes (Header.up/forward); None: Y up, +Z forward
+    up: str | None = None  # declared axes (Header.up/forward); None: not known
     forward: str | None = None
 
     def header(self, source: str | None = None) -> Header:
@@ -193,7 +195,13 @@ class Motion:
 
     @property
     def frame_rate(self) -> float:
-        return 1.0 / self.frame_time if self.frame_time > 0 else 0.0
+        """``1 / frame_time``; a whole N exactly when ``frame_time`` is the float nearest 1/N
+        (1/(1/49) is 49.00000000000001 in floating point, this says 49.0)."""
+        if not self.frame_time > 0:
+            return 0.0
+        rate = 1.0 / self.frame_time
+        n = round(rate)
+        return float(n) if n >= 1 and 1.0 / n == self.frame_time else rate
 
 
 @dataclass

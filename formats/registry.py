@@ -105,7 +105,11 @@ FORMATS: dict[str, FileFormat] = {
     "aoa": FileFormat("aoa", (".aoa",), "formats.aoa", "markers", precision=True,
                       description="Adaptive Optics marker positions"),
     "trc": FileFormat("trc", (".trc",), "formats.trc", "markers", precision=True,
-                      description="OpenSim / Motion Analysis marker table (tab-separated)"),
+                      description="OpenSim / Motion Analysis marker table (tab-separated)",
+                      options=(FormatOption("zeros", str, "a '0 0 0' triple: a marker not seen (the "
+                                                          "placeholder many exporters write) or a "
+                                                          "marker at the origin",
+                                            choices=("missing", "keep"), default="missing"),)),
     "c3d": FileFormat("c3d", (".c3d",), "formats.c3d", "markers", library="c3d",
                       description="C3D biomechanics binary (points; analog not read)"),
     "csv": FileFormat("csv", (".csv",), "formats.csv", "markers", precision=True,

@@ -25,7 +25,8 @@ import re
 import numpy as np
 
 from formats._source import marker_table, open_target, read_bytes, source_name, target_name as _target_name
-from formats._text import locate_bad_cell
+from formats._text import AUTO, even_rate, figure_size, fits_rate, locate_bad_cell, printed_decimals, \
+    writer_precision
 from formats.errors import FormatError
 from formats.model import MarkerTake
 from formats.units import normalise
@@ -55,8 +56,22 @@ def _number(cell: str, what: str, path: str, line: int) -> float:
     return value
 
 
-def read(source, name: str | None = None) -> MarkerTake:
-    """Read a TRC file (path or binary file object) into a MarkerTake; FormatError on bad input."""
+#: what ``zeros=`` does with a ``0 0 0`` triple: the placeholder many exporters write for a
+#: marker not seen, so read as missing ("missing"), or a marker at the origin ("keep")
+ZEROS = ("missing", "keep")
+TIME_SAMPLE = 200  # rows whose Time cells say how many decimals the column prints
+
+
+def read(source, name: str | None = None, zeros: str = "missing") -> MarkerTake:
+    """Read a TRC file (path or binary file object) into a MarkerTake; FormatError on bad input.
+
+    ``zeros``: ``"missing"`` (a ``0 0 0`` triple is a marker not seen) or ``"keep"``
+    (:data:`ZEROS`); ``metadata["zero_triples"]`` counts them either way (and
+    ``metadata["zeros"]`` says which). The frame
+    rate is DataRate unless the Time column disagrees (then the Time column's, with a
+    note in ``metadata["notes"]``); a Time column that does not increase is an error."""
+    if zeros not in ZEROS:
+        raise ValueError(f"zeros must be one of {ZEROS}, not {zeros!r}")
     path = source_name(source, name)
     raw = read_bytes(source)
     if b"\r" in raw:
@@ -143,6 +158,12 @@ def read(source, name: str | None = None) -> MarkerTake:
 
     positions = table[:, 2:].reshape(-1, n_markers, 3)
     metadata = {"trc_header": header}
+    rate = _time_column(table[:, 1], rate, rate_key, raw, offset, first_line, path, metadata)
+    zero = np.all(positions == 0.0, axis=-1)
+    metadata["zero_triples"] = count = int(zero.sum())
+    metadata["zeros"] = zeros
+    if count and zeros == "missing":
+        positions[zero] = np.nan
     if len(first) > 3 and first[3].strip():
         metadata["trc_filename"] = first[3].strip()
     if declared_frames is not None:
@@ -154,6 +175,43 @@ def read(source, name: str | None = None) -> MarkerTake:
         metadata["start_time"] = float(table[0, 1]) if np.isfinite(table[0, 1]) else 0.0
     return MarkerTake(positions=positions, frame_rate=rate, names=names, units=units,
                       metadata=metadata)
+
+
+def _time_column(times, rate: float, rate_key: str, raw: bytes, offset: int, first_line: int,
+                 path: str, metadata: dict) -> float:
+    """The frame rate: ``rate`` (the header's) if the Time column agrees with it to the
+    decimals it prints, else the column's own (a note says so). FormatError naming the
+    line where the column does not increase."""
+    if len(times) < 2:
+        return rate
+    steps = np.diff(times)
+    if np.any(steps <= 0):
+        i = int(np.argmax(steps <= 0)) + 1
+        raise FormatError(f"Time goes from {times[i - 1]:g} to {times[i]:g} s: the Time column must "
+                          "increase", path, _row_line(raw, offset, first_line, i))
+    cells = raw[offset:].split(b"\n", TIME_SAMPLE)[:TIME_SAMPLE]
+    decimals = printed_decimals(c.split(b"	")[1].decode("latin-1") for c in cells if c.count(b"	"))
+    if fits_rate(times, rate, decimals):
+        return rate
+    found = even_rate(times, decimals)
+    column = found if found is not None else (len(times) - 1) / float(times[-1] - times[0])
+    how = "steps by" if found is not None else "steps unevenly, on average by"
+    metadata.setdefault("notes", []).append(
+        f"the Time column {how} {1 / column:.6g} s ({column:.6g} Hz), not the {rate:g} Hz of "
+        f"{rate_key}: using the Time column ({(len(times) - 1) / column:.6g} s long)")
+    metadata["rate_declared"] = rate
+    return column
+
+
+def _row_line(raw: bytes, offset: int, first_line: int, row: int) -> int:
+    """The file line of data row ``row`` (from 0; blank lines are not rows)."""
+    seen = -1
+    for k, line in enumerate(raw[offset:].split(b"\n")):
+        if line.strip():
+            seen += 1
+            if seen == row:
+                return first_line + k
+    return first_line
 
 
 def _looks_like_data(line: str) -> bool:
@@ -305,11 +363,15 @@ def _loadtxt(body: str) -> np.ndarray | None:
 
 
 
-def write(take: MarkerTake, target, precision: int | None = 6, filename: str | None = None) -> None:
+def write(take: MarkerTake, target, precision: int | str | None = AUTO,
+          filename: str | None = None) -> None:
     """Write ``take`` as TRC to a path or binary file object; NaN becomes an empty cell.
 
-    ``precision`` is the number of decimals written for positions (None: each
-    number's shortest exact text, ``repr``). Frame numbers
+    TRC states its units: a take whose units are not known is refused (FormatError:
+    give them, ``--from-units``), never labelled with a guess. ``precision`` is
+    the number of decimals written for positions (default ``AUTO``: as many as keep a
+    round trip within 1e-9 of the figure's size; None: each number's shortest exact
+    text, ``repr``); times are written exactly (``repr``). Frame numbers
     start at ``take.metadata["first_frame"]`` (default 1) and times at
     ``take.metadata["start_time"]`` (default 0).
     """
@@ -322,7 +384,10 @@ def write(take: MarkerTake, target, precision: int | None = 6, filename: str | N
     meta = take.metadata or {}
     first_frame = int(meta.get("first_frame", 1))
     start_time = float(meta.get("start_time", 0.0))
-    units = take.units or "mm"
+    if take.units is None:
+        raise FormatError("TRC files state their units and this take does not say its own: "
+                          "give them with --from-units UNIT (mm, cm, m, in)", _target_name(target))
+    units = take.units
     fname = filename or meta.get("trc_filename") or "mocapctl.trc"
     rate_s = f"{rate:.2f}"
     if float(rate_s) != rate:
@@ -341,8 +406,9 @@ def write(take: MarkerTake, target, precision: int | None = 6, filename: str | N
         table[:, 0] = np.arange(first_frame, first_frame + frames)
         table[:, 1] = start_time + np.arange(frames) / rate
         table[:, 2:] = pos.reshape(frames, -1)
-        cell = "%s" if precision is None else f"%.{int(precision)}f"
-        fmt = "%d\t%.6f" + f"\t{cell}" * (3 * markers)
+        decimals = writer_precision(precision, figure_size(pos))
+        cell = "%s" if decimals is None else f"%.{decimals}f"  # %s of a float64: its repr
+        fmt = "%d\t%s" + f"\t{cell}" * (3 * markers)
         buf = io.StringIO()
         # A tab ends every row, as OpenSim writes them: an unseen last marker's empty
         # cells then still count (the reader strips one trailing tab per row).

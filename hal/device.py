@@ -12,7 +12,11 @@ Convention (once, for every driver; after VRPN's ``vrpn_Tracker.h``)
 Every driver translates its native data into this form, and nothing
 downstream converts again:
 
-* coordinates are right-handed with **Y up** (the BVH convention);
+* coordinates are right-handed, with the up and forward axes the source
+  declares in ``caps().up`` / ``caps().forward`` (BVH and the synthetic
+  devices: Y up, +Z forward; a C3D file: its ``POINT:Y_SCREEN``, Z up in most
+  labs; ``None``: the source does not say). Nothing is turned silently:
+  ``mocapctl normalise`` turns a take, ``render`` turns what it draws;
 * lengths (offsets, position channels, marker positions) are in the unit the
   device declares in ``caps().units`` (``None``: the source does not say).
   There is no silent conversion: a device in millimetres streams millimetres;
@@ -78,6 +82,8 @@ class DeviceCaps:
     units: str | None  # the unit of every length; None: the source does not say
     realtime_capable: bool  # can pace its frames by the wall clock (False: a live device, paced by itself)
     description: str = ""
+    up: str | None = None  # the up axis the source declares (formats.conventions.AXES); None: not known
+    forward: str | None = None  # the forward axis it declares; None: not known
 
 
 @dataclass(slots=True)
@@ -108,6 +114,8 @@ class Setup:
     description: str = ""
     streams_channels: bool = True  # frames carry channels (needs a skeleton)
     extra: dict = field(default_factory=dict)
+    up: str | None = None  # the axes the source declares (DeviceCaps.up/forward); None: not known
+    forward: str | None = None
 
 
 # ------------------------------------------------------------------ the device
@@ -326,7 +334,7 @@ class Device(abc.ABC):
             marker_count=0 if setup.markers is None else len(setup.markers),
             channel_count=len(channels), channels=channels, units=setup.units,
             realtime_capable=self.realtime_capable,
-            description=setup.description or self.description)
+            description=setup.description or self.description, up=setup.up, forward=setup.forward)
 
     def _sleep(self, seconds: float) -> bool:
         """Sleep ``seconds`` in short slices; True as soon as a stop is requested.

@@ -16,7 +16,11 @@ reader. All return the same plain dict (JSON-ready, the ``--json`` output):
     "stopped", "interrupted" or "truncated"; files: null), joint_names
     (the skeleton's joints in order, End Sites included; [] without one),
     marker_names (the markers' names in order; [] without markers, null
-    when the file does not name them).
+    when the file does not name them), up and forward (the axes the source
+    declares, null when it does not say), zero_placeholders (TRC ``0 0 0``
+    triples: read as missing, counted in missing_positions too, or kept with
+    ``?zeros=keep``; 0 for other formats), notes (what the reader remarked, one
+    line each: a TRC Time column that overruled its DataRate, a C3D's axes).
 
 No click here: the command module only prints.
 """
@@ -28,7 +32,8 @@ from collections import Counter
 CHUNK = 512  # stream frames converted to arrays at a time
 
 
-def _base(source: str, fmt: str, kind: str, frame_rate: float, skeleton, markers, units) -> dict:
+def _base(source: str, fmt: str, kind: str, frame_rate: float, skeleton, markers, units,
+          up=None, forward=None) -> dict:
     orders = Counter()
     if skeleton is not None:
         for i in range(len(skeleton)):
@@ -48,6 +53,7 @@ def _base(source: str, fmt: str, kind: str, frame_rate: float, skeleton, markers
         "missing_positions": 0, "bounding_box": None, "end_reason": None,
         "joint_names": [] if skeleton is None else list(skeleton.names),
         "marker_names": [] if markers is None else (None if None in markers else list(markers)),
+        "up": up, "forward": forward, "zero_placeholders": 0, "notes": [],
     }
 
 
@@ -107,14 +113,19 @@ def summarize(path) -> dict:
 
 
 def summarize_motion(motion, source: str, fmt: str = "bvh") -> dict:
-    out = _base(source, fmt, "mechanical", motion.frame_rate, motion.skeleton, None, motion.units)
+    out = _base(source, fmt, "mechanical", motion.frame_rate, motion.skeleton, None, motion.units,
+                motion.up, motion.forward)
     out["declared_frames"] = motion.frame_count
+    out["notes"] = list(motion.metadata.get("notes", []))
     return _finish(out, motion.frame_count)
 
 
 def summarize_take(take, source: str, fmt: str = "aoa") -> dict:
     names = take.names if take.names is not None else [None] * take.marker_count
-    out = _base(source, fmt, "optical", take.frame_rate, None, names, take.units)
+    out = _base(source, fmt, "optical", take.frame_rate, None, names, take.units, take.up, take.forward)
+    out["zero_placeholders"] = int(take.metadata.get("zero_triples", 0)) \
+        if take.metadata.get("zeros", "missing") == "missing" else 0
+    out["notes"] = list(take.metadata.get("notes", []))
     # a header count the reader does not enforce (TRC NumFrames) is shown beside the real one
     declared = take.metadata.get("num_frames_declared")
     out["declared_frames"] = declared if isinstance(declared, int) else take.frame_count
@@ -133,7 +144,8 @@ def summarize_stream(reader) -> dict:
     from formats.stream import TruncatedStreamError, positions_array
 
     h = reader.header
-    out = _base(reader.name, "stream", h.kind, h.frame_rate, h.skeleton, h.markers, h.units)
+    out = _base(reader.name, "stream", h.kind, h.frame_rate, h.skeleton, h.markers, h.units,
+                h.up, h.forward)
     out["declared_frames"] = h.frame_count
     out["source"] = h.source or reader.name
     box = _Box()
@@ -182,25 +194,41 @@ def format_text(s: dict, names: bool = False) -> str:
     if s["duration"] is not None:
         row("duration", f"{_num(s['duration'])} s")
     if s["joints"]:
-        row("joints", f"{s['joints']} ({s['end_sites']} End Sites), "
-                      + (f"{s['channels']} channels" if s["channels"] else "no channels in the frames"))
-        orders = ", ".join(f"{o} ({n} joints)" for o, n in s["rotation_orders"].items()) or "none"
+        row("joints", f"{s['joints']} ({_count(s['end_sites'], 'End Site')}), "
+                      + (_count(s["channels"], "channel") if s["channels"] else "no channels in the frames"))
+        orders = ", ".join(f"{o} ({_count(n, 'joint')})" for o, n in s["rotation_orders"].items()) or "none"
         row("rotations", orders)
     else:
         row("joints", "none")
-    row("markers", f"{s['markers']}" + (f" ({s['missing_positions']} positions missing)"
-                                        if s["missing_positions"] else "") if s["markers"] else "none")
+    missing = ""
+    if s["missing_positions"]:
+        zeros = s.get("zero_placeholders") or 0
+        missing = f" ({_count(s['missing_positions'], 'position')} missing" + (
+            f", {zeros} of them '0 0 0' placeholders)" if zeros else ")")
+    row("markers", f"{s['markers']}{missing}" if s["markers"] else "none")
     row("units", s["units"] or "not declared")
+    if s.get("up") or s.get("forward"):
+        row("axes", f"{s['up'] or '?'} up, {s['forward'] or 'forward not declared'}"
+                    + (" forward" if s["forward"] else ""))
+    else:
+        row("axes", "not declared")
     box = s["bounding_box"]
     if box is not None:
         row("bounding box", "  ".join(f"{a} {_num(lo)} .. {_num(hi)}"
                                       for a, lo, hi in zip("xyz", box["min"], box["max"])))
     if s["end_reason"] is not None:
         row("end", s["end_reason"])
+    for note in s.get("notes") or ():
+        row("note", note)
     if names:
         lines.extend(_names("joint names", s["joints"], s["joint_names"]))
         lines.extend(_names("marker names", s["markers"], s["marker_names"]))
     return "\n".join(lines)
+
+
+def _count(n: int, noun: str) -> str:
+    """``1 joint``, ``2 joints``."""
+    return f"{n} {noun}" + ("" if n == 1 else "s")
 
 
 def _names(title: str, count: int, names) -> list[str]:

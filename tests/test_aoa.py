@@ -116,7 +116,7 @@ def test_write_to_path_binary_and_text(tmp_path):
     aoa.write(take, text)
     assert (tmp_path / "t.aoa").read_bytes() == binary.getvalue() == text.getvalue().encode()
     assert text.getvalue().splitlines()[1:] == ["frames = 1\tnummarkers = 1\thz = 29.97",
-                                                "1.250\t2.000\t3.000"]
+                                                "1.250000\t2.000000\t3.000000"]
     assert aoa.read(tmp_path / "t.aoa").frame_rate == 29.97
 
 
@@ -133,7 +133,7 @@ def test_round_trip_exact_with_repr_and_to_precision(frames, markers, hz, data):
     exact = aoa.loads(aoa.dumps(take, precision=None))
     assert exact.frame_rate == hz
     assert np.array_equal(exact.positions, pos, equal_nan=True)
-    rounded = aoa.loads(aoa.dumps(take))
+    rounded = aoa.loads(aoa.dumps(take, precision=3))
     expected = np.array([float(f"{v:.3f}") for v in pos.ravel()]).reshape(pos.shape)
     assert np.array_equal(rounded.positions, expected, equal_nan=True)
 

@@ -72,7 +72,7 @@ def test_cmu_file_matches_the_manifest(corpus):
     motion = bvh.read(corpus / "cmu_01_01_cgspeed_mb.bvh")
     skel = motion.skeleton
     assert sum(not j.end_site for j in skel.joints) == 31 and skel.channel_count == 96
-    assert motion.frame_count == 2752 and motion.frame_time == 0.0083333
+    assert motion.frame_count == 2752 and motion.frame_rate == 120.0  # .0083333 is 1/120
     assert skel.rotation_order(0) == "ZYX"
     assert skel.joints[1].offset == (0.0, 0.0, 0.0)
 
@@ -121,7 +121,7 @@ def test_small_file_reads_as_documented():
     m = bvh.loads(SMALL, "small.bvh")
     assert m.skeleton.names == ["Hips", "LeftHip", "LeftHip_End"]
     assert m.skeleton.joints[2] == Joint("LeftHip_End", 1, (0.0, -3.5, -1.5), (), True)
-    assert m.channels[1, 8] == -9.5 and m.frame_time == 0.0333333
+    assert m.channels[1, 8] == -9.5 and m.frame_time == 1 / 30  # 0.0333333 is 1/30
 
 
 @pytest.mark.parametrize("variant", [
@@ -347,7 +347,7 @@ def test_write_to_path_binary_and_text_files(tmp_path):
     bvh.write(motion, binary)
     bvh.write(motion, text)
     assert (tmp_path / "a.bvh").read_bytes() == binary.getvalue() == text.getvalue().encode()
-    assert "Frame Time: 0.0333333\n" in text.getvalue()
+    assert "Frame Time: 0.03333333333333333\n" in text.getvalue()  # 1/30 exactly
 
 
 def test_writing_non_finite_values_is_refused():

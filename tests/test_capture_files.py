@@ -105,6 +105,7 @@ def test_every_file_device_plays_what_formats_open_reads(runner, tmp_path):
 
     take = fopen(DATA / "walk.aoa").read()
     take.positions[5, 3] = np.nan
+    take.units = "cm"  # TRC and C3D state units: never invented
     streams = {}
     for scheme in ("aoa", "trc", "c3d"):
         path = tmp_path / f"walk.{scheme}"

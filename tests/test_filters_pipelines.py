@@ -18,13 +18,14 @@ def test_a_corpus_bvh_through_the_whole_chain(corpus, shell):
     assert res.returncode == 0, res.stderr
     h, frames, ch, pos, end = read_back(res.stdout)
     assert (h.frame_rate, h.units, h.kind, h.up) == (60.0, "m", "mechanical", "z")
-    # Frame Time .0083333 is 120.0005 Hz: 601 frames span 4.99998 s, so 300 frames at 60 Hz, 240 after 1 s
-    assert len(frames) == h.frame_count == 240 and end["reason"] == "stopped"  # --frames stopped the capture
+    # Frame Time .0083333 is 120 Hz (1/120 to the digits printed): 601 frames span 5 s, so 301
+    # frames at 60 Hz, 241 from 1 s on
+    assert len(frames) == h.frame_count == 241 and end["reason"] == "stopped"  # --frames stopped the capture
     motion = bvh.read(src)
     # positions (smoothed, resampled, turned) still agree with FK of the channels to a few millimetres
     assert np.abs(forward(h.skeleton, ch) - pos).max() < 0.01
     # frame k of the output is near input frame 2k + 120, turned to z-up and in metres
-    orig = 0.01 * forward(motion.skeleton, motion.channels[120:600:2])[:, :, [0, 2, 1]] * [1, -1, 1]
+    orig = 0.01 * forward(motion.skeleton, motion.channels[120:601:2])[:, :, [0, 2, 1]] * [1, -1, 1]
     moved = pos - orig  # only the floor shift, plus smoothing
     assert np.abs(moved[..., :2]).max() < 0.05
     assert np.ptp(np.median(moved[..., 2], axis=1)) < 0.01

@@ -26,7 +26,7 @@ def test_layout_is_time_then_xyz_per_name_with_empty_cells_for_nan():
     lines = buf.getvalue().decode().splitlines()
     assert lines[0] == ('time,LASI_x,LASI_y,LASI_z,"a,b_x","a,b_y","a,b_z",'
                         "Top.Head_x,Top.Head_y,Top.Head_z")
-    assert lines[2].startswith("0.020000,,,,")
+    assert lines[2].startswith("0.02,,,,")  # times exact (repr), positions to the scale
     assert len(lines) == 7
 
 

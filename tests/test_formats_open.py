@@ -24,6 +24,7 @@ def test_the_format_comes_from_the_extension_and_the_file_reads_as_a_take():
 
 def test_read_header_is_a_dataclass_of_the_take_for_every_format(tmp_path):
     take = formats.open(DATA / "walk.aoa").read()
+    take.units = "cm"  # TRC and C3D state units: never invented
     for ext in ("aoa", "trc", "csv", "c3d", "ndjson"):
         path = tmp_path / f"walk.{ext}"
         formats.open(path, writing=True).write(take)

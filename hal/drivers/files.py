@@ -77,7 +77,7 @@ class FileDevice(Device):
         else:
             markers = list(skeleton.names) if skeleton is not None else h.markers
         return Setup(frame_rate=h.frame_rate, frame_count=h.frame_count, skeleton=skeleton,
-                     markers=markers, units=h.units, streams_channels=mechanical,
+                     markers=markers, units=h.units, streams_channels=mechanical, up=h.up, forward=h.forward,
                      description=f"{self.format_name.upper()} file {self.path}")
 
     def _set_hierarchy(self, skeleton) -> Setup:

@@ -98,7 +98,7 @@ class SynthDevice(Device):
         self.motion = motion
         self._skeleton = human23()
         return Setup(frame_rate=self.settings["rate"], frame_count=self.settings["frames"],
-                     skeleton=self._skeleton, units=UNITS,
+                     skeleton=self._skeleton, units=UNITS, up="y", forward="z",
                      description=f"synthetic {motion} on the 23-joint human skeleton")
 
     def _frames(self, start: int):

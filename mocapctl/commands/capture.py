@@ -53,7 +53,7 @@ def capture(device, frames, realtime, loop, output, force, stats):
         caps = dev.caps()
         header = Header(kind=caps.kind, frame_rate=caps.frame_rate, source=device,
                         frame_count=caps.frame_count, units=caps.units,
-                        skeleton=dev.skeleton, markers=dev.markers)
+                        skeleton=dev.skeleton, markers=dev.markers, up=caps.up, forward=caps.forward)
         paced = dev.settings["realtime"]
         meter = None
         if stats:

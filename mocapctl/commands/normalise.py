@@ -17,9 +17,11 @@ from mocapctl.commands.filter_options import run_filter, stream_io
 @click.option("--forward", type=click.Choice(AXES), default=None,
               help="Target forward axis (default: kept if it is not the new up, else -y for z-up, z for y-up).")
 @click.option("--from-up", type=click.Choice(UP_AXES), default=None,
-              help="Source up axis if the header does not say (default y).")
+              help="Source up axis if the header does not say (default y; BVH and ASF streams "
+                   "say y, C3D ones their POINT:Y_SCREEN; TRC, AOA, CSV say nothing).")
 @click.option("--from-forward", type=click.Choice(AXES), default=None,
-              help="Source forward axis if the header does not say (default z).")
+              help="Source forward axis if the header does not say (default: the header's if it "
+                   "is perpendicular to the source up, else z for y-up, -y for z-up).")
 @click.option("--units", type=click.Choice(UNITS), default=None, help="Target length unit.")
 @click.option("--from-units", type=click.Choice(UNITS), default=None,
               help="Source unit, when the header has none (or is wrong).")

@@ -7,6 +7,7 @@ import sys
 
 import click
 
+from formats.conventions import AXES as _AXES  # light: no numpy
 from mocapctl import signals
 
 NAMED_COLOURS = {"white": "ffffff", "black": "000000", "grey": "808080", "gray": "808080",
@@ -91,13 +92,17 @@ class _Progress:
 @click.option("--ssaa", type=click.IntRange(1, 4), default=1, show_default=True,
               help="Supersampling anti-aliasing: draw at N times the size and downsample.")
 @click.option("--background", callback=_colour, default=None, help="Background colour, #rrggbb.")
+@click.option("--up", type=click.Choice(_AXES), default=None,
+              help="The take's up axis (x, y, z, -x, -y, -z). Default: what its header says (BVH, "
+                   "ASF: y; C3D: POINT:Y_SCREEN), else the axis the figure is tallest along (a "
+                   "note on stderr says which).")
 @click.option("--hierarchy", metavar="FILE", callback=_existing, default=None,
               help="Any file or stream with a skeleton (BVH, ASF, a stream...) whose joints give "
                    "bones between markers (marker i = joint i).")
 @click.option("-f", "--force", is_flag=True, help="Replace OUT if it exists.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
 def render(input, output, frame, size, fps, azimuth, elevation, distance, follow, ssaa, background,
-           hierarchy, force, quiet):
+           up, hierarchy, force, quiet):
     """Render a take offscreen: a stream (stdin or a .ndjson file) or any motion or marker
     file (.bvh, .asf?motion=take.amc, .aoa, .trc, .c3d, .csv).
 
@@ -130,7 +135,8 @@ def render(input, output, frame, size, fps, azimuth, elevation, distance, follow
     progress = _Progress() if show else None
     opts = job.Options(width=size[0], height=size[1], fps=fps, azimuth=azimuth, elevation=elevation,
                        distance=distance, follow=follow, ssaa=ssaa, frame=frame, style=style,
-                       progress=progress, check=signals.check)
+                       progress=progress, check=signals.check, up=up,
+                       note=lambda line: click.echo(f"mocapctl render: {line}", err=True))
     try:
         job.render(input, output, opts, hierarchy, force)
     finally:

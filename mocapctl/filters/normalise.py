@@ -77,6 +77,10 @@ def transform_skeleton(skeleton: Skeleton, b: np.ndarray, scale: float):
     return Skeleton(tuple(joints)), np.array(col_factor)
 
 
+def _perpendicular(a: str, b: str) -> bool:
+    return abs(axis_vector(a) @ axis_vector(b)) == 0
+
+
 def foot_points(names: list[str]) -> np.ndarray:
     idx = [i for i, n in enumerate(names) if any(w in n.lower() for w in FOOT_WORDS)]
     return np.array(idx if idx else range(len(names)), dtype=np.int64)
@@ -90,10 +94,19 @@ class Normalise(Filter):
         super().__init__(header)
         name = header.source or "<stream>"
         src_up = str(from_up or header.up or "y").lower()
-        src_fwd = str(from_forward or header.forward or "z").lower()
+        src_fwd = from_forward or header.forward
+        if from_forward is None and (src_fwd is None or not _perpendicular(src_fwd, src_up)):
+            src_fwd = DEFAULT_FORWARD[src_up[-1]]  # the header's, unless --from-up made it the up
+        src_fwd = str(src_fwd).lower()
+        if not _perpendicular(src_fwd, src_up):
+            raise ValueError(f"the source up and forward axes must be perpendicular: --from-forward "
+                             f"{src_fwd} and up {src_up} (--from-up, or the header's)")
         to_up = (up or src_up).lower()
         if forward is None:
-            forward = src_fwd if abs(axis_vector(src_fwd) @ axis_vector(to_up)) == 0 else DEFAULT_FORWARD[to_up[-1]]
+            forward = src_fwd if _perpendicular(src_fwd, to_up) else DEFAULT_FORWARD[to_up[-1]]
+        elif not _perpendicular(forward, to_up):
+            raise ValueError(f"the up and forward axes must be perpendicular: --forward {forward} "
+                             f"and --up {to_up}")
         self.b = change_of_basis(src_up, src_fwd, to_up, forward)
         self.identity = bool(np.array_equal(self.b, np.eye(3)))
         self.up_axis = int(np.flatnonzero(axis_vector(to_up))[0])

@@ -59,6 +59,8 @@ class Options:
     frame: int = 0
     style: Style = field(default_factory=Style)
     progress: object = None  # callable(done, total | None) or None
+    up: str | None = None  # the take's up axis (render --up); None: its header's, else from the data
+    note: object = None  # callable(line) for notes (the up axis guessed) or None
     check: object = None  # callable() once per output frame; raises to stop (the CLI: signals.check)
 
 
@@ -111,7 +113,7 @@ def render(input, output: str, opts: Options, hierarchy=None, force: bool = Fals
     kind = output_kind(output)
     skeleton = formats.read_hierarchy(hierarchy) if hierarchy is not None else None
     with formats.open(input) as f:
-        take = takes.from_file(f, skeleton)
+        take = takes.from_file(f, skeleton, opts.up, opts.note)
         write(take, output, kind, opts, force, inputs=f.paths + ([hierarchy] if hierarchy else []))
 
 

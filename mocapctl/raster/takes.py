@@ -1,9 +1,10 @@
 """What to render: positions frame by frame, from anything ``formats.open`` reads.
 
 A ``Take`` knows its frame rate, the names and hierarchy of its points, and
-yields ``(n, count, 3)`` position chunks from the start, Y up (a take whose
-header declares another ``up``, as ``mocapctl normalise`` writes, is turned
-first). Its ``head`` holds what automatic framing looks at: the first second
+yields ``(n, count, 3)`` position chunks from the start, Y up: a take is
+turned first from the up axis ``render --up`` gives, else the one its header
+declares (a C3D's Z, a ``normalise``d stream's), else the one its frames show
+(:func:`guess_up`: the axis the figure is tallest along, a note says so). Its ``head`` holds what automatic framing looks at: the first second
 (at most) of a stream, which keeps only that in memory; all of a file, which
 is read whole anyway.
 
@@ -16,6 +17,7 @@ come with the frames are kept, joint angles without them go through
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from typing import Iterator
 
@@ -38,6 +40,7 @@ class Take:
     rest: Iterator[np.ndarray]  # the chunks after ``head``
     frame_count: int | None = None  # None: not known (a stream without frame_count)
     source: str = ""  # what messages call it: the file's name, or <stdin>
+    up: str = "y"  # the source's axis that is drawn up (declared, --up, or guessed)
 
     def chunks(self) -> Iterator[np.ndarray]:
         """Every frame's positions from the start, in chunks (call once)."""
@@ -46,20 +49,26 @@ class Take:
         yield from self.rest
 
 
-def from_file(f, hierarchy=None) -> Take:
+def from_file(f, hierarchy=None, up: str | None = None, note=None) -> Take:
     """The take of ``f``, a :class:`formats.registry.File` (``formats.open(path)``; keep it
     open while the take is drawn: a stream is read as it is drawn).
 
-    ``hierarchy``: a Skeleton whose joints give bones between markers (marker i = joint i).
+    ``hierarchy``: a Skeleton whose joints give bones between markers (marker i = joint i);
+    ``up``, ``note``: as :func:`from_reader`.
     """
     reader = f.reader()
     head = max(1, int(round(reader.header.frame_rate))) if f.is_stream else None
-    return from_reader(reader, hierarchy, head)
+    return from_reader(reader, hierarchy, head, up, note)
 
 
-def from_reader(reader, hierarchy=None, head: int | None = None) -> Take:
+def from_reader(reader, hierarchy=None, head: int | None = None, up: str | None = None,
+                note=None) -> Take:
     """The take of ``reader`` (what ``File.reader()`` gives: a StreamReader or a TakeReader),
-    buffering ``head`` frames for framing (None: every frame)."""
+    buffering ``head`` frames for framing (None: every frame).
+
+    ``up``: the take's up axis (``render --up``), over what its header says; when
+    neither says, :func:`guess_up` finds it from the buffered frames and ``note``
+    (a callable taking one line, or None) is told so."""
     from formats.stream import channels_array, positions_array
 
     h = reader.header
@@ -81,21 +90,75 @@ def from_reader(reader, hierarchy=None, head: int | None = None) -> Take:
             out[have] = positions_array([frames[i] for i in have], count, name)
         return out
 
-    chunks = (to_positions(c) for c in reader.chunks(CHUNK))
-    basis = y_up_basis(h.up, h.forward, name)
-    if basis is not None:
-        chunks = (c @ basis.T for c in chunks)
+    raw = (to_positions(c) for c in reader.chunks(CHUNK))
     buffered: list[np.ndarray] = []
     got = 0
-    for c in chunks:
+    for c in raw:
         buffered.append(c)
         got += len(c)
         if head is not None and got >= head:
             break
     if got == 0:
         raise RenderError(f"{name}: the take has no frames")
+    first = np.concatenate(buffered)
+    axis, forward = up, h.forward
+    if axis is None:
+        axis = h.up
+    if axis is None:
+        axis = guess_up(first, h.names)
+        if note is not None:
+            note(f"{name} does not say its up axis: drawing {axis} up, the axis the figure is "
+                 "tallest along (--up to choose)")
+    if forward is not None and not _perpendicular(axis, forward):
+        forward = None  # --up overrules the header's axes: its forward goes with them
+    basis = y_up_basis(axis, forward, name)
+    chunks = raw if basis is None else (c @ basis.T for c in raw)
+    if basis is not None:
+        first = first @ basis.T
     return Take(h.frame_rate, count, h.names, hierarchy if hierarchy is not None else skeleton, markers,
-                np.concatenate(buffered), chunks, h.frame_count, name)
+                first, chunks, h.frame_count, name, axis)
+
+
+#: words of marker and joint names above the hips and at the feet (lower case, in the
+#: name): how :func:`guess_up` tells up from down along the tallest axis
+HIGH_WORDS = ("head", "hd", "c7", "clav", "strn", "stern", "acrom", "shoulder", "temple", "neck")
+LOW_WORDS = ("heel", "hee", "toe", "cal", "foot", "ank", "mal", "mt1", "mt2", "mt5")
+
+
+def guess_up(positions: np.ndarray, names=None) -> str:
+    """The up axis of ``(F, N, 3)`` positions whose source does not say: the axis along which
+    the figure is tallest (the median over frames of each frame's extent), pointing from
+    the feet to the head where names say which is which (``HIGH_WORDS``, ``LOW_WORDS``),
+    else to the side of 0 most points are on (labs put the floor at 0)."""
+    p = np.asarray(positions, dtype=np.float64)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # frames with every marker missing
+        extent = np.nanmedian(np.nanmax(p, axis=1) - np.nanmin(p, axis=1), axis=0)
+    if not np.isfinite(extent).any():
+        return "y"
+    k = int(np.nanargmax(extent))
+    along = p[..., k]
+    sign = None
+    if names:
+        low = [n.lower() for n in names]
+        high_i = [i for i, n in enumerate(low) if any(w in n for w in HIGH_WORDS)]
+        low_i = [i for i, n in enumerate(low) if any(w in n for w in LOW_WORDS)]
+        if high_i and low_i:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)
+                a, b = np.nanmean(along[:, high_i]), np.nanmean(along[:, low_i])
+            if np.isfinite(a) and np.isfinite(b) and a != b:
+                sign = 1.0 if a > b else -1.0
+    if sign is None:
+        seen = along[np.isfinite(along)]
+        sign = -1.0 if seen.size and float(np.median(seen)) < 0 else 1.0
+    return "xyz"[k] if sign > 0 else "-" + "xyz"[k]
+
+
+def _perpendicular(a: str, b: str) -> bool:
+    from formats.rotations import axis_vector
+
+    return abs(float(axis_vector(a) @ axis_vector(b))) == 0.0
 
 
 def check_drawable(header, hierarchy, name: str) -> None:
