@@ -187,8 +187,9 @@ def test_a_damaged_file_is_one_line_and_exit_2_through_the_cli(run_cli, tmp_path
     path.write_bytes(seed[:len(seed) * 6 // 10])
     if name == "trc":  # TRC's NumFrames is not enforced (docs/formats.md): info tells the difference
         r = run("info", str(path))
-        assert r.returncode == 0 and b"frames       1 (header declared 3)" in r.stdout, r.stdout
-        path.write_bytes(seed[:len(seed) * 3 // 10])  # cut inside the marker names
+        # (how many rows survive the cut depends on how many decimals the writer chose)
+        assert r.returncode == 0 and re.search(rb"frames       [12] \(header declared 3\)", r.stdout), r.stdout
+        path.write_bytes(seed[:seed.index(b"Frame#") + 12])  # cut inside the marker names
     for args in (["info", str(path)], ["convert", str(path), str(tmp_path / "out.ndjson")]):
         r = run(*args)
         err = r.stderr.decode()

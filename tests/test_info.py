@@ -56,7 +56,7 @@ def test_info_gives_a_bounding_box_once_positions_exist(runner):
     assert s["markers"] == 2 and s["missing_positions"] == 1
     text = runner.invoke(cli, ["info", "-"], input=data).output
     assert "bounding box x -1 .. 3  y 0 .. 5  z 2 .. 9" in text
-    assert "markers      2 (1 positions missing)" in text
+    assert "markers      2 (1 position missing)" in text
 
 
 def test_info_of_a_truncated_stream_summarises_then_fails(run_cli):
@@ -138,7 +138,7 @@ def test_info_names_lists_the_markers_and_json_always_has_them(runner, tmp_path)
     res = runner.invoke(cli, ["info", "--names", str(path)])
     assert res.exit_code == 0, res.output
     assert res.output.endswith("joint names: none\nmarker names (3):\n  LASI\n  RASI\n  C7\n"), res.output
-    assert "markers      3 (1 positions missing)" in res.output
+    assert "markers      3 (1 position missing)" in res.output
     plain = runner.invoke(cli, ["info", str(path)]).output
     assert "LASI" not in plain and "marker names" not in plain
     s = orjson.loads(runner.invoke(cli, ["info", "--json", str(path)]).stdout_bytes)
