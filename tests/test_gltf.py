@@ -205,7 +205,11 @@ def test_three_js_gltfloader_puts_every_joint_where_our_fk_does(tmp_path, src):
     formats.open(out, writing=True).write(motion)
     n = motion.frame_count
     frames = sorted({0, 1, n // 3, n // 2, n - 1})
-    seen = three_world_positions(out, frames)
+    assert_joints_where_fk_puts_them(three_world_positions(out, frames), motion, frames)
+
+
+def assert_joints_where_fk_puts_them(seen: dict, motion, frames) -> None:
+    """A reader's joint world positions (``gltf_three_eval.mjs``) against our fk: 1e-5 of the height."""
     skel = motion.skeleton
     assert seen["nodes"][:len(skel)] == skel.names
     assert seen["skins"] == [list(range(len(skel)))]
@@ -215,3 +219,15 @@ def test_three_js_gltfloader_puts_every_joint_where_our_fk_does(tmp_path, src):
         theirs = np.array(seen["frames"][str(f)][:len(skel)], dtype=np.float64)
         err = np.abs(theirs - ours[f]).max()
         assert err <= 1e-5 * height, (f, err / height)
+
+
+def test_three_js_in_headless_chromium_reads_the_same_joints(tmp_path):
+    """The loader in a real browser (Chromium's JavaScript engine and fetch, an import map) puts
+    the joints where our fk does, as under Node.js."""
+    from tests.support.three import browser_world_positions
+
+    motion = read_motion(WALK)
+    out = tmp_path / "walk.glb"
+    formats.open(out, writing=True).write(motion)
+    frames = [0, 45, 90, motion.frame_count - 1]
+    assert_joints_where_fk_puts_them(browser_world_positions(out, frames), motion, frames)
