@@ -78,6 +78,7 @@ def parse_rows(buf, ncols, out, row_line, row_flag, allow_nan):
             nd = 0
             e10 = 0
             slow = False
+            dot = False
             while i < n and buf[i] >= 48 and buf[i] <= 57:
                 if m < _DIGIT_LIMIT:
                     m = m * 10 + (int(buf[i]) - 48)
@@ -87,6 +88,7 @@ def parse_rows(buf, ncols, out, row_line, row_flag, allow_nan):
                 nd += 1
                 i += 1
             if i < n and buf[i] == 46:
+                dot = True
                 i += 1
                 while i < n and buf[i] >= 48 and buf[i] <= 57:
                     if m < _DIGIT_LIMIT:
@@ -99,7 +101,7 @@ def parse_rows(buf, ncols, out, row_line, row_flag, allow_nan):
             value = 0.0
             if nd == 0:
                 # not a number, unless a "nan" where missing data are allowed
-                if (allow_nan and i + 2 < n and (buf[i] | 32) == 110
+                if (allow_nan and not dot and i + 2 < n and (buf[i] | 32) == 110
                         and (buf[i + 1] | 32) == 97 and (buf[i + 2] | 32) == 110):
                     i += 3
                     value = np.nan
