@@ -8,7 +8,6 @@ frame, each rendered by `mocapctl render --follow`, put side by side.
 
 from __future__ import annotations
 
-import json
 import subprocess
 import sys
 import tempfile
@@ -22,12 +21,6 @@ from tests.support.paths import CORPUS  # noqa: E402
 
 CMU = CORPUS / "cmu_01_01_cgspeed_mb.bvh"
 MIXAMO = CORPUS / "mixamo_mixamorig_freebvh.bvh"
-# which Mixamo joint follows which CMU joint
-MAP = {n: f"mixamorig:{n}" for n in (
-    "Hips", "LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToeBase", "RightUpLeg", "RightLeg", "RightFoot",
-    "RightToeBase", "Neck", "Head", "LeftShoulder", "LeftArm", "LeftForeArm", "LeftHand", "RightShoulder",
-    "RightArm", "RightForeArm", "RightHand")}
-MAP.update({"LowerBack": "mixamorig:Spine", "Spine": "mixamorig:Spine1", "Spine1": "mixamorig:Spine2"})
 FRAME = 1500
 RENDER = ["--frame", str(FRAME), "--size", "480x400", "--ssaa", "2", "--follow", "-q", "--force"]
 
@@ -47,11 +40,10 @@ def side_by_side(left: Path, right: Path, out: Path) -> None:
 def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        (tmp / "map.json").write_text(json.dumps(MAP))
         mocapctl("render", CMU, "-o", tmp / "source.png", *RENDER)
         for name, pose in (("cmu_mixamo", "frame:0"), ("zero_pose", "zero")):
             take = tmp / f"{name}.ndjson"
-            mocapctl("retarget", CMU, "--to", MIXAMO, "--map", tmp / "map.json", "--source-pose", pose, "-o", take)
+            mocapctl("retarget", CMU, "--to", MIXAMO, "--source-pose", pose, "-o", take)  # bone map detected
             mocapctl("render", take, "-o", tmp / f"{name}.png", *RENDER)
             side_by_side(tmp / "source.png", tmp / f"{name}.png", IMG / f"retarget_{name}.png")
 

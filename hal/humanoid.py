@@ -145,6 +145,44 @@ TABLES: dict[str, dict[str, str]] = {
                          ("{s}Toe", "Toes")]),
 }
 
+_RIGIFY_FINGERS = [(f"DEF-{src}.0{n}{{s}}", f"{dst}{_PHALANGES[n - 1]}")
+                   for src, dst in (("thumb", "Thumb"), ("f_index", "Index"), ("f_middle", "Middle"),
+                                    ("f_ring", "Ring"), ("f_pinky", "Little"))
+                   for n in (1, 2, 3)]
+_DAZ_FINGERS = [(f"{{s}}{src}{n}", f"{dst}{_PHALANGES[n - 1]}")
+                for src, dst in (("Thumb", "Thumb"), ("Index", "Index"), ("Mid", "Middle"),
+                                 ("Ring", "Ring"), ("Pinky", "Little"))
+                for n in (1, 2, 3)]
+_SMPL = {"pelvis": "Hips", "spine1": "Spine", "spine2": "Chest", "spine3": "UpperChest", "neck": "Neck",
+         "head": "Head", "jaw": "Jaw"}
+# SMPL names a joint after where it sits: the hip joint starts the upper leg, the knee the lower leg
+_SMPL_SIDED = [("{s}collar", "Shoulder"), ("{s}shoulder", "UpperArm"), ("{s}elbow", "LowerArm"),
+               ("{s}wrist", "Hand"), ("{s}hip", "UpperLeg"), ("{s}knee", "LowerLeg"), ("{s}ankle", "Foot"),
+               ("{s}foot", "Toes"), ("{s}eye", "Eye")]
+
+TABLES.update({
+    # Blender's Rigify: the deform bones (DEF-*) that a rig exports; .001 twist halves map to nothing.
+    "rigify": _table({"DEF-spine": "Hips", "DEF-spine.001": "Spine", "DEF-spine.002": "Chest",
+                      "DEF-spine.003": "UpperChest", "DEF-spine.004": "Neck", "DEF-spine.006": "Head",
+                      "DEF-jaw": "Jaw"},
+                     [("DEF-shoulder{s}", "Shoulder"), ("DEF-upper_arm{s}", "UpperArm"),
+                      ("DEF-forearm{s}", "LowerArm"), ("DEF-hand{s}", "Hand"),
+                      ("DEF-thigh{s}", "UpperLeg"), ("DEF-shin{s}", "LowerLeg"), ("DEF-foot{s}", "Foot"),
+                      ("DEF-toe{s}", "Toes"), ("DEF-eye{s}", "Eye"), *_RIGIFY_FINGERS],
+                     left=".L", right=".R"),
+    # SMPL / SMPL-X body joints, as the papers name them (left_hip) and as BVH exports do (L_Hip).
+    "smpl": {**_table(_SMPL, _SMPL_SIDED, left="left_", right="right_"),
+             **_table(_SMPL, _SMPL_SIDED, left="L_", right="R_")},
+    # DAZ Genesis 3/8 figures: hip, abdomenLower ... lShldrBend, lForearmBend, lThighBend (the Twist
+    # bones map to nothing).
+    "daz": _table({"hip": "Hips", "abdomenLower": "Spine", "chestLower": "Chest", "chestUpper": "UpperChest",
+                   "neckLower": "Neck", "head": "Head", "lowerJaw": "Jaw"},
+                  [("{s}Collar", "Shoulder"), ("{s}ShldrBend", "UpperArm"), ("{s}ForearmBend", "LowerArm"),
+                   ("{s}Hand", "Hand"), ("{s}ThighBend", "UpperLeg"), ("{s}Shin", "LowerLeg"),
+                   ("{s}Foot", "Foot"), ("{s}Toe", "Toes"), ("{s}Eye", "Eye"), *_DAZ_FINGERS],
+                  left="l", right="r"),
+})
+
 
 def _key(name: str) -> str:
     """The lookup key of a joint name: namespace prefix dropped, lower case."""
@@ -153,15 +191,28 @@ def _key(name: str) -> str:
     return name.strip().lower()
 
 
+#: namespaces that name their scheme (``mixamorig:Hips``): worth one bone more in detection,
+#: which settles a tie (Mixamo and CMU's BVH share most names, and read Spine differently)
+NAMESPACES: dict[str, str] = {"mixamorig": "mixamo"}
+
+
+def scheme_scores(names: Iterable[str]) -> dict[str, int]:
+    """``{scheme: how many distinct bones its table finds among names}``, in :data:`TABLES` order
+    (plus one for a scheme whose namespace the names carry, :data:`NAMESPACES`)."""
+    names = list(names)
+    keys = {_key(n) for n in names}
+    spaces = {NAMESPACES.get(n.partition(":")[0].lower()) for n in names if ":" in n}
+    return {scheme: len(set(map(table.get, keys)) - {None}) + (scheme in spaces)
+            for scheme, table in TABLES.items()}
+
+
 def detect_scheme(names: Iterable[str]) -> str | None:
     """The scheme whose table knows most of ``names``; None if none knows any.
 
     A tie goes to the scheme listed first in :data:`TABLES`.
     """
-    keys = {_key(n) for n in names}
     best, best_score = None, 0
-    for scheme, table in TABLES.items():
-        score = len(set(map(table.get, keys)) - {None})  # distinct bones reached
+    for scheme, score in scheme_scores(names).items():
         if score > best_score:
             best, best_score = scheme, score
     return best

@@ -9,6 +9,7 @@ import pytest
 
 import formats
 from hal.kinematics import forward
+from mocapctl.filters.driver import FilterError
 from mocapctl.retarget import load_target, retarget_motion
 from tests.support.cli import main_cli
 from tests.support.paths import CORPUS, DATA, corpus_files
@@ -17,6 +18,7 @@ from tests.support.takes import declared_z_up
 WALK = DATA / "walk.bvh"
 CMU = CORPUS / "cmu_01_01_cgspeed_mb.bvh"
 MIXAMO = CORPUS / "mixamo_mixamorig_freebvh.bvh"
+MIXAMO_BLENDER = CORPUS / "mixamo_blender_keyframes_ft1.bvh"
 
 # CMU (cgspeed BVH) joint -> Mixamo joint, for the tests that must not lean on scheme detection
 CMU_TO_MIXAMO = {n: f"mixamorig:{n}" for n in (
@@ -87,29 +89,41 @@ def feet_over_leg(skeleton, positions, prefix=""):
     return positions[:, feet, 1].min(axis=1) / leg
 
 
-def test_cmu_onto_mixamo_keeps_the_feet_on_the_ground_and_scales_the_root_path(tmp_path):
-    needs(CMU, MIXAMO)
+@pytest.mark.parametrize("target, prefix, pose, bone_map", [
+    (MIXAMO, "mixamorig:", "frame:0", "json"),  # the map given
+    (MIXAMO, "mixamorig:", "frame:0", None),  # found through the humanoid
+    (MIXAMO, "mixamorig:", "tpose", None),  # the CMU rest computed, not taken from a frame
+    (MIXAMO_BLENDER, "", "frame:0", None),  # the same names as CMU's, other bones: humanoid, not names
+], ids=["freebvh-json", "freebvh-auto", "freebvh-tpose", "blender-auto"])
+def test_cmu_onto_mixamo_keeps_the_feet_on_the_ground_and_scales_the_root_path(tmp_path, target, prefix, pose,
+                                                                               bone_map):
+    needs(CMU, target)
     source = formats.open(CMU).read()
     notes = []
-    out = retarget_motion(source, load_target(MIXAMO), map_file(tmp_path, CMU_TO_MIXAMO),
-                          source_pose="frame:0", notes=notes)
+    if bone_map == "json":
+        bone_map = map_file(tmp_path, CMU_TO_MIXAMO)
+    out = retarget_motion(source, load_target(target), bone_map, source_pose=pose, notes=notes)
     ps = forward(source.skeleton, source.channels)
     pt = forward(out.skeleton, out.channels)
-    diff = np.abs(feet_over_leg(source.skeleton, ps) - feet_over_leg(out.skeleton, pt, "mixamorig:"))
+    diff = np.abs(feet_over_leg(source.skeleton, ps) - feet_over_leg(out.skeleton, pt, prefix))
     assert np.median(diff) <= 0.02 and np.percentile(diff, 90) <= 0.04, (np.median(diff), np.percentile(diff, 90))
     # the root path, scaled by the ratio of hip heights (root above the lowest joint, each rest pose)
     def hip_height(skeleton, channels):
         p = forward(skeleton, channels[None])[0]
         return p[0, 1] - p[:, 1].min()
 
-    ratio = hip_height(out.skeleton, np.zeros(out.skeleton.channel_count)) / hip_height(source.skeleton,
-                                                                                     source.channels[0])
+    from mocapctl.retarget.maps import humanoid_bones
+    from mocapctl.retarget.poses import tpose_channels
+
+    rest = (source.channels[0] if pose == "frame:0" else
+            tpose_channels(source.skeleton, humanoid_bones(source.skeleton, "cmu-bvh"), np.eye(3)))
+    ratio = hip_height(out.skeleton, np.zeros(out.skeleton.channel_count)) / hip_height(source.skeleton, rest)
     ds, dt = ps[:, 0] - ps[0, 0], pt[:, 0] - pt[0, 0]
     assert np.linalg.norm(dt - ratio * ds, axis=1).max() <= 0.05 * np.linalg.norm(ratio * ds, axis=1).max()
     # the zero pose as the source's rest (legs 20 degrees apart, not its T-pose) lifts the feet
-    zero = retarget_motion(source, load_target(MIXAMO), map_file(tmp_path, CMU_TO_MIXAMO))
+    zero = retarget_motion(source, load_target(target), bone_map)
     lifted = np.abs(feet_over_leg(source.skeleton, ps)
-                    - feet_over_leg(zero.skeleton, forward(zero.skeleton, zero.channels), "mixamorig:"))
+                    - feet_over_leg(zero.skeleton, forward(zero.skeleton, zero.channels), prefix))
     assert np.median(lifted) > 0.05
     assert any("LHipJoint" in n for n in notes)
 
@@ -214,10 +228,121 @@ def test_markers_and_strangers_are_refused(tmp_path):
     r = main_cli("retarget", str(DATA / "walk.aoa"), "--to", str(WALK), "-o", str(tmp_path / "o.ndjson"))
     assert r.returncode == 2 and b"optical" in r.stderr
     other = tmp_path / "other.bvh"
-    other.write_text(WALK.read_text().replace("Hips", "Pelvis").replace("Chest", "Torso")
-                     .replace("Left", "L_").replace("Right", "R_").replace("Neck", "N").replace("Head", "H"))
+    text = WALK.read_text()
+    for i, name in enumerate(sorted(formats.read_hierarchy(WALK).names, key=len, reverse=True)):
+        text = text.replace(name, f"bone{i}")  # names no scheme knows
+    other.write_text(text)
     r = main_cli("retarget", str(WALK), "--to", str(other), "-o", str(tmp_path / "o.ndjson"))
     assert r.returncode == 2 and b"--map" in r.stderr
     r = main_cli("retarget", str(WALK), "--to", str(WALK), "--map", map_file(tmp_path, {"Nope": "Hips"}),
                  "-o", str(tmp_path / "o.ndjson"))
     assert r.returncode == 2 and b"Nope" in r.stderr
+    r = main_cli("retarget", str(WALK), "--to", str(WALK), "--map", "nosuch:mixamo", "-o", str(tmp_path / "o.ndjson"))
+    assert r.returncode == 2 and b"unknown naming scheme 'nosuch'" in r.stderr
+
+
+# --------------------------------------------------------------------------- humanoid bone maps
+
+# the sample's joints (Biovision names) as other naming schemes spell the same bones
+SCHEMES = {
+    "mixamo": {"Hips": "mixamorig:Hips", "LeftHip": "mixamorig:LeftUpLeg", "LeftKnee": "mixamorig:LeftLeg",
+               "LeftAnkle": "mixamorig:LeftFoot", "Chest": "mixamorig:Spine",
+               "LeftCollar": "mixamorig:LeftShoulder", "LeftShoulder": "mixamorig:LeftArm",
+               "LeftElbow": "mixamorig:LeftForeArm", "LeftWrist": "mixamorig:LeftHand",
+               "Neck": "mixamorig:Neck", "Head": "mixamorig:Head"},
+    "rigify": {"Hips": "DEF-spine", "LeftHip": "DEF-thigh.L", "LeftKnee": "DEF-shin.L", "LeftAnkle": "DEF-foot.L",
+               "Chest": "DEF-spine.001", "LeftCollar": "DEF-shoulder.L", "LeftShoulder": "DEF-upper_arm.L",
+               "LeftElbow": "DEF-forearm.L", "LeftWrist": "DEF-hand.L", "Neck": "DEF-spine.004",
+               "Head": "DEF-spine.006"},
+    "smpl": {"Hips": "pelvis", "LeftHip": "left_hip", "LeftKnee": "left_knee", "LeftAnkle": "left_ankle",
+             "Chest": "spine1", "LeftCollar": "left_collar", "LeftShoulder": "left_shoulder",
+             "LeftElbow": "left_elbow", "LeftWrist": "left_wrist", "Neck": "neck", "Head": "head"},
+    "daz": {"Hips": "hip", "LeftHip": "lThighBend", "LeftKnee": "lShin", "LeftAnkle": "lFoot",
+            "Chest": "abdomenLower", "LeftCollar": "lCollar", "LeftShoulder": "lShldrBend",
+            "LeftElbow": "lForearmBend", "LeftWrist": "lHand", "Neck": "neckLower", "Head": "head"},
+    "unity": {"Hips": "Hips", "LeftHip": "LeftUpperLeg", "LeftKnee": "LeftLowerLeg", "LeftAnkle": "LeftFoot",
+              "Chest": "Spine", "LeftCollar": "LeftShoulder", "LeftShoulder": "LeftUpperArm",
+              "LeftElbow": "LeftLowerArm", "LeftWrist": "LeftHand", "Neck": "Neck", "Head": "Head"},
+}
+
+
+def renamed(skeleton, names: dict[str, str]):
+    """``skeleton`` with the Left joints' names from ``names`` and the Right ones mirrored
+    (``L``/``left``/``l`` → ``R``/``right``/``r``); End Sites renamed after their joint."""
+    import dataclasses
+
+    def right(name: str) -> str:
+        for a, b in (("Left", "Right"), (".L", ".R"), ("left_", "right_")):
+            if a in name:
+                return name.replace(a, b)
+        return "r" + name[1:] if name[0] == "l" and name[1].isupper() else name
+
+    full = dict(names)
+    full.update({k.replace("Left", "Right"): right(v) for k, v in names.items() if k.startswith("Left")})
+    joints = []
+    for j in skeleton.joints:
+        name = full[j.name[:-4]] + "_End" if j.end_site else full[j.name]
+        joints.append(dataclasses.replace(j, name=name))
+    return formats.model.Skeleton(tuple(joints))
+
+
+@pytest.mark.parametrize("scheme", list(SCHEMES))
+def test_the_sample_onto_its_copy_in_another_naming_scheme_is_found_and_exact(tmp_path, scheme):
+    """Each scheme's names are detected and mapped through the humanoid: every joint paired, so the
+    copy moves exactly as the sample does."""
+    from hal import humanoid
+    from mocapctl.retarget import Target
+
+    motion = formats.open(WALK).read()
+    copy = renamed(motion.skeleton, SCHEMES[scheme])
+    assert humanoid.detect_scheme([j.name for j in copy.joints if not j.end_site]) == scheme
+    notes = []
+    out = retarget_motion(motion, Target(copy, "copy"), notes=notes)
+    assert notes == []  # no source joint left over
+    assert np.abs(forward(copy, out.channels) - forward(motion.skeleton, motion.channels)).max() <= 1e-9
+
+
+def test_cmu_onto_mixamo_is_mapped_by_the_humanoid_without_a_map(tmp_path):
+    needs(CMU, MIXAMO)
+    from mocapctl.retarget.maps import resolve
+
+    source, target = formats.read_hierarchy(CMU), formats.read_hierarchy(MIXAMO)
+    auto = resolve(source, target)
+    explicit = resolve(source, target, map_file(tmp_path, CMU_TO_MIXAMO))
+    assert auto.pairs == explicit.pairs and auto.how.startswith("humanoid (cmu-bvh -> mixamo)")
+    assert resolve(source, target, "cmu-bvh:mixamo").pairs == auto.pairs
+    r = main_cli("retarget", str(CMU), "--to", str(MIXAMO), "--source-pose", "frame:0", "-o", str(tmp_path / "o.ndjson"))
+    assert r.returncode == 0, r.stderr
+    (line,) = [ln for ln in r.stderr.decode().splitlines() if "no target joint follows" in ln]
+    assert "LHipJoint" in line and "Neck1" in line
+
+
+def test_names_two_schemes_read_differently_are_refused_as_ambiguous():
+    from mocapctl.retarget.maps import detect
+
+    skel = formats.model.Skeleton((formats.model.Joint("Hips", -1, (0, 0, 0), ("Zrotation", "Xrotation", "Yrotation")),
+                                   formats.model.Joint("LeftShoulder", 0, (1, 0, 0), ("Zrotation", "Xrotation", "Yrotation"))))
+    with pytest.raises(FilterError, match="equally well"):
+        detect(skel, "source")
+
+
+def test_tpose_turns_the_arms_out_and_the_legs_down():
+    needs(CMU)
+    from mocapctl.retarget.maps import humanoid_bones
+    from mocapctl.retarget.poses import tpose_channels
+
+    skel = formats.read_hierarchy(CMU)
+    channels = tpose_channels(skel, humanoid_bones(skel, "cmu-bvh"), np.eye(3))
+    p = forward(skel, channels[None])[0]
+
+    def direction(a, b):
+        v = p[skel.index(b)] - p[skel.index(a)]
+        return v / np.linalg.norm(v)
+
+    for a, b, want in (("LeftArm", "LeftForeArm", (1, 0, 0)), ("LeftForeArm", "LeftHand", (1, 0, 0)),
+                       ("RightArm", "RightForeArm", (-1, 0, 0)), ("LeftUpLeg", "LeftLeg", (0, -1, 0)),
+                       ("RightLeg", "RightFoot", (0, -1, 0))):
+        assert np.allclose(direction(a, b), want, atol=1e-9), (a, b)
+    # the zero pose's legs are 20 degrees out: the T-pose is not it
+    zero = forward(skel, np.zeros((1, skel.channel_count)))[0]
+    assert np.abs(zero - p).max() > 1

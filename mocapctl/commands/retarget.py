@@ -15,8 +15,12 @@ POSE_HELP = ("zero (every channel 0, the default), tpose (arms out, legs down, f
 @click.option("--to", "target", metavar="TARGET", required=True,
               help="The skeleton to move the take onto: a BVH, or any file or stream with a hierarchy.")
 @click.option("--map", "bone_map", metavar="NAME|map.json",
-              help='Which target joint follows which source joint: a JSON object {"source joint": '
-                   '"target joint", ...}, or names (the same names). Default: the same names.')
+              help="Which target joint follows which source joint. Default: through the canonical "
+                   "humanoid (Unity's bone names), each side's naming scheme detected from its names "
+                   "(the same names when both sides share more of them than bones). SCHEME or "
+                   "SOURCE:TARGET names the schemes (unity, mixamo, cmu-bvh, cmu-daz, cmu-asf, "
+                   "biovision, rigify, smpl, daz; auto: detect that side); names: the same names; "
+                   'map.json: an object {"source joint": "target joint", ...}.')
 @click.option("--source-pose", default="zero", show_default=True, metavar="POSE",
               help="The input's rest pose: " + POSE_HELP + ".")
 @click.option("--target-pose", default="zero", show_default=True, metavar="POSE",
@@ -39,6 +43,7 @@ def retarget(input, output, force, batch, target, bone_map, source_pose, target_
 
     \b
       mocapctl retarget cmu.bvh --to character.bvh --source-pose frame:0 | mocapctl fk | mocapctl render -o out.mp4
+      mocapctl retarget take.bvh --to rig.bvh --map cmu-bvh:rigify -o take_on_rig.ndjson
       mocapctl retarget take.bvh --to rig.bvh --map map.json -o take_on_rig.ndjson
     """
     from formats.registry import display_name

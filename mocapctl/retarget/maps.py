@@ -1,11 +1,19 @@
 """Which target joint follows which source joint: the bone map of a retarget.
 
-``--map`` is
+Bone maps go through one canonical humanoid, Unity's ``HumanBodyBones``
+(``hal.humanoid``: a table per naming scheme, CMU, Mixamo, Rigify ``DEF-*``,
+SMPL, DAZ, Biovision, the VMC/Unity names): a target joint follows the source
+joint that stands for the same bone. ``--map`` is
 
-* a JSON file (``map.json``): an object ``{"source joint": "target joint", ...}``;
-  a value ``null`` leaves the source joint out;
+* absent: each side's scheme detected from its names (FilterError where two
+  schemes fit equally well and read the names differently); when the two
+  skeletons share more joint names than bones, the same names instead (a
+  skeleton onto itself or a copy of it);
+* ``SCHEME`` (both sides) or ``SOURCE:TARGET`` (``cmu-bvh:mixamo``; ``auto``
+  for a side to detect): the schemes named;
 * ``names``: joints of the same name follow each other;
-* absent: the same names, when the two skeletons share any.
+* a JSON file (``map.json``): an object ``{"source joint": "target joint", ...}``;
+  a value ``null`` leaves the source joint out.
 """
 
 from __future__ import annotations
@@ -68,14 +76,108 @@ def by_names(source: Skeleton, target: Skeleton, names: dict[str, str | None], h
     return BoneMap(pairs, how, _unmapped(source, pairs))
 
 
+def humanoid_bones(skeleton: Skeleton, scheme: str | None = None) -> dict[int, str]:
+    """``{joint index: Unity bone}`` for the joints ``hal.humanoid`` recognises (End Sites left out)."""
+    from hal import humanoid
+
+    names = [j.name for j in skeleton.joints if not j.end_site]
+    mapping = humanoid.map_names(names, scheme)
+    return {skeleton.index(n): bone for n, bone in mapping.items()}
+
+
+def detect(skeleton: Skeleton, side: str) -> str | None:
+    """The naming scheme of ``skeleton``'s joints, None if no scheme knows them; FilterError
+    when two schemes know them equally well and read them differently."""
+    from hal import humanoid
+
+    names = [j.name for j in skeleton.joints if not j.end_site]
+    scores = humanoid.scheme_scores(names)
+    best = max(scores.values(), default=0)
+    if best == 0:
+        return None
+    top = [s for s, v in scores.items() if v == best]
+    readings = {tuple(sorted(humanoid.map_names(names, s).items())) for s in top}
+    if len(readings) > 1:
+        raise FilterError(f"the {side} joints' names fit the naming schemes {' and '.join(top)} equally well, "
+                          f"and they read them differently: name one (--map {top[0]}:SCHEME)", "--map")
+    return top[0]
+
+
+def by_humanoid(source: Skeleton, target: Skeleton, schemes: tuple[str | None, str | None]) -> BoneMap:
+    """Pairs through the canonical humanoid: joints that stand for the same Unity bone."""
+    src = humanoid_bones(source, schemes[0])
+    tgt = humanoid_bones(target, schemes[1])
+    by_bone = {bone: j for j, bone in src.items()}
+    pairs = sorted((t, by_bone[bone]) for t, bone in tgt.items() if bone in by_bone)
+    how = f"humanoid ({schemes[0] or '?'} -> {schemes[1] or '?'})"
+    return BoneMap(pairs, how, _unmapped(source, pairs), src, tgt)
+
+
+def _rotated(skeleton: Skeleton, pairs) -> int:
+    return sum(1 for t, _ in pairs if skeleton.rotation_order(t))
+
+
 def resolve(source: Skeleton, target: Skeleton, spec: str | None = None) -> BoneMap:
-    """The bone map ``spec`` (``--map``) names for these skeletons; FilterError when there is none."""
+    """The bone map ``spec`` (``--map``, see the module doc) names for these skeletons; FilterError
+    when there is none. The humanoid bones of each side are filled in where they are known
+    (what ``--source-pose tpose`` needs), whatever made the pairs."""
+    from hal import humanoid
+
     if spec is not None and (spec.lower().endswith(".json") or os.path.isfile(spec)):
-        return by_names(source, target, read_map_file(spec), os.path.basename(spec), spec)
-    if spec not in (None, "names"):
-        raise FilterError(f"unknown bone map {spec!r}: give names or a map.json", "--map")
-    shared = {n: n for n in source.names if n in set(target.names)}
-    if not shared:
-        raise FilterError("the source and target skeletons share no joint names; give "
-                          '--map map.json ({"source joint": "target joint", ...})', "--map")
-    return by_names(source, target, shared, "names")
+        found = by_names(source, target, read_map_file(spec), os.path.basename(spec), spec)
+    elif spec == "names":
+        found = same_names(source, target)
+    elif spec is not None:
+        parts = spec.split(":") if ":" in spec else [spec, spec]
+        if len(parts) != 2:
+            raise FilterError(f"a bone map is names, SCHEME, SOURCE:TARGET or a map.json, got {spec!r}", "--map")
+        schemes = []
+        for part, skel, side in zip(parts, (source, target), ("source", "target")):
+            if part in ("", "auto"):
+                part = detect(skel, side)
+            elif part not in humanoid.TABLES:
+                raise FilterError(f"unknown naming scheme {part!r} (known: {', '.join(humanoid.TABLES)}, "
+                                  "or auto; else names or a map.json)", "--map")
+            schemes.append(part)
+        found = by_humanoid(source, target, tuple(schemes))
+    else:
+        names = same_names(source, target)
+        try:
+            schemes = (detect(source, "source"), detect(target, "target"))
+        except FilterError:
+            if not names.pairs:
+                raise
+            schemes = (None, None)
+        bones = by_humanoid(source, target, schemes) if None not in schemes else None
+        if bones is not None and (schemes[0] != schemes[1] or not names.pairs
+                                  or _rotated(target, bones.pairs) > _rotated(target, names.pairs)):
+            found = bones  # two schemes: a shared name may be two bones (CMU's Spine is Mixamo's Spine1)
+        else:
+            found = names
+        if not found.pairs:
+            raise FilterError("cannot tell which joint is which: the skeletons share no joint names and "
+                              "no humanoid naming scheme knows both; give --map SOURCE:TARGET (schemes: "
+                              f"{', '.join(humanoid.TABLES)}) or --map map.json "
+                              '({"source joint": "target joint", ...})', "--map")
+    if not found.pairs:
+        raise FilterError(f"the bone map {found.how} pairs no joints of these skeletons", "--map")
+    if not found.canonical_source:
+        found.canonical_source = _known_bones(source)
+    if not found.canonical_target:
+        found.canonical_target = _known_bones(target)
+    return found
+
+
+def _known_bones(skeleton: Skeleton) -> dict[int, str]:
+    """The humanoid bones of a skeleton as far as its names tell (nothing where they are ambiguous)."""
+    try:
+        scheme = detect(skeleton, "")
+    except FilterError:
+        return {}
+    return humanoid_bones(skeleton, scheme) if scheme else {}
+
+
+def same_names(source: Skeleton, target: Skeleton) -> BoneMap:
+    """Joints of the same name follow each other."""
+    shared = set(target.names)
+    return by_names(source, target, {n: n for n in source.names if n in shared}, "names")
