@@ -50,8 +50,12 @@ def _library():
     return c3d
 
 
-def read(source, name: str | None = None) -> MarkerTake:
-    """Read a C3D file (path or binary file object) into a MarkerTake; FormatError on bad input."""
+def read(source, name: str | None = None, partial: str = "no") -> MarkerTake:
+    """Read a C3D file (path or binary file object) into a MarkerTake; FormatError on bad input.
+
+    ``partial="yes"``: a file cut short (fewer frames than its header promises) gives the
+    whole frames it holds, with a note in ``metadata["notes"]`` ("29 of 1149 frames"),
+    instead of the error."""
     path = source_name(source, name)
     data = read_bytes(source)
     if len(data) < 512:
@@ -78,7 +82,7 @@ def read(source, name: str | None = None) -> MarkerTake:
             detail = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
             raise FormatError(f"bad header or parameter section ({detail})", path,
                               offset=fp.tell()) from None
-    return _decode_points(data, info, path)
+    return _decode_points(data, info, path, partial == "yes")
 
 
 def _describe(reader) -> dict:
@@ -129,7 +133,7 @@ def _describe(reader) -> dict:
     }
 
 
-def _decode_points(data: bytes, info: dict, path: str) -> MarkerTake:
+def _decode_points(data: bytes, info: dict, path: str, partial: bool = False) -> MarkerTake:
     points = info["point_used"]
     frames = info["frames"]
     if info["rate"] <= 0 or not np.isfinite(info["rate"]):
@@ -144,9 +148,15 @@ def _decode_points(data: bytes, info: dict, path: str) -> MarkerTake:
     if start < 512:
         raise FormatError("the data section starts inside the header", path, offset=16)
     need = start + frames * frame_bytes
+    notes = []
     if frames and need > len(data):
-        raise FormatError(f"{frames} frames of {frame_bytes} bytes from byte {start} need "
-                          f"{need} bytes, the file has {len(data)}", path, offset=len(data))
+        if not partial:
+            raise FormatError(f"{frames} frames of {frame_bytes} bytes from byte {start} need "
+                              f"{need} bytes, the file has {len(data)} (--partial, or ?partial=yes, "
+                              "reads the frames it holds)", path, offset=len(data))
+        promised, frames = frames, max(0, len(data) - start) // max(frame_bytes, 1)
+        notes.append(f"{path}: the file holds {frames} of the {promised} frames its header "
+                     f"promises (read with --partial)")
     positions = np.full((frames, points, 3), np.nan) if not (frames and points) else None
     if positions is None:
         # One record per frame: the points, then the analog samples we skip (a view, no copy).
@@ -173,6 +183,8 @@ def _decode_points(data: bytes, info: dict, path: str) -> MarkerTake:
     labels += [f"M{i + 1}" for i in range(len(labels), points)]
     units = None
     metadata = {"first_frame": info["first_frame"], "processor": info["processor"]}
+    if notes:
+        metadata["notes"] = notes
     if info["units"]:
         try:
             units = normalise(info["units"])

@@ -111,7 +111,10 @@ FORMATS: dict[str, FileFormat] = {
                                                           "marker at the origin",
                                             choices=("missing", "keep"), default="missing"),)),
     "c3d": FileFormat("c3d", (".c3d",), "formats.c3d", "markers", library="c3d",
-                      description="C3D biomechanics binary (points; analog not read)"),
+                      description="C3D biomechanics binary (points; analog not read)",
+                      options=(FormatOption("partial", str, "yes: a file cut short gives the frames it "
+                                                            "holds (a note says how many of how many)",
+                                            choices=("no", "yes"), default="no"),)),
     "csv": FileFormat("csv", (".csv",), "formats.csv", "markers", precision=True,
                       description="positions table: time, <name>_x, <name>_y, <name>_z",
                       options=(FormatOption("rate", float, "frames per second (default: from the time column)"),

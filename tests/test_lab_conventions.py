@@ -238,3 +238,45 @@ def test_one_joint_is_not_one_joints():
          "missing_positions": 0, "bounding_box": None, "end_reason": None}
     text = format_text(s)
     assert "(1 End Site), 1 channel\n" in text and "ZXY (1 joint)" in text
+
+
+# --------------------------------------------------------------------------- files cut short
+
+def _cut_c3d(tmp_path, keep_frames: int):
+    take = formats.open(DATA / "walk.aoa").read()
+    take.units = "cm"
+    whole = tmp_path / "whole.c3d"
+    formats.open(whole, writing=True).write(take)
+    data = whole.read_bytes()
+    frame_bytes = 4 * 4 * take.marker_count  # float points: x, y, z, residual
+    start = (int.from_bytes(data[16:18], "little") - 1) * 512  # header word 9: the data's first block
+    cut = tmp_path / "cut.c3d"
+    cut.write_bytes(data[:start + keep_frames * frame_bytes + frame_bytes // 2])  # and half a frame
+    return take, cut
+
+
+def test_partial_reads_the_frames_a_cut_c3d_holds_with_a_note(tmp_path, run_cli):
+    take, cut = _cut_c3d(tmp_path, 29)
+    res = run_cli("convert", str(cut), str(tmp_path / "out.trc"))
+    assert res.returncode == 2 and b"--partial" in res.stderr and not (tmp_path / "out.trc").exists()
+    res = run_cli("convert", str(cut), str(tmp_path / "out.trc"), "--partial")
+    assert res.returncode == 0, res.stderr
+    assert f"29 of the {take.frame_count} frames".encode() in res.stderr
+    got = formats.open(tmp_path / "out.trc").read()
+    assert got.frame_count == 29
+    np.testing.assert_allclose(got.positions, take.positions[:29], atol=1e-4)  # C3D: float32
+    info = json.loads(run_cli("info", "--json", f"{cut}?partial=yes").stdout)
+    assert info["frames"] == 29 and "29 of the 180 frames" in info["notes"][0]
+
+
+def test_trim_past_the_end_says_so_and_gives_no_frames(run_cli):
+    res = run_cli("trim", "--from", "100s", str(DATA / "walk.bvh"))
+    assert res.returncode == 0
+    assert b"past the end of the take (180 frames, 3 s)" in res.stderr
+    records = [json.loads(x) for x in res.stdout.splitlines()]
+    assert [r["type"] for r in records] == ["header", "end"]
+
+
+def test_an_asf_without_motion_says_how_to_give_one(corpus, run_cli, tmp_path):
+    res = run_cli("convert", str(corpus / "cmu_01.asf"), str(tmp_path / "s.bvh"))
+    assert res.returncode == 0 and b"no frames" in res.stderr and b"?motion=TAKE.amc" in res.stderr

@@ -305,7 +305,7 @@ def test_follow_keeps_a_travelling_figure_in_the_middle(runner, tmp_path):
     for follow in (False, True):
         out = tmp_path / f"f{follow}.png"
         args = ["render", walk, "-o", str(out), "--frame", "170", "--size", "96x54", "-q"]
-        assert invoke(runner, args + (["--follow"] if follow else [])).exit_code == 0
+        assert invoke(runner, args + (["--follow"] if follow else ["--camera", "fixed"])).exit_code == 0
     still, followed = iio.imread(tmp_path / "fFalse.png"), iio.imread(tmp_path / "fTrue.png")
 
     def figure_columns(img):  # columns holding saturated (bone) colours

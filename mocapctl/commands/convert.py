@@ -39,8 +39,9 @@ from mocapctl.options import force_opt, position_channels_opt
 @position_channels_opt
 @click.option("--precision", type=click.IntRange(0, 17), help="Decimals in text output files.")
 @click.option("--partial", is_flag=True,
-              help="An input stream cut off before its end record: convert the frames that "
-                   "arrived (a note says how many) instead of failing with exit 1 and no output.")
+              help="An input cut short (a stream before its end record, a C3D file with fewer "
+                   "frames than its header promises): convert the frames there (a note says how "
+                   "many of how many) instead of failing with no output.")
 @force_opt
 def convert(input_path, output_path, from_format, to_format, hierarchy, marker_map, markers,
             rotation_order, scale, units, from_units, fps, position_channels, precision, partial,

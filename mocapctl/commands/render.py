@@ -88,7 +88,11 @@ class _Progress:
 @click.option("--elevation", type=float, default=15.0, show_default=True, help="Degrees above the ground.")
 @click.option("--distance", type=click.FloatRange(min=0, min_open=True), default=None,
               help="Camera distance in the take's units (default: fit the take).")
-@click.option("--follow", is_flag=True, help="Keep the figure centred (for takes that travel).")
+@click.option("--camera", "camera", type=click.Choice(["auto", "fixed", "follow"]), default="auto",
+              show_default=True,
+              help="fixed: frame the whole take; follow: frame the figure and keep it centred; "
+                   "auto: follow when the take's path is much wider than the figure.")
+@click.option("--follow", is_flag=True, help="The same as --camera follow.")
 @click.option("--ssaa", type=click.IntRange(1, 4), default=1, show_default=True,
               help="Supersampling anti-aliasing: draw at N times the size and downsample.")
 @click.option("--background", callback=_colour, default=None, help="Background colour, #rrggbb.")
@@ -101,7 +105,7 @@ class _Progress:
                    "bones between markers (marker i = joint i).")
 @click.option("-f", "--force", is_flag=True, help="Replace OUT if it exists.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
-def render(input, output, frame, size, fps, azimuth, elevation, distance, follow, ssaa, background,
+def render(input, output, frame, size, fps, azimuth, elevation, distance, camera, follow, ssaa, background,
            up, hierarchy, force, quiet):
     """Render a take offscreen: a stream (stdin or a .ndjson file) or any motion or marker
     file (.bvh, .asf?motion=take.amc, .aoa, .trc, .c3d, .csv).
@@ -134,7 +138,7 @@ def render(input, output, frame, size, fps, azimuth, elevation, distance, follow
     show = not quiet and sys.stderr.isatty() and kind not in ("png", "mesh")
     progress = _Progress() if show else None
     opts = job.Options(width=size[0], height=size[1], fps=fps, azimuth=azimuth, elevation=elevation,
-                       distance=distance, follow=follow, ssaa=ssaa, frame=frame, style=style,
+                       distance=distance, follow=follow, camera=camera, ssaa=ssaa, frame=frame, style=style,
                        progress=progress, check=signals.check, up=up,
                        note=lambda line: click.echo(f"mocapctl render: {line}", err=True))
     try:

@@ -40,6 +40,9 @@ def trim(input, output, force, batch, start, end, t_from, t_to):
 
     Latency: none for non-negative frames or times; --end -N holds N
     frames back; --start -N emits the last N frames when the stream ends.
+
+    A range that starts past the end of the take gives a stream without
+    frames (exit 0) and a note on stderr saying how long the take was.
     """
     if (start is not None or end is not None) and (t_from is not None or t_to is not None):
         raise click.UsageError("give frames (--start/--end) or times (--from/--to), not both")
@@ -53,4 +56,6 @@ def trim(input, output, force, batch, start, end, t_from, t_to):
 
         return Trim(header, start, end, t_from, t_to)
 
-    run_filter(input, output, force, batch, make)
+    filt = run_filter(input, output, force, batch, make)
+    for note in getattr(filt, "notes", ()):
+        click.echo(f"mocapctl trim: {note}", err=True)

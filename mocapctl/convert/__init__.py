@@ -33,6 +33,8 @@ def convert(input_path, output_path, opts: Options | None = None, from_format: s
     if opts.markers not in ("all", "joints"):
         raise ValueError("markers must be 'all' or 'joints'")
     src = formats.open(input_path, from_format)
+    if opts.partial and "partial" in {o.name for o in src.properties.options} and "partial" not in src.options:
+        src = formats.open(input_path, from_format, partial="yes")  # a file cut short (C3D)
     dst = formats.open(output_path, to_format, writing=True)
     dst.check_precision(opts.precision)  # before the work, not after it
     holds = dst.properties.holds
@@ -52,7 +54,12 @@ def read(src, opts: Options):
     before its end record is an error, unless ``opts.partial``: then the frames that
     arrived are the take, and a note says how many."""
     try:
-        return src.read()
+        take = src.read()
+        opts.notes.extend(take.metadata.get("notes", ()))  # the reader's remarks (a Time column, --partial)
+        if take.frame_count == 0:
+            how = (f"; give it one: '{src.path}?motion=TAKE.amc'" if src.properties.name == "asf" else "")
+            opts.notes.append(f"{src.name}: the take has no frames, so neither has the output{how}")
+        return take
     except TruncatedStreamError as e:
         partial = getattr(e, "partial", None)  # None: cut inside its header
         if not opts.partial or partial is None:

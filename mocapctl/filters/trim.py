@@ -63,6 +63,7 @@ class Trim(Filter):
         self.delay = deque()  # negative end: frames that may still turn out to be in the last -end
         self.tail = deque(maxlen=-start if start is not None and start < 0 else None)
         self.latency = -end if end is not None and end < 0 else 0
+        self.notes: list[str] = []  # one line each, for stderr (a range past the end)
 
     def _out(self, frame):
         if self.t0 is None:
@@ -94,6 +95,11 @@ class Trim(Filter):
 
     def finish(self):
         if self.start is None or self.start >= 0:
+            if self.start and self.seen <= self.start:
+                rate = self.in_header.frame_rate
+                self.notes.append(f"the range starts at frame {self.start} ({self.start / rate:g} s), "
+                                  f"past the end of the take ({self.seen} frames, {self.seen / rate:g} s): "
+                                  "the output has no frames")
             return []  # a negative end: what is still delayed is the part cut off
         total = self.seen
         lo, hi, _ = slice(self.start, self.end).indices(total)

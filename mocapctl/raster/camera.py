@@ -6,6 +6,9 @@
   (col, row) covering [col, col+1) x [row, row+1) (its centre at +0.5), depth
   z in [0, 1] (0 at the near plane).
 
+``follows(mode, radius, scale)`` decides ``render --camera auto``: follow the
+figure when the take's path is much wider than the figure.
+
 ``Camera`` bundles an orbit camera (azimuth about the world's +Y from +Z,
 elevation above the ground plane, distance from the target) with its image
 size, and projects points to screen coordinates.
@@ -70,6 +73,21 @@ def orbit_eye(target, azimuth_deg: float, elevation_deg: float, distance: float)
     az, el = math.radians(azimuth_deg), math.radians(elevation_deg)
     d = np.array([math.cos(el) * math.sin(az), math.sin(el), math.cos(el) * math.cos(az)])
     return np.asarray(target, dtype=np.float64) + distance * d
+
+
+#: ``--camera`` choices: ``auto`` follows a take whose bounds are wider than TRAVEL figures
+CAMERA_MODES = ("auto", "fixed", "follow")
+TRAVEL = 1.0  # bounding radius of the whole take / the figure's size beyond which auto follows
+
+
+def follows(mode: str, radius: float, scale: float) -> bool:
+    """Whether the camera follows the figure: ``follow`` always, ``fixed`` never, ``auto``
+    when the bounding sphere of everything framed (``radius``: of the whole take, bounds
+    that can be gathered chunk by chunk) is more than ``TRAVEL`` times the figure's size
+    (``scale``): a walk across the lab, not a figure turning on the spot."""
+    if mode not in CAMERA_MODES:
+        raise ValueError(f"camera mode must be one of {', '.join(CAMERA_MODES)}, not {mode!r}")
+    return mode == "follow" or (mode == "auto" and radius > TRAVEL * scale)
 
 
 def fit_distance(radius: float, fovy_deg: float, aspect: float, margin: float = 1.08) -> float:

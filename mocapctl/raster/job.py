@@ -19,7 +19,7 @@ import numpy as np
 
 import formats
 from mocapctl.raster import takes
-from mocapctl.raster.camera import Camera
+from mocapctl.raster.camera import Camera, follows
 from mocapctl.raster.errors import RenderError
 from mocapctl.raster.renderer import Framing, Renderer, Style, camera_for
 
@@ -54,7 +54,8 @@ class Options:
     azimuth: float = 30.0
     elevation: float = 15.0
     distance: float | None = None
-    follow: bool = False
+    follow: bool = False  # --camera follow (kept for callers of the library)
+    camera: str = "auto"  # camera.CAMERA_MODES: "auto" follows a take that travels
     ssaa: int = 1
     frame: int = 0
     style: Style = field(default_factory=Style)
@@ -161,7 +162,7 @@ def figure_for(take, scale: float, camera: Camera | None = None, ssaa: int = 1):
         px = camera.height * ssaa / 2.0 / math.tan(math.radians(camera.fovy) / 2.0) / camera.distance
         meshes = UnitMeshes.for_pixels(0.02 * scale * px, 0.014 * scale * px)
     if take.markers:
-        return Figure.for_markers(take.count, take.names, take.hierarchy, scale, meshes=meshes)
+        return Figure.for_markers(take.count, take.names, take.hierarchy, scale, take.head, meshes=meshes)
     return Figure.for_skeleton(take.hierarchy, scale, meshes=meshes)
 
 
@@ -181,6 +182,7 @@ def _pick_frame(take, n: int) -> np.ndarray:
 
 def _setup(take, opts: Options, first=None):
     framing = Framing.of(take.head)
+    opts.follow = follows("follow" if opts.follow else opts.camera, framing.radius, framing.scale)
     if opts.follow:
         c = _centroid(take.head[0] if first is None else first)
         center = framing.center.copy() if c is None else np.array([c[0], framing.center[1], c[2]])
@@ -204,7 +206,8 @@ def posed_mesh(take, frame: int):
 
     fine = UnitMeshes.make((16, 8), 2)  # a mesh file is looked at closely
     if take.markers:
-        figure = Figure.for_markers(take.count, take.names, take.hierarchy, framing.scale, meshes=fine)
+        figure = Figure.for_markers(take.count, take.names, take.hierarchy, framing.scale, take.head,
+                                    meshes=fine)
     else:
         figure = Figure.for_skeleton(take.hierarchy, framing.scale, meshes=fine)
     return figure.trimesh(_pick_frame(take, frame))

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from formats._text import figure_size
 from mocapctl.raster.camera import Camera, fit_distance, normalize
 from mocapctl.raster.errors import RenderError
 
@@ -58,12 +59,7 @@ class Framing:
             raise RenderError("the take has no finite positions to frame")
         pts = p[finite]
         lo, hi = pts.min(axis=0), pts.max(axis=0)
-        step = max(1, len(p) // sample)
-        scale = 0.0
-        for f in p[::step]:
-            q = f[np.isfinite(f).all(axis=1)]
-            if len(q):
-                scale = max(scale, float(np.linalg.norm(q.max(axis=0) - q.min(axis=0))))
+        scale = figure_size(p, sample)
         if not scale > 0:  # a single point: any size will do
             scale = max(float(np.abs(pts).max()), 1.0)
         ground = float(lo[1]) - 0.022 * scale

@@ -11,7 +11,10 @@ every instance for one frame with a few vectorised numpy operations:
   capsule vertex is ``(t, offset)`` with t = 0 (parent end) or 1 (joint end)
   and ``offset`` on the unit sphere around that end, placed at
   ``p0 + t (p1 - p0) + r(t) R offset`` with R turning +z onto the bone;
-* a joint or marker is an icosphere.
+* a joint or marker is an icosphere;
+* a link (two markers of a marker take that keep their distance over the take,
+  found by :func:`rigid_links`) is a thin capsule between them, so that a
+  marker take reads as a body.
 
 A NaN position (a marker not seen) makes its instances NaN; the kernel skips
 their triangles.
@@ -19,15 +22,61 @@ their triangles.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
+from formats._text import figure_size
 from formats.conventions import CENTRE, side_of
 
 # default palette (linear 0..1 RGB), indexed by side (formats.conventions.LEFT ...): left blue, centre grey, right orange-red
 SIDE_RGB = np.array([[0.22, 0.49, 0.85], [0.62, 0.64, 0.68], [0.89, 0.36, 0.24]])
 JOINT_DARKEN = 0.8  # spheres a little darker than their bones
+
+#: what :func:`rigid_links` takes for a rigid pair: the distance varies by at most this
+#: share of its mean (soft tissue moves thigh markers by 1-2 %; across a knee, 3 % and more)
+RIGID_SPREAD = 0.02
+LINK_REACH = 0.35  # links no longer than this share of the figure's size
+LINKS_PER_MARKER = 3  # each marker keeps its nearest rigid partners only
+LINK_SAMPLE = 240  # frames looked at, evenly spaced over the take
+
+
+def rigid_links(positions: np.ndarray, names=None, size: float | None = None) -> np.ndarray:
+    """``(L, 2)`` index pairs of markers that stay the same distance apart over ``(F, M, 3)``
+    positions (NaN: not seen): the markers of one body segment.
+
+    A pair is rigid when its distance varies by at most ``RIGID_SPREAD`` of its mean
+    over the frames where both are seen (half of those looked at, at least) and is no
+    longer than ``LINK_REACH`` of the figure's size. Each marker keeps its
+    ``LINKS_PER_MARKER`` nearest rigid partners, so a cluster of four thigh markers is
+    a few lines, not a hairball. Names play no part (``names`` is for the colours),
+    so left and right pelvis markers are linked, as the pelvis is one bone; a take of
+    very few frames shows little motion and may link markers that merely stood still
+    together (the 10 frames of OpenSim's gait10dof18musc TRC link the two thighs).
+    """
+    p = np.asarray(positions, dtype=np.float64)
+    if p.ndim != 3 or p.shape[1] < 2 or not len(p):
+        return np.zeros((0, 2), dtype=np.int64)
+    m = p.shape[1]
+    size = figure_size(p) if size is None else size
+    q = p[::max(1, len(p) // LINK_SAMPLE)]
+    d = np.sqrt(((q[:, :, None, :] - q[:, None, :, :]) ** 2).sum(axis=-1))  # (F, M, M), NaN unseen
+    count = np.isfinite(d).sum(axis=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # pairs never seen together
+        mean, spread = np.nanmean(d, axis=0), np.nanstd(d, axis=0)
+    ok = (count >= max(2, len(q) // 2)) & (mean > 0) & (mean <= LINK_REACH * size) \
+        & (spread <= RIGID_SPREAD * mean) & ~np.eye(m, dtype=bool)
+    length = np.where(ok, mean, np.inf)
+    keep = np.zeros((m, m), dtype=bool)
+    nearest = np.argsort(length, axis=1)[:, :LINKS_PER_MARKER]
+    rows = np.repeat(np.arange(m), nearest.shape[1])
+    cols = nearest.ravel()
+    good = np.isfinite(length[rows, cols])
+    keep[rows[good], cols[good]] = keep[cols[good], rows[good]] = True
+    a, b = np.nonzero(np.triu(keep, 1))
+    return np.stack([a, b], axis=1).astype(np.int64)
 
 
 @dataclass
@@ -92,7 +141,7 @@ class Figure:
 
     def __init__(self, count: int, parents=None, names=None, rest_offsets=None, *,
                  joint_radius: float, bone_radius: float, taper: float = 0.35,
-                 meshes: UnitMeshes | None = None, palette=SIDE_RGB):
+                 meshes: UnitMeshes | None = None, palette=SIDE_RGB, links=None):
         self.meshes = meshes or UnitMeshes.make()
         m = self.meshes
         self.count = count
@@ -123,6 +172,10 @@ class Figure:
                 if key is not None:
                     kept[key] = len(bones)
                 bones.append((j, int(p)))
+        bone_sides = [int(sides[j]) for j, _ in bones]
+        for a, b in (() if links is None else np.asarray(links, dtype=np.int64).reshape(-1, 2)):
+            bones.append((int(a), int(b)))  # a link: the side both ends are on, else centre
+            bone_sides.append(int(sides[a]) if sides[a] == sides[b] else CENTRE)
         self.bones = np.array(bones, dtype=np.int64).reshape(-1, 2)  # (B, 2): child, parent
         nb = len(self.bones)
         vc, vs = len(m.capsule_t), len(m.sphere)
@@ -131,7 +184,7 @@ class Figure:
         sphere_faces = (m.sphere_faces[None] + (nb * vc + np.arange(count) * vs)[:, None, None]).reshape(-1, 3)
         self.faces = np.ascontiguousarray(np.concatenate([bone_faces, sphere_faces]), dtype=np.int64)
         palette = np.asarray(palette, dtype=np.float64)
-        bone_rgb = np.repeat(palette[sides[self.bones[:, 0]]] if nb else np.zeros((0, 3)),
+        bone_rgb = np.repeat(palette[np.array(bone_sides, dtype=np.int64)] if nb else np.zeros((0, 3)),
                              len(m.capsule_faces), axis=0)
         sphere_rgb = np.repeat(palette[sides] * JOINT_DARKEN, len(m.sphere_faces), axis=0)
         self.face_rgb = np.ascontiguousarray(np.concatenate([bone_rgb, sphere_rgb]), dtype=np.float64)
@@ -150,11 +203,16 @@ class Figure:
                    joint_radius=0.022 * scale, bone_radius=0.016 * scale, **kw)
 
     @classmethod
-    def for_markers(cls, count: int, names=None, hierarchy=None, scale: float = 1.0, **kw) -> "Figure":
+    def for_markers(cls, count: int, names=None, hierarchy=None, scale: float = 1.0, positions=None,
+                    **kw) -> "Figure":
+        """Spheres for markers, with the hierarchy's bones between them, else thin links
+        between the rigid pairs ``positions`` (the take's frames) show (:func:`rigid_links`)."""
         if hierarchy is not None:
             return cls(count, hierarchy.parents, names if names is not None else hierarchy.names,
                        hierarchy.offsets, joint_radius=0.018 * scale, bone_radius=0.010 * scale, **kw)
-        return cls(count, None, names, joint_radius=0.018 * scale, bone_radius=0.0, **kw)
+        links = None if positions is None else rigid_links(positions, names, scale)
+        return cls(count, None, names, joint_radius=0.016 * scale, bone_radius=0.0045 * scale, taper=0.0,
+                   links=links, **kw)
 
     def pose(self, positions: np.ndarray, vertices: np.ndarray | None = None,
              normals: np.ndarray | None = None):
