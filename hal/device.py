@@ -26,7 +26,10 @@ downstream converts again:
 * a frame's ``channels`` are every channel value of the skeleton,
   concatenated in joint order (a BVH MOTION line); its ``positions`` are
   world coordinates ``(M, 3)``, NaN for a marker not seen in that frame;
-* ``time`` is seconds from the first frame, ``index / frame_rate``.
+* ``time`` is seconds from the first frame, ``index / frame_rate``; a live
+  driver (``realtime_capable`` False) may yield ``(channels, positions, meta)``
+  with the source's own ``time`` (and ``wall``, ``latency``, ``source_index``,
+  ``sent``) in the dict ``meta``.
 
 The interface (``docs/hal.md`` maps it to the paper)
 ----------------------------------------------------
@@ -98,8 +101,10 @@ class Frame:
     time: float  # seconds from the first frame (index / frame_rate)
     channels: Any = None  # (C,) float64 ndarray or None
     positions: Any = None  # (M, 3) float64 ndarray with NaN for unseen markers, or None
-    wall: float | None = None  # Unix time when the frame was delivered (realtime only)
-    latency: float | None = None  # seconds behind its schedule (realtime only)
+    wall: float | None = None  # Unix time when the frame was delivered (realtime) or received (live)
+    latency: float | None = None  # seconds behind its schedule (realtime); receive - send time (live)
+    source_index: int | None = None  # a live device: the frame's index at its source
+    sent: float | None = None  # a live device: Unix time the source sent it, when the source says
 
 
 @dataclass(frozen=True)
@@ -156,6 +161,11 @@ class Device(abc.ABC):
     def _close(self) -> None:
         """Release what ``_open`` acquired."""
 
+    def _end_source(self, reason: str, detail: str | None = None) -> None:
+        """For a driver whose source says how it ended (a served stream's end record): call it
+        before ``_frames`` returns; the capture then ends with ``reason`` and ``end_detail``."""
+        self._source_end = (reason, detail)
+
     def _set_hierarchy(self, skeleton) -> Setup:
         """Link a hierarchy to the device; the new Setup. Optional."""
         raise NotSupportedError(f"{self.scheme}: this device's hierarchy is fixed by its source "
@@ -179,6 +189,8 @@ class Device(abc.ABC):
         self._thread: threading.Thread | None = None
         self._thread_error: BaseException | None = None
         self.end_reason: str | None = None  # "complete", "stopped" or "interrupted" once ended
+        self.end_detail: str | None = None  # why, when the source said more than the reason
+        self._source_end: tuple[str, str | None] | None = None
         self.frames_delivered = 0
         self.frames_dropped = 0  # realtime only: frames skipped to stay on the clock
         self.pacer: Pacer | None = None  # the realtime schedule of the current capture
@@ -294,6 +306,16 @@ class Device(abc.ABC):
 
     __iter__ = frames
 
+    def header(self, source: str | None = None):
+        """The stream header of what this device captures (``source``: default its URI)."""
+        from formats.model import Header
+
+        caps = self.caps()
+        return Header(kind=caps.kind, frame_rate=caps.frame_rate,
+                      source=self.uri if source is None else source,
+                      frame_count=caps.frame_count, units=caps.units, skeleton=self.skeleton,
+                      markers=self.markers, up=caps.up, forward=caps.forward)
+
     def input_files(self) -> list[str]:
         """The files this device reads, which an output must never replace: its path and
         every option value that names a file (a driver that knows better overrides it)."""
@@ -355,6 +377,8 @@ class Device(abc.ABC):
         self._stop_request = None
         self._thread_error = None
         self.end_reason = None
+        self.end_detail = None
+        self._source_end = None
         self.frames_delivered = 0
         self.frames_dropped = 0
 
@@ -376,7 +400,8 @@ class Device(abc.ABC):
                 passed = 0
                 raw = self._frames(index)
                 try:
-                    for channels, positions in raw:
+                    for item in raw:
+                        channels, positions = item[0], item[1]
                         if self._stop_request is not None:
                             reason = self._stop_request
                             return
@@ -396,7 +421,13 @@ class Device(abc.ABC):
                                 reason = self._stop_request or "stopped"
                                 return
                             wall = time.time()
-                        frame = Frame(index, index / rate, channels, positions, wall, latency)
+                        if len(item) == 2:
+                            frame = Frame(index, index / rate, channels, positions, wall, latency)
+                        else:  # a live driver's (channels, positions, {time, wall, latency, ...})
+                            meta = item[2]
+                            frame = Frame(index, meta.get("time", index / rate), channels, positions,
+                                          meta.get("wall", wall), meta.get("latency", latency),
+                                          meta.get("source_index"), meta.get("sent"))
                         if self._buffer is not None:
                             self._buffer.append(frame)
                         if self._callback is not None:
@@ -416,6 +447,9 @@ class Device(abc.ABC):
                         close()
                 if self._stop_request is not None:
                     reason = self._stop_request
+                    return
+                if self._source_end is not None:
+                    reason, self.end_detail = self._source_end
                     return
                 if not loop or passed == 0:
                     reason = "complete"

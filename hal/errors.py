@@ -3,7 +3,8 @@
     HalError
     ├── DeviceError          a device cannot be opened or driven (missing file,
     │   │                    unknown scheme, bad option, wrong state)
-    │   └── NotSupportedError  the device does not offer this operation
+    │   ├── NotSupportedError  the device does not offer this operation
+    │   └── DeviceUnavailableError  nothing answers (no server, no sender in time): exit 1
     └── KinematicsError      a skeleton and its data do not fit together
 
 Each carries the exit code the CLI ends with (``exit_code``): 2 where the input
@@ -27,6 +28,13 @@ class DeviceError(HalError):
 
 class NotSupportedError(DeviceError):
     """The device does not offer this (optional) operation."""
+
+
+class DeviceUnavailableError(DeviceError):
+    """The device is not there at run time: a server that does not answer, a sender that
+    sends nothing in time, a port already taken."""
+
+    exit_code = 1
 
 
 class KinematicsError(HalError):

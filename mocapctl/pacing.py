@@ -7,8 +7,16 @@ dropped (skipped by the device to stay on the clock), the mean, 99th
 percentile and maximum lateness, and the lateness of the last frame (the
 drift: a schedule that accumulated error would show it there).
 
-Memory stays bounded however long the capture: lateness goes into a
-histogram of 10 µs bins up to 1 s (the percentile is read from it; larger
+A live device (a network one: ``tcp://``, ``ws://``, ``vmc://``) is paced by
+its source, so lateness means nothing there; instead it reports each frame's
+*latency*, receive time - send time, where the source says when it sent
+(``t_wall`` of a served stream; p50, p99, max), and the *jitter*: the mean
+absolute change, from one frame to the next, of the transit time (receive
+time - the frame's source time), as RFC 3550 defines it before smoothing.
+The source's clock may be any clock (VMC's ``/VMC/Ext/T``): its offset cancels.
+
+Memory stays bounded however long the capture: lateness and latency go into
+histograms of 10 µs bins up to 1 s (percentiles are read from them; larger
 values count in the last bin), with exact mean and maximum.
 """
 
@@ -18,6 +26,44 @@ import time
 
 BIN = 1e-5  # seconds per histogram bin
 BINS = 100_000  # up to 1 s
+
+
+class Histogram:
+    """Seconds in 10 µs bins up to 1 s, with the exact count, mean and maximum."""
+
+    def __init__(self):
+        self.bins = None
+        self.count = 0
+        self.total = 0.0
+        self.max = 0.0
+        self.last: float | None = None
+
+    def add(self, value: float) -> None:
+        if self.bins is None:
+            from array import array
+
+            self.bins = array("q", bytes(8 * BINS))
+        self.bins[min(max(int(value / BIN), 0), BINS - 1)] += 1
+        self.count += 1
+        self.total += value
+        self.max = max(self.max, value)
+        self.last = value
+
+    @property
+    def mean(self) -> float:
+        return self.total / self.count if self.count else 0.0
+
+    def percentile(self, q: float) -> float:
+        """Upper edge of the bin holding the ``q`` quantile (0..1), at most the maximum."""
+        if not self.count:
+            return 0.0
+        want = q * self.count
+        seen = 0
+        for i, n in enumerate(self.bins):
+            seen += n
+            if n and seen >= want:
+                return min((i + 1) * BIN, self.max)
+        return self.max
 
 
 class PacingStats:
@@ -32,56 +78,66 @@ class PacingStats:
         self.device = device
         self.clock = clock
         self.frames = 0
-        self.total = 0.0
-        self.max = 0.0
-        self.last: float | None = None
-        self.hist = None
+        self.late = Histogram()  # realtime: how late each frame left
+        self.live = not device.realtime_capable
+        self.latency = Histogram()  # live: receive - send
+        self.jitter = Histogram()  # live: |change of transit| between consecutive frames
+        self._transit: tuple[float, float] | None = None  # (source time, transit) of the last frame
         self.started = clock()
 
     def add(self, frame) -> None:
         """Call just after ``frame`` was written (and flushed)."""
         self.frames += 1
+        if self.live:
+            self._add_live(frame)
+            return
         pacer = self.device.pacer
         if pacer is None:
             return
-        late = max(0.0, self.clock() - pacer.due(frame.index))
-        if self.hist is None:
-            from array import array
+        self.late.add(max(0.0, self.clock() - pacer.due(frame.index)))
 
-            self.hist = array("q", bytes(8 * BINS))
-        self.hist[min(int(late / BIN), BINS - 1)] += 1
-        self.total += late
-        self.max = max(self.max, late)
-        self.last = late
-
-    def percentile(self, q: float) -> float:
-        """Upper edge of the bin holding the ``q`` quantile (0..1) of the lateness."""
-        if not self.hist:
-            return 0.0
-        want = q * sum(self.hist)
-        seen = 0
-        for i, n in enumerate(self.hist):
-            seen += n
-            if n and seen >= want:
-                return min((i + 1) * BIN, self.max)
-        return self.max
+    def _add_live(self, frame) -> None:
+        if frame.latency is not None:
+            self.latency.add(max(0.0, frame.latency))
+        if frame.wall is None:
+            return
+        transit = frame.wall - frame.time
+        last = self._transit
+        if last is not None and frame.time > last[0]:  # a source that starts again restarts it
+            self.jitter.add(abs(transit - last[1]))
+        self._transit = (frame.time, transit)
 
     def as_dict(self) -> dict:
-        paced = self.device.pacer is not None and self.last is not None
         out = {"frames": self.frames, "dropped": self.device.frames_dropped,
                "seconds": self.clock() - self.started}
-        if paced:
-            out.update(mean=self.total / self.frames, p99=self.percentile(0.99), max=self.max,
-                       drift=self.last)
+        if self.live:
+            if self.latency.count:
+                out.update(latency_p50=self.latency.percentile(0.5),
+                           latency_p99=self.latency.percentile(0.99), latency_max=self.latency.max)
+            if self.jitter.count:
+                out["jitter"] = self.jitter.mean
+        elif self.device.pacer is not None and self.late.count:
+            out.update(mean=self.late.mean, p99=self.late.percentile(0.99), max=self.late.max,
+                       drift=self.late.last)
         return out
 
     def report(self) -> str:
         d = self.as_dict()
         head = f"capture: {d['frames']} frames, {d['dropped']} dropped, {d['seconds']:.2f} s"
+        ms = 1000.0
+        if self.live:
+            parts = [head]
+            if "latency_p50" in d:
+                parts.append(f"latency (receive - send): p50 {d['latency_p50'] * ms:.3f} ms, "
+                             f"p99 {d['latency_p99'] * ms:.3f} ms, max {d['latency_max'] * ms:.3f} ms")
+            else:
+                parts.append("latency: the source does not say when it sent")
+            if "jitter" in d:
+                parts.append(f"jitter {d['jitter'] * ms:.3f} ms")
+            return "; ".join(parts)
         if "mean" not in d:
             rate = d["frames"] / d["seconds"] if d["seconds"] > 0 else 0.0
             return f"{head} ({rate:.0f} frames/s; not paced: --realtime measures lateness)"
-        ms = 1000.0
         return (f"{head}; lateness after write: mean {d['mean'] * ms:.3f} ms, "
                 f"p99 {d['p99'] * ms:.3f} ms, max {d['max'] * ms:.3f} ms; "
                 f"last frame (drift) {d['drift'] * ms:.3f} ms after its scheduled time")

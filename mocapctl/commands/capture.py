@@ -38,7 +38,6 @@ def capture(device, frames, realtime, loop, output, force, stats):
       mocapctl capture --device synth:walk --loop --realtime --frames 600 -o take.ndjson
     """
     import hal
-    from formats.model import Header
     from formats.stream import StreamWriter, frame_record
     from mocapctl import files, signals
 
@@ -50,11 +49,9 @@ def capture(device, frames, realtime, loop, output, force, stats):
     if frames is not None:
         settings["limit"] = frames
     with hal.open(device, **settings) as dev:
-        caps = dev.caps()
-        header = Header(kind=caps.kind, frame_rate=caps.frame_rate, source=device,
-                        frame_count=caps.frame_count, units=caps.units,
-                        skeleton=dev.skeleton, markers=dev.markers, up=caps.up, forward=caps.forward)
+        header = dev.header(device)
         paced = dev.settings["realtime"]
+        live = not dev.realtime_capable  # a network device: the server paces it, and drops
         meter = None
         if stats:
             from mocapctl.pacing import PacingStats
@@ -68,12 +65,15 @@ def capture(device, frames, realtime, loop, output, force, stats):
             if not stop.signum:
                 for frame in dev.frames():
                     writer.write(frame_record(frame.time, frame.channels, frame.positions,
-                                              wall=frame.wall, latency=frame.latency))
+                                              wall=frame.wall, latency=frame.latency,
+                                              source_index=frame.source_index))
                     if meter is not None:
                         meter.add(frame)
                     if stop.signum:
                         break
-            extra = {"dropped": dev.frames_dropped} if paced else {}
+            extra = {"dropped": dev.frames_dropped} if paced or live else {}
+            if dev.end_detail:
+                extra["detail"] = dev.end_detail
             writer.end("interrupted" if stop.signum else (dev.end_reason or "complete"), **extra)
     if meter is not None:
         click.echo(meter.report(), err=True)
