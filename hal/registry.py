@@ -5,6 +5,10 @@ A device is named by a URI ``scheme:path?key=value&key=value``::
     bvh:data/walk.bvh
     aoa:take.aoa?hierarchy=markers.bvh
     synth:walk?frames=600&rate=60
+    tcp://127.0.0.1:7000?reconnect=true
+
+A network device names its address in the URL form ``scheme://HOST:PORT``:
+the ``//`` is dropped from the path (``split_host_port`` reads the rest).
 
 Built-in drivers are a plain dict of scheme -> ``"module:Class"``, imported
 on first use (after imageio's plugin config). Third-party drivers register
@@ -31,6 +35,9 @@ BUILTIN: dict[str, str] = {
     "trc": "hal.drivers.files:TrcDevice",
     "c3d": "hal.drivers.files:C3dDevice",
     "asf": "hal.drivers.files:AsfDevice",
+    "tcp": "hal.drivers.net:TcpDevice",
+    "ws": "hal.drivers.net:WsDevice",
+    "vmc": "hal.drivers.vmc:VmcDevice",
 }
 
 ENTRY_POINT_GROUP = "mocapctl.drivers"
@@ -110,6 +117,8 @@ def parse_uri(uri: str) -> tuple[str, str, dict[str, str]]:
         raise DeviceError(f"device {uri!r}: expected scheme:path (for example bvh:walk.bvh; "
                           f"schemes: {', '.join(schemes())})")
     path, _, query = rest.partition("?")
+    if path.startswith("//"):  # scheme://HOST:PORT, the URL form of a network device
+        path = path[2:]
     options: dict[str, str] = {}
     for key, value in parse_qsl(query, keep_blank_values=True):
         if key in options:
@@ -118,6 +127,32 @@ def parse_uri(uri: str) -> tuple[str, str, dict[str, str]]:
     if query and not options:
         raise DeviceError(f"device {uri!r}: cannot read the options {query!r} (expected key=value&...)")
     return scheme.lower(), unquote(path), options
+
+
+def split_host_port(text: str, what: str = "device", default_port: int | None = None) -> tuple[str, int]:
+    """``"127.0.0.1:7000"`` (or ``//127.0.0.1:7000``, ``[::1]:7000``) -> ``("127.0.0.1", 7000)``.
+
+    A missing port is ``default_port`` (DeviceError if there is none); port 0
+    means any free port. The host is required.
+    """
+    rest = text[2:] if text.startswith("//") else text
+    rest = rest.rstrip("/")
+    if rest.startswith("["):
+        host, _, tail = rest[1:].partition("]")
+        port = tail[1:] if tail.startswith(":") else None
+    else:
+        host, sep, port = rest.rpartition(":")
+        if not sep:
+            host, port = rest, None
+    if not host:
+        raise DeviceError(f"{what} {text!r}: expected HOST:PORT (for example 127.0.0.1:7000)")
+    if port in (None, ""):
+        if default_port is None:
+            raise DeviceError(f"{what} {text!r}: no port (expected HOST:PORT, for example {host}:7000)")
+        return host, default_port
+    if not port.isdigit() or not 0 <= int(port) <= 65535:
+        raise DeviceError(f"{what} {text!r}: port {port!r} is not a number from 0 to 65535")
+    return host, int(port)
 
 
 def open(uri: str, **options):  # noqa: A001 - hal.open, like io.open

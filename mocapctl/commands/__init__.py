@@ -17,6 +17,7 @@ BUILTIN = {
     "normalise": "mocapctl.commands.normalise:normalise",
     "render": "mocapctl.commands.render:render",
     "resample": "mocapctl.commands.resample:resample",
+    "serve": "mocapctl.commands.serve:serve",
     "retarget": "mocapctl.commands.retarget:retarget",
     "smooth": "mocapctl.commands.smooth:smooth",
     "trim": "mocapctl.commands.trim:trim",

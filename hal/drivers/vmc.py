@@ -1,0 +1,236 @@
+"""``vmc://HOST:PORT``: receive the VMC protocol from a performer application (a VTuber's tracker).
+
+Listens for OSC over UDP on HOST:PORT (default 127.0.0.1:39539, the port VMC
+receivers use) and builds a mechanical take from it (``hal.vmc`` has the
+protocol and the coordinates):
+
+* the skeleton is Unity's humanoid, of the bones the first frame carries,
+  named as received (``Hips``, ``LeftUpperArm``...; ``hal.humanoid``), each
+  the child of its nearest received humanoid parent; offsets are the bones'
+  local positions in that frame, in metres (``units`` "m"), in our
+  right-handed Y-up axes;
+* ``Hips`` has position and rotation channels: its world transform, the
+  root's (``/VMC/Ext/Root/Pos``) composed with its local one; every other
+  bone three rotation channels (``Zrotation Xrotation Yrotation``), its local
+  rotation;
+* one frame per bundle, or, from a sender that sends ``/VMC/Ext/T``, every
+  message up to and including the bundle (or message) that carries it, so a
+  frame split over several bundles is whole; a bone missing from a frame
+  keeps its last rotation;
+* frame times are the sender's ``/VMC/Ext/T`` where it sends one (as sent,
+  not rebased), else the receive clock from 0 at the first frame; the
+  declared rate is measured over the first frames unless ``?rate=`` gives it.
+
+The socket is bound when the device opens, and ``_open`` waits (``?timeout=``)
+for the first frame, which names the bones. The device is live
+(``realtime_capable`` False): frames come when the sender sends them.
+"""
+
+from __future__ import annotations
+
+import socket
+import time
+from collections import deque
+
+import numpy as np
+
+from formats.model import Joint, Skeleton
+from hal import humanoid
+from hal.device import Device, Option, Setup
+from hal.errors import DeviceError, DeviceUnavailableError
+from hal.registry import split_host_port
+
+ROOT_CHANNELS = ("Xposition", "Yposition", "Zposition", "Zrotation", "Xrotation", "Yrotation")
+BONE_CHANNELS = ("Zrotation", "Xrotation", "Yrotation")
+ORDER = "ZXY"
+_POLL = 0.1  # seconds: how soon a wait for packets notices stop()
+_RATE_FRAMES = 10  # frames the rate is measured over
+_RATE_WINDOW = 1.0  # seconds after the first frame to wait for them, at most
+
+
+class _Assembler:
+    """VMC messages in, whole frames out: ``(time or None, root, {bone: (pos, quat)})``."""
+
+    def __init__(self):
+        self.bones: dict[str, tuple] = {}
+        self.root = None
+        self.time = None
+        self.uses_time = False  # the sender sends /VMC/Ext/T: frames end there
+        self.ignored: set[str] = set()
+
+    def feed(self, bundled: bool, messages) -> list:
+        from hal.vmc import BONE, ROOT, TIME
+
+        frames = []
+        for address, args in messages:
+            if address == BONE and len(args) >= 8 and isinstance(args[0], str):
+                if args[0] in humanoid.PARENTS:
+                    self.bones[args[0]] = (args[1:4], args[4:8])
+                else:
+                    self.ignored.add(args[0])
+            elif address == ROOT and len(args) >= 8:
+                self.root = (args[1:4], args[4:8])
+            elif address == TIME and args:
+                self.time = float(args[0])
+                self.uses_time = True
+                if not bundled:
+                    frames.append(self._take())
+        if bundled and (self.time is not None or not self.uses_time):
+            frames.append(self._take())
+        return [f for f in frames if f[2]]
+
+    def _take(self):
+        frame = (self.time, self.root, self.bones)
+        self.bones, self.time = {}, None  # the root stays until the sender moves it
+        return frame
+
+
+class VmcDevice(Device):
+    """A VMC receiver (``vmc://HOST:PORT``): a performer's humanoid pose, frame by frame."""
+
+    scheme = "vmc"
+    kind = "mechanical"
+    description = "VMC protocol receiver (OSC over UDP): a humanoid pose from a performer application"
+    path_help = "//HOST:PORT to listen on (default 127.0.0.1:39539)"
+    realtime_capable = False
+    options = (
+        Option("timeout", float, 30.0, "seconds to wait for the first frame (it names the bones)",
+               minimum=0.001),
+        Option("rate", float, None, "the frame rate to declare (default: measured over the first "
+                                    "frames)", minimum=1e-3),
+    )
+
+    def _open(self) -> Setup:
+        from hal.vmc import DEFAULT_PORT
+
+        path = self.path or f"127.0.0.1:{DEFAULT_PORT}"
+        self.host, self.port = split_host_port(path, "vmc", DEFAULT_PORT)
+        family = socket.AF_INET6 if ":" in self.host else socket.AF_INET
+        self.sock = socket.socket(family, socket.SOCK_DGRAM)
+        try:
+            self.sock.bind((self.host, self.port))
+        except OSError as e:
+            self.sock.close()
+            raise DeviceUnavailableError(f"vmc://{self.host}:{self.port}: cannot listen "
+                                         f"({e.strerror or e})") from None
+        self.sock.settimeout(_POLL)
+        self.port = self.sock.getsockname()[1]
+        self._assembler = _Assembler()
+        self._pending: deque = deque()  # whole frames from one datagram, not yet taken
+        self._early: deque = deque()  # frames received while opening, delivered first
+        first = self._receive(time.monotonic() + self.settings["timeout"])
+        if first is None:
+            self.sock.close()
+            raise DeviceUnavailableError(f"vmc://{self.host}:{self.port}: no VMC frame within "
+                                         f"{self.settings['timeout']:g} s")
+        self._early.append(first)
+        rate = self.settings["rate"] or self._measure_rate(first)
+        self._build(first[2])
+        return Setup(frame_rate=rate, frame_count=None, skeleton=self._skeleton, units="m",
+                     description=f"VMC from {first[3][0]}:{first[3][1]} to vmc://{self.host}:{self.port}, "
+                                 f"{len(self._bones)} humanoid bones")
+
+    def _close(self) -> None:
+        self.sock.close()
+
+    def _receive(self, deadline: float):
+        """The next whole frame ``(time, root, bones, sender, wall)``; None at ``deadline`` or stop."""
+        from hal.vmc import decode_packet
+
+        while self._stop_request is None:
+            if self._pending:
+                return self._pending.popleft()
+            if deadline is not None and time.monotonic() >= deadline:
+                return None
+            try:
+                data, sender = self.sock.recvfrom(65536)
+            except TimeoutError:
+                continue
+            except OSError:
+                continue
+            wall = time.time()
+            try:
+                bundled, messages = decode_packet(data)
+            except ValueError:
+                continue  # not OSC: ignored, as every OSC receiver does
+            self._pending.extend((t, root, bones, sender, wall)
+                                 for t, root, bones in self._assembler.feed(bundled, messages))
+        return None
+
+    def _measure_rate(self, first) -> float:
+        """Frames per second over the first frames (by /VMC/Ext/T if sent, else as received)."""
+        stamps = [first[0] if first[0] is not None else first[4]]
+        deadline = time.monotonic() + _RATE_WINDOW
+        while len(stamps) < _RATE_FRAMES:
+            frame = self._receive(deadline)
+            if frame is None:
+                break
+            self._early.append(frame)
+            stamps.append(frame[0] if frame[0] is not None else frame[4])
+        steps = np.diff(np.array(stamps))
+        steps = steps[steps > 0]
+        if not len(steps):
+            return 60.0
+        return float(round(1.0 / float(np.median(steps)), 3))
+
+    def _build(self, bones: dict) -> None:
+        from hal.vmc import from_unity
+
+        if "Hips" not in bones:
+            raise DeviceError(f"vmc://{self.host}:{self.port}: the sender sent no Hips bone "
+                              f"(bones: {', '.join(sorted(bones))})")
+        present = set(bones)
+        children: dict[str, list[str]] = {}
+        for b in present - {"Hips"}:
+            children.setdefault(humanoid.nearest_parent(b, present), []).append(b)
+        order: list[str] = []
+        stack = ["Hips"]
+        while stack:
+            b = stack.pop()
+            order.append(b)
+            stack.extend(sorted(children.get(b, ()), key=humanoid.BONES.index, reverse=True))
+        index = {b: i for i, b in enumerate(order)}
+        joints = []
+        for b in order:
+            if b == "Hips":
+                joints.append(Joint(b, -1, (0.0, 0.0, 0.0), ROOT_CHANNELS))
+            else:
+                p, _ = from_unity(bones[b][0], bones[b][1])
+                joints.append(Joint(b, index[humanoid.nearest_parent(b, present)],
+                                    tuple(float(v) for v in p), BONE_CHANNELS))
+        self._skeleton = Skeleton(tuple(joints))
+        self._bones = order
+        self._quats = np.array([[0.0, 0.0, 0.0, 1.0]] * len(order))  # the last rotation of each
+        self._hips_pos = np.zeros(3)
+        self._t0 = None
+
+    def _channels(self, root, bones: dict) -> np.ndarray:
+        from formats.rotations import matrix_to_euler
+        from hal.vmc import from_unity
+
+        for i, b in enumerate(self._bones):
+            if b in bones:
+                self._quats[i] = bones[b][1]
+                if b == "Hips":
+                    self._hips_pos = np.asarray(bones[b][0], dtype=np.float64)
+        _, local = from_unity(np.zeros((len(self._bones), 3)), self._quats)
+        hips_p, hips_r = from_unity(self._hips_pos, self._quats[0])
+        if root is not None:
+            root_p, root_r = from_unity(root[0], root[1])
+            hips_p = root_p + root_r @ hips_p
+            hips_r = root_r @ hips_r
+        local[0] = hips_r
+        euler = matrix_to_euler(local, ORDER)
+        return np.concatenate([hips_p, euler.reshape(-1)])
+
+    def _frames(self, start: int):
+        while True:
+            frame = self._early.popleft() if self._early else self._receive(None)
+            if frame is None:
+                return
+            t, root, bones, _sender, wall = frame
+            if t is None:  # no /VMC/Ext/T: the receive clock, from 0 at the first frame
+                if self._t0 is None:
+                    self._t0 = wall
+                t = wall - self._t0
+            yield self._channels(root, bones), None, {"time": t, "wall": wall}

@@ -1,0 +1,134 @@
+"""VMC out: ``osc://HOST:PORT?profile=vmc`` sends each frame as VMC bundles to that receiver.
+
+Per frame: forward kinematics of the take's joint angles, lengths to metres
+(from the take's declared units, else ``--from-units``), axes to Y up (from
+the header's ``up``/``forward``), each humanoid bone's transform relative to
+its VMC parent (``hal.vmc.local_pose``), mirrored into Unity's left-handed
+axes, and sent as ``/VMC/Ext/Bone/Pos`` messages with ``/VMC/Ext/Root/Pos``,
+``/VMC/Ext/T`` and ``/VMC/Ext/OK`` (``hal.vmc.encode_frame``; bundles over
+1,472 bytes are split). Joints that map to no humanoid bone are skipped and
+listed once on stderr. Like a slow client, the sender keeps only the latest
+frames when it falls behind (counted).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import socket
+import time
+from collections import deque
+
+import numpy as np
+
+from mocapctl.serve.errors import ServeError
+
+QUEUE = 4  # frames waiting for the encoder before the oldest is dropped
+
+
+def _units_scale(header, from_units: str | None) -> float:
+    from formats import units
+
+    unit = header.units or from_units
+    if unit is None:
+        raise ServeError("VMC sends metres, and this take does not declare its length unit: "
+                         "give --from-units (mm, cm, m or in)")
+    try:
+        return units.scale(unit, "m")
+    except ValueError as e:
+        raise ServeError(f"--from-units: {e}") from None
+
+
+def _basis(header):
+    """The rotation that takes the take's axes to ours (Y up, +Z forward); None if they are ours."""
+    from formats.conventions import DEFAULT_FORWARD
+    from formats.rotations import change_of_basis
+
+    up = (header.up or "y").lower()
+    forward = (header.forward or DEFAULT_FORWARD.get(up.lstrip("-"), "z")).lower()
+    if (up, forward) == ("y", "z"):
+        return None
+    return change_of_basis(up, forward, "y", "z")
+
+
+class VmcSender:
+    """Frames in (``put``), VMC bundles out to ``(host, port)`` over UDP, on the event loop."""
+
+    def __init__(self, header, host: str, port: int, from_units: str | None = None):
+        from hal.vmc import BoneMap
+
+        if header.skeleton is None or header.channel_count == 0:
+            raise ServeError("osc://...?profile=vmc sends a humanoid's joint rotations: it needs a "
+                             f"take with joint angles on a skeleton (this one is {header.kind})")
+        self.header = header
+        self.skeleton = header.skeleton
+        self.bones = BoneMap(header.skeleton)
+        if "Hips" not in self.bones.bones:
+            raise ServeError("osc://...?profile=vmc: no joint of this skeleton maps to the humanoid "
+                             f"Hips (joints: {', '.join(self.skeleton.names[:8])}...); see hal.humanoid")
+        self.scale = _units_scale(header, from_units)
+        self.basis = _basis(header)
+        self.address = (host, port)
+        self.sock = socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.setblocking(False)
+        self.queue: deque = deque()
+        self.event = asyncio.Event()
+        self.ended = False
+        self.frames = self.dropped = self.packets = self.errors = 0
+        self.report = None  # the hub's log, set before the first frame
+        self._started = time.monotonic()
+        self.encode({"time": 0.0, "channels": np.zeros(self.skeleton.channel_count)})  # compile fk now
+
+    def put(self, record: dict) -> None:
+        if len(self.queue) >= QUEUE:
+            self.queue.popleft()
+            self.dropped += 1
+        self.queue.append(record)
+        self.event.set()
+
+    def finish(self) -> None:
+        self.ended = True
+        self.event.set()
+
+    def encode(self, record: dict) -> list[bytes]:
+        """One frame record's VMC bundles."""
+        from hal.kinematics import forward
+        from hal.vmc import encode_frame, local_pose, to_unity
+
+        channels = np.asarray(record["channels"], dtype=np.float64)[None]
+        pos, rot = forward(self.skeleton, channels, rotations=True)
+        pos, rot = pos[0] * self.scale, rot[0]
+        if self.basis is not None:
+            pos = pos @ self.basis.T
+            rot = self.basis @ rot @ self.basis.T
+        local_p, local_r = local_pose(pos, rot, self.bones)
+        p, q = to_unity(local_p, local_r)
+        return encode_frame(float(record["time"]), self.bones.bones, p, q)
+
+    async def run(self) -> None:
+        if self.report is not None and self.bones.skipped:
+            self.report(f"vmc: joints with no humanoid bone, not sent: {', '.join(self.bones.skipped)}")
+        while True:
+            if not self.queue:
+                if self.ended:
+                    break
+                self.event.clear()
+                await self.event.wait()
+                continue
+            record = self.queue.popleft()
+            if record.get("channels") is None:
+                continue
+            for packet in self.encode(record):
+                try:
+                    self.sock.sendto(packet, self.address)
+                    self.packets += 1
+                except OSError:  # a full socket buffer or an unreachable receiver: UDP loses it
+                    self.errors += 1
+            self.frames += 1
+        self.sock.close()
+        if self.report is not None:
+            self.report(self.summary())
+
+    def summary(self) -> str:
+        host, port = self.address
+        return (f"vmc to {host}:{port}: {self.frames} frames in {self.packets} bundles, "
+                f"{self.dropped} dropped, {self.errors} not sent")

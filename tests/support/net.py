@@ -1,0 +1,155 @@
+"""``mocapctl serve`` in a test: a real process on loopback, its bound addresses, bounded waits.
+
+Every wait here has a deadline; a server a test started is killed when the
+``with`` block ends, whatever happened.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import select
+import socket
+import subprocess
+import time
+from typing import Iterator
+
+from tests.support.cli import checkout_env, mocapctl_argv
+
+START_TIMEOUT = 60.0  # seconds for a server to print its addresses (imports on a loaded machine)
+
+
+class Server:
+    """A running ``mocapctl serve ... --print-address``: ``urls`` as it printed them."""
+
+    def __init__(self, proc: subprocess.Popen, urls: list[str]):
+        self.proc = proc
+        self.urls = urls
+        self._stderr = b""  # what wait_for_client has read of stderr
+
+    @property
+    def url(self) -> str:
+        return self.urls[0]
+
+    def address(self, n: int = 0) -> tuple[str, int]:
+        rest = self.urls[n].split("://", 1)[1].split("?", 1)[0]
+        host, _, port = rest.rpartition(":")
+        return host, int(port)
+
+    def wait_for_client(self, count: int = 1, timeout: float = 60.0) -> None:
+        """Until the server has said on stderr that ``count`` clients joined."""
+        deadline = time.monotonic() + timeout
+        fd = self.proc.stderr.fileno()
+        while self._stderr.count(b" joined") < count:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                raise TimeoutError(f"{count} clients did not join in {timeout:g} s: {self._stderr[-500:]!r}")
+            if select.select([fd], [], [], min(left, 0.5))[0]:
+                chunk = os.read(fd, 65536)
+                if not chunk:
+                    raise TimeoutError(f"the server ended: {self._stderr[-500:]!r}")
+                self._stderr += chunk
+
+    def wait(self, timeout: float = 60.0) -> tuple[int, str]:
+        """Exit status and stderr once the server has ended (killed after ``timeout``)."""
+        try:
+            _, err = self.proc.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            _, err = self.proc.communicate(timeout=10)
+        return self.proc.returncode, (self._stderr + err).decode(errors="replace")
+
+
+@contextlib.contextmanager
+def serving(*args: str, endpoints: int = 1) -> Iterator[Server]:
+    """Start ``mocapctl serve ARGS --print-address``; yield it once its ``endpoints`` addresses
+    are printed. The process is killed on the way out if it is still running."""
+    proc = subprocess.Popen(mocapctl_argv("serve", *args, "--print-address"), stdin=subprocess.DEVNULL,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=checkout_env())
+    try:
+        urls = _read_lines(proc, endpoints, START_TIMEOUT)
+        yield Server(proc, urls)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        proc.communicate(timeout=10)
+
+
+def _read_lines(proc: subprocess.Popen, count: int, timeout: float) -> list[str]:
+    try:
+        return [line.decode() for line in read_lines(proc.stdout, count, timeout)]
+    except TimeoutError as e:
+        err = proc.stderr.read() if proc.poll() is not None else b""
+        raise AssertionError(f"serve: {e}; stderr: {err[-2000:]!r}") from None
+
+
+def read_lines(stream, count: int, timeout: float) -> list[bytes]:
+    """``count`` lines (without their newline) from a process's pipe, within ``timeout`` seconds;
+    TimeoutError (with what did arrive) if they do not come, or the pipe ends first."""
+    deadline = time.monotonic() + timeout
+    data = b""
+    fd = stream.fileno()
+    while data.count(b"\n") < count:
+        left = deadline - time.monotonic()
+        got = data.count(b"\n")
+        if left <= 0:
+            raise TimeoutError(f"{got} of {count} lines in {timeout:g} s: {data[-500:]!r}")
+        if select.select([fd], [], [], min(left, 0.5))[0]:
+            chunk = os.read(fd, 65536)
+            if not chunk:
+                raise TimeoutError(f"the pipe ended after {got} of {count} lines: {data[-500:]!r}")
+            data += chunk
+    return data.split(b"\n")[:count]
+
+
+def free_udp_port() -> int:
+    """A UDP port on 127.0.0.1 that was free a moment ago (for an osc:// receiver)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class LineClient:
+    """A raw TCP client of a served stream: lines with a deadline, and a small receive buffer
+    (so a client that stops reading fills up quickly)."""
+
+    def __init__(self, host: str, port: int, rcvbuf: int | None = None, timeout: float = 30.0):
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+        if rcvbuf is not None:
+            self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, rcvbuf)
+        self.sock.settimeout(timeout)
+        self.sock.connect((host, port))
+        self.buf = b""
+
+    def readline(self, timeout: float = 30.0) -> bytes:
+        deadline = time.monotonic() + timeout
+        while b"\n" not in self.buf:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                raise TimeoutError("no whole line in time")
+            self.sock.settimeout(left)
+            chunk = self.sock.recv(65536)
+            if not chunk:
+                line, self.buf = self.buf, b""
+                return line
+            self.buf += chunk
+        line, _, self.buf = self.buf.partition(b"\n")
+        return line + b"\n"
+
+    def records(self, limit: int = 1_000_000, timeout: float = 60.0) -> list[dict]:
+        """Records until the end record (included) or EOF, at most ``limit``, within ``timeout``."""
+        import orjson
+
+        out = []
+        deadline = time.monotonic() + timeout
+        while len(out) < limit:
+            line = self.readline(max(0.001, deadline - time.monotonic()))
+            if not line:
+                break
+            out.append(orjson.loads(line))
+            if out[-1].get("type") == "end":
+                break
+        return out
+
+    def close(self) -> None:
+        self.sock.close()
