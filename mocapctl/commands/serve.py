@@ -46,7 +46,7 @@ def serve(input, device, listen, print_address, backpressure, queue, client_time
     docs/network.md has the framing, the rules and the VMC mapping.
 
     \b
-      mocapctl serve --device synth:walk?rate=120 --listen tcp://127.0.0.1:7000 &
+      mocapctl serve --device 'synth:walk?rate=120&loop=true' --listen tcp://127.0.0.1:7000 &
       mocapctl capture --device tcp://127.0.0.1:7000 --frames 600 | mocapctl info -
       mocapctl serve data/walk.bvh -l osc://127.0.0.1:39539?profile=vmc
     """
