@@ -295,3 +295,17 @@ def test_block_mode_serves_a_stream_file_whole(tmp_path):
     want = [orjson.loads(line) for line in stream.read_bytes().splitlines()]
     assert [r["channels"] for r in records[1:-1]] == [r["channels"] for r in want[1:-1]]
     assert records[-1]["dropped"] == 0 and records[-1]["frames"] == 180
+
+
+def test_ctrl_c_ends_every_clients_stream_with_an_end_record_and_exits_130():
+    with serving("--device", "synth:walk?rate=100&frames=100000", "--listen", "tcp://127.0.0.1:0") as server:
+        client = LineClient(*server.address())
+        assert orjson.loads(client.readline())["type"] == "header"
+        server.wait_for_client()
+        server.proc.send_signal(signal.SIGINT)
+        records = client.records(timeout=60)
+        client.close()
+        code, err = server.wait()
+    assert code == 130, err
+    assert records[-1]["type"] == "end" and records[-1]["reason"] == "interrupted"
+    assert records[-1]["frames"] == len(records) - 1
