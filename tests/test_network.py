@@ -204,24 +204,22 @@ def test_with_reconnect_the_client_resumes_from_a_new_server_on_the_same_port():
     assert [r["index"] for r in records[1:-1]] == list(range(150))
 
 
-def test_a_changed_header_after_a_reconnect_ends_the_stream(tmp_path):
-    out = tmp_path / "got.ndjson"
+def test_a_changed_header_after_a_reconnect_ends_the_stream():
     with serving("--device", "synth:walk?rate=100&frames=100000", "--listen", "tcp://127.0.0.1:0") as first:
         host, port = first.address()
-        capture = subprocess.Popen(mocapctl_argv("capture", "--device", f"tcp://{host}:{port}?reconnect=true",
-                                                 "-o", str(out)),
-                                   stderr=subprocess.PIPE, env=checkout_env())
+        capture = subprocess.Popen(mocapctl_argv("capture", "--device", f"tcp://{host}:{port}?reconnect=true"),
+                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=checkout_env())
         try:
-            first.wait_for_client()
+            read_lines(capture.stdout, 2, 60)  # the header and a frame from the first server
             first.proc.send_signal(signal.SIGKILL)
             first.proc.wait(10)
             with serving("--device", "synth:walk?rate=50&frames=100000", "--listen", f"tcp://{host}:{port}"):
-                _, err = capture.communicate(timeout=90)
+                out, err = capture.communicate(timeout=90)
         finally:
             if capture.poll() is None:
                 capture.kill()
     assert capture.returncode == 0, err
-    end = orjson.loads(out.read_bytes().splitlines()[-1])
+    end = orjson.loads(out.splitlines()[-1])
     assert end["reason"] == "stopped" and end["detail"] == "the header changed after a reconnect"
 
 

@@ -324,3 +324,31 @@ def test_vmc_in_through_capture_and_fk_on_the_command_line(tmp_path):
         want = _performer_world(int(round(f["time"] * RATE)))
         for name, p in zip(names, f["positions"]):
             assert np.allclose(p, want[name], atol=1e-6)
+
+
+def test_vmc_in_is_the_inverse_of_vmc_out_for_the_sample_walk():
+    take, world, mapping = _expected_walk()
+    port = free_udp_port()
+    got: dict = {}
+
+    def receive():
+        with hal.open(f"vmc://127.0.0.1:{port}?timeout=60", limit=40) as dev:
+            got["skeleton"] = dev.skeleton
+            got["frames"] = list(dev.frames())
+
+    receiver = threading.Thread(target=receive)
+    receiver.start()
+    time.sleep(0.5)  # bound
+    with serving(WALK, "--from-units", "in", "--listen", f"osc://127.0.0.1:{port}?profile=vmc") as server:
+        receiver.join(90)
+        assert server.wait(60)[0] == 0
+    assert not receiver.is_alive() and len(got["frames"]) == 40
+    skeleton = got["skeleton"]
+    assert set(skeleton.names) == set(mapping.values())
+    positions = forward(skeleton, np.stack([f.channels for f in got["frames"]]))
+    index = {name: i for i, name in enumerate(take.skeleton.names)}
+    for f, pos in zip(got["frames"], positions):
+        n = int(round(f.time * take.frame_rate))
+        for name, bone in mapping.items():
+            # float32 on the wire: a few micrometres over a 1.7 m figure
+            assert np.allclose(pos[skeleton.names.index(bone)], world[n, index[name]], atol=1e-5), (n, bone)
