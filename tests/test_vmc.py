@@ -28,6 +28,7 @@ from tests.support.paths import DATA
 
 WALK = str(DATA / "walk.bvh")
 INCH = 0.0254
+TURN = np.array([-1.0, 1.0, -1.0])  # half a turn about Y: the BVH's +Z forward to -Z, Unity's +Z mirrored
 
 
 def _random_rotations(rng, n):
@@ -72,7 +73,7 @@ def _expected_walk():
     """The sample walk as VMC should carry it: per frame, each bone's world position (metres,
     ours) and the mapped bones."""
     take = formats.open(WALK).read()
-    world = forward(take.skeleton, take.channels) * INCH
+    world = forward(take.skeleton, take.channels) * INCH * TURN  # turned to face -Z (Unity's +Z)
     mapping = humanoid.map_names(take.skeleton.names)
     return take, world, mapping
 
@@ -286,6 +287,7 @@ def test_vmc_in_gives_a_take_whose_fk_lands_on_the_performers_bones(bundle):
         if performer.is_alive():
             performer.join(10)
     assert caps.kind == "mechanical" and caps.units == "m" and 50 <= caps.frame_rate <= 200
+    assert (caps.up, caps.forward) == ("y", "-z")  # Unity's Y up, +Z forward, mirrored
     skeleton = dev.skeleton
     assert set(skeleton.names) == set(PERFORMER_BONES) and skeleton.names[0] == "Hips"
     assert len(frames) == 40

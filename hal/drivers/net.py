@@ -145,7 +145,8 @@ class NetDevice(Device):
         self._header = header
         self._shape = _comparable(header)
         return Setup(frame_rate=header.frame_rate, frame_count=None, skeleton=header.skeleton,
-                     markers=header.markers, units=header.units,
+                     markers=header.markers, units=header.units, up=header.up,
+                     forward=header.forward,
                      description=f"{header.kind} stream served at {self.scheme}://{self.path}"
                                  + (f" (from {header.source})" if header.source else ""),
                      streams_channels=header.skeleton is not None and header.kind != "optical",

@@ -126,7 +126,9 @@ class VmcDevice(Device):
         self._early.append(first)
         rate = self.settings["rate"] or self._measure_rate(first)
         self._build(first[2])
-        return Setup(frame_rate=rate, frame_count=None, skeleton=self._skeleton, units="m",
+        # Unity's Y up and +Z forward (where avatars face) is our Y up, -Z after the mirror
+        return Setup(frame_rate=rate, frame_count=None, skeleton=self._skeleton, units="m", up="y",
+                     forward="-z",
                      description=f"VMC from {first[3][0]}:{first[3][1]} to vmc://{self.host}:{self.port}, "
                                  f"{len(self._bones)} humanoid bones")
 
