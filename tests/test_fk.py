@@ -305,11 +305,16 @@ def test_capture_a_corpus_file_into_fk(shell, corpus):
                                forward(motion.skeleton, motion.channels[:40]), rtol=1e-9, atol=1e-9)
 
 
-def test_realtime_capture_into_fk(shell):
-    done = shell("mocapctl capture --device 'synth:walk?frames=12' --realtime | mocapctl fk")
+def test_realtime_capture_into_fk(shell, tmp_path):
+    captured = tmp_path / "captured.ndjson"
+    done = shell(f"mocapctl capture --device 'synth:walk?frames=12' --realtime | tee '{captured}' | mocapctl fk")
     assert done.returncode == 0, done.stderr.decode()
     head, frames, end = parse(done.stdout)
-    assert len(frames) == 12 and end["frames"] == 12
+    # a realtime device skips a frame it is late for and counts it as "dropped" (a loaded
+    # machine makes it happen): fk gives a frame for every frame captured
+    _, got, capture_end = parse(captured.read_bytes())
+    assert len(got) + capture_end["dropped"] == 12
+    assert len(frames) == end["frames"] == len(got) > 0
     assert all(len(f["positions"]) == len(head.skeleton) for f in frames)
 
 

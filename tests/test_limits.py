@@ -162,14 +162,26 @@ def _output_begins_before_input_ends(*command) -> list[dict]:
                             stderr=subprocess.DEVNULL, env=dict(os.environ, PYTHONPATH=str(ROOT)))
     watchdog = threading.Timer(120, proc.stdin.close)  # if it never answers, end its input: the test fails
     watchdog.start()
-    try:
+    # the input is written from a thread while this one reads: the command's output may fill
+    # its pipe before the input is all written, and a test that only wrote would wait forever
+    seen_enough = threading.Event()
+
+    def feed():
         proc.stdin.write(b"".join(stream[:-1]))  # all frames, no end record yet
         proc.stdin.flush()
+        seen_enough.wait(120)
+        if not proc.stdin.closed:
+            proc.stdin.write(stream[-1])
+            proc.stdin.close()
+
+    writer = threading.Thread(target=feed, daemon=True)
+    try:
+        writer.start()
         seen = [orjson.loads(proc.stdout.readline()) for _ in range(101)]  # header + 100 frames
         ended_early = not proc.stdin.closed
-        proc.stdin.write(stream[-1])
-        proc.stdin.close()
+        seen_enough.set()
         rest = proc.stdout.read()
+        writer.join(120)
         assert proc.wait(120) == 0
     finally:
         watchdog.cancel()
