@@ -4,18 +4,41 @@ Every command that writes uses these (inputs are opened by ``formats.open``),
 so that ``-`` means the same thing everywhere and no command leaves a
 half-written file behind: outputs are written to a temporary file beside the
 target and renamed into place only when complete.
+
+What an output name may be:
+
+* a new name, or an existing regular file (replaced only with ``force``);
+* a symlink: it is followed, and its target replaced atomically (the link
+  stays a link); a dangling symlink counts as an existing output;
+* a character device, FIFO or socket (``/dev/null``, a named pipe), or a name
+  under ``/dev/`` or ``/proc/`` (``/dev/stdout``, ``/dev/fd/3``): written in
+  place, never renamed over, no ``force`` needed;
+* never one of the command's inputs (``inputs``), even with ``force``.
+
+The "exists, use --force" check holds at the moment of publishing: without
+``force`` the temporary is renamed with ``renameat2(RENAME_NOREPLACE)`` where
+the kernel has it, else hard-linked and unlinked, so an output another
+command created meanwhile is never replaced (the error then names where this
+command's output was kept). The file is fsynced before the rename, its
+folder after.
 """
 
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
 import shutil
+import stat
 import sys
 import tempfile
 from typing import IO, Iterator
 
 from formats.registry import is_std
+
+#: names written in place, whatever they resolve to (``/dev/stdout`` is a symlink to the terminal,
+#: a pipe or the file the shell opened)
+IN_PLACE_PREFIXES = ("/dev/", "/proc/")
 
 
 class OutputExistsError(FileExistsError):
@@ -26,10 +49,15 @@ class OutputExistsError(FileExistsError):
 
 @contextlib.contextmanager
 def output(path, force: bool = False, inputs=()) -> Iterator[IO[bytes]]:
-    """Where a command writes: stdout for ``-``, else a binary file written atomically
-    (:func:`atomic_output`: kept only when the block succeeds; never one of ``inputs``)."""
+    """Where a command writes: stdout for ``-``, a device or FIFO written in place, else a
+    binary file written atomically (:func:`atomic_output`: kept only when the block
+    succeeds; never one of ``inputs``)."""
     if is_std(path):
         yield sys.stdout.buffer
+    elif written_in_place(path):
+        _refuse_inputs(os.fspath(path), inputs)
+        with open(path, "wb") as fp:
+            yield fp
     else:
         with atomic_output(path, force=force, inputs=inputs) as fp:
             yield fp
@@ -40,6 +68,19 @@ def same_file(a, b) -> bool:
         return os.path.samefile(a, b)
     except OSError:
         return False
+
+
+def written_in_place(path) -> bool:
+    """Whether ``path`` is written directly instead of replaced: a character or block device,
+    FIFO or socket (symlinks followed), or a name under ``/dev/`` or ``/proc/``."""
+    path = os.fspath(path)
+    try:
+        st = os.stat(path)
+    except OSError:
+        return False
+    if stat.S_ISDIR(st.st_mode):
+        return False
+    return not stat.S_ISREG(st.st_mode) or os.path.abspath(path).startswith(IN_PLACE_PREFIXES)
 
 
 @contextlib.contextmanager
@@ -55,30 +96,162 @@ def atomic_output(path, force: bool = False, mode: str = "wb", inputs=()) -> Ite
             yield fp
 
 
+def _refuse_inputs(path: str, inputs) -> None:
+    for src in inputs:
+        if not is_std(src) and same_file(src, path):
+            raise OutputExistsError(errno.EEXIST, "refusing to overwrite an input file", path)
+
+
+def _target(path: str, force: bool) -> str:
+    """The file to replace: ``path``, or the end of the symlinks it is (checked for existence)."""
+    if os.path.islink(path):
+        if not force and not os.path.exists(path):
+            raise OutputExistsError(errno.EEXIST, "output exists as a dangling symlink "
+                                    "(use --force to create its target)", path)
+        return os.path.realpath(path)
+    return path
+
+
 @contextlib.contextmanager
 def atomic_path(path, force: bool = False, suffix: str = "", inputs=()) -> Iterator[str]:
     """A temporary name beside ``path``, renamed to ``path`` when the block succeeds.
 
     For writers that want a file name (ffmpeg, trimesh); the temporary keeps
     ``path``'s extension (or ``suffix``) so such writers pick the right format.
+    A device or FIFO (:func:`written_in_place`) gets the finished temporary's bytes
+    copied into it. An error that names the temporary is made to name ``path``.
     """
     path = os.fspath(path)
-    for src in inputs:
-        if not is_std(src) and same_file(src, path):
-            raise OutputExistsError(17, "refusing to overwrite an input file", path)
-    if os.path.exists(path) and not force:
-        raise OutputExistsError(17, "output exists (use --force to replace it)", path)
-    folder = os.path.dirname(os.path.abspath(path))
+    _refuse_inputs(path, inputs)
+    in_place = written_in_place(path)
+    if not in_place:
+        if os.path.isdir(path):
+            raise IsADirectoryError(errno.EISDIR, "output is a folder", path)
+        path = _target(path, force)
+        if os.path.lexists(path) and not force:
+            raise OutputExistsError(errno.EEXIST, "output exists (use --force to replace it)", path)
+    folder = tempfile.gettempdir() if in_place else os.path.dirname(os.path.abspath(path))
     fd, tmp = tempfile.mkstemp(prefix=".mocapctl-", suffix=suffix or os.path.splitext(path)[1], dir=folder)
     os.close(fd)
+    kept = False
     try:
-        yield tmp
-        os.chmod(tmp, _new_file_mode(path))
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
+        try:
+            yield tmp
+        except BaseException as e:
+            _name_output(e, tmp, path)
+            raise
+        if in_place:
+            with open(tmp, "rb") as src, open(path, "wb") as dst:
+                shutil.copyfileobj(src, dst, 1 << 20)
             os.unlink(tmp)
+            return
+        os.chmod(tmp, _new_file_mode(path))
+        fsync(tmp)
+        _refuse_inputs(path, inputs)
+        try:
+            publish(tmp, path, replace=force)
+        except OutputExistsError as e:  # created while we wrote: keep both, say where ours is
+            kept = True
+            raise OutputExistsError(errno.EEXIST, "output exists (another command wrote it while "
+                                    f"this one ran; this output is kept as {tmp}; use --force to "
+                                    "replace)", path) from e
+        fsync_dir(os.path.dirname(os.path.abspath(path)))
+    except BaseException:
+        if not kept:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
         raise
+
+
+def _name_output(exc: BaseException, tmp: str, path: str) -> None:
+    """Make an error raised while writing ``tmp`` name ``path``, the output the user asked for."""
+    if isinstance(exc, OSError):
+        name = exc.filename
+        if isinstance(name, (str, os.PathLike)):
+            name = os.fspath(name)
+            if name == tmp or name.startswith(tmp + os.sep):
+                exc.filename = path + name[len(tmp):]
+        return
+    base, want = os.path.basename(tmp), os.path.basename(path)
+    if getattr(exc, "path", None) == tmp:
+        with contextlib.suppress(AttributeError):
+            exc.path = path
+    if any(isinstance(a, str) and base in a for a in exc.args):
+        exc.args = tuple(a.replace(tmp, path).replace(base, want) if isinstance(a, str) else a
+                         for a in exc.args)
+
+
+def fsync(path: str) -> None:
+    """Flush ``path``'s data to the disk (before it is renamed into place)."""
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def fsync_dir(folder: str) -> None:
+    """Flush a folder's entries (after a rename into it); a file system that cannot is left be."""
+    try:
+        fd = os.open(folder, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError as e:
+        if e.errno not in (errno.EINVAL, errno.ENOTSUP, errno.EBADF):
+            raise
+    finally:
+        os.close(fd)
+
+
+_RENAME_NOREPLACE = 1
+_AT_FDCWD = -100
+
+
+def _renameat2():
+    import ctypes
+
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        fn = libc.renameat2
+    except (OSError, AttributeError):
+        return None
+    fn.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_uint]
+    fn.restype = ctypes.c_int
+    return fn
+
+
+def publish(tmp: str, path: str, replace: bool = False) -> None:
+    """Rename ``tmp`` to ``path``; unless ``replace``, never over a name that exists at that
+    moment (:class:`OutputExistsError`): ``renameat2(RENAME_NOREPLACE)``, else a hard link
+    and unlink; on a file system with neither, a check just before the rename."""
+    if replace:
+        os.replace(tmp, path)
+        return
+    fn = _renameat2()
+    if fn is not None:
+        import ctypes
+
+        if fn(_AT_FDCWD, os.fsencode(tmp), _AT_FDCWD, os.fsencode(path), _RENAME_NOREPLACE) == 0:
+            return
+        err = ctypes.get_errno()
+        if err == errno.EEXIST:
+            raise OutputExistsError(err, "output exists", path)
+        if err not in (errno.EINVAL, errno.ENOSYS, errno.ENOTSUP, errno.EPERM):
+            raise OSError(err, os.strerror(err), path)
+    try:
+        os.link(tmp, path)
+    except FileExistsError:
+        raise OutputExistsError(errno.EEXIST, "output exists", path) from None
+    except OSError as e:
+        if e.errno not in (errno.EPERM, errno.ENOTSUP, errno.EOPNOTSUPP, errno.EMLINK):
+            raise
+        if os.path.lexists(path):  # no way to be atomic here: the last check
+            raise OutputExistsError(errno.EEXIST, "output exists", path) from None
+        os.replace(tmp, path)
+        return
+    os.unlink(tmp)
 
 
 def _umask() -> int:
@@ -114,16 +287,26 @@ def atomic_dir(path, force: bool = False) -> Iterator[str]:
         raise OutputExistsError(17, "output folder is not empty (use --force to write into it)", path)
     tmp = tempfile.mkdtemp(prefix=".mocapctl-", dir=os.path.dirname(os.path.abspath(path)))
     try:
-        yield tmp
+        try:
+            yield tmp
+        except BaseException as e:
+            _name_output(e, tmp, path)
+            raise
+        names = sorted(os.listdir(tmp))
+        for name in names:
+            fsync(os.path.join(tmp, name))
         if os.path.isdir(path) and not any(os.scandir(path)):
             os.rmdir(path)
         if os.path.isdir(path):
-            for name in sorted(os.listdir(tmp)):
+            for name in names:
                 os.replace(os.path.join(tmp, name), os.path.join(path, name))
             os.rmdir(tmp)
+            fsync_dir(path)
         else:
             os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp made it 0700
-            os.replace(tmp, path)
+            fsync_dir(tmp)
+            publish(tmp, path, replace=False)
+        fsync_dir(os.path.dirname(os.path.abspath(path)))
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise

@@ -34,10 +34,11 @@ def checkout_env() -> dict[str, str]:
     return env
 
 
-def run_mocapctl(*args: str, input: bytes | None = None, timeout: float = 120, **kw):
-    """``mocapctl ARGS`` as a real process, stdin ``input``: a ``CompletedProcess``."""
+def run_mocapctl(*args: str, input: bytes | None = None, timeout: float = 120, env_extra=None, **kw):
+    """``mocapctl ARGS`` as a real process, stdin ``input`` (``env_extra``: variables to
+    set): a ``CompletedProcess``."""
     return subprocess.run(mocapctl_argv(*args), input=input, capture_output=True,
-                          timeout=timeout, env=checkout_env(), **kw)
+                          timeout=timeout, env={**checkout_env(), **(env_extra or {})}, **kw)
 
 
 def run_shell(command: str, timeout: float = 180, cwd=None):
@@ -80,7 +81,9 @@ def main_cli(*args: str, input: bytes = b"") -> Result:
 
     stdin, stdout, stderr = _Std(input), _Std(), _Std()
     saved = sys.stdin, sys.stdout, sys.stderr
-    sigterm = signal.getsignal(signal.SIGTERM)
+    from mocapctl.signals import SIGNALS
+
+    handlers = {s: signal.getsignal(s) for s in SIGNALS}
     sys.stdin, sys.stdout, sys.stderr = stdin, stdout, stderr
     try:
         try:
@@ -90,7 +93,8 @@ def main_cli(*args: str, input: bytes = b"") -> Result:
             code = e.code if isinstance(e.code, int) else (0 if e.code is None else 1)
     finally:
         sys.stdin, sys.stdout, sys.stderr = saved
-        signal.signal(signal.SIGTERM, sigterm)
+        for s, h in handlers.items():
+            signal.signal(s, h)
     return Result(code, stdout.buffer.getvalue(), stderr.buffer.getvalue())
 
 
