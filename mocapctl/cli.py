@@ -8,7 +8,8 @@ the whole CLI (as rasterio's ``rio`` does).
 This is the only place where exceptions become messages: a typed error from
 ``formats``, ``hal`` or ``mocapctl`` (each carries its ``exit_code``) turns
 into one line on stderr and that exit code (0 success, 1 runtime failure or truncated input, 2 bad usage or bad
-input data; 130/143 when a signal stopped the command). ``--debug`` shows the
+input data; 128 + the signal number, 130 SIGINT, 143 SIGTERM, 129 SIGHUP, when a signal
+stopped the command). ``--debug`` shows the
 traceback instead.
 """
 
@@ -81,8 +82,8 @@ def cli(debug):
       mocapctl capture --device bvh:data/walk.bvh | mocapctl fk | mocapctl info -
 
     Exit codes: 0 success, 1 runtime failure or truncated input, 2 bad usage
-    or bad input data, 130/143 stopped by SIGINT/SIGTERM (the stream still
-    ends with an "interrupted" end record).
+    or bad input data, 128 + N stopped by signal N: 130 SIGINT, 143 SIGTERM,
+    129 SIGHUP (the stream still ends with an "interrupted" end record).
     """
     global _DEBUG
     _DEBUG = _DEBUG or debug
@@ -116,8 +117,11 @@ def main(argv: list[str] | None = None) -> None:
     global _DEBUG
     args = sys.argv[1:] if argv is None else list(argv)
     _DEBUG = "--debug" in args or os.environ.get("MOCAPCTL_DEBUG") == "1"
-    _import_orjson_with_signals_held()
-    signals.install_handlers()  # SIGTERM unwinds like Ctrl-C: temporary files are removed
+    try:  # a Ctrl-C in the first milliseconds is an exit status too, never a traceback
+        _import_orjson_with_signals_held()
+        signals.install_handlers()  # SIGTERM, SIGHUP ... unwind like Ctrl-C: temporaries are removed
+    except KeyboardInterrupt as e:
+        sys.exit(signals.exit_code(e))
     try:
         rv = cli.main(args=args, prog_name="mocapctl", standalone_mode=False)
     except click.exceptions.Exit as e:
@@ -127,11 +131,10 @@ def main(argv: list[str] | None = None) -> None:
         sys.exit(e.exit_code)
     except click.Abort as e:
         click.echo("Aborted.", err=True)
-        sys.exit(143 if isinstance(e.__cause__, signals.Terminated) else 130)
-    except signals.Terminated:
-        sys.exit(143)
-    except KeyboardInterrupt:
-        sys.exit(130)
+        sys.exit(signals.exit_code(e.__cause__ if isinstance(e.__cause__, KeyboardInterrupt)
+                                   else KeyboardInterrupt()))
+    except KeyboardInterrupt as e:  # SIGINT, or signals.Terminated for SIGTERM, SIGHUP ...
+        sys.exit(signals.exit_code(e))
     except signals.Interrupted as e:  # a signal while a command waited for its input
         sys.exit(signals.EXIT_SIGNAL_BASE + int(e.signum))
     except (BrokenPipeError, _ReaderGone):

@@ -1,9 +1,14 @@
-"""SIGINT and SIGTERM as a clean stop: between records, never in the middle of one.
+"""SIGINT, SIGTERM and the other stopping signals as a clean stop: between records,
+never in the middle of one.
 
-The CLI edge (``mocapctl.cli.main``) makes SIGTERM behave like Ctrl-C for
-every command: it raises :class:`Terminated` (a ``KeyboardInterrupt``), so
-``with`` blocks unwind, temporary files (``.mocapctl-*.part``) are removed and
-the exit status is 143 (130 for SIGINT).
+The CLI edge (``mocapctl.cli.main``) makes every signal of :data:`SIGNALS`
+(SIGTERM, SIGHUP from a closed terminal or ssh session, SIGQUIT, SIGUSR1/2,
+SIGALRM: all of whose default action would kill the process where it stands)
+behave like Ctrl-C for every command: it raises :class:`Terminated` (a
+``KeyboardInterrupt``), so ``with`` blocks unwind, temporary files
+(``.mocapctl-*.part``) are removed and the exit status is 128 + the signal
+number (130 SIGINT, 129 SIGHUP, 143 SIGTERM). A signal the parent set to be
+ignored (``nohup`` ignores SIGHUP, a shell's background job SIGINT) stays ignored.
 
 A command that writes a stream wants more: the stream it has begun should
 end with an ``end`` record whose reason is ``interrupted``, and no line may
@@ -32,13 +37,19 @@ import threading
 from typing import Iterator
 
 EXIT_SIGNAL_BASE = 128  # exit status 128 + signal number: 130 SIGINT, 143 SIGTERM
-SIGNALS = (signal.SIGINT, signal.SIGTERM)
+#: the signals that stop a command cleanly (those of them this platform has)
+SIGNALS = tuple(getattr(signal, n) for n in
+                ("SIGINT", "SIGTERM", "SIGHUP", "SIGQUIT", "SIGUSR1", "SIGUSR2", "SIGALRM")
+                if hasattr(signal, n))
 
 
 class Terminated(KeyboardInterrupt):
-    """SIGTERM, raised like Ctrl-C's KeyboardInterrupt so that cleanup runs."""
+    """A signal other than SIGINT (SIGTERM unless told), raised like Ctrl-C's
+    KeyboardInterrupt so that cleanup runs."""
 
-    signum = signal.SIGTERM
+    def __init__(self, signum: int = signal.SIGTERM):
+        super().__init__()
+        self.signum = signum
 
 
 class Interrupted(Exception):
@@ -56,7 +67,23 @@ pending: int | None = None
 
 
 def _exception(signum: int) -> KeyboardInterrupt:
-    return Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
+    return KeyboardInterrupt() if signum == signal.SIGINT else Terminated(signum)
+
+
+def exit_code(exc: BaseException) -> int:
+    """The exit status of a command stopped by ``exc`` (a KeyboardInterrupt): 128 + its signal."""
+    return EXIT_SIGNAL_BASE + int(getattr(exc, "signum", signal.SIGINT))
+
+
+def _install(handler) -> dict:
+    """``handler`` for every signal of :data:`SIGNALS` not ignored; returns the previous handlers."""
+    previous = {}
+    for s in SIGNALS:
+        old = signal.getsignal(s)
+        if old == signal.SIG_IGN:
+            continue
+        previous[s] = signal.signal(s, handler)
+    return previous
 
 
 def raise_signal(signum, _frame):
@@ -66,11 +93,10 @@ def raise_signal(signum, _frame):
 
 
 def install_handlers() -> None:
-    """SIGINT raises KeyboardInterrupt, SIGTERM :class:`Terminated`, both remembered in
-    :data:`pending` (main thread only; the CLI edge calls this)."""
+    """SIGINT raises KeyboardInterrupt, the other :data:`SIGNALS` :class:`Terminated`, each
+    remembered in :data:`pending` (main thread only; the CLI edge calls this)."""
     if threading.current_thread() is threading.main_thread():
-        for s in SIGNALS:
-            signal.signal(s, raise_signal)
+        _install(raise_signal)
 
 
 def check() -> None:
@@ -143,7 +169,7 @@ class Stop:
 
 @contextlib.contextmanager
 def deferred(on_signal=None) -> Iterator[Stop]:
-    """While inside, SIGINT and SIGTERM set ``stop.signum`` (see the module doc) and call
+    """While inside, SIGINT, SIGTERM and the other :data:`SIGNALS` set ``stop.signum`` (see the module doc) and call
     ``on_signal(signum)`` once, if given.
 
     Outside the main thread (no signals there) it yields a Stop that never fires.
@@ -152,7 +178,7 @@ def deferred(on_signal=None) -> Iterator[Stop]:
     if threading.current_thread() is not threading.main_thread():
         yield stop
         return
-    previous = {s: signal.signal(s, stop._handler) for s in SIGNALS}
+    previous = _install(stop._handler)
     try:
         yield stop
     finally:

@@ -334,3 +334,109 @@ def test_check_raises_the_pending_signal_again(monkeypatch):
     monkeypatch.setattr(signals, "pending", signal.SIGINT)
     with pytest.raises(KeyboardInterrupt):
         signals.check()
+
+
+# ------------------------------------------------------------------ the other stopping signals (issue 12)
+
+def test_sighup_ends_a_capture_into_a_file_like_sigterm(tmp_path):
+    """A closed terminal or ssh session: the take is kept, ended "interrupted", exit 129."""
+    out = tmp_path / "take.ndjson"
+    cap = popen("capture", "-d", "synth:walk", "--loop", "--realtime", "-o", str(out))
+    try:
+        part = tmp_path / wait_for_file(tmp_path, ".mocapctl-")
+        deadline = time.monotonic() + WAIT
+        while part.exists() and part.stat().st_size < 20_000 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        cap.send_signal(signal.SIGHUP)
+        _, err = drain(cap)
+    finally:
+        finish(cap)
+    assert cap.returncode == 129, err
+    recs = records(out.read_bytes())
+    assert recs[-1]["type"] == "end" and recs[-1]["reason"] == "interrupted"
+    assert recs[-1]["frames"] == len(recs) - 2 > 0
+    assert leftovers(tmp_path) == []
+
+
+@pytest.mark.parametrize("sig", [signal.SIGQUIT, signal.SIGUSR1, signal.SIGUSR2, signal.SIGALRM])
+def test_other_signals_leave_no_temporary_behind_fk_or_render(tmp_path, long_take, sig):
+    fk_out, video = tmp_path / "fk.ndjson", tmp_path / "walk.mp4"
+    cap = popen("capture", "-d", "synth:walk", "--loop", "--realtime")
+    fk = popen("fk", "-o", str(fk_out), stdin=cap.stdout)
+    cap.stdout.close()
+    with open(long_take, "rb") as fp:
+        render = popen("render", "-", "-o", str(video), "--size", "64x48", stdin=fp)
+    try:
+        names = set()
+        deadline = time.monotonic() + WAIT
+        while len(names) < 2 and time.monotonic() < deadline:  # both temporaries exist
+            names = {n.rsplit(".", 1)[-1] for n in leftovers(tmp_path)}
+            time.sleep(0.05)
+        assert names == {"part", "mp4"}, names
+        fk.send_signal(sig)
+        render.send_signal(sig)
+        _, fk_err = drain(fk)
+        _, render_err = drain(render)
+        cap.send_signal(signal.SIGINT)
+    finally:
+        finish(fk, render, cap)
+    code = 128 + int(sig)
+    assert (fk.returncode, render.returncode) == (code, code), (fk_err, render_err)
+    assert leftovers(tmp_path) == []
+    assert not video.exists()
+    assert records(fk_out.read_bytes())[-1]["reason"] == "interrupted"  # fk's stream is ended
+
+
+def test_a_signal_the_parent_ignores_stays_ignored():
+    """``nohup`` ignores SIGHUP: mocapctl must not take that back."""
+    code = ("import signal, sys\n"
+            "signal.signal(signal.SIGHUP, signal.SIG_IGN)\n"
+            "from mocapctl import signals\n"
+            "signals.install_handlers()\n"
+            "assert signal.getsignal(signal.SIGHUP) == signal.SIG_IGN\n"
+            "with signals.deferred():\n"
+            "    assert signal.getsignal(signal.SIGHUP) == signal.SIG_IGN\n"
+            "assert signal.getsignal(signal.SIGUSR1) == signals.raise_signal\n")
+    r = subprocess.run([sys.executable, "-c", code], env=ENV, cwd=ROOT, capture_output=True)
+    assert r.returncode == 0, r.stderr.decode()
+
+
+def test_deferred_outside_the_main_thread_installs_nothing():
+    """For library callers (``batch`` runs commands in worker threads)."""
+    before = {s: signal.getsignal(s) for s in signals_module().SIGNALS}
+    seen = []
+
+    def work():
+        with signals_module().deferred() as stop:
+            seen.append(({s: signal.getsignal(s) for s in before} == before, stop.signum))
+
+    t = threading.Thread(target=work)
+    t.start()
+    t.join()
+    assert seen == [(True, None)]
+
+
+def signals_module():
+    from mocapctl import signals
+
+    return signals
+
+
+def test_ctrl_c_in_the_first_milliseconds_is_an_exit_status_not_a_traceback():
+    """SIGINT while the interpreter and click load (issue 12, case 14): at a spread of delays
+    over start-up, never a traceback; 130 once Python handles SIGINT (before, the default
+    action ends the process: -2). A signal inside CPython's own initialisation (before
+    ``site`` and any code of ours) makes CPython print a fatal error: not counted."""
+    codes = []
+    for delay_ms in range(0, 120, 6):
+        proc = subprocess.Popen(mocapctl_argv("info", str(ROOT / "data" / "walk.bvh")), env=ENV,
+                                cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        time.sleep(delay_ms / 1000)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=WAIT)
+        if err.startswith(b"Fatal Python error: init_"):  # CPython's own start, before any code
+            continue                                     # of ours runs: out of our reach
+        assert b"Traceback" not in err and b"KeyboardInterrupt" not in err, (delay_ms, err.decode())
+        assert proc.returncode in (0, 130, -signal.SIGINT), (delay_ms, proc.returncode, err.decode())
+        codes.append(proc.returncode)
+    assert 130 in codes  # some of them landed inside mocapctl
