@@ -111,3 +111,79 @@ def test_1024_levels_of_nesting_in_an_unknown_key_are_still_read():
     data = (HEADER + b'{"type":"frame","index":0,"time":0,"positions":[[1,2,3]],"x":' + ok + b"}\n"
             + b'{"type":"end","frames":1}\n')
     assert len(list(StreamReader(io.BytesIO(data), "s"))) == 1
+
+
+# ------------------------------------------------------------------ issue 12: strictness
+
+END = b'{"type":"end","frames":1,"reason":"complete"}\n'
+STREAM = HEADER + FRAME + END
+
+
+@pytest.mark.parametrize("tail, says", [
+    (STREAM, "a second stream begins"),
+    (b"garbage\n", "'garbage'"),
+    (b'{"type":"frame","index":1,"time":1,"positions":[[1,2,3]]}\n', "data after the end record"),
+    (b"\n", "data after the end record"),
+    (b"x", "data after the end record"),  # even without a newline
+])
+def test_data_after_the_end_record_is_an_error_naming_its_line(tail, says):
+    with pytest.raises(StreamError, match=r"s:4: data after the end record") as caught:
+        list(StreamReader(io.BytesIO(STREAM + tail), "s"))
+    assert says in str(caught.value)
+
+
+@pytest.mark.parametrize("command", [["info", "-"], ["convert", "-", "-"], ["fk"],
+                                     ["smooth", "--cutoff", "6"]])
+def test_two_streams_concatenated_are_refused_by_every_reader(command):
+    r = main_cli(*command, input=STREAM + STREAM)
+    assert r.returncode == 2, r.stderr
+    assert r.stderr.decode().strip().splitlines()[-1] == (
+        "mocapctl: error: <stdin>:4: data after the end record: a second stream begins "
+        "(streams cannot be concatenated)")
+
+
+def test_garbage_after_the_end_makes_info_exit_2():
+    r = main_cli("info", "-", input=STREAM + b"garbage\n")
+    assert r.returncode == 2 and b"<stdin>:4: data after the end record" in r.stderr
+
+
+@pytest.mark.parametrize("frame, says", [
+    (b'{"type":"frame","index":false,"time":0,"positions":[[1,2,3]]}\n', "frame index false"),
+    (b'{"type":"frame","index":0.0,"time":0,"positions":[[1,2,3]]}\n', "frame index 0.0"),
+    (b'{"type":"frame","index":0,"time":true,"positions":[[1,2,3]]}\n', "'time' must be a number"),
+])
+def test_a_frame_index_or_time_of_the_wrong_type_is_refused(frame, says):
+    with pytest.raises(StreamError, match="s:2: ") as caught:
+        list(StreamReader(io.BytesIO(HEADER + frame + END), "s"))
+    assert says in str(caught.value)
+
+
+def test_a_header_version_true_is_refused():
+    with pytest.raises(StreamError, match="s:1: stream version True is not supported"):
+        StreamReader(io.BytesIO(HEADER.replace(b'"version":1', b'"version":true') + FRAME + END), "s")
+
+
+def test_a_boolean_channel_value_is_refused_naming_the_line():
+    header = (b'{"type":"header","version":1,"kind":"mechanical","frame_rate":60,"skeleton":'
+              b'{"joints":[{"name":"r","parent":-1,"offset":[0,0,0],"channels":["Xposition",'
+              b'"Yposition","Zposition"]}]}}\n')
+    frame = b'{"type":"frame","index":0,"time":0,"channels":[0,true,0]}\n'
+    with pytest.raises(StreamError, match=r"s:2: channel 1 must be a number or null, got true"):
+        list(StreamReader(io.BytesIO(header + frame + END), "s"))
+
+
+def test_times_that_go_backwards_are_refused_equal_ones_are_not():
+    frames = [b'{"type":"frame","index":%d,"time":%s,"positions":[[1,2,3]]}\n' % (i, t)
+              for i, t in enumerate([b"0", b"0.5", b"0.5", b"0.25"])]
+    end = b'{"type":"end","frames":4,"reason":"complete"}\n'
+    with pytest.raises(StreamError, match=r"s:5: frame time 0.25 is before the previous frame's \(0.5\)"):
+        list(StreamReader(io.BytesIO(HEADER + b"".join(frames) + end), "s"))
+    ok = HEADER + b"".join(frames[:3]) + end.replace(b"4", b"3")
+    assert len(list(StreamReader(io.BytesIO(ok), "s"))) == 3
+
+
+def test_unknown_extra_fields_are_still_accepted():
+    """The spec lets producers add keys (devices add ``wall``, ``latency``, ``dropped``...)."""
+    frame = FRAME.replace(b'"time":0', b'"time":0,"t_wall":1.5,"source_index":3')
+    end = END.replace(b'"complete"', b'"complete","dropped":0')
+    assert len(list(StreamReader(io.BytesIO(HEADER + frame + end), "s"))) == 1

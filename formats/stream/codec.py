@@ -195,6 +195,7 @@ class StreamReader:
         self.line = 0
         self.frames_read = 0
         self.end: dict | None = None
+        self._last_time = -math.inf
         first = self._next_record()
         if first is None:
             raise StreamError("empty stream: expected a header record", name, 1)
@@ -249,22 +250,47 @@ class StreamReader:
                 if reason not in END_REASONS:
                     self._bad(f"end record reason {str(reason)[:40]!r} is not one of {', '.join(END_REASONS)}")
                 self.end = rec
+                self._check_nothing_after_end()
                 return
             elif kind == "header":
                 self._bad("a second header record (streams cannot be concatenated)")
             else:
                 self._bad(f"unknown record type {kind!r} (expected 'frame' or 'end')")
 
+    def _check_nothing_after_end(self) -> None:
+        """The end record is the last line: anything after it (a second stream, garbage) would
+        be lost silently, so it is an error naming its line. Reads one line at most."""
+        raw = self._fp.readline(self.max_line + 1)
+        if not raw:
+            return
+        self.line += 1
+        try:
+            rec = orjson.loads(raw)
+        except orjson.JSONDecodeError:
+            rec = None
+        if isinstance(rec, dict) and rec.get("type") == "header":
+            self._bad("data after the end record: a second stream begins (streams cannot be "
+                      "concatenated)")
+        text = raw[:160].decode("utf-8", "replace").rstrip("\n")
+        self._bad(f"data after the end record: {text[:40]!r}")
+
     def _check_frame(self, rec: dict) -> None:
-        if rec.get("index") != self.frames_read:
-            self._bad(f"frame index {rec.get('index')!r}, expected {self.frames_read}")
+        index = rec.get("index")
+        if index != self.frames_read or type(index) is not int:
+            self._bad(f"frame index {_brief(index)}, expected {self.frames_read}")
         t = rec.get("time")
         if isinstance(t, bool) or not isinstance(t, (int, float)):
-            self._bad(f"frame 'time' must be a number, got {t!r}")
+            self._bad(f"frame 'time' must be a number, got {_brief(t)}")
+        if t < self._last_time:
+            self._bad(f"frame time {t!r} is before the previous frame's ({self._last_time!r})")
+        self._last_time = t
         ch = rec.get("channels")
         if ch is not None:
             if not isinstance(ch, list):
                 self._bad("frame 'channels' must be a list")
+            if bool in set(map(type, ch)):
+                c = next(i for i, v in enumerate(ch) if type(v) is bool)
+                self._bad(f"channel {c} must be a number or null, got {_brief(ch[c])}")
             if self._channels is not None and len(ch) != self._channels:
                 self._bad(f"frame has {len(ch)} channels, the skeleton has {self._channels}")
         pos = rec.get("positions")
