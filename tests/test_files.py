@@ -76,19 +76,39 @@ def is_stream(data: bytes) -> bool:
     return lines[0].startswith(b'{"type":"header"') and lines[-1].startswith(b'{"type":"end"')
 
 
-@pytest.mark.skipif(os.geteuid() != 0, reason="replacing /dev/null needs root (the bug did, as root)")
-@pytest.mark.parametrize("command", [["fk", WALK], ["capture", "-d", f"bvh:{WALK}"],
-                                     ["convert", WALK, "--to", "bvh"]])
-def test_dev_null_stays_a_character_device_even_with_force(command):
-    *args, = command
-    if command[0] == "convert":
-        args = ["convert", WALK, "/dev/null", "--to", "bvh", "--force"]
-    else:
-        args = [*command, "-o", "/dev/null", "--force"]
+@pytest.fixture
+def null_device(tmp_path):
+    """A private null device node (``c 1 3``, what /dev/null is): the regression test must not
+    turn the machine's /dev/null into a file when it fails. Needs root (as the bug did)."""
+    node = tmp_path / "null"
+    try:
+        os.mknod(node, stat.S_IFCHR | 0o666, os.makedev(1, 3))
+        with open(node, "wb") as fp:
+            fp.write(b"x")
+    except OSError as e:
+        pytest.skip(f"cannot make a device node here: {e}")
+    return node
+
+
+@pytest.mark.parametrize("command", ["fk", "capture", "convert"])
+def test_a_character_device_stays_one_even_with_force(null_device, command):
+    """``fk -o /dev/null --force`` (as root) turned /dev/null into a regular file."""
+    args = {"fk": ["fk", WALK, "-o", str(null_device), "--force"],
+            "capture": ["capture", "-d", f"bvh:{WALK}", "-o", str(null_device), "--force"],
+            "convert": ["convert", WALK, str(null_device), "--to", "bvh", "--force"]}[command]
     r = run_mocapctl(*args)
     assert r.returncode == 0, r.stderr.decode()
-    assert stat.S_ISCHR(os.stat("/dev/null").st_mode)
-    assert not [n for n in os.listdir("/dev") if n.startswith(".mocapctl-")]
+    assert stat.S_ISCHR(os.stat(null_device).st_mode)
+    assert os.listdir(null_device.parent) == ["null"]
+    r = run_mocapctl(*args[:-1])  # no --force needed: nothing is replaced
+    assert r.returncode == 0, r.stderr.decode()
+
+
+def test_dev_null_is_written_in_place():
+    from mocapctl.files import written_in_place
+
+    assert written_in_place("/dev/null") and written_in_place("/dev/stdout")
+    assert not written_in_place(__file__)
 
 
 def test_a_fifo_is_written_in_place_without_force(tmp_path):
