@@ -203,8 +203,9 @@ def test_two_captures_into_one_name_lose_no_take(tmp_path):
     assert "another command wrote it" in err
     kept = [n for n in os.listdir(tmp_path) if n.startswith(".mocapctl-")]
     assert len(kept) == 1 and kept[0] in err
-    assert b'"frames":240' in (tmp_path / kept[0]).read_bytes()
-    assert b'"frames":60' in out.read_bytes()
+    ours, theirs = (tmp_path / kept[0]).read_bytes(), out.read_bytes()  # (realtime may drop a frame)
+    assert b'"frame_count":240' in ours and ours.splitlines()[-1].startswith(b'{"type":"end"')
+    assert b'"frame_count":60' in theirs and theirs.splitlines()[-1].startswith(b'{"type":"end"')
 
 
 def test_outputs_are_fsynced_before_the_rename_and_their_folder_after(tmp_path, monkeypatch):
