@@ -23,7 +23,7 @@ from decimal import Decimal, InvalidOperation, localcontext
 
 import numpy as np
 
-from formats.errors import FormatError
+from formats.errors import FormatError, quote
 
 BOM = b"\xef\xbb\xbf"
 NUMBER = re.compile(rb"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
@@ -34,10 +34,10 @@ NAN_TOKENS = (b"nan", b"+nan", b"-nan")
 def number(token: str, path: str, line: int, what: str = "a number") -> float:
     """One finite decimal number from a header line, or FormatError."""
     if not NUMBER_STR.fullmatch(token):
-        raise FormatError(f"expected {what}, got {token!r}", path, line)
+        raise FormatError(f"expected {what}, got {quote(token)}", path, line)
     value = float(token)
     if not math.isfinite(value):
-        raise FormatError(f"expected {what}, got {token!r} (out of range)", path, line)
+        raise FormatError(f"expected {what}, got {quote(token)} (out of range)", path, line)
     return value
 
 
@@ -167,10 +167,10 @@ def token_value(tok: bytes, path: str, line: int, allow_nan: bool) -> float:
         value = float(tok)
         if math.isfinite(value):
             return value
-        raise FormatError(f"number out of range: {decode(tok)!r}", path, line)
+        raise FormatError(f"number out of range: {quote(decode(tok[:200]))}", path, line)
     if allow_nan and tok.lower() in NAN_TOKENS:
         return math.nan
-    raise FormatError(f"expected a number, got {decode(tok[:40])!r}", path, line)
+    raise FormatError(f"expected a number, got {quote(decode(tok[:200]))}", path, line)
 
 
 #: a table cell the TRC and CSV readers take for a number (numpy's grammar: nan and inf
@@ -184,7 +184,7 @@ def locate_bad_cell(rows, numbers, path, sep: str) -> FormatError:
     for row, n in zip(rows, numbers):
         for cell in row.split(sep):
             if not CELL_NUMBER.fullmatch(cell.strip()):
-                return FormatError(f"cell {cell.strip()!r} is not a number", path, n)
+                return FormatError(f"cell {quote(cell.strip())} is not a number", path, n)
     return FormatError("the data block does not parse as numbers", path, numbers[0])
 
 

@@ -36,7 +36,7 @@ import numpy as np
 from formats._source import text_target, open_binary, read_bytes as read_all, source_name
 from formats._text import AUTO, BOM, decimals_for, decode, frame_time as exact_frame_time, line_count, number, \
     parse_table, use_kernel, write_rows
-from formats.errors import FormatError
+from formats.errors import FormatError, quote
 from formats.model import CHANNEL_NAMES, Header, Joint, Motion, Skeleton
 
 __all__ = ["read", "loads", "read_header", "read_skeleton", "iter_chunks", "read_blocks", "write", "dumps"]
@@ -272,7 +272,7 @@ class _Header:
     def parse(self):
         tok, line = self.next("HIERARCHY")
         if tok.upper() != "HIERARCHY":
-            self.fail(f"expected HIERARCHY, got {tok!r}", line)
+            self.fail("expected HIERARCHY: this is not a BVH file", line)  # quote nothing of it
         if self.rest_of_line(line):
             self.fail("unexpected text after HIERARCHY", line)
         while True:
@@ -289,7 +289,7 @@ class _Header:
             elif tok == "}":
                 self.fail("unbalanced braces: '}' without a matching '{'", line)
             else:
-                self.fail(f"expected ROOT or MOTION, got {tok!r}", line)
+                self.fail(f"expected ROOT or MOTION, got {quote(tok)}", line)
         declared = self._value_line(_FRAMES, "Frames: <count>")
         if not _INT.fullmatch(declared):
             self.fail(f"expected Frames: <count>, got {declared!r}")
@@ -310,7 +310,7 @@ class _Header:
                 break
         m = pattern.fullmatch(text)
         if not m:
-            self.fail(f"expected {expected}, got {text[:40]!r}")
+            self.fail(f"expected {expected}, got {quote(text)}")
         return m.group(1).strip()
 
     def joint(self, parent: int, kw_line: int):

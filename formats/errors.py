@@ -3,6 +3,20 @@
 from __future__ import annotations
 
 
+#: characters of input a message quotes at most
+QUOTE_LIMIT = 60
+
+
+def quote(value, limit: int = QUOTE_LIMIT, marks: bool = True) -> str:
+    """``value`` (input text: a token, a line, a name) as messages quote it: at most ``limit``
+    characters (then ``…``), control characters escaped (``\\x1b``, ``\\r``), in quotes
+    unless ``marks`` is false. Every message that shows input goes through this."""
+    text = str(value)
+    shown = "".join(c if c.isprintable() else c.encode("unicode_escape").decode("ascii")
+                    for c in text[:limit]) + ("…" if len(text) > limit else "")
+    return f"'{shown}'" if marks else shown
+
+
 class FormatError(ValueError):
     """A file does not hold what its format promises.
 

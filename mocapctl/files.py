@@ -54,13 +54,35 @@ def output(path, force: bool = False, inputs=()) -> Iterator[IO[bytes]]:
     succeeds; never one of ``inputs``)."""
     if is_std(path):
         yield sys.stdout.buffer
-    elif written_in_place(path):
-        _refuse_inputs(os.fspath(path), inputs)
+        return
+    _refuse_inputs(os.fspath(path), inputs)
+    check_stream_name(path)
+    if written_in_place(path):
         with open(path, "wb") as fp:
             yield fp
     else:
         with atomic_output(path, force=force, inputs=inputs) as fp:
             yield fp
+
+
+class OutputNameError(ValueError):
+    """A stream output named like a file of another format (``-o take.bvh``): usage, exit 2."""
+
+    exit_code = 2
+
+
+def check_stream_name(path) -> None:
+    """Refuse to write a frame stream under a name whose extension says another format
+    (``take.bvh`` holding NDJSON would mislead every later reader)."""
+    from formats.registry import by_extension, is_stream_path
+
+    if is_std(path) or is_stream_path(path) or written_in_place(path):
+        return
+    fmt = by_extension(path)
+    if fmt is not None:
+        raise OutputNameError(f"{os.fspath(path)}: this command writes a frame stream, and the name "
+                              f"says {fmt.name}: name it .ndjson or .jsonl, or write the {fmt.name} "
+                              f"with `... | mocapctl convert - {os.fspath(path)}`")
 
 
 def same_file(a, b) -> bool:
@@ -166,6 +188,9 @@ def atomic_path(path, force: bool = False, suffix: str = "", inputs=()) -> Itera
 def _name_output(exc: BaseException, tmp: str, path: str) -> None:
     """Make an error raised while writing ``tmp`` name ``path``, the output the user asked for."""
     if isinstance(exc, OSError):
+        if exc.filename is None and exc.errno in (errno.ENOSPC, errno.EDQUOT, errno.EFBIG):
+            exc.filename = path  # a write or flush names no file: it was the output's
+            return
         name = exc.filename
         if isinstance(name, (str, os.PathLike)):
             name = os.fspath(name)

@@ -19,13 +19,20 @@ def classify(exc: BaseException) -> int | None:
     return None
 
 
+#: characters of one error line at most (a message quoting input quotes ~60 of it,
+#: ``formats.errors.quote``; this bounds what slipped past)
+MESSAGE_LIMIT = 400
+
+
 def message(exc: BaseException) -> str:
-    """The error as one printable line: its first line, control characters escaped."""
+    """The error as one printable line: its first line, control characters escaped, at most
+    :data:`MESSAGE_LIMIT` characters."""
     if isinstance(exc, OSError) and exc.filename and exc.strerror:
         text = f"{exc.filename}: {exc.strerror}"
     else:
         text = str(exc).split("\n")[0] or type(exc).__name__
-    return printable(text)
+    text = printable(text)
+    return text if len(text) <= MESSAGE_LIMIT else text[:MESSAGE_LIMIT - 1] + "…"
 
 
 def printable(text: str) -> str:

@@ -29,6 +29,8 @@ from __future__ import annotations
 
 from collections import Counter
 
+from mocapctl.messages import printable
+
 CHUNK = 512  # stream frames converted to arrays at a time
 
 
@@ -223,7 +225,7 @@ def format_text(s: dict, names: bool = False) -> str:
     if names:
         lines.extend(_names("joint names", s["joints"], s["joint_names"]))
         lines.extend(_names("marker names", s["markers"], s["marker_names"]))
-    return "\n".join(lines)
+    return "\n".join(printable(line) for line in lines)  # names and source are input: escaped
 
 
 def _count(n: int, noun: str) -> str:

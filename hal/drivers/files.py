@@ -50,8 +50,11 @@ class FileDevice(Device):
 
         if not self.path:
             raise DeviceError(f"{self.scheme}: no file given ({self.scheme}:FILE)")
-        if not os.path.isfile(self.path):
+        if not os.path.exists(self.path):
             raise DeviceError(f"{self.path}: no such file (device {self.uri})")
+        if os.path.isdir(self.path) or not (os.path.isfile(self.path) or _is_fifo(self.path)):
+            what = "a folder" if os.path.isdir(self.path) else "a device"
+            raise DeviceError(f"{self.path}: is {what}, not a file (device {self.uri})")
         reader_options = {o.name: self.settings[o.name] for o in self.options
                           if o not in (_HIERARCHY, _CHUNK) and self.settings[o.name] is not None}
         try:
@@ -161,3 +164,10 @@ class C3dDevice(FileDevice):
     description = "optical emulation: plays a C3D file's points (analog channels not read)"
     path_help = "a .c3d file"
     options = (_HIERARCHY,)
+
+
+def _is_fifo(path: str) -> bool:
+    """A named pipe (``bvh:<(zcat walk.bvh.gz)`` is one): read as it comes, like a file."""
+    import stat
+
+    return stat.S_ISFIFO(os.stat(path).st_mode)

@@ -75,7 +75,13 @@ def run(filt: Filter, reader: StreamReader, fp: IO[bytes], batch: int = DEFAULT_
     """``stop``: a ``mocapctl.signals.Stop`` (from ``signals.deferred()``): a signal ends
     the output stream between batches with reason ``interrupted``."""
     with few_collections():
-        return _run(filt, reader, fp, batch, stop)
+        try:
+            return _run(filt, reader, fp, batch, stop)
+        except StreamError as e:
+            if e.name == "<stream>":  # raised where the input's name is not known (frame arrays)
+                e.name = reader.name
+                e.args = (f"{e.name}{'' if e.line is None else f':{e.line}'}: {e.message}",)
+            raise
 
 
 def _run(filt: Filter, reader: StreamReader, fp: IO[bytes], batch: int, stop=None) -> int:

@@ -1,0 +1,124 @@
+"""Messages: input quoted briefly and escaped; errors name the file the user named (issue 12,
+cases 12 and 13)."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+
+from formats.errors import QUOTE_LIMIT, quote
+from tests.support.cli import main_cli, run_mocapctl
+from tests.support.paths import ROOT
+
+WALK = str(ROOT / "data" / "walk.bvh")
+
+
+def one_line(r) -> str:
+    lines = r.stderr.decode().splitlines()
+    assert len(lines) == 1, lines
+    return lines[0]
+
+
+def test_quote_bounds_and_escapes():
+    assert quote("ab") == "'ab'"
+    assert quote("x" * 1000) == "'" + "x" * QUOTE_LIMIT + "…'"
+    assert quote("\x1b]0;pwn\x07\r") == "'\\x1b]0;pwn\\x07\\r'"
+
+
+def test_a_file_that_is_not_bvh_is_not_quoted(tmp_path):
+    secret = tmp_path / "shadow"
+    secret.write_text("root:$6$secrethash:20228:0:99999:7:::\n")
+    r = main_cli("capture", "--device", f"bvh:{secret}")
+    assert r.returncode == 2
+    line = one_line(r)
+    assert "secrethash" not in line and "not a BVH file" in line
+
+
+def test_a_100_kb_first_token_gives_a_short_line(tmp_path):
+    f = tmp_path / "long.bvh"
+    f.write_text("HIERARCHY\n" + "R" * 100_000 + "\n")
+    r = main_cli("info", str(f))
+    assert r.returncode == 2
+    line = one_line(r)
+    assert len(line) < 200 and "…" in line
+
+
+def test_a_source_with_terminal_escapes_is_printed_escaped_by_info():
+    import dataclasses
+
+    from tests.support.streams import mech_header, stream_bytes
+
+    header = dataclasses.replace(mech_header(), source="\x1b]0;evil\x07\rok")
+    data = stream_bytes(header, channels=[[0.0] * header.channel_count])
+    r = main_cli("info", "-", input=data)
+    assert r.returncode == 0, r.stderr
+    assert b"\x1b" not in r.stdout and b"\r" not in r.stdout and b"\\x1b]0;evil" in r.stdout
+
+
+def test_every_error_line_is_bounded(tmp_path):
+    from mocapctl.messages import MESSAGE_LIMIT, message
+
+    assert len(message(ValueError("y" * 10_000))) == MESSAGE_LIMIT
+
+
+def test_a_stream_into_a_file_named_for_another_format_is_refused(tmp_path):
+    for command in (["capture", "-d", f"bvh:{WALK}"], ["fk", WALK]):
+        r = main_cli(*command, "-o", str(tmp_path / "take.bvh"))
+        assert r.returncode == 2
+        assert "writes a frame stream" in one_line(r) and "mocapctl convert -" in one_line(r)
+    assert os.listdir(tmp_path) == []
+
+
+@pytest.mark.parametrize("path, says", [("/dev/zero", "is a device, not a file"),
+                                        ("/tmp", "is a folder, not a file")])
+def test_a_device_that_is_not_a_file_says_so(path, says):
+    r = main_cli("capture", "-d", f"bvh:{path}")
+    assert r.returncode == 2 and says in one_line(r)
+
+
+def test_a_filter_names_stdin_not_stream():
+    from tests.support.streams import mech_header, stream_bytes
+
+    header = mech_header()
+    data = stream_bytes(header, channels=[[0.0] * header.channel_count] * 3)
+    data = data.replace(b'"channels":[0.0', b'"channels":["x"', 1)
+    r = main_cli("smooth", "--cutoff", "6", input=data)
+    assert r.returncode == 2
+    assert "<stream>" not in one_line(r) and "<stdin>:2" in one_line(r)
+
+
+def test_a_full_disk_names_the_output(tmp_path):
+    """ENOSPC while a stream is written: the message names the output (not the temporary)."""
+    import subprocess
+
+    mnt = tmp_path / "disk"
+    mnt.mkdir()
+    if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(mnt)],
+                      capture_output=True).returncode != 0:
+        pytest.skip("cannot mount a tmpfs here")
+    try:
+        r = run_mocapctl("capture", "-d", "synth:walk", "-n", "2000", "-o", str(mnt / "take.ndjson"))
+        assert r.returncode == 1
+        assert one_line(r) == f"mocapctl: error: {mnt / 'take.ndjson'}: No space left on device"
+        assert os.listdir(mnt) == []
+    finally:
+        subprocess.run(["umount", "-l", str(mnt)], capture_output=True)
+
+
+def test_an_output_that_is_a_folder_names_it(tmp_path):
+    (tmp_path / "take.csv").mkdir()
+    r = main_cli("convert", WALK, str(tmp_path / "take.csv"), "--force")
+    assert r.returncode == 1
+    assert one_line(r) == f"mocapctl: error: {tmp_path / 'take.csv'}: output is a folder"
+
+
+def test_a_writer_error_names_the_output_not_its_temporary(tmp_path):
+    from tests.support.streams import marker_header, stream_bytes
+
+    empty = stream_bytes(marker_header(["a"]), positions=np.zeros((0, 1, 3)))
+    r = main_cli("convert", "-", str(tmp_path / "x.c3d"), input=empty)
+    assert r.returncode == 2
+    assert "x.c3d" in one_line(r) and ".mocapctl-" not in one_line(r), one_line(r)
+    assert os.listdir(tmp_path) == []
