@@ -47,6 +47,13 @@ class MissingLibraryError(DeviceError):
     """The driver exists but a library it needs is not installed."""
 
 
+class DriverLoadError(DeviceError):
+    """A plug-in driver's module failed at import, or is not a Device class: the installation,
+    not the input, is at fault (exit 1). ``devices`` lists it with this error."""
+
+    exit_code = 1
+
+
 @dataclass(frozen=True)
 class DriverInfo:
     """What ``query_drivers()`` reports about one driver, without opening a device."""
@@ -92,10 +99,27 @@ def _import(scheme: str, target: str):
             raise MissingLibraryError(f"{scheme}: the driver needs the Python package {e.name!r}, "
                                       f"which is not installed (pip install {e.name})") from None
         raise DeviceError(f"{scheme}: driver module {module_name!r} not found") from None
+    except (Exception, SystemExit) as e:  # noqa: BLE001 - one broken plug-in must not break the rest
+        raise DriverLoadError(f"{scheme}: the driver {target} failed to load: {describe_failure(e)}") \
+            from None
     try:
-        return getattr(module, attr)
+        cls = getattr(module, attr)
     except AttributeError:
         raise DeviceError(f"{scheme}: {module_name} has no driver class {attr!r}") from None
+    from hal.device import Device
+
+    if not (isinstance(cls, type) and issubclass(cls, Device)):
+        raise DriverLoadError(f"{scheme}: {target} is not a device driver (a hal.device.Device class)")
+    return cls
+
+
+def describe_failure(e: BaseException) -> str:
+    """What a plug-in raised at import, briefly: ``RuntimeError: boom``, ``sys.exit(7)``."""
+    from formats.errors import quote
+
+    if isinstance(e, SystemExit):
+        return f"it called sys.exit({e.code!r})"
+    return f"{type(e).__name__}: {quote(str(e), marks=False)}"
 
 
 def driver_class(scheme: str):

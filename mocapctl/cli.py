@@ -22,7 +22,7 @@ import sys
 import click
 
 from mocapctl import __version__, signals
-from mocapctl.messages import classify as _classify, message as _message
+from mocapctl.messages import classify as _classify, message as _message, printable
 from mocapctl.commands import BUILTIN
 
 _DEBUG = False
@@ -34,10 +34,13 @@ def _plugin_entry_points() -> dict:
     return {ep.name: ep for ep in entry_points(group="mocapctl.commands")}
 
 
-def _broken_command(name: str, error: Exception) -> click.Command:
-    @click.command(name, help=f"(plugin failed to load: {error})")
+def _broken_command(name: str, why: str) -> click.Command:
+    """The placeholder of a plug-in command that failed to load: listed with why; running it says so."""
+    why = printable(why)
+
+    @click.command(name, help=f"(plugin failed to load: {why})", short_help=f"(plugin failed to load: {why})")
     def broken():
-        raise click.ClickException(f"the plugin command {name!r} failed to load: {error}")
+        raise click.ClickException(f"the plugin command {name!r} failed to load: {why}")
 
     return broken
 
@@ -63,10 +66,15 @@ class LazyGroup(click.Group):
         ep = _plugin_entry_points().get(name)
         if ep is None:
             return None
+        from hal.registry import describe_failure
+
         try:
-            return ep.load()
-        except Exception as e:  # noqa: BLE001 - a broken plugin must not break the CLI
-            return _broken_command(name, e)
+            command = ep.load()
+        except (Exception, SystemExit) as e:  # noqa: BLE001 - a broken plugin must not break the CLI
+            return _broken_command(name, describe_failure(e))
+        if not isinstance(command, click.Command):
+            return _broken_command(name, f"{ep.value} is a {type(command).__name__}, not a click command")
+        return command
 
 
 @click.group(cls=LazyGroup, context_settings={"help_option_names": ["-h", "--help"]})
@@ -113,8 +121,32 @@ def _import_orjson_with_signals_held() -> None:
         sys.exit(held.exit_code)
 
 
+class _ClosedStdout:
+    """Standard output when the shell closed it (``>&-``): any write is an error naming it, so a
+    command never exits 0 with its output lost."""
+
+    def _closed(self, *_):
+        import errno
+
+        raise OSError(errno.EBADF, "standard output is closed", "<stdout>")
+
+    write = fileno = _closed
+
+    def flush(self):  # nothing was written; Python flushes at exit
+        pass
+
+    @property
+    def buffer(self):
+        return self
+
+    def isatty(self):
+        return False
+
+
 def main(argv: list[str] | None = None) -> None:
     global _DEBUG
+    if sys.stdout is None:  # started with fd 1 closed
+        sys.stdout = _ClosedStdout()
     args = sys.argv[1:] if argv is None else list(argv)
     _DEBUG = "--debug" in args or os.environ.get("MOCAPCTL_DEBUG") == "1"
     try:  # a Ctrl-C in the first milliseconds is an exit status too, never a traceback

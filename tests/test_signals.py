@@ -428,17 +428,20 @@ def test_ctrl_c_in_the_first_milliseconds_is_an_exit_status_not_a_traceback():
     action ends the process: -2). A signal inside CPython's own initialisation or runpy's
     search for the package (frozen frames only, before any code of ours) makes CPython print
     an error we cannot catch: not counted."""
-    codes = []
-    for delay_ms in range(0, 120, 6):
+    codes, delay = [], 0.0
+    for _ in range(60):  # delays growing until the command got far enough (a loaded machine starts slowly)
         proc = subprocess.Popen(mocapctl_argv("info", str(ROOT / "data" / "walk.bvh")), env=ENV,
                                 cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-        time.sleep(delay_ms / 1000)
+        time.sleep(delay)
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=WAIT)
+        delay = delay * 1.25 + 0.004
         if err.startswith(b"Fatal Python error: init_") or (  # CPython's own start, or runpy
                 b"Traceback" in err and b'File "/' not in err):  # finding the package: before
             continue                                             # any code of ours runs
-        assert b"Traceback" not in err and b"KeyboardInterrupt" not in err, (delay_ms, err.decode())
-        assert proc.returncode in (0, 130, -signal.SIGINT), (delay_ms, proc.returncode, err.decode())
+        assert b"Traceback" not in err and b"KeyboardInterrupt" not in err, (delay, err.decode())
+        assert proc.returncode in (0, 130, -signal.SIGINT), (delay, proc.returncode, err.decode())
         codes.append(proc.returncode)
-    assert 130 in codes  # some of them landed inside mocapctl
+        if proc.returncode == 0 or codes.count(130) >= 5:
+            break
+    assert 130 in codes, codes  # some of them landed inside mocapctl
