@@ -243,14 +243,17 @@ def _check_tree(asf: Asf, path: str) -> None:
                 raise FormatError(f"bone {k!r} has two parents in :hierarchy", path,
                                   asf.bones[k].line if k in asf.bones else 1)
             parent_of[k] = parent
-    for k in parent_of:  # every chain must reach root, or there is a cycle
-        seen, at = set(), k
-        while at != "root":
+    reaches_root = {"root"}  # every chain must reach root, or there is a cycle; each bone walked once
+    for k in parent_of:
+        chain, seen, at = [], set(), k
+        while at not in reaches_root:
             if at in seen or at not in parent_of:
                 raise FormatError(f"bone {k!r} is not connected to root in :hierarchy", path,
                                   asf.bones[k].line)
+            chain.append(at)
             seen.add(at)
             at = parent_of[at]
+        reaches_root.update(chain)
 
 
 def _length_factor(asf: Asf, units: str | None) -> float:
@@ -273,7 +276,11 @@ def skeleton(asf: Asf, units: str | None = "in") -> Skeleton:
     f = _length_factor(asf, units)
     joints: list[Joint] = [Joint("root", -1, tuple(np.multiply(asf.root_position, f)), _ROOT_CHANNELS)]
 
-    def add(bone_name: str, parent_index: int, offset) -> None:
+    # depth first, parents before children, with a stack (not recursion: a chain 1,000 bones
+    # deep was a RecursionError)
+    todo = [(k, 0, (0.0, 0.0, 0.0)) for k in reversed(asf.children.get("root", []))]
+    while todo:
+        bone_name, parent_index, offset = todo.pop()
         b = asf.bones[bone_name]
         joints.append(Joint(b.name, parent_index, tuple(float(v) for v in offset), _BONE_CHANNELS))
         me = len(joints) - 1
@@ -281,11 +288,7 @@ def skeleton(asf: Asf, units: str | None = "in") -> Skeleton:
         kids = asf.children.get(bone_name, [])
         if not kids:
             joints.append(Joint(f"{b.name}_End", me, tuple(float(v) for v in vec), (), end_site=True))
-        for k in kids:
-            add(k, me, vec)
-
-    for k in asf.children.get("root", []):
-        add(k, 0, (0.0, 0.0, 0.0))
+        todo.extend((k, me, vec) for k in reversed(kids))
     return Skeleton(tuple(joints))
 
 

@@ -42,6 +42,11 @@ _LIBRARY_ERRORS = (ValueError, KeyError, IndexError, TypeError, AttributeError, 
 _PROCESSORS = (84, 85, 86)
 
 
+#: frames a file without points or analog channels may declare (nothing checks the count
+#: against the file's size then): over 2 hours at 120 Hz
+MAX_EMPTY_FRAMES = 1_000_000
+
+
 def _library():
     try:
         import c3d  # the PyPI "c3d" package, not this module
@@ -147,6 +152,12 @@ def _decode_points(data: bytes, info: dict, path: str, partial: bool = False) ->
     start = info["data_start"]
     if start < 512:
         raise FormatError("the data section starts inside the header", path, offset=16)
+    if frame_bytes == 0 and frames > MAX_EMPTY_FRAMES:
+        # no points and no analog samples: nothing in the file holds the frames, so the count
+        # is only a claim (a 3 KB file said 4,294,967,295: ~100 hours of empty frames)
+        raise FormatError(f"the header claims {frames} frames, but with no points and no analog "
+                          f"channels the file holds none of them (at most {MAX_EMPTY_FRAMES} "
+                          "such frames are taken)", path, offset=512)
     need = start + frames * frame_bytes
     notes = []
     if frames and need > len(data):

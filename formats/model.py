@@ -200,6 +200,8 @@ class Motion:
         if not self.frame_time > 0:
             return 0.0
         rate = 1.0 / self.frame_time
+        if rate == float("inf"):  # Frame Time 1e-320: no whole N; the stream writer refuses it
+            return rate
         n = round(rate)
         return float(n) if n >= 1 and 1.0 / n == self.frame_time else rate
 

@@ -38,6 +38,11 @@ MAX_LINE_BYTES = 64 * 1024 * 1024  # a line longer than this is refused before p
 MAX_JSON_DEPTH = 1024  # orjson's own limit on nested arrays/objects: deeper is refused, not recursed
 MAX_LINE_ENV = "MOCAPCTL_MAX_LINE_BYTES"  # overrides MAX_LINE_BYTES for every reader of a process
 END_REASONS = ("complete", "stopped", "interrupted")
+#: frame rates a stream may declare: a frame a fortnight to a billion a second (1e308 Hz made
+#: numba fail to type a filter, 5e-324 Hz made a C3D "point rate 0.0")
+MIN_FRAME_RATE, MAX_FRAME_RATE = 1e-6, 1e9
+#: the largest $MOCAPCTL_MAX_LINE_BYTES (1 TiB; more overflowed a read size)
+MAX_LINE_LIMIT = 1 << 40
 _HEADER_KEYS = ("type", "version", "source", "kind", "frame_rate", "frame_count",
                 "units", "skeleton", "markers", "up", "forward")
 
@@ -136,7 +141,10 @@ def header_from_record(rec: dict, name: str = "<stream>", line: int = 1) -> Head
         raise StreamError("header 'kind' must be a non-empty string", name, line)
     rate = rec.get("frame_rate")
     if isinstance(rate, bool) or not isinstance(rate, (int, float)) or not rate > 0 or not math.isfinite(rate):
-        raise StreamError(f"header 'frame_rate' must be a positive number, got {rate!r}", name, line)
+        raise StreamError(f"header 'frame_rate' must be a positive number, got {_brief(rate)}", name, line)
+    if not MIN_FRAME_RATE <= rate <= MAX_FRAME_RATE:
+        raise StreamError(f"header 'frame_rate' {rate!r} is out of range ({MIN_FRAME_RATE:g} to "
+                          f"{MAX_FRAME_RATE:g} Hz)", name, line)
     count = rec.get("frame_count")
     if count is not None and (isinstance(count, bool) or not isinstance(count, int) or count < 0):
         raise StreamError(f"header 'frame_count' must be null or a count, got {count!r}", name, line)
@@ -173,9 +181,9 @@ def max_line_bytes() -> int:
         limit = int(value)
     except ValueError:
         limit = 0
-    if limit < 1:
-        raise StreamError(f"${MAX_LINE_ENV} must be a positive number of bytes, got {value!r}",
-                          "<environment>")
+    if not 1 <= limit <= MAX_LINE_LIMIT:
+        raise StreamError(f"${MAX_LINE_ENV} must be a positive number of bytes, at most {MAX_LINE_LIMIT}, "
+                          f"got {value[:40]!r}", "<environment>")
     return limit
 
 
@@ -304,6 +312,8 @@ class StreamReader:
                 self._bad(f"position {bad} must be null or [x, y, z] numbers, got {_brief(pos[bad])}")
         if ch is None and pos is None:
             self._bad("frame has neither 'channels' nor 'positions'")
+        if pos is None and self._channels is None:  # channels mean nothing without a skeleton
+            self._bad("frame has 'channels' but no 'positions', and the header has no skeleton")
 
     def batches(self, size: int) -> Iterator[list[dict]]:
         """Frames in lists of 1 to ``size``: each list ends when ``size`` is reached or
@@ -469,7 +479,14 @@ class StreamWriter:
         self.flush_each = flush_each
         self.frames_written = 0
         self.closed = False
-        fp.write(encode(header_to_record(header)))
+        rate = header.frame_rate
+        if not (isinstance(rate, (int, float)) and MIN_FRAME_RATE <= rate <= MAX_FRAME_RATE):
+            # BVH's Frame Time 1e-320 made a rate of inf, written as null, refused by every reader
+            raise StreamError(f"a frame rate of {rate!r} Hz cannot be written to a stream (from "
+                              f"{MIN_FRAME_RATE:g} to {MAX_FRAME_RATE:g} Hz)", header.source or "<output>")
+        line = encode(header_to_record(header))
+        header_from_record(orjson.loads(line), header.source or "<output>", None)  # what a reader takes
+        fp.write(line)
         if flush_each:
             fp.flush()
 

@@ -22,6 +22,8 @@ def _size(ctx, param, value):
     if w < 2 or h < 2 or w % 2 or h % 2:
         raise click.BadParameter(f"{value!r}: width and height must be even numbers >= 2 "
                                  "(H.264 in yuv420p needs even sizes)")
+    if w > 8192 or h > 8192:  # H.264's largest level is 8192x4320; 100000x100000 was a MemoryError
+        raise click.BadParameter(f"{value!r}: width and height must be at most 8192")
     return w, h
 
 

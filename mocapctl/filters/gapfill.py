@@ -54,6 +54,13 @@ from hal import gaps
 from mocapctl.filters.driver import FilterError, Windowed
 
 
+#: --rigid auto keeps statistics of every pair of markers (6 values per pair, ~50 MB at
+#: 1,000 markers); beyond this it is refused with a clear error instead of asking for terabytes
+MAX_AUTO_MARKERS = 1000
+#: and works through a batch in blocks of frames whose (frames, m, m) arrays hold at most this many values
+AUTO_BLOCK_VALUES = 1 << 21
+
+
 @dataclass
 class GapReport(gaps.GapCounts):
     """The spline/line counts of ``hal.gaps.GapCounts`` (``filled``, ``filled_frames``,
@@ -83,10 +90,15 @@ class GapFill(Windowed):
         self._ref = [None] * len(self.clusters)  # latest complete positions of each cluster
         self.rigid_auto, self.rigid_tol, self.rigid_min_frames = rigid_auto, float(rigid_tol), int(rigid_min_frames)
         m = self.count
-        self._pair_n = np.zeros((m, m))  # frames both seen, and sums of their distance (auto)
-        self._pair_s1 = np.zeros((m, m))
-        self._pair_s2 = np.zeros((m, m))
-        self._last_row = np.full((m, m, 3), np.nan)  # the frame in which marker m was last seen
+        if rigid_auto:  # every pair of markers: memory grows as m², so m is bounded
+            if m > MAX_AUTO_MARKERS:
+                raise FilterError(f"--rigid auto compares every pair of markers, so it takes at most "
+                                  f"{MAX_AUTO_MARKERS} markers; this take has {m} (name rigid "
+                                  "clusters instead)", header.source or "<stream>")
+            self._pair_n = np.zeros((m, m))  # frames both seen, and sums of their distance
+            self._pair_s1 = np.zeros((m, m))
+            self._pair_s2 = np.zeros((m, m))
+            self._last_row = np.full((m, m, 3), np.nan)  # the frame in which marker m was last seen
         self.report = GapReport()
         self._checked = False
 
@@ -134,6 +146,13 @@ class GapFill(Windowed):
         return pos.reshape(len(pos), -1)
 
     def _rigid_auto(self, pos):
+        """:meth:`_rigid_auto_block` over blocks of frames small enough that its
+        (frames, markers, markers) arrays stay under :data:`AUTO_BLOCK_VALUES` values."""
+        step = max(1, AUTO_BLOCK_VALUES // max(1, self.count * self.count))
+        for s in range(0, len(pos), step):
+            self._rigid_auto_block(pos[s:s + step])
+
+    def _rigid_auto_block(self, pos):
         """Fill a marker from the markers whose distance to it has stayed constant
         (std below ``rigid_tol`` of the mean, over at least ``rigid_min_frames``
         frames both were seen in, counting every earlier frame of the take), by

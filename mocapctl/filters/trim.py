@@ -26,7 +26,10 @@ def parse_time(text: str) -> float:
     m = _TIME.match(str(text))
     if not m:
         raise ValueError(f"{text!r} is not a time (examples: 1.5, 1.5s, 500ms, 2min)")
-    return float(m.group(1)) * _UNIT[m.group(2)]
+    seconds = float(m.group(1)) * _UNIT[m.group(2)]
+    if not seconds < 1e12:  # inf from 1e309; more than 30,000 years is not a time in a take
+        raise ValueError(f"{text!r} is out of range (at most 1e12 s)")
+    return seconds
 
 
 def time_to_frame(seconds: float, rate: float) -> int:
