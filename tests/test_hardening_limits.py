@@ -9,16 +9,10 @@ import numpy as np
 import pytest
 
 from formats.stream import StreamError, StreamReader, StreamWriter
-from tests.support.cli import main_cli
-from tests.support.paths import ROOT
+from tests.support.cli import main_cli, one_line
+from tests.support.paths import DATA
 
-WALK = str(ROOT / "data" / "walk.bvh")
-
-
-def one_line(r) -> str:
-    lines = r.stderr.decode().splitlines()
-    assert len(lines) == 1, lines
-    return lines[0]
+WALK = str(DATA / "walk.bvh")
 
 
 # ------------------------------------------------------------------ 7: gapfill

@@ -9,16 +9,10 @@ import numpy as np
 import pytest
 
 from formats.errors import QUOTE_LIMIT, quote
-from tests.support.cli import main_cli, run_mocapctl
-from tests.support.paths import ROOT
+from tests.support.cli import main_cli, run_mocapctl, one_line
+from tests.support.paths import DATA
 
-WALK = str(ROOT / "data" / "walk.bvh")
-
-
-def one_line(r) -> str:
-    lines = r.stderr.decode().splitlines()
-    assert len(lines) == 1, lines
-    return lines[0]
+WALK = str(DATA / "walk.bvh")
 
 
 def test_quote_bounds_and_escapes():

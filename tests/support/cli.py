@@ -163,3 +163,10 @@ def started(command: str, timeout: float = 90):
             except AssertionError:
                 if done:  # else the block's own failure is the one to report
                     raise
+
+
+def one_line(result) -> str:
+    """The one line a failed command printed on stderr (asserting there is exactly one)."""
+    lines = result.stderr.decode().splitlines()
+    assert len(lines) == 1, lines
+    return lines[0]
