@@ -37,12 +37,13 @@ _INT = re.compile(r"[0-9]+")
 HEADER_SEARCH_LINES = 10  # comment lines allowed before the header line
 
 
-def read(source, name=None) -> MarkerTake:
-    """An AOA file (path, or binary/text file object) as a ``MarkerTake``."""
-    return loads(read_all(source), source_name(source, name))
+def read(source, name=None, partial: str = "no") -> MarkerTake:
+    """An AOA file (path, or binary/text file object) as a ``MarkerTake``; ``partial="yes"``:
+    a file cut short gives the whole frames it holds, with a note in ``metadata["notes"]``."""
+    return loads(read_all(source), source_name(source, name), partial == "yes")
 
 
-def loads(data: bytes | str, name: str = "<string>") -> MarkerTake:
+def loads(data: bytes | str, name: str = "<string>", partial: bool = False) -> MarkerTake:
     if isinstance(data, str):
         data = data.encode("utf-8")
     if data.startswith(BOM):
@@ -65,8 +66,16 @@ def loads(data: bytes | str, name: str = "<string>") -> MarkerTake:
             comments.append(text)
     frames, markers, hz = header
     body = memoryview(data)[min(pos, len(data)):]
+    notes = []
+    if partial and not bytes(body[-1:]) in (b"", b"\n"):
+        body = body[:bytes(body).rfind(b"\n") + 1]  # a last line cut in the middle is no marker
     rows, excess = parse_table(body, 3, frames * markers, name, line + 1, allow_nan=True,
                                what="marker line")
+    if partial and markers and len(rows) < frames * markers:
+        held = len(rows) // markers
+        notes.append(f"{name}: the file holds {held} of the {frames} frames its header promises "
+                     "(read with --partial)")
+        rows, frames = rows[:held * markers], held
     if excess is not None:
         raise FormatError(f"more marker lines than frames = {frames} x markers = {markers}",
                           name, excess)
@@ -79,6 +88,8 @@ def loads(data: bytes | str, name: str = "<string>") -> MarkerTake:
     positions[missing] = np.nan
     meta = {"comment": comments[0]} if len(comments) == 1 else (
         {"comment": "\n".join(comments)} if comments else {})
+    if notes:
+        meta["notes"] = notes
     return MarkerTake(positions, hz, names=None, units=None, metadata=meta)
 
 

@@ -52,21 +52,38 @@ MAX_INDENT = 64  # tabs at most: deeper joints are not indented further (the siz
 
 # -- reading -----------------------------------------------------------------
 
-def read(source, name=None) -> Motion:
-    """The whole file (path, or binary/text file object) as a ``Motion``."""
-    return loads(read_all(source), source_name(source, name))
+def read(source, name=None, partial: str = "no") -> Motion:
+    """The whole file (path, or binary/text file object) as a ``Motion``; ``partial="yes"``:
+    see :func:`loads`."""
+    return loads(read_all(source), source_name(source, name), partial == "yes")
 
 
-def loads(data: bytes | str, name: str = "<string>") -> Motion:
-    """A BVH file's text or bytes as a ``Motion``."""
+def loads(data: bytes | str, name: str = "<string>", partial: bool = False) -> Motion:
+    """A BVH file's text or bytes as a ``Motion``.
+
+    ``partial``: a file cut short (fewer frame lines than ``Frames:``, the last one
+    perhaps cut in the middle) gives the whole frames it holds, with a note in
+    ``metadata["notes"]``, instead of the error; a bad line before the end is still one."""
     if isinstance(data, str):
         data = data.encode("utf-8")
     fp = io.BytesIO(data)
     skel, frame_time, declared, line = _Header(fp, name).parse()
     start = fp.tell()
     body = memoryview(data)[start:]
-    channels = _parse_frames(body, skel, declared, name, line + 1, final=True, done=0,
-                             jit=use_kernel(len(data)))
+    jit = use_kernel(len(data))
+    try:
+        channels = _parse_frames(body, skel, declared, name, line + 1, final=True, done=0, jit=jit)
+    except FormatError:
+        if not partial:
+            raise
+        whole = bytes(body)
+        whole = whole[:whole.rfind(b"\n") + 1]  # a last line cut in the middle is no frame
+        channels = _parse_frames(whole, skel, declared, name, line + 1, final=False, done=0, jit=jit)
+        if len(channels) >= declared:
+            raise
+        notes = [f"{name}: the file holds {len(channels)} of the {declared} frames its header "
+                 "promises (read with --partial)"]
+        return Motion(skel, channels, frame_time, metadata={"notes": notes}, up=UP, forward=FORWARD)
     return Motion(skel, channels, frame_time, up=UP, forward=FORWARD)
 
 
@@ -81,9 +98,10 @@ def read_skeleton(source, name=None):
     return skel, frame_time, declared
 
 
-def read_header(source, name=None) -> Header:
-    """The file's :class:`Header` (skeleton, rate, declared frame count); no frame data read.
-    BVH files declare no units; their axes are the format's convention, Y up, +Z forward."""
+def read_header(source, name=None, partial: str = "no") -> Header:
+    """The file's :class:`Header` (skeleton, rate, declared frame count); no frame data read
+    (so ``partial`` changes nothing). BVH files declare no units; their axes are the
+    format's convention, Y up, +Z forward."""
     skel, frame_time, declared = read_skeleton(source, name)
     motion = Motion(skel, np.zeros((0, skel.channel_count)), frame_time, up=UP, forward=FORWARD)
     return motion.header().replace(frame_count=declared)

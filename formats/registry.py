@@ -91,6 +91,10 @@ class FileFormat:
             raise
 
 
+#: what the readers of files that can be cut short take: ``convert --partial`` sets it
+_PARTIAL = FormatOption("partial", str, "yes: a file cut short gives the whole frames it holds (a note "
+                                        "says how many of how many)", choices=("no", "yes"), default="no")
+
 _ASF_OPTIONS = (
     FormatOption("motion", str, "the .amc motion to play on the skeleton (relative: to the current "
                                 "folder, else the ASF's folder)"),
@@ -101,9 +105,9 @@ _ASF_OPTIONS = (
 
 FORMATS: dict[str, FileFormat] = {
     "bvh": FileFormat("bvh", (".bvh",), "formats.bvh", "motion", precision=True, header_only=True, blocks=True,
-                      description="Biovision hierarchy: skeleton + joint angles"),
+                      description="Biovision hierarchy: skeleton + joint angles", options=(_PARTIAL,)),
     "aoa": FileFormat("aoa", (".aoa",), "formats.aoa", "markers", precision=True,
-                      description="Adaptive Optics marker positions"),
+                      description="Adaptive Optics marker positions", options=(_PARTIAL,)),
     "trc": FileFormat("trc", (".trc",), "formats.trc", "markers", precision=True,
                       description="OpenSim / Motion Analysis marker table (tab-separated)",
                       options=(FormatOption("zeros", str, "a '0 0 0' triple: a marker not seen (the "
@@ -112,9 +116,7 @@ FORMATS: dict[str, FileFormat] = {
                                             choices=("missing", "keep"), default="missing"),)),
     "c3d": FileFormat("c3d", (".c3d",), "formats.c3d", "markers", library="c3d",
                       description="C3D biomechanics binary (points; analog not read)",
-                      options=(FormatOption("partial", str, "yes: a file cut short gives the frames it "
-                                                            "holds (a note says how many of how many)",
-                                            choices=("no", "yes"), default="no"),)),
+                      options=(_PARTIAL,)),
     "csv": FileFormat("csv", (".csv",), "formats.csv", "markers", precision=True,
                       description="positions table: time, <name>_x, <name>_y, <name>_z",
                       options=(FormatOption("rate", float, "frames per second (default: from the time column)"),

@@ -75,7 +75,7 @@ def test_dash_is_the_stream_and_other_formats_are_refused_there():
 
 
 def test_options_are_checked_against_the_format(tmp_path):
-    with pytest.raises(FormatError, match=r"bvh files take no option 'motion' \(options: none\)"):
+    with pytest.raises(FormatError, match=r"bvh files take no option 'motion' \(options: partial\)"):
         formats.open(f"{DATA / 'walk.bvh'}?motion=x.amc")
     with pytest.raises(FormatError, match="option 'units' is one of"):
         formats.open("subject.asf?units=furlong")

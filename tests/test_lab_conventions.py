@@ -280,3 +280,21 @@ def test_trim_past_the_end_says_so_and_gives_no_frames(run_cli):
 def test_an_asf_without_motion_says_how_to_give_one(corpus, run_cli, tmp_path):
     res = run_cli("convert", str(corpus / "cmu_01.asf"), str(tmp_path / "s.bvh"))
     assert res.returncode == 0 and b"no frames" in res.stderr and b"?motion=TAKE.amc" in res.stderr
+
+
+@pytest.mark.parametrize("ext", ["bvh", "aoa"])
+def test_partial_reads_a_cut_bvh_or_aoa_too(tmp_path, run_cli, ext):
+    data = (DATA / f"walk.{ext}").read_bytes()
+    cut = tmp_path / f"cut.{ext}"
+    cut.write_bytes(data[:len(data) // 2])  # mid-line
+    assert run_cli("info", str(cut)).returncode == 2
+    res = run_cli("convert", str(cut), str(tmp_path / "out.ndjson"), "--partial")
+    assert res.returncode == 0, res.stderr
+    assert b"of the 180 frames its header promises" in res.stderr
+    whole = formats.open(DATA / f"walk.{ext}").read()
+    got = formats.open(tmp_path / "out.ndjson").read()
+    assert 0 < got.frame_count < 180
+    if ext == "bvh":
+        np.testing.assert_array_equal(got.channels, whole.channels[:got.frame_count])
+    else:
+        np.testing.assert_array_equal(got.positions, whole.positions[:got.frame_count])
