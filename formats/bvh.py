@@ -445,6 +445,14 @@ def _num(x: float) -> str:
     return repr(float(x))
 
 
+def _frame_time_text(seconds: float) -> str:
+    """The shortest text that reads back as ``seconds``: its repr, unless the reader would
+    take that for 1/N (``formats._text.frame_time``: 0.3333 is 1/3 to four digits); then
+    17 digits, which do not round any other 1/N."""
+    text = repr(float(seconds))
+    return text if exact_frame_time(text) == seconds else f"{float(seconds):.17g}"
+
+
 def _write_text(motion: Motion, fp, precision, name=None):
     skel = motion.skeleton
     channels = np.asarray(motion.channels, dtype=np.float64)
@@ -493,7 +501,7 @@ def _write_text(motion: Motion, fp, precision, name=None):
         starts = skel.channel_starts
         cols = [c for i in order for c in range(starts[i], starts[i + 1])]
         channels = channels[:, cols]
-    out.append(f"MOTION\nFrames: {len(channels)}\nFrame Time: {_num(motion.frame_time)}\n")
+    out.append(f"MOTION\nFrames: {len(channels)}\nFrame Time: {_frame_time_text(motion.frame_time)}\n")
     fp.write("".join(out))
     write_rows(fp, channels, channel_decimals(skel) if precision == AUTO else precision)
 

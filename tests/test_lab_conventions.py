@@ -298,3 +298,10 @@ def test_partial_reads_a_cut_bvh_or_aoa_too(tmp_path, run_cli, ext):
         np.testing.assert_array_equal(got.channels, whole.channels[:got.frame_count])
     else:
         np.testing.assert_array_equal(got.positions, whole.positions[:got.frame_count])
+
+
+@pytest.mark.parametrize("seconds", [0.3333, 1.192092896e-07, 1 / 60, 0.0166])
+def test_the_bvh_writer_keeps_a_frame_time_the_reader_would_take_for_1_over_n(seconds):
+    motion = formats.bvh.loads((DATA / "walk.bvh").read_bytes())
+    motion.frame_time = seconds
+    assert formats.bvh.loads(formats.bvh.dumps(motion)).frame_time == seconds
