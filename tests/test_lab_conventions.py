@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import formats
-from formats import trc
+from formats import bvh, trc
 from formats._text import frame_time
 from hal.kinematics import forward
 from mocapctl.raster import takes
@@ -153,7 +153,7 @@ def test_a_frame_time_that_is_1_over_n_to_its_digits_is_n_hz_exactly(printed, ra
     assert frame_time(printed) == 1 / rate
     text = (DATA / "walk.bvh").read_text()
     old = next(line for line in text.splitlines() if line.startswith("Frame Time"))
-    motion = formats.bvh.loads(text.replace(old, f"Frame Time: {printed}"))
+    motion = bvh.loads(text.replace(old, f"Frame Time: {printed}"))
     assert motion.frame_rate == float(rate)
 
 
@@ -302,6 +302,6 @@ def test_partial_reads_a_cut_bvh_or_aoa_too(tmp_path, run_cli, ext):
 
 @pytest.mark.parametrize("seconds", [0.3333, 1.192092896e-07, 1 / 60, 0.0166])
 def test_the_bvh_writer_keeps_a_frame_time_the_reader_would_take_for_1_over_n(seconds):
-    motion = formats.bvh.loads((DATA / "walk.bvh").read_bytes())
+    motion = bvh.loads((DATA / "walk.bvh").read_bytes())
     motion.frame_time = seconds
-    assert formats.bvh.loads(formats.bvh.dumps(motion)).frame_time == seconds
+    assert bvh.loads(bvh.dumps(motion)).frame_time == seconds
