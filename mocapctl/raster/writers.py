@@ -26,48 +26,44 @@ GIF_FILTER = ("split[a][b];[a]palettegen=stats_mode=single:reserve_transparent=0
 
 
 class VideoWriter:
-    """mp4 (libx264, yuv420p, +faststart) through imageio v3's FFMPEG plugin, or GIF
-    (a palette per frame) through imageio-ffmpeg's ``write_frames`` (imageio's
-    FFMPEG plugin refuses ``.gif`` names); both stream frames to the bundled ffmpeg.
+    """mp4 (libx264, yuv420p, +faststart) or GIF (one palette per frame), both through
+    imageio-ffmpeg's ``write_frames``, which streams frames to the ffmpeg it bundles.
+
+    The ffmpeg process starts here, in the constructor: on the caller's (main) thread,
+    never from the encoder thread at the first frame. Forking from a thread other than
+    the main one while numba's TBB threading layer is up leaves TBB in an undefined
+    state in the child, and numba says so on stderr.
     """
 
     def __init__(self, path: str, fps: float, kind: str = "mp4", size=None, preset: str = X264_PRESET):
-        self._file = self._gen = None
-        if kind == "mp4":
-            import imageio.v3 as iio
+        import imageio_ffmpeg
 
-            self._file = iio.imopen(path, "w", plugin="FFMPEG", legacy_mode=True)
-            # sizes are even (checked by the caller): no rescaling by imageio-ffmpeg
-            self._writer = self._file.legacy_get_writer(
-                fps=float(fps), codec="libx264", pixelformat="yuv420p", quality=X264_QUALITY,
-                macro_block_size=2, ffmpeg_log_level="error",
+        if size is None:
+            raise ValueError("a video writer needs the frame size")
+        size = (int(size[0]), int(size[1]))
+        if kind == "mp4":
+            # what imageio's FFMPEG plugin passed (the same bytes); sizes are even (checked by
+            # the caller): no rescaling by imageio-ffmpeg
+            self._gen = imageio_ffmpeg.write_frames(
+                path, size, pix_fmt_in="rgb24", pix_fmt_out="yuv420p", fps=float(fps), codec="libx264",
+                quality=X264_QUALITY, macro_block_size=2, ffmpeg_log_level="error",
                 output_params=["-preset", preset, "-movflags", "+faststart"])
         elif kind == "gif":
-            import imageio_ffmpeg
             from fractions import Fraction
 
-            if size is None:
-                raise ValueError("a GIF writer needs the frame size")
             self._gen = imageio_ffmpeg.write_frames(
-                path, (int(size[0]), int(size[1])), fps=Fraction(float(fps)).limit_denominator(1000),
+                path, size, fps=Fraction(float(fps)).limit_denominator(1000),
                 codec="gif", pix_fmt_out="pal8", quality=None, macro_block_size=2,
                 ffmpeg_log_level="error", output_params=["-filter_complex", GIF_FILTER, "-loop", "0"])
-            self._gen.send(None)
         else:
             raise ValueError(f"unknown video kind {kind!r}")
+        self._gen.send(None)  # starts ffmpeg
 
     def append(self, frame: np.ndarray) -> None:
-        if self._gen is not None:
-            self._gen.send(frame)
-        else:
-            self._writer.append_data(frame)
+        self._gen.send(np.ascontiguousarray(frame))
 
     def close(self) -> None:
-        if self._gen is not None:
-            self._gen.close()
-        else:
-            self._writer.close()
-            self._file.close()
+        self._gen.close()
 
     def abort(self) -> None:
         with contextlib.suppress(OSError, RuntimeError, ValueError):

@@ -84,7 +84,8 @@ def bench_end_to_end(motion, width, height, ssaa, repeat, folder):
         opts = job.Options(width=width, height=height, ssaa=ssaa)
         fps = take.frame_rate
         renderer = job.renderer_for(take, opts)
-        with writers.EncoderThread(writers.VideoWriter(path, fps, "mp4"), (height, width, 3)) as sink:
+        writer = writers.VideoWriter(path, fps, "mp4", size=(width, height))
+        with writers.EncoderThread(writer, (height, width, 3)) as sink:
             n[0] = job.render_frames(take, renderer, opts, sink, fps)
 
     run()  # warm up
@@ -99,7 +100,7 @@ def bench_floor(frames, width, height, repeat, folder, fps, ours: bool):
 
     def run():
         if ours:
-            w = writers.VideoWriter(path, fps, "mp4")
+            w = writers.VideoWriter(path, fps, "mp4", size=(width, height))
         else:  # imageio-ffmpeg's defaults (preset medium, quality 5 -> crf 25)
             import imageio.v3 as iio
 
@@ -149,7 +150,7 @@ def bench_matplotlib(motion, positions, width, height, repeat, folder, fps, redr
         setup()
         # BVH is Y-up; matplotlib's 3D axes are Z-up: plot (x, z, y)
         lines = [ax.plot([], [], [], lw=2)[0] for _ in bones]
-        w = writers.VideoWriter(path, fps, "mp4")
+        w = writers.VideoWriter(path, fps, "mp4", size=(width, height))
         for f in range(n):
             p = positions[f]
             if redraw:
