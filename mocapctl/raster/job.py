@@ -144,8 +144,12 @@ def write(take, output: str, kind: str, opts: Options, force: bool = False, inpu
             with writers.EncoderThread(writers.PngSequenceWriter(tmp), shape) as sink:
                 render_frames(take, renderer, opts, sink, fps)
         return
+    samples = palette_samples(take, renderer) if kind == "gif" else None
     with files.atomic_path(output, force, inputs=inputs) as tmp:
-        writer = writers.VideoWriter(tmp, fps, kind, size=(opts.width, opts.height))
+        if kind == "gif":
+            writer = writers.GifWriter(tmp, fps, (opts.width, opts.height), samples)
+        else:
+            writer = writers.VideoWriter(tmp, fps, kind, size=(opts.width, opts.height))
         with writers.EncoderThread(writer, shape) as sink:
             render_frames(take, renderer, opts, sink, fps)
 
@@ -211,6 +215,17 @@ def posed_mesh(take, frame: int):
     else:
         figure = Figure.for_skeleton(take.hierarchy, framing.scale, meshes=fine)
     return figure.trimesh(_pick_frame(take, frame))
+
+
+PALETTE_SAMPLES = 24  # frames a GIF's palette is made from
+
+
+def palette_samples(take, renderer: Renderer, count: int = PALETTE_SAMPLES) -> list[np.ndarray]:
+    """Up to ``count`` frames of ``take.head`` (all of a file, the first second of a
+    stream), evenly spread and rendered: what a GIF's one palette is made from."""
+    head = take.head
+    picks = np.unique(np.linspace(0, len(head) - 1, min(count, len(head))).round().astype(int))
+    return [renderer.render(head[i]) for i in picks]
 
 
 def renderer_for(take, opts: Options) -> Renderer:

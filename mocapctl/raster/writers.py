@@ -21,13 +21,18 @@ import numpy as np
 # x264 options: browsers need yuv420p; "veryfast" is ~2x "medium" at a slightly larger file.
 X264_PRESET = "veryfast"
 X264_QUALITY = 7  # imageio's 0..10 scale, 7 -> crf 15 (our frames are flat colours: small files anyway)
-GIF_FILTER = ("split[a][b];[a]palettegen=stats_mode=single:reserve_transparent=0[p];"
-              "[b][p]paletteuse=new=1:dither=bayer:bayer_scale=3")
+# GIF: one palette for the whole clip, made from sample frames before encoding starts
+# (palettegen over every frame would make ffmpeg hold the whole clip), one entry kept for
+# transparency: the encoder then stores only the rectangle that changed and, inside it,
+# pixels unchanged from the frame before as transparent. Our frames are flat colours, a
+# sky gradient and a checkered ground: 255 colours hold them without dithering.
+GIF_PALETTE = "palettegen=max_colors=256:stats_mode=full:reserve_transparent=1"
+GIF_USE = "paletteuse=dither=none:diff_mode=rectangle"
 
 
 class VideoWriter:
-    """mp4 (libx264, yuv420p, +faststart) or GIF (one palette per frame), both through
-    imageio-ffmpeg's ``write_frames``, which streams frames to the ffmpeg it bundles.
+    """mp4 (libx264, yuv420p, +faststart) through imageio-ffmpeg's ``write_frames``, which
+    streams frames to the ffmpeg it bundles (GIF: :class:`GifWriter`).
 
     The ffmpeg process starts here, in the constructor: on the caller's (main) thread,
     never from the encoder thread at the first frame. Forking from a thread other than
@@ -48,13 +53,6 @@ class VideoWriter:
                 path, size, pix_fmt_in="rgb24", pix_fmt_out="yuv420p", fps=float(fps), codec="libx264",
                 quality=X264_QUALITY, macro_block_size=2, ffmpeg_log_level="error",
                 output_params=["-preset", preset, "-movflags", "+faststart"])
-        elif kind == "gif":
-            from fractions import Fraction
-
-            self._gen = imageio_ffmpeg.write_frames(
-                path, size, fps=Fraction(float(fps)).limit_denominator(1000),
-                codec="gif", pix_fmt_out="pal8", quality=None, macro_block_size=2,
-                ffmpeg_log_level="error", output_params=["-filter_complex", GIF_FILTER, "-loop", "0"])
         else:
             raise ValueError(f"unknown video kind {kind!r}")
         self._gen.send(None)  # starts ffmpeg
@@ -68,6 +66,74 @@ class VideoWriter:
     def abort(self) -> None:
         with contextlib.suppress(OSError, RuntimeError, ValueError):
             self.close()
+
+
+class GifWriter:
+    """An animated GIF (looping) with one palette, made from ``samples`` (a few rendered
+    frames spread over the clip), then every frame mapped onto it by ffmpeg.
+
+    Both ffmpeg processes start here, on the caller's thread (see :class:`VideoWriter`).
+    """
+
+    def __init__(self, path: str, fps: float, size, samples):
+        import subprocess
+        import tempfile
+        from fractions import Fraction
+
+        import imageio_ffmpeg
+
+        w, h = int(size[0]), int(size[1])
+        self._exe = imageio_ffmpeg.get_ffmpeg_exe()
+        rate = str(Fraction(float(fps)).limit_denominator(1000))
+        raw = ["-f", "rawvideo", "-pix_fmt", "rgb24", "-s", f"{w}x{h}"]
+        self._tmp = tempfile.TemporaryDirectory(prefix="mocapctl-gif-")
+        palette = os.path.join(self._tmp.name, "palette.png")
+        self._log = open(os.path.join(self._tmp.name, "ffmpeg.log"), "w+b")  # noqa: SIM115 - closed in close()
+        pal = subprocess.run([self._exe, "-hide_banner", "-loglevel", "error", *raw, "-i", "-",
+                              "-vf", GIF_PALETTE, "-frames:v", "1", "-y", palette],
+                             input=b"".join(np.ascontiguousarray(f, np.uint8).tobytes() for f in samples),
+                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
+        if pal.returncode != 0:
+            self._tmp.cleanup()
+            raise OSError(f"ffmpeg could not make the GIF's palette: {_last_line(pal.stderr)}")
+        self._proc = subprocess.Popen(
+            [self._exe, "-hide_banner", "-loglevel", "error", *raw, "-r", rate, "-i", "-", "-i", palette,
+             "-lavfi", f"[0:v][1:v]{GIF_USE}", "-loop", "0", "-f", "gif", "-y", path],
+            stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=self._log, start_new_session=True)
+
+    def append(self, frame: np.ndarray) -> None:
+        try:
+            self._proc.stdin.write(np.ascontiguousarray(frame, np.uint8).data)
+        except BrokenPipeError:
+            self._proc.wait()
+            raise OSError(f"ffmpeg stopped writing the GIF: {self._error()}") from None
+
+    def _error(self) -> str:
+        self._log.seek(0)
+        return _last_line(self._log.read()) or f"exit status {self._proc.returncode}"
+
+    def close(self) -> None:
+        try:
+            with contextlib.suppress(BrokenPipeError):
+                self._proc.stdin.close()
+            if self._proc.wait() != 0:
+                raise OSError(f"ffmpeg failed to write the GIF: {self._error()}")
+        finally:
+            self._log.close()
+            self._tmp.cleanup()
+
+    def abort(self) -> None:
+        self._proc.kill()
+        with contextlib.suppress(OSError, ValueError):
+            self._proc.stdin.close()
+        self._proc.wait()
+        self._log.close()
+        self._tmp.cleanup()
+
+
+def _last_line(text: bytes) -> str:
+    lines = text.decode("utf-8", "replace").strip().splitlines()
+    return lines[-1] if lines else ""
 
 
 class PngSequenceWriter:
