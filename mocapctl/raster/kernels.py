@@ -44,6 +44,82 @@ def project(points, matrix, near, out):
 
 
 @jit(nogil=True)
+def clip_near(vertices, normals, faces, face_rgb, matrix, near, out_screen, out_normals, out_faces,
+              out_rgb):
+    """Triangles that cross the near plane (``w = near`` through ``matrix``, as in
+    :func:`project`), clipped to the part in front of it: up to two triangles each, their
+    vertices in ``out_screen`` (x, y, depth), ``out_normals``, faces in ``out_faces`` and
+    colours in ``out_rgb`` (sized ``4F``, ``4F``, ``2F``, ``2F`` for ``F`` faces); returns how
+    many triangles were written. Triangles wholly in front are left to ``draw_triangles``
+    (their vertices project finite), those wholly behind are dropped. A new vertex is
+    interpolated along its edge in homogeneous coordinates (exact for the projection), at
+    ``w = near``; its normal is the normalised interpolation of the edge's normals.
+    """
+    m = matrix
+    nv = 0
+    nt = 0
+    hom = np.empty((3, 4))
+    inside = np.empty(3, np.bool_)
+    poly = np.empty((4, 4))  # x, y, z, w of the clipped polygon
+    pnorm = np.empty((4, 3))
+    for f in range(faces.shape[0]):
+        count = 0
+        finite = True
+        for k in range(3):
+            v = faces[f, k]
+            x, y, z = vertices[v, 0], vertices[v, 1], vertices[v, 2]
+            if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
+                finite = False
+            for r in range(4):
+                hom[k, r] = m[r, 0] * x + m[r, 1] * y + m[r, 2] * z + m[r, 3]
+            inside[k] = hom[k, 3] >= near
+            if inside[k]:
+                count += 1
+        if not finite or count == 0 or count == 3:
+            continue
+        n = 0
+        for k in range(3):
+            j = (k + 1) % 3
+            a, b = faces[f, k], faces[f, j]
+            if inside[k]:
+                for r in range(4):
+                    poly[n, r] = hom[k, r]
+                for r in range(3):
+                    pnorm[n, r] = normals[a, r]
+                n += 1
+            if inside[k] != inside[j]:
+                t = (near - hom[k, 3]) / (hom[j, 3] - hom[k, 3])
+                for r in range(3):
+                    poly[n, r] = hom[k, r] + t * (hom[j, r] - hom[k, r])
+                poly[n, 3] = near
+                nx = normals[a, 0] + t * (normals[b, 0] - normals[a, 0])
+                ny = normals[a, 1] + t * (normals[b, 1] - normals[a, 1])
+                nz = normals[a, 2] + t * (normals[b, 2] - normals[a, 2])
+                length = math.sqrt(nx * nx + ny * ny + nz * nz)
+                if length > 0.0:
+                    nx, ny, nz = nx / length, ny / length, nz / length
+                pnorm[n, 0], pnorm[n, 1], pnorm[n, 2] = nx, ny, nz
+                n += 1
+        first = nv
+        for i in range(n):
+            w = poly[i, 3]
+            out_screen[nv, 0] = poly[i, 0] / w
+            out_screen[nv, 1] = poly[i, 1] / w
+            out_screen[nv, 2] = max(0.0, poly[i, 2] / w)
+            for r in range(3):
+                out_normals[nv, r] = pnorm[i, r]
+            nv += 1
+        for i in range(1, n - 1):  # a fan: the winding, and so culling, is the triangle's
+            out_faces[nt, 0] = first
+            out_faces[nt, 1] = first + i
+            out_faces[nt, 2] = first + i + 1
+            for r in range(3):
+                out_rgb[nt, r] = face_rgb[f, r]
+            nt += 1
+    return nt
+
+
+@jit(nogil=True)
 def _grow(rect, r0, r1, c0, c1):
     """Grow the dirty rectangle ``rect`` (row0, row1, col0, col1) to hold another box."""
     if r0 < rect[0]:

@@ -21,6 +21,46 @@ def project(points, matrix, near, out):
     out[~(w >= near)] = np.nan
 
 
+def clip_near(vertices, normals, faces, face_rgb, matrix, near, out_screen, out_normals, out_faces, out_rgb):
+    """The same clipping as the kernel: per face, in the same order of operations."""
+    m = matrix
+    nv = nt = 0
+    for f in range(faces.shape[0]):
+        idx = [int(v) for v in faces[f]]
+        pts = vertices[idx]
+        if not np.all(np.isfinite(pts)):
+            continue
+        hom = [[m[r, 0] * x + m[r, 1] * y + m[r, 2] * z + m[r, 3] for r in range(4)] for x, y, z in pts.tolist()]
+        inside = [h[3] >= near for h in hom]
+        if sum(inside) in (0, 3):
+            continue
+        poly, pnorm = [], []
+        for k in range(3):
+            j = (k + 1) % 3
+            a, b = idx[k], idx[j]
+            if inside[k]:
+                poly.append(list(hom[k]))
+                pnorm.append([normals[a, r] for r in range(3)])
+            if inside[k] != inside[j]:
+                t = (near - hom[k][3]) / (hom[j][3] - hom[k][3])
+                poly.append([hom[k][r] + t * (hom[j][r] - hom[k][r]) for r in range(3)] + [near])
+                nrm = [normals[a, r] + t * (normals[b, r] - normals[a, r]) for r in range(3)]
+                length = math.sqrt(nrm[0] * nrm[0] + nrm[1] * nrm[1] + nrm[2] * nrm[2])
+                if length > 0.0:
+                    nrm = [c / length for c in nrm]
+                pnorm.append(nrm)
+        first = nv
+        for p, nrm in zip(poly, pnorm):
+            out_screen[nv] = (p[0] / p[3], p[1] / p[3], max(0.0, p[2] / p[3]))
+            out_normals[nv] = nrm
+            nv += 1
+        for i in range(1, len(poly) - 1):
+            out_faces[nt] = (first, first + i, first + i + 1)
+            out_rgb[nt] = face_rgb[f]
+            nt += 1
+    return nt
+
+
 def _grow(rect, r0, r1, c0, c1):
     rect[0], rect[1] = min(rect[0], r0), max(rect[1], r1)
     rect[2], rect[3] = min(rect[2], c0), max(rect[3], c1)

@@ -120,6 +120,11 @@ class Renderer:
         self.normals = np.empty((figure.vertex_count, 3))
         self.screen = np.empty((figure.vertex_count, 3))
         self.rect = np.empty(4, np.int64)
+        faces = len(figure.faces)  # what crosses the near plane, clipped (up to two triangles each)
+        self.clip_screen = np.empty((4 * faces, 3))
+        self.clip_normals = np.empty((4 * faces, 3))
+        self.clip_faces = np.empty((2 * faces, 3), np.int64)
+        self.clip_rgb = np.empty((2 * faces, 3))
         self.scale = framing.scale
         self.checker = _nice_step(0.25 * framing.scale)
         self.shadow_radius = 0.07 * framing.scale
@@ -209,6 +214,11 @@ class Renderer:
         k.project(v, cam.screen, cam.near, self.screen)
         k.draw_triangles(self.screen, n, self.figure.faces, self.figure.face_rgb, self.light,
                          self.style.ambient, target, self.depth, rect)
+        clipped = k.clip_near(v, n, self.figure.faces, self.figure.face_rgb, cam.screen, cam.near,
+                              self.clip_screen, self.clip_normals, self.clip_faces, self.clip_rgb)
+        if clipped:
+            k.draw_triangles(self.clip_screen, self.clip_normals, self.clip_faces[:clipped],
+                             self.clip_rgb[:clipped], self.light, self.style.ambient, target, self.depth, rect)
         self._private_dirty = rect.copy()
         if f > 1:
             small = np.array([rect[0] // f, rect[1] // f, rect[2] // f, rect[3] // f], np.int64)
