@@ -14,6 +14,7 @@ from __future__ import annotations
 import contextlib
 import os
 import queue
+import signal
 import threading
 
 import numpy as np
@@ -55,7 +56,12 @@ class VideoWriter:
                 output_params=["-preset", preset, "-movflags", "+faststart"])
         else:
             raise ValueError(f"unknown video kind {kind!r}")
-        self._gen.send(None)  # starts ffmpeg
+        try:
+            with signals_held():
+                self._gen.send(None)  # starts ffmpeg
+        except BaseException:
+            self.abort()  # a signal while it started: it stops before the output is removed
+            raise
 
     def append(self, frame: np.ndarray) -> None:
         self._gen.send(np.ascontiguousarray(frame))
@@ -94,12 +100,19 @@ class GifWriter:
                              input=b"".join(np.ascontiguousarray(f, np.uint8).tobytes() for f in samples),
                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
         if pal.returncode != 0:
+            self._log.close()
             self._tmp.cleanup()
             raise OSError(f"ffmpeg could not make the GIF's palette: {_last_line(pal.stderr)}")
-        self._proc = subprocess.Popen(
-            [self._exe, "-hide_banner", "-loglevel", "error", *raw, "-r", rate, "-i", "-", "-i", palette,
-             "-lavfi", f"[0:v][1:v]{GIF_USE}", "-loop", "0", "-f", "gif", "-y", path],
-            stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=self._log, start_new_session=True)
+        self._proc = None
+        try:
+            with signals_held():
+                self._proc = subprocess.Popen(
+                    [self._exe, "-hide_banner", "-loglevel", "error", *raw, "-r", rate, "-i", "-", "-i", palette,
+                     "-lavfi", f"[0:v][1:v]{GIF_USE}", "-loop", "0", "-f", "gif", "-y", path],
+                    stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=self._log, start_new_session=True)
+        except BaseException:
+            self.abort()
+            raise
 
     def append(self, frame: np.ndarray) -> None:
         try:
@@ -123,12 +136,27 @@ class GifWriter:
             self._tmp.cleanup()
 
     def abort(self) -> None:
-        self._proc.kill()
-        with contextlib.suppress(OSError, ValueError):
-            self._proc.stdin.close()
-        self._proc.wait()
+        if self._proc is not None:
+            self._proc.kill()
+            with contextlib.suppress(OSError, ValueError):
+                self._proc.stdin.close()
+            self._proc.wait()
         self._log.close()
         self._tmp.cleanup()
+
+
+@contextlib.contextmanager
+def signals_held():
+    """SIGINT and SIGTERM held back (on the main thread) while an encoder process starts:
+    one that comes then is raised just after, when the process can be stopped, not while
+    it is half started (it would outlive us and write its file after ours was removed)."""
+    held = (threading.current_thread() is threading.main_thread() and hasattr(signal, "pthread_sigmask"))
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM}) if held else None
+    try:
+        yield
+    finally:
+        if held:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 def _last_line(text: bytes) -> str:
@@ -177,14 +205,18 @@ class EncoderThread:
 
     def __init__(self, writer, shape, buffers: int = 4):
         self.writer = writer
-        self._free: queue.Queue = queue.Queue()
-        for _ in range(buffers):
-            self._free.put(np.empty(shape, np.uint8))
-        self._todo: queue.Queue = queue.Queue()
-        self.error: BaseException | None = None
-        self.written = 0
-        self._thread = threading.Thread(target=self._run, name="mocapctl-encoder", daemon=True)
-        self._thread.start()
+        try:
+            self._free: queue.Queue = queue.Queue()
+            for _ in range(buffers):
+                self._free.put(np.empty(shape, np.uint8))
+            self._todo: queue.Queue = queue.Queue()
+            self.error: BaseException | None = None
+            self.written = 0
+            self._thread = threading.Thread(target=self._run, name="mocapctl-encoder", daemon=True)
+            self._thread.start()
+        except BaseException:
+            writer.abort()  # its process is running already
+            raise
 
     def _run(self) -> None:
         while True:
