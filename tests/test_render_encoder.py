@@ -98,7 +98,8 @@ def _frames(n, size=(32, 32)):
 @pytest.mark.parametrize("kind", ["mp4", "gif"])
 def test_the_writer_checks_the_frames_that_landed(tmp_path, kind):
     path = str(tmp_path / f"v.{kind}")
-    w = writers.VideoWriter(path, 10.0, kind, size=(32, 32))
+    w = (writers.VideoWriter(path, 10.0, size=(32, 32)) if kind == "mp4"
+         else writers.GifWriter(path, 10.0, (32, 32), samples=_frames(5)))
     for f in _frames(5):
         w.append(f)
     w.close()  # a good file passes

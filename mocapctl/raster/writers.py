@@ -5,8 +5,8 @@ Writers take a file name (the temporary one from ``mocapctl.files``) and
 frames as ``(H, W, 3)`` uint8 arrays: ``append(frame)``, ``close()``,
 ``abort()`` (stop now, the file will be thrown away).
 
-Video goes through imageio v3's FFMPEG plugin, i.e. imageio-ffmpeg and the
-ffmpeg binary it bundles (nothing to install but the wheel).
+Video goes through imageio-ffmpeg and the ffmpeg binary it bundles (nothing
+to install but the wheel); the encoder process starts on the caller's thread.
 
 Nothing is trusted: ``close()`` raises :class:`EncoderError` when ffmpeg
 exited non-zero or the file it wrote does not open or holds another number
@@ -20,6 +20,7 @@ from __future__ import annotations
 import contextlib
 import os
 import queue
+import signal
 import threading
 
 import numpy as np
@@ -29,72 +30,63 @@ from mocapctl.raster.errors import EncoderError
 # x264 options: browsers need yuv420p; "veryfast" is ~2x "medium" at a slightly larger file.
 X264_PRESET = "veryfast"
 X264_QUALITY = 7  # imageio's 0..10 scale, 7 -> crf 15 (our frames are flat colours: small files anyway)
-GIF_FILTER = ("split[a][b];[a]palettegen=stats_mode=single:reserve_transparent=0[p];"
-              "[b][p]paletteuse=new=1:dither=bayer:bayer_scale=3")
+# GIF: one palette for the whole clip, made from sample frames before encoding starts
+# (palettegen over every frame would make ffmpeg hold the whole clip), one entry kept for
+# transparency: the encoder then stores only the rectangle that changed and, inside it,
+# pixels unchanged from the frame before as transparent. Our frames are flat colours, a
+# sky gradient and a checkered ground: 255 colours hold them without dithering.
+GIF_PALETTE = "palettegen=max_colors=256:stats_mode=full:reserve_transparent=1"
+GIF_USE = "paletteuse=dither=none:diff_mode=rectangle"
 
 
 class VideoWriter:
-    """mp4 (libx264, yuv420p, +faststart) through imageio v3's FFMPEG plugin, or GIF
-    (a palette per frame) through imageio-ffmpeg's ``write_frames`` (imageio's
-    FFMPEG plugin refuses ``.gif`` names); both stream frames to the bundled ffmpeg.
+    """mp4 (libx264, yuv420p, +faststart) through imageio-ffmpeg's ``write_frames``, which
+    streams frames to the ffmpeg it bundles (GIF: :class:`GifWriter`).
+
+    The ffmpeg process starts here, in the constructor: on the caller's (main) thread,
+    never from the encoder thread at the first frame. Forking from a thread other than
+    the main one while numba's TBB threading layer is up leaves TBB in an undefined
+    state in the child, and numba says so on stderr.
     """
 
     def __init__(self, path: str, fps: float, kind: str = "mp4", size=None, preset: str = X264_PRESET):
-        self._file = self._gen = self._process = None
+        import imageio_ffmpeg
+
+        self._gen = self._process = None
         self.path = path
         self.frames = 0
-        if kind == "mp4":
-            import imageio.v3 as iio
-
-            self._file = iio.imopen(path, "w", plugin="FFMPEG", legacy_mode=True)
-            # sizes are even (checked by the caller): no rescaling by imageio-ffmpeg
-            self._writer = self._file.legacy_get_writer(
-                fps=float(fps), codec="libx264", pixelformat="yuv420p", quality=X264_QUALITY,
-                macro_block_size=2, ffmpeg_log_level="error",
-                output_params=["-preset", preset, "-movflags", "+faststart"])
-        elif kind == "gif":
-            import imageio_ffmpeg
-            from fractions import Fraction
-
-            if size is None:
-                raise ValueError("a GIF writer needs the frame size")
-            self._gen = imageio_ffmpeg.write_frames(
-                path, (int(size[0]), int(size[1])), fps=Fraction(float(fps)).limit_denominator(1000),
-                codec="gif", pix_fmt_out="pal8", quality=None, macro_block_size=2,
-                ffmpeg_log_level="error", output_params=["-filter_complex", GIF_FILTER, "-loop", "0"])
-            self._gen.send(None)
-            self._ffmpeg  # noqa: B018 - the process, while the generator still holds it
-        else:
+        if size is None:
+            raise ValueError("a video writer needs the frame size")
+        size = (int(size[0]), int(size[1]))
+        if kind != "mp4":
             raise ValueError(f"unknown video kind {kind!r}")
+        # what imageio's FFMPEG plugin passed (the same bytes); sizes are even (checked by
+        # the caller): no rescaling by imageio-ffmpeg
+        self._gen = imageio_ffmpeg.write_frames(
+            path, size, pix_fmt_in="rgb24", pix_fmt_out="yuv420p", fps=float(fps), codec="libx264",
+            quality=X264_QUALITY, macro_block_size=2, ffmpeg_log_level="error",
+            output_params=["-preset", preset, "-movflags", "+faststart"])
+        try:
+            with signals_held():
+                self._gen.send(None)  # starts ffmpeg
+            self._process = _ffmpeg_process(self._gen)  # while the generator still holds it
+        except BaseException:
+            self.abort()  # a signal while it started: it stops before the output is removed
+            raise
 
     def append(self, frame: np.ndarray) -> None:
         try:
-            if self._gen is not None:
-                self._gen.send(frame)
-            else:
-                self._writer.append_data(frame)
+            self._gen.send(np.ascontiguousarray(frame))
         except OSError as e:  # the pipe to ffmpeg broke: ffmpeg stopped, say why
             self._stopped(e)
         self.frames += 1
-        self._ffmpeg  # noqa: B018 - taken while the generator is alive (it dies with an error)
-
-    @property
-    def _ffmpeg(self):
-        if self._process is None:
-            self._process = _ffmpeg_process(self._gen if self._gen is not None
-                                            else getattr(self._writer, "_write_gen", None))
-        return self._process
 
     def close(self) -> None:
         try:
-            if self._gen is not None:
-                self._gen.close()
-            else:
-                self._writer.close()
-                self._file.close()
+            self._gen.close()
         except OSError as e:
             self._stopped(e)
-        status = None if self._ffmpeg is None else self._ffmpeg.poll()
+        status = None if self._process is None else self._process.poll()
         if status:
             raise EncoderError(f"{self.path}: the encoder (ffmpeg) failed, exit status {status}"
                                f"{_disk_note(self.path)}")
@@ -102,9 +94,9 @@ class VideoWriter:
 
     def _stopped(self, error: OSError):
         status = None
-        if self._ffmpeg is not None:
+        if self._process is not None:
             with contextlib.suppress(Exception):
-                status = self._ffmpeg.wait(timeout=10)
+                status = self._process.wait(timeout=10)
         how = f"exit status {status}" if status is not None else type(error).__name__
         raise EncoderError(f"{self.path}: the encoder (ffmpeg) stopped after {self.frames} frames "
                            f"({how}){_disk_note(self.path)}") from None
@@ -113,9 +105,104 @@ class VideoWriter:
         with contextlib.suppress(OSError, RuntimeError, ValueError):
             if self._gen is not None:
                 self._gen.close()
-            else:
-                self._writer.close()
-                self._file.close()
+
+
+class GifWriter:
+    """An animated GIF (looping) with one palette, made from ``samples`` (a few rendered
+    frames spread over the clip), then every frame mapped onto it by ffmpeg.
+
+    Both ffmpeg processes start here, on the caller's thread (see :class:`VideoWriter`).
+    """
+
+    def __init__(self, path: str, fps: float, size, samples):
+        import subprocess
+        import tempfile
+        from fractions import Fraction
+
+        import imageio_ffmpeg
+
+        w, h = int(size[0]), int(size[1])
+        self.path = path
+        self.frames = 0
+        self._exe = imageio_ffmpeg.get_ffmpeg_exe()
+        rate = str(Fraction(float(fps)).limit_denominator(1000))
+        raw = ["-f", "rawvideo", "-pix_fmt", "rgb24", "-s", f"{w}x{h}"]
+        self._tmp = tempfile.TemporaryDirectory(prefix="mocapctl-gif-")
+        palette = os.path.join(self._tmp.name, "palette.png")
+        self._log = open(os.path.join(self._tmp.name, "ffmpeg.log"), "w+b")  # noqa: SIM115 - closed in close()
+        pal = subprocess.run([self._exe, "-hide_banner", "-loglevel", "error", *raw, "-i", "-",
+                              "-vf", GIF_PALETTE, "-frames:v", "1", "-y", palette],
+                             input=b"".join(np.ascontiguousarray(f, np.uint8).tobytes() for f in samples),
+                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
+        if pal.returncode != 0:
+            self._log.close()
+            self._tmp.cleanup()
+            why = _last_line(pal.stderr)[:60]
+            raise EncoderError(f"{path}: the encoder (ffmpeg) could not make the GIF's palette "
+                               f"(exit status {pal.returncode}{': ' + why if why else ''}){_disk_note(path)}")
+        self._proc = None
+        try:
+            with signals_held():
+                self._proc = subprocess.Popen(
+                    [self._exe, "-hide_banner", "-loglevel", "error", *raw, "-r", rate, "-i", "-", "-i", palette,
+                     "-lavfi", f"[0:v][1:v]{GIF_USE}", "-loop", "0", "-f", "gif", "-y", path],
+                    stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=self._log, start_new_session=True)
+        except BaseException:
+            self.abort()
+            raise
+
+    def append(self, frame: np.ndarray) -> None:
+        try:
+            self._proc.stdin.write(np.ascontiguousarray(frame, np.uint8).data)
+        except OSError:  # the pipe to ffmpeg broke: ffmpeg stopped, say why
+            self._proc.wait()
+            raise EncoderError(f"{self.path}: the encoder (ffmpeg) stopped after {self.frames} frames "
+                               f"({self._error()}){_disk_note(self.path)}") from None
+        self.frames += 1
+
+    def _error(self) -> str:
+        self._log.seek(0)
+        return _last_line(self._log.read())[:60] or f"exit status {self._proc.returncode}"
+
+    def close(self) -> None:
+        try:
+            with contextlib.suppress(BrokenPipeError):
+                self._proc.stdin.close()
+            if self._proc.wait() != 0:
+                raise EncoderError(f"{self.path}: the encoder (ffmpeg) failed ({self._error()})"
+                                   f"{_disk_note(self.path)}")
+        finally:
+            self._log.close()
+            self._tmp.cleanup()
+        verify_video(self.path, self.frames)
+
+    def abort(self) -> None:
+        if self._proc is not None:
+            self._proc.kill()
+            with contextlib.suppress(OSError, ValueError):
+                self._proc.stdin.close()
+            self._proc.wait()
+        self._log.close()
+        self._tmp.cleanup()
+
+
+@contextlib.contextmanager
+def signals_held():
+    """SIGINT and SIGTERM held back (on the main thread) while an encoder process starts:
+    one that comes then is raised just after, when the process can be stopped, not while
+    it is half started (it would outlive us and write its file after ours was removed)."""
+    held = (threading.current_thread() is threading.main_thread() and hasattr(signal, "pthread_sigmask"))
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM}) if held else None
+    try:
+        yield
+    finally:
+        if held:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+def _last_line(text: bytes) -> str:
+    lines = text.decode("utf-8", "replace").strip().splitlines()
+    return lines[-1] if lines else ""
 
 
 def _ffmpeg_process(gen):
@@ -210,14 +297,18 @@ class EncoderThread:
 
     def __init__(self, writer, shape, buffers: int = 4):
         self.writer = writer
-        self._free: queue.Queue = queue.Queue()
-        for _ in range(buffers):
-            self._free.put(np.empty(shape, np.uint8))
-        self._todo: queue.Queue = queue.Queue()
-        self.error: BaseException | None = None
-        self.written = 0
-        self._thread = threading.Thread(target=self._run, name="mocapctl-encoder", daemon=True)
-        self._thread.start()
+        try:
+            self._free: queue.Queue = queue.Queue()
+            for _ in range(buffers):
+                self._free.put(np.empty(shape, np.uint8))
+            self._todo: queue.Queue = queue.Queue()
+            self.error: BaseException | None = None
+            self.written = 0
+            self._thread = threading.Thread(target=self._run, name="mocapctl-encoder", daemon=True)
+            self._thread.start()
+        except BaseException:
+            writer.abort()  # its process is running already
+            raise
 
     def _run(self) -> None:
         while True:
