@@ -13,8 +13,6 @@ from __future__ import annotations
 import contextlib
 import logging
 import os
-import signal
-import threading
 from concurrent.futures import Executor
 from dataclasses import dataclass
 from typing import Iterator
@@ -23,6 +21,7 @@ from mocapctl.batch.errors import BatchError, MissingEngineError
 
 CONNECT_TIMEOUT = 30.0  # seconds to reach a scheduler
 WORKERS_TIMEOUT = 60.0  # seconds to wait for a first worker on an existing cluster
+WORKER_SETUP = "mocapctl.batch.worker"  # preloaded by each local worker: it ignores SIGINT
 
 
 @dataclass
@@ -50,23 +49,6 @@ def _distributed():
 
 
 @contextlib.contextmanager
-def _sigint_ignored_by_workers() -> Iterator[None]:
-    """SIGINT ignored while the local workers start: they keep it ignored (Python leaves an
-    inherited SIG_IGN alone), so a Ctrl-C on the terminal, which goes to the whole process
-    group, does not kill them under their running takes; only this process decides what it
-    means. (Blocking it instead does not carry over: multiprocessing's children unblock it.)
-    A Ctrl-C during these seconds of start-up is lost."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
-
-
-@contextlib.contextmanager
 def open_engine(jobs: int | None = None, scheduler: str | None = None,
                 dashboard: bool = False) -> Iterator[Engine]:
     distributed = _distributed()
@@ -85,13 +67,12 @@ def open_engine(jobs: int | None = None, scheduler: str | None = None,
                                  f"(waited {WORKERS_TIMEOUT:g} s)") from None
         else:
             n = jobs or os.cpu_count() or 1
-            with _sigint_ignored_by_workers():
-                # the scheduler serves HTTP (health, metrics) even without a dashboard: on
-                # 127.0.0.1, on a free port (not 8787, which another cluster may hold)
-                cluster = distributed.LocalCluster(
-                    n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                    scheduler_kwargs={"dashboard": dashboard, "dashboard_address": "127.0.0.1:0"},
-                    silence_logs=logging.ERROR)
+            # the scheduler serves HTTP (health, metrics) even without a dashboard: on
+            # 127.0.0.1, on a free port (not 8787, which another cluster may hold)
+            cluster = distributed.LocalCluster(
+                n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                scheduler_kwargs={"dashboard": dashboard, "dashboard_address": "127.0.0.1:0"},
+                silence_logs=logging.ERROR, preload=[WORKER_SETUP])
             client = distributed.Client(cluster, set_as_default=False)
         link = None
         if dashboard:
