@@ -354,3 +354,17 @@ def test_vmc_in_is_the_inverse_of_vmc_out_for_the_sample_walk():
         for name, bone in mapping.items():
             # float32 on the wire: a few micrometres over a 1.7 m figure
             assert np.allclose(pos[skeleton.names.index(bone)], world[n, index[name]], atol=1e-5), (n, bone)
+
+
+def test_an_unbundled_sender_joined_midway_gives_no_partial_first_frame():
+    # bound after the sender's root message of a frame, before its bones: that frame's
+    # bones and /VMC/Ext/T arrive without the root, and must not become a frame
+    from hal.drivers.vmc import _Assembler
+    from hal.vmc import BONE, ROOT, TIME
+
+    bone = (BONE, ["Hips", 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0])
+    root = (ROOT, ["root", 0.5, 0.0, 0.5, 0.0, 0.0, 0.0, 1.0])
+    a = _Assembler()
+    got = [f for msgs in ([bone, (TIME, [0.0])], [root, bone, (TIME, [1 / 60])])
+           for f in a.feed(False, msgs)]
+    assert [f[0] for f in got] == [1 / 60] and got[0][1] == (root[1][1:4], root[1][4:8])

@@ -56,6 +56,7 @@ class _Assembler:
         self.root = None
         self.time = None
         self.uses_time = False  # the sender sends /VMC/Ext/T: frames end there
+        self.joined = False  # unbundled: a /VMC/Ext/T seen, so the next frame is whole
         self.ignored: set[str] = set()
 
     def feed(self, bundled: bool, messages) -> list:
@@ -74,7 +75,10 @@ class _Assembler:
                 self.time = float(args[0])
                 self.uses_time = True
                 if not bundled:
-                    frames.append(self._take())
+                    frame = self._take()
+                    if self.joined:  # the messages before the first T are a frame joined midway
+                        frames.append(frame)
+                    self.joined = True
         if bundled and (self.time is not None or not self.uses_time):
             frames.append(self._take())
         return [f for f in frames if f[2]]
