@@ -24,7 +24,9 @@ of the OFFSET (the project's convention, ``formats.pose``).
 
 The JSON is built with pygltflib (the ``gltf`` extra); the capsule with trimesh.
 ``.gltf`` embeds its buffer as a base64 data URI, so it is one file as ``.glb`` is.
-Reading glTF is not implemented.
+
+:func:`read` takes back a file that carries one skinned skeleton and its
+animation (as we, Blender or three.js write them): see its doc.
 """
 
 from __future__ import annotations
@@ -247,3 +249,298 @@ def _turn_z_onto(z: np.ndarray) -> np.ndarray:
     x = np.cross(helper, z)
     x /= np.linalg.norm(x)
     return np.column_stack([x, np.cross(z, x), z])
+
+
+# --------------------------------------------------------------------------- reading
+
+_COMPONENTS = {5120: np.int8, 5121: np.uint8, 5122: np.int16, 5123: np.uint16, 5125: np.uint32, 5126: np.float32}
+_WIDTH = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16}
+READ_ORDER = "ZXY"  # glTF stores quaternions; the Euler order the channels are written in
+MAX_VALUES = 1 << 28  # an accessor of more numbers than this is refused, not allocated
+MAX_FRAMES = 10_000_000
+
+
+def read(source, name: str | None = None) -> Motion:
+    """The skinned skeleton and first animation of a glTF file (``.glb`` or ``.gltf``) as a Motion.
+
+    The joints are the skin's (one skin), in hierarchy order; a leaf joint that
+    no channel animates is an End Site. Every other joint gets three rotation
+    channels (order ``ZXY``: glTF keeps quaternions), the roots and every joint
+    whose translation is animated three position channels; OFFSETs are the
+    nodes' rest translations. Nodes above the joints (an ``Armature``) are
+    folded into the roots. The animation is sampled at the rate of its keys
+    (the median step) from its first key time: LINEAR and STEP as the
+    specification says, CUBICSPLINE at its keys' values, linearly between.
+    Metres, Y up, +Z forward, as glTF is.
+    """
+    where = name or (os.fspath(source) if isinstance(source, (str, os.PathLike)) else "<input>")
+    if isinstance(source, (str, os.PathLike)):
+        with open(source, "rb") as fp:
+            data = fp.read()
+        folder = os.path.dirname(os.fspath(source))
+    else:
+        data, folder = source.read(), None
+    doc, blob = _parse(data, where)
+    try:
+        return _Reader(doc, blob, folder, where).motion()
+    except FormatError:
+        raise
+    except (KeyError, IndexError, TypeError, ValueError, AttributeError, RecursionError, OverflowError) as e:
+        # the document's structure is not what glTF says (a node that is not an object ...)
+        raise FormatError(f"a glTF document this reader cannot follow ({type(e).__name__}: "
+                          f"{str(e)[:60]})", where) from None
+
+
+def _parse(data: bytes, where: str) -> tuple[dict, bytes | None]:
+    import json
+    import struct
+
+    if data[:4] == b"glTF":
+        if len(data) < 20:
+            raise FormatError("a GLB shorter than its header", where, offset=0)
+        _, version, length = struct.unpack_from("<4sII", data)
+        if version != 2:
+            raise FormatError(f"GLB version {version}; glTF 2.0 is read", where, offset=4)
+        chunks, at = {}, 12
+        while at + 8 <= min(length, len(data)):
+            size, kind = struct.unpack_from("<I4s", data, at)
+            chunks.setdefault(kind, data[at + 8:at + 8 + size])
+            at += 8 + size + (-size % 4)
+        if b"JSON" not in chunks:
+            raise FormatError("a GLB without a JSON chunk", where, offset=12)
+        text, blob = chunks[b"JSON"], chunks.get(b"BIN\0")
+    else:
+        text, blob = data, None
+    try:
+        doc = json.loads(text)
+    except (ValueError, UnicodeDecodeError) as e:
+        raise FormatError(f"not glTF JSON: {str(e)[:80]}", where) from None
+    if not isinstance(doc, dict) or not str(doc.get("asset", {}).get("version", "")).startswith("2"):
+        raise FormatError("not a glTF 2.0 document (asset.version)", where)
+    return doc, blob
+
+
+class _Reader:
+    def __init__(self, doc: dict, blob: bytes | None, folder: str | None, where: str):
+        self.doc, self.blob, self.folder, self.where = doc, blob, folder, where
+        self._buffers: dict[int, bytes] = {}
+
+    def fail(self, message: str):
+        return FormatError(message, self.where)
+
+    def buffer(self, i: int) -> bytes:
+        if i not in self._buffers:
+            buf = self.doc["buffers"][i]
+            uri = buf.get("uri")
+            if uri is None:
+                if self.blob is None:
+                    raise self.fail(f"buffer {i} has no uri and there is no GLB binary chunk")
+                data = self.blob
+            elif uri.startswith("data:"):
+                data = base64.b64decode(uri.partition(",")[2])
+            else:
+                from urllib.parse import unquote
+
+                if self.folder is None:
+                    raise self.fail(f"buffer {i} is the file {uri!r}, and a stream has no folder to find it in")
+                try:
+                    with open(os.path.join(self.folder, unquote(uri)), "rb") as fp:
+                        data = fp.read()
+                except OSError as e:
+                    raise self.fail(f"buffer {i}: cannot read {uri[:80]!r} ({e.strerror})") from None
+            self._buffers[i] = data
+        return self._buffers[i]
+
+    def accessor(self, i: int) -> np.ndarray:
+        """Accessor ``i`` as float64 ``(count, width)`` (normalised integers scaled to [-1, 1] / [0, 1])."""
+        try:
+            acc = self.doc["accessors"][i]
+            dtype = np.dtype(_COMPONENTS[acc["componentType"]]).newbyteorder("<")
+            width, count = _WIDTH[acc["type"]], int(acc["count"])
+            if not 0 <= count * width <= MAX_VALUES:
+                raise ValueError(f"count {count}")
+            out = np.zeros((count, width))
+            if "bufferView" in acc:
+                view = self.doc["bufferViews"][acc["bufferView"]]
+                data = self.buffer(view.get("buffer", 0))
+                start = view.get("byteOffset", 0) + acc.get("byteOffset", 0)
+                stride = view.get("byteStride") or dtype.itemsize * width
+                rows = np.ndarray((count, width), dtype, buffer=data, offset=start, strides=(stride, dtype.itemsize))
+                with np.errstate(invalid="ignore", over="ignore"):
+                    out = rows.astype(np.float64)
+            if acc.get("normalized") and dtype.kind in "iu":
+                out = np.maximum(out / np.iinfo(dtype).max, -1.0)
+        except (KeyError, IndexError, TypeError, ValueError) as e:
+            raise self.fail(f"accessor {i} cannot be read ({type(e).__name__}: {str(e)[:60]})") from None
+        return out
+
+    def motion(self) -> Motion:
+        from formats.model import Joint, Skeleton
+        from formats.rotations import matrix_to_euler, quat_to_matrix, unwrap_euler
+
+        doc = self.doc
+        skins = doc.get("skins") or []
+        if len(skins) != 1:
+            raise self.fail(f"a take in glTF is one skinned skeleton, and this file has {len(skins)} skins")
+        nodes = doc.get("nodes") or []
+        joints = list(skins[0].get("joints") or [])
+        if not joints or not all(isinstance(n, int) and 0 <= n < len(nodes) for n in joints):
+            raise self.fail("the skin's joints are not nodes of the file")
+        parent = {c: p for p, n in enumerate(nodes) for c in n.get("children", [])}
+        members = set(joints)
+        tracks = self._tracks(members)
+        order: list[int] = []  # depth first from the joints whose parent is not a joint
+
+        def visit(n):
+            if n in index_seen:
+                raise self.fail(f"node {n} is its own ancestor, or two nodes' child")
+            index_seen.add(n)
+            order.append(n)
+            for c in nodes[n].get("children", []):
+                if c in members:
+                    visit(c)
+
+        index_seen: set[int] = set()
+
+        for n in joints:
+            if parent.get(n) not in members:
+                visit(n)
+        index = {n: i for i, n in enumerate(order)}
+        times, step = self._frame_times(tracks)
+        frames = len(times)
+        scale = None
+        skel_joints, columns = [], []
+        for i, n in enumerate(order):
+            t, r, s = self._trs(nodes[n])
+            if not np.allclose(s, 1.0, rtol=1e-5):
+                raise self.fail(f"joint {nodes[n].get('name', n)!r} is scaled ({', '.join(f'{v:g}' for v in s)}); "
+                                "BVH-like skeletons have no scale")
+            root = parent.get(n) not in members
+            turned = (n, "rotation") in tracks
+            moved = (n, "translation") in tracks
+            quat = self._sample(tracks[(n, "rotation")], times, quaternion=True) if turned else np.tile(r, (frames, 1))
+            trans = self._sample(tracks[(n, "translation")], times) if moved else np.tile(t, (frames, 1))
+            rot = quat_to_matrix(quat[:, [3, 0, 1, 2]])
+            if root:  # the nodes above the skeleton (an Armature) folded into its root
+                a_rot, a_pos, a_scale = self._above(parent, parent.get(n), nodes)
+                if scale is not None and not np.isclose(a_scale, scale, rtol=1e-6):
+                    raise self.fail("the skeleton's roots are scaled differently")
+                scale = a_scale
+                rot = a_rot @ rot
+                trans = a_pos + a_scale * (trans @ a_rot.T)
+                offset = trans[0] if frames else a_pos + a_scale * (a_rot @ t)
+            else:
+                trans = trans * (scale or 1.0)
+                offset = t * (scale or 1.0)
+            name = nodes[n].get("name") or f"joint{i}"
+            leaf = not any(c in members for c in nodes[n].get("children", []))
+            p = -1 if root else index[parent[n]]
+            if leaf and not root and not turned and not moved:
+                skel_joints.append(Joint(name, p, tuple(float(v) for v in offset), (), end_site=True))
+                continue
+            chans = []
+            if root or moved:
+                chans += ["Xposition", "Yposition", "Zposition"]
+                columns.append(trans)
+            chans += [f"{a}rotation" for a in READ_ORDER]
+            columns.append(unwrap_euler(matrix_to_euler(rot, READ_ORDER)))
+            skel_joints.append(Joint(name, p, tuple(float(v) for v in offset), tuple(chans)))
+        channels = np.concatenate(columns, axis=1) if columns else np.zeros((frames, 0))
+        return Motion(Skeleton(tuple(skel_joints)), channels, step, "m", {}, up="y", forward="z")
+
+    def _tracks(self, members: set) -> dict:
+        """``{(node, "rotation" | "translation"): (times, values, interpolation)}`` of the first animation."""
+        anims = self.doc.get("animations") or []
+        tracks = {}
+        if not anims:
+            return tracks
+        anim = anims[0]
+        for ch in anim.get("channels", []):
+            target = ch.get("target", {})
+            if target.get("node") in members and target.get("path") in ("rotation", "translation"):
+                try:
+                    sampler = anim["samplers"][ch["sampler"]]
+                    keys = self.accessor(sampler["input"])[:, 0]
+                    values = self.accessor(sampler["output"])
+                except (KeyError, IndexError, TypeError):
+                    raise self.fail(f"animation channel for node {target.get('node')} has no sampler") from None
+                how = sampler.get("interpolation", "LINEAR")
+                if how not in ("LINEAR", "STEP", "CUBICSPLINE"):
+                    raise self.fail(f"unknown interpolation {str(how)[:20]!r}")
+                if len(keys) == 0 or np.any(np.diff(keys) < 0):
+                    raise self.fail(f"the key times of node {target['node']}'s {target['path']} do not increase")
+                tracks[(target["node"], target["path"])] = (keys, values, how)
+        return tracks
+
+    def _trs(self, node: dict):
+        """A node's rest ``(translation (3,), rotation xyzw (4,), scale (3,))``."""
+        if "matrix" in node:
+            m = np.asarray(node["matrix"], dtype=np.float64).reshape(4, 4).T  # column-major
+            s = np.linalg.norm(m[:3, :3], axis=0)
+            r = m[:3, :3] / np.where(s > 0, s, 1.0)
+            q = matrix_to_quat(r)
+            return m[:3, 3], q[[1, 2, 3, 0]], s
+        return (np.asarray(node.get("translation", (0, 0, 0)), dtype=np.float64),
+                np.asarray(node.get("rotation", (0, 0, 0, 1)), dtype=np.float64),
+                np.asarray(node.get("scale", (1, 1, 1)), dtype=np.float64))
+
+    def _above(self, parent: dict, p, nodes) -> tuple[np.ndarray, np.ndarray, float]:
+        """The world transform of the nodes above a root joint: ``(R, t, uniform scale)``."""
+        from formats.rotations import quat_to_matrix
+
+        m = np.eye(4)
+        while p is not None:
+            t, q, s = self._trs(nodes[p])
+            local = np.eye(4)
+            local[:3, :3] = quat_to_matrix(q[[3, 0, 1, 2]]) * s
+            local[:3, 3] = t
+            m = local @ m
+            p = parent.get(p)
+        s = np.linalg.norm(m[:3, :3], axis=0)
+        if not np.allclose(s, s[0], rtol=1e-6) or not s[0] > 0:
+            raise self.fail(f"the nodes above the skeleton scale it unevenly ({', '.join(f'{v:g}' for v in s)})")
+        return m[:3, :3] / s[0], m[:3, 3], float(s[0])
+
+    @staticmethod
+    def _frame_times(tracks: dict) -> tuple[np.ndarray, float]:
+        """``(times, frame time)``: the keys of the longest track where they are evenly spaced and
+        span the animation (as an exporter's baked keys are), else from the first key to the last
+        at the median key step. No animation: one frame."""
+        if not tracks:
+            return np.zeros(1), 1.0 / 30
+        inputs = [t for t, _, _ in tracks.values()]
+        t0, t1 = min(t[0] for t in inputs), max(t[-1] for t in inputs)
+        longest = max(inputs, key=len)
+        if len(longest) < 2 or not t1 > t0:
+            return np.array([t0]), 1.0 / 30
+        step = (longest[-1] - longest[0]) / (len(longest) - 1)
+        if (np.allclose(np.diff(longest), step, rtol=1e-3, atol=0)
+                and longest[0] <= t0 + 1e-6 * step and longest[-1] >= t1 - 1e-6 * step):
+            return longest.copy(), float(step)
+        steps = np.diff(longest)
+        step = float(np.median(steps[steps > 0]))
+        count = int(round((t1 - t0) / step)) + 1
+        if not 0 < count <= MAX_FRAMES:
+            raise ValueError(f"{count} frames at the median key step")
+        return t0 + np.arange(count) * step, step
+
+    @staticmethod
+    def _sample(track, times: np.ndarray, quaternion: bool = False) -> np.ndarray:
+        """A track's values at ``times``: LINEAR (slerp for rotations), STEP, or CUBICSPLINE's key values."""
+        from formats.rotations import slerp
+
+        keys, values, how = track
+        if how == "CUBICSPLINE":
+            values = values[1::3]
+        n = min(len(keys), len(values))
+        keys, values = keys[:n], values[:n]
+        if n == 1:
+            return np.broadcast_to(values[0], (len(times), values.shape[1])).copy()
+        i = np.clip(np.searchsorted(keys, times, side="right") - 1, 0, n - 2)
+        if how == "STEP":
+            return values[np.where(times >= keys[-1], n - 1, i)]
+        span = keys[i + 1] - keys[i]
+        u = np.clip((times - keys[i]) / np.where(span > 0, span, 1.0), 0.0, 1.0)
+        if quaternion:
+            return slerp(values[i], values[i + 1], u)
+        return values[i] + u[:, None] * (values[i + 1] - values[i])

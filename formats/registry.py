@@ -129,9 +129,9 @@ FORMATS: dict[str, FileFormat] = {
                       companions=True,
                       description="Acclaim motion; its .asf is found beside it or given as "
                                   "'subject.asf?motion=take.amc'"),
-    "gltf": FileFormat("gltf", (".gltf",), "formats.gltf", "motion", can_read=False, library="pygltflib",
+    "gltf": FileFormat("gltf", (".gltf",), "formats.gltf", "motion", library="pygltflib",
                        extra="gltf", description="glTF 2.0 JSON (buffer embedded): skinned skeleton + animation"),
-    "glb": FileFormat("glb", (".glb",), "formats.glb", "motion", can_read=False, library="pygltflib",
+    "glb": FileFormat("glb", (".glb",), "formats.glb", "motion", library="pygltflib",
                       extra="gltf", description="binary glTF 2.0: skinned skeleton + animation"),
     STREAM: FileFormat(STREAM, STREAM_EXTENSIONS, "formats.stream", STREAM, header_only=True,
                        description="the mocapctl frame stream (NDJSON); '-' is stdin/stdout"),
@@ -171,6 +171,8 @@ def by_extension(path) -> FileFormat | None:
 def sniff(head: bytes) -> FileFormat | None:
     """The format whose files start like ``head`` (the first KB of a file), or None."""
     text = head.lstrip(b"\xef\xbb\xbf").lstrip()
+    if head[:4] == b"glTF":
+        return FORMATS["glb"]
     if len(head) >= 512 and head[1:2] == b"\x50" and head[0] >= 2:
         return FORMATS["c3d"]
     if text.startswith(b"{"):

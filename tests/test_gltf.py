@@ -157,11 +157,74 @@ def test_markers_are_written_once_solved_onto_a_hierarchy(tmp_path):
     assert len(doc["skins"][0]["joints"]) == len(formats.read_hierarchy(WALK))
 
 
-def test_gltf_cannot_be_read_yet(tmp_path):
-    p = tmp_path / "x.glb"
-    p.write_bytes(b"glTF")
-    with pytest.raises(FormatError, match="cannot read glb"):
-        formats.open(p)
+# --------------------------------------------------------------------------- reading it back
+
+
+@pytest.mark.parametrize("src", BVHS, ids=[p.stem for p in BVHS])
+def test_what_we_write_reads_back_as_the_same_motion(tmp_path, src):
+    motion = read_motion(src)
+    out = tmp_path / "take.glb"
+    formats.open(out, writing=True).write(motion)
+    back = formats.open(out).read()
+    assert back.units == "m" and (back.up, back.forward) == ("y", "z")
+    assert back.frame_count == motion.frame_count
+    assert back.frame_time == pytest.approx(motion.frame_time, rel=1e-6)
+    assert back.skeleton.names == motion.skeleton.names
+    assert [j.end_site for j in back.skeleton.joints] == [j.end_site for j in motion.skeleton.joints]
+    ours = gltf_fk(motion)
+    height = float(np.ptp(ours[..., 1], axis=1).max())
+    assert np.abs(forward(back.skeleton, back.channels) - ours).max() <= 1e-6 * height
+
+
+def test_a_gltf_with_an_armature_node_above_the_joints_folds_it_into_the_root(tmp_path):
+    """Blender writes an 'Armature' node (here turned -90 degrees about X and scaled 0.01, as a
+    Z-up rig in centimetres is) above the root joint: what it does to the joints is kept."""
+    from formats.rotations import quat_to_matrix
+
+    motion = read_motion(WALK)
+    src = tmp_path / "w.gltf"
+    formats.open(src, writing=True).write(motion)
+    doc = json.loads(src.read_text())
+    half = np.sqrt(0.5)
+    doc["nodes"].append({"name": "Armature", "children": [0], "rotation": [-half, 0, 0, half],
+                         "scale": [0.01, 0.01, 0.01], "translation": [1.0, 2.0, 3.0]})
+    doc["scenes"][0]["nodes"] = [len(doc["nodes"]) - 1, len(motion.skeleton)]
+    out = tmp_path / "armature.gltf"
+    out.write_text(json.dumps(doc))
+    back = formats.open(out).read()
+    turn = quat_to_matrix(np.array([half, -half, 0, 0]))
+    want = np.array([1.0, 2.0, 3.0]) + 0.01 * gltf_fk(motion) @ turn.T
+    assert np.abs(forward(back.skeleton, back.channels) - want).max() <= 1e-8
+
+
+def test_convert_takes_glb_to_bvh(tmp_path):
+    glb = tmp_path / "walk.glb"
+    assert main_cli("convert", str(WALK), str(glb), "--from-units", "cm").returncode == 0
+    bvh = tmp_path / "walk.bvh"
+    r = main_cli("convert", str(glb), str(bvh), "--units", "cm")
+    assert r.returncode == 0, r.stderr
+    back = formats.open(bvh).read()
+    motion = formats.open(WALK).read()
+    assert np.abs(forward(back.skeleton, back.channels) - forward(motion.skeleton, motion.channels)).max() < 1e-3
+    # a GLB is told by its first bytes, whatever its name
+    odd = tmp_path / "walk.bin"
+    odd.write_bytes(glb.read_bytes())
+    assert formats.open(odd).properties.name == "glb"
+
+
+@pytest.mark.parametrize("data, words", [
+    (b"glTF\x02\0\0\0\x0c\0\0\0", "shorter than its header"),
+    (b"glTF\x02\0\0\0\x14\0\0\0\0\0\0\0BIN\0", "without a JSON chunk"),
+    (b'{"asset": {"version": "1.0"}}', "not a glTF 2.0 document"),
+    (b'{"asset": {"version": "2.0"}, "nodes": [{}]}', "0 skins"),
+    (b"{not json", "not glTF JSON"),
+])
+def test_bad_gltf_is_a_format_error_naming_the_file(tmp_path, data, words):
+    p = tmp_path / "bad.gltf"
+    p.write_bytes(data)
+    r = main_cli("info", str(p))
+    assert r.returncode == 2, r.stderr
+    assert words in r.stderr.decode() and "bad.gltf" in r.stderr.decode()
 
 
 def test_without_pygltflib_the_error_names_the_extra(monkeypatch, tmp_path):

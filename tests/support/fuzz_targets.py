@@ -26,7 +26,8 @@ TOKENS = [b"HIERARCHY", b"ROOT", b"JOINT", b"End Site", b"{", b"}", b"OFFSET", b
           b'"type"', b'"frame"', b'"end"', b'"header"', b'"index": -1', b'"time": "x"',
           b'"positions": [[1, "x", 2]]', b'"channels": [null, "a", {}]', b'"frame_rate": 0',
           b'"skeleton": {"joints": [{"name": "a", "parent": 5, "offset": [0,0,0]}]}',
-          b'"frames": 1e300', b"[[[[[[[[", b"1" * 400, b"-0", b"1e-400", b"true"]
+          b'"frames": 1e300', b"[[[[[[[[", b"1" * 400, b"-0", b"1e-400", b"true",
+          b'"count": 99999999', b'"byteOffset": -4', b'"children": [0]', b'"skins": []', b"glTF", b"JSON", b"BIN\0"]
 
 
 # ------------------------------------------------------------------ seeds
@@ -165,6 +166,22 @@ def run_asf_amc(data: bytes) -> None:
         asf_amc.read_amc(io.BytesIO(amc_part), asf, "fuzz.amc")
 
 
+def small_gltf() -> list[bytes]:
+    """The sample's first two frames as glTF JSON and as GLB (in metres, as if it said so)."""
+    import dataclasses
+
+    from formats import bvh, gltf
+
+    motion = dataclasses.replace(bvh.loads(small_bvh(2), "walk.bvh"), units="cm")
+    return [gltf.to_bytes(motion, binary=False), gltf.to_bytes(motion, binary=True)]
+
+
+def run_gltf(data: bytes) -> None:
+    from formats import gltf
+
+    gltf.read(io.BytesIO(data), "fuzz.gltf")
+
+
 def run_stream(data: bytes) -> None:
     from formats.stream import LineSource, StreamReader
 
@@ -229,6 +246,7 @@ def targets() -> dict:
         "trc": (run_trc, _format_error(), [small_trc()]),
         "c3d": (run_c3d, _format_error(), [small_c3d()]),
         "csv": (run_csv, _format_error(), [small_csv()]),
+        "gltf": (run_gltf, _format_error(), small_gltf()),
         "asf-amc": (run_asf_amc, _format_error(), [SMALL_ASF + ASF_AMC_SPLIT + SMALL_AMC, SMALL_ASF]),
         "stream": (run_stream, _stream_error(), streams),
         "stream-consumers": (run_stream_consumers, _stream_or_kinematics_error(), streams),
