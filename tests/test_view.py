@@ -335,6 +335,32 @@ def test_a_live_capture_arrives_in_the_browser_with_latency_and_drops():
     assert counts["left"] > 50 and counts["right"] > 50, counts
 
 
+def test_a_device_uri_is_shown_live_in_real_time():
+    """``view synth:walk``: the device runs here, paced by the clock, until Ctrl-C."""
+    from websockets.sync.client import connect
+
+    with started("mocapctl view synth:walk") as run:
+        port = port_of(run.line)
+        with connect(f"ws://127.0.0.1:{port}/stream", proxy=None, open_timeout=10, max_size=None) as ws:
+            header = json.loads(ws.recv(timeout=30))
+            heads = [np.frombuffer(ws.recv(timeout=30)[:32], "<f8") for _ in range(30)]
+        assert header["mode"] == "live" and header["name"] == "synth:walk"
+        assert sides_named(header)
+        indices = [int(h[0]) for h in heads]
+        assert indices == sorted(indices) and indices[-1] > indices[0]
+        walls = [h[3] for h in heads]
+        # 30 frames at the device's rate take about that long: paced, not dumped at once
+        assert walls[-1] - walls[0] >= 0.5 * (indices[-1] - indices[0]) / header["frame_rate"]
+        assert abs(walls[-1] - time.time()) < 30
+        assert run.interrupt() == 130, run.stderr
+
+
+def sides_named(header: dict) -> bool:
+    from formats.conventions import LEFT, RIGHT
+
+    return LEFT in header["sides"] and RIGHT in header["sides"]
+
+
 def test_a_page_that_does_not_read_never_stalls_the_source():
     """A client that opens the stream and never reads: the input is still read to its end
     (20000 frames, some 5.5 MB of positions, far more than the sockets' buffers hold)."""

@@ -19,14 +19,17 @@ def view(input, port, host, open_browser, hierarchy):
     """Show INPUT in a web page served by mocapctl itself, until Ctrl-C.
 
     INPUT is any file the other commands read (walk.bvh, take.c3d,
-    take.ndjson ...), played in a loop with a frame slider, or `-`: a stream
+    take.ndjson ...), played in a loop with a frame slider; or `-`, a stream
     on stdin, shown live (the latest frame wins: a slow page drops frames,
-    counted on the page, and never holds the source back):
+    counted on the page, and never holds the source back); or a device URI
+    (synth:walk, anything capture --device takes), run here in real time and
+    shown live:
 
     \b
       mocapctl view data/walk.bvh
       mocapctl view data/walk.aoa --hierarchy data/walk.bvh
       mocapctl capture --device synth:walk --realtime | mocapctl fk | mocapctl view -
+      mocapctl view synth:walk
 
     The page's URL (http://127.0.0.1:PORT/) is printed on stdout, on its own
     line; open it in any browser (nothing is fetched from elsewhere). Joint

@@ -1,6 +1,6 @@
 """``mocapctl view``: watch a take or a live stream in the browser, served by mocapctl itself.
 
-:func:`view` opens the input (``sources``), starts the server (``server``) on
+:func:`view` opens the input (``sources``: a file, ``-``, or a HAL device URI), starts the server (``server``) on
 127.0.0.1 (unless told otherwise) and a free port, hands its URL to
 ``on_url`` and serves until SIGINT/SIGTERM (exit 130/143, through
 :mod:`mocapctl.signals`) or until a live input fails (its error is raised).
@@ -15,14 +15,39 @@ import sys
 from mocapctl import signals
 
 
-def open_source(path: str, stop: signals.Stop, hierarchy: str | None = None):
+def device_uri(path: str) -> bool:
+    """True for a HAL device URI (``synth:walk``, ``bvh:walk.bvh``, a plug-in's scheme) that
+    is not also the name of an existing file."""
+    import os
+    import re
+
+    from hal import registry
+
+    m = re.match(r"([A-Za-z][A-Za-z0-9+.-]*):", path)
+    if m is None or os.path.exists(path) or os.path.exists(path.partition("?")[0]):
+        return False
+    return m.group(1).lower() in registry.schemes()
+
+
+def open_source(path: str, stop: signals.Stop, hierarchy: str | None = None, devices: list | None = None):
     """A FileSource for any file ``formats.open`` reads; a LiveSource for ``-`` (stdin),
-    its header read here (inside ``stop.waiting()``: Ctrl-C while waiting for it stops at once).
-    ``hierarchy``: a file with a skeleton whose joints give bones between markers."""
+    its header read here (inside ``stop.waiting()``: Ctrl-C while waiting for it stops at once),
+    and for a device URI (opened with ``realtime``; appended to ``devices``, for the caller
+    to stop and close). ``hierarchy``: a file with a skeleton whose joints give bones between
+    markers."""
     import formats
-    from mocapctl.view.sources import FileSource, LiveSource
+    from mocapctl.view.sources import FileSource, LiveSource, device_batches
 
     skeleton = formats.read_hierarchy(hierarchy) if hierarchy is not None else None
+    if device_uri(path):
+        import hal
+
+        with stop.waiting():
+            device = hal.open(path, realtime=True)
+        if devices is not None:
+            devices.append(device)
+        return LiveSource(device.header(path), device_batches(device), path,
+                          lambda: device.end_reason or "complete", skeleton)
     f = formats.open(path)
     with stop.waiting():
         if path != "-":
@@ -42,7 +67,11 @@ def view(path: str, host: str = "127.0.0.1", port: int = 0, open_browser: bool =
     log = log or (lambda m: print(f"mocapctl view: {m}", file=sys.stderr, flush=True))
     server: ViewServer | None = None
 
+    devices: list = []  # a device input: stopped by a signal, closed at the end
+
     def interrupted(_signum):
+        for device in devices:
+            device.stop("interrupted")  # sets a flag its realtime sleep sees
         if server is not None:
             server.stop()
 
@@ -61,10 +90,16 @@ def view(path: str, host: str = "127.0.0.1", port: int = 0, open_browser: bool =
                 "the page keeps the last frame until Ctrl-C")
 
     with signals.deferred(on_signal=interrupted) as stop:
-        source = open_source(path, stop, hierarchy)
-        server = ViewServer(source, host, port, on_end=ended)
-        if stop.signum is None:
-            server.run(listening)
+        try:
+            source = open_source(path, stop, hierarchy, devices)
+            server = ViewServer(source, host, port, on_end=ended)
+            if stop.signum is None:
+                server.run(listening)
+        finally:
+            for device in devices:  # stop it, let the reading thread see that, then release it
+                device.stop("interrupted" if stop.signum else "stopped")
+                source.stop(timeout=2)
+                device.close()
     if getattr(source, "error", None) is not None:
         raise source.error
     stop.exit_if_signalled()

@@ -7,7 +7,7 @@ when they carry only joint angles; a take declaring other axes is turned).
 
 * :class:`FileSource`: any file ``formats.open`` reads, read whole; the page
   gets every frame and plays them itself (looping, a slider).
-* :class:`LiveSource`: a stream (``-``, or a device's frames) read in a thread
+* :class:`LiveSource`: a stream (``-``, or a device's frames: :func:`device_batches`) read in a thread
   as fast as it comes. Only the latest frame is kept (``latest``): a slow page
   or a page not there at all never holds the source back; frames it did not
   draw show as gaps in the index (the page counts them as dropped).
@@ -18,6 +18,7 @@ from __future__ import annotations
 import threading
 import time
 from dataclasses import dataclass
+from typing import Iterator
 
 import numpy as np
 
@@ -127,6 +128,8 @@ class LiveSource:
         self._end_reason = end_reason
         self._positions_array = positions_array
         self._fk = ForwardKinematics(header, name=name)
+        if self._fk.skeleton is not None:  # load the compiled kernel now, not with the first frame
+            self._fk.push([{"channels": np.zeros(self._fk.skeleton.channel_count)}])
         self._basis = y_up_basis(header.up, header.forward, name)
         self.message = header_message(mode="live", name=name, header=header,
                                       hierarchy=header.skeleton if hierarchy is None else hierarchy,
@@ -144,9 +147,12 @@ class LiveSource:
     def start(self) -> None:
         self._thread.start()
 
-    def stop(self) -> None:
-        """Stop publishing (the reading thread may stay blocked in a read; it is a daemon)."""
+    def stop(self, timeout: float = 0) -> None:
+        """Stop publishing and wait up to ``timeout`` s for the reading thread to end (it may
+        stay blocked in a read: it is a daemon thread, which does not hold up the exit)."""
         self._stop.set()
+        if timeout and self._thread.is_alive():
+            self._thread.join(timeout)
 
     def _positions(self, frame: dict) -> np.ndarray:
         if frame.get("positions") is None:
@@ -185,3 +191,12 @@ class LiveSource:
 
     def frame_message(self, latest: Latest) -> bytes:
         return block_message(latest.index, latest.positions[None], latest.time, latest.wall)
+
+
+def device_batches(device) -> Iterator[list[dict]]:
+    """A HAL device's frames as stream records, one a list (what :class:`LiveSource` reads)."""
+    from formats.stream import frame_record
+
+    for frame in device.frames():
+        yield [frame_record(frame.time, frame.channels, frame.positions, index=frame.index,
+                            wall=frame.wall, latency=frame.latency)]
