@@ -253,6 +253,27 @@ def test_a_marker_take_is_dots_and_a_hierarchy_gives_it_bones_and_sides():
         LiveSource(header, iter(()), "<test>", hierarchy=short)
 
 
+def test_up_turns_the_take_for_files_and_streams():
+    import formats
+    from mocapctl.view.sources import FileSource, LiveSource
+
+    def height(p):  # the figure's median extent along the page's up (y)
+        return float(np.median(np.nanmax(p[..., 1], axis=-1) - np.nanmin(p[..., 1], axis=-1)))
+
+    path = str(DATA / "walk.bvh")
+    upright = FileSource(formats.open(path)).positions
+    lying = FileSource(formats.open(path), up="z").positions
+    assert height(lying) < 0.5 * height(upright)
+    stream = main_cli("fk", path).stdout
+    for up, expect in ((None, height(upright[-1:])), ("z", height(lying[-1:]))):
+        reader = formats.stream.StreamReader(io.BytesIO(stream), "<test>")
+        live = LiveSource(reader.header, reader.batches(256), "<test>", up=up)
+        live.start()
+        live._thread.join(timeout=60)
+        assert live.ended == "complete" and live.latest.index == 179
+        assert height(live.latest.positions[None]) == pytest.approx(expect, rel=1e-3)
+
+
 def test_a_live_source_keeps_only_the_latest_frame_and_counts_what_it_read():
     import formats
     from mocapctl.view.sources import LiveSource

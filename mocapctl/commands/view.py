@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import click
 
+from formats.conventions import AXES  # light: no numpy
+
 
 @click.command("view")
 @click.argument("input", metavar="INPUT")
@@ -15,7 +17,11 @@ import click
 @click.option("--hierarchy", metavar="FILE", type=click.Path(dir_okay=False), default=None,
               help="Any file or stream with a skeleton (BVH, ASF, a stream...) whose joints give "
                    "bones between markers (marker i = joint i).")
-def view(input, port, host, open_browser, hierarchy):
+@click.option("--up", type=click.Choice(AXES), default=None,
+              help="The take's up axis (x, y, z, -x, -y, -z). Default: what it says (C3D: "
+                   "POINT:Y_SCREEN); a file that does not say is guessed as render does, a "
+                   "stream that does not say is Y up.")
+def view(input, port, host, open_browser, hierarchy, up):
     """Show INPUT in a web page served by mocapctl itself, until Ctrl-C.
 
     INPUT is any file the other commands read (walk.bvh, take.c3d,
@@ -38,4 +44,4 @@ def view(input, port, host, open_browser, hierarchy):
     """
     from mocapctl.view import view as serve
 
-    serve(input, host=host, port=port, open_browser=open_browser, hierarchy=hierarchy)
+    serve(input, host=host, port=port, open_browser=open_browser, hierarchy=hierarchy, up=up)

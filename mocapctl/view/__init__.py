@@ -29,12 +29,14 @@ def device_uri(path: str) -> bool:
     return m.group(1).lower() in registry.schemes()
 
 
-def open_source(path: str, stop: signals.Stop, hierarchy: str | None = None, devices: list | None = None):
+def open_source(path: str, stop: signals.Stop, hierarchy: str | None = None, devices: list | None = None,
+                up: str | None = None, note=None):
     """A FileSource for any file ``formats.open`` reads; a LiveSource for ``-`` (stdin),
     its header read here (inside ``stop.waiting()``: Ctrl-C while waiting for it stops at once),
     and for a device URI (opened with ``realtime``; appended to ``devices``, for the caller
     to stop and close). ``hierarchy``: a file with a skeleton whose joints give bones between
-    markers."""
+    markers; ``up``: the take's up axis over what it says (a file that says nothing has it
+    guessed, as render does, and ``note`` is told)."""
     import formats
     from mocapctl.view.sources import FileSource, LiveSource, device_batches
 
@@ -47,19 +49,19 @@ def open_source(path: str, stop: signals.Stop, hierarchy: str | None = None, dev
         if devices is not None:
             devices.append(device)
         return LiveSource(device.header(path), device_batches(device), path,
-                          lambda: device.end_reason or "complete", skeleton)
+                          lambda: device.end_reason or "complete", skeleton, up)
     f = formats.open(path)
     with stop.waiting():
         if path != "-":
-            return FileSource(f, skeleton)
+            return FileSource(f, skeleton, up, note)
         reader = f.reader(live=True)
     return LiveSource(reader.header, reader.batches(256), reader.name, lambda: reader.end_reason,
-                      skeleton)
+                      skeleton, up)
 
 
 def view(path: str, host: str = "127.0.0.1", port: int = 0, open_browser: bool = False,
-         hierarchy: str | None = None, on_url=None, log=None) -> None:
-    """Serve ``path`` (see the module doc); ``hierarchy``: as for :func:`open_source`;
+         hierarchy: str | None = None, up: str | None = None, on_url=None, log=None) -> None:
+    """Serve ``path`` (see the module doc); ``hierarchy``, ``up``: as for :func:`open_source`;
     ``on_url(url)`` once it listens (default: print it, flushed, on stdout); ``log(message)``:
     notes for the user (default: stderr)."""
     from mocapctl.view.server import ViewServer
@@ -91,7 +93,7 @@ def view(path: str, host: str = "127.0.0.1", port: int = 0, open_browser: bool =
 
     with signals.deferred(on_signal=interrupted) as stop:
         try:
-            source = open_source(path, stop, hierarchy, devices)
+            source = open_source(path, stop, hierarchy, devices, up, note=log)
             server = ViewServer(source, host, port, on_end=ended)
             if stop.signum is None:
                 server.run(listening)

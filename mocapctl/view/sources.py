@@ -74,10 +74,10 @@ class FileSource:
 
     mode = "file"
 
-    def __init__(self, f, hierarchy=None):
+    def __init__(self, f, hierarchy=None, up: str | None = None, note=None):
         from mocapctl.raster.takes import from_file
 
-        take = from_file(f, hierarchy)
+        take = from_file(f, hierarchy, up, note)
         self.name = take.source
         self.header = f.read_header()
         self.positions = np.concatenate(list(take.chunks()))
@@ -109,13 +109,15 @@ class LiveSource:
     ``header``: the stream's :class:`formats.model.Header`; ``batches``: lists of
     frame records as they arrive (``StreamReader.batches``); ``name``: what
     messages call it; ``end_reason()``: the input's end reason once ``batches``
-    is exhausted (a stream's ``end`` record). ``on_frame()`` is called (in the reading thread) after each
+    is exhausted (a stream's ``end`` record); ``hierarchy``: bones between markers;
+    ``up``: the stream's up axis over what its header says. ``on_frame()`` is called (in the reading thread) after each
     frame published; ``on_end()`` once when the input ends or fails.
     """
 
     mode = "live"
 
-    def __init__(self, header, batches, name: str, end_reason=lambda: "complete", hierarchy=None):
+    def __init__(self, header, batches, name: str, end_reason=lambda: "complete", hierarchy=None,
+                 up: str | None = None):
         from formats.stream import positions_array
         from mocapctl.filters.fk import ForwardKinematics
         from mocapctl.raster.takes import check_drawable, y_up_basis
@@ -130,7 +132,10 @@ class LiveSource:
         self._fk = ForwardKinematics(header, name=name)
         if self._fk.skeleton is not None:  # load the compiled kernel now, not with the first frame
             self._fk.push([{"channels": np.zeros(self._fk.skeleton.channel_count)}])
-        self._basis = y_up_basis(header.up, header.forward, name)
+        # ``up`` (view --up) overrules the header's axes, and its forward unless they agree;
+        # a stream that says nothing is Y up (the HAL's convention: no guess from one frame)
+        axis = up or header.up
+        self._basis = y_up_basis(axis, header.forward if axis == header.up else None, name)
         self.message = header_message(mode="live", name=name, header=header,
                                       hierarchy=header.skeleton if hierarchy is None else hierarchy,
                                       names=header.names, count=self.count,
