@@ -221,17 +221,6 @@ class Device(abc.ABC):
         self.init()
         return self._setup.markers
 
-    def header(self, source: str | None = None):
-        """The ``formats.model.Header`` of this device's frames as a stream (``source``:
-        what it says the frames came from, by default the device's URI)."""
-        from formats.model import Header
-
-        caps = self.caps()
-        return Header(kind=caps.kind, frame_rate=caps.frame_rate,
-                      source=source if source is not None else getattr(self, "uri", self.scheme),
-                      frame_count=caps.frame_count, units=caps.units,
-                      skeleton=self.skeleton, markers=self.markers, up=caps.up, forward=caps.forward)
-
     def set_hierarchy(self, skeleton) -> None:
         """Set the sensing hierarchy (SetSensingHierarchy); before capture starts."""
         self.init()
