@@ -399,3 +399,28 @@ def test_a_page_that_does_not_read_never_stalls_the_source():
                     run.stderr += os.read(run.process.stderr.fileno(), 65536)
             assert get(port, "/")[0] == 200  # and it still answers
         assert done in run.stderr, run.stderr[-500:]
+
+
+def test_a_served_stream_is_watched_live():
+    """``view tcp://…`` (a served stream, #13's device): the page's socket gets the header,
+    then frames whose head carries the source's index (every wait bounded)."""
+    import asyncio
+
+    import websockets
+
+    from tests.support.net import serving
+
+    with serving("--device", "synth:walk?frames=100000", "--listen", "tcp://127.0.0.1:0") as server, \
+            started(f"mocapctl view {server.url}") as run:
+        port = port_of(run.line)
+
+        async def read(count):
+            async with websockets.connect(f"ws://127.0.0.1:{port}/stream",
+                                          origin=f"http://127.0.0.1:{port}", open_timeout=20) as ws:
+                return [await asyncio.wait_for(ws.recv(), 20) for _ in range(count)]
+
+        messages = asyncio.run(asyncio.wait_for(read(4), 60))
+    header = json.loads(messages[0])
+    assert header["type"] == "header" and header["mode"] == "live" and header["count"] == 23
+    indices = [np.frombuffer(m[:8], "<f8")[0] for m in messages[1:]]
+    assert all(isinstance(m, bytes) for m in messages[1:]) and indices == sorted(indices)
