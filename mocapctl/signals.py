@@ -184,3 +184,18 @@ def deferred(on_signal=None) -> Iterator[Stop]:
     finally:
         for s, h in previous.items():
             signal.signal(s, h)
+
+
+@contextlib.contextmanager
+def held() -> Iterator[None]:
+    """Every signal in :data:`SIGNALS` held back (on the main thread) while a child process
+    starts (the encoder): one that comes then is delivered just after, when the process can
+    be stopped, not while it is half started (it would outlive us, its stdin never closed,
+    and write its file after ours was removed). Elsewhere this does nothing."""
+    hold = threading.current_thread() is threading.main_thread() and hasattr(signal, "pthread_sigmask")
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, set(SIGNALS)) if hold else None
+    try:
+        yield
+    finally:
+        if hold:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old)

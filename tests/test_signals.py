@@ -445,3 +445,14 @@ def test_ctrl_c_in_the_first_milliseconds_is_an_exit_status_not_a_traceback():
         if proc.returncode == 0 or codes.count(130) >= 5:
             break
     assert 130 in codes, codes  # some of them landed inside mocapctl
+
+
+def test_every_stopping_signal_is_held_while_an_encoder_starts():
+    # a SIGUSR1 that came while ffmpeg was half started left it running with its stdin
+    # open and render waiting on it (seen once in a full run): all of SIGNALS are held
+    from mocapctl import signals
+
+    with signals.held():
+        blocked = signal.pthread_sigmask(signal.SIG_BLOCK, [])
+    assert set(signals.SIGNALS) <= blocked
+    assert not set(signals.SIGNALS) & signal.pthread_sigmask(signal.SIG_BLOCK, [])

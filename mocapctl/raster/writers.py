@@ -20,12 +20,12 @@ from __future__ import annotations
 import contextlib
 import os
 import queue
-import signal
 import threading
 
 import numpy as np
 
 from mocapctl.raster.errors import EncoderError
+from mocapctl.signals import held as signals_held
 
 # x264 options: browsers need yuv420p; "veryfast" is ~2x "medium" at a slightly larger file.
 X264_PRESET = "veryfast"
@@ -184,20 +184,6 @@ class GifWriter:
             self._proc.wait()
         self._log.close()
         self._tmp.cleanup()
-
-
-@contextlib.contextmanager
-def signals_held():
-    """SIGINT and SIGTERM held back (on the main thread) while an encoder process starts:
-    one that comes then is raised just after, when the process can be stopped, not while
-    it is half started (it would outlive us and write its file after ours was removed)."""
-    held = (threading.current_thread() is threading.main_thread() and hasattr(signal, "pthread_sigmask"))
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM}) if held else None
-    try:
-        yield
-    finally:
-        if held:
-            signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 def _last_line(text: bytes) -> str:
