@@ -38,17 +38,9 @@ class Server:
 
     def wait_for_client(self, count: int = 1, timeout: float = 60.0) -> None:
         """Until the server has said on stderr that ``count`` clients joined."""
-        deadline = time.monotonic() + timeout
-        fd = self.proc.stderr.fileno()
-        while self._stderr.count(b" joined") < count:
-            left = deadline - time.monotonic()
-            if left <= 0:
-                raise TimeoutError(f"{count} clients did not join in {timeout:g} s: {self._stderr[-500:]!r}")
-            if select.select([fd], [], [], min(left, 0.5))[0]:
-                chunk = os.read(fd, 65536)
-                if not chunk:
-                    raise TimeoutError(f"the server ended: {self._stderr[-500:]!r}")
-                self._stderr += chunk
+        self._stderr = read_until(self.proc.stderr.fileno(), self._stderr,
+                                  lambda data: data.count(b" joined") >= count, timeout,
+                                  lambda data: f"{data.count(b' joined')} of {count} clients joined")
 
     def wait(self, timeout: float = 60.0) -> tuple[int, str]:
         """Exit status and stderr once the server has ended (killed after ``timeout``)."""
@@ -86,20 +78,29 @@ def _read_lines(proc: subprocess.Popen, count: int, timeout: float) -> list[str]
 def read_lines(stream, count: int, timeout: float) -> list[bytes]:
     """``count`` lines (without their newline) from a process's pipe, within ``timeout`` seconds;
     TimeoutError (with what did arrive) if they do not come, or the pipe ends first."""
+    data = read_until(stream.fileno(), b"", lambda data: data.count(NEWLINE) >= count, timeout,
+                      lambda data: f"{data.count(NEWLINE)} of {count} lines")
+    return data.split(NEWLINE)[:count]
+
+
+NEWLINE = b"\n"
+
+
+def read_until(fd: int, data: bytes, enough, timeout: float, progress) -> bytes:
+    """``data`` and what ``fd`` gives after it until ``enough(data)``, within ``timeout`` seconds;
+    TimeoutError saying ``progress(data)`` and what did arrive if it does not come, or the pipe
+    ends first. The one bounded read of a child's pipe here."""
     deadline = time.monotonic() + timeout
-    data = b""
-    fd = stream.fileno()
-    while data.count(b"\n") < count:
+    while not enough(data):
         left = deadline - time.monotonic()
-        got = data.count(b"\n")
         if left <= 0:
-            raise TimeoutError(f"{got} of {count} lines in {timeout:g} s: {data[-500:]!r}")
+            raise TimeoutError(f"{progress(data)} in {timeout:g} s: {data[-500:]!r}")
         if select.select([fd], [], [], min(left, 0.5))[0]:
             chunk = os.read(fd, 65536)
             if not chunk:
-                raise TimeoutError(f"the pipe ended after {got} of {count} lines: {data[-500:]!r}")
+                raise TimeoutError(f"the pipe ended after {progress(data)}: {data[-500:]!r}")
             data += chunk
-    return data.split(b"\n")[:count]
+    return data
 
 
 def free_udp_port() -> int:
