@@ -87,3 +87,95 @@ def marker_table(take, target) -> tuple:
     if len(names) != markers:
         raise FormatError(f"{len(names)} names for {markers} markers", target_name(target))
     return pos, names
+
+
+COUNT = "\x00frames\x00"  # where a header being written holds the frame count
+COUNT_WIDTH = 12  # a placeholder's width: room for any count
+ROWS = 256  # rows of text formatted at a time by writers that build them as one string
+
+
+class ChunkWriter:
+    """What a format's ``Writer`` builds on: a header holding the frame count, then the
+    frames, a chunk (a take of a few frames) at a time, in bounded memory.
+
+    ``frames``: the count if known (the input's header said it), written as it is; None:
+    a placeholder of spaces, patched in place by :meth:`finish` (the file must be
+    seekable: a file, as the temporary one of an atomic output). ``write(take)`` writes
+    the next frames; ``finish()`` after the last. A format's whole-take ``write`` is one
+    ``write`` and ``finish``, so both paths write the same bytes.
+    """
+
+    def __init__(self, fp, frames: int | None, name: str):
+        self.fp = fp
+        self.frames = frames
+        self.name = name
+        self.done = 0  # frames written
+        self._fields: list[int] = []
+        self._width = 0
+
+    markers = 0  # a marker format's: how many each frame holds
+
+    def text(self, s: str) -> None:
+        self.fp.write(s.encode("utf-8"))
+
+    def positions(self, take, what: str):
+        """A chunk's ``(n, M, 3)`` positions (:func:`marker_table`), M checked against the header's."""
+        from formats.errors import FormatError
+
+        pos, _ = marker_table(take, self.name)
+        if pos.shape[1] != self.markers:
+            raise FormatError(f"{pos.shape[1]} markers in {what} of {self.markers}", self.name)
+        return pos
+
+    def write_header(self, text: str) -> None:
+        """``text`` (UTF-8) with every :data:`COUNT` replaced by the count or a placeholder."""
+        field = str(self.frames) if self.frames is not None else " " * COUNT_WIDTH
+        self._width = len(field)
+        start = self.fp.tell() if self.frames is None else 0
+        parts = text.split(COUNT)
+        out = bytearray()
+        for i, part in enumerate(parts):
+            out += part.encode("utf-8")
+            if i < len(parts) - 1:
+                self._fields.append(start + len(out))
+                out += field.encode("ascii")
+        self.fp.write(bytes(out))
+
+    def finish(self) -> None:
+        from formats.errors import FormatError
+
+        if self.frames is not None:
+            if self.done != self.frames:
+                raise FormatError(f"the input declared {self.frames} frames but {self.done} came", self.name)
+            return
+        digits = str(self.done)
+        if len(digits) > self._width:
+            raise FormatError(f"{self.done} frames do not fit the header's count", self.name)
+        end = self.fp.tell()
+        for at in self._fields:
+            self.fp.seek(at)
+            self.fp.write(digits.ljust(self._width).encode("ascii"))
+        self.fp.seek(end)
+
+
+class TextSink:
+    """``write(str)`` onto a binary file (for ``formats._text.write_rows``)."""
+
+    def __init__(self, fp):
+        self.fp = fp
+
+    def write(self, s: str) -> None:
+        self.fp.write(s.encode("utf-8"))
+
+
+@contextlib.contextmanager
+def binary_target(target):
+    """``(binary file, name)`` to write to: a path, a binary file object, or a text one
+    (written to memory, then to it as text: for ``dumps`` and callers that pass StringIO)."""
+    if isinstance(target, io.TextIOBase):
+        buf = io.BytesIO()
+        yield buf, target_name(target)
+        target.write(buf.getvalue().decode("utf-8"))
+    else:
+        with open_target(target) as fp:
+            yield fp, target_name(target)

@@ -147,6 +147,22 @@ def figure_size(positions, sample: int = 64) -> float:
 
 #: a text writer's default ``precision``: decimals chosen from the figure's size (see
 #: :func:`writer_precision`); None writes each number's shortest exact text (``repr``)
+def figure_size_chunks(chunks, frames: int, sample: int = 64) -> float:
+    """:func:`figure_size` of the concatenation of ``chunks`` (``frames`` frames in all), a
+    chunk at a time: the same frames looked at, so the same number."""
+    step = max(1, frames // sample)
+    size = 0.0
+    seen = 0
+    for c in chunks:
+        p = np.asarray(c, dtype=np.float64)
+        for k in range(-seen % step, len(p), step):
+            q = p[k][np.isfinite(p[k]).all(axis=1)]
+            if len(q):
+                size = max(size, float(np.linalg.norm(q.max(axis=0) - q.min(axis=0))))
+        seen += len(p)
+    return size
+
+
 AUTO = "auto"
 
 

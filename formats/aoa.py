@@ -23,7 +23,7 @@ import re
 
 import numpy as np
 
-from formats._source import text_target, read_bytes as read_all, source_name
+from formats._source import COUNT, ChunkWriter, TextSink, binary_target, read_bytes as read_all, source_name
 from formats._text import AUTO, BOM, decode, figure_size, line_count, number, parse_table, write_rows, writer_precision
 from formats.errors import FormatError
 from formats.model import MarkerTake
@@ -123,33 +123,56 @@ def dumps(take: MarkerTake, precision: int | str | None = AUTO) -> str:
     trip within 1e-9 of the figure's size, ``formats._text.writer_precision``; None: exact
     repr); NaN as ``nan``."""
     buf = io.StringIO()
-    _write_text(take, buf, precision)
+    write(take, buf, precision)
     return buf.getvalue()
 
 
 def write(take: MarkerTake, target, precision: int | str | None = AUTO) -> None:
     """Write ``take`` to a path or a text/binary file object."""
-    with text_target(target) as (fp, name):
-        _write_text(take, fp, precision, name)
+    with binary_target(target) as (fp, name):
+        w = Writer(fp, take, take.frame_count, precision, name)
+        w.write(take)
+        w.finish()
 
 
 def _rate(hz: float) -> str:
     return str(int(hz)) if float(hz).is_integer() else repr(float(hz))
 
 
-def _write_text(take: MarkerTake, fp, precision, name=None):
-    pos = np.asarray(take.positions, dtype=np.float64)
-    if pos.ndim != 3 or pos.shape[2] != 3:
-        raise FormatError(f"positions must be (frames, markers, 3), got {pos.shape}", name)
-    if not math.isfinite(take.frame_rate) or take.frame_rate <= 0:
-        raise FormatError(f"cannot write hz = {take.frame_rate!r}", name)
-    if np.isinf(pos).any():
-        raise FormatError("cannot write infinite marker positions to AOA", name)
-    comment = str(take.metadata.get("comment") or "AOA file written by mocapctl")
-    comment = " ".join(comment.split()) or "AOA file written by mocapctl"
-    if _PAIR.search(comment):
-        comment = comment.replace("=", ":")  # a comment must not look like the header
-    frames, markers = pos.shape[:2]
-    fp.write(f"{comment}\nframes = {frames}\tnummarkers = {markers}\thz = {_rate(take.frame_rate)}\n")
-    # NaN formats as "nan" (with %f and repr alike): a missing marker is "nan\tnan\tnan".
-    write_rows(fp, pos.reshape(-1, 3), writer_precision(precision, figure_size(pos)), sep="\t")
+class Writer(ChunkWriter):
+    """AOA frames a chunk at a time (:class:`formats._source.ChunkWriter`): ``take`` gives
+    the header's marker count, rate and comment; ``frames`` the count (None: patched);
+    ``size`` the whole take's ``formats._text.figure_size`` (None: ``take``'s)."""
+
+    def __init__(self, fp, take: MarkerTake, frames: int | None = None, precision: int | str | None = AUTO,
+                 name: str | None = None, size: float | None = None):
+        super().__init__(fp, frames, name)
+        pos = self._positions(take)
+        # AUTO: the decimals the figure's size needs (``size``: the whole take's, when ``take`` is its first chunk)
+        self.precision = writer_precision(precision, figure_size(pos) if size is None else size)
+        if not math.isfinite(take.frame_rate) or take.frame_rate <= 0:
+            raise FormatError(f"cannot write hz = {take.frame_rate!r}", name)
+        comment = str(take.metadata.get("comment") or "AOA file written by mocapctl")
+        comment = " ".join(comment.split()) or "AOA file written by mocapctl"
+        if _PAIR.search(comment):
+            comment = comment.replace("=", ":")  # a comment must not look like the header
+        self.markers = pos.shape[1]
+        self.sink = TextSink(fp)
+        self.write_header(f"{comment}\nframes = {COUNT}\tnummarkers = {self.markers}\t"
+                          f"hz = {_rate(take.frame_rate)}\n")
+
+    def _positions(self, take) -> np.ndarray:
+        pos = np.asarray(take.positions, dtype=np.float64)
+        if pos.ndim != 3 or pos.shape[2] != 3:
+            raise FormatError(f"positions must be (frames, markers, 3), got {pos.shape}", self.name)
+        return pos
+
+    def write(self, take: MarkerTake) -> None:
+        pos = self._positions(take)
+        if pos.shape[1] != self.markers:
+            raise FormatError(f"{pos.shape[1]} markers in an AOA of {self.markers}", self.name)
+        if np.isinf(pos).any():
+            raise FormatError("cannot write infinite marker positions to AOA", self.name)
+        # NaN formats as "nan" (with %f and repr alike): a missing marker is "nan\tnan\tnan".
+        write_rows(self.sink, pos.reshape(-1, 3), self.precision, sep="\t")
+        self.done += pos.shape[0]

@@ -33,13 +33,15 @@ from collections import deque
 
 import numpy as np
 
-from formats._source import text_target, open_binary, read_bytes as read_all, source_name
+from formats._source import COUNT, ChunkWriter, TextSink, binary_target, open_binary, read_bytes as read_all, \
+    source_name
 from formats._text import AUTO, BOM, decimals_for, decode, frame_time as exact_frame_time, line_count, number, \
     parse_table, use_kernel, write_rows
 from formats.errors import FormatError, quote
 from formats.model import CHANNEL_NAMES, Header, Joint, Motion, Skeleton
 
-__all__ = ["read", "loads", "read_header", "read_skeleton", "iter_chunks", "read_blocks", "write", "dumps"]
+__all__ = ["read", "loads", "read_header", "read_skeleton", "iter_chunks", "read_blocks", "read_chunks",
+           "write", "dumps", "Writer"]
 
 _CHANNELS = {c.lower(): c for c in CHANNEL_NAMES}
 _FRAMES = re.compile(r"frames\s*:\s*(.*)", re.IGNORECASE)
@@ -116,6 +118,20 @@ def read_blocks(source, size: int = 4096, name=None):
             yield block, None
     finally:
         chunks.close()
+
+
+def read_chunks(source, size: int = 4096, name=None):
+    """The file as Motions of up to ``size`` frames, in order, read in bounded memory."""
+    skel, frame_time, _, chunks = iter_chunks(source, size, name)
+    empty = True
+    try:
+        for block in chunks:
+            empty = False
+            yield Motion(skel, block, frame_time, up=UP, forward=FORWARD)
+    finally:
+        chunks.close()
+    if empty:
+        yield Motion(skel, np.zeros((0, skel.channel_count)), frame_time, up=UP, forward=FORWARD)
 
 
 def iter_chunks(source, frames_per_chunk: int = 4096, name=None):
@@ -431,14 +447,16 @@ def dumps(motion: Motion, precision: int | str | None = AUTO) -> str:
     :func:`channel_decimals`; ``None``: shortest exact ``repr``). OFFSETs and Frame Time are written
     exactly (``repr``), so the hierarchy and the rate survive a round trip."""
     buf = io.StringIO()
-    _write_text(motion, buf, precision)
+    write(motion, buf, precision)
     return buf.getvalue()
 
 
 def write(motion: Motion, target, precision: int | str | None = AUTO) -> None:
     """Write ``motion`` to a path or a text/binary file object."""
-    with text_target(target) as (fp, name):
-        _write_text(motion, fp, precision, name)
+    with binary_target(target) as (fp, name):
+        w = Writer(fp, motion, motion.frame_count, precision, name)
+        w.write(motion)
+        w.finish()
 
 
 def _num(x: float) -> str:
@@ -453,57 +471,75 @@ def _frame_time_text(seconds: float) -> str:
     return text if exact_frame_time(text) == seconds else f"{float(seconds):.17g}"
 
 
-def _write_text(motion: Motion, fp, precision, name=None):
-    skel = motion.skeleton
-    channels = np.asarray(motion.channels, dtype=np.float64)
-    if channels.ndim != 2 or channels.shape[1] != skel.channel_count:
-        raise FormatError(f"channels must be (frames, {skel.channel_count}), "
-                          f"got {channels.shape}", name)
-    if not np.isfinite(channels).all():
-        raise FormatError("cannot write non-finite channel values to BVH", name)
-    if not math.isfinite(motion.frame_time) or motion.frame_time < 0:
-        raise FormatError(f"cannot write Frame Time {motion.frame_time!r}", name)
-    out = ["HIERARCHY\n"]
-    kids = skel.children
-    name_of = name
-    for j in skel.joints:
-        jn = j.name
-        if not jn or jn != jn.strip() or "\n" in jn or "\r" in jn or jn.endswith("{"):
-            raise FormatError(f"joint name {jn!r} cannot be written to BVH", name_of)
+class Writer(ChunkWriter):
+    """BVH frames a chunk at a time (:class:`formats._source.ChunkWriter`): ``motion`` gives
+    the hierarchy and Frame Time; ``frames`` the count (None: ``Frames:`` is patched)."""
 
-    # Depth first, iteratively (no recursion limit). The joints' channels are
-    # written in that order, which is the joint order of any skeleton read from
-    # a file; other orders have their columns permuted to match.
-    order: list[int] = []
-    stack = [(r, 0, False) for r in reversed(skel.roots)]
-    while stack:
-        i, depth, closing = stack.pop()
-        pad = "\t" * min(depth, MAX_INDENT)
-        if closing:
-            out.append(f"{pad}}}\n")
-            continue
-        j = skel.joints[i]
-        off = " ".join(_num(v) for v in j.offset)
-        if j.end_site:
-            if j.parent < 0 or kids[i] or j.channels:
-                raise FormatError(f"End Site {j.name!r} must be a leaf without channels "
-                                  "under a joint", name_of)
-            out.append(f"{pad}End Site\n{pad}{{\n{pad}\tOFFSET {off}\n{pad}}}\n")
-            continue
-        order.append(i)
-        kw = "ROOT" if j.parent < 0 else "JOINT"
-        out.append(f"{pad}{kw} {j.name}\n{pad}{{\n{pad}\tOFFSET {off}\n")
-        if j.channels:
-            out.append(f"{pad}\tCHANNELS {len(j.channels)} {' '.join(j.channels)}\n")
-        stack.append((i, depth, True))
-        stack.extend((k, depth + 1, False) for k in reversed(kids[i]))
-    if order != sorted(order):
-        starts = skel.channel_starts
-        cols = [c for i in order for c in range(starts[i], starts[i + 1])]
-        channels = channels[:, cols]
-    out.append(f"MOTION\nFrames: {len(channels)}\nFrame Time: {_frame_time_text(motion.frame_time)}\n")
-    fp.write("".join(out))
-    write_rows(fp, channels, channel_decimals(skel) if precision == AUTO else precision)
+    def __init__(self, fp, motion: Motion, frames: int | None = None, precision: int | str | None = AUTO,
+                 name: str | None = None):
+        super().__init__(fp, frames, name)
+        skel = self.skeleton = motion.skeleton
+        self.precision = channel_decimals(skel) if precision == AUTO else precision
+        self.sink = TextSink(fp)
+        if not math.isfinite(motion.frame_time) or motion.frame_time < 0:
+            raise FormatError(f"cannot write Frame Time {motion.frame_time!r}", name)
+        out = ["HIERARCHY\n"]
+        kids = skel.children
+        name_of = name
+        for j in skel.joints:
+            jn = j.name
+            if not jn or jn != jn.strip() or "\n" in jn or "\r" in jn or jn.endswith("{"):
+                raise FormatError(f"joint name {jn!r} cannot be written to BVH", name_of)
+
+        # Depth first, iteratively (no recursion limit). The joints' channels are
+        # written in that order, which is the joint order of any skeleton read from
+        # a file; other orders have their columns permuted to match.
+        order: list[int] = []
+        stack = [(r, 0, False) for r in reversed(skel.roots)]
+        while stack:
+            i, depth, closing = stack.pop()
+            pad = "\t" * min(depth, MAX_INDENT)
+            if closing:
+                out.append(f"{pad}}}\n")
+                continue
+            j = skel.joints[i]
+            off = " ".join(_num(v) for v in j.offset)
+            if j.end_site:
+                if j.parent < 0 or kids[i] or j.channels:
+                    raise FormatError(f"End Site {j.name!r} must be a leaf without channels "
+                                      "under a joint", name_of)
+                out.append(f"{pad}End Site\n{pad}{{\n{pad}\tOFFSET {off}\n{pad}}}\n")
+                continue
+            order.append(i)
+            kw = "ROOT" if j.parent < 0 else "JOINT"
+            out.append(f"{pad}{kw} {j.name}\n{pad}{{\n{pad}\tOFFSET {off}\n")
+            if j.channels:
+                out.append(f"{pad}\tCHANNELS {len(j.channels)} {' '.join(j.channels)}\n")
+            stack.append((i, depth, True))
+            stack.extend((k, depth + 1, False) for k in reversed(kids[i]))
+        self.cols = None
+        if order != sorted(order):
+            starts = skel.channel_starts
+            self.cols = [c for i in order for c in range(starts[i], starts[i + 1])]
+        self._check(motion)  # before anything is written, as for a whole take
+        out.append(f"MOTION\nFrames: {COUNT}\nFrame Time: {_frame_time_text(motion.frame_time)}\n")
+        self.write_header("".join(out))
+
+    def _check(self, motion: Motion) -> np.ndarray:
+        count = self.skeleton.channel_count
+        channels = np.asarray(motion.channels, dtype=np.float64)
+        if channels.ndim != 2 or channels.shape[1] != count:
+            raise FormatError(f"channels must be (frames, {count}), got {channels.shape}", self.name)
+        if not np.isfinite(channels).all():
+            raise FormatError("cannot write non-finite channel values to BVH", self.name)
+        return channels
+
+    def write(self, motion: Motion) -> None:
+        channels = self._check(motion)
+        if self.cols is not None:
+            channels = channels[:, self.cols]
+        write_rows(self.sink, channels, self.precision)
+        self.done += len(channels)
 
 
 #: decimals of a written angle (degrees): 5e-10 degrees moves the end of a chain of twenty

@@ -28,7 +28,8 @@ import warnings
 
 import numpy as np
 
-from formats._source import marker_table, open_target, read_bytes, source_name, target_name as _target_name
+from formats._source import ChunkWriter, marker_table, open_target, read_bytes, source_name
+from formats._source import target_name as _target_name
 from formats.errors import FormatError
 from formats.model import MarkerTake
 from formats.units import normalise
@@ -63,6 +64,43 @@ def read(source, name: str | None = None, partial: str = "no") -> MarkerTake:
     instead of the error."""
     path = source_name(source, name)
     data = read_bytes(source)
+    info = _info(data, io.BytesIO(data), path)
+    return _decode_points(data, info, path, partial=partial == "yes")
+
+
+def read_chunks(source, size: int = 4096, name: str | None = None):
+    """The take of a C3D file (a path) as MarkerTakes of up to ``size`` frames, in order,
+    read a block at a time (bounded memory); each has the metadata ``read`` gives."""
+    path = source_name(source, name)
+    with open(source, "rb") as fp:
+        head = fp.read(1 << 16)
+        info = _info(head, fp, path, whole=False)
+        total = info["frames"]
+        frame_bytes = _frame_bytes(info)
+        end = fp.seek(0, 2)
+        for lo in range(0, max(total, 1), size):
+            n = min(size, total - lo)
+            fp.seek(info["data_start"] + lo * frame_bytes)
+            data = fp.read(n * frame_bytes)
+            if len(data) < n * frame_bytes:
+                raise FormatError(f"{total} frames of {frame_bytes} bytes from byte {info['data_start']} need "
+                                  f"{info['data_start'] + total * frame_bytes} bytes, the file has {end}",
+                                  path, offset=end)
+            yield _decode_points(data, {**info, "frames": n}, path, start=0)
+
+
+def read_header(source, name: str | None = None):
+    """The file's :class:`~formats.model.Header` from its header and parameters; no frame read."""
+    path = source_name(source, name)
+    with open(source, "rb") as fp:
+        info = _info(fp.read(1 << 16), fp, path, whole=False)
+    take = _decode_points(b"", {**info, "frames": 0}, path, start=0)
+    return take.header().replace(frame_count=info["frames"])
+
+
+def _info(data: bytes, fp, path: str, whole: bool = True) -> dict:
+    """The numbers to decode the data with, from the header and parameters (``data``: the
+    file's first bytes at least; ``fp``: the file, read by the library from its start)."""
     if len(data) < 512:
         raise FormatError(f"only {len(data)} bytes: a C3D file starts with a 512-byte header",
                           path, offset=len(data))
@@ -70,24 +108,33 @@ def read(source, name: str | None = None, partial: str = "no") -> MarkerTake:
         raise FormatError(f"byte 1 is {data[1]:#04x}, not 0x50: not a C3D file", path, offset=1)
     block = data[0]
     proc_at = (block - 1) * 512 + 3
-    if block < 2 or proc_at >= len(data):
+    if block < 2 or proc_at >= (len(data) if whole else max(len(data), fp.seek(0, 2))):
         raise FormatError(f"byte 0 points the parameter section to block {block}, "
                           "outside the file", path, offset=0)
-    if data[proc_at] not in _PROCESSORS:
-        raise FormatError(f"processor type {data[proc_at]} is none of 84 (Intel), 85 (DEC), "
+    if proc_at >= len(data):
+        fp.seek(proc_at)
+        proc = fp.read(1)[0]
+    else:
+        proc = data[proc_at]
+    if proc not in _PROCESSORS:
+        raise FormatError(f"processor type {proc} is none of 84 (Intel), 85 (DEC), "
                           "86 (MIPS)", path, offset=proc_at)
     lib = _library()
-    fp = io.BytesIO(data)
+    fp.seek(0)
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         warnings.simplefilter("ignore")
         try:
             reader = lib.Reader(fp)
-            info = _describe(reader)
+            return _describe(reader)
         except _LIBRARY_ERRORS as err:
             detail = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
             raise FormatError(f"bad header or parameter section ({detail})", path,
                               offset=fp.tell()) from None
-    return _decode_points(data, info, path, partial == "yes")
+
+
+def _frame_bytes(info: dict) -> int:
+    word = 4 if info["is_float"] else 2
+    return 4 * info["point_used"] * word + info["analog_used"] * info["analog_per_frame"] * word
 
 
 def _describe(reader) -> dict:
@@ -138,7 +185,9 @@ def _describe(reader) -> dict:
     }
 
 
-def _decode_points(data: bytes, info: dict, path: str, partial: bool = False) -> MarkerTake:
+def _decode_points(data: bytes, info: dict, path: str, start: int | None = None,
+                   partial: bool = False) -> MarkerTake:
+    """The take in ``data`` (the file, or ``info["frames"]`` frames from byte ``start``)."""
     points = info["point_used"]
     frames = info["frames"]
     if info["rate"] <= 0 or not np.isfinite(info["rate"]):
@@ -149,9 +198,10 @@ def _decode_points(data: bytes, info: dict, path: str, partial: bool = False) ->
     word = 4 if info["is_float"] else 2
     point_bytes = 4 * points * word
     frame_bytes = point_bytes + info["analog_used"] * info["analog_per_frame"] * word
-    start = info["data_start"]
-    if start < 512:
-        raise FormatError("the data section starts inside the header", path, offset=16)
+    if start is None:
+        start = info["data_start"]
+        if start < 512:
+            raise FormatError("the data section starts inside the header", path, offset=16)
     if frame_bytes == 0 and frames > MAX_EMPTY_FRAMES:
         # no points and no analog samples: nothing in the file holds the frames, so the count
         # is only a claim (a 3 KB file said 4,294,967,295: ~100 hours of empty frames)
@@ -240,35 +290,92 @@ def _up_axis(y_screen: str, positions: np.ndarray, metadata: dict) -> str | None
 
 
 def write(take: MarkerTake, target) -> None:
-    """Write ``take`` as a float (Intel) C3D through the ``c3d`` library's Writer.
+    """Write ``take`` as a float (Intel) C3D, its header and parameters through the ``c3d``
+    library's Writer.
 
     NaN positions are written as "not seen" (residual -1); seen ones with
     residual 0. Units go to ``POINT:UNITS``: a take whose units are not known is
     refused (FormatError naming ``--from-units``), never labelled with a guess; the
     first frame number is ``take.metadata["first_frame"]`` (default 1).
     """
-    lib = _library()
-    pos, names = marker_table(take, target)
-    frames, markers = pos.shape[:2]
-    if frames == 0 or markers == 0:
-        raise FormatError("C3D cannot hold a take without frames or markers", _target_name(target))
-    if take.units is None:
-        raise FormatError("C3D files state their units (POINT:UNITS) and this take does not say "
-                          "its own: give them with --from-units UNIT (mm, cm, m, in)", _target_name(target))
-    units = take.units.ljust(4)
-    writer = lib.Writer(point_rate=float(take.frame_rate), point_scale=-1.0, point_units=units)
-    writer.set_point_labels(names)
-    first = int((take.metadata or {}).get("first_frame", 1))
-    writer.set_start_frame(max(first, 1))
-    block = np.zeros((frames, markers, 5), dtype=np.float32)
-    seen = np.all(np.isfinite(pos), axis=-1)
-    block[..., :3] = np.where(seen[..., None], pos, 0.0)
-    block[..., 3] = np.where(seen, 0.0, -1.0)
-    empty = np.zeros((0, 0), dtype=np.float32)
-    writer.add_frames([(block[i], empty) for i in range(frames)])
-    buf = io.BytesIO()  # the library seeks and tells: write to memory, then to the target
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # "No analog data found in file." is what we mean
-        writer.write(buf)
     with open_target(target) as fp:
-        fp.write(buf.getvalue())
+        w = Writer(fp, take, take.frame_count, name=_target_name(target))
+        w.write(take)
+        w.finish()
+
+
+class Writer(ChunkWriter):
+    """C3D frames a chunk at a time, in bounded memory: the ``c3d`` library writes the
+    header and parameter section for ``frames`` frames (which must be known: the parameter
+    section's size depends on it), then the frames are written here, as the library would.
+
+    The library keeps one point record for all frames and updates only the seen points:
+    an unseen point keeps the coordinates it last had (its residual is -1). So do we.
+    """
+
+    def __init__(self, fp, take: MarkerTake, frames: int | None, name: str | None = None):
+        super().__init__(fp, frames, name or _target_name(fp))
+        if frames is None:
+            raise FormatError("a C3D writer needs the frame count first (its parameters hold it)", self.name)
+        lib = _library()
+        pos, names = marker_table(take, self.name)
+        markers = pos.shape[1]
+        if frames == 0 or markers == 0:
+            raise FormatError("C3D cannot hold a take without frames or markers", self.name)
+        if take.units is None:
+            raise FormatError("C3D files state their units (POINT:UNITS) and this take does not say "
+                              "its own: give them with --from-units UNIT (mm, cm, m, in)", self.name)
+        self.markers = markers
+        units = take.units.ljust(4)
+
+        class Header(lib.Writer):
+            def _write_frames(self, handle):  # the frames: Writer.write
+                pass
+
+        class Count:  # what the library asks of its frame list: how many, and the first's shape
+            def __len__(self):
+                return frames
+
+            def __getitem__(self, i):
+                return np.zeros((markers, 5), np.float32), np.zeros((0, 0), np.float32)
+
+        writer = Header(point_rate=float(take.frame_rate), point_scale=-1.0, point_units=units)
+        writer.set_point_labels(names)
+        first = int((take.metadata or {}).get("first_frame", 1))
+        writer.set_start_frame(max(first, 1))
+        writer._frames = Count()  # noqa: SLF001 - the library reads the count only from here
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # "No analog data found in file." is what we mean
+            if hasattr(fp, "seek") and fp.seekable() and fp.tell() == 0:
+                writer.write(fp)
+            else:  # the library pads by fp.tell(): a file that does not start here goes by memory
+                buf = io.BytesIO()
+                writer.write(buf)
+                fp.write(buf.getvalue())
+        self.raw = np.zeros((markers, 4), np.float32)  # the library's point record
+        self.raw[:, 3] = 0.0
+
+    def write(self, take: MarkerTake) -> None:
+        pos = self.positions(take, "a C3D")
+        n = pos.shape[0]
+        if not n:
+            return
+        seen = np.all(np.isfinite(pos), axis=-1)  # (n, M)
+        value = np.where(seen[..., None], pos, 0.0).astype(np.float32)
+        # each point's coordinates as last seen, at or before each frame (else as before the chunk)
+        last = np.where(seen, np.arange(n)[:, None], -1)
+        np.maximum.accumulate(last, axis=0, out=last)
+        raw = np.empty((n, self.markers, 4), np.float32)
+        picked = value[np.maximum(last, 0), np.arange(self.markers)[None, :]]
+        raw[..., :3] = np.where((last >= 0)[..., None], picked, self.raw[None, :, :3])
+        raw[..., 3] = np.where(seen, 0.0, -1.0)
+        self.fp.write(raw.tobytes())
+        self.raw[:] = raw[-1]
+        self.done += n
+
+    def finish(self) -> None:
+        if self.done != self.frames:
+            raise FormatError(f"the input declared {self.frames} frames but {self.done} came", self.name)
+        extra = (self.done * self.markers * 16) % 512  # the data starts on a block boundary
+        if extra:
+            self.fp.write(b"\x00" * (512 - extra))

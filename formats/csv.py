@@ -24,7 +24,7 @@ import re
 
 import numpy as np
 
-from formats._source import marker_table, open_target, read_bytes, source_name
+from formats._source import ROWS, ChunkWriter, marker_table, open_target, read_bytes, source_name, target_name
 from formats._text import AUTO, even_rate, figure_size, locate_bad_cell, printed_decimals, writer_precision
 from formats.errors import FormatError
 from formats.model import MarkerTake
@@ -124,23 +124,44 @@ def write(take: MarkerTake, target, precision: int | str | None = AUTO) -> None:
     Times are ``metadata["start_time"]`` (default 0) plus frame / rate, written exactly
     (their shortest exact text), so the rate reads back as it was.
     """
-    pos, names = marker_table(take, target)
-    frames, markers = pos.shape[:2]
-    header = io.StringIO()
-    _csv.writer(header, lineterminator="\n").writerow(
-        ["time"] + [f"{n}{a}" for n in names for a in _AXES])
-    out = io.StringIO()
-    out.write(header.getvalue())
-    if frames:
-        rate = float(take.frame_rate)
-        start = float((take.metadata or {}).get("start_time", 0.0))
-        table = np.empty((frames, 1 + 3 * markers))
-        table[:, 0] = start + (np.arange(frames) / rate if rate > 0 else 0.0)
-        table[:, 1:] = pos.reshape(frames, -1)
-        buf = io.StringIO()
-        decimals = writer_precision(precision, figure_size(pos))
-        cell = "%s" if decimals is None else f"%.{decimals}f"  # %s of a float64: its repr
-        np.savetxt(buf, table, fmt=",".join(["%s"] + [cell] * (3 * markers)), newline="\n")
-        out.write(buf.getvalue().replace("nan", ""))
     with open_target(target) as fp:
-        fp.write(out.getvalue().encode("utf-8"))
+        w = Writer(fp, take, take.frame_count, precision, target_name(target))
+        w.write(take)
+        w.finish()
+
+
+class Writer(ChunkWriter):
+    """CSV rows a chunk at a time (:class:`formats._source.ChunkWriter`; CSV holds no count);
+    ``size``: the whole take's ``formats._text.figure_size`` (None: ``take``'s)."""
+
+    def __init__(self, fp, take: MarkerTake, frames: int | None = None, precision: int | str | None = AUTO,
+                 name: str | None = None, size: float | None = None):
+        super().__init__(fp, frames, name)
+        _, names = marker_table(take, name)
+        self.markers = len(names)
+        self.rate = float(take.frame_rate)
+        self.start = float((take.metadata or {}).get("start_time", 0.0))
+        decimals = writer_precision(precision, figure_size(take.positions) if size is None else size)
+        cell = "%s" if decimals is None else f"%.{decimals}f"  # %s of a float64: its repr
+        self.fmt = ",".join(["%s"] + [cell] * (3 * self.markers))
+        header = io.StringIO()
+        _csv.writer(header, lineterminator="\n").writerow(
+            ["time"] + [f"{n}{a}" for n in names for a in _AXES])
+        self.text(header.getvalue())
+
+    def finish(self) -> None:
+        pass  # no count to patch
+
+    def write(self, take: MarkerTake) -> None:
+        pos = self.positions(take, "a CSV")
+        frames = pos.shape[0]
+        if not frames:
+            return
+        table = np.empty((frames, 1 + 3 * self.markers))
+        table[:, 0] = self.start + (np.arange(self.done, self.done + frames) / self.rate if self.rate > 0 else 0.0)
+        table[:, 1:] = pos.reshape(frames, -1)
+        for lo in range(0, frames, ROWS):  # a few hundred rows at a time (see formats.trc)
+            buf = io.StringIO()
+            np.savetxt(buf, table[lo:lo + ROWS], fmt=self.fmt, newline="\n")
+            self.text(buf.getvalue().replace("nan", ""))
+        self.done += frames

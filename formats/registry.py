@@ -78,6 +78,8 @@ class FileFormat:
     header_only: bool = False  # the module reads the header without the frames (``read_header``)
     blocks: bool = False  # the module reads a long file a block at a time (``read_blocks``)
     companions: bool = False  # reading takes other files too (``companion_files``: ASF and AMC)
+    chunks: bool = False  # the module reads a long file as takes of a few frames (``read_chunks``)
+    writer: bool = False  # the module writes a take a chunk at a time (``Writer``)
 
     def load(self):
         try:
@@ -105,19 +107,20 @@ _ASF_OPTIONS = (
 
 FORMATS: dict[str, FileFormat] = {
     "bvh": FileFormat("bvh", (".bvh",), "formats.bvh", "motion", precision=True, header_only=True, blocks=True,
-                      description="Biovision hierarchy: skeleton + joint angles", options=(_PARTIAL,)),
-    "aoa": FileFormat("aoa", (".aoa",), "formats.aoa", "markers", precision=True,
+                      chunks=True, writer=True, description="Biovision hierarchy: skeleton + joint angles",
+                      options=(_PARTIAL,)),
+    "aoa": FileFormat("aoa", (".aoa",), "formats.aoa", "markers", precision=True, writer=True,
                       description="Adaptive Optics marker positions", options=(_PARTIAL,)),
-    "trc": FileFormat("trc", (".trc",), "formats.trc", "markers", precision=True,
+    "trc": FileFormat("trc", (".trc",), "formats.trc", "markers", precision=True, writer=True,
                       description="OpenSim / Motion Analysis marker table (tab-separated)",
                       options=(FormatOption("zeros", str, "a '0 0 0' triple: a marker not seen (the "
                                                           "placeholder many exporters write) or a "
                                                           "marker at the origin",
                                             choices=("missing", "keep"), default="missing"),)),
-    "c3d": FileFormat("c3d", (".c3d",), "formats.c3d", "markers", library="c3d",
+    "c3d": FileFormat("c3d", (".c3d",), "formats.c3d", "markers", library="c3d", chunks=True, writer=True,
                       description="C3D biomechanics binary (points; analog not read)",
                       options=(_PARTIAL,)),
-    "csv": FileFormat("csv", (".csv",), "formats.csv", "markers", precision=True,
+    "csv": FileFormat("csv", (".csv",), "formats.csv", "markers", precision=True, writer=True,
                       description="positions table: time, <name>_x, <name>_y, <name>_z",
                       options=(FormatOption("rate", float, "frames per second (default: from the time column)"),
                                FormatOption("units", str, "the unit of the numbers (CSV does not say)",
@@ -272,6 +275,7 @@ class File:
     writing: bool = False
     _open: list = field(default_factory=list, repr=False)
     _take: object = field(default=None, repr=False)
+    _header: object = field(default=None, repr=False)  # a stream's header, once takes() read it
 
     @property
     def name(self) -> str:
@@ -319,6 +323,8 @@ class File:
         """The take's :class:`~formats.model.Header`, reading as little as the format allows:
         the header alone where the format can (BVH, the stream), else the whole file (kept,
         so a ``read()`` after it costs nothing)."""
+        if self._header is not None:
+            return self._header
         if self._take is not None or not self.properties.header_only:
             return self.read().header()
         header = self._module().read_header(self._input(), name=self.name, **self.options)
@@ -351,6 +357,70 @@ class File:
         for lo in range(0, take.frame_count, size):
             yield (None if channels is None else channels[lo:lo + size],
                    None if positions is None else positions[lo:lo + size])
+
+    def takes(self, size: int = 4096):
+        """The take as takes of up to ``size`` frames, in order (Motions or MarkerTakes,
+        each with the metadata ``read()`` gives): a stream as its frames arrive, BVH and C3D
+        a block at a time (bounded memory), any other file read whole and cut."""
+        from dataclasses import replace
+
+        from formats.model import Motion
+
+        if self.is_stream:
+            from formats.stream import channels_array, positions_array
+            from formats.stream.take import take_of
+
+            with self:
+                reader = self.reader()
+                h = self._header = reader.header.replace(source=reader.header.source or self.source)
+                count = h.position_count or None
+                empty = True
+                for batch in reader.chunks(size):
+                    empty = False
+                    channels = (channels_array(batch, h.channel_count, self.name)
+                                if h.skeleton is not None and batch[0].get("channels") is not None else None)
+                    positions = None
+                    if batch[0].get("positions") is not None:
+                        count = count or len(batch[0]["positions"])
+                        positions = positions_array(batch, count, self.name)
+                    yield take_of(h, channels, positions, self.name)
+                if empty:
+                    yield take_of(h, None, None, self.name)
+            return
+        if self.properties.chunks:
+            for take in self._module().read_chunks(self.path, size, name=self.name):
+                take.metadata.setdefault("source", self.source)
+                yield take
+            return
+        take = self.read()
+        for lo in range(0, max(take.frame_count, 1), size):
+            if isinstance(take, Motion):
+                yield replace(take, channels=take.channels[lo:lo + size],
+                              positions=None if take.positions is None else take.positions[lo:lo + size])
+            else:
+                yield replace(take, positions=take.positions[lo:lo + size])
+
+    def frame_count(self) -> int | None:
+        """How many frames the take's header declares (None: it does not say), reading as
+        little as the format allows: the header alone for BVH, C3D and streams (a stream's:
+        the one :meth:`takes` read, once it started)."""
+        if self._take is None and self.properties.chunks and not self.properties.header_only:
+            return self._module().read_header(self._input(), name=self.name).frame_count
+        return self.read_header().frame_count
+
+    def writer(self, like, frames: int | None, precision: int | None = None, target=None, **kwargs):
+        """A writer of this format taking the frames a chunk at a time (``write(take)``, then
+        ``finish()``): ``like`` (a take, e.g. the first chunk) gives the header, ``frames``
+        the count (None: a placeholder, patched when the writer finishes; C3D needs it).
+        ``target``: a binary file object, seekable when ``frames`` is None; ``kwargs``: the
+        module Writer's own (``size=``: the whole take's figure size, for ``AUTO`` precision)."""
+        fmt = self.properties
+        if not fmt.writer:
+            raise FormatError(f"{fmt.name} files are written whole, not a chunk at a time", self.name)
+        self.check_precision(precision)
+        if precision is not None:
+            kwargs["precision"] = precision
+        return self._module().Writer(target, like, frames, name=self.name, **kwargs)
 
     def write(self, take, precision: int | None = None, target=None) -> None:
         """Write ``take`` (a Motion or MarkerTake) in this format to the path (or ``target``,

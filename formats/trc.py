@@ -24,7 +24,8 @@ import re
 
 import numpy as np
 
-from formats._source import marker_table, open_target, read_bytes, source_name, target_name as _target_name
+from formats._source import COUNT, ROWS, ChunkWriter, marker_table, open_target, read_bytes, source_name
+from formats._source import target_name as _target_name
 from formats._text import AUTO, even_rate, figure_size, fits_rate, locate_bad_cell, printed_decimals, \
     writer_precision
 from formats.errors import FormatError
@@ -375,45 +376,68 @@ def write(take: MarkerTake, target, precision: int | str | None = AUTO,
     start at ``take.metadata["first_frame"]`` (default 1) and times at
     ``take.metadata["start_time"]`` (default 0).
     """
-    pos, names = marker_table(take, target)
-    frames, markers = pos.shape[:2]
-    for n in names:
-        if "\t" in n or "\n" in n or not n.strip():
-            raise FormatError(f"marker name {n!r} cannot be written to TRC", _target_name(target))
-    rate = float(take.frame_rate)
-    meta = take.metadata or {}
-    first_frame = int(meta.get("first_frame", 1))
-    start_time = float(meta.get("start_time", 0.0))
-    if take.units is None:
-        raise FormatError("TRC files state their units and this take does not say its own: "
-                          "give them with --from-units UNIT (mm, cm, m, in)", _target_name(target))
-    units = take.units
-    fname = filename or meta.get("trc_filename") or "mocapctl.trc"
-    rate_s = f"{rate:.2f}"
-    if float(rate_s) != rate:
-        rate_s = repr(rate)  # the shortest text that reads back as the same float
-
-    out = io.StringIO()
-    out.write(f"PathFileType\t4\t(X/Y/Z)\t{fname}\n")
-    out.write("DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\t"
-              "OrigDataStartFrame\tOrigNumFrames\n")
-    out.write(f"{rate_s}\t{rate_s}\t{frames}\t{markers}\t{units}\t{rate_s}\t{first_frame}\t{frames}\n")
-    out.write("Frame#\tTime\t" + "\t".join(f"{n}\t\t" for n in names) + "\n")
-    out.write("\t\t" + "\t".join(f"X{i}\tY{i}\tZ{i}" for i in range(1, markers + 1)) + "\n")
-    out.write("\n")
-    if frames:
-        table = np.empty((frames, 2 + 3 * markers))
-        table[:, 0] = np.arange(first_frame, first_frame + frames)
-        table[:, 1] = start_time + np.arange(frames) / rate
-        table[:, 2:] = pos.reshape(frames, -1)
-        decimals = writer_precision(precision, figure_size(pos))
-        cell = "%s" if decimals is None else f"%.{decimals}f"  # %s of a float64: its repr
-        fmt = "%d\t%s" + f"\t{cell}" * (3 * markers)
-        buf = io.StringIO()
-        # A tab ends every row, as OpenSim writes them: an unseen last marker's empty
-        # cells then still count (the reader strips one trailing tab per row).
-        np.savetxt(buf, table, fmt=fmt, delimiter="\t", newline="\t\n")
-        # '%f' prints NaN as 'nan'; no number contains those letters, so blank them out.
-        out.write(buf.getvalue().replace("nan", ""))
     with open_target(target) as fp:
-        fp.write(out.getvalue().encode("utf-8"))
+        w = Writer(fp, take, take.frame_count, precision, filename, _target_name(target))
+        w.write(take)
+        w.finish()
+
+
+class Writer(ChunkWriter):
+    """TRC frames a chunk at a time (:class:`formats._source.ChunkWriter`): ``take`` gives
+    the names, rate, units and metadata of the header; ``frames`` the count (None: patched);
+    ``size`` the whole take's ``formats._text.figure_size`` (None: ``take``'s)."""
+
+    def __init__(self, fp, take: MarkerTake, frames: int | None = None, precision: int | str | None = AUTO,
+                 filename: str | None = None, name: str | None = None, size: float | None = None):
+        name = name or _target_name(fp)
+        super().__init__(fp, frames, name)
+        pos, names = marker_table(take, name)
+        markers = pos.shape[1]
+        for n in names:
+            if "\t" in n or "\n" in n or not n.strip():
+                raise FormatError(f"marker name {n!r} cannot be written to TRC", name)
+        rate = self.rate = float(take.frame_rate)
+        meta = take.metadata or {}
+        self.first_frame = int(meta.get("first_frame", 1))
+        self.start_time = float(meta.get("start_time", 0.0))
+        self.markers = markers
+        if take.units is None:
+            raise FormatError("TRC files state their units and this take does not say its own: "
+                              "give them with --from-units UNIT (mm, cm, m, in)", name)
+        units = take.units
+        fname = filename or meta.get("trc_filename") or "mocapctl.trc"
+        rate_s = f"{rate:.2f}"
+        if float(rate_s) != rate:
+            rate_s = repr(rate)  # the shortest text that reads back as the same float
+        decimals = writer_precision(precision, figure_size(pos) if size is None else size)
+        cell = "%s" if decimals is None else f"%.{decimals}f"  # %s of a float64: its repr
+        self.fmt = "%d\t%s" + f"\t{cell}" * (3 * markers)
+        self.write_header(
+            f"PathFileType\t4\t(X/Y/Z)\t{fname}\n"
+            "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\t"
+            "OrigDataStartFrame\tOrigNumFrames\n"
+            f"{rate_s}\t{rate_s}\t{COUNT}\t{markers}\t{units}\t{rate_s}\t{self.first_frame}\t{COUNT}\n"
+            "Frame#\tTime\t" + "\t".join(f"{n}\t\t" for n in names) + "\n"
+            "\t\t" + "\t".join(f"X{i}\tY{i}\tZ{i}" for i in range(1, markers + 1)) + "\n\n")
+
+    def write(self, take: MarkerTake) -> None:
+        pos = self.positions(take, "a TRC")
+        frames = pos.shape[0]
+        if not frames:
+            return
+        index = np.arange(self.done, self.done + frames)
+        table = np.empty((frames, 2 + 3 * self.markers))
+        table[:, 0] = self.first_frame + index
+        table[:, 1] = self.start_time + index / self.rate
+        table[:, 2:] = pos.reshape(frames, -1)
+        # A few hundred rows of text at a time: strings of megabytes, made and freed chunk
+        # after chunk, fragment the C heap until it grows with the take (measured: +200 MB
+        # over a million frames); these do not.
+        for lo in range(0, frames, ROWS):
+            buf = io.StringIO()
+            # A tab ends every row, as OpenSim writes them: an unseen last marker's empty
+            # cells then still count (the reader strips one trailing tab per row).
+            np.savetxt(buf, table[lo:lo + ROWS], fmt=self.fmt, delimiter="\t", newline="\t\n")
+            # '%f' prints NaN as 'nan'; no number contains those letters, so blank them out.
+            self.text(buf.getvalue().replace("nan", ""))
+        self.done += frames

@@ -478,21 +478,20 @@ def test_cli_precision_is_refused_for_streams(run_cli, walk_bvh):
 def test_a_failing_writer_leaves_no_file(runner, walk_bvh, tmp_path, monkeypatch):
     """A writer that dies half way (a full disk, Ctrl-C): neither the output nor a temporary stays."""
 
-    def broken(take, target, precision=3):
-        with open(target, "w") as fp:
-            fp.write("frames = 12\tnummarkers = 11\thz = 30\n1 2")
-        raise OSError(28, "No space left on device", str(target))
+    def broken(self, take):
+        self.fp.write(b"1 2")
+        raise OSError(28, "No space left on device", self.name)
 
-    monkeypatch.setattr(aoa, "write", broken)
+    monkeypatch.setattr(aoa.Writer, "write", broken)
     res = runner.invoke(cli, ["convert", str(walk_bvh), str(tmp_path / "walk.aoa")])
     assert res.exit_code != 0
     assert sorted(p.name for p in tmp_path.iterdir()) == ["walk.bvh"]
 
-    def interrupted(take, target, precision=3):
-        open(target, "w").write("frames")
+    def interrupted(self, take):
+        self.fp.write(b"1 2")
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(aoa, "write", interrupted)
+    monkeypatch.setattr(aoa.Writer, "write", interrupted)
     with pytest.raises(KeyboardInterrupt):
         conv.convert(walk_bvh, tmp_path / "walk.aoa")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["walk.bvh"]

@@ -55,6 +55,13 @@ def convert(input_path, output_path, from_format, to_format, hierarchy, marker_m
     Notes (markers filled, bone lengths off) go to stderr, one line each.
 
     \b
+    Memory stays flat however long the take: frames are read, converted and
+    written 4096 at a time (BVH, C3D and streams read a block at a time; TRC,
+    AOA, CSV and ASF/AMC inputs are read whole). These read the whole take
+    first: markers to motion (inverse kinematics), --fps, --rotation-order,
+    --partial, and a stream as OUTPUT.
+
+    \b
       mocapctl convert walk.bvh walk.aoa
       mocapctl convert walk.aoa walk.bvh --hierarchy walk.bvh
       mocapctl capture --device bvh:walk.bvh | mocapctl convert - walk.aoa

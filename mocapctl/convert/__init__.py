@@ -2,11 +2,19 @@
 
 ``convert(INPUT, OUTPUT, opts)`` opens both with ``formats.open`` (the format
 from ``--from``/``--to``, a ``?format=``, the extension or the contents; ``-``
-is the stream on stdin/stdout), reads the input whole, turns it into what the
-output's format holds (:mod:`.transform`: forward kinematics for motion →
-markers, inverse kinematics for markers → motion, rotation order, lengths,
-frame rate) and writes it: to stdout, or to a file through a temporary one
-renamed into place when complete, never over an input.
+is the stream on stdin/stdout), turns the input into what the output's format
+holds (:mod:`.transform`: forward kinematics for motion → markers, inverse
+kinematics for markers → motion, rotation order, lengths, frame rate) and
+writes it: to stdout, or to a file through a temporary one renamed into place
+when complete, never over an input.
+
+Most conversions go a chunk of frames at a time (:func:`chunked`), so memory
+does not grow with the take: the input read a block at a time (BVH, C3D, a
+stream; the other formats are read whole), each chunk transformed and written
+as it comes (BVH, TRC, AOA, C3D, CSV outputs), a frame count the input's
+header did not give patched into the output's header at the end. Inverse
+kinematics (markers → motion), ``--fps``, ``--rotation-order`` (angles
+unwrapped across frames), ``--partial`` and stream outputs take the whole take.
 
 The parts: :mod:`.options` (:class:`Options`, :class:`ConvertError`),
 :mod:`.transform`, :mod:`.markers` (which marker is which joint),
@@ -45,8 +53,75 @@ def convert(input_path, output_path, opts: Options | None = None, from_format: s
     inputs = src.paths + [p for p in (opts.hierarchy, opts.marker_map) if p is not None]
     # The temporary output exists from here on, and is removed if anything fails.
     with files.atomic_path(dst.path, opts.force, inputs=inputs) as tmp:
-        dst.write(transform(read(src, opts), src, holds, opts), opts.precision, target=tmp)
+        if chunked(src, dst, opts):
+            write_chunks(src, dst, opts, tmp)
+        else:
+            dst.write(transform(read(src, opts), src, holds, opts), opts.precision, target=tmp)
     return opts
+
+
+CHUNK = 4096  # frames read, transformed and written at a time
+
+
+def chunked(src, dst, opts: Options) -> bool:
+    """Whether converting ``src`` to ``dst`` goes a chunk of frames at a time: when the
+    output's format writes in chunks and nothing asks for the whole take (inverse
+    kinematics solves markers into motion over the whole take; ``--fps`` looks ahead;
+    ``--rotation-order`` unwraps angles across frames; ``--partial`` keeps what a cut
+    stream gave)."""
+    if not dst.properties.writer or opts.fps is not None or opts.rotation_order or opts.partial:
+        return False
+    return not (dst.properties.holds == "motion" and src.properties.holds != "motion")
+
+
+def write_chunks(src, dst, opts: Options, path: str) -> None:
+    """Convert ``src`` into ``path`` (``dst``'s format) a chunk at a time; the bytes are those
+    the whole take would give (tests/test_output_checksums.py)."""
+    holds = dst.properties.holds
+    parts = src.takes(CHUNK)
+    first = next(parts)
+    frames = src.frame_count()  # a stream's: the header takes() read
+    auto = opts.precision is None and dst.properties.precision and holds == "markers"
+    again = not (src.is_stream and files.is_std(src.path))  # the input can be read a second time
+    if (frames is None and (dst.properties.name == "c3d" or auto)) or (auto and not again):
+        # C3D's parameters hold the count first; AUTO decimals need the figure's size first
+        take = join([first, *parts])
+        dst.write(transform(take, src, holds, opts), opts.precision, target=path)
+        return
+    extra = {}
+    if auto:  # the decimals that keep the whole take's figure exact: a first pass for its size
+        from formats._text import figure_size_chunks
+
+        sized = (transform(part, src, holds, opts).positions for part in src.takes(CHUNK))
+        extra["size"] = figure_size_chunks(sized, frames)
+    with open(path, "wb") as fp:
+        writer = None
+        for part in _chain(first, parts):
+            out = transform(part, src, holds, opts)
+            if writer is None:
+                writer = dst.writer(out, frames, opts.precision, target=fp, **extra)
+            writer.write(out)
+        writer.finish()
+
+
+def _chain(first, rest):
+    yield first
+    yield from rest
+
+
+def join(parts):
+    """One take of consecutive chunks (``File.takes``)."""
+    from dataclasses import replace
+
+    import numpy as np
+
+    from formats.model import Motion
+
+    head = parts[0]
+    if isinstance(head, Motion):
+        positions = None if any(p.positions is None for p in parts) else np.concatenate([p.positions for p in parts])
+        return replace(head, channels=np.concatenate([p.channels for p in parts]), positions=positions)
+    return replace(head, positions=np.concatenate([p.positions for p in parts]))
 
 
 def read(src, opts: Options):
