@@ -70,23 +70,38 @@ def read(source, name: str | None = None, partial: str = "no") -> MarkerTake:
 
 def read_chunks(source, size: int = 4096, name: str | None = None):
     """The take of a C3D file (a path) as MarkerTakes of up to ``size`` frames, in order,
-    read a block at a time (bounded memory); each has the metadata ``read`` gives."""
+    read a block at a time (bounded memory); each has the metadata ``read`` gives, and
+    together they are the take ``read`` gives (the up axis voted over the whole file by a
+    first pass, its notes on the first chunk only)."""
     path = source_name(source, name)
     with open(source, "rb") as fp:
-        head = fp.read(1 << 16)
-        info = _info(head, fp, path, whole=False)
-        total = info["frames"]
-        frame_bytes = _frame_bytes(info)
-        end = fp.seek(0, 2)
-        for lo in range(0, max(total, 1), size):
-            n = min(size, total - lo)
-            fp.seek(info["data_start"] + lo * frame_bytes)
-            data = fp.read(n * frame_bytes)
-            if len(data) < n * frame_bytes:
-                raise FormatError(f"{total} frames of {frame_bytes} bytes from byte {info['data_start']} need "
-                                  f"{info['data_start'] + total * frame_bytes} bytes, the file has {end}",
-                                  path, offset=end)
-            yield _decode_points(data, {**info, "frames": n}, path, start=0)
+        info = _info(fp.read(1 << 16), fp, path, whole=False)
+        length = fp.seek(0, 2)
+        start, total, frame_bytes, notes = _layout(info, path, length, partial=False)
+
+        def blocks():
+            for lo in range(0, total, size):
+                n = min(size, total - lo)
+                fp.seek(start + lo * frame_bytes)
+                yield _decode_points(fp.read(n * frame_bytes), {**info, "frames": n}, path, start=0)
+
+        votes = None
+        if _screen_axis(info["y_screen"]) is not None:  # a first pass: the markers' side of the floor
+            votes = np.zeros(2, dtype=np.int64)
+            for take in blocks():
+                votes += _up_votes(info["y_screen"], take.positions)
+        first = True
+        for take in (blocks() if total else [_decode_points(b"", {**info, "frames": 0}, path, start=0)]):
+            meta = take.metadata
+            meta.pop("notes", None)
+            if votes is not None:
+                take.up = _up_from_votes(info["y_screen"], votes, meta)
+            if first and notes:
+                meta["notes"] = notes + meta.get("notes", [])
+            if not first:
+                meta.pop("notes", None)
+            first = False
+            yield take
 
 
 def read_header(source, name: str | None = None):
@@ -94,6 +109,7 @@ def read_header(source, name: str | None = None):
     path = source_name(source, name)
     with open(source, "rb") as fp:
         info = _info(fp.read(1 << 16), fp, path, whole=False)
+        _layout(info, path, fp.seek(0, 2), partial=True)  # the checks read makes, but a cut file's count
     take = _decode_points(b"", {**info, "frames": 0}, path, start=0)
     return take.header().replace(frame_count=info["frames"])
 
@@ -135,6 +151,39 @@ def _info(data: bytes, fp, path: str, whole: bool = True) -> dict:
 def _frame_bytes(info: dict) -> int:
     word = 4 if info["is_float"] else 2
     return 4 * info["point_used"] * word + info["analog_used"] * info["analog_per_frame"] * word
+
+
+def _layout(info: dict, path: str, length: int, partial: bool) -> tuple:
+    """``(start, frames, frame_bytes, notes)`` of the data section in a file of ``length``
+    bytes: the header's frame count, checked against the bytes there are (``partial``: the
+    whole frames the file holds, with a note)."""
+    frames = info["frames"]
+    if info["rate"] <= 0 or not np.isfinite(info["rate"]):
+        raise FormatError(f"POINT:RATE is {info['rate']}, not a positive rate", path, offset=512)
+    if frames < 0:
+        raise FormatError(f"last frame comes before the first ({info['first_frame']})", path,
+                          offset=512)
+    frame_bytes = _frame_bytes(info)
+    start = info["data_start"]
+    if start < 512:
+        raise FormatError("the data section starts inside the header", path, offset=16)
+    if frame_bytes == 0 and frames > MAX_EMPTY_FRAMES:
+        # no points and no analog samples: nothing in the file holds the frames, so the count
+        # is only a claim (a 3 KB file said 4,294,967,295: ~100 hours of empty frames)
+        raise FormatError(f"the header claims {frames} frames, but with no points and no analog "
+                          f"channels the file holds none of them (at most {MAX_EMPTY_FRAMES} "
+                          "such frames are taken)", path, offset=512)
+    need = start + frames * frame_bytes
+    notes = []
+    if frames and need > length:
+        if not partial:
+            raise FormatError(f"{frames} frames of {frame_bytes} bytes from byte {start} need "
+                              f"{need} bytes, the file has {length} (--partial, or ?partial=yes, "
+                              "reads the frames it holds)", path, offset=length)
+        promised, frames = frames, max(0, length - start) // max(frame_bytes, 1)
+        notes.append(f"{path}: the file holds {frames} of the {promised} frames its header "
+                     f"promises (read with --partial)")
+    return start, frames, frame_bytes, notes
 
 
 def _describe(reader) -> dict:
@@ -190,34 +239,12 @@ def _decode_points(data: bytes, info: dict, path: str, start: int | None = None,
     """The take in ``data`` (the file, or ``info["frames"]`` frames from byte ``start``)."""
     points = info["point_used"]
     frames = info["frames"]
-    if info["rate"] <= 0 or not np.isfinite(info["rate"]):
-        raise FormatError(f"POINT:RATE is {info['rate']}, not a positive rate", path, offset=512)
-    if frames < 0:
-        raise FormatError(f"last frame comes before the first ({info['first_frame']})", path,
-                          offset=512)
     word = 4 if info["is_float"] else 2
     point_bytes = 4 * points * word
-    frame_bytes = point_bytes + info["analog_used"] * info["analog_per_frame"] * word
     if start is None:
-        start = info["data_start"]
-        if start < 512:
-            raise FormatError("the data section starts inside the header", path, offset=16)
-    if frame_bytes == 0 and frames > MAX_EMPTY_FRAMES:
-        # no points and no analog samples: nothing in the file holds the frames, so the count
-        # is only a claim (a 3 KB file said 4,294,967,295: ~100 hours of empty frames)
-        raise FormatError(f"the header claims {frames} frames, but with no points and no analog "
-                          f"channels the file holds none of them (at most {MAX_EMPTY_FRAMES} "
-                          "such frames are taken)", path, offset=512)
-    need = start + frames * frame_bytes
-    notes = []
-    if frames and need > len(data):
-        if not partial:
-            raise FormatError(f"{frames} frames of {frame_bytes} bytes from byte {start} need "
-                              f"{need} bytes, the file has {len(data)} (--partial, or ?partial=yes, "
-                              "reads the frames it holds)", path, offset=len(data))
-        promised, frames = frames, max(0, len(data) - start) // max(frame_bytes, 1)
-        notes.append(f"{path}: the file holds {frames} of the {promised} frames its header "
-                     f"promises (read with --partial)")
+        start, frames, frame_bytes, notes = _layout(info, path, len(data), partial)
+    else:  # frames from a block read by read_chunks, which checked the layout
+        frame_bytes, notes = _frame_bytes(info), []
     positions = np.full((frames, points, 3), np.nan) if not (frames and points) else None
     if positions is None:
         # One record per frame: the points, then the analog samples we skip (a view, no copy).
@@ -266,21 +293,44 @@ def _up_axis(y_screen: str, positions: np.ndarray, metadata: dict) -> str | None
 
     Its letter is trusted, its sign only where the markers agree: exporters differ
     (ezc3d's FP_Type3.c3d says ``-Z`` of markers 19 to 1180 mm above the floor). Lab
-    markers stand on the floor, so the sign is the side of 0 most of them are on; a
-    note says when that overrules the file.
+    markers stand on the floor, so the sign is the side of 0 most of them are on (a vote
+    that :func:`read_chunks` adds up over blocks); a note says when that overrules the file.
     """
+    return _up_from_votes(y_screen, _up_votes(y_screen, positions), metadata)
+
+
+def _screen_axis(y_screen: str) -> str | None:
+    """``POINT:Y_SCREEN`` as ``"+Z"``-style text, None when it is not an axis."""
     text = y_screen.strip().upper()
     if len(text) == 1:
         text = "+" + text
     if len(text) != 2 or text[0] not in "+-" or text[1] not in "XYZ":
         return None
-    axis = "xyz".index(text[1].lower())
-    declared = text[1].lower() if text[0] == "+" else "-" + text[1].lower()
+    return text
+
+
+def _up_votes(y_screen: str, positions: np.ndarray) -> np.ndarray:
+    """``[above, below]``: how many seen coordinates on the screen axis are >= 0 and < 0."""
+    text = _screen_axis(y_screen)
+    if text is None:
+        return np.zeros(2, dtype=np.int64)
     with np.errstate(invalid="ignore"):
-        heights = positions[..., axis][np.isfinite(positions[..., axis])]
-    if not heights.size:
+        heights = positions[..., "XYZ".index(text[1])]
+        heights = heights[np.isfinite(heights)]
+    below = int(np.count_nonzero(heights < 0))
+    return np.array([heights.size - below, below], dtype=np.int64)
+
+
+def _up_from_votes(y_screen: str, votes, metadata: dict) -> str | None:
+    text = _screen_axis(y_screen)
+    if text is None:
+        return None
+    axis = text[1].lower()
+    declared = axis if text[0] == "+" else "-" + axis
+    above, below = int(votes[0]), int(votes[1])
+    if not above + below:
         return declared
-    data_up = text[1].lower() if float(np.median(heights)) >= 0 else "-" + text[1].lower()
+    data_up = axis if above >= below else "-" + axis
     if data_up != declared:
         metadata.setdefault("notes", []).append(
             f"POINT:Y_SCREEN says {y_screen.strip()}, but the markers stand on the other side of "

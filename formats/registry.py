@@ -387,7 +387,7 @@ class File:
                 if empty:
                     yield take_of(h, None, None, self.name)
             return
-        if self.properties.chunks:
+        if self.properties.chunks and self.options.get("partial", "no") != "yes":  # a cut file: read whole
             for take in self._module().read_chunks(self.path, size, name=self.name):
                 take.metadata.setdefault("source", self.source)
                 yield take

@@ -80,12 +80,14 @@ def write_chunks(src, dst, opts: Options, path: str) -> None:
     holds = dst.properties.holds
     parts = src.takes(CHUNK)
     first = next(parts)
+    _remark(first, src, opts, empty=False)  # the reader's remarks are the first chunk's
     frames = src.frame_count()  # a stream's: the header takes() read
     auto = opts.precision is None and dst.properties.precision and holds == "markers"
     again = not (src.is_stream and files.is_std(src.path))  # the input can be read a second time
     if (frames is None and (dst.properties.name == "c3d" or auto)) or (auto and not again):
         # C3D's parameters hold the count first; AUTO decimals need the figure's size first
         take = join([first, *parts])
+        _remark(take, src, opts, notes=False)
         dst.write(transform(take, src, holds, opts), opts.precision, target=path)
         return
     extra = {}
@@ -101,6 +103,7 @@ def write_chunks(src, dst, opts: Options, path: str) -> None:
             if writer is None:
                 writer = dst.writer(out, frames, opts.precision, target=fp, **extra)
             writer.write(out)
+        _remark(first, src, opts, notes=False, empty=writer.done == 0)
         writer.finish()
 
 
@@ -124,16 +127,24 @@ def join(parts):
     return replace(head, positions=np.concatenate([p.positions for p in parts]))
 
 
+def _remark(take, src, opts: Options, notes: bool = True, empty: bool | None = None) -> None:
+    """Add to ``opts.notes`` the reader's remarks on ``take`` (a Time column, --partial) and,
+    when the take has no frames (``empty``; None: ``take`` is the whole take), that the output
+    has none either."""
+    if notes:
+        opts.notes.extend(take.metadata.get("notes", ()))
+    if take.frame_count == 0 if empty is None else empty:
+        how = (f"; give it one: '{src.path}?motion=TAKE.amc'" if src.properties.name == "asf" else "")
+        opts.notes.append(f"{src.name}: the take has no frames, so neither has the output{how}")
+
+
 def read(src, opts: Options):
     """What ``src`` (a ``formats`` File) holds: a Motion or a MarkerTake. A stream cut off
     before its end record is an error, unless ``opts.partial``: then the frames that
     arrived are the take, and a note says how many."""
     try:
         take = src.read()
-        opts.notes.extend(take.metadata.get("notes", ()))  # the reader's remarks (a Time column, --partial)
-        if take.frame_count == 0:
-            how = (f"; give it one: '{src.path}?motion=TAKE.amc'" if src.properties.name == "asf" else "")
-            opts.notes.append(f"{src.name}: the take has no frames, so neither has the output{how}")
+        _remark(take, src, opts)
         return take
     except TruncatedStreamError as e:
         partial = getattr(e, "partial", None)  # None: cut inside its header
