@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 from formats.errors import FormatError, MissingLibraryError
 
 STREAM = "stream"
+READER_CHUNK = 4096  # frames a file's reader() reads at a time, for formats that can
 #: files that hold a frame stream (``docs/stream.md``)
 STREAM_EXTENSIONS = (".ndjson", ".jsonl")
 
@@ -333,10 +334,16 @@ class File:
     def reader(self, live: bool = False):
         """The take as a stream of frames: a :class:`~formats.stream.StreamReader` for a
         stream (``live``: able to tell when the next frame has not arrived yet, for
-        ``batches``), else a :class:`~formats.stream.TakeReader` over the file's take."""
+        ``batches``), else a :class:`~formats.stream.TakeReader` over the file's take (BVH
+        and C3D: over its :meth:`takes`, read a block at a time, in bounded memory)."""
         from formats import stream
 
         if not self.is_stream:
+            if self.properties.chunks and self._take is None and self.options.get("partial", "no") != "yes":
+                parts = self.takes(READER_CHUNK)
+                first = next(parts)
+                header = first.header(self.source).replace(frame_count=self.frame_count())
+                return stream.TakeReader(first, self.name, self.source, rest=parts, header=header)
             return stream.TakeReader(self.read(), self.name, self.source)
         fp = sys.stdin.buffer if is_std(self.path) else builtins.open(self.path, "rb")
         if not is_std(self.path):

@@ -146,16 +146,31 @@ def test_a_long_stream_is_not_kept_in_memory(tmp_path):
         assert sum(len(c) for c in take.chunks()) == 300
 
 
-def test_a_file_is_framed_whole(tmp_path):
-    """A file is read whole anyway: its head (what the camera frames) is every frame."""
+def test_a_file_is_framed_whole_in_a_first_pass(tmp_path):
+    """A BVH file is read a block at a time: the head keeps its first second only, and the
+    camera frames every frame, from a first pass over them (the same numbers as framing all
+    of them at once); a format read whole keeps it all as its head."""
     import formats
+    from hal.kinematics import forward
+    from mocapctl.convert.transform import fk_markers
     from mocapctl.raster import takes
+    from mocapctl.raster.renderer import Framing
 
+    motion = swing_motion(300, 30.0)
     path = tmp_path / "long.bvh"
-    formats.open(path, writing=True).write(swing_motion(300, 30.0))
+    formats.open(path, writing=True).write(motion)
     with formats.open(path) as f:
         take = takes.from_file(f)
-        assert len(take.head) == 300 and take.frame_count == 300
+        assert 30 <= len(take.head) < 300 and take.frame_count == 300  # a second, in chunks of 32
+        got = take.survey.framing()
+        assert sum(len(c) for c in take.chunks()) == 300
+    want = Framing.of(forward(motion.skeleton, formats.open(path).read().channels))
+    np.testing.assert_array_equal(got.center, want.center)
+    assert (got.radius, got.scale, got.ground_y) == (want.radius, want.scale, want.ground_y)
+    aoa = tmp_path / "long.aoa"
+    formats.open(aoa, writing=True).write(fk_markers(motion))
+    with formats.open(aoa) as f:
+        assert len(takes.from_file(f).head) == 300
 
 
 # --------------------------------------------------------------------------- bad input

@@ -21,10 +21,15 @@ def _c3d_take(corpus):
         return takes.from_file(f)
 
 
+def _frames(take) -> np.ndarray:
+    """Every frame of ``take`` (Y up, as drawn)."""
+    return np.concatenate(list(take.chunks()))
+
+
 def test_links_join_the_markers_of_one_segment_and_never_cross_a_joint_or_the_body(corpus):
     take = _c3d_take(corpus)
     names = take.names
-    pairs = {frozenset((names[a], names[b])) for a, b in rigid_links(take.head, names)}
+    pairs = {frozenset((names[a], names[b])) for a, b in rigid_links(_frames(take), names)}
     assert len(pairs) > 30
     for thigh in (("LTH1", "LTH2"), ("RTH1", "RTH2"), ("LTB1", "LTB2"), ("LPSI", "RPSI"), ("C7", "T10")):
         assert frozenset(thigh) in pairs, thigh
@@ -59,9 +64,8 @@ def test_link_colours_follow_the_side_of_their_markers_daz_names_included():
     assert np.isfinite(v).all()
 
 
-def _figure_pixels(take, opts, frame):
-    """Rows on screen between the highest and lowest marker of ``frame``."""
-    pos = take.head[frame]
+def _figure_pixels(take, opts, pos):
+    """Rows on screen between the highest and lowest marker of ``pos`` (a frame)."""
     _, cam = job._setup(take, opts, pos)
     rows = cam.project(pos[np.isfinite(pos).all(axis=1)])[:, 1]
     return (rows.max() - rows.min()) / opts.height
@@ -69,8 +73,9 @@ def _figure_pixels(take, opts, frame):
 
 def test_the_camera_frames_a_walking_figure_so_that_it_fills_the_picture(corpus):
     take = _c3d_take(corpus)  # 5.5 m of walking across the lab
-    auto = _figure_pixels(take, job.Options(width=640, height=360), 400)
-    fixed = _figure_pixels(take, job.Options(width=640, height=360, camera="fixed"), 400)
+    frame = _frames(_c3d_take(corpus))[400]
+    auto = _figure_pixels(take, job.Options(width=640, height=360), frame)
+    fixed = _figure_pixels(take, job.Options(width=640, height=360, camera="fixed"), frame)
     assert auto > 0.5 > 0.25 > fixed  # auto follows: the figure, not the path, fills the frame
     opts = job.Options(camera="fixed")
     job._setup(take, opts)

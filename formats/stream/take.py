@@ -19,7 +19,7 @@ from typing import Iterator
 import numpy as np
 
 from formats.model import Header, MarkerTake, Motion
-from formats.stream.arrays import channels_array, frames_of, positions_array
+from formats.stream.arrays import channels_array, frame_record, frames_of, positions_array
 from formats.stream.codec import StreamError, StreamReader, StreamWriter, TruncatedStreamError
 
 CHUNK = 4096  # frames turned into arrays at a time
@@ -144,10 +144,12 @@ class TakeReader:
     ``chunks(n)``, ``end``/``end_reason`` once the frames ran out, ``frames_read``.
     """
 
-    def __init__(self, take: Motion | MarkerTake, name: str, source: str | None = None):
+    def __init__(self, take: Motion | MarkerTake, name: str, source: str | None = None, rest=(),
+                 header: Header | None = None):
         self.take = take
         self.name = name
-        self.header = take.header(source)
+        self.header = take.header(source) if header is None else header
+        self.rest = rest  # more takes, the frames after ``take``'s (a file read a chunk at a time)
         self.frames_read = 0
         self.end: dict | None = None
         self.line = None
@@ -157,11 +159,22 @@ class TakeReader:
         return (self.end or {}).get("reason", "complete")
 
     def chunks(self, size: int) -> Iterator[list[dict]]:
-        for batch in frames_of(self.take, size, self.frames_read):
-            n = self.frames_read
-            self.frames_read += len(batch)
-            # "type" and "index" first, as a parsed stream frame has them (and the writer keeps)
-            yield [{"type": "frame", "index": n + i, **f} for i, f in enumerate(batch)]
+        done = 0  # frames before the current take
+        for take in _chain(self.take, self.rest):
+            channels = take.channels if isinstance(take, Motion) else None
+            positions, rate = take.positions, take.frame_rate
+            for lo in range(max(0, self.frames_read - done), take.frame_count, max(1, size)):
+                hi = min(take.frame_count, lo + size)
+                n = self.frames_read
+                # "type" and "index" first, as a parsed stream frame has them (and the writer keeps);
+                # time is the index in the whole take over the rate, as frame_records gives
+                batch = [{"type": "frame", "index": n + k,
+                          **frame_record((done + i) / rate, None if channels is None else channels[i],
+                                         None if positions is None else positions[i])}
+                         for k, i in enumerate(range(lo, hi))]
+                self.frames_read += len(batch)
+                yield batch
+            done += take.frame_count
         self.end = {"type": "end", "frames": self.frames_read, "reason": "complete"}
 
     batches = chunks
@@ -169,3 +182,8 @@ class TakeReader:
     def __iter__(self) -> Iterator[dict]:
         for batch in self.chunks(256):
             yield from batch
+
+
+def _chain(first, rest):
+    yield first
+    yield from rest

@@ -21,7 +21,7 @@ import formats
 from mocapctl.raster import takes
 from mocapctl.raster.camera import Camera, follows
 from mocapctl.raster.errors import RenderError
-from mocapctl.raster.renderer import Framing, Renderer, Style, camera_for
+from mocapctl.raster.renderer import Renderer, Style, camera_for
 
 OUTPUT_KINDS = {".mp4": "mp4", ".gif": "gif", ".png": "png", ".glb": "mesh", ".obj": "mesh", ".ply": "mesh"}
 GIF_MAX_FPS = 25.0  # GIF delays are whole centiseconds and browsers slow down anything under 2
@@ -166,7 +166,8 @@ def figure_for(take, scale: float, camera: Camera | None = None, ssaa: int = 1):
         px = camera.height * ssaa / 2.0 / math.tan(math.radians(camera.fovy) / 2.0) / camera.distance
         meshes = UnitMeshes.for_pixels(0.02 * scale * px, 0.014 * scale * px)
     if take.markers:
-        return Figure.for_markers(take.count, take.names, take.hierarchy, scale, take.head, meshes=meshes)
+        return Figure.for_markers(take.count, take.names, take.hierarchy, scale, take.survey.link_frames,
+                                  meshes=meshes)
     return Figure.for_skeleton(take.hierarchy, scale, meshes=meshes)
 
 
@@ -185,7 +186,7 @@ def _pick_frame(take, n: int) -> np.ndarray:
 
 
 def _setup(take, opts: Options, first=None):
-    framing = Framing.of(take.head)
+    framing = take.survey.framing()
     opts.follow = follows("follow" if opts.follow else opts.camera, framing.radius, framing.scale)
     if opts.follow:
         c = _centroid(take.head[0] if first is None else first)
@@ -205,27 +206,22 @@ def render_still(take, opts: Options):
 
 def posed_mesh(take, frame: int):
     """The figure of one frame as a trimesh mesh (world coordinates, the take's units)."""
-    framing = Framing.of(take.head)
+    framing = take.survey.framing()
     from mocapctl.raster.scene import Figure, UnitMeshes
 
     fine = UnitMeshes.make((16, 8), 2)  # a mesh file is looked at closely
     if take.markers:
-        figure = Figure.for_markers(take.count, take.names, take.hierarchy, framing.scale, take.head,
-                                    meshes=fine)
+        figure = Figure.for_markers(take.count, take.names, take.hierarchy, framing.scale,
+                                    take.survey.link_frames, meshes=fine)
     else:
         figure = Figure.for_skeleton(take.hierarchy, framing.scale, meshes=fine)
     return figure.trimesh(_pick_frame(take, frame))
 
 
-PALETTE_SAMPLES = 24  # frames a GIF's palette is made from
-
-
-def palette_samples(take, renderer: Renderer, count: int = PALETTE_SAMPLES) -> list[np.ndarray]:
-    """Up to ``count`` frames of ``take.head`` (all of a file, the first second of a
-    stream), evenly spread and rendered: what a GIF's one palette is made from."""
-    head = take.head
-    picks = np.unique(np.linspace(0, len(head) - 1, min(count, len(head))).round().astype(int))
-    return [renderer.render(head[i]) for i in picks]
+def palette_samples(take, renderer: Renderer) -> list[np.ndarray]:
+    """The survey's palette frames (``PALETTE_SAMPLES``, evenly spread over a file, over the
+    first second of a stream), rendered: what a GIF's one palette is made from."""
+    return [renderer.render(p) for p in take.survey.palette_frames]
 
 
 def renderer_for(take, opts: Options) -> Renderer:

@@ -15,7 +15,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from formats._text import figure_size
 from mocapctl.raster.camera import Camera, fit_distance, normalize
 from mocapctl.raster.errors import RenderError
 
@@ -51,20 +50,20 @@ class Framing:
     ground_y: float
 
     @classmethod
-    def of(cls, positions: np.ndarray, sample: int = 64) -> "Framing":
-        """Frame ``(F, J, 3)`` positions (NaN allowed)."""
+    def of(cls, positions: np.ndarray) -> "Framing":
+        """Frame ``(F, J, 3)`` positions (NaN allowed): a :class:`~mocapctl.raster.survey.Survey`
+        of them, which frames a take fed a chunk at a time the same way."""
+        from mocapctl.raster.survey import Survey
+
         p = np.asarray(positions, dtype=np.float64)
-        finite = np.isfinite(p).all(axis=2)
-        if not finite.any():
-            raise RenderError("the take has no finite positions to frame")
-        pts = p[finite]
-        lo, hi = pts.min(axis=0), pts.max(axis=0)
-        scale = figure_size(p, sample)
-        if not scale > 0:  # a single point: any size will do
-            scale = max(float(np.abs(pts).max()), 1.0)
+        return Survey.of([p], len(p)).framing()
+
+    @classmethod
+    def of_bounds(cls, lo, hi, scale: float) -> "Framing":
+        """The framing of points within ``lo``..``hi`` (per axis) of a figure of size ``scale``."""
         ground = float(lo[1]) - 0.022 * scale
-        hi_g = hi.copy()
-        lo_g = lo.copy()
+        hi_g = np.array(hi, dtype=np.float64)
+        lo_g = np.array(lo, dtype=np.float64)
         lo_g[1] = ground
         center = (lo_g + hi_g) / 2.0
         radius = max(float(np.linalg.norm(hi_g - lo_g)) / 2.0, 0.25 * scale)

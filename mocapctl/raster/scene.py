@@ -29,6 +29,7 @@ import numpy as np
 
 from formats._text import figure_size
 from formats.conventions import CENTRE, side_of
+from mocapctl.raster.survey import LINK_SAMPLE
 
 # default palette (linear 0..1 RGB), indexed by side (formats.conventions.LEFT ...): left blue, centre grey, right orange-red
 SIDE_RGB = np.array([[0.22, 0.49, 0.85], [0.62, 0.64, 0.68], [0.89, 0.36, 0.24]])
@@ -39,7 +40,6 @@ JOINT_DARKEN = 0.8  # spheres a little darker than their bones
 RIGID_SPREAD = 0.02
 LINK_REACH = 0.35  # links no longer than this share of the figure's size
 LINKS_PER_MARKER = 3  # each marker keeps its nearest rigid partners only
-LINK_SAMPLE = 240  # frames looked at, evenly spaced over the take
 
 
 def rigid_links(positions: np.ndarray, names=None, size: float | None = None) -> np.ndarray:

@@ -4,9 +4,16 @@ A ``Take`` knows its frame rate, the names and hierarchy of its points, and
 yields ``(n, count, 3)`` position chunks from the start, Y up: a take is
 turned first from the up axis ``render --up`` gives, else the one its header
 declares (a C3D's Z, a ``normalise``d stream's), else the one its frames show
-(:func:`guess_up`: the axis the figure is tallest along, a note says so). Its ``head`` holds what automatic framing looks at: the first second
-(at most) of a stream, which keeps only that in memory; all of a file, which
-is read whole anyway.
+(:func:`guess_up`: the axis the figure is tallest along, a note says so).
+
+Its ``survey`` (:class:`~mocapctl.raster.survey.Survey`) is what automatic
+framing, rigid marker links and a GIF's palette look at: every frame of a file,
+of the first second (at most) of a stream, which keeps only that in memory. A
+file read whole anyway (TRC, AOA, CSV, ASF/AMC) is surveyed from memory; one
+read a block at a time (BVH, C3D) in a first pass over its blocks, so a take of
+any length is drawn in flat memory (with a pass before that to guess the up
+axis, when a C3D does not say it). ``head`` holds the first frames (all of a
+file read whole, the first second of the others).
 
 There is one way in, :func:`from_file`, and one way from frames to positions:
 the file's :meth:`~formats.registry.File.reader` (a stream's frames as they
@@ -17,7 +24,6 @@ come with the frames are kept, joint angles without them go through
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass
 from typing import Iterator
 
@@ -25,6 +31,7 @@ import numpy as np
 
 from hal import kinematics
 from mocapctl.raster.errors import RenderError
+from mocapctl.raster.survey import Survey, UpGuess
 
 CHUNK = 32
 
@@ -41,6 +48,7 @@ class Take:
     frame_count: int | None = None  # None: not known (a stream without frame_count)
     source: str = ""  # what messages call it: the file's name, or <stdin>
     up: str = "y"  # the source's axis that is drawn up (declared, --up, or guessed)
+    survey: object = None  # mocapctl.raster.survey.Survey of what is framed (see the module)
 
     def chunks(self) -> Iterator[np.ndarray]:
         """Every frame's positions from the start, in chunks (call once)."""
@@ -57,18 +65,20 @@ def from_file(f, hierarchy=None, up: str | None = None, note=None) -> Take:
     ``up``, ``note``: as :func:`from_reader`.
     """
     reader = f.reader()
-    head = max(1, int(round(reader.header.frame_rate))) if f.is_stream else None
-    return from_reader(reader, hierarchy, head, up, note)
+    second = max(1, int(round(reader.header.frame_rate)))
+    if not f.is_stream and not isinstance(reader.rest, tuple):  # more blocks to come: two passes
+        if up is None and reader.header.up is None:  # a pass to guess it
+            up = _guessed(_positions(f.reader(), hierarchy), reader.header.names, reader.name, note)
+        take = from_reader(reader, hierarchy, second, up, note, survey=False)
+        again = from_reader(f.reader(), hierarchy, 1, take.up, survey=False)
+        take.survey = Survey.of(again.chunks(), take.frame_count)
+        return take
+    return from_reader(reader, hierarchy, second if f.is_stream else None, up, note)
 
 
-def from_reader(reader, hierarchy=None, head: int | None = None, up: str | None = None,
-                note=None) -> Take:
-    """The take of ``reader`` (what ``File.reader()`` gives: a StreamReader or a TakeReader),
-    buffering ``head`` frames for framing (None: every frame).
-
-    ``up``: the take's up axis (``render --up``), over what its header says; when
-    neither says, :func:`guess_up` finds it from the buffered frames and ``note``
-    (a callable taking one line, or None) is told so."""
+def _positions(reader, hierarchy=None) -> Iterator[np.ndarray]:
+    """``(n, count, 3)`` positions of ``reader``'s frames, as the take holds them: those
+    that came with the frames, else forward kinematics of the joint angles."""
     from formats.stream import channels_array, positions_array
 
     h = reader.header
@@ -90,7 +100,32 @@ def from_reader(reader, hierarchy=None, head: int | None = None, up: str | None 
             out[have] = positions_array([frames[i] for i in have], count, name)
         return out
 
-    raw = (to_positions(c) for c in reader.chunks(CHUNK))
+    return (to_positions(c) for c in reader.chunks(CHUNK))
+
+
+def _guessed(chunks, names, name: str, note) -> str:
+    """:func:`guess_up` over every chunk, and ``note`` told so."""
+    guess = UpGuess(names, HIGH_WORDS, LOW_WORDS)
+    for c in chunks:
+        guess.add(c)
+    axis = guess.axis()
+    if note is not None:
+        note(f"{name} does not say its up axis: drawing {axis} up, the axis the figure is "
+             "tallest along (--up to choose)")
+    return axis
+
+
+def from_reader(reader, hierarchy=None, head: int | None = None, up: str | None = None,
+                note=None, survey: bool = True) -> Take:
+    """The take of ``reader`` (what ``File.reader()`` gives: a StreamReader or a TakeReader),
+    buffering ``head`` frames (None: every frame), surveyed (``survey``) for framing.
+
+    ``up``: the take's up axis (``render --up``), over what its header says; when
+    neither says, :func:`guess_up` finds it from the buffered frames and ``note``
+    (a callable taking one line, or None) is told so."""
+    h = reader.header
+    name = reader.name
+    raw = _positions(reader, hierarchy)
     buffered: list[np.ndarray] = []
     got = 0
     for c in raw:
@@ -105,18 +140,16 @@ def from_reader(reader, hierarchy=None, head: int | None = None, up: str | None 
     if axis is None:
         axis = h.up
     if axis is None:
-        axis = guess_up(first, h.names)
-        if note is not None:
-            note(f"{name} does not say its up axis: drawing {axis} up, the axis the figure is "
-                 "tallest along (--up to choose)")
+        axis = _guessed([first], h.names, name, note)
     if forward is not None and not _perpendicular(axis, forward):
         forward = None  # --up overrules the header's axes: its forward goes with them
     basis = y_up_basis(axis, forward, name)
     chunks = raw if basis is None else (c @ basis.T for c in raw)
     if basis is not None:
         first = first @ basis.T
-    return Take(h.frame_rate, count, h.names, hierarchy if hierarchy is not None else skeleton, markers,
-                first, chunks, h.frame_count, name, axis)
+    return Take(h.frame_rate, h.position_count, h.names, hierarchy if hierarchy is not None else h.skeleton,
+                h.markers is not None, first, chunks, h.frame_count, name, axis,
+                Survey.of([first], len(first)) if survey else None)
 
 
 #: words of marker and joint names above the hips and at the feet (lower case, in the
@@ -129,30 +162,11 @@ def guess_up(positions: np.ndarray, names=None) -> str:
     """The up axis of ``(F, N, 3)`` positions whose source does not say: the axis along which
     the figure is tallest (the median over frames of each frame's extent), pointing from
     the feet to the head where names say which is which (``HIGH_WORDS``, ``LOW_WORDS``),
-    else to the side of 0 most points are on (labs put the floor at 0)."""
-    p = np.asarray(positions, dtype=np.float64)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # frames with every marker missing
-        extent = np.nanmedian(np.nanmax(p, axis=1) - np.nanmin(p, axis=1), axis=0)
-    if not np.isfinite(extent).any():
-        return "y"
-    k = int(np.nanargmax(extent))
-    along = p[..., k]
-    sign = None
-    if names:
-        low = [n.lower() for n in names]
-        high_i = [i for i, n in enumerate(low) if any(w in n for w in HIGH_WORDS)]
-        low_i = [i for i, n in enumerate(low) if any(w in n for w in LOW_WORDS)]
-        if high_i and low_i:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", RuntimeWarning)
-                a, b = np.nanmean(along[:, high_i]), np.nanmean(along[:, low_i])
-            if np.isfinite(a) and np.isfinite(b) and a != b:
-                sign = 1.0 if a > b else -1.0
-    if sign is None:
-        seen = along[np.isfinite(along)]
-        sign = -1.0 if seen.size and float(np.median(seen)) < 0 else 1.0
-    return "xyz"[k] if sign > 0 else "-" + "xyz"[k]
+    else to the side of 0 more than half the points are on (labs put the floor at 0).
+    (:class:`~mocapctl.raster.survey.UpGuess`, which takes a take a chunk at a time.)"""
+    guess = UpGuess(names, HIGH_WORDS, LOW_WORDS)
+    guess.add(positions)
+    return guess.axis()
 
 
 def _perpendicular(a: str, b: str) -> bool:
