@@ -51,12 +51,12 @@ def test_a_stream_without_a_frame_count_gets_it_patched_in(tmp_path, monkeypatch
         if ext == "bvh":
             continue  # markers solve into motion over the whole take
         out = tmp_path / f"out.{ext}"
-        _convert(src, out, 16, monkeypatch, from_units="mm")
+        _convert(src, out, 16, monkeypatch, precision=6, from_units="cm")  # AUTO decimals would read the stream whole
         back = formats.open(out).read()
         assert back.frame_count == 180 and np.allclose(back.positions, take.positions, atol=1e-3, equal_nan=True)
         assert formats.open(out).read_header().frame_count == 180
     c3d = tmp_path / "out.c3d"  # the count goes first into C3D's parameters: read whole, then written
-    _convert(src, c3d, 16, monkeypatch, from_units="mm")
+    _convert(src, c3d, 16, monkeypatch, from_units="cm")
     assert formats.open(c3d).read().frame_count == 180
 
 
