@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import math
 import os
 
 
@@ -87,6 +88,19 @@ def marker_table(take, target) -> tuple:
     if len(names) != markers:
         raise FormatError(f"{len(names)} names for {markers} markers", target_name(target))
     return pos, names
+
+
+def writable_rate(rate, target, field: str) -> float:
+    """``rate`` (a take's frame rate) as a float for a header's ``field``; a FormatError
+    naming ``target`` unless it is positive and finite, so that no writer writes a file its
+    reader refuses (a one-row CSV has no time step, so no rate: ``?rate=`` gives one)."""
+    from formats.errors import FormatError
+
+    value = float(rate)
+    if not math.isfinite(value) or value <= 0:
+        raise FormatError(f"cannot write {field} {value!r}: the take's frame rate must be positive "
+                          "(a one-row CSV has none: give it, e.g. 'take.csv?rate=120')", target_name(target))
+    return value
 
 
 COUNT = "\x00frames\x00"  # where a header being written holds the frame count

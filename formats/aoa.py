@@ -18,12 +18,12 @@ reads back as a missing marker (all three NaN). Markers have no names.
 from __future__ import annotations
 
 import io
-import math
 import re
 
 import numpy as np
 
-from formats._source import COUNT, ChunkWriter, TextSink, binary_target, read_bytes as read_all, source_name
+from formats._source import COUNT, ChunkWriter, TextSink, binary_target, read_bytes as read_all, source_name, \
+    writable_rate
 from formats._text import AUTO, BOM, decode, figure_size, line_count, number, parse_table, write_rows, writer_precision
 from formats.errors import FormatError
 from formats.model import MarkerTake
@@ -150,8 +150,7 @@ class Writer(ChunkWriter):
         pos = self._positions(take)
         # AUTO: the decimals the figure's size needs (``size``: the whole take's, when ``take`` is its first chunk)
         self.precision = writer_precision(precision, figure_size(pos) if size is None else size)
-        if not math.isfinite(take.frame_rate) or take.frame_rate <= 0:
-            raise FormatError(f"cannot write hz = {take.frame_rate!r}", name)
+        writable_rate(take.frame_rate, name, "hz =")
         comment = str(take.metadata.get("comment") or "AOA file written by mocapctl")
         comment = " ".join(comment.split()) or "AOA file written by mocapctl"
         if _PAIR.search(comment):

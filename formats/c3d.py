@@ -28,7 +28,7 @@ import warnings
 
 import numpy as np
 
-from formats._source import ChunkWriter, marker_table, open_target, read_bytes, source_name
+from formats._source import ChunkWriter, marker_table, open_target, writable_rate, read_bytes, source_name
 from formats._source import target_name as _target_name
 from formats.errors import FormatError
 from formats.model import MarkerTake
@@ -375,6 +375,7 @@ class Writer(ChunkWriter):
         if take.units is None:
             raise FormatError("C3D files state their units (POINT:UNITS) and this take does not say "
                               "its own: give them with --from-units UNIT (mm, cm, m, in)", self.name)
+        rate = writable_rate(take.frame_rate, self.name, "POINT:RATE")
         self.markers = markers
         units = take.units.ljust(4)
 
@@ -389,7 +390,7 @@ class Writer(ChunkWriter):
             def __getitem__(self, i):
                 return np.zeros((markers, 5), np.float32), np.zeros((0, 0), np.float32)
 
-        writer = Header(point_rate=float(take.frame_rate), point_scale=-1.0, point_units=units)
+        writer = Header(point_rate=rate, point_scale=-1.0, point_units=units)
         writer.set_point_labels(names)
         first = int((take.metadata or {}).get("first_frame", 1))
         writer.set_start_frame(max(first, 1))

@@ -24,7 +24,7 @@ import re
 
 import numpy as np
 
-from formats._source import COUNT, ROWS, ChunkWriter, marker_table, open_target, read_bytes, source_name
+from formats._source import COUNT, ROWS, ChunkWriter, marker_table, writable_rate, open_target, read_bytes, source_name
 from formats._source import target_name as _target_name
 from formats._text import AUTO, even_rate, figure_size, fits_rate, locate_bad_cell, printed_decimals, \
     writer_precision
@@ -396,7 +396,7 @@ class Writer(ChunkWriter):
         for n in names:
             if "\t" in n or "\n" in n or not n.strip():
                 raise FormatError(f"marker name {n!r} cannot be written to TRC", name)
-        rate = self.rate = float(take.frame_rate)
+        rate = self.rate = writable_rate(take.frame_rate, name, "DataRate")
         meta = take.metadata or {}
         self.first_frame = int(meta.get("first_frame", 1))
         self.start_time = float(meta.get("start_time", 0.0))

@@ -149,6 +149,39 @@ def test_render_size_100000_is_a_usage_error(tmp_path):
     assert r.returncode == 2 and "at most 8192" in r.stderr.decode()
 
 
+def test_render_of_a_value_of_1e308_is_exit_2_naming_the_file(tmp_path):
+    text = open(WALK).read()
+    head, _, rows = text.partition("Frame Time:")
+    first, rest = rows.split("\n", 1)[1].split("\n", 1)
+    f = tmp_path / "far.bvh"
+    f.write_text(head + "Frame Time:" + rows.split("\n", 1)[0] + "\n" + " ".join(["1e308", *first.split()[1:]])
+                 + "\n" + rest)
+    r = main_cli("render", str(f), "-o", str(tmp_path / "x.png"))
+    assert r.returncode == 2, r.stderr
+    line = one_line(r)  # no overflow warnings before it
+    assert line.startswith(f"mocapctl: error: {f}: ") and "1e+308 from the origin" in line
+    assert not (tmp_path / "x.png").exists()
+
+
+@pytest.mark.parametrize("ext, field", [("c3d", "POINT:RATE"), ("trc", "DataRate"), ("aoa", "hz =")])
+def test_a_take_without_a_rate_is_refused_by_every_marker_writer(tmp_path, ext, field):
+    """A one-row CSV has no time step, so no rate: no writer writes a file its reader refuses."""
+    src = tmp_path / "one.csv"
+    src.write_text("time,a_x,a_y,a_z\n0,1,2,3\n")
+    out = tmp_path / f"one.{ext}"
+    r = main_cli("convert", str(src), str(out), "--from-units", "mm")
+    assert r.returncode == 2, r.stderr
+    assert one_line(r) == (f"mocapctl: error: {out}: cannot write {field} 0.0: the take's frame rate must be "
+                           "positive (a one-row CSV has none: give it, e.g. 'take.csv?rate=120')")
+    assert not out.exists()
+    r = main_cli("convert", f"{src}?rate=120", str(out), "--from-units", "mm")
+    assert r.returncode == 0, r.stderr
+    import formats
+
+    back = formats.open(out).read()
+    assert back.frame_rate == 120.0 and np.allclose(back.positions[0, 0], [1, 2, 3])
+
+
 def _chain_asf(depth: int) -> str:
     bones = "".join(f"  begin\n     id {i + 1}\n     name b{i}\n     direction 0 1 0\n     length 1.0\n"
                     f"     axis 0 0 0  XYZ\n    dof rx\n  end\n" for i in range(depth))

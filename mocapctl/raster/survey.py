@@ -25,6 +25,9 @@ from mocapctl.raster.errors import RenderError
 FIGURE_SAMPLE = 64  # frames figure_size looks at (formats._text.figure_size's default)
 LINK_SAMPLE = 240  # frames rigid_links looks at, evenly spaced over the take
 PALETTE_SAMPLES = 24  # frames a GIF's palette is made from, evenly spread
+#: the farthest a point may be from the origin to be drawn (a billion km in mm): past it the
+#: camera's arithmetic overflows, and it is a corrupt value, not a figure
+MAX_COORDINATE = 1e15
 
 
 def palette_picks(frames: int, count: int = PALETTE_SAMPLES) -> np.ndarray:
@@ -41,8 +44,9 @@ class Survey:
     ``link_frames`` (the frames rigid links are found from), ``palette_frames``.
     """
 
-    def __init__(self, frames: int):
+    def __init__(self, frames: int, name: str = "the take"):
         self.frames = int(frames)
+        self.name = name  # what messages call the take (its file)
         self.seen = 0
         self.lo = self.hi = None
         self.biggest = 0.0  # the largest |coordinate|: a single point's size
@@ -54,8 +58,8 @@ class Survey:
         self._palette: list[np.ndarray] = []
 
     @classmethod
-    def of(cls, chunks, frames: int) -> "Survey":
-        survey = cls(frames)
+    def of(cls, chunks, frames: int, name: str = "the take") -> "Survey":
+        survey = cls(frames, name)
         for c in chunks:
             survey.add(c)
         return survey
@@ -95,7 +99,10 @@ class Survey:
         from mocapctl.raster.renderer import Framing
 
         if self.lo is None:
-            raise RenderError("the take has no finite positions to frame")
+            raise RenderError(f"{self.name}: the take has no finite positions to frame")
+        if self.biggest > MAX_COORDINATE:
+            raise RenderError(f"{self.name}: a point of the take lies {self.biggest:.3g} from the origin, beyond "
+                              f"{MAX_COORDINATE:.0e}: too far to frame (a corrupt offset or value?)")
         scale = self.size()
         if not scale > 0:  # a single point: any size will do
             scale = max(self.biggest, 1.0)

@@ -71,7 +71,7 @@ def from_file(f, hierarchy=None, up: str | None = None, note=None) -> Take:
             up = _guessed(_positions(f.reader(), hierarchy), reader.header.names, reader.name, note)
         take = from_reader(reader, hierarchy, second, up, note, survey=False)
         again = from_reader(f.reader(), hierarchy, 1, take.up, survey=False)
-        take.survey = Survey.of(again.chunks(), take.frame_count)
+        take.survey = Survey.of(again.chunks(), take.frame_count, take.source)
         return take
     return from_reader(reader, hierarchy, second if f.is_stream else None, up, note)
 
@@ -149,7 +149,7 @@ def from_reader(reader, hierarchy=None, head: int | None = None, up: str | None 
         first = first @ basis.T
     return Take(h.frame_rate, h.position_count, h.names, hierarchy if hierarchy is not None else h.skeleton,
                 h.markers is not None, first, chunks, h.frame_count, name, axis,
-                Survey.of([first], len(first)) if survey else None)
+                Survey.of([first], len(first), name) if survey else None)
 
 
 #: words of marker and joint names above the hips and at the feet (lower case, in the
