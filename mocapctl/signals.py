@@ -26,7 +26,10 @@ the command waits for input (``with stop.waiting():``) does a signal raise
     stop.exit_if_signalled()   # exit status 130 / 143
 
 A second signal while a write is blocked (a reader that stopped reading)
-raises at once: the user insisted.
+raises at once: the user insisted. So does the first one, :data:`GRACE`
+seconds later, if the command is still inside :func:`deferred` then (it arms a
+SIGALRM timer): a write blocked on a full pipe would otherwise wait for a reader
+that may never read again, and one ``kill`` would not stop the command.
 """
 
 from __future__ import annotations
@@ -37,6 +40,7 @@ import threading
 from typing import Iterator
 
 EXIT_SIGNAL_BASE = 128  # exit status 128 + signal number: 130 SIGINT, 143 SIGTERM
+GRACE = 3.0  # seconds a command has, after a signal, to end its stream before it is stopped where it is
 #: the signals that stop a command cleanly (those of them this platform has)
 SIGNALS = tuple(getattr(signal, n) for n in
                 ("SIGINT", "SIGTERM", "SIGHUP", "SIGQUIT", "SIGUSR1", "SIGUSR2", "SIGALRM")
@@ -117,6 +121,7 @@ class Stop:
         self.signum: int | None = None
         self._waiting = False
         self._on_signal = on_signal
+        self.timer = False  # whether the first signal armed the GRACE timer (cancelled on leaving)
 
     def _handler(self, signum, _frame):
         first = self.signum is None
@@ -124,9 +129,13 @@ class Stop:
             self.signum = signum
             if self._on_signal is not None:
                 self._on_signal(signum)
+            if hasattr(signal, "setitimer") and signal.getitimer(signal.ITIMER_REAL) == (0.0, 0.0):
+                signal.setitimer(signal.ITIMER_REAL, GRACE)  # its SIGALRM is a second signal
+                self.timer = True
         if self._waiting or not first:
             self._waiting = False
-            raise Interrupted(signum)
+            # the GRACE timer's SIGALRM stops the command for the signal that armed it
+            raise Interrupted(self.signum if self.timer and signum == signal.SIGALRM else signum)
 
     @contextlib.contextmanager
     def waiting(self):
@@ -182,6 +191,8 @@ def deferred(on_signal=None) -> Iterator[Stop]:
     try:
         yield stop
     finally:
+        if stop.timer:
+            signal.setitimer(signal.ITIMER_REAL, 0)
         for s, h in previous.items():
             signal.signal(s, h)
 

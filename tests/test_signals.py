@@ -94,6 +94,41 @@ def test_capture_and_fk_into_head_exit_quietly(shell):
     assert res.stderr == b""
 
 
+def test_one_sigterm_stops_a_writer_whose_reader_stopped_reading():
+    """Nobody reads the pipe, so it fills and capture blocks in a write: the end record can
+    never be written. One SIGTERM still stops it (``signals.GRACE`` seconds later, as if
+    signalled twice), exit 143 and one clean exit, no traceback."""
+    import fcntl
+    import termios
+
+    r, w = os.pipe()
+    cap = popen("capture", "-d", "synth:walk", "--loop", stdout=w)
+    os.close(w)
+    try:
+        def queued() -> int:
+            return int.from_bytes(fcntl.ioctl(r, termios.FIONREAD, b"\0\0\0\0"), sys.byteorder)
+
+        last, still, deadline = -1, 0, time.monotonic() + WAIT
+        while still < 10 and time.monotonic() < deadline:  # full: 0.5 s without growing
+            time.sleep(0.05)
+            now = queued()
+            still = still + 1 if now == last and now > 0 else 0
+            last = now
+        assert still >= 10 and cap.poll() is None, "the pipe never filled"
+        cap.send_signal(signal.SIGTERM)
+        try:
+            cap.wait(WAIT)
+        except subprocess.TimeoutExpired:
+            raise AssertionError("one SIGTERM did not stop a command blocked on a full pipe") from None
+    finally:
+        finish(cap)
+        os.close(r)
+    cap.err_file.seek(0)
+    err = cap.err_file.read()
+    assert cap.returncode == 143, err
+    assert b"Traceback" not in err
+
+
 # ------------------------------------------------------------------ fk
 
 @pytest.mark.parametrize("sig, command", [(signal.SIGINT, ["fk"]), (signal.SIGTERM, ["fk"]),
