@@ -78,3 +78,31 @@ def test_every_filter_reads_a_stream_file_and_writes_one(shell, tmp_path):
         assert end["reason"] == "complete" and len(frames) == h.frame_count
     again = shell(f"mocapctl trim --end 5 {tmp_path}/fk.stream -o {tmp_path}/out4.stream")
     assert again.returncode == 1 and b"exists" in again.stderr  # no --force: the file is kept
+
+
+def test_filters_pass_on_what_the_inputs_end_record_counts(tmp_path):
+    """A realtime capture's end record counts the frames it dropped, and says why it stopped:
+    every filter that ran to the end of its input repeats both (it did not see those frames
+    either); a filter that stopped early itself (trim) does not."""
+    import orjson
+
+    from tests.support.cli import main_cli
+    from tests.support.paths import DATA
+
+    cap = main_cli("capture", "-d", f"bvh:{DATA / 'walk.bvh'}", "-n", "20")
+    lines = cap.stdout.splitlines()
+    end = orjson.loads(lines[-1])
+    assert end["reason"] == "stopped" and "dropped" not in end
+    end.update(dropped=7, detail="client-timeout")
+    stream = b"\n".join(lines[:-1] + [orjson.dumps(end)]) + b"\n"
+    for command in (["fk"], ["smooth", "--cutoff", "6"], ["resample", "--fps", "30"], ["gapfill"],
+                    ["normalise", "--up", "z"], ["trim", "--from", "1"]):
+        r = main_cli(*command, input=stream)
+        if command == ["fk"]:
+            stream = r.stdout  # positions, for gapfill
+        assert r.returncode == 0, (command, r.stderr)
+        out = orjson.loads(r.stdout.splitlines()[-1])
+        assert (out["reason"], out["dropped"], out["detail"]) == ("stopped", 7, "client-timeout"), command
+    r = main_cli("trim", "--end", "5", "--batch", "1", input=stream)  # stops before the end came
+    out = orjson.loads(r.stdout.splitlines()[-1])
+    assert out == {"type": "end", "frames": 5, "reason": "stopped"}

@@ -133,8 +133,17 @@ def _run(filt: Filter, reader: StreamReader, fp: IO[bytes], batch: int, stop=Non
     emit(filt.finish())
     if writer is None:  # no frames and the header waited for them: it must be known now
         raise AssertionError("filter gave no header")
-    writer.end(reason or reader.end_reason)
+    if reason is None and reader.end is not None:  # the input's own end: its counts go on
+        writer.end(reader.end_reason, **{k: reader.end[k] for k in PASSED_ON if k in reader.end})
+    else:
+        writer.end(reason or reader.end_reason)
     return writer.frames_written
+
+
+#: what an input's end record says that a filter's end record repeats, when the filter ran
+#: to the input's end: the frames a realtime capture or a server dropped (the filter did
+#: not see them either), and why the input stopped
+PASSED_ON = ("dropped", "detail")
 
 
 def filter_file(input, output, make, force: bool = False, batch: int = DEFAULT_BATCH, stop=None) -> Filter:
