@@ -354,6 +354,19 @@ def write(take: MarkerTake, target) -> None:
         w.finish()
 
 
+def screen_axes(up: str | None) -> tuple[str, str] | None:
+    """``(X_SCREEN, Y_SCREEN)`` for a take whose up axis is ``up`` (``"z"``, ``"-y"``): up on
+    the screen's Y, and the first other axis, positive, across it (a Z-up lab's ``+X``,
+    ``+Z``, as Vicon writes); None when the take does not say its up axis."""
+    if not up:
+        return None
+    letter = up.lstrip("+-").upper()
+    if letter not in ("X", "Y", "Z"):
+        return None
+    across = next(a for a in "XYZ" if a != letter)
+    return "+" + across, ("-" if up.startswith("-") else "+") + letter
+
+
 class Writer(ChunkWriter):
     """C3D frames a chunk at a time, in bounded memory: the ``c3d`` library writes the
     header and parameter section for ``frames`` frames (which must be known: the parameter
@@ -392,6 +405,9 @@ class Writer(ChunkWriter):
 
         writer = Header(point_rate=rate, point_scale=-1.0, point_units=units)
         writer.set_point_labels(names)
+        screen = screen_axes(take.up)
+        if screen is not None:
+            writer.set_screen_axis(*screen)
         first = int((take.metadata or {}).get("first_frame", 1))
         writer.set_start_frame(max(first, 1))
         writer._frames = Count()  # noqa: SLF001 - the library reads the count only from here
