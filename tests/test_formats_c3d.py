@@ -142,3 +142,29 @@ def test_integer_c3d_is_scaled_by_point_scale_as_the_library_reads_it(tmp_path):
     np.testing.assert_array_equal(take.positions, library_points(path))
     assert np.isnan(take.positions[2, 1]).all() and not np.isnan(take.positions[2, 0]).any()
     np.testing.assert_allclose(take.positions[0], pts[0, :, :3], atol=0.5)
+
+
+@pytest.mark.parametrize("up, screen", [("z", ("+X", "+Z")), ("-y", ("+X", "-Y")), ("x", ("+Y", "+X")),
+                                        (None, None)])
+def test_the_writer_declares_the_takes_up_axis_in_y_screen(tmp_path, up, screen):
+    import c3d as lib
+
+    pos = np.zeros((3, 2, 3))
+    pos[..., "xyz".index((up or "y").lstrip("-"))] = -500.0 if (up or "").startswith("-") else 500.0
+    path = tmp_path / "t.c3d"
+    ourc3d.write(MarkerTake(pos, 100.0, ["a", "b"], "mm", up=up), path)
+    with open(path, "rb") as fp, warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the library: "No analog data found in file."
+        reader = lib.Reader(fp)
+        got = tuple(reader.get(f"POINT:{k}").string_value.strip() if reader.get(f"POINT:{k}") else None
+                    for k in ("X_SCREEN", "Y_SCREEN"))
+    assert got == (screen or (None, None))
+    assert ourc3d.read(path).up == up  # and reads back as it was (the markers agree with its sign)
+
+
+def test_a_lab_c3d_keeps_its_z_up_through_convert(corpus, tmp_path):
+    from mocapctl.convert import Options, convert
+
+    out = tmp_path / "out.c3d"
+    convert(corpus / "opensim_test_walking.c3d", out, Options())
+    assert ourc3d.read(out).up == "z"
