@@ -401,16 +401,17 @@ def test_a_page_that_does_not_read_never_stalls_the_source():
         assert done in run.stderr, run.stderr[-500:]
 
 
-def test_a_served_stream_is_watched_live():
-    """``view tcp://…`` (a served stream, #13's device): the page's socket gets the header,
-    then frames whose head carries the source's index (every wait bounded)."""
+@pytest.mark.parametrize("scheme", ["tcp", "ws"])
+def test_a_served_stream_is_watched_live(scheme):
+    """``view tcp://…`` and ``view ws://…`` (a served stream, #13's devices): the page's socket
+    gets the header, then frames whose head carries the source's index (every wait bounded)."""
     import asyncio
 
     import websockets
 
     from tests.support.net import serving
 
-    with serving("--device", "synth:walk?frames=100000", "--listen", "tcp://127.0.0.1:0") as server, \
+    with serving("--device", "synth:walk?frames=100000", "--listen", f"{scheme}://127.0.0.1:0") as server, \
             started(f"mocapctl view {server.url}") as run:
         port = port_of(run.line)
 
