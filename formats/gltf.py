@@ -315,7 +315,8 @@ def _parse(data: bytes, where: str) -> tuple[dict, bytes | None]:
         doc = json.loads(text)
     except (ValueError, UnicodeDecodeError) as e:
         raise FormatError(f"not glTF JSON: {str(e)[:80]}", where) from None
-    if not isinstance(doc, dict) or not str(doc.get("asset", {}).get("version", "")).startswith("2"):
+    asset = doc.get("asset") if isinstance(doc, dict) else None
+    if not isinstance(asset, dict) or not str(asset.get("version", "")).startswith("2"):
         raise FormatError("not a glTF 2.0 document (asset.version)", where)
     return doc, blob
 
