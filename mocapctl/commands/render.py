@@ -121,6 +121,10 @@ def render(input, output, frame, size, fps, azimuth, elevation, distance, camera
     side red, on a checkered ground with soft contact shadows; the camera
     frames the whole take (a stream: its first second). A take without
     positions goes through forward kinematics first.
+
+    Memory stays flat however long the take: a stream is drawn as it comes,
+    a BVH or C3D file is read a block at a time in two passes (one to frame
+    the camera, one to draw); other files are read whole.
     """
     from mocapctl.raster import job
     from mocapctl.raster.renderer import Style
