@@ -94,7 +94,8 @@ class _Box:
 
 def summarize(path) -> dict:
     """The summary of the input at ``path`` (see the module doc): a stream is read
-    frame by frame, any other file whole (``File.read()``).
+    frame by frame, a file of a format that reads in blocks (BVH, C3D) a block at a time
+    (``File.takes``), any other file whole (``File.read()``).
 
     ``formats.FormatError`` when the format cannot be told or the file is bad; a
     truncated stream raises ``TruncatedStreamError`` with the summary of what
@@ -107,34 +108,51 @@ def summarize(path) -> dict:
     with formats.open(path) as f:
         if f.is_stream:
             return summarize_stream(f.reader())
-        take = f.read()
         name = display_name(path)  # as given: with its ?motion= if it has one
+        if f.properties.chunks:  # a block at a time: memory does not grow with the take
+            parts = f.takes(FILE_CHUNK)
+            take, declared = next(parts), f.frame_count()
+        else:
+            parts, take = (), f.read()
+            declared = take.frame_count
         if isinstance(take, Motion):
-            return summarize_motion(take, name, f.properties.name)
-        return summarize_take(take, name, f.properties.name)
+            return summarize_motion(take, name, f.properties.name, parts, declared)
+        return summarize_take(take, name, f.properties.name, parts)
 
 
-def summarize_motion(motion, source: str, fmt: str = "bvh") -> dict:
+FILE_CHUNK = 4096  # frames of a file read at a time, for the formats that read in blocks
+
+
+def summarize_motion(motion, source: str, fmt: str = "bvh", rest=(), declared: int | None = None) -> dict:
+    """The summary of ``motion`` and the chunks ``rest`` that follow it (``File.takes``),
+    ``declared`` the frame count its header gives (None: the frames there are)."""
     out = _base(source, fmt, "mechanical", motion.frame_rate, motion.skeleton, None, motion.units,
                 motion.up, motion.forward)
-    out["declared_frames"] = motion.frame_count
+    frames = motion.frame_count + sum(part.frame_count for part in rest)
+    out["declared_frames"] = frames if declared is None else declared
     out["notes"] = list(motion.metadata.get("notes", []))
-    return _finish(out, motion.frame_count)
+    return _finish(out, frames)
 
 
-def summarize_take(take, source: str, fmt: str = "aoa") -> dict:
+def summarize_take(take, source: str, fmt: str = "aoa", rest=()) -> dict:
+    """The summary of ``take`` and the chunks ``rest`` that follow it (``File.takes``: the
+    first chunk's metadata is the file's)."""
     names = take.names if take.names is not None else [None] * take.marker_count
     out = _base(source, fmt, "optical", take.frame_rate, None, names, take.units, take.up, take.forward)
     out["zero_placeholders"] = int(take.metadata.get("zero_triples", 0)) \
         if take.metadata.get("zeros", "missing") == "missing" else 0
     out["notes"] = list(take.metadata.get("notes", []))
     # a header count the reader does not enforce (TRC NumFrames) is shown beside the real one
-    declared = take.metadata.get("num_frames_declared")
-    out["declared_frames"] = declared if isinstance(declared, int) else take.frame_count
     box = _Box()
     box.add(take.positions)
+    frames = take.frame_count
+    for part in rest:
+        box.add(part.positions)
+        frames += part.frame_count
+    declared = take.metadata.get("num_frames_declared")
+    out["declared_frames"] = declared if isinstance(declared, int) else frames
     box.into(out)
-    return _finish(out, take.frame_count)
+    return _finish(out, frames)
 
 
 def summarize_stream(reader) -> dict:

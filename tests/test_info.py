@@ -2,11 +2,12 @@
 
 import numpy as np
 import orjson
+import pytest
 
 from formats.model import MarkerTake
 from mocapctl.cli import cli
 from tests.support.cli import main_cli
-from tests.support.paths import DATA
+from tests.support.paths import DATA, corpus_files
 from tests.support.samples import AMC, ASF
 
 
@@ -162,3 +163,20 @@ def test_info_names_of_a_corpus_c3d(runner, corpus):
     assert res.exit_code == 0, res.output
     names = res.output.split("marker names (40):\n")[1].split()
     assert len(names) == 40 and names[0] == "C7"
+
+
+@pytest.mark.parametrize("path", [DATA / "walk.bvh", *corpus_files("*.bvh"), *corpus_files("*.c3d")],
+                         ids=lambda p: p.name)
+def test_a_file_read_in_blocks_has_the_summary_of_one_read_whole(path, monkeypatch):
+    """info reads BVH and C3D a block at a time (flat memory): the numbers are those of the
+    take read whole, whatever the block size."""
+    import formats
+    from formats.model import Motion
+    from mocapctl import summary
+
+    monkeypatch.setattr(summary, "FILE_CHUNK", 7)
+    blocks = summary.summarize(str(path))
+    take = formats.open(path).read()
+    make = summary.summarize_motion if isinstance(take, Motion) else summary.summarize_take
+    whole = make(take, str(path), formats.open(path).properties.name)
+    assert blocks == whole
