@@ -193,3 +193,78 @@ def binary_target(target):
     else:
         with open_target(target) as fp:
             yield fp, target_name(target)
+
+
+#: bytes a chunked text reader reads at a time (whole lines of them are parsed at once)
+TEXT_BLOCK = 1 << 22
+
+
+def line_blocks(fp, crlf: bool = False, block: int | None = None):
+    """The rest of the binary file ``fp`` as ``bytes`` of whole lines, a block of about
+    ``block`` bytes (:data:`TEXT_BLOCK`) at a time, in order (the last may lack its newline;
+    a line longer than a block comes whole). ``crlf``: CRLF and a lone CR become ``\\n``,
+    as a reader that normalises the whole file first sees them (a CR at a block's end waits
+    for the next block, which may start with its LF)."""
+    block = block or TEXT_BLOCK
+    rest = b""
+    while True:
+        data = fp.read(block)
+        if not data:
+            break
+        data = rest + data
+        if crlf:
+            held = data.endswith(b"\r")
+            if held:
+                data = data[:-1]
+            if b"\r" in data:
+                data = data.replace(b"\r\n", b"\n").replace(b"\r", b"\n")
+            if held:
+                data += b"\r"
+        cut = data.rfind(b"\n") + 1
+        if not cut:
+            rest = data
+            continue
+        rest = data[cut:]
+        yield data[:cut]
+    if crlf and rest.endswith(b"\r"):
+        rest = rest[:-1] + b"\n"
+    if rest:
+        yield rest
+
+
+def rows_in_chunks(tables, rows: int, empty):
+    """Arrays of exactly ``rows`` rows (the last fewer; ``empty``, a 0-row array, when there
+    are none at all) cut from the consecutive arrays ``tables`` (joined along the first
+    axis), holding no more than a chunk and a table at a time."""
+    import numpy as np
+
+    pending: list = []
+    held = 0
+    given = False
+    for t in tables:
+        pending.append(t)
+        held += len(t)
+        while held >= rows:
+            joined = pending[0] if len(pending) == 1 else np.concatenate(pending)
+            yield joined[:rows]
+            given = True
+            pending, held = [joined[rows:]], held - rows
+    if held:
+        yield np.concatenate(pending)
+    elif not given:
+        yield empty
+
+
+class Scan:
+    """What a first pass over a text table found, that the take's first chunk must say
+    though only the whole file tells (the rate a Time column shows, counts): ``frames``,
+    ``take`` (no frames: the rate, names, units and metadata ``read`` gives) and
+    ``extra`` (the reader's own, for its chunks)."""
+
+    def __init__(self, frames: int, take, **extra):
+        self.frames = frames
+        self.take = take
+        self.extra = extra
+
+    def header(self):
+        return self.take.header().replace(frame_count=self.frames)

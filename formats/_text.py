@@ -94,14 +94,40 @@ def even_rate(times, decimals: int | None) -> float | None:
     that fits wins (``0.016667 0.033333 ...`` is 60 Hz, a repr-printed 119.88 Hz column
     119.88 Hz): what the writer most likely meant."""
     t = np.asarray(times, dtype=np.float64)
-    if len(t) < 2 or not t[-1] > t[0]:
+    if len(t) < 2:
         return None
-    rate = (len(t) - 1) / (t[-1] - t[0])
-    for k in range(0, 10):
-        r = round(rate, k)
-        if r > 0 and fits_rate(t, r, decimals):
+    tol = rate_tolerance(decimals, t[0], t[-1])
+    for r in rate_candidates(len(t), t[0], t[-1]):
+        if rate_deviation(t, t[0], 0, r) <= tol:
             return float(r)
     return None
+
+
+def rate_candidates(n: int, first, last) -> list:
+    """The rates :func:`even_rate` tries, in order, for ``n`` times from ``first`` to ``last``
+    (numpy float64, as a table's cells are: ``round`` of one is numpy's): the mean rate
+    rounded to 0, 1, ... 9 decimals (the positive ones)."""
+    if n < 2 or not last > first:
+        return []
+    rate = (n - 1) / (last - first)
+    return [r for r in (round(rate, k) for k in range(0, 10)) if r > 0]
+
+
+def rate_tolerance(decimals: int | None, first, last) -> float:
+    """How far from ``first + i / rate`` a time may be and still fit (:func:`fits_rate`):
+    a unit of the last of the ``decimals`` printed, and a few units of round-off."""
+    return (0.0 if decimals is None else 10.0 ** -decimals) \
+        + 8 * np.finfo(np.float64).eps * max(abs(first), abs(last))
+
+
+def rate_deviation(times, first, start: int, rate: float) -> float:
+    """The largest ``|times[i] - (first + (start + i) / rate)|`` (NaN if a time is NaN, 0 for
+    none): times ``start`` on of a column whose first is ``first``, so that chunks of a
+    column give, by ``max``, the whole column's figure bit for bit."""
+    t = np.asarray(times, dtype=np.float64)
+    if not len(t):
+        return 0.0
+    return float(np.max(np.abs(t - (first + np.arange(start, start + len(t)) / rate))))
 
 
 def fits_rate(times, rate: float, decimals: int | None) -> bool:
@@ -111,9 +137,58 @@ def fits_rate(times, rate: float, decimals: int | None) -> bool:
     t = np.asarray(times, dtype=np.float64)
     if len(t) < 2:
         return True
-    tol = (0.0 if decimals is None else 10.0 ** -decimals) \
-        + 8 * np.finfo(np.float64).eps * max(abs(t[0]), abs(t[-1]))
-    return bool(np.all(np.abs(t - (t[0] + np.arange(len(t)) / rate)) <= tol))
+    return rate_deviation(t, t[0], 0, rate) <= rate_tolerance(decimals, t[0], t[-1])
+
+
+class TimeColumn:
+    """A table's time column, a block of rows at a time (:meth:`add`): where it first fails
+    to increase, and how far it strays from ``first + i / rate`` for each of ``rates``;
+    blocks give the answers of the whole column bit for bit (:func:`rate_deviation`)."""
+
+    def __init__(self, *rates: float):
+        self.rates = rates
+        self.n = 0
+        self.first = self.last = None
+        self.deviation = [0.0] * len(rates)
+        self.fault = None  # (previous time, time, line) where it first does not increase
+
+    def add(self, times, line_of) -> None:
+        """The next rows' times; ``line_of(i)``: the file line of the ``i``-th of them."""
+        if not len(times):
+            return
+        if self.first is None:
+            self.first = times[0]
+        if self.fault is None:
+            ext = times if self.last is None else np.concatenate([[self.last], times])
+            steps = np.diff(ext)
+            if np.any(steps <= 0):
+                k = int(np.argmax(steps <= 0))
+                self.fault = (ext[k], ext[k + 1], line_of(k if self.last is not None else k + 1))
+        for j, r in enumerate(self.rates):
+            self.deviation[j] = max(self.deviation[j], rate_deviation(times, self.first, self.n, r))
+        self.n += len(times)
+        self.last = times[-1]
+
+    def check(self, message: str, path: str) -> None:
+        """FormatError at the line where the column does not increase, if it does not;
+        ``message``: its text (``{0}``, ``{1}``: the two times)."""
+        if self.fault is not None:
+            before, after, line = self.fault
+            raise FormatError(message.format(before, after), path, line)
+
+    def even_rate(self, decimals: int | None, again) -> float | None:
+        """:func:`even_rate` of the column, by another pass over it (``again()``: its times
+        in blocks, as :meth:`add` had them)."""
+        if self.n < 2:
+            return None
+        tol = rate_tolerance(decimals, self.first, self.last)
+        candidates = rate_candidates(self.n, self.first, self.last)
+        if not candidates:
+            return None
+        scan = TimeColumn(*candidates)
+        for times in again():
+            scan.add(times, lambda i: 0)
+        return next((float(r) for r, d in zip(candidates, scan.deviation) if d <= tol), None)
 
 
 # -- precision of what is written ----------------------------------------------
@@ -202,6 +277,40 @@ def locate_bad_cell(rows, numbers, path, sep: str) -> FormatError:
             if not CELL_NUMBER.fullmatch(cell.strip()):
                 return FormatError(f"cell {quote(cell.strip())} is not a number", path, n)
     return FormatError("the data block does not parse as numbers", path, numbers[0])
+
+
+def ranked(err: FormatError, rank: int) -> FormatError:
+    """``err`` marked with the place its kind has in the order a table reader checks a whole
+    table in (0: first), so that a reader of blocks names the error a whole read would:
+    :class:`FirstError`."""
+    err.rank = rank
+    return err
+
+
+class FirstError:
+    """The error a whole read of a table would raise, from the errors of its blocks: the one
+    of the lowest :func:`ranked` rank, the first of those (a whole read checks every row
+    for one kind of fault before the next kind)."""
+
+    def __init__(self):
+        self.error = None
+
+    def add(self, err: FormatError) -> None:
+        """The error of the next block (an unranked one is raised at once)."""
+        rank = getattr(err, "rank", None)
+        if rank is None:
+            raise err
+        if self.error is None or rank < self.error.rank:
+            self.error = err
+
+    @property
+    def settled(self) -> bool:
+        """Whether no later block can change it (an error of the first kind was found)."""
+        return self.error is not None and self.error.rank == 0
+
+    def check(self) -> None:
+        if self.error is not None:
+            raise self.error
 
 
 def _check_count(n: int, ncols: int, path: str, line: int, what: str):

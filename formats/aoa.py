@@ -17,7 +17,9 @@ reads back as a missing marker (all three NaN). Markers have no names.
 
 from __future__ import annotations
 
+import contextlib
 import io
+import os
 import re
 
 import numpy as np
@@ -48,23 +50,9 @@ def loads(data: bytes | str, name: str = "<string>", partial: bool = False) -> M
         data = data.encode("utf-8")
     if data.startswith(BOM):
         data = data[len(BOM):]
-    pos = 0
-    comments = []
-    header = None
-    line = 0
-    while header is None:
-        if pos >= len(data) or line >= HEADER_SEARCH_LINES:
-            raise FormatError("expected a header line 'frames = N nummarkers = M hz = R'",
-                              name, max(line, 1))
-        end = data.find(b"\n", pos)
-        end = len(data) if end < 0 else end
-        text = decode(data[pos:end]).strip()
-        line += 1
-        pos = end + 1
-        header = _header(text, name, line)
-        if header is None and text:
-            comments.append(text)
-    frames, markers, hz = header
+    lines = io.BytesIO(data)
+    frames, markers, hz, meta, line = _head(lines.readline, name)
+    pos = lines.tell()
     body = memoryview(data)[min(pos, len(data)):]
     notes = []
     if partial and not bytes(body[-1:]) in (b"", b"\n"):
@@ -77,20 +65,106 @@ def loads(data: bytes | str, name: str = "<string>", partial: bool = False) -> M
                      "(read with --partial)")
         rows, frames = rows[:held * markers], held
     if excess is not None:
-        raise FormatError(f"more marker lines than frames = {frames} x markers = {markers}",
-                          name, excess)
+        raise _excess(frames, markers, name, excess)
     if len(rows) < frames * markers:
-        last = line + line_count(body)
-        raise FormatError(f"frames = {frames} x markers = {markers} needs {frames * markers} "
-                          f"marker lines, the file has {len(rows)}", name, last)
+        raise _short(frames, markers, len(rows), name, line + line_count(body))
+    if notes:
+        meta["notes"] = notes
+    return _take(rows, frames, markers, hz, meta)
+
+
+def read_header(source, name=None, partial: str = "no"):
+    """The file's :class:`~formats.model.Header` from its header line (the frame count it
+    declares); no marker line read."""
+    path = source_name(source, name)
+    with _open_past_bom(source) as fp:
+        frames, markers, hz, meta, _ = _head(fp.readline, path)
+    return _take(np.empty((0, 3)), 0, markers, hz, meta).header().replace(frame_count=frames)
+
+
+def read_chunks(source, size: int = 4096, name=None):
+    """The take of an AOA file (a path) as MarkerTakes of up to ``size`` frames, in order,
+    its marker lines read a block at a time (bounded memory) by the one table parser
+    (``formats._text.parse_table``); together they are the take ``read`` gives, and a bad
+    line, too many or too few lines are the errors ``read`` gives (raised when reading
+    reaches them, after the chunks before)."""
+    from formats._source import line_blocks, rows_in_chunks
+    from formats._text import use_kernel
+
+    path = source_name(source, name)
+    with _open_past_bom(source) as fp:
+        frames, markers, hz, meta, line = _head(fp.readline, path)
+        jit = use_kernel(os.fstat(fp.fileno()).st_size)
+        need = frames * markers
+        state = {"rows": 0, "at": line + 1}  # rows read; the file line the next block starts at
+
+        def tables():
+            for block in line_blocks(fp):
+                rows, excess = parse_table(block, 3, need - state["rows"], path, state["at"], allow_nan=True,
+                                           what="marker line", jit=jit)
+                if excess is not None:
+                    raise _excess(frames, markers, path, excess)
+                state["rows"] += len(rows)
+                state["at"] += line_count(block)
+                yield rows
+            if state["rows"] < need:
+                raise _short(frames, markers, state["rows"], path, state["at"] - 1)
+
+        if not markers:  # frames of nothing: the lines are checked (any is one too many), then cut
+            for _ in tables():
+                pass
+            for lo in range(0, max(frames, 1), size):
+                yield _take(np.empty((0, 3)), min(size, frames - lo), 0, hz, dict(meta))
+            return
+        for rows in rows_in_chunks(tables(), size * markers, np.empty((0, 3))):
+            yield _take(rows, len(rows) // markers, markers, hz, dict(meta))
+
+
+def _head(readline, name: str):
+    """``(frames, markers, hz, metadata, line)``: the header found among the first lines
+    ``readline`` gives (comments before it kept in ``metadata``), ``line`` its number."""
+    comments = []
+    header = None
+    line = 0
+    while header is None:
+        raw = readline() if line < HEADER_SEARCH_LINES else b""
+        if not raw:
+            raise FormatError("expected a header line 'frames = N nummarkers = M hz = R'",
+                              name, max(line, 1))
+        text = decode(raw.rstrip(b"\n")).strip()
+        line += 1
+        header = _header(text, name, line)
+        if header is None and text:
+            comments.append(text)
+    frames, markers, hz = header
+    meta = {"comment": comments[0]} if len(comments) == 1 else (
+        {"comment": "\n".join(comments)} if comments else {})
+    return frames, markers, hz, meta, line
+
+
+def _take(rows, frames: int, markers: int, hz: float, meta: dict) -> MarkerTake:
     positions = rows.reshape(frames, markers, 3)
     missing = np.isnan(positions).any(axis=2)
     positions[missing] = np.nan
-    meta = {"comment": comments[0]} if len(comments) == 1 else (
-        {"comment": "\n".join(comments)} if comments else {})
-    if notes:
-        meta["notes"] = notes
     return MarkerTake(positions, hz, names=None, units=None, metadata=meta)
+
+
+def _excess(frames: int, markers: int, name: str, line: int) -> FormatError:
+    return FormatError(f"more marker lines than frames = {frames} x markers = {markers}", name, line)
+
+
+def _short(frames: int, markers: int, rows: int, name: str, line: int) -> FormatError:
+    return FormatError(f"frames = {frames} x markers = {markers} needs {frames * markers} "
+                       f"marker lines, the file has {rows}", name, line)
+
+
+@contextlib.contextmanager
+def _open_past_bom(source):
+    """The file at the path ``source``, opened binary, past a UTF-8 byte order mark."""
+    with open(source, "rb") as fp:
+        if fp.read(len(BOM)) != BOM:
+            fp.seek(0)
+        yield fp
 
 
 def _header(text: str, name: str, line: int):

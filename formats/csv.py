@@ -25,7 +25,7 @@ import re
 import numpy as np
 
 from formats._source import ROWS, ChunkWriter, marker_table, open_target, read_bytes, source_name, target_name
-from formats._text import AUTO, even_rate, figure_size, locate_bad_cell, printed_decimals, writer_precision
+from formats._text import AUTO, TimeColumn, figure_size, locate_bad_cell, printed_decimals, ranked, writer_precision
 from formats.errors import FormatError
 from formats.model import MarkerTake
 
@@ -40,7 +40,6 @@ def read(source, name: str | None = None, rate: float | None = None,
 
     ``rate``: frames per second (default: from the time column); ``units``: what the
     numbers are in (CSV does not say)."""
-    frame_rate = rate
     path = source_name(source, name)
     data = read_bytes(source)
     try:
@@ -49,6 +48,20 @@ def read(source, name: str | None = None, rate: float | None = None,
         raise FormatError("not UTF-8 text", path, 1) from None
     text = text.replace("\r\n", "\n").replace("\r", "\n")
     head, _, body = text.partition("\n")
+    names = _head(head, path)
+    table, numbers, rows = _table(body, 2, 1 + 3 * len(names), path)
+    time = table[:, 0]
+    times = TimeColumn()
+    times.add(time, lambda i: numbers[i])
+    frame_rate = _rate(rate, times, _decimals(rows), path, lambda: [time])
+    metadata = {"start_time": float(time[0])} if len(time) else {}
+    positions = table[:, 1:].reshape(len(table), len(names), 3)
+    return MarkerTake(positions=positions, frame_rate=float(frame_rate), names=names,
+                      units=units, metadata=metadata)
+
+
+def _head(head: str, path: str) -> list[str]:
+    """The marker names of the header row ``head``; FormatError (line 1) if it is no header."""
     try:
         cells = next(_csv.reader([head]))
     except (StopIteration, _csv.Error):
@@ -69,50 +82,174 @@ def read(source, name: str | None = None, rate: float | None = None,
             raise FormatError(f"columns {', '.join(triple)} are not <name>_x,<name>_y,<name>_z",
                               path, 1)
         names.append(base)
+    return names
 
-    columns = 1 + len(coords)
+
+def _table(body: str, first_line: int, columns: int, path: str):
+    """``(table, numbers, rows)`` of the rows in ``body`` (whole lines, the first file line
+    ``first_line``): the ``(rows, columns)`` numbers, empty cells NaN, the file line of each
+    row and its text; FormatError naming the line at fault (:func:`formats._text.ranked`:
+    which kind of fault a whole read reports first)."""
     lines = body.split("\n")
-    numbers = [i + 2 for i, ln in enumerate(lines) if ln.strip()]
+    numbers = [i + first_line for i, ln in enumerate(lines) if ln.strip()]
+    rows = []
     if numbers:
-        rows_text = "\n".join(lines[n - 2].rstrip(" ") for n in numbers)
+        rows_text = "\n".join(lines[n - first_line].rstrip(" ") for n in numbers)
         rows_text = _EMPTY_CELL.sub(r"\1nan", rows_text)
         rows = rows_text.split("\n")
         counts = np.fromiter((r.count(",") + 1 for r in rows), dtype=np.int64, count=len(rows))
         bad = np.flatnonzero(counts != columns)
         if len(bad):
             i = int(bad[0])
-            raise FormatError(f"{counts[i]} cells, but the header names {columns}", path, numbers[i])
+            raise ranked(FormatError(f"{counts[i]} cells, but the header names {columns}", path, numbers[i]), 0)
         try:
             table = np.loadtxt(io.StringIO(rows_text), delimiter=",", dtype=np.float64, ndmin=2,
                                comments=None)
         except ValueError:
-            raise locate_bad_cell(rows, numbers, path, ",") from None
+            raise ranked(locate_bad_cell(rows, numbers, path, ","), 1) from None
     else:
         table = np.empty((0, columns))
     if np.isinf(table).any():
         i = int(np.argmax(np.isinf(table).any(axis=1)))
-        raise FormatError("numbers must be finite (an empty cell is a position not known)", path,
-                          numbers[i])
+        raise ranked(FormatError("numbers must be finite (an empty cell is a position not known)", path,
+                                 numbers[i]), 2)
     time = table[:, 0]
     if not np.all(np.isfinite(time)):
         i = int(np.argmax(~np.isfinite(time)))
-        raise FormatError("time must be a number", path, numbers[i])
-    if frame_rate is None:
-        steps = np.diff(time)
-        if len(steps) and np.any(steps <= 0):
-            i = int(np.argmax(steps <= 0)) + 1
-            raise FormatError("time must increase from row to row", path, numbers[i])
-        found = None
-        if len(steps):  # evenly spaced to the digits printed: that rate exactly (60, not 59.9988)
-            found = even_rate(time, printed_decimals(r.partition(",")[0] for r in rows[:200]))
-        frame_rate = found if found is not None else float(1.0 / np.median(steps)) if len(steps) else 0.0
-    metadata = {"start_time": float(time[0])} if len(time) else {}
-    positions = table[:, 1:].reshape(len(table), len(names), 3)
-    return MarkerTake(positions=positions, frame_rate=float(frame_rate), names=names,
+        raise ranked(FormatError("time must be a number", path, numbers[i]), 3)
+    return table, numbers, rows
+
+
+def _decimals(rows) -> int | None:
+    """How many decimals the time column prints, from its first rows' texts."""
+    return printed_decimals(r.partition(",")[0] for r in rows[:TIME_SAMPLE])
+
+
+TIME_SAMPLE = 200  # rows whose time cells say how many decimals the column prints
+
+
+def _rate(rate: float | None, times: TimeColumn, decimals: int | None, path: str, again) -> float:
+    """The frame rate: ``rate`` if given, else the time column's (``times``, read; ``again()``
+    its times once more, in blocks): evenly spaced to the digits printed, that rate exactly
+    (60, not 59.9988), else one over the median step. FormatError where it does not increase."""
+    if rate is not None:
+        return rate
+    times.check("time must increase from row to row", path)
+    if times.n < 2:
+        return 0.0
+    found = times.even_rate(decimals, again)
+    if found is not None:
+        return found
+    return float(1.0 / np.median(np.diff(np.concatenate(list(again())))))
+
+
+def scan(source, name: str | None = None, rate: float | None = None, units: str | None = None):
+    """A first pass over a CSV file (a path), a block of lines at a time (bounded memory):
+    every row checked as ``read`` checks it (the same error for bad input), the frames
+    counted, the rate found from the time column unless ``rate`` is given (another pass over
+    it; the median step of an uneven column holds the column, 8 bytes a frame). A
+    :class:`formats._source.Scan` for :func:`read_chunks`."""
+    from formats._source import Scan
+    from formats._text import FirstError
+
+    path = source_name(source, name)
+    errors = FirstError()
+    names = None
+    frames = 0
+    times = TimeColumn()
+    sample: list[str] = []
+    start = None
+    with open(source, "rb") as fp:
+        for body, line in _blocks(fp, path):  # a block that is no UTF-8 raises at once: read() checks that first
+            if names is None:
+                try:
+                    names = _head(body, path)
+                except FormatError as e:
+                    names = e
+                continue
+            if isinstance(names, FormatError) or errors.settled:
+                continue
+            try:
+                table, numbers, rows = _table(body, line, 1 + 3 * len(names), path)
+            except FormatError as e:
+                errors.add(e)
+                continue
+            if errors.error is not None:
+                continue
+            if start is None and len(table):
+                start = float(table[0, 0])
+            sample += rows[:TIME_SAMPLE - len(sample)]
+            times.add(table[:, 0], lambda i, n=numbers: n[i])
+            frames += len(table)
+        if names is None:
+            names = _head("", path)
+        if isinstance(names, FormatError):
+            raise names
+        errors.check()
+
+        def again():
+            fp.seek(0)
+            parts = _blocks(fp, path)
+            next(parts)
+            return (_table(b, n, 1 + 3 * len(names), path)[0][:, 0] for b, n in parts)
+
+        frame_rate = _rate(rate, times, _decimals(sample), path, again)
+    metadata = {"start_time": start} if start is not None else {}
+    take = MarkerTake(positions=np.empty((0, len(names), 3)), frame_rate=float(frame_rate), names=names,
                       units=units, metadata=metadata)
+    return Scan(frames, take)
 
 
+def read_header(source, name: str | None = None, rate: float | None = None, units: str | None = None):
+    """The file's :class:`~formats.model.Header`: its rate and frame count are those the rows
+    say, so this is :func:`scan`'s pass over the file (in bounded memory)."""
+    return scan(source, name, rate, units).header()
 
+
+def read_chunks(source, size: int = 4096, name: str | None = None, rate: float | None = None,
+                units: str | None = None, scanned=None):
+    """The take of a CSV file (a path) as MarkerTakes of up to ``size`` frames, in order, read
+    a block of lines at a time (bounded memory): after :func:`scan`'s pass (``scanned``: one
+    made already), so every error ``read`` raises comes before the first chunk. Together
+    they are the take ``read`` gives, each with its metadata."""
+    from formats._source import rows_in_chunks
+
+    scanned = scanned if scanned is not None else scan(source, name, rate, units)
+    like = scanned.take
+    path = source_name(source, name)
+    columns = 1 + 3 * like.marker_count
+    with open(source, "rb") as fp:
+        parts = _blocks(fp, path)
+        next(parts, None)
+        tables = (_table(b, n, columns, path)[0] for b, n in parts)
+        for table in rows_in_chunks(tables, size, np.empty((0, columns))):
+            yield MarkerTake(positions=table[:, 1:].reshape(len(table), like.marker_count, 3),
+                             frame_rate=like.frame_rate, names=list(like.names), units=like.units,
+                             metadata=dict(like.metadata))
+
+
+def _blocks(fp, path: str):
+    """The CSV file ``fp`` (at its start) as text: its header row, then its other lines a
+    block at a time, each with the file line it starts at (newlines normalised, as ``read``
+    does); FormatError (line 1) for a block that is no UTF-8, as ``read`` checks first."""
+    from formats._source import line_blocks
+
+    line = 1
+    first = True
+    for block in line_blocks(fp, crlf=True):
+        try:
+            text = block.decode("utf-8-sig" if first else "utf-8")
+        except UnicodeDecodeError:
+            raise FormatError("not UTF-8 text", path, 1) from None
+        if first:
+            first = False
+            head, newline, text = text.partition("\n")
+            yield head, 1
+            line = 2
+            if not newline:
+                continue
+        yield text, line
+        line += text.count("\n")
 
 
 def write(take: MarkerTake, target, precision: int | str | None = AUTO) -> None:

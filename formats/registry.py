@@ -110,9 +110,9 @@ FORMATS: dict[str, FileFormat] = {
     "bvh": FileFormat("bvh", (".bvh",), "formats.bvh", "motion", precision=True, header_only=True, blocks=True,
                       chunks=True, writer=True, description="Biovision hierarchy: skeleton + joint angles",
                       options=(_PARTIAL,)),
-    "aoa": FileFormat("aoa", (".aoa",), "formats.aoa", "markers", precision=True, writer=True,
+    "aoa": FileFormat("aoa", (".aoa",), "formats.aoa", "markers", precision=True, chunks=True, writer=True,
                       description="Adaptive Optics marker positions", options=(_PARTIAL,)),
-    "trc": FileFormat("trc", (".trc",), "formats.trc", "markers", precision=True, writer=True,
+    "trc": FileFormat("trc", (".trc",), "formats.trc", "markers", precision=True, chunks=True, writer=True,
                       description="OpenSim / Motion Analysis marker table (tab-separated)",
                       options=(FormatOption("zeros", str, "a '0 0 0' triple: a marker not seen (the "
                                                           "placeholder many exporters write) or a "
@@ -121,7 +121,7 @@ FORMATS: dict[str, FileFormat] = {
     "c3d": FileFormat("c3d", (".c3d",), "formats.c3d", "markers", library="c3d", chunks=True, writer=True,
                       description="C3D biomechanics binary (points; analog not read)",
                       options=(_PARTIAL,)),
-    "csv": FileFormat("csv", (".csv",), "formats.csv", "markers", precision=True, writer=True,
+    "csv": FileFormat("csv", (".csv",), "formats.csv", "markers", precision=True, chunks=True, writer=True,
                       description="positions table: time, <name>_x, <name>_y, <name>_z",
                       options=(FormatOption("rate", float, "frames per second (default: from the time column)"),
                                FormatOption("units", str, "the unit of the numbers (CSV does not say)",
@@ -277,6 +277,7 @@ class File:
     _open: list = field(default_factory=list, repr=False)
     _take: object = field(default=None, repr=False)
     _header: object = field(default=None, repr=False)  # a stream's header, once takes() read it
+    _scan: object = field(default=None, repr=False)  # a TRC's or CSV's first pass (formats._source.Scan)
 
     @property
     def name(self) -> str:
@@ -326,6 +327,9 @@ class File:
         so a ``read()`` after it costs nothing)."""
         if self._header is not None:
             return self._header
+        if self._chunked() and not self.properties.header_only:  # a first chunk, and the count
+            first = next(self.takes(READER_CHUNK))
+            return first.header(self.source).replace(frame_count=self.frame_count())
         if self._take is not None or not self.properties.header_only:
             return self.read().header()
         header = self._module().read_header(self._input(), name=self.name, **self.options)
@@ -339,7 +343,7 @@ class File:
         from formats import stream
 
         if not self.is_stream:
-            if self.properties.chunks and self._take is None and self.options.get("partial", "no") != "yes":
+            if self._chunked():
                 parts = self.takes(READER_CHUNK)
                 first = next(parts)
                 header = first.header(self.source).replace(frame_count=self.frame_count())
@@ -352,11 +356,17 @@ class File:
 
     def blocks(self, size: int):
         """``(channels or None, positions or None)`` arrays of up to ``size`` frames, in order:
-        what a file device plays. A BVH file is read a block at a time (bounded memory)."""
+        what a file device plays. A BVH file is read a block at a time (bounded memory), and
+        so are the formats that read in chunks (:meth:`takes`)."""
+        from formats.model import Motion
+
         if self.properties.blocks:
             yield from self._module().read_blocks(self.path, size, name=self.name)
             return
-        from formats.model import Motion
+        if self._chunked():
+            for take in self.takes(size):
+                yield (take.channels if isinstance(take, Motion) else None), take.positions
+            return
 
         take = self.read()
         channels = take.channels if isinstance(take, Motion) else None
@@ -367,8 +377,10 @@ class File:
 
     def takes(self, size: int = 4096):
         """The take as takes of up to ``size`` frames, in order (Motions or MarkerTakes,
-        each with the metadata ``read()`` gives): a stream as its frames arrive, BVH and C3D
-        a block at a time (bounded memory), any other file read whole and cut."""
+        each with the metadata ``read()`` gives): a stream as its frames arrive, BVH, C3D,
+        TRC, AOA and CSV a block at a time (bounded memory; TRC and CSV after a first pass,
+        :meth:`scanned`), any other file (and a file read with ``partial=yes``) read whole
+        and cut."""
         from dataclasses import replace
 
         from formats.model import Motion
@@ -394,8 +406,12 @@ class File:
                 if empty:
                     yield take_of(h, None, None, self.name)
             return
-        if self.properties.chunks and self.options.get("partial", "no") != "yes":  # a cut file: read whole
-            for take in self._module().read_chunks(self.path, size, name=self.name):
+        if self._chunked(whole=False):
+            module = self._module()
+            options = {k: v for k, v in self.options.items() if k != "partial"}
+            if hasattr(module, "scan"):
+                options["scanned"] = self.scanned()
+            for take in module.read_chunks(self.path, size, name=self.name, **options):
                 take.metadata.setdefault("source", self.source)
                 yield take
             return
@@ -411,9 +427,26 @@ class File:
         """How many frames the take's header declares (None: it does not say), reading as
         little as the format allows: the header alone for BVH, C3D and streams (a stream's:
         the one :meth:`takes` read, once it started)."""
-        if self._take is None and self.properties.chunks and not self.properties.header_only:
+        if self._chunked() and not self.properties.header_only:
+            if hasattr(self._module(), "scan"):
+                return self.scanned().frames
             return self._module().read_header(self._input(), name=self.name).frame_count
         return self.read_header().frame_count
+
+    def _chunked(self, whole: bool = True) -> bool:
+        """Whether this file is read in chunks (:meth:`takes`): a format that can, and no
+        ``partial=yes`` (a file cut short is read whole: what it holds is known at its end);
+        ``whole``: and not read whole already."""
+        return (self.properties.chunks and self.options.get("partial", "no") != "yes"
+                and not (whole and self._take is not None))
+
+    def scanned(self):
+        """The first pass of a format that needs one before its chunks (TRC, CSV: the frame
+        count, the rate the Time column gives; ``formats._source.Scan``), made once."""
+        if self._scan is None:
+            options = {k: v for k, v in self.options.items() if k != "partial"}
+            self._scan = self._module().scan(self.path, name=self.name, **options)
+        return self._scan
 
     def writer(self, like, frames: int | None, precision: int | None = None, target=None, **kwargs):
         """A writer of this format taking the frames a chunk at a time (``write(take)``, then

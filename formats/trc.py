@@ -21,13 +21,14 @@ from __future__ import annotations
 
 import io
 import re
+from dataclasses import dataclass
 
 import numpy as np
 
 from formats._source import COUNT, ROWS, ChunkWriter, marker_table, writable_rate, open_target, read_bytes, source_name
 from formats._source import target_name as _target_name
-from formats._text import AUTO, even_rate, figure_size, fits_rate, locate_bad_cell, printed_decimals, \
-    writer_precision
+from formats._text import AUTO, TimeColumn, figure_size, locate_bad_cell, printed_decimals, rate_tolerance, \
+    ranked, writer_precision
 from formats.errors import FormatError
 from formats.model import MarkerTake
 from formats.units import normalise
@@ -71,12 +72,82 @@ def read(source, name: str | None = None, zeros: str = "missing") -> MarkerTake:
     ``metadata["zeros"]`` says which). The frame
     rate is DataRate unless the Time column disagrees (then the Time column's, with a
     note in ``metadata["notes"]``); a Time column that does not increase is an error."""
-    if zeros not in ZEROS:
-        raise ValueError(f"zeros must be one of {ZEROS}, not {zeros!r}")
+    _check_zeros(zeros)
     path = source_name(source, name)
     raw = read_bytes(source)
     if b"\r" in raw:
         raw = raw.replace(b"\r\n", b"\n").replace(b"\r", b"\n")
+    head = _head(raw, path)
+    offset, first_line = head.offset, head.first_line
+    while offset < len(raw):  # blank lines before the data
+        nl = raw.find(b"\n", offset)
+        end = len(raw) if nl < 0 else nl
+        if raw[offset:end].strip():
+            break
+        offset, first_line = end + 1, first_line + 1
+    tab = _ends_in_tab(raw, offset)
+    table = _table(raw, offset, first_line, head.columns, path, tab)
+    times = TimeColumn(head.rate)
+    times.add(table[:, 1], lambda i: _row_line(raw, offset, first_line, i))
+    metadata = {"trc_header": head.header}
+    rate = _column_rate(times, head, _decimals(raw[offset:].split(b"\n", TIME_SAMPLE)[:TIME_SAMPLE]), path, metadata,
+                      lambda: [table[:, 1]])
+    positions = table[:, 2:].reshape(-1, head.n_markers, 3)
+    zero = np.all(positions == 0.0, axis=-1)
+    count = int(zero.sum())
+    if count and zeros == "missing":
+        positions[zero] = np.nan
+    _finish_metadata(metadata, head, count, zeros, table[:1])
+    return MarkerTake(positions=positions, frame_rate=rate, names=head.names, units=head.units,
+                      metadata=metadata)
+
+
+def _check_zeros(zeros: str) -> None:
+    if zeros not in ZEROS:
+        raise ValueError(f"zeros must be one of {ZEROS}, not {zeros!r}")
+
+
+def _finish_metadata(metadata: dict, head, zero_triples: int, zeros: str, first_row) -> None:
+    """What ``read`` says of the take besides the Time column's remarks (``first_row``: the
+    table's first row, or none)."""
+    metadata["zero_triples"] = zero_triples
+    metadata["zeros"] = zeros
+    if len(head.first) > 3 and head.first[3].strip():
+        metadata["trc_filename"] = head.first[3].strip()
+    if head.declared_frames is not None:
+        metadata["num_frames_declared"] = head.declared_frames
+    if head.declared_units and head.units is None:
+        metadata["units_declared"] = head.declared_units
+    if len(first_row):
+        metadata["first_frame"] = int(first_row[0, 0]) if np.isfinite(first_row[0, 0]) else 1
+        metadata["start_time"] = float(first_row[0, 1]) if np.isfinite(first_row[0, 1]) else 0.0
+
+
+@dataclass
+class _Head:
+    """What the five header lines say, and where the data starts (``offset`` in the
+    normalised bytes, file line ``first_line``; blank lines after it not yet skipped)."""
+
+    first: list
+    header: dict
+    rate_key: str
+    rate: float
+    n_markers: int
+    declared_frames: int | None
+    units: str | None
+    declared_units: str | None
+    names: list
+    offset: int
+    first_line: int
+
+    @property
+    def columns(self) -> int:
+        return 2 + 3 * self.n_markers
+
+
+def _head(raw: bytes, path: str) -> _Head:
+    """The header of a TRC file from its first bytes (``raw``, newlines normalised: five
+    lines of it at least, or the whole file); FormatError naming the line at fault."""
     # The five header lines as text; the data block stays bytes for the fast parse.
     cuts = []
     while len(cuts) < 5:
@@ -133,75 +204,66 @@ def read(source, name: str | None = None, zeros: str = "missing") -> MarkerTake:
                           path, 4)
 
     # Line 5 (X1 Y1 Z1 ...) is optional in some writers; data starts after it and any blank lines.
-    columns = 2 + 3 * n_markers
     if len(lines) < 5:
         offset, first_line = len(raw), 5
     elif _looks_like_data(lines[4]):
         offset, first_line = cuts[3] + 1, 5
     else:
         offset, first_line = (cuts[4] + 1 if len(cuts) == 5 else len(raw)), 6
-    while offset < len(raw):  # blank lines before the data
-        nl = raw.find(b"\n", offset)
-        end = len(raw) if nl < 0 else nl
-        if raw[offset:end].strip():
-            break
-        offset, first_line = end + 1, first_line + 1
-    table = _fast_table(raw, offset, columns)
+    return _Head(first, header, rate_key, rate, n_markers, declared_frames, units, declared_units, names,
+                 offset, first_line)
+
+
+def _ends_in_tab(raw: bytes, offset: int) -> bool:
+    """Whether the first data row (at ``offset``) ends in a tab (OpenSim): then a tab before a
+    newline ends every row rather than opening an empty cell."""
+    nl = raw.find(b"\n", offset)
+    end = len(raw) if nl < 0 else nl
+    return raw[end - 1:end] == b"\t" if end > offset else False
+
+
+def _table(raw: bytes, offset: int, first_line: int, columns: int, path: str, trailing_tab: bool) -> np.ndarray:
+    """The data rows in ``raw[offset:]`` (whole lines, the first file line ``first_line``) as a
+    ``(rows, columns)`` table, empty cells NaN; FormatError naming the line at fault."""
+    table = _fast_table(raw, offset, columns, trailing_tab)
     if table is None and offset < len(raw):
         # Empty cells (markers not seen)? Fill them with 'nan' in the bytes, try numpy again.
-        block = _fill_empty_cells(raw, offset)
+        block = _fill_empty_cells(raw, offset, trailing_tab)
         if block is not None:
-            table = _fast_table(block, 0, columns)
+            table = _fast_table(block, 0, columns, trailing_tab)
     if table is None or not _table_ok(table):
         # Empty cells, ragged rows, a bad cell: parse again on the general path, which
         # knows every row's line number (np.loadtxt skips blank lines silently).
         table = _parse_table(_decode(raw[offset:]), first_line, columns, path)
-
-    positions = table[:, 2:].reshape(-1, n_markers, 3)
-    metadata = {"trc_header": header}
-    rate = _time_column(table[:, 1], rate, rate_key, raw, offset, first_line, path, metadata)
-    zero = np.all(positions == 0.0, axis=-1)
-    metadata["zero_triples"] = count = int(zero.sum())
-    metadata["zeros"] = zeros
-    if count and zeros == "missing":
-        positions[zero] = np.nan
-    if len(first) > 3 and first[3].strip():
-        metadata["trc_filename"] = first[3].strip()
-    if declared_frames is not None:
-        metadata["num_frames_declared"] = declared_frames
-    if declared_units and units is None:
-        metadata["units_declared"] = declared_units
-    if len(table):
-        metadata["first_frame"] = int(table[0, 0]) if np.isfinite(table[0, 0]) else 1
-        metadata["start_time"] = float(table[0, 1]) if np.isfinite(table[0, 1]) else 0.0
-    return MarkerTake(positions=positions, frame_rate=rate, names=names, units=units,
-                      metadata=metadata)
+    return table
 
 
-def _time_column(times, rate: float, rate_key: str, raw: bytes, offset: int, first_line: int,
-                 path: str, metadata: dict) -> float:
-    """The frame rate: ``rate`` (the header's) if the Time column agrees with it to the
-    decimals it prints, else the column's own (a note says so). FormatError naming the
-    line where the column does not increase."""
-    if len(times) < 2:
+def _decimals(lines) -> int | None:
+    """How many decimals the Time column prints, from its first data lines (bytes)."""
+    return printed_decimals(c.split(b"\t")[1].decode("latin-1") for c in lines if c.count(b"\t"))
+
+
+def _column_rate(times: TimeColumn, head: _Head, decimals: int | None, path: str, metadata: dict, again) -> float:
+    """The frame rate: the header's if the Time column (``times``, read) agrees with it to the
+    ``decimals`` it prints, else the column's own (a note says so). ``again()``: the column's
+    times once more, in blocks (for the rates the header's did not fit). FormatError naming
+    the line where the column does not increase."""
+    rate = head.rate
+    if times.n < 2:
         return rate
-    steps = np.diff(times)
-    if np.any(steps <= 0):
-        i = int(np.argmax(steps <= 0)) + 1
-        raise FormatError(f"Time goes from {times[i - 1]:g} to {times[i]:g} s: the Time column must "
-                          "increase", path, _row_line(raw, offset, first_line, i))
-    cells = raw[offset:].split(b"\n", TIME_SAMPLE)[:TIME_SAMPLE]
-    decimals = printed_decimals(c.split(b"	")[1].decode("latin-1") for c in cells if c.count(b"	"))
-    if fits_rate(times, rate, decimals):
+    times.check("Time goes from {0:g} to {1:g} s: the Time column must increase", path)
+    tol = rate_tolerance(decimals, times.first, times.last)
+    if times.deviation[0] <= tol:
         return rate
-    found = even_rate(times, decimals)
-    column = found if found is not None else (len(times) - 1) / float(times[-1] - times[0])
+    found = times.even_rate(decimals, again)
+    column = found if found is not None else (times.n - 1) / float(times.last - times.first)
     how = "steps by" if found is not None else "steps unevenly, on average by"
     metadata.setdefault("notes", []).append(
         f"the Time column {how} {1 / column:.6g} s ({column:.6g} Hz), not the {rate:g} Hz of "
-        f"{rate_key}: using the Time column ({(len(times) - 1) / column:.6g} s long)")
+        f"{head.rate_key}: using the Time column ({(times.n - 1) / column:.6g} s long)")
     metadata["rate_declared"] = rate
     return column
+
 
 
 def _row_line(raw: bytes, offset: int, first_line: int, row: int) -> int:
@@ -268,13 +330,13 @@ def _parse_table(body: str, first_line: int, columns: int, path: str) -> np.ndar
         counts = np.fromiter((r.count("\t") + 1 for r in rows), dtype=np.int64, count=len(rows))
         if np.any(counts > columns):
             i = int(np.argmax(counts > columns))
-            raise FormatError(f"{counts[i]} cells, but NumMarkers allows {columns} "
-                              f"(Frame#, Time and 3 per marker)", path, numbers[i])
+            raise ranked(FormatError(f"{counts[i]} cells, but NumMarkers allows {columns} "
+                                     f"(Frame#, Time and 3 per marker)", path, numbers[i]), 0)
         for i in np.flatnonzero(counts < columns):
             rows[i] += "\tnan" * int(columns - counts[i])
         table = _loadtxt("\n".join(rows))
         if table is None:
-            raise locate_bad_cell(rows, numbers, path, "\t")
+            raise ranked(locate_bad_cell(rows, numbers, path, "\t"), 1)
     _check_table(table, numbers, path)
     return table
 
@@ -286,11 +348,11 @@ def _table_ok(table: np.ndarray) -> bool:
 def _check_table(table: np.ndarray, numbers, path: str) -> None:
     if not np.all(np.isfinite(table[:, :2])):
         i = int(np.argmax(~np.all(np.isfinite(table[:, :2]), axis=1)))
-        raise FormatError("Frame# and Time must be numbers", path, numbers[i])
+        raise ranked(FormatError("Frame# and Time must be numbers", path, numbers[i]), 2)
     if np.isinf(table).any():
         i = int(np.argmax(np.isinf(table).any(axis=1)))
-        raise FormatError("positions must be finite (an empty cell is a marker not seen)", path,
-                          numbers[i])
+        raise ranked(FormatError("positions must be finite (an empty cell is a marker not seen)", path,
+                                 numbers[i]), 3)
 
 
 def _empty(cell: str) -> float:
@@ -299,7 +361,7 @@ def _empty(cell: str) -> float:
     return 0.0
 
 
-def _fill_empty_cells(raw: bytes, offset: int) -> bytes | None:
+def _fill_empty_cells(raw: bytes, offset: int, trailing_tab: bool) -> bytes | None:
     """The data block with ``nan`` in every empty cell, found and inserted by numpy.
 
     An empty cell starts after a tab or at a line start and ends at the next tab or
@@ -309,8 +371,6 @@ def _fill_empty_cells(raw: bytes, offset: int) -> bytes | None:
     b = np.frombuffer(raw, dtype=np.uint8, offset=offset)
     tab = b == 9
     sep = tab | (b == 10)
-    nl = raw.find(b"\n", offset)
-    trailing_tab = raw[(nl if nl >= 0 else len(raw)) - 1:(nl if nl >= 0 else len(raw))] == b"\t"
     opens = tab[:-1] | (b[:-1] == 10)  # a cell starts after a tab or a newline
     at = np.flatnonzero(opens & sep[1:]) + 1
     if trailing_tab:
@@ -325,7 +385,7 @@ def _fill_empty_cells(raw: bytes, offset: int) -> bytes | None:
     return filled.tobytes()
 
 
-def _fast_table(raw: bytes, offset: int, columns: int) -> np.ndarray | None:
+def _fast_table(raw: bytes, offset: int, columns: int, trailing_tab: bool) -> np.ndarray | None:
     """The whole data block by one ``np.loadtxt`` over the bytes, or None.
 
     numpy refuses empty cells and ragged rows itself (ValueError), so nothing is
@@ -334,9 +394,6 @@ def _fast_table(raw: bytes, offset: int, columns: int) -> np.ndarray | None:
     """
     if offset >= len(raw):
         return None
-    nl = raw.find(b"\n", offset)
-    first_row_end = len(raw) if nl < 0 else nl
-    trailing_tab = raw[first_row_end - 1:first_row_end] == b"\t"
     fp = io.BytesIO(raw)
     fp.seek(offset)
     try:
@@ -441,3 +498,131 @@ class Writer(ChunkWriter):
             # '%f' prints NaN as 'nan'; no number contains those letters, so blank them out.
             self.text(buf.getvalue().replace("nan", ""))
         self.done += frames
+
+
+def scan(source, name: str | None = None, zeros: str = "missing"):
+    """A first pass over a TRC file (a path), a block of lines at a time (bounded memory):
+    every row checked as ``read`` checks it (the same error for bad input), the frames
+    counted, the ``0 0 0`` triples too, the Time column against DataRate (a second pass over
+    it when they disagree). A :class:`formats._source.Scan` for :func:`read_chunks`."""
+    from formats._source import Scan
+    from formats._text import FirstError
+
+    _check_zeros(zeros)
+    path = source_name(source, name)
+    with open(source, "rb") as fp:
+        head, blocks = _data(fp, path)
+        tab = None
+        times = TimeColumn(head.rate)
+        errors = FirstError()
+        sample: list[bytes] = []
+        frames = zero_triples = 0
+        first_row = np.empty((0, head.columns))
+        for block, line in blocks:
+            if tab is None:
+                tab = _ends_in_tab(block, 0)
+            if len(sample) < TIME_SAMPLE:  # the first lines of the data, as read() takes them
+                lines = block.split(b"\n", TIME_SAMPLE)
+                sample += lines[:-1] if block.endswith(b"\n") and len(lines) <= TIME_SAMPLE else lines
+                del sample[TIME_SAMPLE:]
+            try:
+                table = _table(block, 0, line, head.columns, path, tab)
+            except FormatError as e:
+                errors.add(e)
+                if errors.settled:
+                    break
+                continue
+            if errors.error is not None:
+                continue  # only an error of an earlier kind can still matter
+            if not frames:
+                first_row = table[:1].copy()
+            times.add(table[:, 1], lambda i, b=block, n=line: _row_line(b, 0, n, i))
+            zero_triples += int(np.all(table[:, 2:].reshape(-1, head.n_markers, 3) == 0.0, axis=-1).sum())
+            frames += len(table)
+        errors.check()
+
+        def again():
+            fp.seek(0)
+            h, rest = _data(fp, path)
+            return (_table(b, 0, n, h.columns, path, tab)[:, 1] for b, n in rest)
+
+        metadata = {"trc_header": head.header}
+        rate = _column_rate(times, head, _decimals(sample), path, metadata, again)
+    _finish_metadata(metadata, head, zero_triples, zeros, first_row)
+    take = MarkerTake(np.empty((0, head.n_markers, 3)), rate, names=head.names, units=head.units,
+                      metadata=metadata)
+    return Scan(frames, take, head=head, tab=bool(tab))
+
+
+def read_header(source, name: str | None = None, zeros: str = "missing"):
+    """The file's :class:`~formats.model.Header`: its rate and frame count are those the rows
+    say, so this is :func:`scan`'s pass over the file (in bounded memory)."""
+    return scan(source, name, zeros).header()
+
+
+def read_chunks(source, size: int = 4096, name: str | None = None, zeros: str = "missing", scanned=None):
+    """The take of a TRC file (a path) as MarkerTakes of up to ``size`` frames, in order, read
+    a block of lines at a time (bounded memory): after :func:`scan`'s pass (``scanned``: one
+    made already), so every error ``read`` raises comes before the first chunk. Together
+    they are the take ``read`` gives, each with its metadata (its notes on the first only)."""
+    from formats._source import rows_in_chunks
+
+    scanned = scanned if scanned is not None else scan(source, name, zeros)
+    path = source_name(source, name)
+    like = scanned.take
+    head, tab = scanned.extra["head"], scanned.extra["tab"]
+    with open(source, "rb") as fp:
+        _, blocks = _data(fp, path)
+        tables = (_table(b, 0, n, head.columns, path, tab) for b, n in blocks)
+        first = True
+        for table in rows_in_chunks(tables, size, np.empty((0, head.columns))):
+            positions = table[:, 2:].reshape(-1, head.n_markers, 3)
+            if zeros == "missing":
+                positions[np.all(positions == 0.0, axis=-1)] = np.nan
+            meta = dict(like.metadata)
+            if not first:
+                meta.pop("notes", None)
+            first = False
+            yield MarkerTake(positions=positions, frame_rate=like.frame_rate, names=list(like.names),
+                             units=like.units, metadata=meta)
+
+
+def _data(fp, path: str):
+    """``(head, blocks)`` of the TRC file ``fp`` (at its start): its header, and its data
+    rows as ``(bytes of whole lines, the file line of the first)``, newlines normalised,
+    the blank lines before the first row left out (as ``read`` skips them)."""
+    from formats._source import line_blocks
+
+    parts = line_blocks(fp, crlf=True)
+    prefix = b""
+    for block in parts:
+        prefix += block
+        if prefix.count(b"\n") >= 5:
+            break
+    head = _head(prefix, path)
+
+    def blocks():
+        line = head.first_line
+        started = False
+        for block in _chain(prefix[head.offset:], parts):
+            if not started:  # blank lines before the data
+                at = 0
+                while at < len(block):
+                    nl = block.find(b"\n", at)
+                    end = len(block) if nl < 0 else nl
+                    if block[at:end].strip():
+                        started = True
+                        break
+                    at, line = end + 1, line + 1
+                block = block[at:]
+                if not block:
+                    continue
+            yield block, line
+            line += block.count(b"\n")
+
+    return head, blocks()
+
+
+def _chain(first, rest):
+    yield first
+    yield from rest

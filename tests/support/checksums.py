@@ -7,6 +7,11 @@ them: regenerate the file, look at the diff, and commit it with the change::
 
     python -m tests.support.checksums            # rewrites tests/data/output_checksums.json
     python -m tests.support.checksums --check    # what the test does, without pytest
+    python -m tests.support.checksums --capture  # rewrites tests/data/capture_checksums.json
+
+``--capture`` records what ``capture --device SCHEME:FILE`` writes for each input (the
+file devices: a marker file read a block at a time must play the stream it played when
+it was read whole; ``tests/test_capture_checksums.py`` compares).
 
 Each case runs ``mocapctl`` in this process (``tests.support.cli.main_cli``) from the
 input's folder with the input's bare name, so that a stream's ``source`` does not hold
@@ -30,6 +35,7 @@ from pathlib import Path
 from tests.support.paths import CORPUS, DATA, ROOT
 
 STORE = ROOT / "tests" / "data" / "output_checksums.json"
+CAPTURE_STORE = ROOT / "tests" / "data" / "capture_checksums.json"
 REGENERATE = "python -m tests.support.checksums"
 
 MOTION_OUTPUTS = ("bvh", "trc", "aoa", "c3d", "csv", "ndjson")
@@ -116,17 +122,39 @@ def run(case: Case) -> str:
         return "sha256:" + hashlib.sha256(target.read_bytes()).hexdigest()
 
 
-def load() -> dict[str, str]:
-    return json.loads(STORE.read_text(encoding="utf-8"))["checksums"] if STORE.exists() else {}
+def capture_cases() -> list[Case]:
+    """``capture --device SCHEME:FILE`` of every input (an AMC through ``asf:``)."""
+    out = []
+    for path in inputs():
+        scheme = {".amc": "asf"}.get(path.suffix.lower(), path.suffix.lower()[1:])
+        out.append(Case(f"{_origin(path)}/{path.name} -> capture", path.parent, path.name, scheme))
+    return out
+
+
+def run_capture(case: Case) -> str:
+    """The checksum of the stream ``capture`` writes for ``case`` (AssertionError if it fails)."""
+    from tests.support.cli import main_cli
+
+    with _cwd(case.folder):
+        result = main_cli("capture", "--device", f"{case.output}:{case.input}")
+    if result.returncode != 0:
+        raise AssertionError(f"{case.key}: exit {result.returncode}: {result.stderr.decode(errors='replace')}")
+    return "sha256:" + hashlib.sha256(result.stdout).hexdigest()
+
+
+def load(store: Path = STORE) -> dict[str, str]:
+    return json.loads(store.read_text(encoding="utf-8"))["checksums"] if store.exists() else {}
 
 
 def main(argv: list[str]) -> int:
     check = "--check" in argv
-    stored = load()
+    capture = "--capture" in argv
+    store = CAPTURE_STORE if capture else STORE
+    stored = load(store)
     found = {}
     bad = 0
-    for case in cases():
-        found[case.key] = run(case)
+    for case in capture_cases() if capture else cases():
+        found[case.key] = run_capture(case) if capture else run(case)
         if check and stored.get(case.key) != found[case.key]:
             bad += 1
             print(f"differs: {case.key}: {stored.get(case.key)} -> {found[case.key]}")
@@ -135,10 +163,11 @@ def main(argv: list[str]) -> int:
         return 1 if bad else 0
     if not CORPUS.is_dir():  # keep the corpus entries of a store made with the corpus
         found = {**{k: v for k, v in stored.items() if k.startswith("corpus/")}, **found}
-    doc = {"about": f"checksums of convert/render outputs (tests/support/checksums.py); regenerate: {REGENERATE}",
+    what, again = ("capture streams", REGENERATE + " --capture") if capture else ("convert/render outputs", REGENERATE)
+    doc = {"about": f"checksums of {what} (tests/support/checksums.py); regenerate: {again}",
            "checksums": dict(sorted(found.items()))}
-    STORE.write_text(json.dumps(doc, indent=1) + "\n", encoding="utf-8")
-    print(f"wrote {len(found)} checksums to {STORE.relative_to(ROOT)}")
+    store.write_text(json.dumps(doc, indent=1) + "\n", encoding="utf-8")
+    print(f"wrote {len(found)} checksums to {store.relative_to(ROOT)}")
     return 0
 
 
