@@ -416,12 +416,14 @@ class File:
                 yield take
             return
         take = self.read()
+        later = {k: v for k, v in take.metadata.items() if k != "notes"}  # notes: the first chunk's
         for lo in range(0, max(take.frame_count, 1), size):
+            meta = take.metadata if lo == 0 else dict(later)
             if isinstance(take, Motion):
-                yield replace(take, channels=take.channels[lo:lo + size],
+                yield replace(take, channels=take.channels[lo:lo + size], metadata=meta,
                               positions=None if take.positions is None else take.positions[lo:lo + size])
             else:
-                yield replace(take, positions=take.positions[lo:lo + size])
+                yield replace(take, positions=take.positions[lo:lo + size], metadata=meta)
 
     def frame_count(self) -> int | None:
         """How many frames the take's header declares (None: it does not say), reading as

@@ -526,7 +526,7 @@ def scan(source, name: str | None = None, zeros: str = "missing"):
                 sample += lines[:-1] if block.endswith(b"\n") and len(lines) <= TIME_SAMPLE else lines
                 del sample[TIME_SAMPLE:]
             try:
-                table = _table(block, 0, line, head.columns, path, tab)
+                table = _block_table(block, line, head, path, tab)
             except FormatError as e:
                 errors.add(e)
                 if errors.settled:
@@ -544,7 +544,7 @@ def scan(source, name: str | None = None, zeros: str = "missing"):
         def again():
             fp.seek(0)
             h, rest = _data(fp, path)
-            return (_table(b, 0, n, h.columns, path, tab)[:, 1] for b, n in rest)
+            return (_block_table(b, n, h, path, tab)[:, 1] for b, n in rest)
 
         metadata = {"trc_header": head.header}
         rate = _column_rate(times, head, _decimals(sample), path, metadata, again)
@@ -573,7 +573,7 @@ def read_chunks(source, size: int = 4096, name: str | None = None, zeros: str = 
     head, tab = scanned.extra["head"], scanned.extra["tab"]
     with open(source, "rb") as fp:
         _, blocks = _data(fp, path)
-        tables = (_table(b, 0, n, head.columns, path, tab) for b, n in blocks)
+        tables = (_block_table(b, n, head, path, tab) for b, n in blocks)
         first = True
         for table in rows_in_chunks(tables, size, np.empty((0, head.columns))):
             positions = table[:, 2:].reshape(-1, head.n_markers, 3)
@@ -585,6 +585,14 @@ def read_chunks(source, size: int = 4096, name: str | None = None, zeros: str = 
             first = False
             yield MarkerTake(positions=positions, frame_rate=like.frame_rate, names=list(like.names),
                              units=like.units, metadata=meta)
+
+
+def _block_table(block: bytes, line: int, head: _Head, path: str, tab: bool) -> np.ndarray:
+    """:func:`_table` of a block of lines (from file line ``line``); one of blank lines only
+    holds no rows (numpy would warn of a text without data)."""
+    if block.isspace():
+        return np.empty((0, head.columns))
+    return _table(block, 0, line, head.columns, path, tab)
 
 
 def _data(fp, path: str):
