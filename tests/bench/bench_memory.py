@@ -9,6 +9,9 @@ and 7 End Sites, 96 channels, 120 Hz; a 10,000-frame motion repeated, written wi
 
 - ``convert take.bvh take.trc --from-units cm`` (BVH → TRC), ``→ .aoa``, ``→ .c3d``;
 - ``convert take.c3d take-from-c3d.trc`` (C3D → TRC, the C3D made by the step before);
+- ``convert take.trc take-from-trc.c3d`` (TRC → C3D) and ``convert take.aoa take-from-aoa.trc``
+  (AOA → TRC), on the TRC and AOA made by the steps before;
+- ``capture --device aoa:take.aoa -o take.ndjson`` (the AOA file device);
 - ``render take.bvh -o take.mp4 --size 32x18 --fps 2 -q`` (a tiny picture and two
   frames a second, so that the reading, framing and kinematics of every frame are what
   is measured, not the drawing of a million pictures), for ``--render-frames``.
@@ -89,7 +92,11 @@ def main() -> None:
                 steps += [("convert BVH -> TRC", ("convert", src, out + ".trc", "--from-units", "cm")),
                           ("convert BVH -> AOA", ("convert", src, out + ".aoa", "--from-units", "cm")),
                           ("convert BVH -> C3D", ("convert", src, out + ".c3d", "--from-units", "cm")),
-                          ("convert C3D -> TRC", ("convert", out + ".c3d", out + "-from-c3d.trc"))]
+                          ("convert C3D -> TRC", ("convert", out + ".c3d", out + "-from-c3d.trc")),
+                          ("convert TRC -> C3D", ("convert", out + ".trc", out + "-from-trc.c3d")),
+                          ("convert AOA -> TRC", ("convert", out + ".aoa", out + "-from-aoa.trc", "--from-units", "cm")),
+                          ("capture --device aoa:", ("capture", "--device", f"aoa:{out}.aoa", "-o",
+                                                     out + ".ndjson"))]
             if n in render_lengths:
                 steps.append(("render (32x18, 2 fps)", ("render", src, "-o", out + ".mp4", "--size", "32x18",
                                                         "--fps", "2", "-q")))
@@ -97,7 +104,7 @@ def main() -> None:
                 mb, secs = peak_mb(*argv, "--force")
                 rows.setdefault(name, {})[n] = (mb, secs)
                 print(f"    {name:<24} {mb:8.0f} MB peak  ({secs:.0f} s)", flush=True)
-            for ext in (".trc", ".aoa", "-from-c3d.trc", ".mp4"):
+            for ext in (".trc", ".aoa", "-from-c3d.trc", "-from-trc.c3d", "-from-aoa.trc", ".ndjson", ".mp4"):
                 if not args.keep and os.path.exists(out + ext):
                     os.unlink(out + ext)
             if not args.keep:
