@@ -17,7 +17,9 @@ format's options (``subject.asf?motion=take.amc``)::
 Every format module offers the same functions: ``read(source, name=None,
 **options)`` and, when it can write, ``write(take, target, precision=...)``;
 those that can read a header without the frames (BVH, the stream) also
-``read_header``, and BVH ``read_blocks`` (a long file in bounded memory).
+``read_header``; BVH, C3D, TRC, AOA and CSV ``read_chunks`` (a long file as
+takes of a few frames, in bounded memory; TRC and CSV after a first pass,
+``scan``), and BVH ``read_blocks`` (raw blocks, for a device).
 :class:`FileFormat` (the ``properties``) says which of these a format has,
 what it holds, and which options it knows. Modules are imported when first used.
 """
@@ -323,7 +325,8 @@ class File:
 
     def read_header(self):
         """The take's :class:`~formats.model.Header`, reading as little as the format allows:
-        the header alone where the format can (BVH, the stream), else the whole file (kept,
+        the header alone where the format can (BVH, the stream), a first chunk and the frame
+        count for a format read in chunks (C3D, TRC, AOA, CSV), else the whole file (kept,
         so a ``read()`` after it costs nothing)."""
         if self._header is not None:
             return self._header
@@ -338,8 +341,8 @@ class File:
     def reader(self, live: bool = False):
         """The take as a stream of frames: a :class:`~formats.stream.StreamReader` for a
         stream (``live``: able to tell when the next frame has not arrived yet, for
-        ``batches``), else a :class:`~formats.stream.TakeReader` over the file's take (BVH
-        and C3D: over its :meth:`takes`, read a block at a time, in bounded memory)."""
+        ``batches``), else a :class:`~formats.stream.TakeReader` over the file's take (BVH,
+        C3D, TRC, AOA, CSV: over its :meth:`takes`, read a block at a time, in bounded memory)."""
         from formats import stream
 
         if not self.is_stream:

@@ -149,7 +149,7 @@ def test_a_long_stream_is_not_kept_in_memory(tmp_path):
 def test_a_file_is_framed_whole_in_a_first_pass(tmp_path):
     """A BVH file is read a block at a time: the head keeps its first second only, and the
     camera frames every frame, from a first pass over them (the same numbers as framing all
-    of them at once); a format read whole keeps it all as its head."""
+    of them at once); a file read whole (``partial=yes``) keeps it all as its head."""
     import formats
     from hal.kinematics import forward
     from mocapctl.convert.transform import fk_markers
@@ -169,7 +169,9 @@ def test_a_file_is_framed_whole_in_a_first_pass(tmp_path):
     assert (got.radius, got.scale, got.ground_y) == (want.radius, want.scale, want.ground_y)
     aoa = tmp_path / "long.aoa"
     formats.open(aoa, writing=True).write(fk_markers(motion))
-    with formats.open(aoa) as f:
+    with formats.open(aoa) as f:  # an AOA is read a block at a time too
+        assert 30 <= len(takes.from_file(f).head) < 300
+    with formats.open(f"{aoa}?partial=yes") as f:  # a file cut short is read whole: all of it is the head
         assert len(takes.from_file(f).head) == 300
 
 

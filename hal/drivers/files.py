@@ -4,8 +4,9 @@ The paper emulates its devices with files: an optical system by playing an
 AOA marker file, a mechanical one by playing a BVH. Every file format
 ``formats.open`` reads plays the same way here: ``_open`` reads the file's
 header (``File.read_header``: hierarchy, rate, frame count, units, marker
-names), ``_frames`` plays ``File.blocks`` (a BVH a block at a time, in bounded
-memory; the other formats read whole, they are bulk numpy). Values pass
+names; a chunked format's from its first block), ``_frames`` plays
+``File.blocks`` (BVH, C3D, TRC and AOA a block at a time, in bounded memory;
+ASF/AMC read whole). Values pass
 through exactly as the file has them, in the units the file declares.
 
 * ``bvh:walk.bvh`` joint angles (mechanical); ``?chunk=`` frames read at a time;

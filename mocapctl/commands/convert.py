@@ -56,8 +56,8 @@ def convert(input_path, output_path, from_format, to_format, hierarchy, marker_m
 
     \b
     Memory stays flat however long the take: frames are read, converted and
-    written 4096 at a time (BVH, C3D and streams read a block at a time; TRC,
-    AOA, CSV and ASF/AMC inputs are read whole). These read the whole take
+    written 4096 at a time (BVH, C3D, TRC, AOA, CSV and streams read a block at
+    a time; ASF/AMC inputs are read whole). These read the whole take
     first: markers to motion (inverse kinematics), --fps, --rotation-order,
     --partial, and a stream as OUTPUT.
 

@@ -9,8 +9,8 @@ writes it: to stdout, or to a file through a temporary one renamed into place
 when complete, never over an input.
 
 Most conversions go a chunk of frames at a time (:func:`chunked`), so memory
-does not grow with the take: the input read a block at a time (BVH, C3D, a
-stream; the other formats are read whole), each chunk transformed and written
+does not grow with the take: the input read a block at a time (BVH, C3D, TRC,
+AOA, CSV, a stream; ASF/AMC are read whole), each chunk transformed and written
 as it comes (BVH, TRC, AOA, C3D, CSV outputs), a frame count the input's
 header did not give patched into the output's header at the end. Inverse
 kinematics (markers → motion), ``--fps``, ``--rotation-order`` (angles

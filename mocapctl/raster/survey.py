@@ -6,7 +6,7 @@ frame being drawn. A :class:`Survey` is fed the take's positions chunk by chunk
 (Y up, as drawn) and keeps only what those three need: the bounds of every
 point, the frames :func:`~formats._text.figure_size` samples, the frames
 :func:`~mocapctl.raster.scene.rigid_links` samples and the frames a palette is
-made of. So a file read a block at a time (BVH, C3D) is surveyed in a first
+made of. So a file read a block at a time (BVH, C3D, TRC, AOA, CSV) is surveyed in a first
 pass in flat memory, and gives the numbers a take held whole gives, bit for
 bit (``tests/test_render_survey.py``).
 

@@ -9,10 +9,10 @@ declares (a C3D's Z, a ``normalise``d stream's), else the one its frames show
 Its ``survey`` (:class:`~mocapctl.raster.survey.Survey`) is what automatic
 framing, rigid marker links and a GIF's palette look at: every frame of a file,
 of the first second (at most) of a stream, which keeps only that in memory. A
-file read whole anyway (TRC, AOA, CSV, ASF/AMC) is surveyed from memory; one
-read a block at a time (BVH, C3D) in a first pass over its blocks, so a take of
-any length is drawn in flat memory (with a pass before that to guess the up
-axis, when a C3D does not say it). ``head`` holds the first frames (all of a
+file read whole anyway (ASF/AMC, a file read with ``partial=yes``) is surveyed
+from memory; one read a block at a time (BVH, C3D, TRC, AOA, CSV) in a first
+pass over its blocks, so a take of any length is drawn in flat memory (with a
+pass before that to guess the up axis, when the file does not say it). ``head`` holds the first frames (all of a
 file read whole, the first second of the others).
 
 There is one way in, :func:`from_file`, and one way from frames to positions:
