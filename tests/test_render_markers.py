@@ -87,9 +87,9 @@ def test_auto_follows_a_take_that_travels_and_not_one_on_the_spot():
     from mocapctl.raster.renderer import Framing
 
     with formats.open(DATA / "walk.aoa") as f:
-        take = takes.from_file(f, note=lambda _: None)
-    walking = Framing.of(take.head)
-    on_the_spot = Framing.of(take.head - take.head.mean(axis=1, keepdims=True))
+        pos = _frames(takes.from_file(f, note=lambda _: None))  # every frame (an AOA is read in blocks)
+    walking = Framing.of(pos)
+    on_the_spot = Framing.of(pos - pos.mean(axis=1, keepdims=True))
     assert follows("auto", walking.radius, walking.scale)
     assert not follows("auto", on_the_spot.radius, on_the_spot.scale)
     assert follows("follow", 1.0, 10.0) and not follows("fixed", 10.0, 1.0)
