@@ -243,3 +243,20 @@ def test_file_devices_play_a_block_at_a_time(tmp_path, monkeypatch, ext):
     assert after.returncode == 0, after.stderr
     monkeypatch.undo()
     assert after.stdout == before.stdout
+
+
+@pytest.mark.parametrize("ext", ["trc", "aoa", "c3d"])
+def test_capture_of_many_blocks_is_the_capture_of_the_file_read_whole(tmp_path, monkeypatch, ext):
+    """Chunks (256 frames) across many blocks of lines stream the bytes the whole read did."""
+    from dataclasses import replace
+
+    walk = formats.open(DATA / "walk.aoa").read()
+    take = MarkerTake(np.concatenate([walk.positions] * 4), walk.frame_rate, None, "cm")  # 720 frames
+    src = tmp_path / f"long.{ext}"
+    formats.open(src, writing=True).write(take)
+    monkeypatch.setattr(_source, "TEXT_BLOCK", 5000)
+    chunked = main_cli("capture", "--device", f"{ext}:{src}")
+    monkeypatch.setitem(formats.registry.FORMATS, ext, replace(formats.registry.FORMATS[ext], chunks=False))
+    whole = main_cli("capture", "--device", f"{ext}:{src}")
+    assert chunked.returncode == whole.returncode == 0
+    assert chunked.stdout == whole.stdout and chunked.stdout.count(b'"type":"frame"') == 720
