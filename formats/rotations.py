@@ -199,14 +199,16 @@ def unwrap_degrees(angles: np.ndarray, prev: np.ndarray | None = None) -> np.nda
     turns[np.isnan(turns)] = 0.0
     turns = np.cumsum(turns, axis=0)
     out = angles.copy()
+    # Where no turn is due, the angle as it is: a -0.0 stays -0.0 (x - 360 * -0.0 would not),
+    # whatever the sign of zero the sum of the turns before it came to.
     if prev is None:
-        out[1:] -= 360.0 * turns
+        out[1:] = np.where(turns == 0.0, angles[1:], angles[1:] - 360.0 * turns)
     else:
-        out -= 360.0 * turns
+        out = np.where(turns == 0.0, angles, angles - 360.0 * turns)
     return out
 
 
-def unwrap_euler(angles: np.ndarray) -> np.ndarray:
+def unwrap_euler(angles: np.ndarray, carry: dict | None = None) -> np.ndarray:
     """Euler triples ``(F, 3)`` along frames made continuous: branch, then whole turns.
 
     ``matrix_to_euler`` always returns the branch with ``|b| <= 90``, which
@@ -216,37 +218,55 @@ def unwrap_euler(angles: np.ndarray) -> np.ndarray:
     differences, each taken modulo a turn; on a tie the branch stays), then
     :func:`unwrap_degrees` removes 360-degree jumps. Angles needing neither
     are returned bit for bit.
+
+    ``carry``: a dict kept across calls on consecutive blocks of one track (empty at
+    the first): it holds the last frame's triple, branch and result, so that the
+    blocks give, bit for bit, what one call on all the frames gives.
     """
     e1 = np.asarray(angles, dtype=np.float64)
+    before = carry.get("raw") if carry else None
+    start = 0  # the branch of the frame before these (0: the first)
+    if before is not None:
+        if not len(e1):
+            return e1.copy()
+        e1 = np.concatenate([before[None], e1])
+        start = carry["branch"]
     frames = e1.shape[0]
-    if frames < 2:
-        return unwrap_degrees(e1)
+    branch = np.zeros(frames, dtype=np.int64)
 
     def dist(x, y):
         d = x - y
         return np.abs(d - 360.0 * np.round(d / 360.0)).sum(axis=-1)
 
-    d11 = dist(e1[:-1], e1[1:])
-    # The two triples of a frame are at least 360 apart, so by the triangle
-    # inequality a step under 180 on the first branch never prefers the second.
-    if d11.max() < 180.0:
-        return unwrap_degrees(e1)
-    e2 = other_branch(e1)
-    # Frame f's branch as a function of frame f-1's: stay on a tie.
-    to_second_from_first = dist(e1[:-1], e2[1:]) < d11
-    stay_on_second = dist(e2[:-1], e2[1:]) <= dist(e2[:-1], e1[1:])
-    # Each step is one of four maps: keep, swap, always-first, always-second.
-    # The branch at f is the last constant map's value, flipped once per swap since.
-    const = np.ones(frames, dtype=bool)  # frame 0: always the first branch
-    const[1:] = to_second_from_first == stay_on_second
-    value = np.zeros(frames, dtype=np.int64)  # where const: the branch it always gives
-    value[1:] = to_second_from_first & stay_on_second
-    swap = np.zeros(frames, dtype=np.int64)
-    swap[1:] = to_second_from_first & ~stay_on_second
-    last = np.maximum.accumulate(np.where(const, np.arange(frames), 0))
-    swaps = np.cumsum(swap)
-    branch = (value[last] + swaps - swaps[last]) % 2
-    return unwrap_degrees(np.where(branch[:, None] == 1, e2, e1))
+    if frames >= 2:
+        d11 = dist(e1[:-1], e1[1:])
+        # The two triples of a frame are at least 360 apart, so by the triangle
+        # inequality a step under 180 on the first branch never prefers the second.
+        if start or not d11.max() < 180.0:
+            e2 = other_branch(e1)
+            # Frame f's branch as a function of frame f-1's: stay on a tie.
+            to_second_from_first = dist(e1[:-1], e2[1:]) < d11
+            stay_on_second = dist(e2[:-1], e2[1:]) <= dist(e2[:-1], e1[1:])
+            # Each step is one of four maps: keep, swap, always-first, always-second.
+            # The branch at f is the last constant map's value, flipped once per swap since.
+            const = np.ones(frames, dtype=bool)  # frame 0: always its known branch
+            const[1:] = to_second_from_first == stay_on_second
+            value = np.zeros(frames, dtype=np.int64)  # where const: the branch it always gives
+            value[0] = start
+            value[1:] = to_second_from_first & stay_on_second
+            swap = np.zeros(frames, dtype=np.int64)
+            swap[1:] = to_second_from_first & ~stay_on_second
+            last = np.maximum.accumulate(np.where(const, np.arange(frames), 0))
+            swaps = np.cumsum(swap)
+            branch = (value[last] + swaps - swaps[last]) % 2
+    chosen = np.where(branch[:, None] == 1, other_branch(e1), e1) if branch.any() else e1
+    if before is not None:
+        out = unwrap_degrees(chosen[1:], carry["out"])
+    else:
+        out = unwrap_degrees(chosen)
+    if carry is not None and len(out):
+        carry.update(raw=e1[-1].copy(), branch=int(branch[-1]), out=out[-1].copy())
+    return out
 
 
 def unwrap_quat(q: np.ndarray, prev: np.ndarray | None = None) -> np.ndarray:

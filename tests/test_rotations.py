@@ -272,3 +272,25 @@ def test_rigid_transform_takes_the_points_onto_their_image(order):
     dst = src @ r.T + rng.normal(scale=100.0, size=3)
     got_r, got_t, _ = rigid_transform(src, dst)
     np.testing.assert_allclose(src @ got_r.T + got_t, dst, atol=1e-9)
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 40))
+def test_unwrap_euler_in_blocks_with_a_carry_is_the_whole_track_bit_for_bit(seed, step):
+    """Branch and turns carried from block to block (convert --rotation-order, IK in chunks);
+    signed zeros included, since writers print -0."""
+    rng = np.random.default_rng(seed)
+    raw = rng.uniform(-180, 180, size=(120, 3))
+    raw[:, 1] = rng.uniform(-90, 90, size=120)
+    raw[rng.random(120) < 0.5] *= 0.02  # small steps too, so some blocks need no second branch
+    raw[rng.random((120, 3)) < 0.1] = -0.0
+    whole = unwrap_euler(raw)
+    carry: dict = {}
+    got = np.concatenate([unwrap_euler(raw[a:a + step], carry) for a in range(0, len(raw), step)])
+    assert np.array_equal(got.view(np.int64), whole.view(np.int64))
+
+
+def test_unwrap_degrees_returns_an_unshifted_negative_zero_as_it_is():
+    x = np.array([1e-3, -0.0, 5.0])  # a step down: round(-1e-3 / 360) is -0.0, the turns sum to -0.0
+    assert np.signbit(unwrap_degrees(x)[1])
+    assert np.signbit(unwrap_degrees(x[1:], np.array(1e-3))[0])
