@@ -126,17 +126,19 @@ def rest_height(skeleton: Skeleton) -> float:
     return h if h > 0 else 1.0
 
 
-def min_rotation(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def min_rotation(a: np.ndarray, b: np.ndarray, scale: float | None = None) -> np.ndarray:
     """``(F, 3, 3)`` rotations of least twist taking direction ``a (3,)`` onto ``b (F, 3)``.
 
     The shortest arc (axis ``a × b``); opposite directions turn half way
-    round an axis perpendicular to ``a``; a zero ``b`` gives the identity.
+    round an axis perpendicular to ``a``; a zero ``b`` (shorter than a billionth of
+    the longest ``b``, or of ``scale`` if given: the longest of the whole take when
+    ``b`` is a block of it) gives the identity.
     """
     a = np.asarray(a, dtype=np.float64)
     a = a / np.linalg.norm(a)
     b = np.asarray(b, dtype=np.float64)
     nb = np.linalg.norm(b, axis=-1)
-    small = nb <= _ZERO * max(1.0, float(nb.max(initial=0.0)))
+    small = nb <= _ZERO * max(1.0, float(nb.max(initial=0.0)) if scale is None else scale)
     bu = b / np.where(small, 1.0, nb)[..., None]
     v = np.cross(a, bu)
     c = bu @ a
@@ -228,104 +230,186 @@ def solve(skeleton: Skeleton, positions: np.ndarray, rotation_order: str | None 
     ``rotation_order``, on every joint that had a target, and position
     channels on every root. ``check`` runs forward kinematics on the result
     to measure :attr:`IKReport.residual_max` (about a third of the time).
+    A take too long to hold: :class:`Solver`, a block at a time.
     """
+    pos = np.asarray(positions, dtype=np.float64)
+    if pos.ndim != 3 or pos.shape[1:] != (len(skeleton), 3):
+        _check_args(skeleton, pos, rotation_order, position_channels)
+    seen = np.all(np.isfinite(pos), axis=-1).any(axis=0)  # (J,) markers seen at least once
+    solver = Solver(skeleton, seen, pos.shape[0], rotation_order, position_channels, tolerance, check)
+    filled, gap_counts = gaps.fill_gaps(pos)  # linear; before the first and after the last sighting, held
+    channels = solver.block(filled)
+    return IKResult(solver.skeleton, channels, solver.finish(gap_counts))
+
+
+def _check_args(skeleton: Skeleton, pos: np.ndarray | None, rotation_order, position_channels) -> str | None:
     if position_channels not in POSITION_MODES:
         raise ValueError(f"position_channels must be one of {POSITION_MODES}")
-    order_override = check_order(rotation_order) if rotation_order else None
-    pos = np.asarray(positions, dtype=np.float64)
-    n = len(skeleton)
-    if pos.ndim != 3 or pos.shape[1:] != (n, 3):
-        raise KinematicsError(f"markers have shape {pos.shape}, the skeleton needs (frames, {n}, 3)")
-    frames = pos.shape[0]
-    height = rest_height(skeleton)
-    eps = _ZERO * height
-    seen = np.all(np.isfinite(pos), axis=-1).any(axis=0)  # (J,) markers seen at least once
-    pos, gap_counts = gaps.fill_gaps(pos)  # linear; before the first and after the last sighting, held
+    order = check_order(rotation_order) if rotation_order else None
+    if pos is not None and (pos.ndim != 3 or pos.shape[1:] != (len(skeleton), 3)):
+        raise KinematicsError(f"markers have shape {pos.shape}, the skeleton needs (frames, {len(skeleton)}, 3)")
+    return order
 
-    parents = skeleton.parents
-    children = skeleton.children
-    for j in range(n):
-        needed = parents[j] < 0 or any(seen[c] for c in children[j])
-        if needed and not seen[j] and frames:
-            raise KinematicsError(f"joint {skeleton.names[j]!r} has no marker in any frame, "
-                                  "but its position is needed to pose the skeleton")
-    plan = _plan(skeleton, seen, eps)
 
-    # Solve rotations root to leaves, on (J, F, 3): each joint's track contiguous.
-    jp = np.ascontiguousarray(pos.transpose(1, 0, 2))
-    eye = np.broadcast_to(np.eye(3), (frames, 3, 3))
-    world = [None] * n
-    local = [None] * n
-    for j in range(n):
-        wp = None if parents[j] < 0 else world[parents[j]]
-        method = plan.method[j]
-        if method == "none":
-            r = eye
+class NotStreamable(Exception):
+    """A take solved a block at a time came out otherwise than it would have whole (see
+    :meth:`Solver.finish`): solve it whole."""
+
+
+class Solver:
+    """:func:`solve` on a take given in consecutive blocks (``block``, in order, then
+    ``finish``): the channels and the report one call on the whole take gives, in memory
+    that does not grow with the take. What the solver needs from the whole take comes
+    from a first pass: ``seen`` (which markers are seen in some frame) and ``frames``;
+    the blocks come with their gaps filled as the whole take's are
+    (:class:`hal.gaps.BlockFill`). Angles are unwrapped across blocks (the last frame
+    carried). The one whole-take quantity left, the largest observed bone of a joint
+    with one target (below a billionth of it a bone has no direction), is the largest so
+    far; :meth:`finish` raises :class:`NotStreamable` if a frame was decided otherwise
+    than the final figure decides it (the report's mean bone error is summed by block,
+    so it may differ from the whole take's in its last bits)."""
+
+    def __init__(self, skeleton: Skeleton, seen: np.ndarray, frames: int, rotation_order: str | None = None,
+                 position_channels: str = "replace", tolerance: float = DEFAULT_TOLERANCE, check: bool = True):
+        order_override = _check_args(skeleton, None, rotation_order, position_channels)
+        n = len(skeleton)
+        self.source = skeleton
+        self.seen = seen = np.asarray(seen, dtype=bool)
+        self.position_channels, self.check = position_channels, check
+        self.height = height = rest_height(skeleton)
+        parents, children = skeleton.parents, skeleton.children
+        for j in range(n):
+            needed = parents[j] < 0 or any(seen[c] for c in children[j])
+            if needed and not seen[j] and frames:
+                raise KinematicsError(f"joint {skeleton.names[j]!r} has no marker in any frame, "
+                                      "but its position is needed to pose the skeleton")
+        self.plan = _plan(skeleton, seen, _ZERO * height)
+        self.skeleton = _with_channels(skeleton, [self.plan.method[j] != "none" for j in range(n)], order_override)
+        self.report = IKReport(frames=frames, height=height, tolerance=tolerance,
+                               unobserved=[skeleton.names[j] for j in range(n)
+                                           if not seen[j] and not skeleton.joints[j].end_site])
+        self._carry = [{} for _ in range(n)]  # unwrap_euler's, per joint
+        self._top = np.zeros(n)  # per joint with one target: the largest observed bone so far
+        self._low = np.full(n, np.inf)  # ... and the shortest it did not call too short
+        self._nan = False
+        self._blocks = 0
+        self._bones = None  # (largest error, its joint, sum, count)
+        self._residual = 0.0
+
+    def block(self, pos: np.ndarray) -> np.ndarray:
+        """The channels ``(F, C)`` of the next block's frames, its positions ``(F, J, 3)`` filled."""
+        skeleton, plan, seen = self.source, self.plan, self.seen
+        n = len(skeleton)
+        frames = pos.shape[0]
+        self._blocks += 1
+        parents = skeleton.parents
+        # Solve rotations root to leaves, on (J, F, 3): each joint's track contiguous.
+        jp = np.ascontiguousarray(pos.transpose(1, 0, 2))
+        eye = np.broadcast_to(np.eye(3), (frames, 3, 3))
+        world = [None] * n
+        local = [None] * n
+        for j in range(n):
+            wp = None if parents[j] < 0 else world[parents[j]]
+            method = plan.method[j]
+            if method == "none":
+                r = eye
+            else:
+                tj = plan.targets[j]
+                obs = np.stack([jp[c] - jp[j] for c, _ in tj], axis=1)  # (F, K, 3) world
+                if wp is not None:
+                    obs = obs @ wp  # into the parent's frame: wp^T applied to each vector
+                rest = np.array([v for _, v in tj])
+                if method == "kabsch":
+                    r, _ = kabsch(rest, obs)
+                else:
+                    unit = rest[int(np.argmax(np.linalg.norm(rest, axis=1)))]
+                    unit = unit / np.linalg.norm(unit)
+                    weights = rest @ unit  # signed lengths along the common direction
+                    b = obs[:, 0] if len(tj) == 1 else np.einsum("k,fka->fa", weights, obs)
+                    r = min_rotation(unit, b, scale=self._bone_scale(j, b))
+            local[j] = r
+            world[j] = r if wp is None else wp @ r
+
+        out_skel = self.skeleton
+        channels = np.zeros((frames, out_skel.channel_count))
+        starts = out_skel.channel_starts
+        offsets = skeleton.offsets
+        position_channels = self.position_channels
+        for j, joint in enumerate(out_skel.joints):
+            rot_cols = [starts[j] + k for k, c in enumerate(joint.channels) if c.endswith("rotation")]
+            if len(rot_cols) == 3 and plan.method[j] != "none":
+                channels[:, rot_cols] = unwrap_euler(matrix_to_euler(local[j], out_skel.rotation_order(j)),
+                                                     self._carry[j])
+            pos_cols = [(starts[j] + k, POSITION_CHANNELS.index(c)) for k, c in enumerate(joint.channels)
+                        if c.endswith("position")]
+            if pos_cols and seen[j]:
+                if parents[j] < 0:
+                    t = jp[j]
+                else:
+                    p = parents[j]
+                    t = ((jp[j] - jp[p])[:, None, :] @ world[p])[:, 0]
+                for col, axis in pos_cols:
+                    channels[:, col] = t[:, axis] - (offsets[j, axis] if position_channels == "add" else 0.0)
+            elif pos_cols and position_channels == "replace":
+                for col, axis in pos_cols:  # no marker: keep the joint at its OFFSET
+                    channels[:, col] = offsets[j, axis]
+
+        self._bone_errors(pos)
+        if self.check and frames:
+            from hal.kinematics import forward
+
+            fk = forward(out_skel, channels, position_channels)
+            d = np.linalg.norm(fk[:, seen] - pos[:, seen], axis=-1)
+            self._residual = float(np.maximum(self._residual, d.max())) if d.size else self._residual
+        return channels
+
+    def _bone_scale(self, j: int, b: np.ndarray) -> float:
+        """The largest ``|b|`` so far of joint ``j`` (:func:`min_rotation`'s ``scale``), and
+        the bookkeeping :meth:`finish` checks it by."""
+        nb = np.linalg.norm(b, axis=-1)
+        top = self._top[j] = max(self._top[j], float(nb.max(initial=0.0)))
+        if np.isnan(top) or np.isnan(nb).any():
+            self._nan = True
+        big = nb[nb > _ZERO * max(1.0, top)]
+        if big.size:
+            self._low[j] = min(self._low[j], float(big.min()))
+        return top
+
+    def _bone_errors(self, pos: np.ndarray) -> None:
+        skeleton, seen = self.source, self.seen
+        bones = [j for j in range(len(skeleton)) if skeleton.parents[j] >= 0 and seen[j]
+                 and seen[skeleton.parents[j]]
+                 and not any(c.endswith("position") for c in skeleton.joints[j].channels)]
+        if not bones or not pos.shape[0]:
+            return
+        b = np.array(bones)
+        obs = np.linalg.norm(pos[:, b] - pos[:, skeleton.parents[b]], axis=-1)  # (F, B)
+        dev = np.abs(obs - np.linalg.norm(skeleton.offsets[b], axis=-1))
+        worst = np.unravel_index(int(np.argmax(dev)), dev.shape)
+        big, name = dev[worst], skeleton.names[bones[worst[1]]]
+        if self._bones is None:
+            self._bones = (big, name, dev.sum(), dev.size)
         else:
-            tj = plan.targets[j]
-            obs = np.stack([jp[c] - jp[j] for c, _ in tj], axis=1)  # (F, K, 3) world
-            if wp is not None:
-                obs = obs @ wp  # into the parent's frame: wp^T applied to each vector
-            rest = np.array([v for _, v in tj])
-            if method == "kabsch":
-                r, _ = kabsch(rest, obs)
-            else:
-                unit = rest[int(np.argmax(np.linalg.norm(rest, axis=1)))]
-                unit = unit / np.linalg.norm(unit)
-                weights = rest @ unit  # signed lengths along the common direction
-                r = min_rotation(unit, obs[:, 0] if len(tj) == 1 else np.einsum("k,fka->fa", weights, obs))
-        local[j] = r
-        world[j] = r if wp is None else wp @ r
+            top, top_name, total, count = self._bones
+            if big > top:
+                top, top_name = big, name
+            self._bones = (top, top_name, total + dev.sum(), count + dev.size)
 
-    out_skel = _with_channels(skeleton, [plan.method[j] != "none" for j in range(n)], order_override)
-    channels = np.zeros((frames, out_skel.channel_count))
-    starts = out_skel.channel_starts
-    offsets = skeleton.offsets
-    for j, joint in enumerate(out_skel.joints):
-        rot_cols = [starts[j] + k for k, c in enumerate(joint.channels) if c.endswith("rotation")]
-        if len(rot_cols) == 3 and plan.method[j] != "none":
-            channels[:, rot_cols] = unwrap_euler(matrix_to_euler(local[j], out_skel.rotation_order(j)))
-        pos_cols = [(starts[j] + k, POSITION_CHANNELS.index(c)) for k, c in enumerate(joint.channels)
-                    if c.endswith("position")]
-        if pos_cols and seen[j]:
-            if parents[j] < 0:
-                t = jp[j]
-            else:
-                p = parents[j]
-                t = ((jp[j] - jp[p])[:, None, :] @ world[p])[:, 0]
-            for col, axis in pos_cols:
-                channels[:, col] = t[:, axis] - (offsets[j, axis] if position_channels == "add" else 0.0)
-        elif pos_cols and position_channels == "replace":
-            for col, axis in pos_cols:  # no marker: keep the joint at its OFFSET
-                channels[:, col] = offsets[j, axis]
-
-    report = IKReport(frames=frames, height=height, filled=gap_counts.filled_frames, gaps=gap_counts.filled,
-                      unobserved=[skeleton.names[j] for j in range(n)
-                                  if not seen[j] and not skeleton.joints[j].end_site],
-                      tolerance=tolerance)
-    _bone_report(report, skeleton, pos, seen)
-    if check and frames:
-        from hal.kinematics import forward
-
-        fk = forward(out_skel, channels, position_channels)
-        d = np.linalg.norm(fk[:, seen] - pos[:, seen], axis=-1)
-        report.residual_max = float(d.max()) if d.size else 0.0
-    return IKResult(out_skel, channels, report)
-
-
-def _bone_report(report: IKReport, skeleton: Skeleton, pos: np.ndarray, seen: np.ndarray) -> None:
-    bones = [j for j in range(len(skeleton)) if skeleton.parents[j] >= 0 and seen[j]
-             and seen[skeleton.parents[j]]
-             and not any(c.endswith("position") for c in skeleton.joints[j].channels)]
-    if not bones or not pos.shape[0]:
-        return
-    b = np.array(bones)
-    obs = np.linalg.norm(pos[:, b] - pos[:, skeleton.parents[b]], axis=-1)  # (F, B)
-    dev = np.abs(obs - np.linalg.norm(skeleton.offsets[b], axis=-1))
-    worst = np.unravel_index(int(np.argmax(dev)), dev.shape)
-    report.bone_max = float(dev[worst])
-    report.bone_mean = float(dev.mean())
-    report.bone_worst = skeleton.names[bones[worst[1]]]
+    def finish(self, counts: gaps.GapCounts) -> IKReport:
+        """The report, with the gap filler's ``counts``; :class:`NotStreamable` if a block
+        was solved otherwise than the whole take would have been."""
+        if self._blocks > 1:
+            limit = _ZERO * np.maximum(1.0, self._top)
+            if self._nan or np.any(self._low <= limit):
+                raise NotStreamable("a bone's shortest observed length was decided before its longest was seen")
+        report = self.report
+        report.filled, report.gaps = counts.filled_frames, counts.filled
+        if self._bones is not None:
+            top, name, total, count = self._bones
+            report.bone_max, report.bone_mean, report.bone_worst = float(top), float(total / count), name
+        if self.check and report.frames:
+            report.residual_max = self._residual
+        return report
 
 
 def _with_channels(skeleton: Skeleton, posed: list[bool], order: str | None) -> Skeleton:
@@ -357,12 +441,15 @@ def _with_channels(skeleton: Skeleton, posed: list[bool], order: str | None) -> 
 
 # --------------------------------------------------------------------------- re-expressing
 
-def reorder_rotations(skeleton: Skeleton, channels: np.ndarray, order: str) -> tuple[Skeleton, np.ndarray]:
+def reorder_rotations(skeleton: Skeleton, channels: np.ndarray, order: str,
+                      carry: dict | None = None) -> tuple[Skeleton, np.ndarray]:
     """The same motion with every joint's rotation written as three channels in ``order``.
 
     Forward kinematics is unchanged (to rounding); angles are unwrapped
     across frames. Position channels keep their values; a joint without
-    rotation channels gets none.
+    rotation channels gets none. ``carry``: a dict kept across calls on consecutive
+    blocks of one take (empty at the first): the blocks then give what the whole take
+    gives, the angles unwrapped across them.
     """
     from hal.kinematics.reference import local_rotations
 
@@ -384,5 +471,6 @@ def reorder_rotations(skeleton: Skeleton, channels: np.ndarray, order: str) -> t
                 values[:, s_out[j] + k] = channels[:, s_in[j] + names_in.index(c)]
         if out.rotation_order(j):
             cols = [s_out[j] + k for k, c in enumerate(out.joints[j].channels) if c.endswith("rotation")]
-            values[:, cols] = unwrap_euler(matrix_to_euler(rot[:, j], order))
+            values[:, cols] = unwrap_euler(matrix_to_euler(rot[:, j], order),
+                                           None if carry is None else carry.setdefault(j, {}))
     return out, values

@@ -138,3 +138,29 @@ def test_windows_with_enough_context_equal_the_whole_take(seed, step, max_gap, m
         total.add(c)
     assert np.array_equal(np.concatenate(parts), whole, equal_nan=True)
     assert total == counts
+
+
+@settings(max_examples=80, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), step=st.integers(1, 25))
+def test_blocks_after_a_first_pass_fill_as_the_whole_take_however_long_the_gaps(seed, step):
+    """What IK a chunk at a time relies on (hal.gaps.Sightings, BlockFill): linear, edges
+    held, gaps longer than a block and across block ends, markers never seen."""
+    from hal.gaps import BlockFill, Sightings
+
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 90))
+    pos = rng.normal(size=(n, 4, 3)).cumsum(axis=0)
+    for _ in range(int(rng.integers(0, 15))):
+        m, s, k = rng.integers(0, 4), rng.integers(0, n), rng.integers(1, 40)
+        pos[s:s + k, m] = np.nan
+    if seed % 5 == 0:
+        pos[:, 1] = np.nan
+    whole, counts = fill_gaps(pos)
+    seen = Sightings()
+    for a in range(0, n, step):
+        seen.add(pos[a:a + step])
+    fill = BlockFill(seen)
+    got = np.concatenate([fill(pos[a:a + step]) for a in range(0, n, step)])
+    assert np.array_equal(got.view(np.int64), whole.view(np.int64))  # bit for bit, NaN included
+    assert fill.counts == counts
+    assert np.array_equal(seen.seen, np.isfinite(pos).all(axis=-1).any(axis=0))

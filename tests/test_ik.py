@@ -272,3 +272,32 @@ def test_ik_of_an_elbow_bending_past_the_gimbal_gives_continuous_channels():
     ch[:, 9] = np.linspace(0, 170, frames)  # 'b' bends about Z past 90
     result = ik.solve(s, forward(s, ch))
     assert np.abs(np.diff(result.channels, axis=0)).max() < 20.0
+
+
+@pytest.mark.parametrize("step", [1, 7, 50])
+def test_the_solver_in_blocks_gives_the_whole_takes_channels_and_report(step):
+    """hal.ik.Solver after a first pass (hal.gaps.Sightings) with hal.gaps.BlockFill: what
+    convert solves a chunk at a time."""
+    import formats
+    from hal import gaps
+    from tests.support.paths import DATA
+
+    skel = formats.read_hierarchy(str(DATA / "walk.bvh"))
+    pos = formats.open(DATA / "walk.aoa").read().positions.astype(np.float64)
+    pos[10:90, 3] = np.nan
+    pos[:30, 13] = np.nan
+    whole = ik.solve(skel, pos)
+    seen = gaps.Sightings()
+    for a in range(0, len(pos), step):
+        seen.add(pos[a:a + step])
+    solver = ik.Solver(skel, seen.seen, seen.frames)
+    fill = gaps.BlockFill(seen)
+    channels = np.concatenate([solver.block(fill(pos[a:a + step])) for a in range(0, len(pos), step)])
+    report = solver.finish(fill.counts)
+    assert solver.skeleton == whole.skeleton
+    assert np.array_equal(channels.view(np.int64), whole.channels.view(np.int64))
+    assert report.notes() == whole.report.notes()
+    assert (report.filled, report.gaps, report.bone_max, report.bone_worst, report.residual_max) == (
+        whole.report.filled, whole.report.gaps, whole.report.bone_max, whole.report.bone_worst,
+        whole.report.residual_max)
+    assert report.bone_mean == pytest.approx(whole.report.bone_mean, rel=1e-12)  # summed by block
