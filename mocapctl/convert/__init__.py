@@ -8,13 +8,17 @@ kinematics for markers → motion, rotation order, lengths, frame rate) and
 writes it: to stdout, or to a file through a temporary one renamed into place
 when complete, never over an input.
 
-Most conversions go a chunk of frames at a time (:func:`chunked`), so memory
+Conversions go a chunk of frames at a time (:func:`chunked`), so memory
 does not grow with the take: the input read a block at a time (BVH, C3D, TRC,
 AOA, CSV, a stream; ASF/AMC are read whole), each chunk transformed and written
 as it comes (BVH, TRC, AOA, C3D, CSV outputs), a frame count the input's
-header did not give patched into the output's header at the end. Inverse
-kinematics (markers → motion), ``--fps``, ``--rotation-order`` (angles
-unwrapped across frames), ``--partial`` and stream outputs take the whole take.
+header did not give patched into the output's header at the end. What carries
+across chunks (:class:`.transform.Transform`): the resampler's last frame
+(``--fps``), the last frame's angles (``--rotation-order``, IK), and for
+inverse kinematics (markers → motion) what a first pass over the input found
+(which markers are ever seen, where each gap ends). ``--partial``, stream
+outputs, and IK of a stream on stdin (it cannot be read twice) take the whole
+take.
 
 The parts: :mod:`.options` (:class:`Options`, :class:`ConvertError`),
 :mod:`.transform`, :mod:`.markers` (which marker is which joint),
@@ -29,7 +33,7 @@ import formats
 from formats.stream import TruncatedStreamError
 from mocapctl import files
 from mocapctl.convert.options import ConvertError, Options
-from mocapctl.convert.transform import transform
+from mocapctl.convert.transform import Transform, transform
 
 __all__ = ["convert", "read", "Options", "ConvertError", "transform"]
 
@@ -54,9 +58,15 @@ def convert(input_path, output_path, opts: Options | None = None, from_format: s
     # The temporary output exists from here on, and is removed if anything fails.
     with files.atomic_path(dst.path, opts.force, inputs=inputs) as tmp:
         if chunked(src, dst, opts):
-            write_chunks(src, dst, opts, tmp)
-        else:
-            dst.write(transform(read(src, opts), src, holds, opts), opts.precision, target=tmp)
+            from hal.ik import NotStreamable
+
+            noted = len(opts.notes)
+            try:
+                write_chunks(src, dst, opts, tmp)
+                return opts
+            except NotStreamable:  # IK by chunks would not give the whole take's bytes
+                del opts.notes[noted:]
+        dst.write(transform(read(src, opts), src, holds, opts), opts.precision, target=tmp)
     return opts
 
 
@@ -65,27 +75,41 @@ CHUNK = 4096  # frames read, transformed and written at a time
 
 def chunked(src, dst, opts: Options) -> bool:
     """Whether converting ``src`` to ``dst`` goes a chunk of frames at a time: when the
-    output's format writes in chunks and nothing asks for the whole take (inverse
-    kinematics solves markers into motion over the whole take; ``--fps`` looks ahead;
-    ``--rotation-order`` unwraps angles across frames; ``--partial`` keeps what a cut
-    stream gave)."""
-    if not dst.properties.writer or opts.fps is not None or opts.rotation_order or opts.partial:
-        return False
-    return not (dst.properties.holds == "motion" and src.properties.holds != "motion")
+    output's format writes in chunks and ``--partial`` is not given (a cut input has fewer
+    frames than its header declares: the output's count, written as declared when a
+    chunked output starts, would have to be patched in, padded, where the whole take
+    writes the figure; and a cut BVH, AOA or C3D file is read whole anyway).
+    :func:`write_chunks` may still take the whole take (a stream on stdin that the
+    conversion would have to read twice)."""
+    return bool(dst.properties.writer) and not opts.partial
 
 
 def write_chunks(src, dst, opts: Options, path: str) -> None:
     """Convert ``src`` into ``path`` (``dst``'s format) a chunk at a time; the bytes are those
-    the whole take would give (tests/test_output_checksums.py)."""
+    the whole take would give (tests/test_output_checksums.py). Inverse kinematics first
+    reads the input once (:meth:`.transform.Transform.first_pass`); ``hal.ik.NotStreamable``
+    if its chunks did not solve as the whole take does (then convert solves it whole)."""
     holds = dst.properties.holds
+    step = Transform(src, holds, opts)
     parts = src.takes(CHUNK)
     first = next(parts)
-    _remark(first, src, opts, empty=False)  # the reader's remarks are the first chunk's
-    frames = src.frame_count()  # a stream's: the header takes() read
-    auto = opts.precision is None and dst.properties.precision and holds == "markers"
     again = not (src.is_stream and files.is_std(src.path))  # the input can be read a second time
-    if (frames is None and (dst.properties.name == "c3d" or auto)) or (auto and not again):
-        # C3D's parameters hold the count first; AUTO decimals need the figure's size first
+    solves = step.solves(first)
+    frames = None
+    if solves and again:  # IK: a first pass for what it needs from the whole take
+        parts.close()
+        frames = step.first_pass(src.takes(CHUNK))
+        parts = src.takes(CHUNK)
+        first = next(parts)
+    _remark(first, src, opts, empty=False)  # the reader's remarks are the first chunk's
+    if not solves:
+        frames = src.frame_count()  # a stream's: the header takes() read
+    frames = step.count(frames, first.frame_rate)
+    auto = opts.precision is None and dst.properties.precision and holds == "markers"
+    if (frames is None and (dst.properties.name == "c3d" or auto)) or (auto and not again) \
+            or (solves and (not again or not frames)):
+        # C3D's parameters hold the count first; AUTO decimals need the figure's size first;
+        # IK needs a first pass
         take = join([first, *parts])
         _remark(take, src, opts, notes=False)
         dst.write(transform(take, src, holds, opts), opts.precision, target=path)
@@ -94,16 +118,18 @@ def write_chunks(src, dst, opts: Options, path: str) -> None:
     if auto:  # the decimals that keep the whole take's figure exact: a first pass for its size
         from formats._text import figure_size_chunks
 
-        sized = (transform(part, src, holds, opts).positions for part in src.takes(CHUNK))
+        sizing = Transform(src, holds, opts)
+        sized = (sizing(part).positions for part in src.takes(CHUNK))
         extra["size"] = figure_size_chunks(sized, frames)
     with open(path, "wb") as fp:
         writer = None
         for part in _chain(first, parts):
-            out = transform(part, src, holds, opts)
+            out = step(part)
             if writer is None:
                 writer = dst.writer(out, frames, opts.precision, target=fp, **extra)
             writer.write(out)
         _remark(first, src, opts, notes=False, empty=writer.done == 0)
+        step.finish()
         writer.finish()
 
 

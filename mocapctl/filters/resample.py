@@ -163,9 +163,11 @@ class Resample(Filter):
         return out
 
 
-def resample_motion(motion: Motion, fps: float) -> Motion:
-    """The whole motion at ``fps`` frames per second (the same maths as the stream filter)."""
-    core = ArrayResampler(motion.skeleton, motion.frame_rate, fps)
+def resample_motion(motion: Motion, fps: float, core: ArrayResampler | None = None) -> Motion:
+    """The whole motion at ``fps`` frames per second (the same maths as the stream filter).
+    ``core``: the :class:`ArrayResampler` of a take given in consecutive blocks (``motion``
+    one of them), carried from block to block: the blocks give what the whole take gives."""
+    core = core or ArrayResampler(motion.skeleton, motion.frame_rate, fps)
     if motion.frame_count == 0:
         return Motion(motion.skeleton, motion.channels.copy(), 1.0 / core.fps, motion.units, dict(motion.metadata))
     ch = np.concatenate([core.push(block, None)[1] for block in _blocks(motion.channels)])
@@ -178,9 +180,10 @@ def _blocks(x, size: int = 4096):
     return [x[s:s + size] for s in range(0, len(x), size)]
 
 
-def resample_markers(take: MarkerTake, fps: float) -> MarkerTake:
-    """The whole marker take at ``fps`` frames per second (linear; gaps stay gaps)."""
-    core = ArrayResampler(None, take.frame_rate, fps)
+def resample_markers(take: MarkerTake, fps: float, core: ArrayResampler | None = None) -> MarkerTake:
+    """The whole marker take at ``fps`` frames per second (linear; gaps stay gaps); ``core``:
+    as :func:`resample_motion`'s."""
+    core = core or ArrayResampler(None, take.frame_rate, fps)
     pos = np.asarray(take.positions, dtype=np.float64)
     if take.frame_count:
         pos = np.concatenate([core.push(None, block)[2] for block in _blocks(pos)])
