@@ -190,22 +190,29 @@ def unwrap_degrees(angles: np.ndarray, prev: np.ndarray | None = None) -> np.nda
     """
     angles = np.asarray(angles, dtype=np.float64)
     if prev is None:
-        if angles.shape[0] < 2:
-            return angles.copy()
-        steps = np.diff(angles, axis=0)
-    else:
-        steps = np.diff(np.concatenate([np.asarray(prev, dtype=np.float64)[None], angles]), axis=0)
-    turns = np.round(steps / 360.0)
-    turns[np.isnan(turns)] = 0.0
-    turns = np.cumsum(turns, axis=0)
-    out = angles.copy()
+        return _unwrapped(angles)[0]
+    prev = np.asarray(prev, dtype=np.float64)
+    return _unwrapped(angles, prev, np.zeros(prev.shape))[0]
+
+
+def _unwrapped(angles: np.ndarray, before: np.ndarray | None = None, turns: np.ndarray | None = None):
+    """:func:`unwrap_degrees`' arithmetic: ``(result, the last frame's turns)``. ``before``:
+    the frame before these as it was given, ``turns``: the whole turns it was shifted by
+    (None: the first frame is the first). Steps are taken between the angles as given, so
+    that blocks carrying ``before`` and ``turns`` give the whole track's bits, a step of
+    exactly half a turn included."""
+    if before is None:
+        if not len(angles):
+            return angles.copy(), None
+        rest, last = _unwrapped(angles[1:], angles[0], np.zeros(angles.shape[1:]))
+        return np.concatenate([angles[:1], rest]), last
+    steps = np.diff(np.concatenate([before[None], angles]), axis=0)
+    t = np.round(steps / 360.0)
+    t[np.isnan(t)] = 0.0
+    t = np.cumsum(np.concatenate([turns[None], t]), axis=0)[1:]
     # Where no turn is due, the angle as it is: a -0.0 stays -0.0 (x - 360 * -0.0 would not),
     # whatever the sign of zero the sum of the turns before it came to.
-    if prev is None:
-        out[1:] = np.where(turns == 0.0, angles[1:], angles[1:] - 360.0 * turns)
-    else:
-        out = np.where(turns == 0.0, angles, angles - 360.0 * turns)
-    return out
+    return np.where(t == 0.0, angles, angles - 360.0 * t), (t[-1] if len(t) else turns)
 
 
 def unwrap_euler(angles: np.ndarray, carry: dict | None = None) -> np.ndarray:
@@ -220,7 +227,7 @@ def unwrap_euler(angles: np.ndarray, carry: dict | None = None) -> np.ndarray:
     are returned bit for bit.
 
     ``carry``: a dict kept across calls on consecutive blocks of one track (empty at
-    the first): it holds the last frame's triple, branch and result, so that the
+    the first): it holds the last frame's triple, branch and turns, so that the
     blocks give, bit for bit, what one call on all the frames gives.
     """
     e1 = np.asarray(angles, dtype=np.float64)
@@ -261,11 +268,11 @@ def unwrap_euler(angles: np.ndarray, carry: dict | None = None) -> np.ndarray:
             branch = (value[last] + swaps - swaps[last]) % 2
     chosen = np.where(branch[:, None] == 1, other_branch(e1), e1) if branch.any() else e1
     if before is not None:
-        out = unwrap_degrees(chosen[1:], carry["out"])
+        out, turns = _unwrapped(chosen[1:], carry["chosen"], carry["turns"])
     else:
-        out = unwrap_degrees(chosen)
+        out, turns = _unwrapped(chosen)
     if carry is not None and len(out):
-        carry.update(raw=e1[-1].copy(), branch=int(branch[-1]), out=out[-1].copy())
+        carry.update(raw=e1[-1].copy(), branch=int(branch[-1]), chosen=chosen[-1].copy(), turns=turns)
     return out
 
 

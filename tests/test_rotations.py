@@ -274,7 +274,7 @@ def test_rigid_transform_takes_the_points_onto_their_image(order):
     np.testing.assert_allclose(src @ got_r.T + got_t, dst, atol=1e-9)
 
 
-@settings(max_examples=100, deadline=None)
+@settings(max_examples=300, deadline=None)
 @given(st.integers(0, 2**32 - 1), st.integers(1, 40))
 def test_unwrap_euler_in_blocks_with_a_carry_is_the_whole_track_bit_for_bit(seed, step):
     """Branch and turns carried from block to block (convert --rotation-order, IK in chunks);
@@ -284,6 +284,8 @@ def test_unwrap_euler_in_blocks_with_a_carry_is_the_whole_track_bit_for_bit(seed
     raw[:, 1] = rng.uniform(-90, 90, size=120)
     raw[rng.random(120) < 0.5] *= 0.02  # small steps too, so some blocks need no second branch
     raw[rng.random((120, 3)) < 0.1] = -0.0
+    raw[rng.random((120, 3)) < 0.05] = -180.0  # steps of exactly half a turn: ties in the rounding
+    raw[rng.random((120, 3)) < 0.05] = 90.0
     whole = unwrap_euler(raw)
     carry: dict = {}
     got = np.concatenate([unwrap_euler(raw[a:a + step], carry) for a in range(0, len(raw), step)])
