@@ -94,7 +94,7 @@ class _Box:
 
 def summarize(path) -> dict:
     """The summary of the input at ``path`` (see the module doc): a stream is read
-    frame by frame, a file of a format that reads in blocks (BVH, C3D) a block at a time
+    frame by frame, a file of a format that reads in blocks (BVH, C3D, TRC, AOA, CSV) a block at a time
     (``File.takes``), any other file whole (``File.read()``).
 
     ``formats.FormatError`` when the format cannot be told or the file is bad; a

@@ -165,11 +165,15 @@ def test_info_names_of_a_corpus_c3d(runner, corpus):
     assert len(names) == 40 and names[0] == "C7"
 
 
-@pytest.mark.parametrize("path", [DATA / "walk.bvh", *corpus_files("*.bvh"), *corpus_files("*.c3d")],
+BLOCK_FORMATS = ("bvh", "c3d", "trc", "csv", "aoa")
+
+
+@pytest.mark.parametrize("path", [DATA / "walk.bvh", DATA / "walk.aoa",
+                                  *(p for ext in BLOCK_FORMATS for p in corpus_files(f"*.{ext}"))],
                          ids=lambda p: p.name)
 def test_a_file_read_in_blocks_has_the_summary_of_one_read_whole(path, monkeypatch):
-    """info reads BVH and C3D a block at a time (flat memory): the numbers are those of the
-    take read whole, whatever the block size."""
+    """info reads BVH, C3D, TRC, AOA and CSV a block at a time (flat memory): the numbers are
+    those of the take read whole, whatever the block size."""
     import formats
     from formats.model import Motion
     from mocapctl import summary

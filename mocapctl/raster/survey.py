@@ -101,8 +101,8 @@ class Survey:
         if self.lo is None:
             raise RenderError(f"{self.name}: the take has no finite positions to frame")
         if self.biggest > MAX_COORDINATE:
-            raise RenderError(f"{self.name}: a point of the take lies {self.biggest:.3g} from the origin, beyond "
-                              f"{MAX_COORDINATE:.0e}: too far to frame (a corrupt offset or value?)")
+            raise RenderError(f"{self.name}: a point of the take lies {self.biggest:.3g} from the origin, "
+                              f"beyond {MAX_COORDINATE:.0e}: too far to frame (a corrupt offset or value?)")
         scale = self.size()
         if not scale > 0:  # a single point: any size will do
             scale = max(self.biggest, 1.0)

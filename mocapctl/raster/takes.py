@@ -4,7 +4,7 @@ A ``Take`` knows its frame rate, the names and hierarchy of its points, and
 yields ``(n, count, 3)`` position chunks from the start, Y up: a take is
 turned first from the up axis ``render --up`` gives, else the one its header
 declares (a C3D's Z, a ``normalise``d stream's), else the one its frames show
-(:func:`guess_up`: the axis the figure is tallest along, a note says so).
+(:func:`guess_up`: the axis the figure is tallest along; a note says so).
 
 Its ``survey`` (:class:`~mocapctl.raster.survey.Survey`) is what automatic
 framing, rigid marker links and a GIF's palette look at: every frame of a file,
@@ -12,8 +12,9 @@ of the first second (at most) of a stream, which keeps only that in memory. A
 file read whole anyway (ASF/AMC, a file read with ``partial=yes``) is surveyed
 from memory; one read a block at a time (BVH, C3D, TRC, AOA, CSV) in a first
 pass over its blocks, so a take of any length is drawn in flat memory (with a
-pass before that to guess the up axis, when the file does not say it). ``head`` holds the first frames (all of a
-file read whole, the first second of the others).
+pass before that to guess the up axis, when the file does not say it).
+``head`` holds the first frames (all of a file read whole, the first second of
+the others).
 
 There is one way in, :func:`from_file`, and one way from frames to positions:
 the file's :meth:`~formats.registry.File.reader` (a stream's frames as they
