@@ -1,7 +1,7 @@
 """Peak memory (RSS) of ``convert`` and ``render`` against the length of the take.
 
     python tests/bench/bench_memory.py [--frames 10000,1000000] [--render-frames 10000,100000]
-                                       [--folder DIR] [--keep]
+                                       [--folder DIR] [--keep] [--steps info,render]
 
 Generates BVH takes shaped like the CMU library's (``tests.support.takes``: 31 joints
 and 7 End Sites, 96 channels, 120 Hz; a 10,000-frame motion repeated, written with
@@ -12,6 +12,7 @@ and 7 End Sites, 96 channels, 120 Hz; a 10,000-frame motion repeated, written wi
 - ``convert take.trc take-from-trc.c3d`` (TRC → C3D) and ``convert take.aoa take-from-aoa.trc``
   (AOA → TRC), on the TRC and AOA made by the steps before;
 - ``capture --device aoa:take.aoa -o take.ndjson`` (the AOA file device);
+- ``info take.bvh`` and ``info take.trc`` (the summary of a file, read a block at a time);
 - ``render take.bvh -o take.mp4 --size 32x18 --fps 2 -q`` (a tiny picture and two
   frames a second, so that the reading, framing and kinematics of every frame are what
   is measured, not the drawing of a million pictures), for ``--render-frames``.
@@ -73,6 +74,9 @@ def main() -> None:
     ap.add_argument("--render-frames", default="10000,1000000", help="take lengths for render")
     ap.add_argument("--folder", help="where the takes go (default: a temporary folder)")
     ap.add_argument("--keep", action="store_true", help="keep the generated files")
+    ap.add_argument("--steps", help="only the steps whose names contain one of these words, comma-separated "
+                                    "(e.g. info,render; the BVH conversions, which make the others' inputs, "
+                                    "always run)")
     args = ap.parse_args()
     lengths = [int(x) for x in args.frames.split(",") if x]
     render_lengths = [int(x) for x in args.render_frames.split(",") if x]
@@ -96,12 +100,17 @@ def main() -> None:
                           ("convert TRC -> C3D", ("convert", out + ".trc", out + "-from-trc.c3d")),
                           ("convert AOA -> TRC", ("convert", out + ".aoa", out + "-from-aoa.trc", "--from-units", "cm")),
                           ("capture --device aoa:", ("capture", "--device", f"aoa:{out}.aoa", "-o",
-                                                     out + ".ndjson"))]
+                                                     out + ".ndjson")),
+                          ("info BVH", ("info", src)),
+                          ("info TRC", ("info", out + ".trc"))]
             if n in render_lengths:
                 steps.append(("render (32x18, 2 fps)", ("render", src, "-o", out + ".mp4", "--size", "32x18",
                                                         "--fps", "2", "-q")))
             for name, argv in steps:
-                mb, secs = peak_mb(*argv, "--force")
+                if args.steps and not any(w.lower() in name.lower() for w in args.steps.split(",")):
+                    if not name.startswith("convert BVH"):  # those make the inputs of the others
+                        continue
+                mb, secs = peak_mb(*argv, *(() if argv[0] == "info" else ("--force",)))
                 rows.setdefault(name, {})[n] = (mb, secs)
                 print(f"    {name:<24} {mb:8.0f} MB peak  ({secs:.0f} s)", flush=True)
             for ext in (".trc", ".aoa", "-from-c3d.trc", "-from-trc.c3d", "-from-aoa.trc", ".ndjson", ".mp4"):
