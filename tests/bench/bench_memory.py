@@ -13,6 +13,11 @@ and 7 End Sites, 96 channels, 120 Hz; a 10,000-frame motion repeated, written wi
   (AOA → TRC), on the TRC and AOA made by the steps before;
 - ``capture --device aoa:take.aoa -o take.ndjson`` (the AOA file device);
 - ``info take.bvh`` and ``info take.trc`` (the summary of a file, read a block at a time);
+- ``convert take.c3d take-ik.bvh --hierarchy take.bvh`` and the same from ``take.aoa``
+  (C3D → BVH, AOA → BVH: inverse kinematics of the markers forward kinematics made,
+  against the take's own hierarchy: a first pass over the markers, then the solve a
+  chunk at a time), and ``convert take.bvh take-xyz.bvh --rotation-order XYZ --fps 100``
+  (angles re-expressed and resampled a chunk at a time);
 - ``render take.bvh -o take.mp4 --size 32x18 --fps 2 -q`` (a tiny picture and two
   frames a second, so that the reading, framing and kinematics of every frame are what
   is measured, not the drawing of a million pictures), for ``--render-frames``.
@@ -102,7 +107,13 @@ def main() -> None:
                           ("capture --device aoa:", ("capture", "--device", f"aoa:{out}.aoa", "-o",
                                                      out + ".ndjson")),
                           ("info BVH", ("info", src)),
-                          ("info TRC", ("info", out + ".trc"))]
+                          ("info TRC", ("info", out + ".trc")),
+                          ("convert C3D -> BVH (IK)", ("convert", out + ".c3d", out + "-ik.bvh",
+                                                      "--hierarchy", src)),
+                          ("convert AOA -> BVH (IK)", ("convert", out + ".aoa", out + "-ik.bvh",
+                                                      "--hierarchy", src)),
+                          ("convert --rotation-order --fps", ("convert", src, out + "-xyz.bvh",
+                                                             "--rotation-order", "XYZ", "--fps", "100"))]
             if n in render_lengths:
                 steps.append(("render (32x18, 2 fps)", ("render", src, "-o", out + ".mp4", "--size", "32x18",
                                                         "--fps", "2", "-q")))
@@ -112,8 +123,9 @@ def main() -> None:
                         continue
                 mb, secs = peak_mb(*argv, *(() if argv[0] == "info" else ("--force",)))
                 rows.setdefault(name, {})[n] = (mb, secs)
-                print(f"    {name:<24} {mb:8.0f} MB peak  ({secs:.0f} s)", flush=True)
-            for ext in (".trc", ".aoa", "-from-c3d.trc", "-from-trc.c3d", "-from-aoa.trc", ".ndjson", ".mp4"):
+                print(f"    {name:<32} {mb:8.0f} MB peak  ({secs:.0f} s)", flush=True)
+            for ext in (".trc", ".aoa", "-from-c3d.trc", "-from-trc.c3d", "-from-aoa.trc", ".ndjson", "-ik.bvh",
+                        "-xyz.bvh", ".mp4"):
                 if not args.keep and os.path.exists(out + ext):
                     os.unlink(out + ext)
             if not args.keep:
@@ -125,7 +137,7 @@ def main() -> None:
             base_n = min(by_n)
             base = by_n[base_n][0]
             cells = "  ".join(f"{n:>9}: {mb:6.0f} ({mb / base:.2f}x)" for n, (mb, _) in sorted(by_n.items()))
-            print(f"  {name:<24} {cells}")
+            print(f"  {name:<32} {cells}")
     finally:
         if not args.keep and not args.folder:
             shutil.rmtree(folder, ignore_errors=True)
