@@ -57,12 +57,13 @@ def convert(input_path, output_path, from_format, to_format, hierarchy, marker_m
     \b
     Memory stays flat however long the take: frames are read, converted and
     written 4096 at a time (BVH, C3D, TRC, AOA, CSV and streams read a block at
-    a time; ASF/AMC inputs are read whole), --fps and --rotation-order
-    included. Markers to motion (inverse kinematics) reads the input twice: a
-    first pass finds which markers are ever seen and where each gap ends (gaps
-    are filled however long). These take the whole take: --partial, a stream
-    as OUTPUT, and inverse kinematics of a stream on stdin (it cannot be read
-    twice).
+    a time; ASF/AMC inputs are read whole), --fps (one input frame held back)
+    and --rotation-order included. Markers to motion (inverse kinematics)
+    reads the input twice: a first pass finds which markers are ever seen and
+    where each gap ends, so gaps are filled however long without holding
+    frames. These take the whole take: --partial (a cut input's frame count),
+    a stream as OUTPUT, and inverse kinematics of a stream on stdin (it cannot
+    be read twice).
 
     \b
       mocapctl convert walk.bvh walk.aoa
