@@ -68,50 +68,49 @@ def read(source, name: str | None = None, partial: str = "no") -> MarkerTake:
     return _decode_points(data, info, path, partial=partial == "yes")
 
 
-def read_chunks(source, size: int = 4096, name: str | None = None):
-    """The take of a C3D file (a path) as MarkerTakes of up to ``size`` frames, in order,
-    read a block at a time (bounded memory); each has the metadata ``read`` gives, and
-    together they are the take ``read`` gives (the up axis voted over the whole file by a
-    first pass, its notes on the first chunk only)."""
+def scan(source, name: str | None = None):
+    """A first pass over a C3D file (a path) for :func:`read_chunks`, a block at a time
+    (bounded memory): the layout checked as ``read`` checks it and, where ``POINT:Y_SCREEN``
+    names an axis, the markers' side of the floor counted over every frame (the up axis
+    ``read`` finds from all of them). A :class:`formats._source.Scan`; ``File.scanned()``
+    makes it once per file."""
+    from formats._source import Scan
+
     path = source_name(source, name)
     with open(source, "rb") as fp:
         info = _info(fp.read(1 << 16), fp, path, whole=False)
-        length = fp.seek(0, 2)
-        start, total, frame_bytes, notes = _layout(info, path, length, partial=False)
-
-        def blocks():
-            for lo in range(0, total, size):
-                n = min(size, total - lo)
-                fp.seek(start + lo * frame_bytes)
-                yield _decode_points(fp.read(n * frame_bytes), {**info, "frames": n}, path, start=0)
-
-        votes = None
-        if _screen_axis(info["y_screen"]) is not None:  # a first pass: the markers' side of the floor
-            votes = np.zeros(2, dtype=np.int64)
-            for take in blocks():
+        start, total, frame_bytes, _ = _layout(info, path, fp.seek(0, 2), partial=False)
+        votes = np.zeros(2, dtype=np.int64)  # no axis: no votes, and none needed
+        if _screen_axis(info["y_screen"]) is not None:
+            for take in _blocks(fp, info, path, start, total, frame_bytes, 4096, votes):
                 votes += _up_votes(info["y_screen"], take.positions)
-        first = True
-        for take in (blocks() if total else [_decode_points(b"", {**info, "frames": 0}, path, start=0)]):
-            meta = take.metadata
-            meta.pop("notes", None)
-            if votes is not None:
-                take.up = _up_from_votes(info["y_screen"], votes, meta)
-            if first and notes:
-                meta["notes"] = notes + meta.get("notes", [])
-            if not first:
-                meta.pop("notes", None)
-            first = False
+    like = _decode_points(b"", {**info, "frames": 0}, path, start=0, votes=votes)
+    return Scan(total, like, info=info, layout=(start, frame_bytes), votes=votes)
+
+
+def read_chunks(source, size: int = 4096, name: str | None = None, scanned=None):
+    """The take of a C3D file (a path) as MarkerTakes of up to ``size`` frames, in order,
+    read a block at a time (bounded memory), after :func:`scan`'s pass (``scanned``: one
+    made already). Together they are the take ``read`` gives, each with its metadata (the
+    up axis voted over the whole file; its notes on the first chunk only)."""
+    path = source_name(source, name)
+    scanned = scanned if scanned is not None else scan(source, name)
+    info, votes = scanned.extra["info"], scanned.extra["votes"]
+    start, frame_bytes = scanned.extra["layout"]
+    with open(source, "rb") as fp:
+        for i, take in enumerate(_blocks(fp, info, path, start, scanned.frames, frame_bytes, size, votes)):
+            if i:
+                take.metadata.pop("notes", None)
             yield take
 
 
-def read_header(source, name: str | None = None):
-    """The file's :class:`~formats.model.Header` from its header and parameters; no frame read."""
-    path = source_name(source, name)
-    with open(source, "rb") as fp:
-        info = _info(fp.read(1 << 16), fp, path, whole=False)
-        _layout(info, path, fp.seek(0, 2), partial=True)  # the checks read makes, but a cut file's count
-    take = _decode_points(b"", {**info, "frames": 0}, path, start=0)
-    return take.header().replace(frame_count=info["frames"])
+def _blocks(fp, info: dict, path: str, start: int, total: int, frame_bytes: int, size: int, votes):
+    """The MarkerTakes of ``total`` frames from byte ``start`` of ``fp``, ``size`` at a time
+    (one without frames when there are none), the up axis from ``votes``."""
+    for lo in range(0, max(total, 1), size):
+        n = min(size, total - lo)
+        fp.seek(start + lo * frame_bytes)
+        yield _decode_points(fp.read(n * frame_bytes), {**info, "frames": n}, path, start=0, votes=votes)
 
 
 def _info(data: bytes, fp, path: str, whole: bool = True) -> dict:
@@ -235,8 +234,9 @@ def _describe(reader) -> dict:
 
 
 def _decode_points(data: bytes, info: dict, path: str, start: int | None = None,
-                   partial: bool = False) -> MarkerTake:
-    """The take in ``data`` (the file, or ``info["frames"]`` frames from byte ``start``)."""
+                   partial: bool = False, votes=None) -> MarkerTake:
+    """The take in ``data`` (the file, or ``info["frames"]`` frames from byte ``start``);
+    ``votes``: the up axis's (:func:`_up_votes` of the whole file), None: of these frames."""
     points = info["point_used"]
     frames = info["frames"]
     word = 4 if info["is_float"] else 2
@@ -278,25 +278,15 @@ def _decode_points(data: bytes, info: dict, path: str, start: int | None = None,
             units = normalise(info["units"])
         except ValueError:
             metadata["units_declared"] = info["units"]
-    up = _up_axis(info["y_screen"], positions, metadata)
+    if votes is None:
+        votes = _up_votes(info["y_screen"], positions)
+    up = _up_from_votes(info["y_screen"], votes, metadata)
     if info["analog_used"]:
         metadata["analog_channels"] = info["analog_used"]
         metadata["analog_rate"] = info["analog_rate"]
         metadata["note"] = "analog channels (force plates, EMG) are not read"
     return MarkerTake(positions=positions, frame_rate=info["rate"], names=labels, units=units,
                       metadata=metadata, up=up)
-
-
-def _up_axis(y_screen: str, positions: np.ndarray, metadata: dict) -> str | None:
-    """The take's up axis from ``POINT:Y_SCREEN`` (the axis a viewer shows pointing up:
-    ``+Z`` in most labs), None when absent or not an axis.
-
-    Its letter is trusted, its sign only where the markers agree: exporters differ
-    (ezc3d's FP_Type3.c3d says ``-Z`` of markers 19 to 1180 mm above the floor). Lab
-    markers stand on the floor, so the sign is the side of 0 most of them are on (a vote
-    that :func:`read_chunks` adds up over blocks); a note says when that overrules the file.
-    """
-    return _up_from_votes(y_screen, _up_votes(y_screen, positions), metadata)
 
 
 def _screen_axis(y_screen: str) -> str | None:
@@ -322,6 +312,15 @@ def _up_votes(y_screen: str, positions: np.ndarray) -> np.ndarray:
 
 
 def _up_from_votes(y_screen: str, votes, metadata: dict) -> str | None:
+    """The take's up axis from ``POINT:Y_SCREEN`` (the axis a viewer shows pointing up:
+    ``+Z`` in most labs), None when absent or not an axis.
+
+    Its letter is trusted, its sign only where the markers agree: exporters differ
+    (ezc3d's FP_Type3.c3d says ``-Z`` of markers 19 to 1180 mm above the floor). Lab
+    markers stand on the floor, so the sign is the side of 0 most of them are on (a vote,
+    :func:`_up_votes`, that :func:`scan` adds up over blocks); a note says when that
+    overrules the file.
+    """
     text = _screen_axis(y_screen)
     if text is None:
         return None
@@ -336,7 +335,6 @@ def _up_from_votes(y_screen: str, votes, metadata: dict) -> str | None:
             f"POINT:Y_SCREEN says {y_screen.strip()}, but the markers stand on the other side of "
             f"the floor: taking {data_up} as up")
     return data_up
-
 
 
 def write(take: MarkerTake, target) -> None:
