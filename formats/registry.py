@@ -331,8 +331,7 @@ class File:
         if self._header is not None:
             return self._header
         if self._chunked() and not self.properties.header_only:  # a first chunk, and the count
-            first = next(self.takes(READER_CHUNK))
-            return first.header(self.source).replace(frame_count=self.frame_count())
+            return self._chunks_header(next(self.takes(READER_CHUNK)))
         if self._take is not None or not self.properties.header_only:
             return self.read().header()
         header = self._module().read_header(self._input(), name=self.name, **self.options)
@@ -349,8 +348,8 @@ class File:
             if self._chunked():
                 parts = self.takes(READER_CHUNK)
                 first = next(parts)
-                header = first.header(self.source).replace(frame_count=self.frame_count())
-                return stream.TakeReader(first, self.name, self.source, rest=parts, header=header)
+                return stream.TakeReader(first, self.name, self.source, rest=parts,
+                                         header=self._chunks_header(first))
             return stream.TakeReader(self.read(), self.name, self.source)
         fp = sys.stdin.buffer if is_std(self.path) else builtins.open(self.path, "rb")
         if not is_std(self.path):
@@ -411,7 +410,7 @@ class File:
             return
         if self._chunked(whole=False):
             module = self._module()
-            options = {k: v for k, v in self.options.items() if k != "partial"}
+            options = self._chunk_options()
             if hasattr(module, "scan"):
                 options["scanned"] = self.scanned()
             for take in module.read_chunks(self.path, size, name=self.name, **options):
@@ -430,8 +429,9 @@ class File:
 
     def frame_count(self) -> int | None:
         """How many frames the take's header declares (None: it does not say), reading as
-        little as the format allows: the header alone for BVH, C3D and streams (a stream's:
-        the one :meth:`takes` read, once it started)."""
+        little as the format allows: the header alone for BVH, AOA and streams (a stream's:
+        the one :meth:`takes` read, once it started), the first pass for C3D, TRC and CSV
+        (:meth:`scanned`)."""
         if self._chunked() and not self.properties.header_only:
             if hasattr(self._module(), "scan"):
                 return self.scanned().frames
@@ -447,11 +447,20 @@ class File:
 
     def scanned(self):
         """The first pass of a format that needs one before its chunks (TRC, CSV: the frame
-        count, the rate the Time column gives; ``formats._source.Scan``), made once."""
+        count, the rate the Time column gives; C3D: the up axis its markers show;
+        ``formats._source.Scan``), made once."""
         if self._scan is None:
-            options = {k: v for k, v in self.options.items() if k != "partial"}
-            self._scan = self._module().scan(self.path, name=self.name, **options)
+            self._scan = self._module().scan(self.path, name=self.name, **self._chunk_options())
         return self._scan
+
+    def _chunk_options(self) -> dict:
+        """The options a module's ``read_chunks`` and ``scan`` take: the file's, but
+        ``partial`` (a file read in chunks is not read ``partial``: :meth:`_chunked`)."""
+        return {k: v for k, v in self.options.items() if k != "partial"}
+
+    def _chunks_header(self, first):
+        """The header of a take read in chunks: its first chunk's, with the file's frame count."""
+        return first.header(self.source).replace(frame_count=self.frame_count())
 
     def writer(self, like, frames: int | None, precision: int | None = None, target=None, **kwargs):
         """A writer of this format taking the frames a chunk at a time (``write(take)``, then
