@@ -20,6 +20,7 @@ parsed in bulk by numpy (``np.loadtxt``'s C parser), not number by number.
 from __future__ import annotations
 
 import io
+import itertools
 import re
 from dataclasses import dataclass
 
@@ -612,7 +613,7 @@ def _data(fp, path: str):
     def blocks():
         line = head.first_line
         started = False
-        for block in _chain(prefix[head.offset:], parts):
+        for block in itertools.chain((prefix[head.offset:],), parts):
             if not started:  # blank lines before the data
                 at = 0
                 while at < len(block):
@@ -629,8 +630,3 @@ def _data(fp, path: str):
             line += block.count(b"\n")
 
     return head, blocks()
-
-
-def _chain(first, rest):
-    yield first
-    yield from rest

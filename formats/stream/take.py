@@ -13,6 +13,7 @@ file as readily as a stream.
 from __future__ import annotations
 
 import gc
+import itertools
 from contextlib import contextmanager
 from typing import Iterator
 
@@ -160,7 +161,7 @@ class TakeReader:
 
     def chunks(self, size: int) -> Iterator[list[dict]]:
         done = 0  # frames before the current take
-        for take in _chain(self.take, self.rest):
+        for take in itertools.chain((self.take,), self.rest):
             channels = take.channels if isinstance(take, Motion) else None
             positions, rate = take.positions, take.frame_rate
             for lo in range(max(0, self.frames_read - done), take.frame_count, max(1, size)):
@@ -182,8 +183,3 @@ class TakeReader:
     def __iter__(self) -> Iterator[dict]:
         for batch in self.chunks(256):
             yield from batch
-
-
-def _chain(first, rest):
-    yield first
-    yield from rest

@@ -29,6 +29,8 @@ The parts: :mod:`.options` (:class:`Options`, :class:`ConvertError`),
 
 from __future__ import annotations
 
+import itertools
+
 import formats
 from formats.stream import TruncatedStreamError
 from mocapctl import files
@@ -123,7 +125,7 @@ def write_chunks(src, dst, opts: Options, path: str) -> None:
         extra["size"] = figure_size_chunks(sized, frames)
     with open(path, "wb") as fp:
         writer = None
-        for part in _chain(first, parts):
+        for part in itertools.chain((first,), parts):
             out = step(part)
             if writer is None:
                 writer = dst.writer(out, frames, opts.precision, target=fp, **extra)
@@ -131,11 +133,6 @@ def write_chunks(src, dst, opts: Options, path: str) -> None:
         _remark(first, src, opts, notes=False, empty=writer.done == 0)
         step.finish()
         writer.finish()
-
-
-def _chain(first, rest):
-    yield first
-    yield from rest
 
 
 def join(parts):
