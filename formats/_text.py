@@ -226,16 +226,13 @@ def figure_size_chunks(chunks, frames: int, sample: int = 64) -> float:
     """:func:`figure_size` of the concatenation of ``chunks`` (``frames`` frames in all), a
     chunk at a time: the same frames looked at, so the same number."""
     step = max(1, frames // sample)
-    size = 0.0
+    picked: list[np.ndarray] = []
     seen = 0
     for c in chunks:
         p = np.asarray(c, dtype=np.float64)
-        for k in range(-seen % step, len(p), step):
-            q = p[k][np.isfinite(p[k]).all(axis=1)]
-            if len(q):
-                size = max(size, float(np.linalg.norm(q.max(axis=0) - q.min(axis=0))))
+        picked.extend(p[k].copy() for k in range(-seen % step, len(p), step))
         seen += len(p)
-    return size
+    return figure_size(np.stack(picked), len(picked)) if picked else 0.0
 
 
 AUTO = "auto"

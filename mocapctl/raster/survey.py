@@ -52,7 +52,7 @@ class Survey:
         self.biggest = 0.0  # the largest |coordinate|: a single point's size
         self._size_step = max(1, self.frames // FIGURE_SAMPLE)
         self._link_step = max(1, self.frames // LINK_SAMPLE)
-        self._picks = set(palette_picks(self.frames).tolist())
+        self._picks = palette_picks(self.frames).tolist()  # in order
         self.size_frames: list[np.ndarray] = []
         self._links: list[np.ndarray] = []
         self._palette: list[np.ndarray] = []
@@ -78,7 +78,7 @@ class Survey:
         at = self.seen
         self.size_frames.extend(p[k].copy() for k in range(-at % self._size_step, len(p), self._size_step))
         self._links.extend(p[k].copy() for k in range(-at % self._link_step, len(p), self._link_step))
-        self._palette.extend(p[k - at].copy() for k in sorted(self._picks) if at <= k < at + len(p))
+        self._palette.extend(p[k - at].copy() for k in self._picks if at <= k < at + len(p))
         self.seen += len(p)
 
     @property
