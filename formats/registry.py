@@ -18,8 +18,8 @@ Every format module offers the same functions: ``read(source, name=None,
 **options)`` and, when it can write, ``write(take, target, precision=...)``;
 those that can read a header without the frames (BVH, the stream) also
 ``read_header``; BVH, C3D, TRC, AOA and CSV ``read_chunks`` (a long file as
-takes of a few frames, in bounded memory; TRC and CSV after a first pass,
-``scan``), and BVH ``read_blocks`` (raw blocks, for a device).
+takes of a few frames, in bounded memory; C3D, TRC and CSV after a first
+pass, ``scan``), and BVH ``read_blocks`` (raw blocks, for a device).
 :class:`FileFormat` (the ``properties``) says which of these a format has,
 what it holds, and which options it knows. Modules are imported when first used.
 """
@@ -279,7 +279,7 @@ class File:
     _open: list = field(default_factory=list, repr=False)
     _take: object = field(default=None, repr=False)
     _header: object = field(default=None, repr=False)  # a stream's header, once takes() read it
-    _scan: object = field(default=None, repr=False)  # a TRC's or CSV's first pass (formats._source.Scan)
+    _scan: object = field(default=None, repr=False)  # a C3D, TRC or CSV first pass (formats._source.Scan)
 
     @property
     def name(self) -> str:
@@ -380,9 +380,9 @@ class File:
     def takes(self, size: int = 4096):
         """The take as takes of up to ``size`` frames, in order (Motions or MarkerTakes,
         each with the metadata ``read()`` gives): a stream as its frames arrive, BVH, C3D,
-        TRC, AOA and CSV a block at a time (bounded memory; TRC and CSV after a first pass,
-        :meth:`scanned`), any other file (and a file read with ``partial=yes``) read whole
-        and cut."""
+        TRC, AOA and CSV a block at a time (bounded memory; C3D, TRC and CSV after a first
+        pass, :meth:`scanned`), any other file (and a file read with ``partial=yes``) read
+        whole and cut."""
         from dataclasses import replace
 
         from formats.model import Motion
