@@ -516,7 +516,8 @@ class File:
 
 def read_hierarchy(path) -> object:
     """The skeleton of any file or stream that has one (``--hierarchy`` everywhere):
-    BVH and ASF read the header only; FormatError when there is none."""
+    a BVH's or a stream's header only, a chunked format's first chunk, an ASF (with its
+    AMC, if it names one) read whole (``File.read_header``); FormatError when there is none."""
     f = open(path)
     skeleton = f.read_header().skeleton
     if skeleton is None:
