@@ -6,6 +6,11 @@ rotations, 96 channels, at 120 Hz; ``frames`` frames of smooth motion that
 ``seed`` varies (sums of sines, amplitudes of a walk). Text with 6 decimals,
 as bvh.dumps writes it.
 
+``daz_friendly_bvh``: a take on the skeleton of cgspeed's "Daz-friendly" conversion of the
+CMU library (hip, abdomen, chest, lCollar, lShldr, lForeArm, lThumb1 ... lPinky2, lButtock,
+lThigh, lShin, lFoot: 43 joints, the fingers' two phalanges each), ZXY rotations, the same kind
+of motion; a CMU take as DAZ names it.
+
 ``declared_z_up``: a motion re-expressed in a Z-up lab's axes and declared so
 (the glTF and retarget tests: the same figure in the world).
 """
@@ -44,23 +49,28 @@ ROOT_CHANNELS = ("Xposition", "Yposition", "Zposition", "Zrotation", "Yrotation"
 JOINT_CHANNELS = ("Zrotation", "Yrotation", "Xrotation")
 
 
-def cmu_like_skeleton():
+def _skeleton(table, joint_channels=JOINT_CHANNELS, root_channels=ROOT_CHANNELS):
     from formats.model import Joint, Skeleton
 
-    names = [n for n, _, _ in _CMU]
+    names = [n for n, _, _ in table]
     joints = []
-    for name, parent, offset in _CMU:
+    for name, parent, offset in table:
         end = name.endswith("_End")
-        channels = ROOT_CHANNELS if parent is None else (() if end else JOINT_CHANNELS)
+        channels = root_channels if parent is None else (() if end else joint_channels)
         joints.append(Joint(name, -1 if parent is None else names.index(parent),
                             tuple(float(v) for v in offset), channels, end_site=end))
     return Skeleton(tuple(joints))
 
 
-def cmu_like_motion(frames: int = 2700, seed: int = 0, rate: float = 120.0):
+def cmu_like_skeleton():
+    return _skeleton(_CMU)
+
+
+def sine_motion(skeleton, frames: int, seed: int = 0, rate: float = 120.0):
+    """Smooth motion of every channel of ``skeleton`` (sums of sines, amplitudes of a walk),
+    the root walking along X at about 17 units high; ``seed`` varies it."""
     from formats.model import Motion
 
-    skeleton = cmu_like_skeleton()
     rng = np.random.default_rng(seed)
     count = sum(len(j.channels) for j in skeleton.joints)
     t = np.arange(frames)[:, None] / rate
@@ -72,6 +82,45 @@ def cmu_like_motion(frames: int = 2700, seed: int = 0, rate: float = 120.0):
     channels[:, 1] = 17.0 + channels[:, 1] / 20
     channels[:, 2] /= 10
     return Motion(skeleton, channels, 1.0 / rate)
+
+
+def cmu_like_motion(frames: int = 2700, seed: int = 0, rate: float = 120.0):
+    return sine_motion(cmu_like_skeleton(), frames, seed, rate)
+
+
+def _daz_friendly_table():
+    """(name, parent, offset) of the Daz-friendly CMU skeleton: the right side is the left mirrored."""
+    fingers = {"Thumb": (1.2, -0.5, 3.4), "Index": (7.8, 0.9, 5.6), "Mid": (8.2, 1.2, 3.4),
+               "Ring": (8.8, 0.5, 1.5), "Pinky": (8.3, 0.0, -0.5)}
+    left = [("lCollar", "chest", (2.7, 19.3, -4.9)), ("lShldr", "lCollar", (8.8, -2.0, 1.5)),
+            ("lForeArm", "lShldr", (28.2, -1.7, 0.5)), ("lHand", "lForeArm", (22.6, 0.8, 7.1))]
+    for finger, offset in fingers.items():
+        left += [(f"l{finger}1", "lHand", offset), (f"l{finger}2", f"l{finger}1", (2.8, -0.7, 1.5)),
+                 (f"l{finger}2_End", f"l{finger}2", (1.9, -0.4, 1.0))]
+    legs = [("lButtock", "hip", (8.8, 4.4, 1.2)), ("lThigh", "lButtock", (0.0, -1.7, -2.2)),
+            ("lShin", "lThigh", (0.0, -36.8, 0.7)), ("lFoot", "lShin", (-0.7, -45.1, -5.1)),
+            ("lFoot_End", "lFoot", (1.1, -3.7, 12.1))]
+
+    def mirrored(rows):
+        return [("r" + n[1:], p if p in ("chest", "hip") else "r" + p[1:], (-x, y, z)) for n, p, (x, y, z) in rows]
+
+    return [("hip", None, (0, 0, 0)), ("abdomen", "hip", (0.0, 20.7, -0.7)), ("chest", "abdomen", (0.0, 11.7, -0.5)),
+            ("neck", "chest", (0.0, 22.2, -2.2)), ("head", "neck", (-0.2, 7.1, 1.2)),
+            ("leftEye", "head", (4.1, 8.0, 8.0)), ("leftEye_End", "leftEye", (1, 0, 0)),
+            ("rightEye", "head", (-3.7, 8.0, 8.0)), ("rightEye_End", "rightEye", (1, 0, 0)),
+            *mirrored(left), *left, *mirrored(legs), *legs]
+
+
+def daz_friendly_skeleton():
+    return _skeleton(_daz_friendly_table(), ("Zrotation", "Xrotation", "Yrotation"),
+                     ("Xposition", "Yposition", "Zposition", "Zrotation", "Yrotation", "Xrotation"))
+
+
+def daz_friendly_bvh(frames: int = 120, seed: int = 0, rate: float = 120.0) -> bytes:
+    """The BVH text of a generated take on the Daz-friendly CMU skeleton (see the module doc)."""
+    from formats import bvh
+
+    return bvh.dumps(sine_motion(daz_friendly_skeleton(), frames, seed, rate), precision=6).encode()
 
 
 def cmu_like_bvh(frames: int = 2700, seed: int = 0, rate: float = 120.0) -> bytes:
