@@ -13,7 +13,9 @@ one name can mean different bones in two of them: ``LeftShoulder`` is the
 collar bone in Mixamo and in CMU's MotionBuilder BVH, but the upper arm in
 the Biovision/paper style where ``LeftCollar`` is the collar bone. So a name
 is mapped within a scheme, and :func:`detect_scheme` picks the scheme that
-knows most of a skeleton's names. :data:`TABLES` holds one table per scheme,
+finds most of a skeleton's :data:`CORE` bones (the hips, the spine, the upper
+and lower arms and legs), then the one that knows most of its names: a scheme
+that knows many finger names and misses the arms is the wrong one. :data:`TABLES` holds one table per scheme,
 ``{source name, lower case: Unity bone}``; a new scheme is one more entry.
 Names are matched case-insensitively after dropping a namespace prefix
 (``mixamorig:LeftArm`` -> ``LeftArm``, ``Armature|Hips`` -> ``Hips``).
@@ -52,6 +54,13 @@ REQUIRED: frozenset[str] = frozenset((
     "Hips", "Spine", "Head", "LeftUpperLeg", "RightUpperLeg", "LeftLowerLeg", "RightLowerLeg",
     "LeftFoot", "RightFoot", "LeftUpperArm", "RightUpperArm", "LeftLowerArm", "RightLowerArm",
     "LeftHand", "RightHand",
+))
+
+# The bones that carry a figure's motion: the hips, the spine, the upper and lower legs and arms.
+# Scheme detection counts them first; a retarget refuses to leave one of the target's behind.
+CORE: frozenset[str] = frozenset((
+    "Hips", "Spine", "LeftUpperLeg", "LeftLowerLeg", "RightUpperLeg", "RightLowerLeg",
+    "LeftUpperArm", "LeftLowerArm", "RightUpperArm", "RightLowerArm",
 ))
 
 
@@ -112,11 +121,12 @@ TABLES: dict[str, dict[str, str]] = {
                       ("{s}ForeArm", "LowerArm"), ("{s}Hand", "Hand"),
                       ("{s}UpLeg", "UpperLeg"), ("{s}Leg", "LowerLeg"), ("{s}Foot", "Foot"),
                       ("{s}ToeBase", "Toes"), ("{s}Eye", "Eye"), *_MIXAMO_FINGERS]),
-    # CMU's MotionBuilder-friendly BVH (cgspeed): LowerBack/Spine/Spine1, LHipJoint, Neck1.
+    # CMU's MotionBuilder-friendly BVH (cgspeed): LowerBack/Spine/Spine1, LHipJoint, Neck1;
+    # LeftHandIndex1 (the fingers, past LeftFingerBase) as Mixamo names the index finger.
     "cmu-bvh": _table({"Hips": "Hips", "LowerBack": "Spine", "Spine": "Chest",
                        "Spine1": "UpperChest", "Neck": "Neck", "Head": "Head"},
                       [("{s}Shoulder", "Shoulder"), ("{s}Arm", "UpperArm"),
-                       ("{s}ForeArm", "LowerArm"), ("{s}Hand", "Hand"),
+                       ("{s}ForeArm", "LowerArm"), ("{s}Hand", "Hand"), ("{s}HandIndex1", "IndexProximal"),
                        ("{s}UpLeg", "UpperLeg"), ("{s}Leg", "LowerLeg"), ("{s}Foot", "Foot"),
                        ("{s}ToeBase", "Toes")]),
     # CMU's Daz-friendly BVH (cgspeed): hip, abdomen, chest, lCollar, lShldr, lThigh ...
@@ -196,22 +206,27 @@ def _key(name: str) -> str:
 NAMESPACES: dict[str, str] = {"mixamorig": "mixamo"}
 
 
-def scheme_scores(names: Iterable[str]) -> dict[str, int]:
-    """``{scheme: how many distinct bones its table finds among names}``, in :data:`TABLES` order
-    (plus one for a scheme whose namespace the names carry, :data:`NAMESPACES`)."""
+def scheme_scores(names: Iterable[str]) -> dict[str, tuple[int, int]]:
+    """``{scheme: (how many distinct CORE bones, how many distinct bones its table finds among
+    names)}``, in :data:`TABLES` order; the second counts one more for a scheme whose namespace
+    the names carry (:data:`NAMESPACES`). Compared as tuples: core bones first."""
     names = list(names)
     keys = {_key(n) for n in names}
     spaces = {NAMESPACES.get(n.partition(":")[0].lower()) for n in names if ":" in n}
-    return {scheme: len(set(map(table.get, keys)) - {None}) + (scheme in spaces)
-            for scheme, table in TABLES.items()}
+    scores = {}
+    for scheme, table in TABLES.items():
+        bones = set(map(table.get, keys)) - {None}
+        scores[scheme] = (len(bones & CORE), len(bones) + (scheme in spaces))
+    return scores
 
 
 def detect_scheme(names: Iterable[str]) -> str | None:
-    """The scheme whose table knows most of ``names``; None if none knows any.
+    """The scheme whose table finds most of the :data:`CORE` bones among ``names``, of those the
+    one that knows most of the names; None if none knows any.
 
     A tie goes to the scheme listed first in :data:`TABLES`.
     """
-    best, best_score = None, 0
+    best, best_score = None, (0, 0)
     for scheme, score in scheme_scores(names).items():
         if score > best_score:
             best, best_score = scheme, score

@@ -138,3 +138,31 @@ def test_corpus_humans_have_every_required_bone(corpus, name, scheme):
 def test_corpus_non_human_maps_little(corpus):
     names = _joint_names(corpus / "fairmotion_sinusoidal_xyz_noendsite.bvh")
     assert map_names(names) == {}
+
+
+def test_cmu_in_daz_names_is_cmu_daz_whatever_its_fingers():
+    """cgspeed's Daz-friendly CMU skeleton: the Genesis table knows more of its names (the fingers,
+    hands, shins, collars), the cmu-daz table knows its core bones (abdomen, lShldr, lForeArm,
+    lThigh): detection counts the core bones first."""
+    from tests.support.takes import daz_friendly_skeleton
+
+    names = [j.name for j in daz_friendly_skeleton().joints if not j.end_site]
+    assert detect_scheme(names) == "cmu-daz"
+    scores = humanoid.scheme_scores(names)  # (core bones, names)
+    assert scores["daz"][1] > scores["cmu-daz"][1]  # more names ...
+    assert scores["cmu-daz"][0] == len(humanoid.CORE) > scores["daz"][0]  # ... fewer core bones
+    mapping = map_names(names)
+    assert {mapping[n] for n in ("lShldr", "rForeArm", "lThigh", "rShin", "abdomen", "hip")} == {
+        "LeftUpperArm", "RightLowerArm", "LeftUpperLeg", "RightLowerLeg", "Spine", "Hips"}
+
+
+def test_cmu_bvh_with_hand_index_names_is_cmu_bvh():
+    """cgspeed's MotionBuilder-friendly CMU (and the Xia style dataset, on the same skeleton) names
+    the fingers LeftHandIndex1, as Mixamo does: CMU's LowerBack still makes it cmu-bvh."""
+    from tests.support.takes import cmu_like_skeleton
+
+    names = [j.name for j in cmu_like_skeleton().joints if not j.end_site]
+    assert detect_scheme(names) == "cmu-bvh"
+    mapping = map_names(names)
+    assert mapping["LowerBack"] == "Spine" and mapping["Spine"] == "Chest"
+    assert mapping["LeftHandIndex1"] == "LeftIndexProximal"

@@ -318,10 +318,15 @@ def test_cmu_onto_mixamo_is_mapped_by_the_humanoid_without_a_map(tmp_path):
 
 
 def test_names_two_schemes_read_differently_are_refused_as_ambiguous():
+    """Mixamo reads Hips, Spine, LeftShoulder (the collar bone); Biovision reads Hips, LeftCollar,
+    LeftShoulder (the upper arm): two core bones and three names each."""
     from mocapctl.retarget.maps import detect
 
-    skel = formats.model.Skeleton((formats.model.Joint("Hips", -1, (0, 0, 0), ("Zrotation", "Xrotation", "Yrotation")),
-                                   formats.model.Joint("LeftShoulder", 0, (1, 0, 0), ("Zrotation", "Xrotation", "Yrotation"))))
+    rot = ("Zrotation", "Xrotation", "Yrotation")
+    skel = formats.model.Skeleton((formats.model.Joint("Hips", -1, (0, 0, 0), rot),
+                                   formats.model.Joint("Spine", 0, (0, 1, 0), rot),
+                                   formats.model.Joint("LeftCollar", 1, (1, 0, 0), rot),
+                                   formats.model.Joint("LeftShoulder", 2, (1, 0, 0), rot)))
     with pytest.raises(FilterError, match="equally well"):
         detect(skel, "source")
 

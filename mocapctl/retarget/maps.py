@@ -5,10 +5,11 @@ Bone maps go through one canonical humanoid, Unity's ``HumanBodyBones``
 SMPL, DAZ, Biovision, the VMC/Unity names): a target joint follows the source
 joint that stands for the same bone. ``--map`` is
 
-* absent: each side's scheme detected from its names (FilterError where two
-  schemes fit equally well and read the names differently); when the two
-  skeletons share more joint names than bones, the same names instead (a
-  skeleton onto itself or a copy of it);
+* absent: each side's scheme detected from its names, the one that finds most
+  core bones (``hal.humanoid.CORE``: hips, spine, upper and lower arms and
+  legs), then most names (FilterError where two schemes fit equally well and
+  read the names differently); when the two skeletons share more joint names
+  than bones, the same names instead (a skeleton onto itself or a copy of it);
 * ``SCHEME`` (both sides) or ``SOURCE:TARGET`` (``cmu-bvh:mixamo``; ``auto``
   for a side to detect): the schemes named;
 * ``names``: joints of the same name follow each other;
@@ -92,8 +93,8 @@ def detect(skeleton: Skeleton, side: str) -> str | None:
 
     names = [j.name for j in skeleton.joints if not j.end_site]
     scores = humanoid.scheme_scores(names)
-    best = max(scores.values(), default=0)
-    if best == 0:
+    best = max(scores.values(), default=(0, 0))
+    if best[1] == 0:
         return None
     top = [s for s, v in scores.items() if v == best]
     readings = {tuple(sorted(humanoid.map_names(names, s).items())) for s in top}
