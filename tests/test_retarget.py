@@ -11,7 +11,7 @@ import formats
 from hal.kinematics import forward
 from mocapctl.filters.driver import FilterError
 from mocapctl.retarget import load_target, retarget_motion
-from tests.support.cli import main_cli
+from tests.support.cli import main_cli, one_line
 from tests.support.paths import CORPUS, DATA, corpus_files
 from tests.support.takes import declared_z_up
 
@@ -351,3 +351,76 @@ def test_tpose_turns_the_arms_out_and_the_legs_down():
     # the zero pose's legs are 20 degrees out: the T-pose is not it
     zero = forward(skel, np.zeros((1, skel.channel_count)))[0]
     assert np.abs(zero - p).max() > 1
+
+
+# --------------------------------------------------------------------------- core bones
+
+# the core bones of a CMU (cgspeed BVH, Xia) skeleton and the joints of the Daz-friendly CMU that are the same bones
+CMU_CORE_IN_DAZ = {"Hips": "hip", "LowerBack": "abdomen", "LeftUpLeg": "lThigh", "LeftLeg": "lShin",
+                   "RightUpLeg": "rThigh", "RightLeg": "rShin", "LeftArm": "lShldr", "LeftForeArm": "lForeArm",
+                   "RightArm": "rShldr", "RightForeArm": "rForeArm"}
+
+
+def cmu_pair(tmp_path):
+    """A CMU take in Daz-friendly names (its fingers too) and a CMU skeleton in cgspeed's BVH names."""
+    from tests.support.takes import cmu_like_bvh, daz_friendly_bvh
+
+    source, target = tmp_path / "cmu_daz.bvh", tmp_path / "xia_cmu.bvh"
+    source.write_bytes(daz_friendly_bvh(frames=60, seed=8))
+    target.write_bytes(cmu_like_bvh(frames=2))
+    return source, target
+
+
+def test_a_cmu_take_in_daz_names_moves_every_core_bone_of_a_cmu_skeleton(tmp_path):
+    """The Genesis table knows more of the Daz-friendly names (the fingers) but none of its arms:
+    detected by the core bones, every core joint of the target turns as its source joint does
+    (zero rest poses on both sides: W_t = W_s · W_s,rest⁻¹ · W_t,rest)."""
+    source, target = cmu_pair(tmp_path)
+    out = tmp_path / "out.ndjson"
+    r = main_cli("retarget", str(source), "--to", str(target), "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    src, got = formats.open(source).read(), formats.open(out).read()
+    _, ws = forward(src.skeleton, src.channels, rotations=True)
+    _, wt = forward(got.skeleton, got.channels, rotations=True)
+    _, wsr = forward(src.skeleton, np.zeros((1, src.skeleton.channel_count)), rotations=True)
+    _, wtr = forward(got.skeleton, np.zeros((1, got.skeleton.channel_count)), rotations=True)
+    t = [got.skeleton.index(n) for n in CMU_CORE_IN_DAZ]
+    s = [src.skeleton.index(n) for n in CMU_CORE_IN_DAZ.values()]
+    want = ws[:, s] @ np.swapaxes(wsr[:, s], -1, -2) @ wtr[:, t]
+    assert angle(wt[:, t], want).max() <= 1e-6  # the stream's decimals, through numpy's matrices
+    assert angle(wt[:, t], wtr[:, t]).max(axis=0).min() > 0.1  # every core joint moves away from its rest
+
+
+def test_a_bone_map_that_leaves_a_core_bone_of_the_target_behind_is_refused(tmp_path):
+    source, target = cmu_pair(tmp_path)
+    out = tmp_path / "out.ndjson"
+    # the Genesis reading of the Daz-friendly names: hips, shins, feet, hands; no arms, thighs or spine
+    r = main_cli("retarget", str(source), "--to", str(target), "--map", "daz:cmu-bvh", "-o", str(out))
+    assert r.returncode == 2, r.stderr
+    line = one_line(r)
+    assert "--map SOURCE:TARGET" in line and "--map map.json" in line
+    for bone in ("LeftUpperArm (LeftArm)", "RightLowerArm (RightForeArm)", "LeftUpperLeg (LeftUpLeg)",
+                 "Spine (LowerBack)"):
+        assert bone in line, line
+    assert "LeftLowerLeg" not in line and "Hips" not in line  # those are followed
+    assert not out.exists()
+    # detected: a source without upper arms (renamed to names no scheme knows)
+    armless = tmp_path / "armless.bvh"
+    armless.write_text(target.read_text().replace("JOINT LeftArm", "JOINT LeftWing")
+                       .replace("JOINT RightArm", "JOINT RightWing"))
+    r = main_cli("retarget", str(armless), "--to", str(target), "-o", str(out))
+    assert r.returncode == 2, r.stderr
+    line = one_line(r)
+    assert "LeftUpperArm (LeftArm), RightUpperArm (RightArm)" in line and "--map" in line, line
+    assert not out.exists()
+
+
+def test_a_map_file_may_leave_core_bones_at_their_rest_and_says_which(tmp_path):
+    mapping = {n: n for n in formats.read_hierarchy(WALK).names if "Left" not in n}
+    r = main_cli("retarget", str(WALK), "--to", str(WALK), "--map", map_file(tmp_path, mapping),
+                 "-o", str(tmp_path / "o.ndjson"))
+    assert r.returncode == 0, r.stderr
+    (line,) = [ln for ln in r.stderr.decode().splitlines() if "core bones" in ln]
+    assert ("LeftUpperLeg (LeftHip), LeftLowerLeg (LeftKnee), LeftUpperArm (LeftShoulder), "
+            "LeftLowerArm (LeftElbow)") in line, line
+    assert "Right" not in line

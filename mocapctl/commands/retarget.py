@@ -17,7 +17,8 @@ POSE_HELP = ("zero (every channel 0, the default), tpose (arms out, legs down, f
 @click.option("--map", "bone_map", metavar="NAME|map.json",
               help="Which target joint follows which source joint. Default: through the canonical "
                    "humanoid (Unity's bone names), each side's naming scheme detected from its names "
-                   "(the same names when both sides share more of them than bones). SCHEME or "
+                   "(the one finding most core bones, then most names; the same names when both sides "
+                   "share more of them than bones). SCHEME or "
                    "SOURCE:TARGET names the schemes (unity, mixamo, cmu-bvh, cmu-daz, cmu-asf, "
                    "biovision, rigify, smpl, daz; auto: detect that side); names: the same names; "
                    'map.json: an object {"source joint": "target joint", ...}.')
@@ -38,8 +39,11 @@ def retarget(input, output, force, batch, target, bone_map, source_pose, target_
     their frame 0 is a T-pose: --source-pose frame:0).
 
     Unmapped target joints keep their rest rotation; source joints no target
-    joint follows are listed once on stderr. The output is a stream on the
-    target's skeleton, in its units and axes (positions dropped: run fk after).
+    joint follows are listed once on stderr. A bone map that leaves a core
+    bone of the target (hips, spine, upper and lower arms and legs) following
+    no source joint is refused, unless it is a map.json (a note names them).
+    The output is a stream on the target's skeleton, in its units and axes
+    (positions dropped: run fk after).
 
     \b
       mocapctl retarget cmu.bvh --to character.bvh --source-pose frame:0 | mocapctl fk | mocapctl render -o out.mp4

@@ -46,6 +46,10 @@ class Retarget(Filter):
         if self.map.unmapped_source:
             self._note(f"source joints no target joint follows ({len(self.map.unmapped_source)}): "
                               + ", ".join(self.map.unmapped_source))
+        left = self.map.unfollowed_core(target.skeleton)  # only a map.json gets here with any
+        if left:
+            self._note(f"target core bones no source joint follows, kept at their rest ({len(left)}): "
+                       + ", ".join(left))
         self._target_rest = self._rest(self.target_pose, target.skeleton, target.channels, "target",
                                        self.map.canonical_target, target.up, target.forward)
         self.out_header = header.replace(skeleton=target.skeleton, units=target.units, up=target.up,

@@ -15,6 +15,11 @@ joint that stands for the same bone. ``--map`` is
 * ``names``: joints of the same name follow each other;
 * a JSON file (``map.json``): an object ``{"source joint": "target joint", ...}``;
   a value ``null`` leaves the source joint out.
+
+Every core bone of the target must follow a source joint: a map that leaves
+one behind (the arms of a CMU figure in a T-pose while its legs walk) is
+refused, naming the bones, unless it is a map.json, which says so itself
+(the filter notes the core bones it leaves at their rest).
 """
 
 from __future__ import annotations
@@ -36,6 +41,16 @@ class BoneMap:
     unmapped_source: list[str] = field(default_factory=list)  # source joints with channels no target follows
     canonical_source: dict[int, str] = field(default_factory=dict)  # joint -> humanoid bone, where known
     canonical_target: dict[int, str] = field(default_factory=dict)
+
+    def unfollowed_core(self, target: Skeleton) -> list[str]:
+        """The target's core bones (``hal.humanoid.CORE``) that follow no source joint, as
+        ``"Bone (joint)"``, in Unity's bone order."""
+        from hal import humanoid
+
+        followed = {t for t, _ in self.pairs}
+        left = {bone: target.names[j] for j, bone in self.canonical_target.items()
+                if bone in humanoid.CORE and j not in followed}
+        return [f"{bone} ({left[bone]})" for bone in humanoid.BONES if bone in left]
 
 
 def _unmapped(source: Skeleton, pairs) -> list[str]:
@@ -118,13 +133,21 @@ def _rotated(skeleton: Skeleton, pairs) -> int:
     return sum(1 for t, _ in pairs if skeleton.rotation_order(t))
 
 
+def _score(found: BoneMap, target: Skeleton) -> tuple[int, int]:
+    """How well a bone map serves the target: core bones it leaves behind (fewer is better),
+    then joints with rotation channels it pairs."""
+    return -len(found.unfollowed_core(target)), _rotated(target, found.pairs)
+
+
 def resolve(source: Skeleton, target: Skeleton, spec: str | None = None) -> BoneMap:
     """The bone map ``spec`` (``--map``, see the module doc) names for these skeletons; FilterError
-    when there is none. The humanoid bones of each side are filled in where they are known
-    (what ``--source-pose tpose`` needs), whatever made the pairs."""
+    when there is none, or when it leaves a core bone of the target behind (a map.json excepted).
+    The humanoid bones of each side are filled in where they are known (what ``--source-pose
+    tpose`` needs), whatever made the pairs."""
     from hal import humanoid
 
-    if spec is not None and (spec.lower().endswith(".json") or os.path.isfile(spec)):
+    explicit = spec is not None and (spec.lower().endswith(".json") or os.path.isfile(spec))
+    if explicit:
         found = by_names(source, target, read_map_file(spec), os.path.basename(spec), spec)
     elif spec == "names":
         found = same_names(source, target)
@@ -142,30 +165,44 @@ def resolve(source: Skeleton, target: Skeleton, spec: str | None = None) -> Bone
             schemes.append(part)
         found = by_humanoid(source, target, tuple(schemes))
     else:
-        names = same_names(source, target)
-        try:
-            schemes = (detect(source, "source"), detect(target, "target"))
-        except FilterError:
-            if not names.pairs:
-                raise
-            schemes = (None, None)
-        bones = by_humanoid(source, target, schemes) if None not in schemes else None
-        if bones is not None and (schemes[0] != schemes[1] or not names.pairs
-                                  or _rotated(target, bones.pairs) > _rotated(target, names.pairs)):
-            found = bones  # two schemes: a shared name may be two bones (CMU's Spine is Mixamo's Spine1)
-        else:
-            found = names
-        if not found.pairs:
-            raise FilterError("cannot tell which joint is which: the skeletons share no joint names and "
-                              "no humanoid naming scheme knows both; give --map SOURCE:TARGET (schemes: "
-                              f"{', '.join(humanoid.TABLES)}) or --map map.json "
-                              '({"source joint": "target joint", ...})', "--map")
+        found = _detected(source, target)
     if not found.pairs:
         raise FilterError(f"the bone map {found.how} pairs no joints of these skeletons", "--map")
     if not found.canonical_source:
         found.canonical_source = _known_bones(source)
     if not found.canonical_target:
         found.canonical_target = _known_bones(target)
+    left = found.unfollowed_core(target)
+    if left and not explicit:  # a map.json leaves out what it means to (the filter notes it)
+        raise FilterError(f"the bone map {found.how} leaves core bones of the target following no source "
+                          "joint (name the schemes, --map SOURCE:TARGET, or the joints, --map map.json): "
+                          + ", ".join(left), "--map")
+    return found
+
+
+def _detected(source: Skeleton, target: Skeleton) -> BoneMap:
+    """The bone map without ``--map``: through the humanoid, each side's scheme detected, or the
+    same names where both sides are of one scheme and the names serve the target as well."""
+    from hal import humanoid
+
+    names = same_names(source, target)
+    try:
+        schemes = (detect(source, "source"), detect(target, "target"))
+    except FilterError:
+        if not names.pairs:
+            raise
+        schemes = (None, None)
+    found = names
+    if None not in schemes:
+        bones = by_humanoid(source, target, schemes)
+        names.canonical_target = bones.canonical_target  # the same names, judged by the same bones
+        if schemes[0] != schemes[1] or not names.pairs or _score(bones, target) > _score(names, target):
+            found = bones  # two schemes: a shared name may be two bones (CMU's Spine is Mixamo's Spine1)
+    if not found.pairs:
+        raise FilterError("cannot tell which joint is which: the skeletons share no joint names and "
+                          "no humanoid naming scheme knows both; give --map SOURCE:TARGET (schemes: "
+                          f"{', '.join(humanoid.TABLES)}) or --map map.json "
+                          '({"source joint": "target joint", ...})', "--map")
     return found
 
 
