@@ -13,7 +13,11 @@ Joints are depth first as in a BVH file, End Sites included (named
 ``<parent>_End``), 23 in all, so marker i of the paper's AOA file is joint i.
 The root has ``Xposition Yposition Zposition Zrotation Xrotation Yrotation``,
 every other joint ``Zrotation Xrotation Yrotation``. The figure stands Y up
-and faces -Z (the feet's End Sites point that way).
+with its left at +X, so it faces +Z, as a right-handed figure (and a BVH
+figure) does, and its feet's End Sites (the toes) point that way. Fig. 9's
+toes point -Z (z -1.7 and -1.2, its left hip at +X): a mirror image of that,
+or the paper's left and right are the viewer's; here the toes are turned to
+match the hips.
 """
 
 from __future__ import annotations
@@ -31,11 +35,11 @@ _HUMAN23 = (
     ("LeftHip", "Hips", (5.0, 0.0, 0.0)),
     ("LeftKnee", "LeftHip", (0.0, -17.5, 0.0)),
     ("LeftAnkle", "LeftKnee", (0.0, -15.5, 0.0)),
-    ("LeftAnkle_End", "LeftAnkle", (0.0, -3.5, -1.5)),
+    ("LeftAnkle_End", "LeftAnkle", (0.0, -3.5, 1.5)),
     ("RightHip", "Hips", (-5.0, 0.0, 0.0)),
     ("RightKnee", "RightHip", (0.0, -17.5, 0.0)),
     ("RightAnkle", "RightKnee", (0.0, -15.5, 0.0)),
-    ("RightAnkle_End", "RightAnkle", (0.0, -3.5, -1.5)),
+    ("RightAnkle_End", "RightAnkle", (0.0, -3.5, 1.5)),
     ("Chest", "Hips", (0.0, 3.0, 0.0)),
     ("LeftCollar", "Chest", (0.0, 19.0, 0.0)),
     ("LeftShoulder", "LeftCollar", (6.5, 0.0, 0.0)),

@@ -44,8 +44,12 @@ def test_human23_rest_pose_reproduces_fig9_marker_coordinates():
             (6.512, 46.484, -0.321), (6.484, 36.984, -0.344), (6.464, 29.984, -0.343),
             (0.054, 58.502, 0.017), (-6.439, 58.520, 0.323), (-6.472, 46.520, 0.331),
             (-6.496, 37.021, 0.378), (-6.518, 30.021, 0.344)]
+    # Fig. 9's toes point -Z with its left hip at +X (a mirror image); human23's point +Z, the way
+    # its hips face: compare them mirrored
+    fig9 = np.array(fig9)
+    fig9[[4, 8], 2] *= -1
     # Fig. 9's LeftHip x (4.098) is off by ~0.9 from the others; everything else is within 1.5
-    assert np.abs(pos[:20] - np.array(fig9)).max() < 1.5
+    assert np.abs(pos[:20] - fig9).max() < 1.5
 
 
 # ------------------------------------------------------------------ the registry
@@ -200,12 +204,12 @@ def test_synth_is_deterministic_and_walks_forward():
     b = np.array([f.channels for f in hal.open("synth:walk?frames=120")])
     assert np.array_equal(a, b)
     pos = forward(human23(), a)
-    assert pos[-1, 0, 2] < pos[0, 0, 2] - 20  # travelled along -Z, the way it faces
+    assert pos[-1, 0, 2] > pos[0, 0, 2] + 20  # travelled along +Z, the way it faces
     assert pos[:, 0, 1].min() < REST_HEIGHT - 0.5  # the root bobs
     feet = pos[:, [4, 8], 1]
     assert feet.min() > -1.5 and feet.max() < 14  # the feet stay near the ground, lifting in swing
     knees = a[:, human23().channel_names.index("LeftKnee.Xrotation")]
-    assert knees.min() < -40 and knees.max() <= 0  # knees bend one way only
+    assert knees.max() > 40 and knees.min() >= 0  # knees bend one way only (+ about X: the shin back)
 
 
 def test_frame_limit_ends_with_reason_stopped_without_pulling_more():
@@ -245,7 +249,7 @@ def test_loop_of_an_empty_take_ends():
 def test_a_looped_synth_walk_keeps_walking():
     with hal.open("synth:walk?frames=10&loop=true&limit=20") as dev:
         z = [f.channels[2] for f in dev.frames()]
-    assert all(b < a for a, b in zip(z, z[1:]))  # no jump back at frame 10
+    assert all(b > a for a, b in zip(z, z[1:]))  # on along +Z, no jump back at frame 10
 
 
 def test_callback_and_iterator_see_the_same_frames():

@@ -1,9 +1,10 @@
 """``synth:`` a procedural walking figure on the paper's 23-joint skeleton; no file needed.
 
-``synth:walk`` walks along -Z (the way the figure faces): hip and knee
-flexion follow sinusoids (the knee bends most early in the swing), the arms
-swing against the legs, the pelvis twists, rolls and sways, the root bobs
-twice per stride and travels forward at the stride length per cycle.
+``synth:walk`` walks along +Z, the way the figure faces (Y up, its left at
++X, as a BVH figure stands): hip and knee flexion follow sinusoids (the knee
+bends most early in the swing), the arms swing against the legs, the pelvis
+twists, rolls and sways, the root bobs twice per stride and travels forward
+at the stride length per cycle.
 ``synth:rest`` stands still in the rest pose. Frame ``i`` is the pose at time
 ``i / rate``, computed from the index alone, so output is deterministic and
 a looped walk keeps walking instead of jumping back.
@@ -49,25 +50,27 @@ def walk(skeleton, times: np.ndarray, cycle: float) -> np.ndarray:
 
     put("Hips", "Xposition", 1.0 * s)  # sway over the stance leg
     put("Hips", "Yposition", REST_HEIGHT - 0.4 * (1 - np.cos(2 * phi)))  # lowest with legs apart
-    put("Hips", "Zposition", -STRIDE / cycle * t)
+    put("Hips", "Zposition", STRIDE / cycle * t)
     put("Hips", "Zrotation", 2.0 * s)  # roll
-    put("Hips", "Xrotation", 1.0 * np.sin(2 * phi))  # pitch
-    put("Hips", "Yrotation", 5.0 * s)  # twist with the swinging leg
+    put("Hips", "Xrotation", -1.0 * np.sin(2 * phi))  # pitch
+    put("Hips", "Yrotation", -5.0 * s)  # twist: the hip of the swinging leg goes forward (+Z)
+    # About X, a negative angle turns a bone that hangs down towards +Z (forward), a positive
+    # one towards -Z (back); a bone that points up, the other way round.
     for side, ph in (("Left", phi), ("Right", phi + np.pi)):
-        put(f"{side}Hip", "Xrotation", HIP_MEAN + HIP_AMP * np.sin(ph))  # + swings the leg forward (-Z)
+        put(f"{side}Hip", "Xrotation", -(HIP_MEAN + HIP_AMP * np.sin(ph)))  # flexion: the thigh forward
         swing = np.maximum(0.0, np.sin(ph + 0.75 * np.pi))
-        put(f"{side}Knee", "Xrotation", -(3.0 + 55.0 * swing ** 2))  # the shin folds back
-        put(f"{side}Ankle", "Xrotation", -5.0 * np.cos(ph))
+        put(f"{side}Knee", "Xrotation", 3.0 + 55.0 * swing ** 2)  # the shin folds back
+        put(f"{side}Ankle", "Xrotation", 5.0 * np.cos(ph))
     sign = {"Left": 1.0, "Right": -1.0}
     for side in ("Left", "Right"):
-        arm = -sign[side] * 14.0 * s  # against the leg of the same side
+        arm = sign[side] * 14.0 * s  # against the leg of the same side (+: back)
         put(f"{side}Shoulder", "Xrotation", arm)
         put(f"{side}Shoulder", "Zrotation", sign[side] * 6.0)  # hands off the hips
-        put(f"{side}Elbow", "Xrotation", 14.0 + 0.4 * arm)
-    put("Chest", "Xrotation", -3.0)  # a slight forward lean
-    put("Chest", "Yrotation", -4.0 * s)  # shoulders twist against the pelvis
-    put("Neck", "Yrotation", -1.0 * s)  # the head keeps looking ahead
-    put("Head", "Xrotation", 0.5 * c)
+        put(f"{side}Elbow", "Xrotation", -14.0 + 0.4 * arm)  # the forearm forward, more so in front
+    put("Chest", "Xrotation", 3.0)  # a slight forward lean
+    put("Chest", "Yrotation", 4.0 * s)  # shoulders twist against the pelvis
+    put("Neck", "Yrotation", 1.0 * s)  # the head keeps looking ahead
+    put("Head", "Xrotation", -0.5 * c)
     out += 0.0  # turns -0.0 into 0.0
     return out
 
