@@ -10,6 +10,13 @@ Every function takes arrays with any leading shape: ``angles (..., 3)``,
 matrices ``(..., 3, 3)``, quaternions ``(..., 4)`` as ``(w, x, y, z)``; the
 ``unwrap_*`` functions work along the first axis (frames).
 
+Products of small matrices that must give the same bits everywhere (a reader's
+conversion, the IK solver) go through :func:`matmul` — each element the sum of its
+products in index order, by numpy's elementwise multiply and add — not through
+``np.matmul``, which hands a stack of 3×3 matrices to BLAS, whose kernel is picked
+per CPU (with fused multiply-adds on one, without on another) and for some shapes
+per stack size.
+
 Also here, the one home of each: the choice among the Euler triples and
 quaternion signs of a rotation (``other_branch``, ``nearest_*``, ``unwrap_*``:
 continuity from frame to frame), the least-squares rotation between vector
@@ -45,6 +52,27 @@ def axis_matrix(axis: int, radians: np.ndarray) -> np.ndarray:
     m[..., i, j] = -s
     m[..., j, i] = s
     return m
+
+
+def matmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a @ b`` for stacks of small matrices ``(..., n, m) @ (..., m, p)`` (leading
+    shapes broadcast), each element ``a[i, 0] b[0, k] + a[i, 1] b[1, k] + ...`` summed in
+    that order by elementwise ufuncs, each operation rounded once (IEEE): the bits of one
+    matrix's product depend on that matrix alone, not on the stack around it, numpy's
+    version or the CPU's BLAS."""
+    a = np.asarray(a, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
+    if a.shape[-1] != b.shape[-2]:
+        raise ValueError(f"matmul: shapes {a.shape} and {b.shape} do not multiply")
+    n, m, p = a.shape[-2], a.shape[-1], b.shape[-1]
+    out = np.empty(np.broadcast_shapes(a.shape[:-2], b.shape[:-2]) + (n, p))
+    for i in range(n):
+        for k in range(p):
+            acc = a[..., i, 0] * b[..., 0, k]
+            for j in range(1, m):
+                acc = acc + a[..., i, j] * b[..., j, k]
+            out[..., i, k] = acc
+    return out
 
 
 def euler_to_matrix(degrees: np.ndarray, order: str) -> np.ndarray:

@@ -5,7 +5,12 @@ The paper's optical-to-mechanical direction (AOA → BVH): given a
 i belongs to joint i, find every joint's local rotation (and the root's
 translation) so that forward kinematics (``hal.kinematics.reference``) puts
 each joint on its marker. Everything is vectorised over frames; the loop runs
-over joints only.
+over joints only. A frame's arithmetic never depends on the frames solved with it:
+products of small matrices go through ``formats.rotations.matmul`` (elementwise,
+not BLAS), lengths and dot products are written out, and the least-squares fit is
+``formats.rotation_kernels.kabsch`` (a kernel fitting each frame on its own, not
+LAPACK's SVD over the stack), so a take solved in blocks of any size gives the
+whole take's bits (:class:`Solver`), on any numpy and any CPU's BLAS.
 
 Per joint j, with its parent's world rotation ``W_p`` already solved (the
 identity for a root), the local rotation ``R_j`` makes ``W_p · R_j`` carry
@@ -17,8 +22,9 @@ the rest vectors of j's *targets* onto the observed vectors ``p_t - p_j``:
   summed OFFSETs as rest vectors; the zero-length joints in between then get
   the rotation that puts their own descendants in place;
 * two or more targets whose rest vectors are not all parallel: the least
-  squares rotation (``formats.rotations.kabsch``, by SVD, a proper rotation
-  with det +1);
+  squares rotation, a proper rotation with det +1 (``formats.rotation_kernels.kabsch``,
+  each frame by Horn's quaternion method; ``formats.rotations.kabsch``, by SVD, is
+  its reference);
 * one target (or parallel ones): the rotation of least twist, the shortest
   arc from the rest bone to the observed bone, in the parent's frame;
 * no target (a leaf without End Site, a joint whose descendants have no
@@ -42,7 +48,8 @@ import numpy as np
 
 from formats.conventions import POSITION_MODES
 from formats.model import POSITION_CHANNELS, Joint, Skeleton
-from formats.rotations import check_order, kabsch, matrix_to_euler, unwrap_euler
+from formats.rotation_kernels import kabsch
+from formats.rotations import check_order, matmul, matrix_to_euler, unwrap_euler
 from hal import gaps
 from hal.errors import KinematicsError
 
@@ -126,6 +133,17 @@ def rest_height(skeleton: Skeleton) -> float:
     return h if h > 0 else 1.0
 
 
+def norms(v: np.ndarray) -> np.ndarray:
+    """``|v|`` of vectors ``(..., 3)``, written out (``sqrt(x*x + y*y + z*z)``): each
+    length's bits depend on its vector alone (``np.linalg.norm`` of one vector is BLAS's dot)."""
+    return np.sqrt(v[..., 0] * v[..., 0] + v[..., 1] * v[..., 1] + v[..., 2] * v[..., 2])
+
+
+def dots(v: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """``v · a`` of vectors ``v (..., 3)`` with one ``a (3,)``, written out (not BLAS's gemv)."""
+    return v[..., 0] * a[0] + v[..., 1] * a[1] + v[..., 2] * a[2]
+
+
 def min_rotation(a: np.ndarray, b: np.ndarray, scale: float | None = None) -> np.ndarray:
     """``(F, 3, 3)`` rotations of least twist taking direction ``a (3,)`` onto ``b (F, 3)``.
 
@@ -135,13 +153,13 @@ def min_rotation(a: np.ndarray, b: np.ndarray, scale: float | None = None) -> np
     ``b`` is a block of it) gives the identity.
     """
     a = np.asarray(a, dtype=np.float64)
-    a = a / np.linalg.norm(a)
+    a = a / norms(a)
     b = np.asarray(b, dtype=np.float64)
-    nb = np.linalg.norm(b, axis=-1)
+    nb = norms(b)
     small = nb <= _ZERO * max(1.0, float(nb.max(initial=0.0)) if scale is None else scale)
     bu = b / np.where(small, 1.0, nb)[..., None]
     v = np.cross(a, bu)
-    c = bu @ a
+    c = dots(bu, a)
     opposite = (1.0 + c) < 1e-12
     # Rodrigues for the shortest arc: R = c I + [v]x + v v^T / (1 + c)
     r = v[:, :, None] * (v / np.where(opposite, 1.0, 1.0 + c)[:, None])[:, None, :]
@@ -166,7 +184,7 @@ def _perpendicular(a: np.ndarray) -> np.ndarray:
     e = np.zeros(3)
     e[int(np.argmin(np.abs(a)))] = 1.0
     n = np.cross(a, e)
-    return n / np.linalg.norm(n)
+    return n / norms(n)
 
 
 # --------------------------------------------------------------------------- solver
@@ -185,12 +203,12 @@ def _plan(skeleton: Skeleton, seen: np.ndarray, eps: float) -> _Plan:
     targets, methods = [], []
     for j in range(len(skeleton)):
         direct = [(c, offsets[c]) for c in children[j]
-                  if seen[c] and np.linalg.norm(offsets[c]) > eps]
+                  if seen[c] and norms(offsets[c]) > eps]
         if not direct:  # every child is on the joint: reach through them
             stack = [(c, offsets[c]) for c in reversed(children[j])]
             while stack:
                 c, v = stack.pop()
-                if np.linalg.norm(v) > eps:
+                if norms(v) > eps:
                     if seen[c]:
                         direct.append((c, v))
                     continue
@@ -200,9 +218,9 @@ def _plan(skeleton: Skeleton, seen: np.ndarray, eps: float) -> _Plan:
             targets.append([])
             continue
         vecs = np.array([v for _, v in direct])
-        longest = vecs[int(np.argmax(np.linalg.norm(vecs, axis=1)))]
-        unit = longest / np.linalg.norm(longest)
-        spread = np.linalg.norm(np.cross(vecs, unit), axis=1).max()
+        longest = vecs[int(np.argmax(norms(vecs)))]
+        unit = longest / norms(longest)
+        spread = norms(np.cross(vecs, unit)).max()
         methods.append("kabsch" if len(direct) >= 2 and spread > eps else "one")
         targets.append(direct)
     return _Plan(targets, methods)
@@ -317,18 +335,22 @@ class Solver:
                 tj = plan.targets[j]
                 obs = np.stack([jp[c] - jp[j] for c, _ in tj], axis=1)  # (F, K, 3) world
                 if wp is not None:
-                    obs = obs @ wp  # into the parent's frame: wp^T applied to each vector
+                    obs = matmul(obs, wp)  # into the parent's frame: wp^T applied to each vector
                 rest = np.array([v for _, v in tj])
                 if method == "kabsch":
-                    r, _ = kabsch(rest, obs)
+                    r = kabsch(rest, obs)
                 else:
-                    unit = rest[int(np.argmax(np.linalg.norm(rest, axis=1)))]
-                    unit = unit / np.linalg.norm(unit)
-                    weights = rest @ unit  # signed lengths along the common direction
-                    b = obs[:, 0] if len(tj) == 1 else np.einsum("k,fka->fa", weights, obs)
+                    unit = rest[int(np.argmax(norms(rest)))]
+                    unit = unit / norms(unit)
+                    weights = dots(rest, unit)  # signed lengths along the common direction
+                    b = obs[:, 0]
+                    if len(tj) > 1:
+                        b = weights[0] * b
+                        for k in range(1, len(tj)):
+                            b = b + weights[k] * obs[:, k]
                     r = min_rotation(unit, b, scale=self._bone_scale(j, b))
             local[j] = r
-            world[j] = r if wp is None else wp @ r
+            world[j] = r if wp is None else matmul(wp, r)
 
         out_skel = self.skeleton
         channels = np.zeros((frames, out_skel.channel_count))
@@ -347,7 +369,7 @@ class Solver:
                     t = jp[j]
                 else:
                     p = parents[j]
-                    t = ((jp[j] - jp[p])[:, None, :] @ world[p])[:, 0]
+                    t = matmul((jp[j] - jp[p])[:, None, :], world[p])[:, 0]
                 for col, axis in pos_cols:
                     channels[:, col] = t[:, axis] - (offsets[j, axis] if position_channels == "add" else 0.0)
             elif pos_cols and position_channels == "replace":
@@ -359,14 +381,14 @@ class Solver:
             from hal.kinematics import forward
 
             fk = forward(out_skel, channels, position_channels)
-            d = np.linalg.norm(fk[:, seen] - pos[:, seen], axis=-1)
+            d = norms(fk[:, seen] - pos[:, seen])
             self._residual = float(np.maximum(self._residual, d.max())) if d.size else self._residual
         return channels
 
     def _bone_scale(self, j: int, b: np.ndarray) -> float:
         """The largest ``|b|`` so far of joint ``j`` (:func:`min_rotation`'s ``scale``), and
         the bookkeeping :meth:`finish` checks it by."""
-        nb = np.linalg.norm(b, axis=-1)
+        nb = norms(b)
         top = self._top[j] = max(self._top[j], float(nb.max(initial=0.0)))
         if np.isnan(top) or np.isnan(nb).any():
             self._nan = True
@@ -383,8 +405,8 @@ class Solver:
         if not bones or not pos.shape[0]:
             return
         b = np.array(bones)
-        obs = np.linalg.norm(pos[:, b] - pos[:, skeleton.parents[b]], axis=-1)  # (F, B)
-        dev = np.abs(obs - np.linalg.norm(skeleton.offsets[b], axis=-1))
+        obs = norms(pos[:, b] - pos[:, skeleton.parents[b]])  # (F, B)
+        dev = np.abs(obs - norms(skeleton.offsets[b]))
         worst = np.unravel_index(int(np.argmax(dev)), dev.shape)
         big, name = dev[worst], skeleton.names[bones[worst[1]]]
         if self._bones is None:

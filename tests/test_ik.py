@@ -274,7 +274,7 @@ def test_ik_of_an_elbow_bending_past_the_gimbal_gives_continuous_channels():
     assert np.abs(np.diff(result.channels, axis=0)).max() < 20.0
 
 
-@pytest.mark.parametrize("step", [1, 7, 50])
+@pytest.mark.parametrize("step", [1, 2, 7, 50, 179])
 def test_the_solver_in_blocks_gives_the_whole_takes_channels_and_report(step):
     """hal.ik.Solver after a first pass (hal.gaps.Sightings) with hal.gaps.BlockFill: what
     convert solves a chunk at a time."""
@@ -301,3 +301,40 @@ def test_the_solver_in_blocks_gives_the_whole_takes_channels_and_report(step):
         whole.report.filled, whole.report.gaps, whole.report.bone_max, whole.report.bone_worst,
         whole.report.residual_max)
     assert report.bone_mean == pytest.approx(whole.report.bone_mean, rel=1e-12)  # summed by block
+
+
+def solved_in_blocks(skeleton, pos, sizes):
+    """hal.ik.Solver on ``pos`` cut into blocks of ``sizes`` (cycled), as convert runs it."""
+    from hal import gaps
+
+    cuts, a = [], 0
+    while a < len(pos):
+        cuts.append((a, a + sizes[len(cuts) % len(sizes)]))
+        a = cuts[-1][1]
+    seen = gaps.Sightings()
+    for a, b in cuts:
+        seen.add(pos[a:b])
+    solver = ik.Solver(skeleton, seen.seen, seen.frames)
+    fill = gaps.BlockFill(seen)
+    channels = np.concatenate([solver.block(fill(pos[a:b])) for a, b in cuts])
+    return channels, solver.finish(fill.counts)
+
+
+@settings(max_examples=60, deadline=None)
+@given(posed_skeletons(), st.integers(2, 40), st.lists(st.integers(1, 9), min_size=1, max_size=4),
+       st.integers(0, 2**32 - 1))
+def test_a_frames_solution_has_the_same_bits_whatever_block_it_is_solved_in(case, frames, sizes, seed):
+    """Each frame's arithmetic is its own (formats.rotations.matmul, the per-frame Kabsch
+    kernel, lengths written out): blocks of any sizes give the whole take's channels, bit for bit."""
+    from hypothesis import assume
+
+    s, _ = case
+    ch = np.random.default_rng(seed).uniform(-180, 180, size=(frames, s.channel_count))
+    markers = forward(s, ch)
+    whole = ik.solve(s, markers)
+    try:
+        channels, report = solved_in_blocks(s, markers, sizes)
+    except ik.NotStreamable:  # a bone too short to have a direction in some block: not this test's case
+        assume(False)
+    assert np.array_equal(channels.view(np.int64), whole.channels.view(np.int64))
+    assert report.residual_max == whole.report.residual_max
