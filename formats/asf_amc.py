@@ -50,7 +50,7 @@ from formats._source import read_bytes, source_name
 from formats.errors import FormatError
 from formats.model import Joint, Motion, Skeleton
 from formats.units import normalise, scale as unit_scale
-from formats.rotations import axis_matrix, matrix_to_euler, unwrap_degrees
+from formats.rotations import axis_matrix, matmul, matrix_to_euler, unwrap_degrees
 
 ROTATION_ORDER = "ZYX"
 #: Acclaim's (and the CMU database's) up axis; ASF says nothing of where a subject faces
@@ -267,7 +267,7 @@ def _rotation(angles: np.ndarray, axes: str) -> np.ndarray:
     """``(F, 3, 3)``: rotations about ``axes`` by ``angles`` (F, k) radians, the first applied first."""
     m = np.broadcast_to(np.eye(3), angles.shape[:1] + (3, 3)).copy()
     for k, a in enumerate(axes):
-        m = axis_matrix(_AXIS_INDEX[a.upper()], angles[:, k]) @ m
+        m = matmul(axis_matrix(_AXIS_INDEX[a.upper()], angles[:, k]), m)
     return m
 
 
@@ -357,7 +357,7 @@ def read_amc(source, asf: Asf, name: str | None = None, units: str | None = "in"
             m = _rotation(ang, "".join(d[1] for d in rot_dofs))
         else:
             m = np.broadcast_to(np.eye(3), (frames, 3, 3))
-        local = c @ m @ c.T
+        local = matmul(matmul(c, m), c.T)  # our products, not BLAS's (formats.rotations.matmul)
         euler = matrix_to_euler(local, ROTATION_ORDER) if frames else np.zeros((0, 3))
         euler[np.abs(euler) < 1e-12] = 0.0
         channels[:, first:first + 3] = unwrap_degrees(euler)

@@ -1,7 +1,12 @@
 """What ``capture --device SCHEME:FILE`` writes, byte for byte, for every corpus file and the
 sample data, against the checksums in tests/data/capture_checksums.json: recorded while the
 file devices still read TRC, AOA and C3D files whole, so playing them a block at a time is
-held to the stream they played before (tests/support/checksums.py, ``--capture``)."""
+held to the stream they played before (tests/support/checksums.py, ``--capture``).
+
+An AMC's stream is the exception (``checksums.LIBRARY_FLOATS``): its channels come through
+numpy's sin, cos, arcsin and arctan2, whose last bits are numpy's and the CPU's, so its
+floats are compared within 1e-12 relative (``checksums.RTOL``) and the rest of the stream
+exactly (``checksums.matches``)."""
 
 from __future__ import annotations
 
@@ -16,4 +21,6 @@ STORED = checksums.load(checksums.CAPTURE_STORE)
 def test_capture_is_what_was_recorded(case):
     if case.key not in STORED:
         pytest.fail(f"no checksum recorded for {case.key!r}; regenerate: {checksums.REGENERATE} --capture")
-    assert checksums.run_capture(case) == STORED[case.key], f"{case.key} streams other bytes than recorded"
+    why = checksums.library_floats(case)
+    what = f"floats not within {checksums.RTOL:g} relative ({why})" if why else "other bytes"
+    assert checksums.matches(checksums.run_capture(case), STORED[case.key]), f"{case.key} streams {what} than recorded"
