@@ -48,7 +48,6 @@ import numpy as np
 
 from formats.conventions import POSITION_MODES
 from formats.model import POSITION_CHANNELS, Joint, Skeleton
-from formats.rotation_kernels import kabsch
 from formats.rotations import check_order, matmul, matrix_to_euler, unwrap_euler
 from hal import gaps
 from hal.errors import KinematicsError
@@ -338,6 +337,8 @@ class Solver:
                     obs = matmul(obs, wp)  # into the parent's frame: wp^T applied to each vector
                 rest = np.array([v for _, v in tj])
                 if method == "kabsch":
+                    from formats.rotation_kernels import kabsch  # numba: imported when a joint needs it
+
                     r = kabsch(rest, obs)
                 else:
                     unit = rest[int(np.argmax(norms(rest)))]
