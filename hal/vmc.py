@@ -9,11 +9,14 @@ root, in the world) and, per humanoid bone,
 local position and rotation relative to its parent in Unity's humanoid
 hierarchy (``hal.humanoid.PARENTS``, the nearest bone that is sent).
 
-Coordinates: Unity is left-handed, Y up, metres; ours are right-handed, Y up.
-Ours <-> Unity is the mirror ``(x, y, z) <-> (x, y, -z)``; a rotation ``R``
-becomes ``M R M`` with ``M = diag(1, 1, -1)`` (a quaternion ``(x, y, z, w)``
-becomes ``(-x, -y, z, w)``). The same mirror goes both ways, so VMC in is the
-exact inverse of VMC out.
+Coordinates: Unity is left-handed, Y up, metres, and a humanoid at rest faces
++Z; ours (a BVH's) are right-handed, Y up, the figure at rest facing +Z. Ours
+<-> Unity is the mirror of x, as BVH importers for Unity do it (emilianavt's
+BVH Tools): a position ``(x, y, z)`` becomes ``(-x, y, z)``, a rotation ``R`` becomes
+``M R M`` with ``M = diag(-1, 1, 1)`` (a quaternion ``(x, y, z, w)`` becomes
+``(x, -y, -z, w)``). The figure keeps facing +Z, its left (our +x) is Unity's
+-x, and a rotation of 0 (the rest pose) is Unity's identity. The same mirror
+goes both ways, so VMC in is the exact inverse of VMC out.
 
 This module is what ``mocapctl serve --listen osc://...?profile=vmc`` (out)
 and the ``vmc://`` driver (in) share: :func:`local_pose` (a skeleton's world
@@ -37,7 +40,7 @@ ROOT_NAME = "root"
 DEFAULT_PORT = 39539  # where VMC receivers (performer -> marionette) listen
 MAX_PACKET = 1472  # UDP payload on a 1500-byte Ethernet MTU: larger bundles are split
 _BUNDLE_HEAD = 16  # "#bundle\0" and the time tag
-MIRROR = np.diag([1.0, 1.0, -1.0])
+MIRROR = np.diag([-1.0, 1.0, 1.0])  # ours <-> Unity: x mirrored
 
 
 # ------------------------------------------------------------------ coordinates
@@ -45,7 +48,7 @@ MIRROR = np.diag([1.0, 1.0, -1.0])
 def to_unity(position, matrix) -> tuple[np.ndarray, np.ndarray]:
     """Ours (right-handed) -> Unity (left-handed): position ``(..., 3)``, quaternion ``(..., 4)`` as
     ``(x, y, z, w)`` (Unity's order) of the rotation matrix ``(..., 3, 3)``."""
-    p = np.asarray(position, dtype=np.float64) * (1.0, 1.0, -1.0)
+    p = np.asarray(position, dtype=np.float64) * (-1.0, 1.0, 1.0) + 0.0  # + 0.0: no -0.0 sent
     q = rotations.matrix_to_quat(MIRROR @ np.asarray(matrix, dtype=np.float64) @ MIRROR)
     return p, q[..., [1, 2, 3, 0]]
 
@@ -53,7 +56,7 @@ def to_unity(position, matrix) -> tuple[np.ndarray, np.ndarray]:
 def from_unity(position, quat_xyzw) -> tuple[np.ndarray, np.ndarray]:
     """Unity -> ours: position ``(..., 3)`` and rotation matrix ``(..., 3, 3)`` of a quaternion
     ``(x, y, z, w)`` (normalised first)."""
-    p = np.asarray(position, dtype=np.float64) * (1.0, 1.0, -1.0)
+    p = np.asarray(position, dtype=np.float64) * (-1.0, 1.0, 1.0)
     q = np.asarray(quat_xyzw, dtype=np.float64)[..., [3, 0, 1, 2]]
     return p, MIRROR @ rotations.quat_to_matrix(q) @ MIRROR
 

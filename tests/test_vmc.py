@@ -1,18 +1,23 @@
 """VMC (OSC over UDP) out of `serve --listen osc://...` and into the vmc:// device; loopback only.
 
 VMC out is checked by independent OSC implementations: python-osc's
-dispatcher here, and liblo's ``oscdump`` (Debian's liblo-tools) where it is
-installed. VMC in is fed by a test performer that builds its bundles with
-python-osc, and the take's forward kinematics must land on the performer's
-bone positions.
+dispatcher and parser here (``hal.vmc`` builds its messages with python-osc's
+builder too, but its bundles by hand; the parser is python-osc's, not ours),
+and liblo's ``oscdump`` (Debian's liblo-tools) where it is installed. What
+is sent is checked as a Unity avatar reads it (``tests.support.unity``): the
+rest pose as identity rotations, the figure facing where it walks, and Unity's
+Transform composition landing on ``mocapctl fk``. VMC in is fed by a test
+performer that builds its bundles with python-osc, and the take's forward
+kinematics must land on the performer's bone positions.
 """
 
 from __future__ import annotations
 
-import shutil
+import socket
 import subprocess
 import threading
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -22,13 +27,14 @@ import hal
 from formats import rotations
 from hal import humanoid, vmc
 from hal.kinematics import forward
-from tests.support.cli import checkout_env, main_cli, mocapctl_argv
-from tests.support.net import free_udp_port, serving
+from tests.support import unity
+from tests.support.cli import checkout_env, main_cli, mocapctl_argv, run_mocapctl
+from tests.support.net import free_udp_port, oscdump_serve, serving
 from tests.support.paths import DATA
+from tests.support.takes import declared_z_up
 
 WALK = str(DATA / "walk.bvh")
 INCH = 0.0254
-TURN = np.array([-1.0, 1.0, -1.0])  # half a turn about Y: the BVH's +Z forward to -Z, Unity's +Z mirrored
 
 
 def _random_rotations(rng, n):
@@ -38,15 +44,15 @@ def _random_rotations(rng, n):
 
 # ------------------------------------------------------------------ coordinates and packets
 
-def test_unity_coordinates_mirror_z_and_in_undoes_out():
+def test_unity_coordinates_mirror_x_and_in_undoes_out():
     rng = np.random.default_rng(1)
     r = _random_rotations(rng, 50)
     p = rng.normal(size=(50, 3))
     up, uq = vmc.to_unity(p, r)
-    assert np.array_equal(up, p * (1, 1, -1))
+    assert np.array_equal(up, p * (-1, 1, 1))
     assert np.allclose(np.linalg.norm(uq, axis=1), 1.0)
     ours = rotations.matrix_to_quat(r)  # (w, x, y, z)
-    mirrored = np.stack([-ours[:, 1], -ours[:, 2], ours[:, 3], ours[:, 0]], axis=1)  # (-x, -y, z, w)
+    mirrored = np.stack([ours[:, 1], -ours[:, 2], -ours[:, 3], ours[:, 0]], axis=1)  # (x, -y, -z, w)
     assert np.allclose(np.abs(np.sum(uq * mirrored, axis=1)), 1.0)  # the same rotation, up to sign
     back_p, back_r = vmc.from_unity(up, uq)
     assert np.allclose(back_p, p, atol=1e-15) and np.allclose(back_r, r, atol=1e-12)
@@ -73,7 +79,7 @@ def _expected_walk():
     """The sample walk as VMC should carry it: per frame, each bone's world position (metres,
     ours) and the mapped bones."""
     take = formats.open(WALK).read()
-    world = forward(take.skeleton, take.channels) * INCH * TURN  # turned to face -Z (Unity's +Z)
+    world = forward(take.skeleton, take.channels) * INCH  # the BVH's axes: Y up, +Z forward
     mapping = humanoid.map_names(take.skeleton.names)
     return take, world, mapping
 
@@ -149,10 +155,10 @@ def test_vmc_out_of_the_sample_walk_is_read_by_python_osc():
         for _, (p, q) in f["bones"].items():
             assert abs(np.linalg.norm(q) - 1.0) < 1e-6  # unit quaternions (float32)
         n = int(round(f["t"] * take.frame_rate))
-        # local positions in metres: the left thigh hangs 5 in to the side of the hips
+        # local positions in metres: the left thigh hangs 5 in to the hips' left, Unity's -x
         p, _ = f["bones"]["LeftUpperLeg"]
-        assert np.allclose(p, (5 * INCH, 0.0, 0.0), atol=1e-6)
-        assert np.allclose(f["bones"]["Hips"][0], world[n, 0] * (1, 1, -1), atol=1e-6)
+        assert np.allclose(p, (-5 * INCH, 0.0, 0.0), atol=1e-6)
+        assert np.allclose(f["bones"]["Hips"][0], world[n, 0] * (-1, 1, 1), atol=1e-6)
         # composed as a receiver composes them, they are the walk's world positions
         got = _compose(f["bones"])
         for name, bone in mapping.items():
@@ -172,34 +178,131 @@ def test_vmc_out_of_a_marker_take_is_refused():
 
 
 def test_vmc_out_is_read_by_liblo_oscdump():
-    """liblo's oscdump binds every interface, so it runs in a network namespace of its own whose
-    only interface is loopback, with the server beside it: nothing leaves 127.0.0.1."""
-    if shutil.which("oscdump") is None:
-        pytest.skip("oscdump not installed (Debian package liblo-tools; .ci/run installs it)")
-    if shutil.which("unshare") is None or shutil.which("ip") is None:
-        pytest.skip("unshare/ip not available: cannot keep oscdump on a loopback-only network")
-    probe = subprocess.run(["unshare", "-n", "true"], capture_output=True)
-    if probe.returncode != 0:
-        pytest.skip(f"cannot make a network namespace for oscdump: {probe.stderr.decode().strip()}")
-    import shlex
-
-    serve = " ".join(shlex.quote(a) for a in mocapctl_argv(
-        "serve", WALK, "--from-units", "in", "--listen", "osc://127.0.0.1:39600?profile=vmc"))
-    script = ("ip link set lo up && { oscdump -L 39600 > dump.txt & } && sleep 1 && "
-              f"{serve} > /dev/null && sleep 0.5 && kill %1")
-    import tempfile
-
-    with tempfile.TemporaryDirectory() as tmp:
-        r = subprocess.run(["unshare", "-n", "bash", "-c", script], cwd=tmp, capture_output=True,
-                           timeout=120, env=checkout_env())
-        assert r.returncode == 0, r.stderr.decode()[-2000:]
-        lines = open(f"{tmp}/dump.txt").read().splitlines()
+    lines = oscdump_serve(WALK, "--from-units", "in")
     bones = [line for line in lines if " /VMC/Ext/Bone/Pos " in line]
     assert bones and all(" sfffffff " in line for line in bones)  # name, position, quaternion
     names = {line.split('"')[1] for line in bones}
     assert names == set(_expected_walk()[2].values())
     times = [line for line in lines if " /VMC/Ext/T f " in line]
     assert len(times) >= 100  # of 180 frames, over loopback
+
+
+# ------------------------------------------------------------------ out, as a Unity avatar reads it
+
+# float32 on the wire rounds each value by up to 2**-24 of itself: 3e-7 m on a position 5 m from
+# the origin, 6e-8 on a quaternion component (about 1.2e-7 rad); down a chain of 8 bones, 1 m
+# from the hips to a fingertip, that is at most about 8 * (1.2e-7 * 1 m + 1e-7 m) = 2e-6 m.
+# 1e-5 m (10 micrometres) leaves a margin of 5; the walks below measure 1.3e-7 and 2.3e-7 m.
+WIRE = 1e-5
+PYMO_WALK = "pymo_AV_8Walk_xyz.bvh"  # walks a figure of eight, inches, 120 Hz, 1064 frames
+
+
+def _mocapctl_fk(path) -> dict[str, np.ndarray]:
+    """``mocapctl fk``'s world positions of each joint (End Sites left out): ``{name: (F, 3)}``."""
+    import orjson
+
+    r = run_mocapctl("fk", str(path), "--drop-channels")
+    assert r.returncode == 0, r.stderr.decode()
+    records = [orjson.loads(line) for line in r.stdout.splitlines()]
+    joints = records[0]["skeleton"]["joints"]
+    positions = np.array([f["positions"] for f in records[1:] if f["type"] == "frame"], dtype=np.float64)
+    return {j["name"]: positions[:, i] for i, j in enumerate(joints) if not j.get("end_site")}
+
+
+def _by_bone(fk: dict[str, np.ndarray], scale: float) -> dict[str, np.ndarray]:
+    """``mocapctl fk``'s positions of the joints that are humanoid bones, by bone, in metres."""
+    return {bone: fk[name] * scale for name, bone in humanoid.map_names(fk).items()}
+
+
+def _rest_pose(tmp_path, path) -> str:
+    """A copy of a BVH file (in tmp_path) with its rest pose as its frames."""
+    rest = tmp_path / f"rest-{Path(path).name}"
+    rest.write_text(unity.rest_pose_bvh(Path(path).read_text()))
+    return str(rest)
+
+
+def test_vmc_out_sends_the_bvh_rest_pose_as_identity_rotations_in_unitys_axes(tmp_path):
+    rest = _rest_pose(tmp_path, WALK)
+    want = unity.avatar_offsets({b: p[0] for b, p in _by_bone(_mocapctl_fk(rest), INCH).items()})
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+        sock.bind(("127.0.0.1", 0))  # bound before serve sends its first frame
+        port = sock.getsockname()[1]
+        with serving(rest, "--from-units", "in", "--listen", f"osc://127.0.0.1:{port}?profile=vmc") as server:
+            datagrams = unity.receive_datagrams(sock, 3, 60)
+            assert server.wait(60)[0] == 0
+    frames = unity.vmc_frames(datagrams)  # python-osc's parser
+    assert len(frames) == 3
+    for f in frames:
+        assert set(f["bones"]) == set(want)
+        for bone, (p, q) in f["bones"].items():
+            assert np.array_equal(q, (0.0, 0.0, 0.0, 1.0)), (bone, q)  # identity, exactly
+            assert np.allclose(p, want[bone], rtol=0, atol=WIRE), (bone, p, want[bone])
+        # Unity's axes: the left thigh 5 in to the figure's left, Unity's -x; the spine up +y
+        assert np.allclose(f["bones"]["LeftUpperLeg"][0], (-5 * INCH, 0, 0), rtol=0, atol=WIRE)
+        assert np.allclose(f["bones"]["Spine"][0], (0, 3 * INCH, 0), rtol=0, atol=WIRE)
+
+
+def test_vmc_out_rest_pose_as_liblo_oscdump_prints_it(tmp_path):
+    lines = oscdump_serve(_rest_pose(tmp_path, WALK), "--from-units", "in")
+    bones = [line.split('"') for line in lines if " /VMC/Ext/Bone/Pos " in line]
+    assert len(bones) >= 2 * len(humanoid.map_names(formats.open(WALK).read().skeleton.names))
+    for _, name, values in bones:  # oscdump prints floats as %f: exactly the identity
+        assert values.split()[3:] == ["0.000000", "0.000000", "0.000000", "1.000000"], name
+        if name == "LeftUpperLeg":
+            assert values.split()[:3] == ["-0.127000", "0.000000", "0.000000"]
+
+
+def _sent(path, units: str):
+    """What VMC out sends for every frame of a file, decoded by python-osc: the frames, the rate."""
+    return _sent_take(formats.open(str(path)).read(), units)
+
+
+def _sent_take(take, units: str):
+    from mocapctl.serve.vmc import VmcSender
+
+    sender = VmcSender(take.header(), "127.0.0.1", 9, from_units=units)  # nothing is sent
+    try:
+        datagrams = [d for i, channels in enumerate(take.channels)
+                     for d in sender.encode({"time": i / take.frame_rate, "channels": channels})]
+    finally:
+        sender.sock.close()
+    return unity.vmc_frames(datagrams), take.frame_rate
+
+
+def test_vmc_out_of_a_walk_faces_where_it_walks_and_lands_on_mocapctl_fk(corpus, tmp_path):
+    path = corpus / PYMO_WALK
+    frames, rate = _sent(path, "in")
+    world = _by_bone(_mocapctl_fk(path), INCH)
+    assert len(frames) == 1064 and all(len(p) == len(frames) for p in world.values())
+    # the avatar faces where it walks: Hips' rotation on Unity's forward (+Z) against its travel
+    # (the median of 1004 frames was 172 degrees before the fix, 7.7 after)
+    angles = unity.facing_angles(frames, rate)
+    assert len(angles) > 900 and np.median(angles) < 20, np.median(angles)
+    # Unity-style FK of the bones as sent (their local positions and rotations), x mirrored back
+    # to the BVH's axes, and an avatar built from the take's rest pose driven by the rotations
+    # sent, both land on mocapctl fk's world positions
+    rest = {b: p[0] for b, p in _by_bone(_mocapctl_fk(_rest_pose(tmp_path, path)), INCH).items()}
+    avatar = unity.avatar_offsets(rest)
+    for n, f in enumerate(frames):
+        assert abs(f["t"] - n / rate) < 1e-6
+        sent = {b: p * unity.UNMIRROR for b, (p, _) in unity.unity_fk(f).items()}
+        driven = unity.drive_avatar(avatar, f)
+        for bone, p in world.items():
+            assert np.allclose(sent[bone], p[n], rtol=0, atol=WIRE), (n, bone, sent[bone], p[n])
+            assert np.allclose(driven[bone], p[n], rtol=0, atol=WIRE), (n, bone, driven[bone], p[n])
+
+
+def test_vmc_out_of_a_take_declared_z_up_sends_what_its_y_up_original_does():
+    # the same figure in a Z-up lab's axes (-Y forward), declared so: VMC out changes the axes
+    # back (conjugating each frame), so the bones and the rest pose are the same
+    take = formats.open(WALK).read()
+    (y_up, _), (z_up, _) = _sent_take(take, "in"), _sent_take(declared_z_up(take), "in")
+    assert len(y_up) == len(z_up) == take.frame_count
+    for a, b in zip(y_up, z_up):
+        assert a["bones"].keys() == b["bones"].keys()
+        for bone, (p, q) in a["bones"].items():
+            assert np.allclose(b["bones"][bone][0], p, rtol=0, atol=WIRE), bone
+            assert abs(abs(np.dot(b["bones"][bone][1], q)) - 1.0) < 1e-6, bone  # same rotation
 
 
 # ------------------------------------------------------------------ in
@@ -287,7 +390,7 @@ def test_vmc_in_gives_a_take_whose_fk_lands_on_the_performers_bones(bundle):
         if performer.is_alive():
             performer.join(10)
     assert caps.kind == "mechanical" and caps.units == "m" and 50 <= caps.frame_rate <= 200
-    assert (caps.up, caps.forward) == ("y", "-z")  # Unity's Y up, +Z forward, mirrored
+    assert (caps.up, caps.forward) == ("y", "z")  # Unity's Y up, +Z forward: x is what is mirrored
     skeleton = dev.skeleton
     assert set(skeleton.names) == set(PERFORMER_BONES) and skeleton.names[0] == "Hips"
     assert len(frames) == 40
@@ -368,3 +471,4 @@ def test_an_unbundled_sender_joined_midway_gives_no_partial_first_frame():
     got = [f for msgs in ([bone, (TIME, [0.0])], [root, bone, (TIME, [1 / 60])])
            for f in a.feed(False, msgs)]
     assert [f[0] for f in got] == [1 / 60] and got[0][1] == (root[1][1:4], root[1][4:8])
+

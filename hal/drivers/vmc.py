@@ -8,7 +8,8 @@ protocol and the coordinates):
   named as received (``Hips``, ``LeftUpperArm``...; ``hal.humanoid``), each
   the child of its nearest received humanoid parent; offsets are the bones'
   local positions in that frame, in metres (``units`` "m"), in our
-  right-handed Y-up axes;
+  right-handed axes (Unity's with x mirrored, ``hal.vmc``), declared Y up,
+  +Z forward (where Unity's avatars face);
 * ``Hips`` has position and rotation channels: its world transform, the
   root's (``/VMC/Ext/Root/Pos``) composed with its local one; every other
   bone three rotation channels (``Zrotation Xrotation Yrotation``), its local
@@ -130,9 +131,9 @@ class VmcDevice(Device):
         self._early.append(first)
         rate = self.settings["rate"] or self._measure_rate(first)
         self._build(first[2])
-        # Unity's Y up and +Z forward (where avatars face) is our Y up, -Z after the mirror
+        # Unity's Y up and +Z forward (where avatars face) is ours too: the mirror is x -> -x
         return Setup(frame_rate=rate, frame_count=None, skeleton=self._skeleton, units="m", up="y",
-                     forward="-z",
+                     forward="z",
                      description=f"VMC from {first[3][0]}:{first[3][1]} to vmc://{self.host}:{self.port}, "
                                  f"{len(self._bones)} humanoid bones")
 

@@ -1,11 +1,12 @@
 """VMC out: ``osc://HOST:PORT?profile=vmc`` sends each frame as VMC bundles to that receiver.
 
 Per frame: forward kinematics of the take's joint angles, lengths to metres
-(from the take's declared units, else ``--from-units``), the take turned to Y
-up facing -Z (from the header's ``up``/``forward``: after the mirror that
-is Unity's forward, where avatars face), each humanoid bone's transform relative to
-its VMC parent (``hal.vmc.local_pose``), mirrored into Unity's left-handed
-axes, and sent as ``/VMC/Ext/Bone/Pos`` messages with ``/VMC/Ext/Root/Pos``,
+(from the take's declared units, else ``--from-units``), the take's axes
+changed to Y up, +Z forward (from the header's ``up``/``forward``; a BVH has
+them already), each humanoid bone's transform relative to its VMC parent
+(``hal.vmc.local_pose``), mirrored into Unity's left-handed axes (x mirrored:
+the rest pose is Unity's identity, the figure faces Unity's +Z as avatars do),
+and sent as ``/VMC/Ext/Bone/Pos`` messages with ``/VMC/Ext/Root/Pos``,
 ``/VMC/Ext/T`` and ``/VMC/Ext/OK`` (``hal.vmc.encode_frame``; bundles over
 1,472 bytes are split). Joints that map to no humanoid bone are skipped and
 listed once on stderr. Like a slow client, the sender keeps only the latest
@@ -40,17 +41,17 @@ def _units_scale(header, from_units: str | None) -> float:
 
 
 def _basis(header):
-    """The rotation that turns the take to Y up, facing -Z: Unity's Y up and +Z forward (where its
-    avatars face) through the mirror z -> -z; None if the take has those axes already. A take that
-    declares no axes is the HAL's Y up, +Z forward (BVH): it is turned half a turn about Y."""
+    """The change of basis from the take's axes to Y up, +Z forward (the BVH's, which the mirror
+    x -> -x makes Unity's: Y up, avatars facing +Z); None if the take has them already, as a
+    take that declares no axes does (the HAL's default, BVH's)."""
     from formats.conventions import DEFAULT_FORWARD
     from formats.rotations import change_of_basis
 
     up = (header.up or "y").lower()
     forward = (header.forward or DEFAULT_FORWARD.get(up.lstrip("-"), "z")).lower()
-    if (up, forward) == ("y", "-z"):
+    if (up, forward) == ("y", "z"):
         return None
-    return change_of_basis(up, forward, "y", "-z")
+    return change_of_basis(up, forward, "y", "z")
 
 
 class VmcSender:
@@ -101,8 +102,9 @@ class VmcSender:
         pos, rot = forward(self.skeleton, channels, rotations=True)
         pos, rot = pos[0] * self.scale, rot[0]
         if self.basis is not None:
-            pos = pos @ self.basis.T  # the figure turned: every joint's position and frame
-            rot = self.basis @ rot
+            # new axes, not a turned figure: each frame conjugated, so the rest pose stays identity
+            pos = pos @ self.basis.T
+            rot = self.basis @ rot @ self.basis.T
         local_p, local_r = local_pose(pos, rot, self.bones)
         p, q = to_unity(local_p, local_r)
         return encode_frame(float(record["time"]), self.bones.bones, p, q)

@@ -154,3 +154,33 @@ class LineClient:
 
     def close(self) -> None:
         self.sock.close()
+
+
+def oscdump_serve(*serve_args: str, port: int = 39600) -> list[str]:
+    """The lines liblo's ``oscdump`` prints while ``mocapctl serve SERVE_ARGS`` sends to
+    ``osc://127.0.0.1:PORT?profile=vmc``. oscdump binds every interface, so both run in a network
+    namespace of their own whose only interface is loopback: nothing leaves 127.0.0.1. Skips the
+    test where oscdump (Debian's liblo-tools) or a network namespace is not to be had."""
+    import shlex
+    import shutil
+    import tempfile
+
+    import pytest
+
+    if shutil.which("oscdump") is None:
+        pytest.skip("oscdump not installed (Debian package liblo-tools; .ci/run installs it)")
+    if shutil.which("unshare") is None or shutil.which("ip") is None:
+        pytest.skip("unshare/ip not available: cannot keep oscdump on a loopback-only network")
+    probe = subprocess.run(["unshare", "-n", "true"], capture_output=True)
+    if probe.returncode != 0:
+        pytest.skip(f"cannot make a network namespace for oscdump: {probe.stderr.decode().strip()}")
+    serve = " ".join(shlex.quote(a) for a in mocapctl_argv(
+        "serve", *serve_args, "--listen", f"osc://127.0.0.1:{port}?profile=vmc"))
+    script = (f"ip link set lo up && {{ oscdump -L {port} > dump.txt & }} && sleep 1 && "
+              f"{serve} > /dev/null && sleep 0.5 && kill %1")
+    with tempfile.TemporaryDirectory() as tmp:
+        r = subprocess.run(["unshare", "-n", "bash", "-c", script], cwd=tmp, capture_output=True,
+                           timeout=120, env=checkout_env())
+        assert r.returncode == 0, r.stderr.decode()[-2000:]
+        with open(f"{tmp}/dump.txt") as f:
+            return f.read().splitlines()
