@@ -29,7 +29,7 @@ from hal import humanoid, vmc
 from hal.kinematics import forward
 from tests.support import unity
 from tests.support.cli import checkout_env, main_cli, mocapctl_argv, run_mocapctl
-from tests.support.net import free_udp_port, oscdump_serve, serving
+from tests.support.net import free_udp_port, oscdump_serve, serving, wait_udp_bound
 from tests.support.paths import DATA
 from tests.support.takes import declared_z_up
 
@@ -343,8 +343,11 @@ def _performer_world(n: int) -> dict:
     return {b: world[b][0] for b in world}
 
 
-def _perform(port: int, stop: threading.Event, frames: int = 3000, bundle: bool = True) -> None:
-    """Send frames at RATE to 127.0.0.1:port until ``stop`` (or ``frames`` were sent)."""
+def _perform(port: int, stop: threading.Event, frames: int = 3000, bundle: bool = True,
+             split: bool = False, t0: float = 0.0) -> None:
+    """Send frames at RATE to 127.0.0.1:port until ``stop`` (or ``frames`` were sent); frame n's
+    /VMC/Ext/T is ``t0 + n / RATE``. ``split``: each frame as two bundles, the bones, then
+    Root, T and OK (as our VMC out splits a frame), from the moment the port is bound."""
     from pythonosc.osc_bundle_builder import IMMEDIATELY, OscBundleBuilder
     from pythonosc.osc_message_builder import OscMessageBuilder
     from pythonosc.udp_client import SimpleUDPClient
@@ -357,20 +360,28 @@ def _perform(port: int, stop: threading.Event, frames: int = 3000, bundle: bool 
             m.add_arg(a)
         return m.build()
 
+    def bundled(msgs):
+        b = OscBundleBuilder(IMMEDIATELY)
+        for m in msgs:
+            b.add_content(m)
+        return b.build()
+
+    if split:
+        wait_udp_bound(port)
     for n in range(frames):
         if stop.is_set():
             return
         root, bones = _performer_pose(n)
-        msgs = [message(vmc.ROOT, "root", *map(float, root[0]), *map(float, root[1]))]
-        msgs += [message(vmc.BONE, b, *map(float, p), *map(float, q)) for b, (p, q) in bones.items()]
-        msgs += [message(vmc.TIME, float(n / RATE)), message(vmc.OK, 1)]
-        if bundle:
-            b = OscBundleBuilder(IMMEDIATELY)
-            for m in msgs:
-                b.add_content(m)
-            client.send(b.build())
+        head = [message(vmc.ROOT, "root", *map(float, root[0]), *map(float, root[1]))]
+        msgs = [message(vmc.BONE, b, *map(float, p), *map(float, q)) for b, (p, q) in bones.items()]
+        tail = [message(vmc.TIME, float(t0 + n / RATE)), message(vmc.OK, 1)]
+        if split:
+            client.send(bundled(msgs))
+            client.send(bundled(head + tail))
+        elif bundle:
+            client.send(bundled(head + msgs + tail))
         else:
-            for m in msgs:
+            for m in head + msgs + tail:
                 client.send(m)
         time.sleep(1.0 / RATE)
 
@@ -402,6 +413,34 @@ def test_vmc_in_gives_a_take_whose_fk_lands_on_the_performers_bones(bundle):
         want = _performer_world(n)
         for j, name in enumerate(skeleton.names):
             assert np.allclose(pos[j], want[name], atol=1e-6), (n, name, pos[j], want[name])
+
+
+def test_a_frame_split_over_two_bundles_arrives_whole_from_the_first_frame():
+    # the performer starts once the device has bound its port: its first frame is the first
+    # captured, and it must carry that frame's root transform and /VMC/Ext/T (5.0, not 0.0)
+    port = free_udp_port()
+    stop = threading.Event()
+    performer = threading.Thread(target=_perform, args=(port, stop),
+                                 kwargs={"split": True, "t0": 5.0})
+    performer.start()
+    try:
+        with hal.open(f"vmc://127.0.0.1:{port}?timeout=30", limit=20) as dev:
+            frames = list(dev.frames())
+    finally:
+        stop.set()
+        performer.join(30)
+    assert len(frames) == 20
+    assert frames[0].time == 5.0  # the sender's first /VMC/Ext/T, not the receive clock's 0
+    skeleton = dev.skeleton
+    assert set(skeleton.names) == set(PERFORMER_BONES)
+    world = forward(skeleton, np.stack([f.channels for f in frames]))
+    for f, pos in zip(frames, world):
+        n = int(round((f.time - 5.0) * RATE))
+        assert abs(f.time - (5.0 + n / RATE)) < 1e-6
+        want = _performer_world(n)  # the root transform composed in: 0.5 m across, turned 45 degrees
+        for j, name in enumerate(skeleton.names):
+            assert np.allclose(pos[j], want[name], atol=1e-6), (n, name, pos[j], want[name])
+    assert [int(round((f.time - 5.0) * RATE)) for f in frames[:3]] == [0, 1, 2]
 
 
 def test_vmc_in_through_capture_and_fk_on_the_command_line(tmp_path):
@@ -468,7 +507,37 @@ def test_an_unbundled_sender_joined_midway_gives_no_partial_first_frame():
     bone = (BONE, ["Hips", 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0])
     root = (ROOT, ["root", 0.5, 0.0, 0.5, 0.0, 0.0, 0.0, 1.0])
     a = _Assembler()
-    got = [f for msgs in ([bone, (TIME, [0.0])], [root, bone, (TIME, [1 / 60])])
+    got = [f for msgs in ([bone, (TIME, [0.0])], [root, bone, (TIME, [1 / 60])],
+                          [root, bone, (TIME, [2 / 60])])
            for f in a.feed(False, msgs)]
-    assert [f[0] for f in got] == [1 / 60] and got[0][1] == (root[1][1:4], root[1][4:8])
+    assert [f[0] for f in got] == [1 / 60, 2 / 60] and got[0][1] == (root[1][1:4], root[1][4:8])
 
+
+def _bone(name: str, x: float = 0.0):
+    return (vmc.BONE, [name, x, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0])
+
+
+def test_a_receiver_bound_midway_through_a_frame_split_in_three_drops_that_frame():
+    # frames of three bundles: (Hips, Spine), (Chest), (Root, T, OK); bound after the first of
+    # frame 0, the receiver gets its Chest and tail only: that frame lacks bones and is dropped
+    from hal.drivers.vmc import _Assembler
+
+    def frame(t):
+        return [[_bone("Hips"), _bone("Spine")], [_bone("Chest")],
+                [(vmc.ROOT, ["root", 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]), (vmc.TIME, [t]), (vmc.OK, [1])]]
+
+    a = _Assembler()
+    bundles = frame(0.0)[1:] + frame(0.1) + frame(0.2)
+    got = [f for b in bundles for f in a.feed(True, b)]
+    assert [f[0] for f in got] == [0.1, 0.2]
+    assert all(set(f[2]) == {"Hips", "Spine", "Chest"} for f in got)
+
+
+def test_a_bundled_sender_without_time_gives_a_frame_per_bundle_the_first_one_too():
+    from hal.drivers.vmc import _Assembler
+
+    a = _Assembler()
+    got = [a.feed(True, [_bone("Hips", x), _bone("Spine", x)]) for x in (0.0, 0.1, 0.2, 0.3)]
+    # the first bundle is held until the second names its bones again: no T is coming for it
+    assert [[f[2]["Hips"][0][0] for f in fs] for fs in got] == [[], [0.0, 0.1], [0.2], [0.3]]
+    assert all(f[0] is None for fs in got for f in fs)  # no /VMC/Ext/T: the receive clock it is

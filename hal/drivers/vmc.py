@@ -14,10 +14,14 @@ protocol and the coordinates):
   root's (``/VMC/Ext/Root/Pos``) composed with its local one; every other
   bone three rotation channels (``Zrotation Xrotation Yrotation``), its local
   rotation;
-* one frame per bundle, or, from a sender that sends ``/VMC/Ext/T``, every
-  message up to and including the bundle (or message) that carries it, so a
-  frame split over several bundles is whole; a bone missing from a frame
-  keeps its last rotation;
+* from a sender that sends ``/VMC/Ext/T``, a frame is every message up to
+  and including the bundle (or message) that carries it, so a frame split
+  over several bundles is whole, the first one too; from one that does not,
+  a frame is a bundle (told apart by its second bundle naming the bones
+  again: its first frame comes when its second does); a bone missing from a
+  frame keeps its last rotation; the first frame is held until the second
+  comes, and dropped if the second carries a bone it lacks (a receiver that
+  started midway through a frame split in three);
 * frame times are the sender's ``/VMC/Ext/T`` where it sends one (as sent,
   not rebased), else the receive clock from 0 at the first frame; the
   declared rate is measured over the first frames unless ``?rate=`` gives it.
@@ -50,20 +54,37 @@ _RATE_WINDOW = 1.0  # seconds after the first frame to wait for them, at most
 
 
 class _Assembler:
-    """VMC messages in, whole frames out: ``(time or None, root, {bone: (pos, quat)})``."""
+    """VMC messages in, whole frames out: ``(time or None, root, {bone: (pos, quat)})``.
+
+    A sender that sends ``/VMC/Ext/T`` ends each frame with it, whether the frame is one
+    bundle, several (bones first, then Root/T/OK, as our VMC out splits one) or bare messages.
+    A sender that does not ends a frame with each bundle. Which of the two a bundled sender is
+    shows only at its first ``/VMC/Ext/T``, or at a bundle that names a bone again with no T
+    since: until then its bundles are held, so that its first frame, split or not, is whole.
+
+    The first frame may still be one joined midway (the receiver bound between two bundles of
+    a frame split in three): it is held until the second, and dropped if the second carries a
+    bone it lacks, since the first frame names the take's bones.
+    """
 
     def __init__(self):
         self.bones: dict[str, tuple] = {}
         self.root = None
         self.time = None
         self.uses_time = False  # the sender sends /VMC/Ext/T: frames end there
+        self.by_bundle = False  # a bundled sender that named a bone twice with no T between
         self.joined = False  # unbundled: a /VMC/Ext/T seen, so the next frame is whole
+        self.first = None  # the first frame, until the second shows whether it is whole
+        self.started = False  # the first frame was passed on (or dropped)
         self.ignored: set[str] = set()
 
     def feed(self, bundled: bool, messages) -> list:
         from hal.vmc import BONE, ROOT, TIME
 
         frames = []
+        if bundled and not (self.uses_time or self.by_bundle) and self._repeats(messages):
+            self.by_bundle = True  # what is held was a frame of its own: no T is coming for it
+            frames.append(self._take())
         for address, args in messages:
             if address == BONE and len(args) >= 8 and isinstance(args[0], str):
                 if args[0] in humanoid.PARENTS:
@@ -80,9 +101,28 @@ class _Assembler:
                     if self.joined:  # the messages before the first T are a frame joined midway
                         frames.append(frame)
                     self.joined = True
-        if bundled and (self.time is not None or not self.uses_time):
+        if bundled and (self.time is not None or self.by_bundle and not self.uses_time):
             frames.append(self._take())
-        return [f for f in frames if f[2]]
+        return self._start([f for f in frames if f[2]])
+
+    def _start(self, frames: list) -> list:
+        """``frames``, the first of all held back until the second comes, and dropped if it
+        lacks a bone that the second carries (a frame joined midway)."""
+        if self.started or not frames:
+            return frames
+        if self.first is None:
+            self.first, frames = frames[0], frames[1:]
+            if not frames:
+                return []
+        first, self.first, self.started = self.first, None, True
+        return frames if set(frames[0][2]) - set(first[2]) else [first, *frames]
+
+    def _repeats(self, messages) -> bool:
+        """Whether a bundle names a bone that the held messages carry already."""
+        from hal.vmc import BONE
+
+        return any(address == BONE and args and isinstance(args[0], str) and args[0] in self.bones
+                   for address, args in messages)
 
     def _take(self):
         frame = (self.time, self.root, self.bones)

@@ -156,6 +156,20 @@ class LineClient:
         self.sock.close()
 
 
+def wait_udp_bound(port: int, timeout: float = 30.0) -> None:
+    """Until something binds UDP ``port`` on 127.0.0.1 (Linux's /proc/net/udp says so), so that a
+    test sender's first datagram reaches a receiver that is still opening; AssertionError at
+    ``timeout``. Polls every 20 ms."""
+    want = f"0100007F:{port:04X}"
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        with open("/proc/net/udp") as f:
+            if any(line.split()[1] == want for line in f.read().splitlines()[1:]):
+                return
+        time.sleep(0.02)
+    raise AssertionError(f"nothing bound udp 127.0.0.1:{port} within {timeout:g} s")
+
+
 def oscdump_serve(*serve_args: str, port: int = 39600) -> list[str]:
     """The lines liblo's ``oscdump`` prints while ``mocapctl serve SERVE_ARGS`` sends to
     ``osc://127.0.0.1:PORT?profile=vmc``. oscdump binds every interface, so both run in a network
