@@ -8,8 +8,12 @@ frames instead of the library's frame-by-frame loop.
 What ``read`` returns (a :class:`formats.model.MarkerTake`):
 
 * ``names``: ``POINT:LABELS`` (+ ``LABELS2``…), stripped; ``frame_rate``: ``POINT:RATE``;
-* ``units``: ``POINT:UNITS`` as ``"mm"``/``"cm"``/``"m"``/``"in"`` (None if absent or unknown,
-  the raw text then in ``metadata["units_declared"]``);
+* ``units``: ``POINT:UNITS`` (one string, or one per point that all agree) as
+  ``"mm"``/``"cm"``/``"m"``/``"in"`` (None if absent or unknown, the raw text then in
+  ``metadata["units_declared"]``);
+* where the header's words disagree with the parameters (the frame count, the point count,
+  the analog samples per frame), the parameters' word, as ezc3d takes it, and a note in
+  ``metadata["notes"]``; a file of rotations and no points is refused;
 * ``positions``: NaN where the point's residual word is negative (not seen) or a
   coordinate is not finite; integer files are multiplied by ``POINT:SCALE``;
 * ``metadata``: ``first_frame`` (the file's first frame number, e.g. 1166),
@@ -30,7 +34,7 @@ import numpy as np
 
 from formats._source import ChunkWriter, marker_table, open_target, writable_rate, read_bytes, source_name
 from formats._source import target_name as _target_name
-from formats.errors import FormatError
+from formats.errors import FormatError, MissingLibraryError
 from formats.model import MarkerTake
 from formats.units import normalise
 
@@ -51,9 +55,24 @@ MAX_EMPTY_FRAMES = 1_000_000
 def _library():
     try:
         import c3d  # the PyPI "c3d" package, not this module
-    except ImportError as err:  # pragma: no cover - a runtime dependency
-        raise ImportError("reading C3D needs the 'c3d' package: pip install c3d") from err
+    except ImportError:
+        raise MissingLibraryError("C3D files need the Python package 'c3d': pip install c3d") from None
     return c3d
+
+
+_READERS: dict = {}
+
+
+def _reader_class(lib):
+    """The library's Reader without its header-against-parameters asserts: where the two
+    disagree, :func:`_describe` takes the parameters' word with a note (as ezc3d does)."""
+    if lib not in _READERS:
+        class Reader(lib.Reader):
+            def _check_metadata(self):
+                pass
+
+        _READERS[lib] = Reader
+    return _READERS[lib]
 
 
 def read(source, name: str | None = None, partial: str = "no") -> MarkerTake:
@@ -139,12 +158,17 @@ def _info(data: bytes, fp, path: str, whole: bool = True) -> dict:
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         warnings.simplefilter("ignore")
         try:
-            reader = lib.Reader(fp)
-            return _describe(reader)
+            reader = _reader_class(lib)(fp)
+            info = _describe(reader)
         except _LIBRARY_ERRORS as err:
             detail = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
             raise FormatError(f"bad header or parameter section ({detail})", path,
                               offset=fp.tell()) from None
+    rotations = info.pop("rotations")
+    if not info["point_used"] and rotations:
+        raise FormatError(f"no points (POINT:USED 0), only rotations (ROTATION:USED {rotations}): "
+                          "mocapctl reads a C3D file's points", path, offset=512)
+    return info
 
 
 def _frame_bytes(info: dict) -> int:
@@ -186,14 +210,20 @@ def _layout(info: dict, path: str, length: int, partial: bool) -> tuple:
 
 
 def _describe(reader) -> dict:
-    """The numbers needed to decode the data section, taken from the library's reader."""
+    """The numbers needed to decode the data section, from the library's reader: the
+    parameters' word where the header's disagrees (as ezc3d takes it), a note in
+    ``info["notes"]`` for each such word."""
+    notes: list[str] = []
+    header = reader.header
     scale = float(reader.point_scale)
     point_used = int(reader.point_used)
     analog_used = int(reader.analog_used)
     point_rate = float(reader.point_rate)
-    first = int(reader.first_frame)
-    last = int(reader.last_frame)
-    analog_per_frame = int(reader.analog_per_frame) if analog_used and point_rate > 0 else 0
+    first, frames = _frame_range(reader, notes)
+    analog_per_frame = _analog_per_frame(reader, point_rate, analog_used, notes)
+    if int(header.point_count) != point_used:
+        notes.append(f"the header says {int(header.point_count)} points, POINT:USED {point_used}: "
+                     "taking POINT:USED")
     labels = []
     for key in ["POINT:LABELS"] + [f"POINT:LABELS{i}" for i in range(2, 100)]:
         param = reader.get(key)
@@ -201,8 +231,7 @@ def _describe(reader) -> dict:
             if key != "POINT:LABELS":
                 break
             continue
-        labels.extend(s.strip() for s in param.string_array)
-    units_param = reader.get("POINT:UNITS")
+        labels.extend(s.strip() for s in np.ravel(param.string_array))
     screen = {}
     for key in ("X_SCREEN", "Y_SCREEN"):
         param = reader.get(f"POINT:{key}")
@@ -210,6 +239,7 @@ def _describe(reader) -> dict:
             screen[key] = param.string_value.strip() if param is not None else ""
         except _LIBRARY_ERRORS:
             screen[key] = ""
+    rotations = reader.get("ROTATION:USED")
     dtypes = reader._dtypes  # noqa: SLF001 - the library exposes byte orders only here
     return {
         "scale": scale,
@@ -221,16 +251,75 @@ def _describe(reader) -> dict:
         "analog_unsigned": bool(reader.analog_format_unsigned) if analog_used else False,
         "rate": point_rate,
         "first_frame": first,
-        "frames": last - first + 1,
-        "data_start": (int(reader.header.data_block) - 1) * 512,
+        "frames": frames,
+        "data_start": (int(header.data_block) - 1) * 512,
         "labels": labels,
-        "units": units_param.string_value.strip() if units_param is not None else "",
+        "units": _units(reader.get("POINT:UNITS")),
         "y_screen": screen["Y_SCREEN"],
         "processor": str(reader.proc_type),
         "float32": dtypes.float32,
         "int16": dtypes.int16,
         "is_dec": bool(dtypes.is_dec),
+        "notes": notes,
+        "rotations": int(rotations.uint16_value) if rotations is not None and rotations.bytes else 0,
     }
+
+
+def _words(param) -> list[int]:
+    """A parameter's 16-bit words, whatever its dimensions (TRIAL:ACTUAL_START_FIELD is two
+    words, written as a 2 or a 2 x 1 array)."""
+    return [int(w) for w in np.ravel(param.uint16_array)] if param is not None and param.bytes else []
+
+
+def _frame_range(reader, notes: list) -> tuple[int, int]:
+    """``(first frame number, frame count)``: the header's words, or TRIAL:ACTUAL_START_FIELD
+    and ACTUAL_END_FIELD (two words each: files of more than 65535 frames); then POINT:FRAMES,
+    a count (ezc3d's rule: it wins where it disagrees, a note says so) unless it is
+    65535, a count too large for its word."""
+    header = reader.header
+    first, last = int(header.first_frame), int(header.last_frame)
+    start, end = _words(reader.get("TRIAL:ACTUAL_START_FIELD")), _words(reader.get("TRIAL:ACTUAL_END_FIELD"))
+    if len(start) >= 2 and len(end) >= 2:
+        wide_first, wide_last = start[0] + start[1] * 65536, end[0] + end[1] * 65536
+        if wide_last >= last and wide_last >= wide_first:
+            first, last = wide_first, wide_last
+    frames = last - first + 1
+    param = reader.get("POINT:FRAMES")
+    if param is not None and param.bytes:
+        count = int(param.float_value) if param.bytes_per_element == 4 else int(param.uint16_value)
+        if 0 < count < 65535 and count != frames:
+            notes.append(f"the header says frames {first} to {last} ({frames} frames), POINT:FRAMES "
+                         f"{count}: taking POINT:FRAMES")
+            frames = count
+    return first, frames
+
+
+def _analog_per_frame(reader, point_rate: float, analog_used: int, notes: list) -> int:
+    """Analog samples a frame: ANALOG:RATE / POINT:RATE where the parameters give both (the
+    header's word otherwise), a note where the header's word says another number (Vicon wrote
+    1 for 600 Hz / 120 Hz in every file of the CMU database)."""
+    word = int(reader.header.analog_per_frame)
+    param = reader.get("ANALOG:RATE")
+    if param is None or not param.bytes or not point_rate > 0:
+        return word if analog_used else 0
+    ratio = float(param.float_value) / point_rate
+    per_frame = int(ratio) if np.isfinite(ratio) and ratio >= 0 else word
+    if per_frame != word:
+        notes.append(f"the header's analog samples per frame ({word}) disagree with ANALOG:RATE / "
+                     f"POINT:RATE ({float(param.float_value):g} / {point_rate:g} = {per_frame}): "
+                     "taking the parameters' word")
+    return per_frame if analog_used else 0
+
+
+def _units(param) -> str:
+    """POINT:UNITS as text: one string, or an array of them (Optotrak writes one per point,
+    4 x 54 of "mm") that all say the same; their texts joined by commas when they differ."""
+    if param is None:
+        return ""
+    if len(param.dimensions) <= 1:
+        return param.string_value.strip()
+    found = dict.fromkeys(u.strip() for u in np.ravel(param.string_array) if u.strip())
+    return ",".join(found)
 
 
 def _decode_points(data: bytes, info: dict, path: str, start: int | None = None,
@@ -271,6 +360,7 @@ def _decode_points(data: bytes, info: dict, path: str, start: int | None = None,
     labels += [f"M{i + 1}" for i in range(len(labels), points)]
     units = None
     metadata = {"first_frame": info["first_frame"], "processor": info["processor"]}
+    notes = list(info.get("notes", ())) + notes
     if notes:
         metadata["notes"] = notes
     if info["units"]:

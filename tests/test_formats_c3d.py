@@ -2,6 +2,7 @@
 
 import io
 import struct
+import sys
 import warnings
 
 import numpy as np
@@ -9,9 +10,12 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from formats import FormatError
+from formats import FormatError, MissingLibraryError
 from formats import c3d as ourc3d
 from formats.model import MarkerTake
+from formats.units import normalise
+from tests.support.c3d_files import number_frames_from_zero, points, vicon_cmu_style, write_c3d
+from tests.support.cli import main_cli
 from tests.support.paths import corpus_files
 
 c3d_library = pytest.importorskip("c3d")
@@ -168,3 +172,119 @@ def test_a_lab_c3d_keeps_its_z_up_through_convert(corpus, tmp_path):
     out = tmp_path / "out.c3d"
     convert(corpus / "opensim_test_walking.c3d", out, Options())
     assert ourc3d.read(out).up == "z"
+
+
+# ------------------------------------------------ C3D files as other exporters write them
+
+def test_a_cmu_database_header_reads_with_the_parameters_analog_rate_and_a_note(tmp_path):
+    path = tmp_path / "01_01_like.c3d"
+    pos = vicon_cmu_style(path)
+    with open(path, "rb") as fp, warnings.catch_warnings(), \
+            pytest.raises(AssertionError, match=r"inconsistent analog rate! 1 header != 600.0 analog-fps"):
+        warnings.simplefilter("ignore")
+        c3d_library.Reader(fp)  # what 01_01.c3d meets in the library: the header is CMU's
+    take = ourc3d.read(path)
+    np.testing.assert_array_equal(take.positions, pos)
+    assert (take.frame_rate, take.units, take.metadata["first_frame"]) == (120.0, "mm", 40)
+    assert take.names == ["LBWT", "RBWT", "C7"]
+    assert take.metadata["notes"] == [
+        "the header's analog samples per frame (1) disagree with ANALOG:RATE / POINT:RATE "
+        "(600 / 120 = 5): taking the parameters' word"]
+    chunks = list(ourc3d.read_chunks(path, size=3))
+    np.testing.assert_array_equal(np.concatenate([c.positions for c in chunks]), pos)
+    assert chunks[0].metadata["notes"] == take.metadata["notes"] and "notes" not in chunks[1].metadata
+
+
+def test_mocapctl_info_reads_a_cmu_database_header_and_says_what_it_took(tmp_path):
+    path = tmp_path / "01_01_like.c3d"
+    vicon_cmu_style(path)
+    r = main_cli("info", str(path))
+    assert r.returncode == 0, r.stderr
+    assert b"4 at 120 Hz" in r.stdout and b"taking the parameters' word" in r.stdout
+
+
+def test_point_units_written_once_per_point_declare_the_units(tmp_path):
+    # Optotrak writes POINT:UNITS as 4 x 54 characters: "mm  " for each of its 54 points.
+    path = tmp_path / "optotrak_like.c3d"
+    pos = points(3, 4)
+    write_c3d(path, pos, ["a", "b", "c", "d"], rate=30.0, units_per_point=True)
+    with open(path, "rb") as fp, warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        assert c3d_library.Reader(fp).get("POINT:UNITS").dimensions == [4, 4]
+    take = ourc3d.read(path)
+    assert take.units == "mm" and "units_declared" not in take.metadata
+    np.testing.assert_array_equal(take.positions, pos)
+
+
+def test_point_frames_is_a_count_of_frames_not_the_last_frame_number(tmp_path):
+    # A header that numbers its frames from 0 (read_NOTworking2.c3d: 0 to 669, POINT:FRAMES
+    # 670): the library takes POINT:FRAMES for the last frame's number, 671 frames.
+    path = tmp_path / "from_zero.c3d"
+    pos = points(5, 2)
+    write_c3d(path, pos, ["a", "b"], rate=25.0)
+    number_frames_from_zero(path)
+    take = ourc3d.read(path)
+    assert take.frame_count == 5 and take.metadata["first_frame"] == 0
+    np.testing.assert_array_equal(take.positions, pos)
+
+
+def test_a_c3d_of_rotations_only_is_refused_in_one_line(corpus):
+    r = main_cli("info", str(corpus / "ezc3d" / "C3DRotationExample.c3d"))
+    assert r.returncode == 2
+    assert r.stderr.decode().endswith("C3DRotationExample.c3d@512: no points (POINT:USED 0), only rotations "
+                                      "(ROTATION:USED 21): mocapctl reads a C3D file's points\n")
+    assert r.stderr.count(b"\n") == 1
+
+
+def test_reading_c3d_without_the_c3d_package_is_one_line_and_exit_1(tmp_path, monkeypatch):
+    path = tmp_path / "t.c3d"
+    ourc3d.write(random_take(), path)
+    monkeypatch.setitem(sys.modules, "c3d", None)  # import c3d now raises ImportError
+    with pytest.raises(MissingLibraryError) as e:
+        ourc3d.read(path)
+    assert e.value.exit_code == 1
+    r = main_cli("info", str(path))
+    assert (r.returncode, r.stderr) == (1, b"mocapctl: error: C3D files need the Python package 'c3d': "
+                                           b"pip install c3d\n")
+
+
+# ------------------------------------------------ every corpus C3D as ezc3d reads it
+
+#: the corpus's C3D files that hold points (C3DRotationExample holds only rotations: refused above)
+EZC3D_CORPUS = [p for p in corpus_files("*.c3d") + corpus_files("ezc3d/*.c3d")
+                if p.name != "C3DRotationExample.c3d"]
+
+
+def ezc3d_take(path):
+    """What ezc3d 1.7.2 reads: ``(positions (F, M, 3) with NaN where it marks a point not
+    seen (a negative residual), POINT:RATE, labels, the set of POINT:UNITS)``."""
+    ezc3d = pytest.importorskip("ezc3d", reason="ezc3d is the reference reader here: pip install ezc3d "
+                                                "(it is in mocapctl's test extra)")
+    c = ezc3d.c3d(str(path))
+    point = c["parameters"]["POINT"]
+    labels = list(point["LABELS"]["value"]) if "LABELS" in point else []
+    for k in range(2, 100):
+        if f"LABELS{k}" not in point:
+            break
+        labels += list(point[f"LABELS{k}"]["value"])
+    xyz = np.transpose(c["data"]["points"][:3], (2, 1, 0))
+    units = {u.strip() for u in point["UNITS"]["value"]} if "UNITS" in point else set()
+    return xyz, float(point["RATE"]["value"][0]), [s.strip() for s in labels[:xyz.shape[1]]], units
+
+
+@pytest.mark.parametrize("path", EZC3D_CORPUS, ids=lambda p: p.name)
+def test_every_corpus_c3d_reads_as_ezc3d_reads_it(path):
+    xyz, rate, labels, units = ezc3d_take(path)
+    take = ourc3d.read(path)
+    # float files: the same float32 values; integer files: int16 * POINT:SCALE, which ezc3d
+    # multiplies in float32 arithmetic and we in float64: within 1e-7 of each value
+    np.testing.assert_allclose(take.positions, xyz, rtol=1e-7, atol=0, equal_nan=True)
+    assert take.names[:len(labels)] == labels
+    assert take.units == (normalise(units.pop()) if units else None) and not units
+    if rate:
+        assert take.frame_rate == rate
+    else:  # Kistler.c3d: no points and POINT:RATE 0; the header's 60 Hz (ANALOG:RATE 600 / 10 a frame)
+        assert take.marker_count == 0 and take.frame_rate == struct.unpack("<f", path.read_bytes()[20:24])[0]
+    chunks = list(ourc3d.read_chunks(path, size=256))  # read in blocks: the same take
+    np.testing.assert_array_equal(np.concatenate([c.positions for c in chunks]), take.positions)
+    assert chunks[0].frame_rate == take.frame_rate and chunks[0].names == take.names
