@@ -140,6 +140,34 @@ def fits_rate(times, rate: float, decimals: int | None) -> bool:
     return rate_deviation(t, t[0], 0, rate) <= rate_tolerance(decimals, t[0], t[-1])
 
 
+def step_rate(times, decimals: int | None, declared: float | None = None) -> float:
+    """The frame rate of a time column that steps unevenly (``times``: all of it, increasing;
+    ``decimals``: as printed): that of its typical (median) step, to within a unit of the
+    last decimal printed: ``declared`` (the header's rate) where it fits, else the rate with
+    the fewest decimals that fits (a step of 0.04 s: 25 Hz), else one over the step."""
+    t = np.asarray(times, dtype=np.float64)
+    step = float(np.median(np.diff(t)))
+    tol = rate_tolerance(decimals, t[0], t[-1])
+    if declared and abs(1.0 / declared - step) <= tol:
+        return float(declared)
+    for r in (round(1.0 / step, k) for k in range(10)):
+        if r > 0 and abs(1.0 / r - step) <= tol:
+            return float(r)
+    return 1.0 / step
+
+
+def uneven_note(times, rate: float, declared: float | None = None, key: str = "",
+                column: str = "the Time column") -> str:
+    """The one line that says a time column (``times``) steps unevenly, and what a reader
+    makes of it: ``rate`` (:func:`step_rate`), each frame's time as read (``declared``:
+    the rate the header ``key`` gives, if any)."""
+    steps = np.diff(np.asarray(times, dtype=np.float64))
+    says = "" if declared is None else (f", as {key} says" if rate == declared else f", not the {declared:g} Hz of {key}")
+    return (f"{column} steps unevenly, by {steps.min():.6g} to {steps.max():.6g} s: taking the rate of "
+            f"most steps, {rate:g} Hz ({1 / rate:.6g} s{says}), and each frame's time as read where the "
+            "output holds times (TRC, CSV, a stream)")
+
+
 class TimeColumn:
     """A table's time column, a block of rows at a time (:meth:`add`): where it first fails
     to increase, and how far it strays from ``first + i / rate`` for each of ``rates``;

@@ -25,7 +25,8 @@ import re
 import numpy as np
 
 from formats._source import ROWS, ChunkWriter, marker_table, open_target, read_bytes, source_name, target_name
-from formats._text import AUTO, TimeColumn, figure_size, locate_bad_cell, printed_decimals, ranked, writer_precision
+from formats._text import AUTO, TimeColumn, figure_size, locate_bad_cell, printed_decimals, ranked, step_rate, \
+    uneven_note, writer_precision
 from formats.errors import FormatError
 from formats.model import MarkerTake
 
@@ -53,11 +54,11 @@ def read(source, name: str | None = None, rate: float | None = None,
     time = table[:, 0]
     times = TimeColumn()
     times.add(time, lambda i: numbers[i])
-    frame_rate = _rate(rate, times, _decimals(rows), path, lambda: [time])
     metadata = {"start_time": float(time[0])} if len(time) else {}
+    frame_rate, uneven = _rate(rate, times, _decimals(rows), path, lambda: [time], metadata)
     positions = table[:, 1:].reshape(len(table), len(names), 3)
     return MarkerTake(positions=positions, frame_rate=float(frame_rate), names=names,
-                      units=units, metadata=metadata)
+                      units=units, metadata=metadata, times=time.copy() if uneven else None)
 
 
 def _head(head: str, path: str) -> list[str]:
@@ -128,19 +129,25 @@ def _decimals(rows) -> int | None:
 TIME_SAMPLE = 200  # rows whose time cells say how many decimals the column prints
 
 
-def _rate(rate: float | None, times: TimeColumn, decimals: int | None, path: str, again) -> float:
-    """The frame rate: ``rate`` if given, else the time column's (``times``, read; ``again()``
-    its times once more, in blocks): evenly spaced to the digits printed, that rate exactly
-    (60, not 59.9988), else one over the median step. FormatError where it does not increase."""
+def _rate(rate: float | None, times: TimeColumn, decimals: int | None, path: str, again,
+          metadata: dict) -> tuple[float, bool]:
+    """``(frame rate, uneven)``: ``rate`` if given, else the time column's (``times``, read;
+    ``again()`` its times once more, in blocks): evenly spaced to the digits printed, that
+    rate exactly (60, not 59.9988); else, a column that steps unevenly, the rate of its
+    typical step (:func:`formats._text.step_rate`) and ``uneven`` true: the frames keep their
+    times as read (a note in ``metadata`` says so). FormatError where it does not increase."""
     if rate is not None:
-        return rate
+        return rate, False
     times.check("time must increase from row to row", path)
     if times.n < 2:
-        return 0.0
+        return 0.0, False
     found = times.even_rate(decimals, again)
     if found is not None:
-        return found
-    return float(1.0 / np.median(np.diff(np.concatenate(list(again())))))
+        return found, False
+    column = np.concatenate(list(again()))  # 8 bytes a frame
+    typical = step_rate(column, decimals)
+    metadata.setdefault("notes", []).append(uneven_note(column, typical, column="the time column"))
+    return typical, True
 
 
 def scan(source, name: str | None = None, rate: float | None = None, units: str | None = None):
@@ -193,11 +200,11 @@ def scan(source, name: str | None = None, rate: float | None = None, units: str 
             next(parts)
             return (_table(b, n, 1 + 3 * len(names), path)[0][:, 0] for b, n in parts)
 
-        frame_rate = _rate(rate, times, _decimals(sample), path, again)
-    metadata = {"start_time": start} if start is not None else {}
+        metadata = {"start_time": start} if start is not None else {}
+        frame_rate, uneven = _rate(rate, times, _decimals(sample), path, again, metadata)
     take = MarkerTake(positions=np.empty((0, len(names), 3)), frame_rate=float(frame_rate), names=names,
                       units=units, metadata=metadata)
-    return Scan(frames, take)
+    return Scan(frames, take, uneven=uneven)
 
 
 def read_header(source, name: str | None = None, rate: float | None = None, units: str | None = None):
@@ -222,10 +229,15 @@ def read_chunks(source, size: int = 4096, name: str | None = None, rate: float |
         parts = _blocks(fp, path)
         next(parts, None)
         tables = (_table(b, n, columns, path)[0] for b, n in parts)
+        first = True
         for table in rows_in_chunks(tables, size, np.empty((0, columns))):
+            meta = dict(like.metadata)
+            if not first:
+                meta.pop("notes", None)
+            first = False
             yield MarkerTake(positions=table[:, 1:].reshape(len(table), like.marker_count, 3),
                              frame_rate=like.frame_rate, names=list(like.names), units=like.units,
-                             metadata=dict(like.metadata))
+                             metadata=meta, times=table[:, 0].copy() if scanned.extra.get("uneven") else None)
 
 
 def _blocks(fp, path: str):
@@ -258,8 +270,9 @@ def write(take: MarkerTake, target, precision: int | str | None = AUTO) -> None:
     ``precision``: decimals per position (default ``AUTO``: as many as keep a round trip
     within 1e-9 of the figure's size; None: each number's shortest exact text).
 
-    Times are ``metadata["start_time"]`` (default 0) plus frame / rate, written exactly
-    (their shortest exact text), so the rate reads back as it was.
+    Times are ``metadata["start_time"]`` (default 0) plus frame / rate, or ``take.times``
+    where the take has them (its frames are not evenly spaced), written exactly (their
+    shortest exact text), so the rate and the times read back as they were.
     """
     with open_target(target) as fp:
         w = Writer(fp, take, take.frame_count, precision, target_name(target))
@@ -295,7 +308,10 @@ class Writer(ChunkWriter):
         if not frames:
             return
         table = np.empty((frames, 1 + 3 * self.markers))
-        table[:, 0] = self.start + (np.arange(self.done, self.done + frames) / self.rate if self.rate > 0 else 0.0)
+        if take.times is not None:
+            table[:, 0] = take.times
+        else:
+            table[:, 0] = self.start + (np.arange(self.done, self.done + frames) / self.rate if self.rate > 0 else 0.0)
         table[:, 1:] = pos.reshape(frames, -1)
         for lo in range(0, frames, ROWS):  # a few hundred rows at a time (see formats.trc)
             buf = io.StringIO()

@@ -208,7 +208,12 @@ class Motion:
 
 @dataclass
 class MarkerTake:
-    """Marker positions: what an AOA, TRC or C3D file holds."""
+    """Marker positions: what an AOA, TRC or C3D file holds.
+
+    ``times``: each frame's time in seconds as the file has it, where its frames are not
+    evenly spaced (a TRC or CSV whose Time column steps unevenly; ``frame_rate`` is then
+    its typical step's rate); None: frame i is at ``metadata["start_time"]`` (default 0)
+    + i / ``frame_rate``. Writers that hold times (TRC, CSV, the stream) write these."""
 
     positions: np.ndarray  # (frames, markers, 3) float64, NaN = not seen
     frame_rate: float
@@ -218,6 +223,13 @@ class MarkerTake:
     skeleton: Skeleton | None = None  # a hierarchy whose joint i marker i belongs to (None: none)
     up: str | None = None
     forward: str | None = None
+    times: np.ndarray | None = None  # (frames,) float64 seconds, or None: evenly spaced
+
+    def __post_init__(self):
+        if self.times is not None:
+            self.times = np.asarray(self.times, dtype=np.float64)
+            if self.times.shape != (np.shape(self.positions)[0],):
+                raise ValueError(f"times {self.times.shape} for {np.shape(self.positions)[0]} frames")
 
     def header(self, source: str | None = None) -> Header:
         """The stream header of this take (``source``: default ``metadata["source"]``);

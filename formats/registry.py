@@ -425,7 +425,8 @@ class File:
                 yield replace(take, channels=take.channels[lo:lo + size], metadata=meta,
                               positions=None if take.positions is None else take.positions[lo:lo + size])
             else:
-                yield replace(take, positions=take.positions[lo:lo + size], metadata=meta)
+                yield replace(take, positions=take.positions[lo:lo + size], metadata=meta,
+                              times=None if take.times is None else take.times[lo:lo + size])
 
     def frame_count(self) -> int | None:
         """How many frames the take's header declares (None: it does not say), reading as

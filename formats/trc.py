@@ -29,7 +29,7 @@ import numpy as np
 from formats._source import COUNT, ROWS, ChunkWriter, marker_table, writable_rate, open_target, read_bytes, source_name
 from formats._source import target_name as _target_name
 from formats._text import AUTO, TimeColumn, figure_size, locate_bad_cell, printed_decimals, rate_tolerance, \
-    ranked, writer_precision
+    ranked, step_rate, uneven_note, writer_precision
 from formats.errors import FormatError
 from formats.model import MarkerTake
 from formats.units import normalise
@@ -72,7 +72,9 @@ def read(source, name: str | None = None, zeros: str = "missing") -> MarkerTake:
     (:data:`ZEROS`); ``metadata["zero_triples"]`` counts them either way (and
     ``metadata["zeros"]`` says which). The frame
     rate is DataRate unless the Time column disagrees (then the Time column's, with a
-    note in ``metadata["notes"]``); a Time column that does not increase is an error."""
+    note in ``metadata["notes"]``; a column that steps unevenly: the rate of its typical
+    step, and each frame's time as read in ``times``); a Time column that does not
+    increase is an error."""
     _check_zeros(zeros)
     path = source_name(source, name)
     raw = read_bytes(source)
@@ -91,8 +93,8 @@ def read(source, name: str | None = None, zeros: str = "missing") -> MarkerTake:
     times = TimeColumn(head.rate)
     times.add(table[:, 1], lambda i: _row_line(raw, offset, first_line, i))
     metadata = {"trc_header": head.header}
-    rate = _column_rate(times, head, _decimals(raw[offset:].split(b"\n", TIME_SAMPLE)[:TIME_SAMPLE]), path, metadata,
-                      lambda: [table[:, 1]])
+    rate, uneven = _column_rate(times, head, _decimals(raw[offset:].split(b"\n", TIME_SAMPLE)[:TIME_SAMPLE]), path,
+                                metadata, lambda: [table[:, 1]])
     positions = table[:, 2:].reshape(-1, head.n_markers, 3)
     zero = np.all(positions == 0.0, axis=-1)
     count = int(zero.sum())
@@ -100,7 +102,7 @@ def read(source, name: str | None = None, zeros: str = "missing") -> MarkerTake:
         positions[zero] = np.nan
     _finish_metadata(metadata, head, count, zeros, table[:1])
     return MarkerTake(positions=positions, frame_rate=rate, names=head.names, units=head.units,
-                      metadata=metadata)
+                      metadata=metadata, times=table[:, 1].copy() if uneven else None)
 
 
 def _check_zeros(zeros: str) -> None:
@@ -244,26 +246,35 @@ def _decimals(lines) -> int | None:
     return printed_decimals(c.split(b"\t")[1].decode("latin-1") for c in lines if c.count(b"\t"))
 
 
-def _column_rate(times: TimeColumn, head: _Head, decimals: int | None, path: str, metadata: dict, again) -> float:
-    """The frame rate: the header's if the Time column (``times``, read) agrees with it to the
-    ``decimals`` it prints, else the column's own (a note says so). ``again()``: the column's
-    times once more, in blocks (for the rates the header's did not fit). FormatError naming
-    the line where the column does not increase."""
+def _column_rate(times: TimeColumn, head: _Head, decimals: int | None, path: str, metadata: dict,
+                 again) -> tuple[float, bool]:
+    """``(frame rate, uneven)``: the header's rate if the Time column (``times``, read) agrees
+    with it to the ``decimals`` it prints; else the column's own, evenly spaced at another
+    rate (a note says so); else, a column that steps unevenly, the rate of its typical step
+    (:func:`formats._text.step_rate`) and ``uneven`` true: the frames keep their times as
+    read (a note says so). ``again()``: the column's times once more, in blocks (for the
+    rates the header's did not fit). FormatError naming the line where the column does not
+    increase."""
     rate = head.rate
     if times.n < 2:
-        return rate
+        return rate, False
     times.check("Time goes from {0:g} to {1:g} s: the Time column must increase", path)
     tol = rate_tolerance(decimals, times.first, times.last)
     if times.deviation[0] <= tol:
-        return rate
+        return rate, False
     found = times.even_rate(decimals, again)
-    column = found if found is not None else (times.n - 1) / float(times.last - times.first)
-    how = "steps by" if found is not None else "steps unevenly, on average by"
+    if found is None:
+        column = np.concatenate(list(again()))  # 8 bytes a frame
+        typical = step_rate(column, decimals, rate)
+        metadata.setdefault("notes", []).append(uneven_note(column, typical, rate, head.rate_key))
+        if typical != rate:
+            metadata["rate_declared"] = rate
+        return typical, True
     metadata.setdefault("notes", []).append(
-        f"the Time column {how} {1 / column:.6g} s ({column:.6g} Hz), not the {rate:g} Hz of "
-        f"{head.rate_key}: using the Time column ({(times.n - 1) / column:.6g} s long)")
+        f"the Time column steps by {1 / found:.6g} s ({found:.6g} Hz), not the {rate:g} Hz of "
+        f"{head.rate_key}: using the Time column ({(times.n - 1) / found:.6g} s long)")
     metadata["rate_declared"] = rate
-    return column
+    return found, False
 
 
 
@@ -432,7 +443,8 @@ def write(take: MarkerTake, target, precision: int | str | None = AUTO,
     round trip within 1e-9 of the figure's size; None: each number's shortest exact
     text, ``repr``); times are written exactly (``repr``). Frame numbers
     start at ``take.metadata["first_frame"]`` (default 1) and times at
-    ``take.metadata["start_time"]`` (default 0).
+    ``take.metadata["start_time"]`` (default 0), a frame every 1 / rate, or are
+    ``take.times`` where the take has them (its frames are not evenly spaced).
     """
     with open_target(target) as fp:
         w = Writer(fp, take, take.frame_count, precision, filename, _target_name(target))
@@ -486,7 +498,7 @@ class Writer(ChunkWriter):
         index = np.arange(self.done, self.done + frames)
         table = np.empty((frames, 2 + 3 * self.markers))
         table[:, 0] = self.first_frame + index
-        table[:, 1] = self.start_time + index / self.rate
+        table[:, 1] = self.start_time + index / self.rate if take.times is None else take.times
         table[:, 2:] = pos.reshape(frames, -1)
         # A few hundred rows of text at a time: strings of megabytes, made and freed chunk
         # after chunk, fragment the C heap until it grows with the take (measured: +200 MB
@@ -548,11 +560,11 @@ def scan(source, name: str | None = None, zeros: str = "missing"):
             return (_block_table(b, n, h, path, tab)[:, 1] for b, n in rest)
 
         metadata = {"trc_header": head.header}
-        rate = _column_rate(times, head, _decimals(sample), path, metadata, again)
+        rate, uneven = _column_rate(times, head, _decimals(sample), path, metadata, again)
     _finish_metadata(metadata, head, zero_triples, zeros, first_row)
     take = MarkerTake(np.empty((0, head.n_markers, 3)), rate, names=head.names, units=head.units,
                       metadata=metadata)
-    return Scan(frames, take, head=head, tab=bool(tab))
+    return Scan(frames, take, head=head, tab=bool(tab), uneven=uneven)
 
 
 def read_header(source, name: str | None = None, zeros: str = "missing"):
@@ -585,7 +597,8 @@ def read_chunks(source, size: int = 4096, name: str | None = None, zeros: str = 
                 meta.pop("notes", None)
             first = False
             yield MarkerTake(positions=positions, frame_rate=like.frame_rate, names=list(like.names),
-                             units=like.units, metadata=meta)
+                             units=like.units, metadata=meta,
+                             times=table[:, 1].copy() if scanned.extra.get("uneven") else None)
 
 
 def _block_table(block: bytes, line: int, head: _Head, path: str, tab: bool) -> np.ndarray:

@@ -11,6 +11,7 @@ from formats import FormatError
 from formats import csv as poscsv
 from formats.model import MarkerTake
 from tests.support.mutations import flip_cut_insert
+from tests.support.trc_files import UNEVEN_TIMES
 
 
 def take_with_gaps(seed=0, frames=6, markers=3):
@@ -73,3 +74,20 @@ def test_precision_none_writes_every_number_exactly():
     poscsv.write(take, buf, precision=None)
     back = poscsv.read(io.BytesIO(buf.getvalue()))
     np.testing.assert_array_equal(back.positions, take.positions)
+
+
+def test_an_uneven_time_column_keeps_its_times_at_the_rate_of_its_typical_step(tmp_path):
+    path = tmp_path / "walk5.csv"
+    path.write_text("time,a_x,a_y,a_z\n" + "".join(f"{t:.6f},1,2,{i}\n" for i, t in enumerate(UNEVEN_TIMES)))
+    take = poscsv.read(path)
+    assert take.frame_rate == 25.0
+    np.testing.assert_array_equal(take.times, UNEVEN_TIMES)
+    assert take.metadata["notes"] == [
+        "the time column steps unevenly, by 0.008 to 0.04 s: taking the rate of most steps, 25 Hz (0.04 s), "
+        "and each frame's time as read where the output holds times (TRC, CSV, a stream)"]
+    parts = list(poscsv.read_chunks(path, size=50))
+    np.testing.assert_array_equal(np.concatenate([p.times for p in parts]), take.times)
+    assert parts[0].metadata == take.metadata and "notes" not in parts[1].metadata
+    out = tmp_path / "out.csv"
+    poscsv.write(take, out)
+    assert out.read_text().splitlines()[-1].startswith("4.408,")

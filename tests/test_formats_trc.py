@@ -9,7 +9,9 @@ from hypothesis import strategies as st
 
 from formats import FormatError, trc
 from formats.model import MarkerTake
+from tests.support.cli import main_cli
 from tests.support.paths import corpus_files
+from tests.support.trc_files import UNEVEN_TIMES, opensim_trc
 from tests.support.mutations import flip_cut_insert
 
 HEADER = ("PathFileType\t4\t(X/Y/Z)\tt.trc\r\n"
@@ -170,3 +172,61 @@ def test_any_pattern_of_unseen_markers_reads_back(frames, markers, seed, gaps, t
     trc.write(MarkerTake(pos, 60.0, [f"m{i}" for i in range(markers)], "mm"), buf)
     data = buf.getvalue() if trailing_tab else buf.getvalue().replace(b"\t\n", b"\n")
     np.testing.assert_array_equal(trc.read(io.BytesIO(data)).positions, pos)
+
+
+# ------------------------------------------------ a Time column that steps unevenly
+
+UNEVEN_NOTE = ("the Time column steps unevenly, by 0.008 to 0.04 s: taking the rate of most steps, 25 Hz "
+               "(0.04 s, as DataRate says), and each frame's time as read where the output holds times "
+               "(TRC, CSV, a stream)")
+
+
+def test_an_uneven_time_column_keeps_its_times_at_the_rate_of_its_typical_step(tmp_path):
+    path = tmp_path / "walk5.trc"
+    pos = opensim_trc(path)
+    take = trc.read(path)
+    assert take.frame_rate == 25.0 and "rate_declared" not in take.metadata
+    assert take.metadata["notes"] == [UNEVEN_NOTE]
+    np.testing.assert_array_equal(take.times, [float(f"{t:.6f}") for t in UNEVEN_TIMES])  # as read
+    np.testing.assert_array_equal(take.positions, pos)
+    parts = list(trc.read_chunks(path, size=50))  # in blocks: the same times
+    np.testing.assert_array_equal(np.concatenate([p.times for p in parts]), take.times)
+    assert parts[0].metadata["notes"] == [UNEVEN_NOTE] and "notes" not in parts[1].metadata
+
+
+def test_an_even_time_column_carries_no_times(tmp_path):
+    opensim_trc(tmp_path / "even.trc", times=[round(i * 0.04, 6) for i in range(112)])
+    take = trc.read(tmp_path / "even.trc")
+    assert take.times is None and take.frame_rate == 25.0 and "notes" not in take.metadata
+
+
+@pytest.mark.parametrize("chunk", [4096, 16])  # one chunk, and several
+def test_convert_keeps_each_uneven_time_in_trc_csv_and_stream_and_says_so(tmp_path, monkeypatch, chunk):
+    import json
+
+    import mocapctl.convert
+    from formats import csv
+
+    monkeypatch.setattr(mocapctl.convert, "CHUNK", chunk)
+    path = tmp_path / "walk5.trc"
+    opensim_trc(path)
+    read = trc.read(path).times
+    for out in ("out.trc", "out.csv", "out.ndjson"):
+        r = main_cli("convert", str(path), str(tmp_path / out))
+        assert (r.returncode, r.stderr.decode()) == (0, f"mocapctl convert: {UNEVEN_NOTE}\n")
+    lines = (tmp_path / "out.trc").read_text().split("\n")
+    assert lines[2].split("\t")[0] == "25.00"  # DataRate
+    assert lines[6 + 109].split("\t")[:2] == ["110", "4.36"]  # frame 110 where it was read
+    np.testing.assert_array_equal(trc.read(tmp_path / "out.trc").times, read)
+    np.testing.assert_array_equal(csv.read(tmp_path / "out.csv").times, read)
+    records = [json.loads(line) for line in (tmp_path / "out.ndjson").read_text().splitlines()]
+    assert records[0]["frame_rate"] == 25.0
+    assert [f["time"] for f in records[1:-1]] == list(read - read[0])  # seconds from the first frame
+
+
+def test_info_gives_an_uneven_trc_the_rate_of_its_typical_step(tmp_path):
+    path = tmp_path / "walk5.trc"
+    opensim_trc(path)
+    r = main_cli("info", str(path))
+    assert r.returncode == 0 and b"112 at 25 Hz (frame time 0.04 s)" in r.stdout
+    assert UNEVEN_NOTE.encode() in r.stdout

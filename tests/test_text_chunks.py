@@ -32,6 +32,10 @@ def assert_same(whole, parts, size):
     assert got.shape == whole.positions.shape
     assert np.array_equal(got.view(np.uint64), whole.positions.view(np.uint64))  # bit for bit, NaNs too
     assert parts[0].metadata == whole.metadata
+    if whole.times is None:  # evenly spaced: no chunk carries times
+        assert all(p.times is None for p in parts)
+    else:  # the times as read, bit for bit
+        assert np.array_equal(np.concatenate([p.times for p in parts]), whole.times)
     for p in parts:
         assert (p.frame_rate, p.names, p.units) == (whole.frame_rate, whole.names, whole.units)
         assert {k: v for k, v in p.metadata.items() if k != "notes"} == \
@@ -111,7 +115,7 @@ def _trc(tmp_path, times, rate=60.0, markers=2):
 
 @pytest.mark.parametrize("times", [
     [i / 100 for i in range(500)],  # 100 Hz, not the header's 60: the Time column's rate, with a note
-    [round(i * 0.0123 + (i % 3) * 0.001, 4) for i in range(500)],  # uneven: the mean rate
+    [round(i * 0.0123 + (i % 3) * 0.001, 4) for i in range(500)],  # uneven: the typical step's, times kept
 ])
 def test_a_time_column_that_disagrees_with_data_rate(tmp_path, monkeypatch, times):
     path = _trc(tmp_path, times)

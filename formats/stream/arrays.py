@@ -114,13 +114,15 @@ def frame_record(time: float, channels=None, positions=None, **extra) -> dict:
 
 
 def frame_records(rate: float, channels=None, positions=None, size: int = 256,
-                  start: int = 0) -> Iterator[list[dict]]:
+                  start: int = 0, times=None) -> Iterator[list[dict]]:
     """Records of whole arrays (``channels (F, C)`` and/or ``positions (F, M, 3)``), ``size``
-    at a time, from frame ``start``; ``time`` is index / ``rate``."""
+    at a time, from frame ``start``; ``time`` is index / ``rate``, or ``times[i] - times[0]``
+    (``times``: each frame's time as read, :attr:`formats.model.MarkerTake.times`)."""
     frames = len(channels) if channels is not None else len(positions)
     for lo in range(start, frames, max(1, size)):
         hi = min(frames, lo + size)
-        yield [frame_record(i / rate, None if channels is None else channels[i],
+        yield [frame_record(i / rate if times is None else float(times[i] - times[0]),
+                            None if channels is None else channels[i],
                             None if positions is None else positions[i]) for i in range(lo, hi)]
 
 
@@ -128,4 +130,5 @@ def frames_of(take: Motion | MarkerTake, size: int = 256, start: int = 0) -> Ite
     """A whole take's frames as records (:func:`frame_records`): a Motion's ``channels``
     (and ``positions`` when it carries them), a MarkerTake's ``positions``."""
     channels = take.channels if isinstance(take, Motion) else None
-    return frame_records(take.frame_rate, channels, take.positions, size, start)
+    times = None if isinstance(take, Motion) or not len(take.positions) else take.times
+    return frame_records(take.frame_rate, channels, take.positions, size, start, times)

@@ -161,16 +161,22 @@ class TakeReader:
 
     def chunks(self, size: int) -> Iterator[list[dict]]:
         done = 0  # frames before the current take
+        zero = None  # the first frame's time as read, for takes that carry their times
         for take in itertools.chain((self.take,), self.rest):
             channels = take.channels if isinstance(take, Motion) else None
             positions, rate = take.positions, take.frame_rate
+            times = None if isinstance(take, Motion) else take.times
+            if times is not None and zero is None and len(times):
+                zero = times[0]
             for lo in range(max(0, self.frames_read - done), take.frame_count, max(1, size)):
                 hi = min(take.frame_count, lo + size)
                 n = self.frames_read
                 # "type" and "index" first, as a parsed stream frame has them (and the writer keeps);
-                # time is the index in the whole take over the rate, as frame_records gives
+                # time is the index in the whole take over the rate, as frame_records gives (or
+                # the time as read, from the first frame's, where the take carries its times)
                 batch = [{"type": "frame", "index": n + k,
-                          **frame_record((done + i) / rate, None if channels is None else channels[i],
+                          **frame_record((done + i) / rate if times is None else float(times[i] - zero),
+                                         None if channels is None else channels[i],
                                          None if positions is None else positions[i])}
                          for k, i in enumerate(range(lo, hi))]
                 self.frames_read += len(batch)

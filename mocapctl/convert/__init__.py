@@ -147,7 +147,8 @@ def join(parts):
     if isinstance(head, Motion):
         positions = None if any(p.positions is None for p in parts) else np.concatenate([p.positions for p in parts])
         return replace(head, channels=np.concatenate([p.channels for p in parts]), positions=positions)
-    return replace(head, positions=np.concatenate([p.positions for p in parts]))
+    times = None if any(p.times is None for p in parts) else np.concatenate([p.times for p in parts])
+    return replace(head, positions=np.concatenate([p.positions for p in parts]), times=times)
 
 
 def _remark(take, src, opts: Options, notes: bool = True, empty: bool | None = None) -> None:
