@@ -279,10 +279,10 @@ def _frame_range(reader, notes: list) -> tuple[int, int]:
     header = reader.header
     first, last = int(header.first_frame), int(header.last_frame)
     start, end = _words(reader.get("TRIAL:ACTUAL_START_FIELD")), _words(reader.get("TRIAL:ACTUAL_END_FIELD"))
-    if len(start) >= 2 and len(end) >= 2:
-        wide_first, wide_last = start[0] + start[1] * 65536, end[0] + end[1] * 65536
-        if wide_last >= last and wide_last >= wide_first:
-            first, last = wide_first, wide_last
+    if len(start) >= 2:
+        first = start[0] + start[1] * 65536
+    if len(end) >= 2 and end[0] + end[1] * 65536 >= last:
+        last = end[0] + end[1] * 65536
     frames = last - first + 1
     param = reader.get("POINT:FRAMES")
     if param is not None and param.bytes:
