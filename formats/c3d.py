@@ -219,6 +219,9 @@ def _describe(reader) -> dict:
     point_used = int(reader.point_used)
     analog_used = int(reader.analog_used)
     point_rate = float(reader.point_rate)
+    if point_rate == 0 and point_used and float(header.frame_rate) > 0:  # ezc3d's rule too
+        point_rate = float(header.frame_rate)
+        notes.append(f"POINT:RATE is 0: taking the header's {point_rate:g} Hz")
     first, frames = _frame_range(reader, notes)
     analog_per_frame = _analog_per_frame(reader, point_rate, analog_used, notes)
     if int(header.point_count) != point_used:

@@ -288,3 +288,21 @@ def test_every_corpus_c3d_reads_as_ezc3d_reads_it(path):
     chunks = list(ourc3d.read_chunks(path, size=256))  # read in blocks: the same take
     np.testing.assert_array_equal(np.concatenate([c.positions for c in chunks]), take.positions)
     assert chunks[0].frame_rate == take.frame_rate and chunks[0].names == take.names
+
+
+def test_a_point_rate_of_0_takes_the_headers_rate(tmp_path):
+    # ezc3d's rule: POINT:RATE 0 in a file with points is a parameter left unset
+    path = tmp_path / "rate0.c3d"
+    pos = points(3, 2)
+    write_c3d(path, pos, ["a", "b"], rate=50.0)
+    raw = path.read_bytes()
+    with open(path, "rb") as fp, warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        group = next(i for i, g in c3d_library.Reader(fp).group_listed() if g.name == "POINT")
+    # a parameter: name length, group id, name, offset to the next, type (4: float), 0 dimensions, value
+    at = raw.find(bytes([4, group]) + b"RATE", 512) + 6
+    assert raw[at + 2:at + 4] == bytes([4, 0]) and struct.unpack_from("<f", raw, at + 4)[0] == 50.0
+    path.write_bytes(raw[:at + 4] + struct.pack("<f", 0.0) + raw[at + 8:])
+    take = ourc3d.read(path)
+    assert take.frame_rate == 50.0 and take.metadata["notes"] == ["POINT:RATE is 0: taking the header's 50 Hz"]
+    np.testing.assert_array_equal(take.positions, pos)
