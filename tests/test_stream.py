@@ -1,4 +1,4 @@
-"""The frame stream codec (docs/stream.md, version 1.1; version 1 streams still read)."""
+"""The frame stream codec (docs/stream.md: version 1, grown by optional keys; "1.1" still reads)."""
 
 import io
 
@@ -54,7 +54,7 @@ def test_header_matches_the_spec_example_keys():
     rec = orjson.loads(line)
     assert list(rec) == ["type", "version", "source", "kind", "frame_rate", "frame_count",
                          "units", "skeleton", "markers"]
-    assert rec["version"] == "1.1"
+    assert rec["version"] == 1 and type(rec["version"]) is int  # the spec's number, not "1.1"
     assert rec["skeleton"]["joints"][2] == {"name": "LeftHip_End", "parent": 1,
                                             "offset": [0.0, -3.5, -1.5], "channels": [],
                                             "end_site": True}
@@ -127,6 +127,27 @@ def test_version_1_streams_still_read_and_1x_too():
         first = b'{"type": "header", "version": ' + version + b', "kind": "x", "frame_rate": 1}\n'
         r = StreamReader(io.BytesIO(first + b'{"type": "end", "frames": 0}\n'), "<t>")
         assert r.header.kind == "x" and list(r) == []
+
+
+def spec_reader_version(line: bytes) -> int:
+    """What a reader written to shared/spec/stream-v1.md alone does with a header: it takes
+    ``"version": 1`` (the number) and refuses anything else, as mocapctl's reader of
+    2026-12-08 did ("stream version '1.1' is not supported")."""
+    version = orjson.loads(line)["version"]
+    if type(version) is not int or version != 1:
+        raise ValueError(f"stream version {version!r} is not supported")
+    return version
+
+
+def test_a_header_with_every_optional_key_is_still_version_1():
+    """up, forward and the keys a device adds are optional keys of version 1: a reader
+    written to the spec takes the stream."""
+    data = write([{"time": 0.0, "channels": [0.0] * 9, "wall": 1.5, "latency": 0.01,
+                   "t_wall": 2.5, "source_index": 7}], header(up="z", forward="-y"))
+    lines = data.splitlines()
+    assert spec_reader_version(lines[0]) == 1
+    assert lines[0].startswith(b'{"type":"header","version":1,')
+    assert orjson.loads(lines[1])["source_index"] == 7
 
 
 def test_up_and_forward_are_typed_header_fields():

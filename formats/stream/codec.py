@@ -32,7 +32,10 @@ import orjson
 from formats.conventions import AXES
 from formats.model import Header, Joint, Skeleton
 
-VERSION = "1.1"  # what the writer writes; the reader takes 1 and every 1.x
+#: what the writer writes: version 1, the number (``shared/spec/stream-v1.md``). Version 1
+#: grows only by optional keys, so a stream with ``up``, ``t_wall`` ... is still version 1;
+#: the reader also takes the string ``"1.1"`` (written 2026-12-15 to 12-22) and every ``"1.x"``
+VERSION = 1
 _VERSION = re.compile(r"1(\.[0-9]+)?")
 MAX_LINE_BYTES = 64 * 1024 * 1024  # a line longer than this is refused before parsing
 MAX_JSON_DEPTH = 1024  # orjson's own limit on nested arrays/objects: deeper is refused, not recursed
