@@ -141,3 +141,11 @@ class PacingStats:
         return (f"{head}; lateness after write: mean {d['mean'] * ms:.3f} ms, "
                 f"p99 {d['p99'] * ms:.3f} ms, max {d['max'] * ms:.3f} ms; "
                 f"last frame (drift) {d['drift'] * ms:.3f} ms after its scheduled time")
+
+
+def dropped_line(uri: str, dropped: int) -> str:
+    """The one line ``capture`` prints when its live device's source dropped frames for it
+    (a ``tcp://`` or ``ws://`` server under ``latest``: this reader was slower than the
+    source); the end record's ``dropped`` has the same count."""
+    return (f"capture: {uri}: the source dropped {dropped} frame{'s' if dropped != 1 else ''} for "
+            "this reader, which read slower than it sent (\"dropped\" in the end record)")

@@ -307,3 +307,38 @@ def test_ctrl_c_ends_every_clients_stream_with_an_end_record_and_exits_130():
     assert code == 130, err
     assert records[-1]["type"] == "end" and records[-1]["reason"] == "interrupted"
     assert records[-1]["frames"] == len(records) - 1
+
+
+def test_a_capture_the_server_gave_up_on_says_how_many_frames_it_lost_and_counts_them_all():
+    """A slow reader under ``latest``: the server drops frames for it, then gives up on it
+    (client-timeout). The capture says so on stderr in one line, and its end record's
+    ``dropped`` is the server's count (the frames dropped after the last one sent leave no
+    gap in source_index), not 0."""
+    import re
+    import tempfile
+
+    from tests.support.net import read_until
+
+    with serving("--device", "synth:walk?rate=200&frames=100000", "--listen", "tcp://127.0.0.1:0",
+                 "--client-timeout", "1", "--queue", "4") as server:
+        err = tempfile.TemporaryFile()
+        capture = subprocess.Popen(mocapctl_argv("capture", "--device", server.url), stdout=subprocess.PIPE,
+                                   stderr=err, env=checkout_env())
+        try:
+            server.wait_for_client()
+            time.sleep(4.0)  # the capture's stdout is not read: it stops reading its socket
+            out, _ = capture.communicate(timeout=60)
+        finally:
+            if capture.poll() is None:
+                capture.kill()
+                capture.wait()
+        log = read_until(server.proc.stderr.fileno(), server._stderr, lambda d: b" dropped," in d, 60,
+                         lambda d: "no client summary")
+    served = int(re.search(rb"frames sent, (\d+) dropped", log).group(1))
+    end = orjson.loads(out.splitlines()[-1])
+    err.seek(0)
+    lines = err.read().decode().splitlines()
+    assert capture.returncode == 0, lines
+    assert end["detail"] == "client-timeout" and served > 0
+    assert end["dropped"] == served
+    assert len(lines) == 1 and f"dropped {served} frames" in lines[0] and server.url in lines[0], lines

@@ -9,7 +9,10 @@ source's ``time`` (a late joiner's first frame is not rebased to 0) and the
 source's index as ``source_index``; ``t_wall``, the server's send time, gives
 each frame's latency (receive time - send time, ``Frame.latency``). Gaps in
 ``source_index`` are frames the server dropped for this client (latest wins,
-``docs/network.md``): they count in ``frames_dropped``.
+``docs/network.md``): they count in ``frames_dropped``, and so do those it dropped
+after the last frame it sent (a reader it gave up on, ``client-timeout``), which
+no gap shows: the served end record's ``dropped`` (the server's own count for
+this client) is the true count of the connection it ends.
 
 A server that goes away without an end record is a truncated stream
 (:class:`formats.stream.TruncatedStreamError`, exit 1, the frames counted).
@@ -203,6 +206,7 @@ class NetDevice(Device):
         channels = self._caps.channel_count if self._caps.channel_count else None
         positions = header.position_count
         last_source = None
+        gaps = 0  # frames dropped on this connection, as seen in source_index
         while True:
             try:
                 for rec in self._records():
@@ -214,6 +218,7 @@ class NetDevice(Device):
                     source = rec.get("source_index", rec.get("index"))
                     if last_source is not None and isinstance(source, int) and source > last_source + 1:
                         self.frames_dropped += source - last_source - 1
+                        gaps += source - last_source - 1
                     last_source = source if isinstance(source, int) else last_source
                     sent = rec.get("t_wall")
                     sent = float(sent) if isinstance(sent, (int, float)) and not isinstance(sent, bool) else None
@@ -225,10 +230,13 @@ class NetDevice(Device):
                                                f"the server went away without an end record: {e}") from None
                 if not self._reconnect():
                     return
-                last_source = None
+                last_source, gaps = None, 0
                 continue
             end = self.end_record = self._reader.end
             if end is not None:
+                served = end.get("dropped")
+                if type(served) is int and served > gaps:  # the server's count: the true one
+                    self.frames_dropped += served - gaps
                 reason = end.get("reason", "complete")
                 detail = end.get("detail")
                 if reason == "interrupted":  # the server's signal, not ours

@@ -32,6 +32,9 @@ def capture(device, frames, realtime, loop, output, force, stats):
     capture up by more than a frame period, the frames whose time has passed
     are skipped, not queued (their "time" values are left out of the stream,
     the index stays gapless), and the end record counts them in "dropped".
+    A live device (tcp://, ws://) is paced by its server, which drops frames
+    for a reader slower than its source: capture says so on stderr in one
+    line, and the end record counts them in "dropped".
 
     \b
       mocapctl capture --device bvh:data/walk.bvh | mocapctl info -
@@ -77,4 +80,8 @@ def capture(device, frames, realtime, loop, output, force, stats):
             writer.end("interrupted" if stop.signum else (dev.end_reason or "complete"), **extra)
     if meter is not None:
         click.echo(meter.report(), err=True)
+    elif live and dev.frames_dropped:
+        from mocapctl.pacing import dropped_line
+
+        click.echo(dropped_line(device, dev.frames_dropped), err=True)
     stop.exit_if_signalled()

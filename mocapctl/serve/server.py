@@ -72,13 +72,23 @@ class Client:
         self.writer = StreamWriter(self.sink, hub.header)
         self.joined = time.monotonic()
         self.gone = False
+        self.given_up = False
 
     def put(self, record: dict) -> None:
+        if self.given_up:
+            return
         if not self.block and len(self.queue) >= self.maxlen:
             self.queue.popleft()
             self.dropped += 1
         self.queue.append(record)
         self.event.set()
+
+    def give_up(self) -> None:
+        """The client stalled past the timeout: the frames still queued for it will never be
+        sent, so they count as dropped (its end record and the log say the same number)."""
+        self.dropped += len(self.queue)
+        self.queue.clear()
+        self.given_up = True  # what the source publishes from now on is not this client's
 
     def header_line(self) -> bytes:
         return self.sink.take()
@@ -211,6 +221,7 @@ async def _serve_connection(hub: Hub, client: Client, send, close) -> None:
             why = f"end of stream, {reason}"
     except (asyncio.TimeoutError, TimeoutError):
         why = f"stalled for {hub.client_timeout:g} s: disconnected"
+        client.give_up()
         try:
             await asyncio.wait_for(send(client.end_line("stopped", "client-timeout")), 0.5)
         except (asyncio.TimeoutError, TimeoutError, OSError, ConnectionError):
