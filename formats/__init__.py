@@ -9,9 +9,9 @@ what the layers above share: ``rotations``, ``units``, ``conventions``, ``jit``.
 This package's import stays light: modules load when first used.
 """
 
-from formats.errors import FormatError, MissingLibraryError
+from formats.errors import FormatError, MissingLibraryError, TruncatedFileError
 
-__all__ = ["FormatError", "MissingLibraryError", "open", "read_hierarchy"]
+__all__ = ["FormatError", "MissingLibraryError", "TruncatedFileError", "open", "read_hierarchy"]
 
 
 def __getattr__(name):

@@ -27,7 +27,7 @@ import numpy as np
 from formats._source import COUNT, ChunkWriter, TextSink, binary_target, read_bytes as read_all, source_name, \
     writable_rate
 from formats._text import AUTO, BOM, decode, figure_size, line_count, number, parse_table, write_rows, writer_precision
-from formats.errors import FormatError
+from formats.errors import FormatError, TruncatedFileError
 from formats.model import MarkerTake
 
 __all__ = ["read", "loads", "write", "dumps"]
@@ -57,8 +57,7 @@ def loads(data: bytes | str, name: str = "<string>", partial: bool = False) -> M
     notes = []
     if partial and not bytes(body[-1:]) in (b"", b"\n"):
         body = body[:bytes(body).rfind(b"\n") + 1]  # a last line cut in the middle is no marker
-    rows, excess = parse_table(body, 3, frames * markers, name, line + 1, allow_nan=True,
-                               what="marker line")
+    rows, excess = _marker_lines(body, frames, markers, 0, name, line + 1)
     if partial and markers and len(rows) < frames * markers:
         held = len(rows) // markers
         notes.append(f"{name}: the file holds {held} of the {frames} frames its header promises "
@@ -100,8 +99,7 @@ def read_chunks(source, size: int = 4096, name=None):
 
         def tables():
             for block in line_blocks(fp):
-                rows, excess = parse_table(block, 3, need - state["rows"], path, state["at"], allow_nan=True,
-                                           what="marker line", jit=jit)
+                rows, excess = _marker_lines(block, frames, markers, state["rows"], path, state["at"], jit)
                 if excess is not None:
                     raise _excess(frames, markers, path, excess)
                 state["rows"] += len(rows)
@@ -149,13 +147,31 @@ def _take(rows, frames: int, markers: int, hz: float, meta: dict) -> MarkerTake:
     return MarkerTake(positions, hz, names=None, units=None, metadata=meta)
 
 
+def _marker_lines(data, frames: int, markers: int, done: int, name: str, line: int, jit=None):
+    """``parse_table`` of the marker lines in ``data`` (``done`` read before it). A last line
+    without its newline that does not parse, after fewer whole lines than the header
+    promises, is the file cut short in the middle of a line: :func:`_short` (exit 1)."""
+    need = frames * markers - done
+    try:
+        return parse_table(data, 3, need, name, line, allow_nan=True, what="marker line", jit=jit)
+    except FormatError:
+        if bytes(data[-1:]) in (b"", b"\n"):
+            raise
+        whole = data[:bytes(data).rfind(b"\n") + 1]  # a bad line before the cut is raised here
+        rows, excess = parse_table(whole, 3, need, name, line, allow_nan=True, what="marker line", jit=jit)
+        if excess is not None or len(rows) >= need:
+            raise
+        raise _short(frames, markers, done + len(rows), name, line + line_count(whole)) from None
+
+
 def _excess(frames: int, markers: int, name: str, line: int) -> FormatError:
     return FormatError(f"more marker lines than frames = {frames} x markers = {markers}", name, line)
 
 
-def _short(frames: int, markers: int, rows: int, name: str, line: int) -> FormatError:
-    return FormatError(f"frames = {frames} x markers = {markers} needs {frames * markers} "
-                       f"marker lines, the file has {rows}", name, line)
+def _short(frames: int, markers: int, rows: int, name: str, line: int) -> TruncatedFileError:
+    return TruncatedFileError(f"frames = {frames} x markers = {markers} needs {frames * markers} "
+                              f"marker lines, the file has {rows}", name, line,
+                              held=rows // markers if markers else 0, promised=frames)
 
 
 @contextlib.contextmanager

@@ -37,7 +37,7 @@ from formats._source import COUNT, ChunkWriter, TextSink, binary_target, open_bi
     source_name
 from formats._text import AUTO, BOM, decimals_for, decode, frame_time as exact_frame_time, line_count, number, \
     parse_table, use_kernel, write_rows
-from formats.errors import FormatError, quote
+from formats.errors import FormatError, TruncatedFileError, quote
 from formats.model import CHANNEL_NAMES, Header, Joint, Motion, Skeleton
 
 __all__ = ["read", "loads", "read_header", "read_skeleton", "iter_chunks", "read_blocks", "read_chunks",
@@ -225,7 +225,29 @@ def _read_into(fp, view) -> int:
 
 
 def _parse_frames(data, skel, declared, label, first_line, final, done, jit):
-    """Frame lines of ``data`` (whole lines) as an array; checks against ``Frames:``."""
+    """Frame lines of ``data`` (whole lines) as an array; checks against ``Frames:``.
+
+    The end of a file cut short is a :class:`TruncatedFileError` (exit 1), also when the cut
+    fell inside a line: a last line without its newline that does not parse, after fewer
+    whole frame lines than ``Frames:`` promises."""
+    try:
+        return _frame_lines(data, skel, declared, label, first_line, final, done, jit)
+    except TruncatedFileError:
+        raise
+    except FormatError:
+        if not final or bytes(data[-1:]) in (b"", b"\n"):
+            raise
+        whole = data[:bytes(data).rfind(b"\n") + 1]  # a bad line before the cut is raised here
+        rows = _frame_lines(whole, skel, declared, label, first_line, False, done, jit)
+        if done + len(rows) >= declared:
+            raise
+        raise TruncatedFileError(f"Frames: {declared} but the file has only {done + len(rows)} "
+                                 "whole frame lines, the last one cut in the middle", label,
+                                 first_line + line_count(whole), held=done + len(rows),
+                                 promised=declared) from None
+
+
+def _frame_lines(data, skel, declared, label, first_line, final, done, jit):
     ncols = skel.channel_count
     remaining = declared - done
     if ncols == 0:
@@ -241,8 +263,8 @@ def _parse_frames(data, skel, declared, label, first_line, final, done, jit):
         raise FormatError(f"more frame lines than Frames: {declared} declares", label, excess)
     if final and done + len(rows) < declared:
         last = first_line - 1 + line_count(data)
-        raise FormatError(f"Frames: {declared} but the file has only {done + len(rows)} "
-                          "frame lines", label, last)
+        raise TruncatedFileError(f"Frames: {declared} but the file has only {done + len(rows)} "
+                                 "frame lines", label, last, held=done + len(rows), promised=declared)
     return rows
 
 

@@ -34,7 +34,7 @@ import numpy as np
 
 from formats._source import ChunkWriter, marker_table, open_target, writable_rate, read_bytes, source_name
 from formats._source import target_name as _target_name
-from formats.errors import FormatError, MissingLibraryError
+from formats.errors import FormatError, MissingLibraryError, TruncatedFileError
 from formats.model import MarkerTake
 from formats.units import normalise
 
@@ -199,11 +199,12 @@ def _layout(info: dict, path: str, length: int, partial: bool) -> tuple:
     need = start + frames * frame_bytes
     notes = []
     if frames and need > length:
+        held = max(0, length - start) // max(frame_bytes, 1)
         if not partial:
-            raise FormatError(f"{frames} frames of {frame_bytes} bytes from byte {start} need "
-                              f"{need} bytes, the file has {length} (--partial, or ?partial=yes, "
-                              "reads the frames it holds)", path, offset=length)
-        promised, frames = frames, max(0, length - start) // max(frame_bytes, 1)
+            raise TruncatedFileError(f"{frames} frames of {frame_bytes} bytes from byte {start} need "
+                                     f"{need} bytes, the file has {length}", path, offset=length,
+                                     held=held, promised=frames)
+        promised, frames = frames, held
         notes.append(f"{path}: the file holds {frames} of the {promised} frames its header "
                      f"promises (read with --partial)")
     return start, frames, frame_bytes, notes

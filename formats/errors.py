@@ -1,4 +1,5 @@
-"""The errors every file reader and writer raises: FormatError, and MissingLibraryError."""
+"""The errors every file reader and writer raises: FormatError, TruncatedFileError and
+MissingLibraryError."""
 
 from __future__ import annotations
 
@@ -42,6 +43,20 @@ class FormatError(ValueError):
         elif self.offset is not None:
             where = f"{where}@{self.offset}"
         return f"{where}: {self.message}"
+
+
+class TruncatedFileError(FormatError):
+    """A file holds fewer frames than its header promises: it was cut short (exit 1, as a
+    stream cut before its end record). ``held`` whole frames are there of the ``promised``;
+    the reader's option ``partial="yes"`` reads them (how a command asks for that, the CLI
+    edge says: ``mocapctl.messages.partial_hint``)."""
+
+    exit_code = 1
+
+    def __init__(self, message: str, path: str | None = None, line: int | None = None,
+                 offset: int | None = None, held: int | None = None, promised: int | None = None):
+        self.held, self.promised = held, promised
+        super().__init__(message, path, line, offset)
 
 
 class MissingLibraryError(FormatError):

@@ -224,13 +224,14 @@ def open(path, format: str | None = None, writing: bool = False, **options) -> "
     """The file (or ``-``) at ``path`` as a :class:`File` of its format; see the module doc.
 
     ``writing``: the file is to be written (it need not exist; its format must
-    come from ``format`` or the extension). Raises :class:`FormatError` for an
-    unknown format, an option the format does not take, or a format that cannot
-    be read (written) at all.
+    come from ``format`` or the extension). Raises :class:`FormatError` for a file
+    to read that is not there ("no such file", exit 2), an unknown format, an option
+    the format does not take, or a format that cannot be read (written) at all.
     """
     text = "-" if is_std(path) else os.fspath(path)
     text, query = _split_query(text)
     where = display_name(text, writing)
+    missing = not writing and not is_std(text) and not os.path.exists(text)
     format = format or query.pop("format", None)
     if format:
         fmt = by_name(format, where)
@@ -241,6 +242,8 @@ def open(path, format: str | None = None, writing: bool = False, **options) -> "
         if fmt is None and not writing and os.path.isfile(text):
             with builtins.open(text, "rb") as fp:
                 fmt = sniff(fp.read(1024))
+        if fmt is None and missing:
+            raise FormatError("no such file", where)
         if fmt is None:
             known = ", ".join(e for f in FORMATS.values() for e in f.extensions)
             raise FormatError(f"cannot tell the format from the extension or the contents (known: "
@@ -259,6 +262,8 @@ def open(path, format: str | None = None, writing: bool = False, **options) -> "
             valid = ", ".join(known) or "none"
             raise FormatError(f"{fmt.name} files take no option {key!r} (options: {valid})", where)
     parsed = {k: known[k].parse(v, where) for k, v in options.items()}
+    if missing:  # bad input (exit 2), as a device's missing file is; after the options' errors
+        raise FormatError("no such file", where)
     return File(text, fmt, parsed, writing)
 
 
@@ -359,10 +364,11 @@ class File:
     def blocks(self, size: int):
         """``(channels or None, positions or None)`` arrays of up to ``size`` frames, in order:
         what a file device plays. A BVH file is read a block at a time (bounded memory), and
-        so are the formats that read in chunks (:meth:`takes`)."""
+        so are the formats that read in chunks (:meth:`takes`); a file read ``partial=yes``
+        is read whole (what a cut file holds is known at its end)."""
         from formats.model import Motion
 
-        if self.properties.blocks:
+        if self.properties.blocks and self.options.get("partial", "no") != "yes":
             yield from self._module().read_blocks(self.path, size, name=self.name)
             return
         if self._chunked():

@@ -26,6 +26,7 @@ from mocapctl.messages import classify as _classify, message as _message, printa
 from mocapctl.commands import BUILTIN
 
 _DEBUG = False
+_COMMAND = None  # the subcommand being run: the error hints name its options (messages.message)
 
 
 def _plugin_entry_points() -> dict:
@@ -55,6 +56,12 @@ class LazyGroup(click.Group):
             return super().invoke(ctx)
         except BrokenPipeError as e:
             raise _ReaderGone() from e
+
+    def resolve_command(self, ctx, args):
+        global _COMMAND
+        name, command, rest = super().resolve_command(ctx, args)
+        _COMMAND = command
+        return name, command, rest
 
     def list_commands(self, ctx):
         return sorted(set(BUILTIN) | set(_plugin_entry_points()))
@@ -144,10 +151,11 @@ class _ClosedStdout:
 
 
 def main(argv: list[str] | None = None) -> None:
-    global _DEBUG
+    global _DEBUG, _COMMAND
     if sys.stdout is None:  # started with fd 1 closed
         sys.stdout = _ClosedStdout()
     args = sys.argv[1:] if argv is None else list(argv)
+    _COMMAND = None
     _DEBUG = "--debug" in args or os.environ.get("MOCAPCTL_DEBUG") == "1"
     try:  # a Ctrl-C in the first milliseconds is an exit status too, never a traceback
         _import_orjson_with_signals_held()
@@ -177,10 +185,10 @@ def main(argv: list[str] | None = None) -> None:
             raise
         code = _classify(e)
         if code is None:
-            click.echo(f"mocapctl: internal error: {type(e).__name__}: {_message(e)} "
+            click.echo(f"mocapctl: internal error: {type(e).__name__}: {_message(e, _COMMAND)} "
                        "(run with --debug for the traceback)", err=True)
             sys.exit(1)
-        click.echo(f"mocapctl: error: {_message(e)}", err=True)
+        click.echo(f"mocapctl: error: {_message(e, _COMMAND)}", err=True)
         sys.exit(code)
     if signals.pending is not None:  # a signal whose exception something swallowed
         sys.exit(signals.EXIT_SIGNAL_BASE + int(signals.pending))

@@ -24,13 +24,17 @@ def classify(exc: BaseException) -> int | None:
 MESSAGE_LIMIT = 400
 
 
-def message(exc: BaseException) -> str:
+def message(exc: BaseException, command=None) -> str:
     """The error as one printable line: its first line, control characters escaped, at most
-    :data:`MESSAGE_LIMIT` characters."""
+    :data:`MESSAGE_LIMIT` characters. ``command``: the click command that met it, whose
+    options a hint may name (:func:`partial_hint`)."""
     if isinstance(exc, OSError) and exc.filename and exc.strerror:
         text = f"{exc.filename}: {exc.strerror}"
     else:
         text = str(exc).split("\n")[0] or type(exc).__name__
+    hint = partial_hint(exc, command)
+    if hint:
+        text = f"{text} ({hint})"
     text = printable(text)
     return text if len(text) <= MESSAGE_LIMIT else text[:MESSAGE_LIMIT - 1] + "…"
 
@@ -38,3 +42,26 @@ def message(exc: BaseException) -> str:
 def printable(text: str) -> str:
     """``text`` with control characters (newlines included) escaped."""
     return "".join(c if c.isprintable() else c.encode("unicode_escape").decode("ascii") for c in text)
+
+
+def partial_hint(exc: BaseException, command=None) -> str | None:
+    """For a file cut short (``formats.TruncatedFileError``: it has ``held``), how the command
+    that met it reads the frames it holds, naming only what that command has: the device's
+    ``?partial=yes`` for a file device (``capture --device``), the command's ``--partial``
+    (``convert``), else the file's ``?partial=yes``, which every command that opens a file
+    takes (``formats.open``). None for any other error."""
+    if not hasattr(exc, "held") or not hasattr(exc, "promised"):
+        return None
+    held = "the frames it holds" if exc.held is None else \
+        f"the {exc.held} frame{'' if exc.held == 1 else 's'} it holds"
+    device = getattr(exc, "device", None)
+    if device:
+        return f"cut short: --device '{_with_query(device, 'partial=yes')}' plays {held}"
+    if any(getattr(p, "name", None) == "partial" for p in getattr(command, "params", ())):
+        return f"cut short: --partial reads {held}"
+    path = getattr(exc, "path", None) or "FILE"
+    return f"cut short: '{path}?partial=yes' reads {held}"
+
+
+def _with_query(uri: str, option: str) -> str:
+    return f"{uri}{'&' if '?' in uri else '?'}{option}"

@@ -83,6 +83,14 @@ def test_options_are_checked_against_the_format(tmp_path):
         formats.open("take.csv?rate=fast")
 
 
+def test_a_file_to_read_that_is_not_there_is_bad_input_naming_it(tmp_path):
+    for name in ("nope.bvh", "nope.ndjson", "nope", "nope.c3d?partial=yes"):
+        with pytest.raises(FormatError, match="nope[.a-z0-9]*: no such file$") as e:
+            formats.open(tmp_path / name)
+        assert e.value.exit_code == 2
+    formats.open(tmp_path / "new.bvh", writing=True)  # an output need not exist
+
+
 def test_precision_is_for_formats_that_take_one(tmp_path):
     take = formats.open(DATA / "walk.aoa").read()
     formats.open(tmp_path / "w.aoa", writing=True).write(take, precision=2)
@@ -113,12 +121,13 @@ def test_read_hierarchy_takes_any_file_or_stream_with_a_skeleton(tmp_path):
         formats.read_hierarchy(DATA / "walk.aoa")
 
 
-def test_a_missing_library_is_told_apart_from_a_bad_file(monkeypatch):
+def test_a_missing_library_is_told_apart_from_a_bad_file(monkeypatch, tmp_path):
     fmt = FileFormat("fancy", (".fancy",), "no_such_module_for_mocapctl", "markers",
                      library="no_such_module_for_mocapctl")
     monkeypatch.setitem(FORMATS, "fancy", fmt)
+    (tmp_path / "x.fancy").write_bytes(b"")  # a file to read: a missing one is "no such file"
     with pytest.raises(MissingLibraryError, match="pip install no_such_module_for_mocapctl") as e:
-        formats.open("x.fancy").read()
+        formats.open(tmp_path / "x.fancy").read()
     assert e.value.exit_code == 1 and FormatError("x").exit_code == 2
 
 

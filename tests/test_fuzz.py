@@ -177,9 +177,11 @@ _FILES = {"bvh": "take.bvh", "aoa": "take.aoa", "trc": "take.trc", "c3d": "take.
 
 
 @pytest.mark.parametrize("name", sorted(_FILES))
-def test_a_damaged_file_is_one_line_and_exit_2_through_the_cli(run_cli, tmp_path, name):
-    """The first seed cut to 60% of its length: each format notices, says where, exits 2
-    (the CLI edge in this process; a real process for BVH)."""
+def test_a_damaged_file_is_one_line_and_its_exit_code_through_the_cli(run_cli, tmp_path, name):
+    """The first seed cut to 60% of its length: each format notices, says where, and exits
+    1 where the file declares its frame count (BVH, AOA, C3D: a file cut short, a truncated
+    input, as the README says), 2 where the cut shows as bad data (the CLI edge in this
+    process; a real process for BVH)."""
     run = run_cli if name == "bvh" else main_cli
     seed = TARGETS[name][2][0]
     if name == "asf-amc":
@@ -194,7 +196,7 @@ def test_a_damaged_file_is_one_line_and_exit_2_through_the_cli(run_cli, tmp_path
     for args in (["info", str(path)], ["convert", str(path), str(tmp_path / "out.ndjson")]):
         r = run(*args)
         err = r.stderr.decode()
-        assert r.returncode == 2, (args, err)
+        assert r.returncode == (1 if name in ("bvh", "aoa", "c3d") else 2), (args, err)
         assert err.startswith(f"mocapctl: error: {path}") and err.count("\n") == 1, err
     assert sorted(p.name for p in tmp_path.iterdir()) == [path.name]  # convert wrote nothing
 

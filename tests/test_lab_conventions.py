@@ -258,7 +258,7 @@ def _cut_c3d(tmp_path, keep_frames: int):
 def test_partial_reads_the_frames_a_cut_c3d_holds_with_a_note(tmp_path, run_cli):
     take, cut = _cut_c3d(tmp_path, 29)
     res = run_cli("convert", str(cut), str(tmp_path / "out.trc"))
-    assert res.returncode == 2 and b"--partial" in res.stderr and not (tmp_path / "out.trc").exists()
+    assert res.returncode == 1 and b"--partial" in res.stderr and not (tmp_path / "out.trc").exists()
     res = run_cli("convert", str(cut), str(tmp_path / "out.trc"), "--partial")
     assert res.returncode == 0, res.stderr
     assert f"29 of the {take.frame_count} frames".encode() in res.stderr
@@ -287,7 +287,7 @@ def test_partial_reads_a_cut_bvh_or_aoa_too(tmp_path, run_cli, ext):
     data = (DATA / f"walk.{ext}").read_bytes()
     cut = tmp_path / f"cut.{ext}"
     cut.write_bytes(data[:len(data) // 2])  # mid-line
-    assert run_cli("info", str(cut)).returncode == 2
+    assert run_cli("info", str(cut)).returncode == 1  # cut short: as a truncated stream
     res = run_cli("convert", str(cut), str(tmp_path / "out.ndjson"), "--partial")
     assert res.returncode == 0, res.stderr
     assert b"of the 180 frames its header promises" in res.stderr

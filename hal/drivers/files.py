@@ -10,6 +10,7 @@ ASF/AMC read whole). Values pass
 through exactly as the file has them, in the units the file declares.
 
 * ``bvh:walk.bvh`` joint angles (mechanical); ``?chunk=`` frames read at a time;
+  ``?partial=yes`` (BVH, AOA, C3D): a file cut short plays the whole frames it holds;
 * ``asf:subject.asf?motion=take.amc`` an ASF skeleton with an AMC motion
   (``asf:take.amc`` finds its ASF beside it); ``units``, ``rate`` as the format takes them;
 * ``aoa:take.aoa`` marker positions (optical); ``?hierarchy=FILE`` links any
@@ -20,6 +21,7 @@ through exactly as the file has them, in the units the file declares.
 
 from __future__ import annotations
 
+import contextlib
 import os
 
 from hal.device import Device, Option, Setup
@@ -37,6 +39,8 @@ def _format_options(format_name: str) -> tuple[Option, ...]:
 _HIERARCHY = Option("hierarchy", str, None,
                     "a file or stream with a skeleton whose joints the markers belong to, one each")
 _CHUNK = Option("chunk", int, 256, "frames read from the file at a time", minimum=1)
+_PARTIAL = Option("partial", str, "no", "yes: a file cut short (fewer frames than its header "
+                                        "promises) plays the whole frames it holds", choices=("no", "yes"))
 
 
 class FileDevice(Device):
@@ -57,12 +61,15 @@ class FileDevice(Device):
             what = "a folder" if os.path.isdir(self.path) else "a device"
             raise DeviceError(f"{self.path}: is {what}, not a file (device {self.uri})")
         reader_options = {o.name: self.settings[o.name] for o in self.options
-                          if o not in (_HIERARCHY, _CHUNK) and self.settings[o.name] is not None}
+                          if o not in (_HIERARCHY, _CHUNK, _PARTIAL) and self.settings[o.name] is not None}
+        if self.settings.get("partial") == "yes":  # "no" is the reader's default: not in the source
+            reader_options["partial"] = "yes"
         try:
             self._file = formats.open(self.path, format=self.format_name, **reader_options)
         except FormatError as e:
             raise DeviceError(f"{self.uri}: {e.message}") from None
-        self._header = header = self._file.read_header()
+        with self._cut_short():
+            self._header = header = self._file.read_header()
         if not header.frame_rate > 0:
             raise DeviceError(f"{self.path}: the frame rate must be positive to play it, "
                               f"got {header.frame_rate!r}")
@@ -96,11 +103,25 @@ class FileDevice(Device):
 
     def _frames(self, start: int):
         size = self.settings.get("chunk") or 256
-        for channels, positions in self._file.blocks(size):
-            block = channels if channels is not None else positions
-            for i in range(len(block)):
-                yield (None if channels is None else channels[i],
-                       None if positions is None else positions[i])
+        with self._cut_short():
+            for channels, positions in self._file.blocks(size):
+                block = channels if channels is not None else positions
+                for i in range(len(block)):
+                    yield (None if channels is None else channels[i],
+                           None if positions is None else positions[i])
+
+    @contextlib.contextmanager
+    def _cut_short(self):
+        """A file cut short (``formats.TruncatedFileError``, exit 1) names this device, whose
+        ``?partial=yes`` plays what it holds (the CLI's hint: ``mocapctl.messages``)."""
+        from formats.errors import TruncatedFileError
+
+        try:
+            yield
+        except TruncatedFileError as e:
+            if "partial" in {o.name for o in self.options}:
+                e.device = self.uri
+            raise
 
     def input_files(self) -> list[str]:
         """The file, the other of an ASF/AMC pair (``formats.File.paths``) and the hierarchy."""
@@ -119,7 +140,7 @@ class BvhDevice(FileDevice):
     kind = "mechanical"
     description = "mechanical emulation: plays a BVH file's joint angles (paper, sec. IV)"
     path_help = "a .bvh file"
-    options = (_CHUNK,)
+    options = (_CHUNK, _PARTIAL)
 
 
 class AsfDevice(FileDevice):
@@ -144,7 +165,7 @@ class AoaDevice(FileDevice):
     kind = "optical"
     description = "optical emulation: plays an AOA file's marker positions (paper, sec. IV)"
     path_help = "an .aoa file"
-    options = (_HIERARCHY,)
+    options = (_PARTIAL, _HIERARCHY)
 
 
 class TrcDevice(FileDevice):
@@ -164,7 +185,7 @@ class C3dDevice(FileDevice):
     kind = "optical"
     description = "optical emulation: plays a C3D file's points (analog channels not read)"
     path_help = "a .c3d file"
-    options = (_HIERARCHY,)
+    options = (_PARTIAL, _HIERARCHY)
 
 
 def _is_fifo(path: str) -> bool:

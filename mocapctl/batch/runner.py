@@ -81,7 +81,7 @@ def run_take(spec: str, argv: list[str]) -> dict:
         except Exception as e:  # noqa: BLE001 - a take's failure is recorded, the batch goes on
             c = classify(e)
             code = 1 if c is None else c
-            error = message(e) if c is not None else f"internal error: {type(e).__name__}: {message(e)}"
+            error = message(e, cmd) if c is not None else f"internal error: {type(e).__name__}: {message(e)}"
     if code >= signals.EXIT_SIGNAL_BASE and threading.current_thread() is threading.main_thread():
         raise signals.Terminated() if code == signals.EXIT_SIGNAL_BASE + signal.SIGTERM else KeyboardInterrupt()
     if code and error is None:
