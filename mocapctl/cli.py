@@ -9,14 +9,15 @@ This is the only place where exceptions become messages: a typed error from
 ``formats``, ``hal`` or ``mocapctl`` (each carries its ``exit_code``) turns
 into one line on stderr and that exit code (0 success, 1 runtime failure or truncated input, 2 bad usage or bad
 input data; 128 + the signal number, 130 SIGINT, 143 SIGTERM, 129 SIGHUP, when a signal
-stopped the command). ``--debug`` shows the
-traceback instead.
+stopped the command; one line says so when the signal stopped it where it stood,
+before it could end its output). ``--debug`` shows the traceback instead.
 """
 
 from __future__ import annotations
 
 import importlib
 import os
+import signal
 import sys
 
 import click
@@ -50,12 +51,24 @@ class _ReaderGone(Exception):
     """Stdout's reader went away (EPIPE). Carried past click, which would exit 1 on it."""
 
 
+class _Stopped(Exception):
+    """A signal stopped the command where it stood (its KeyboardInterrupt reached the edge:
+    e.g. ``capture`` waiting for a live device's first frame). Carried past click, which
+    would print a blank line and "Aborted." for it."""
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum
+
+
 class LazyGroup(click.Group):
     def invoke(self, ctx):
         try:
             return super().invoke(ctx)
         except BrokenPipeError as e:
             raise _ReaderGone() from e
+        except KeyboardInterrupt as e:  # SIGINT, or signals.Terminated (SIGTERM, SIGHUP ...)
+            raise _Stopped(int(getattr(e, "signum", signal.SIGINT))) from None
 
     def resolve_command(self, ctx, args):
         global _COMMAND
@@ -150,6 +163,16 @@ class _ClosedStdout:
         return False
 
 
+def _say_stopped(signum: int) -> None:
+    """The one line of a command a signal stopped where it stood (exit 128 + signum)."""
+    try:
+        name = signal.Signals(signum).name
+    except ValueError:
+        name = f"signal {signum}"
+    command = f"{_COMMAND.name}: " if _COMMAND is not None and _COMMAND.name else ""
+    click.echo(f"mocapctl: {command}stopped by {name}", err=True)
+
+
 def main(argv: list[str] | None = None) -> None:
     global _DEBUG, _COMMAND
     if sys.stdout is None:  # started with fd 1 closed
@@ -169,10 +192,13 @@ def main(argv: list[str] | None = None) -> None:
     except click.ClickException as e:
         e.show()
         sys.exit(e.exit_code)
-    except click.Abort as e:
-        click.echo("Aborted.", err=True)
-        sys.exit(signals.exit_code(e.__cause__ if isinstance(e.__cause__, KeyboardInterrupt)
-                                   else KeyboardInterrupt()))
+    except _Stopped as e:
+        _say_stopped(e.signum)
+        sys.exit(signals.EXIT_SIGNAL_BASE + e.signum)
+    except click.Abort as e:  # a signal while click parsed the group's own options
+        cause = e.__cause__ if isinstance(e.__cause__, KeyboardInterrupt) else KeyboardInterrupt()
+        _say_stopped(int(getattr(cause, "signum", signal.SIGINT)))
+        sys.exit(signals.exit_code(cause))
     except KeyboardInterrupt as e:  # SIGINT, or signals.Terminated for SIGTERM, SIGHUP ...
         sys.exit(signals.exit_code(e))
     except signals.Interrupted as e:  # a signal while a command waited for its input

@@ -54,10 +54,12 @@ def partial_hint(exc: BaseException, command=None) -> str | None:
         return None
     held = "the frames it holds" if exc.held is None else \
         f"the {exc.held} frame{'' if exc.held == 1 else 's'} it holds"
+    options = {getattr(p, "name", None) for p in getattr(command, "params", ())}
     device = getattr(exc, "device", None)
-    if device:
-        return f"cut short: --device '{_with_query(device, 'partial=yes')}' plays {held}"
-    if any(getattr(p, "name", None) == "partial" for p in getattr(command, "params", ())):
+    if device:  # capture --device URI, serve --device URI; view takes the URI as its INPUT
+        uri = f"'{_with_query(device, 'partial=yes')}'"
+        return f"cut short: {'--device ' if 'device' in options else ''}{uri} plays {held}"
+    if "partial" in options:
         return f"cut short: --partial reads {held}"
     path = getattr(exc, "path", None) or "FILE"
     return f"cut short: '{path}?partial=yes' reads {held}"

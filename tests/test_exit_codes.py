@@ -4,7 +4,9 @@
   cut before its end record does, in one line whose hint names only what that
   command has: ``convert --partial``, a device's ``?partial=yes`` for ``capture``,
   the file's ``?partial=yes`` elsewhere; and the hint, followed, works;
-* a missing input file exits 2 (bad input), in every command.
+* a missing input file exits 2 (bad input), in every command;
+* a signal while ``capture`` waits for a live device's first frame exits 130 / 143
+  with one line (not click's blank line and "Aborted.").
 
 The cut files are made here, in ``tmp_path``, from ``data/`` and the corpus.
 """
@@ -14,10 +16,14 @@ from __future__ import annotations
 import json
 import os
 import re
+import signal
+import subprocess
+import time
 
 import pytest
 
-from tests.support.cli import main_cli
+from tests.support.cli import main_cli, mocapctl_argv, checkout_env
+from tests.support.net import free_udp_port
 from tests.support.paths import DATA
 
 WALK = str(DATA / "walk.bvh")
@@ -47,7 +53,13 @@ C3D_COMMANDS = {
     "capture": ["capture", "--device", "c3d:{}"],
 }
 #: commands that would go on serving once the file reads: only their exit and hint are checked
-SERVING = {"view": ["view", "{}"], "serve": ["serve", "{}", "--listen", "tcp://127.0.0.1:0"]}
+SERVING = {"view": ["view", "{}"], "serve": ["serve", "{}", "--listen", "tcp://127.0.0.1:0"],
+           "view bvh:": ["view", "bvh:{}"],
+           "serve --device": ["serve", "--device", "bvh:{}", "--listen", "tcp://127.0.0.1:0"]}
+#: the hint each of them gives: what its INPUT or --device takes
+SERVING_HINTS = {"view": "'{}?partial=yes' reads", "serve": "'{}?partial=yes' reads",
+                 "view bvh:": "cut short: 'bvh:{}?partial=yes' plays",
+                 "serve --device": "cut short: --device 'bvh:{}?partial=yes' plays"}
 
 
 def cut_bvh(tmp_path, keep: int = 119):
@@ -89,12 +101,14 @@ def check_cut_short(name, template, cut, tmp_path, held: int | None = None):
     res = main_cli(*args)
     err = res.stderr.decode()
     assert res.returncode == 1, (name, err)
-    assert err.count("\n") == 1 and err.startswith("mocapctl: error: "), (name, err)
+    if name not in SERVING:  # view and serve say where they serve, before the error
+        assert err.count("\n") == 1, (name, err)
+    assert err.splitlines()[-1].startswith("mocapctl: error: ") and err.count("mocapctl: error: ") == 1, (name, err)
     hint = err[err.index("(cut short: "):]
     if held is not None:
         assert f"the {held} frames it holds" in hint, (name, hint)
     if name in SERVING:
-        assert "--partial" not in hint and "?partial=yes" in hint, (name, hint)
+        assert SERVING_HINTS[name].replace("{}", str(cut)) in hint, (name, hint)
         return
     options = {p.name for p in _command(name).params}
     if "--partial reads" in hint:
@@ -175,3 +189,33 @@ def test_a_missing_input_file_exits_2_naming_it(name, tmp_path):
     if name != "render":  # render's is click's usage error, which says "does not exist"
         assert err.count("\n") == 1 and "no such file" in err, err
     assert sorted(os.listdir(tmp_path)) == []
+
+
+# ------------------------------------------------------------------ a signal before the first frame
+
+def _listening_udp(port: int) -> bool:
+    with open("/proc/net/udp") as f:
+        return any(line.split()[1].endswith(f":{port:04X}") for line in list(f)[1:])
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/net/udp"), reason="needs /proc/net/udp")
+@pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)], ids=["SIGINT", "SIGTERM"])
+def test_a_signal_while_capture_waits_for_a_live_devices_first_frame_is_one_line(sig, code):
+    """vmc:// with no sender: capture waits for a first frame that never comes."""
+    port = free_udp_port()
+    proc = subprocess.Popen(mocapctl_argv("capture", "--device", f"vmc://127.0.0.1:{port}"),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=checkout_env())
+    try:
+        deadline = time.monotonic() + 60
+        while not _listening_udp(port) and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.02)  # until the device listens: capture is waiting for its first frame
+        assert proc.poll() is None, proc.communicate()
+        proc.send_signal(sig)
+        out, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == code, err
+    assert out == b""
+    assert err == f"mocapctl: capture: stopped by {signal.Signals(sig).name}\n".encode()
