@@ -317,8 +317,6 @@ def test_a_capture_the_server_gave_up_on_says_how_many_frames_it_lost_and_counts
     import re
     import tempfile
 
-    from tests.support.net import read_until
-
     with serving("--device", "synth:walk?rate=200&frames=100000", "--listen", "tcp://127.0.0.1:0",
                  "--client-timeout", "1", "--queue", "4") as server:
         err = tempfile.TemporaryFile()
@@ -332,8 +330,7 @@ def test_a_capture_the_server_gave_up_on_says_how_many_frames_it_lost_and_counts
             if capture.poll() is None:
                 capture.kill()
                 capture.wait()
-        log = read_until(server.proc.stderr.fileno(), server._stderr, lambda d: b" dropped," in d, 60,
-                         lambda d: "no client summary")
+        log = server.log_until(b" dropped,")  # the server's summary of the client it gave up on
     served = int(re.search(rb"frames sent, (\d+) dropped", log).group(1))
     end = orjson.loads(out.splitlines()[-1])
     err.seek(0)

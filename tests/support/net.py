@@ -42,6 +42,12 @@ class Server:
                                   lambda data: data.count(b" joined") >= count, timeout,
                                   lambda data: f"{data.count(b' joined')} of {count} clients joined")
 
+    def log_until(self, text: bytes, timeout: float = 60.0) -> bytes:
+        """The server's stderr so far, read until it holds ``text`` (bounded by ``timeout``)."""
+        self._stderr = read_until(self.proc.stderr.fileno(), self._stderr, lambda data: text in data,
+                                  timeout, lambda data: f"no {text!r} in the log")
+        return self._stderr
+
     def wait(self, timeout: float = 60.0) -> tuple[int, str]:
         """Exit status and stderr once the server has ended (killed after ``timeout``)."""
         try:
