@@ -461,8 +461,9 @@ def test_ctrl_c_in_the_first_milliseconds_is_an_exit_status_not_a_traceback():
     """SIGINT while the interpreter and click load (issue 12, case 14): at a spread of delays
     over start-up, never a traceback; 130 once Python handles SIGINT (before, the default
     action ends the process: -2). A signal inside CPython's own initialisation or runpy's
-    search for the package (frozen frames only, before any code of ours) makes CPython print
-    an error we cannot catch: not counted."""
+    search for the package (frozen frames only, before any code of ours), or inside site's
+    reading of a ``.pth`` file (an editable install's: site prints "Error processing line"
+    and goes on), makes CPython print an error we cannot catch: not counted."""
     codes, delay = [], 0.0
     for _ in range(60):  # delays growing until the command got far enough (a loaded machine starts slowly)
         proc = subprocess.Popen(mocapctl_argv("info", str(ROOT / "data" / "walk.bvh")), env=ENV,
@@ -471,7 +472,7 @@ def test_ctrl_c_in_the_first_milliseconds_is_an_exit_status_not_a_traceback():
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=WAIT)
         delay = delay * 1.25 + 0.004
-        if err.startswith(b"Fatal Python error: init_") or (  # CPython's own start, or runpy
+        if err.startswith((b"Fatal Python error: init_", b"Error processing line")) or (  # CPython's start, site, runpy
                 b"Traceback" in err and b'File "/' not in err):  # finding the package: before
             continue                                             # any code of ours runs
         assert b"Traceback" not in err and b"KeyboardInterrupt" not in err, (delay, err.decode())
