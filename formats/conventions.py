@@ -31,38 +31,105 @@ POSITION_MODES = ("replace", "add")
 #: what :func:`side_of` returns (render's palette and the browser viewer index by these)
 LEFT, CENTRE, RIGHT = 0, 1, 2
 
-# the CMU ASF bone names after their l/r prefix (lhumerus, rfemur ...)
-_ASF_PARTS = {"hipjoint", "femur", "tibia", "foot", "toes", "clavicle", "humerus", "radius",
-              "wrist", "hand", "fingers", "thumb"}
+_WORDS = {"left": LEFT, "l": LEFT, "right": RIGHT, "r": RIGHT}
+_LETTER = {"l": LEFT, "r": RIGHT}
+_OTHER = {"l": "r", "r": "l", "L": "R", "R": "L"}
+# body parts after a lower-case l/r (CMU ASF's lhumerus, rfemur ...): what a name alone is
+# read by; in a take, any lower-case name whose mirror is there too (lknee beside rknee) is sided
+_PARTS = {"hipjoint", "femur", "tibia", "foot", "toes", "clavicle", "humerus", "radius",
+          "wrist", "hand", "fingers", "thumb", "hip", "knee", "ankle", "heel", "toe", "shoulder",
+          "elbow", "arm", "forearm", "leg", "thigh", "shin", "eye"}
 _SEPARATORS = re.compile(r"[_.\- ]+")
+_CAMEL = re.compile(r"[A-Z]?[a-z]+|[A-Z]+(?![a-z])|\d+")  # LeftUpLeg -> Left Up Leg; lThigh -> l Thigh
+_SUFFIXED = re.compile(r"([A-Z][A-Z0-9]*[A-Z])([a-z])")  # ASISl, EPICm, STYLr: an upper-case stem, one letter
 
 
-def side_of(name: str) -> int:
-    """LEFT, RIGHT or CENTRE from a joint or marker name.
+class _Names:
+    """What the other names of a take say about a name's one-letter side spellings."""
 
-    Left (the same with Right/R for right): ``LeftArm``, ``mixamorig:LeftHand``
-    (Mixamo; a namespace before ``:`` is ignored), ``LHipJoint``, ``LASI``,
-    ``LKNE`` (Plug-in Gait), ``L_IAS``, ``LShoulderTop`` (Qualisys),
-    ``L.ASIS``, ``L.Knee`` (OpenSim), ``lThigh``, ``lShldr``, ``lCollar``
-    (DAZ), ``L_Foot``, ``hand.L``, ``Foot_l``, ``Bip01_L_Thigh``,
-    ``lhumerus`` (CMU ASF). A one-letter prefix counts only before a capital,
-    a digit or a separator, so ``LowerBack``, ``Root`` and ``lowerback`` are
-    centre, as are ``C7``, ``STRN``, ``Hips``.
-    """
-    base = name.rsplit(":", 1)[-1].strip()
+    def __init__(self, bases: list[str]):
+        self.bases = set(bases)
+        self.suffixes: dict[str, set[str]] = {}  # upper-case stem -> the letters after it (ASIS: l, r)
+        for base in bases:
+            for token in _SEPARATORS.split(base):
+                m = _SUFFIXED.fullmatch(token)
+                if m:
+                    self.suffixes.setdefault(m[1], set()).add(m[2])
+        prefixed = {b for b in self.bases if _prefixed(b)}
+        # sides spelt as suffixes (ASISl, ASISr) and never as prefixes (LASI, RASI): a leading
+        # L or R is part of the name (Vicon's LARMm, the lower arm's medial marker)
+        self.suffix_sides = (any({"l", "r"} <= s for s in self.suffixes.values())
+                             and not any(_OTHER[b[0]] + b[1:] in prefixed for b in prefixed))
+
+
+def _base(name: str) -> str:
+    return name.rsplit(":", 1)[-1].strip()  # a namespace or subject (mixamorig:, Daphnee:) is not the name
+
+
+def _prefixed(base: str) -> bool:
+    return len(base) > 1 and base[0] in "LR" and (base[1].isupper() or base[1].isdigit())
+
+
+def _side(base: str, names: _Names) -> int:
     low = base.lower()
     if not low:
         return CENTRE
-    tokens = [t for t in _SEPARATORS.split(low) if t]
-    for word, letter, side in (("left", "l", LEFT), ("right", "r", RIGHT)):
-        if word in tokens or letter in tokens:  # Bip01_L_Thigh, hand.L, L_Foot, L.ASIS, BN_Ear_R_01
+    tokens = _SEPARATORS.split(base)
+    for token in tokens:  # Bip01_L_Thigh, hand.L, L.ASIS, l asis, LeftArm, ShoulderLeft, lThigh, LHipJoint
+        words = _CAMEL.findall(token)
+        for w, after in zip(words, words[1:] + [""]):
+            if w.lower() in _WORDS and not after.isdigit():  # not L5 (a lumbar vertebra)
+                return _WORDS[w.lower()]
+    for word, side in (("left", LEFT), ("right", RIGHT)):
+        if low.startswith(word):  # LEFTHIP, leftfoot
             return side
-        if low.startswith(word):  # LeftArm, leftFoot
-            return side
-        if low[0] == letter and len(low) > 1:
-            nxt = base[1]
-            if nxt.isupper() or nxt.isdigit():  # LHipJoint, LASI, R1; DAZ's lThigh, rShldr
-                return side
-            if low[1:] in _ASF_PARTS:  # lhumerus, rfemur
-                return side
+    mirror = _OTHER.get(base[0], "") + base[1:]
+    stem = tokens[0]  # ltoes of ltoes_End
+    if stem[0] in "lr" and stem[1:].isalpha() and stem[1:].islower():  # lhumerus, rfemur; not lowerback
+        if stem[1:] in _PARTS or mirror in names.bases:
+            return _LETTER[stem[0]]
+    if _prefixed(base):  # Plug-in Gait's LASI, RKNE, OpenSim's RUA1; L5 is a lumbar vertebra
+        if mirror in names.bases or not (base[1:].isdigit() or names.suffix_sides):
+            return _LETTER[base[0].lower()]
+    for token in tokens:  # ASISl, ASISr; not EPICl beside EPICm (lateral, medial), STYLr beside STYLu
+        m = _SUFFIXED.fullmatch(token)
+        if m and m[2] in "lr":
+            others = names.suffixes.get(m[1], {m[2]}) - {m[2]}
+            if _OTHER[m[2]] in others or not others:
+                return _LETTER[m[2]]
     return CENTRE
+
+
+def sides_of(names) -> list[int]:
+    """LEFT, RIGHT or CENTRE of each of a take's point names: the side rule, which render,
+    view and every other user of sides call.
+
+    A name says its side in one of these spellings (the same with Right/R/r for right),
+    after a namespace or subject prefix (``mixamorig:``, ``Daphnee:``) is removed:
+
+    * a word ``Left`` (``LeftArm``, ``ShoulderLeft``, ``left_hip``, ``LEFTHIP``);
+    * a one-letter word ``L``/``l`` between separators or before a capital (``L_IAS``,
+      ``L.ASIS``, ``l asis``, ``hand.L``, ``foot_l``, ``Bip01_L_Thigh``, ``LHipJoint``,
+      DAZ's ``lThigh``, ``lShldr``);
+    * ``l`` before a lower-case body part (CMU ASF's ``lhumerus``, ``lfemur``; a take's
+      ``lknee`` beside ``rknee``) — so ``lowerback`` and ``root`` stay centre;
+    * ``L`` before an upper-case stem (Plug-in Gait's ``LASI``, ``LKNE``, ``LT1``), not
+      ``L1``..``L5`` (lumbar vertebrae) unless ``R1`` is there too;
+    * ``l`` after an upper-case stem (``ASISl``), when the take has ``ASISr`` too or no
+      other letter after that stem.
+
+    The other names settle the one-letter spellings that are sometimes not sides: a take
+    that spells its sides ``ASISl``/``ASISr`` and has no ``LASI``/``RASI`` pair reads
+    ``LARMm`` as the lower arm's medial marker (centre), and ``EPICl`` beside ``EPICm``
+    or ``STYLr`` beside ``STYLu`` as lateral/medial, radial/ulnar: centre. Centre too:
+    ``C7``, ``STRN``, ``CLAV``, ``T10``, ``Hips``, ``LowerBack``, ``Spine``, ``root``.
+    """
+    bases = [_base(str(n)) for n in names]
+    context = _Names(bases)
+    return [_side(b, context) for b in bases]
+
+
+def side_of(name: str) -> int:
+    """LEFT, RIGHT or CENTRE of one name read alone (:func:`sides_of` of ``[name]``); a
+    take's names are better read together, by :func:`sides_of`."""
+    return sides_of([name])[0]

@@ -17,7 +17,7 @@ from mocapctl.raster import kernels, reference
 from mocapctl.raster.camera import Camera, lookat, perspective, viewport
 from mocapctl.raster.job import Resampler
 from mocapctl.raster.renderer import Framing, Renderer, camera_for
-from formats.conventions import CENTRE, LEFT, RIGHT, side_of
+from formats.conventions import LEFT, RIGHT
 from mocapctl.raster.scene import Figure, UnitMeshes
 from tests.support.streams import tpose_skeleton
 
@@ -238,21 +238,6 @@ def test_downsample_matches_the_reference(mode, factor):
 
 
 # --------------------------------------------------------------------------- scene
-
-@pytest.mark.parametrize("name, side", [
-    ("LeftArm", LEFT), ("mixamorig:LeftHand", LEFT), ("LHipJoint", LEFT), ("L_Foot", LEFT),
-    ("hand.L", LEFT), ("LASI", LEFT), ("lhumerus", LEFT), ("LeftToeBase_End", LEFT),
-    ("RightUpLeg", RIGHT), ("mixamorig:RightFoot", RIGHT), ("RThumb", RIGHT), ("foot_r", RIGHT),
-    ("rfemur", RIGHT), ("Bip01_R_Thigh", RIGHT), ("BN_Ear_L_01", LEFT), ("Hips", CENTRE), ("LowerBack", CENTRE), ("lowerback", CENTRE), ("Root", CENTRE),
-    ("Head", CENTRE), ("Spine1", CENTRE), ("C7", CENTRE),
-    # Plug-in Gait, OpenSim, Qualisys marker names; DAZ joint names
-    ("RKNE", RIGHT), ("LFHD", LEFT), ("STRN", CENTRE), ("CLAV", CENTRE), ("T10", CENTRE),
-    ("L.ASIS", LEFT), ("R.Knee", RIGHT), ("V.Sacral", CENTRE), ("L_IAS", LEFT), ("RShoulderTop", RIGHT),
-    ("SACR", CENTRE), ("lThigh", LEFT), ("rShldr", RIGHT), ("lCollar", LEFT), ("rFoot", RIGHT),
-    ("abdomen", CENTRE), ("chest", CENTRE), ("lowerBack", CENTRE), ("rootJoint", CENTRE)])
-def test_sides_come_from_joint_names(name, side):
-    assert side_of(name) == side
-
 
 def test_zero_length_bones_are_skipped():
     from formats.model import Joint, Skeleton

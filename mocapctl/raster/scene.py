@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from formats._text import figure_size
-from formats.conventions import CENTRE, side_of
+from formats.conventions import CENTRE, sides_of
 from mocapctl.raster.survey import LINK_SAMPLE
 
 # default palette (linear 0..1 RGB), indexed by side (formats.conventions.LEFT ...): left blue, centre grey, right orange-red
@@ -149,7 +149,7 @@ class Figure:
         self.bone_radius = float(bone_radius)
         self.taper = float(taper)
         names = list(names) if names is not None else [""] * count
-        sides = np.array([side_of(n) for n in names], dtype=np.int64)
+        sides = np.array(sides_of(names), dtype=np.int64)
         self.sides = sides
         bones = []
         if parents is not None:

@@ -22,7 +22,7 @@ from typing import Iterator
 
 import numpy as np
 
-from formats.conventions import side_of
+from formats.conventions import sides_of
 from mocapctl.raster.errors import RenderError
 
 #: frames per binary block of a file's take (a message of at most ~BLOCK * points * 12 bytes)
@@ -56,7 +56,7 @@ def header_message(*, mode: str, name: str, header, hierarchy, names: list[str],
     names = list(names) if names else [str(i) for i in range(count)]
     return {"type": "header", "mode": mode, "name": name, "kind": header.kind,
             "frame_rate": header.frame_rate, "frame_count": header.frame_count, "units": header.units,
-            "count": count, "names": names, "sides": [side_of(n) for n in names],
+            "count": count, "names": names, "sides": sides_of(names),
             "palette": _palette(), "bones": _bones(hierarchy, count), "markers": markers}
 
 
