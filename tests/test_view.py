@@ -253,6 +253,62 @@ def test_a_marker_take_is_dots_and_a_hierarchy_gives_it_bones_and_sides():
         LiveSource(header, iter(()), "<test>", hierarchy=short)
 
 
+def _render_figure(take):
+    """The figure render draws of ``take`` (a ``mocapctl.raster.takes`` Take), at its framing's scale."""
+    from mocapctl.raster.job import figure_for
+
+    return figure_for(take, take.survey.framing().scale)
+
+
+def test_a_marker_take_s_page_gets_render_s_links_and_dot_size(corpus):
+    import formats
+    from mocapctl.raster.scene import SIDE_RGB
+    from mocapctl.raster.takes import from_file
+    from mocapctl.view.sources import FileSource
+
+    path = str(corpus / "opensim_test_walking.c3d")
+    m = FileSource(formats.open(path)).message
+    figure = _render_figure(from_file(formats.open(path)))
+    assert len(figure.bones) > 20  # render links this take's segments
+    assert m["links"] == figure.bones.tolist()
+    faces = len(figure.meshes.capsule_faces)  # each link in the colour render gives it
+    np.testing.assert_array_equal(figure.face_rgb[:len(figure.bones) * faces:faces], SIDE_RGB[m["link_sides"]])
+    assert m["radius"] == figure.joint_radius and m["bone_radius"] == figure.bone_radius
+    assert m["scale"] == pytest.approx(1700, rel=0.2)  # mm: a person, not the lab
+    assert m["radius"] < 0.02 * m["scale"]  # dots a fiftieth of the figure, not 25 px whatever its size
+
+
+def test_a_skeleton_s_page_gets_render_s_sizes_and_no_links():
+    import formats
+    from mocapctl.raster.takes import from_file
+    from mocapctl.view.sources import FileSource
+
+    path = str(DATA / "walk.bvh")
+    m = FileSource(formats.open(path)).message
+    figure = _render_figure(from_file(formats.open(path)))
+    assert m["links"] == [] and m["radius"] == figure.joint_radius and m["bone_radius"] == figure.bone_radius
+
+
+def test_a_live_marker_stream_s_page_gets_render_s_links_after_its_first_second():
+    import formats
+    from mocapctl.raster.takes import from_reader
+    from mocapctl.view.sources import LiveSource
+
+    stream = main_cli("capture", "--device", f"aoa:{DATA / 'walk.aoa'}").stdout
+    live = LiveSource(*(lambda r: (r.header, r.batches(7)))(formats.stream.StreamReader(io.BytesIO(stream), "<t>")),
+                      "<t>")
+    assert live.message["links"] == [] and live.message["radius"] is None  # not known before the frames
+    live.start()
+    live._thread.join(timeout=60)
+    assert live.ended == "complete" and live.figure["type"] == "figure"
+    reader = formats.stream.StreamReader(io.BytesIO(stream), "<t>")
+    take = from_reader(reader, head=round(reader.header.frame_rate))  # render of a stream: its first second
+    figure = _render_figure(take)
+    assert len(figure.bones) >= 22  # its segments (a marker at each joint: the bones and more)
+    assert live.figure["links"] == figure.bones.tolist()
+    assert live.figure["radius"] == figure.joint_radius and live.figure["bone_radius"] == figure.bone_radius
+
+
 def test_up_turns_the_take_for_files_and_streams():
     import formats
     from mocapctl.view.sources import FileSource, LiveSource
@@ -418,10 +474,16 @@ def test_a_served_stream_is_watched_live(scheme):
         async def read(count):
             async with websockets.connect(f"ws://127.0.0.1:{port}/stream",
                                           origin=f"http://127.0.0.1:{port}", open_timeout=20) as ws:
-                return [await asyncio.wait_for(ws.recv(), 20) for _ in range(count)]
+                out = [await asyncio.wait_for(ws.recv(), 20)]
+                while sum(isinstance(m, bytes) for m in out) < count and len(out) < count + 3:
+                    out.append(await asyncio.wait_for(ws.recv(), 20))
+                return out
 
-        messages = asyncio.run(asyncio.wait_for(read(4), 60))
+        messages = asyncio.run(asyncio.wait_for(read(3), 60))
     header = json.loads(messages[0])
     assert header["type"] == "header" and header["mode"] == "live" and header["count"] == 23
-    indices = [np.frombuffer(m[:8], "<f8")[0] for m in messages[1:]]
-    assert all(isinstance(m, bytes) for m in messages[1:]) and indices == sorted(indices)
+    frames = [m for m in messages[1:] if isinstance(m, bytes)]
+    # besides the frames, at most the figure's sizes, once the first second is in
+    assert [json.loads(m)["type"] for m in messages[1:] if not isinstance(m, bytes)] in ([], ["figure"])
+    indices = [np.frombuffer(m[:8], "<f8")[0] for m in frames]
+    assert len(frames) == 3 and indices == sorted(indices)

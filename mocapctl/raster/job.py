@@ -158,7 +158,7 @@ def write(take, output: str, kind: str, opts: Options, force: bool = False, inpu
 
 def figure_for(take, scale: float, camera: Camera | None = None, ssaa: int = 1):
     """The figure of ``take``; with a camera, meshes as fine as the figure's size on screen needs."""
-    from mocapctl.raster.scene import Figure, UnitMeshes
+    from mocapctl.raster.scene import Figure, UnitMeshes, links_of
 
     meshes = None
     if camera is not None:
@@ -166,8 +166,8 @@ def figure_for(take, scale: float, camera: Camera | None = None, ssaa: int = 1):
         px = camera.height * ssaa / 2.0 / math.tan(math.radians(camera.fovy) / 2.0) / camera.distance
         meshes = UnitMeshes.for_pixels(0.02 * scale * px, 0.014 * scale * px)
     if take.markers:
-        return Figure.for_markers(take.count, take.names, take.hierarchy, scale, take.survey.link_frames,
-                                  meshes=meshes)
+        return Figure.for_markers(take.count, take.names, take.hierarchy, scale,
+                                  links_of(True, take.hierarchy, take.survey.link_frames, scale), meshes=meshes)
     return Figure.for_skeleton(take.hierarchy, scale, meshes=meshes)
 
 
@@ -207,12 +207,13 @@ def render_still(take, opts: Options):
 def posed_mesh(take, frame: int):
     """The figure of one frame as a trimesh mesh (world coordinates, the take's units)."""
     framing = take.survey.framing()
-    from mocapctl.raster.scene import Figure, UnitMeshes
+    from mocapctl.raster.scene import Figure, UnitMeshes, links_of
 
     fine = UnitMeshes.make((16, 8), 2)  # a mesh file is looked at closely
     if take.markers:
         figure = Figure.for_markers(take.count, take.names, take.hierarchy, framing.scale,
-                                    take.survey.link_frames, meshes=fine)
+                                    links_of(True, take.hierarchy, take.survey.link_frames, framing.scale),
+                                    meshes=fine)
     else:
         figure = Figure.for_skeleton(take.hierarchy, framing.scale, meshes=fine)
     return figure.trimesh(_pick_frame(take, frame))

@@ -42,6 +42,31 @@ LINK_REACH = 0.35  # links no longer than this share of the figure's size
 LINKS_PER_MARKER = 3  # each marker keeps its nearest rigid partners only
 
 
+#: sphere and bone radii, as shares of the figure's size (``Framing.scale``): a skeleton's
+#: joints, markers with a hierarchy's bones, markers with links (render's, and view's page's)
+RADII = {"skeleton": (0.022, 0.016), "hierarchy": (0.018, 0.010), "markers": (0.016, 0.0045)}
+
+
+def figure_kind(markers: bool, hierarchy) -> str:
+    """Which of ``RADII`` a take is drawn as."""
+    return "skeleton" if not markers else "markers" if hierarchy is None else "hierarchy"
+
+
+def links_of(markers: bool, hierarchy, link_frames, scale: float) -> np.ndarray:
+    """The links drawn between a take's markers: :func:`rigid_links` of the frames its survey
+    kept (``Survey.link_frames``) for a marker take without a hierarchy, else none. What
+    render draws and what view sends its page."""
+    if figure_kind(markers, hierarchy) != "markers" or link_frames is None or not len(link_frames):
+        return np.zeros((0, 2), dtype=np.int64)
+    return rigid_links(link_frames, None, scale)
+
+
+def link_sides(sides, links) -> list[int]:
+    """The side of each link: the side both its markers are on, else centre."""
+    sides = np.asarray(sides, dtype=np.int64)
+    return [int(sides[a]) if sides[a] == sides[b] else CENTRE for a, b in np.asarray(links).reshape(-1, 2)]
+
+
 def rigid_links(positions: np.ndarray, names=None, size: float | None = None) -> np.ndarray:
     """``(L, 2)`` index pairs of markers that stay the same distance apart over ``(F, M, 3)``
     positions (NaN: not seen): the markers of one body segment.
@@ -173,9 +198,9 @@ class Figure:
                     kept[key] = len(bones)
                 bones.append((j, int(p)))
         bone_sides = [int(sides[j]) for j, _ in bones]
-        for a, b in (() if links is None else np.asarray(links, dtype=np.int64).reshape(-1, 2)):
-            bones.append((int(a), int(b)))  # a link: the side both ends are on, else centre
-            bone_sides.append(int(sides[a]) if sides[a] == sides[b] else CENTRE)
+        links = np.zeros((0, 2), dtype=np.int64) if links is None else np.asarray(links, dtype=np.int64).reshape(-1, 2)
+        bones.extend((int(a), int(b)) for a, b in links)
+        bone_sides.extend(link_sides(sides, links))
         self.bones = np.array(bones, dtype=np.int64).reshape(-1, 2)  # (B, 2): child, parent
         nb = len(self.bones)
         vc, vs = len(m.capsule_t), len(m.sphere)
@@ -199,19 +224,21 @@ class Figure:
 
     @classmethod
     def for_skeleton(cls, skeleton, scale: float, **kw) -> "Figure":
+        joint, bone = RADII["skeleton"]
         return cls(len(skeleton), skeleton.parents, skeleton.names, skeleton.offsets,
-                   joint_radius=0.022 * scale, bone_radius=0.016 * scale, **kw)
+                   joint_radius=joint * scale, bone_radius=bone * scale, **kw)
 
     @classmethod
-    def for_markers(cls, count: int, names=None, hierarchy=None, scale: float = 1.0, positions=None,
+    def for_markers(cls, count: int, names=None, hierarchy=None, scale: float = 1.0, links=None,
                     **kw) -> "Figure":
-        """Spheres for markers, with the hierarchy's bones between them, else thin links
-        between the rigid pairs ``positions`` (the take's frames) show (:func:`rigid_links`)."""
+        """Spheres for markers, with the hierarchy's bones between them, else thin ``links``
+        between them (:func:`links_of`)."""
         if hierarchy is not None:
+            joint, bone = RADII["hierarchy"]
             return cls(count, hierarchy.parents, names if names is not None else hierarchy.names,
-                       hierarchy.offsets, joint_radius=0.018 * scale, bone_radius=0.010 * scale, **kw)
-        links = None if positions is None else rigid_links(positions, names, scale)
-        return cls(count, None, names, joint_radius=0.016 * scale, bone_radius=0.0045 * scale, taper=0.0,
+                       hierarchy.offsets, joint_radius=joint * scale, bone_radius=bone * scale, **kw)
+        joint, bone = RADII["markers"]
+        return cls(count, None, names, joint_radius=joint * scale, bone_radius=bone * scale, taper=0.0,
                    links=links, **kw)
 
     def pose(self, positions: np.ndarray, vertices: np.ndarray | None = None,

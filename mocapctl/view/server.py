@@ -12,7 +12,9 @@ origin (no other site in the browser can read the frames).
 On ``/stream`` a page gets the source's header message (JSON), then, for a
 file, every frame in binary blocks; for a live source, the latest frame each
 time one is published and the socket can take it (a page that reads slowly
-gets fewer frames, never older ones), and an ``end`` message when the input ends.
+gets fewer frames, never older ones), a ``figure`` message (the figure's sizes and
+links, ``sources.figure_message``) once its first second is in, and an ``end``
+message when the input ends.
 """
 
 from __future__ import annotations
@@ -156,10 +158,13 @@ class ViewServer:
             self.clients -= 1
 
     async def _live(self, ws) -> None:
-        source, seen = self.source, 0
+        source, seen, figure = self.source, 0, False
         while True:
             latest = source.latest
-            if latest is not None and latest.seq != seen:
+            if not figure and source.figure is not None:  # the figure's sizes and links: once known
+                figure = True
+                await ws.send(json.dumps(source.figure))
+            elif latest is not None and latest.seq != seen:
                 seen = latest.seq
                 await ws.send(source.frame_message(latest))  # waits while the page is behind
             elif source.ended is not None:

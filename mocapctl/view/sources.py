@@ -50,14 +50,31 @@ def _bones(hierarchy, count: int) -> list[list[int]]:
 def header_message(*, mode: str, name: str, header, hierarchy, names: list[str], count: int,
                    markers: bool) -> dict:
     """The first message to a page: what the points are and how to draw them (unnamed
-    markers take the names of their hierarchy's joints, as in render)."""
+    markers take the names of their hierarchy's joints, as in render). The figure's
+    sizes and links (:func:`figure_message`) come with it for a file, after the first
+    second of frames for a live stream."""
     if not names and hierarchy is not None:
         names = hierarchy.names
     names = list(names) if names else [str(i) for i in range(count)]
     return {"type": "header", "mode": mode, "name": name, "kind": header.kind,
             "frame_rate": header.frame_rate, "frame_count": header.frame_count, "units": header.units,
             "count": count, "names": names, "sides": sides_of(names),
-            "palette": _palette(), "bones": _bones(hierarchy, count), "markers": markers}
+            "palette": _palette(), "bones": _bones(hierarchy, count), "markers": markers,
+            "links": [], "link_sides": [], "scale": None, "radius": None, "bone_radius": None}
+
+
+def figure_message(survey, markers: bool, hierarchy, sides) -> dict:
+    """How big render draws the figure and which markers it links (``mocapctl.raster.scene``:
+    ``RADII``, ``links_of``), from a :class:`~mocapctl.raster.survey.Survey` of the take (a
+    file's every frame, a live stream's first second, as render surveys them): the figure's
+    size, the dots' and bones' radii in the take's units, the links and their sides."""
+    from mocapctl.raster.scene import RADII, figure_kind, link_sides, links_of
+
+    scale = survey.framing().scale
+    links = links_of(markers, hierarchy, survey.link_frames, scale)
+    joint, bone = RADII[figure_kind(markers, hierarchy)]
+    return {"type": "figure", "scale": scale, "radius": joint * scale, "bone_radius": bone * scale,
+            "links": links.tolist(), "link_sides": link_sides(sides, links)}
 
 
 def block_message(first_index: int, positions: np.ndarray, time_s: float = 0.0, wall: float = 0.0) -> bytes:
@@ -86,6 +103,8 @@ class FileSource:
                                       hierarchy=take.hierarchy, names=take.names, count=take.count,
                                       markers=take.markers)
         self.message["frame_count"] = self.frame_count
+        figure = figure_message(take.survey, take.markers, take.hierarchy, self.message["sides"])
+        self.message.update({k: v for k, v in figure.items() if k != "type"})
 
     def blocks(self):
         for start in range(0, self.frame_count, BLOCK):
@@ -141,6 +160,11 @@ class LiveSource:
                                       names=header.names, count=self.count,
                                       markers=header.markers is not None)
         self.latest: Latest | None = None
+        #: the figure_message of the first second's frames, once they are in (or the input ended)
+        self.figure: dict | None = None
+        self._hierarchy = header.skeleton if hierarchy is None else hierarchy
+        self._first: list[np.ndarray] = []  # the first second's positions, for the figure
+        self._second = max(1, int(round(header.frame_rate or 1)))
         self.frames_read = 0
         self.ended: str | None = None  # the end reason, once the input ended
         self.error: BaseException | None = None
@@ -176,6 +200,8 @@ class LiveSource:
                     reason = "stopped"
                     break
                 self.frames_read += len(batch)
+                if self.figure is None:
+                    self._survey(batch)
                 frame = batch[-1]  # the latest wins: the others are never drawn
                 wall = frame.get("wall")
                 self.latest = Latest(self.frames_read, int(frame["index"]), float(frame["time"]),
@@ -187,8 +213,24 @@ class LiveSource:
         except BaseException as e:  # noqa: BLE001 - handed to the main thread, which raises it
             self.error = e
             reason = "failed"
+        if self.figure is None and self._first:
+            self._survey([])
         self.ended = reason
         self.on_end()
+
+    def _survey(self, batch: list[dict]) -> None:
+        """Keep the positions of the first second's frames; with the last, make ``figure``."""
+        from mocapctl.raster.survey import Survey
+
+        for frame in batch[:self._second - len(self._first)]:
+            self._first.append(self._positions(frame))
+        if len(self._first) >= self._second or not batch:
+            first = np.stack(self._first)
+            if np.isfinite(first).all(axis=2).any():
+                self.figure = figure_message(Survey.of([first], len(first), self.name),
+                                             self.message["markers"], self._hierarchy, self.message["sides"])
+            else:
+                self.figure = {"type": "figure"}
 
     def end_message(self) -> dict:
         return {"type": "end", "reason": self.ended, "frames": self.frames_read,

@@ -1,9 +1,11 @@
 // mocapctl view: the page. Draws the frames `mocapctl view` sends over /stream on a 2D canvas.
 //
 // Messages (mocapctl/view/server.py): a JSON header (names, side of each point, bones, palette,
-// mode "file" or "live"), then binary blocks: four float64 (first index, frame count, time in s,
+// mode "file" or "live"; the figure's size, dot and bone radii and the links between markers, as
+// render draws them), then binary blocks: four float64 (first index, frame count, time in s,
 // wall clock in Unix s, 0 when unknown) and float32 positions (frames x points x 3, NaN: not seen),
-// Y up; for live input a JSON "end" message when the input ends.
+// Y up; for live input a JSON "figure" message (size, radii, links) after its first second,
+// and a JSON "end" message when the input ends.
 // #status always reads "frame N ..." with N the index of the frame on screen.
 
 const canvas = document.getElementById("view");
@@ -49,6 +51,9 @@ function onJson(msg) {
     } else {
       liveEl.hidden = false;
     }
+  } else if (msg.type === "figure") {
+    Object.assign(header, msg, { type: "header" });
+    if (header.scale) cam.scale = header.scale;
   } else if (msg.type === "end") {
     live.ended = msg.error ? `input failed: ${msg.error}` : `input ended (${msg.reason}, ${msg.frames} frames)`;
   }
@@ -82,7 +87,7 @@ function frame(points) {
   cam.dist = size / 2 / Math.tan(FOV / 2) * 1.15 + size * 0.1;
   cam.ground = lo[1];
   cam.extent = Math.max(hi[0] - lo[0], hi[2] - lo[2], size / 2);
-  cam.scale = header.mode === "file" ? figureSize(points) : size;
+  cam.scale = header.scale || (header.mode === "file" ? figureSize(points) : size);
   cam.framed = true;
 }
 
@@ -214,7 +219,7 @@ function shadow(v, points) {
   g.lineCap = "round";
   g.lineWidth = Math.max(2, 0.02 * cam.scale * v.focal / cam.dist);
   const at = (i) => [points[3 * i], cam.ground, points[3 * i + 2]];
-  for (const [a, b] of header.bones) {
+  for (const [a, b] of header.bones.concat(header.links)) {
     if (!Number.isNaN(points[3 * a]) && !Number.isNaN(points[3 * b])) line(v, at(a), at(b));
   }
 }
@@ -226,12 +231,16 @@ function figure(v, points) {
     const p = [points[3 * i], points[3 * i + 1], points[3 * i + 2]];
     cams.push(Number.isNaN(p[0]) || Number.isNaN(p[1]) || Number.isNaN(p[2]) ? null : toCamera(v, p));
   }
-  const radius = cam.scale * (header.bones.length ? 0.012 : 0.016);
+  // render's sizes (header.radius, header.bone_radius: world units) once known
+  const radius = header.radius || cam.scale * (header.bones.length ? 0.012 : 0.016) * 1.3;
+  const boneRadius = header.bone_radius || cam.scale * (header.bones.length ? 0.012 : 0.005);
   const items = [];
-  for (const [a, b] of header.bones) {
+  const segment = (a, b, side) => {
     const ca = cams[a], cb = cams[b];
-    if (ca && cb && ca[2] > v.near && cb[2] > v.near) items.push({ z: (ca[2] + cb[2]) / 2, bone: [ca, cb], side: sides[b] });
-  }
+    if (ca && cb && ca[2] > v.near && cb[2] > v.near) items.push({ z: (ca[2] + cb[2]) / 2, bone: [ca, cb], side });
+  };
+  for (const [a, b] of header.bones) segment(a, b, sides[b]);
+  header.links.forEach(([a, b], i) => segment(a, b, header.link_sides[i]));
   cams.forEach((c, i) => { if (c && c[2] > v.near) items.push({ z: c[2], dot: c, side: sides[i] }); });
   items.sort((x, y) => y.z - x.z);
   g.lineCap = "round";
@@ -239,12 +248,12 @@ function figure(v, points) {
     if (it.bone) {
       const [x0, y0] = toScreen(v, it.bone[0]), [x1, y1] = toScreen(v, it.bone[1]);
       g.strokeStyle = colours[it.side];
-      g.lineWidth = Math.max(2, 2 * radius * v.focal / it.z);
+      g.lineWidth = Math.max(1, 2 * boneRadius * v.focal / it.z);
       g.beginPath(); g.moveTo(x0, y0); g.lineTo(x1, y1); g.stroke();
     } else {
       const [x, y] = toScreen(v, it.dot);
       g.fillStyle = shade(colours[it.side], 0.8);
-      g.beginPath(); g.arc(x, y, Math.max(2, 1.3 * radius * v.focal / it.z), 0, 2 * Math.PI); g.fill();
+      g.beginPath(); g.arc(x, y, Math.max(1.5, radius * v.focal / it.z), 0, 2 * Math.PI); g.fill();
     }
   }
 }
