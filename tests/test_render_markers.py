@@ -76,7 +76,7 @@ def test_the_camera_frames_a_walking_figure_so_that_it_fills_the_picture(corpus)
     frame = _frames(_c3d_take(corpus))[400]
     auto = _figure_pixels(take, job.Options(width=640, height=360), frame)
     fixed = _figure_pixels(take, job.Options(width=640, height=360, camera="fixed"), frame)
-    assert auto > 0.5 > 0.25 > fixed  # auto follows: the figure, not the path, fills the frame
+    assert auto > 0.5 > fixed  # auto follows: the figure, not the path, fills the frame
     opts = job.Options(camera="fixed")
     job._setup(take, opts)
     assert opts.follow is False
@@ -84,15 +84,54 @@ def test_the_camera_frames_a_walking_figure_so_that_it_fills_the_picture(corpus)
 
 def test_auto_follows_a_take_that_travels_and_not_one_on_the_spot():
     from mocapctl.raster.camera import follows
-    from mocapctl.raster.renderer import Framing
+
+    def auto(pos):
+        take = takes.Take(30.0, pos.shape[1], None, None, True, pos, iter(()), len(pos), "<t>")
+        take.survey = takes.Survey.of([pos], len(pos))
+        opts = job.Options(width=1280, height=720)
+        job._setup(take, opts)
+        return opts.follow
 
     with formats.open(DATA / "walk.aoa") as f:
         pos = _frames(takes.from_file(f, note=lambda _: None))  # every frame (an AOA is read in blocks)
-    walking = Framing.of(pos)
-    on_the_spot = Framing.of(pos - pos.mean(axis=1, keepdims=True))
-    assert follows("auto", walking.radius, walking.scale)
-    assert not follows("auto", on_the_spot.radius, on_the_spot.scale)
-    assert follows("follow", 1.0, 10.0) and not follows("fixed", 10.0, 1.0)
+    assert auto(pos)  # it walks 2.3 figure sizes
+    assert not auto(pos - pos.mean(axis=1, keepdims=True) + pos[:1].mean(axis=1, keepdims=True))
+    assert follows("auto", 0.3, 0.6) and not follows("auto", 0.6, 0.7) and not follows("auto", 0.45, 0.5)
+    assert follows("follow") and not follows("fixed", 0.1, 0.9)
+
+
+def _shortened(path: str, keep: float, out) -> str:
+    """The take at ``path`` with its travel shortened to ``keep`` of it (the figure's moves
+    kept, its path drawn in towards its start), written as a TRC file ``out``."""
+    with formats.open(path) as f:
+        take = takes.from_file(f, note=lambda _: None)
+        pos = _frames(take)
+    centre = np.nanmean(pos, axis=1, keepdims=True)
+    drift = (centre - centre[:1]) * np.array([1.0, 0.0, 1.0])
+    short = pos - (1.0 - keep) * drift
+    formats.open(str(out), writing=True).write(
+        formats.model.MarkerTake(short, take.frame_rate, list(take.names), units="cm"))
+    return str(out)
+
+
+@pytest.mark.parametrize("source", ["stroll", "walk.bvh", "opensim_test_walking.c3d", "cmu_01.asf"])
+def test_the_default_camera_fills_half_the_picture_s_height_with_a_figure_that_travels(
+        source, corpus, tmp_path):
+    """Measured on the frames render draws at 1280x720 (5 per second): the rows
+    where they differ from the ground behind the figure. ``stroll``: the sample's walk with its
+    path drawn in to 60 % (its bounds 0.9 figure sizes), which a camera fitting the whole path's
+    bounding sphere to the picture's height showed at 44 % (and did not follow)."""
+    from tests.support.framing import fill
+
+    path = {"stroll": lambda: _shortened(str(DATA / "walk.bvh"), 0.6, tmp_path / "stroll.trc"),
+            "walk.bvh": lambda: str(DATA / "walk.bvh"),
+            "cmu_01.asf": lambda: f"{corpus / 'cmu_01.asf'}?motion=cmu_01_01.amc"}.get(
+        source, lambda: str(corpus / source))()
+    drawn = fill(path, 1280, 720, fps=5.0)
+    assert drawn.median >= 0.5, drawn.heights
+    assert drawn.touches == 0  # the whole figure in the picture, every frame
+    fixed = fill(path, 1280, 720, camera="fixed", fps=5.0)
+    assert fixed.touches == 0 and fixed.heights.min() > 0  # --camera fixed: the whole take in view
 
 
 def test_render_of_a_c3d_marker_take_writes_a_still_with_links(corpus, run_cli, tmp_path):

@@ -6,8 +6,10 @@
   (col, row) covering [col, col+1) x [row, row+1) (its centre at +0.5), depth
   z in [0, 1] (0 at the near plane).
 
-``follows(mode, radius, scale)`` decides ``render --camera auto``: follow the
-figure when the take's path is much wider than the figure.
+``fit_box_distance`` backs an orbit camera off until a box (the whole take's
+bounds) fits the picture, each corner within its width and height;
+``follows(mode, fill)`` decides ``render --camera auto``: follow the figure when
+that fixed view would show it smaller than ``FILL`` of the picture's height.
 
 ``Camera`` bundles an orbit camera (azimuth about the world's +Y from +Z,
 elevation above the ground plane, distance from the target) with its image
@@ -75,19 +77,46 @@ def orbit_eye(target, azimuth_deg: float, elevation_deg: float, distance: float)
     return np.asarray(target, dtype=np.float64) + distance * d
 
 
-#: ``--camera`` choices: ``auto`` follows a take whose bounds are wider than TRAVEL figures
+#: ``--camera`` choices: ``auto`` follows a take whose whole path, framed, leaves the figure small
 CAMERA_MODES = ("auto", "fixed", "follow")
-TRAVEL = 1.0  # bounding radius of the whole take / the figure's size beyond which auto follows
+FILL = 0.55  # the share of the picture's height below which auto follows (the figure at the path's centre)
+GAIN = 1.15  # ... if following shows the figure at least this much bigger (a camera kept still otherwise)
 
 
-def follows(mode: str, radius: float, scale: float) -> bool:
+def follows(mode: str, still: float = 0.0, following: float = 1.0) -> bool:
     """Whether the camera follows the figure: ``follow`` always, ``fixed`` never, ``auto``
-    when the bounding sphere of everything framed (``radius``: of the whole take, bounds
-    that can be gathered chunk by chunk) is more than ``TRAVEL`` times the figure's size
-    (``scale``): a walk across the lab, not a figure turning on the spot."""
+    when the fixed camera that frames the whole take (a file: all of it; a stream: its first
+    second) would show the figure at ``still`` of the picture's height, less than ``FILL``,
+    and a camera that follows it would show it ``GAIN`` times bigger or more (at
+    ``following``): a walk across the lab, not a figure turning on the spot, which stays
+    in a still frame."""
     if mode not in CAMERA_MODES:
         raise ValueError(f"camera mode must be one of {', '.join(CAMERA_MODES)}, not {mode!r}")
-    return mode == "follow" or (mode == "auto" and radius > TRAVEL * scale)
+    return mode == "follow" or (mode == "auto" and still < FILL and following >= GAIN * still)
+
+
+def fill_at(height: float, distance: float, fovy_deg: float) -> float:
+    """The share of the picture's height an upright figure ``height`` tall takes at ``distance``."""
+    return height / (2.0 * distance * math.tan(math.radians(fovy_deg) / 2.0))
+
+
+def fit_box_distance(lo, hi, target, azimuth_deg: float, elevation_deg: float, fovy_deg: float,
+                     aspect: float, margin: float = 1.15) -> float:
+    """The distance at which an orbit camera aimed at ``target`` sees every corner of the box
+    ``lo``..``hi`` inside the picture, ``margin`` times inside its edges: a take's path framed
+    by the width a wide picture has, not by the bounding sphere fitted to its height."""
+    az, el = math.radians(azimuth_deg), math.radians(elevation_deg)
+    back = np.array([math.cos(el) * math.sin(az), math.sin(el), math.cos(el) * math.cos(az)])  # to the eye
+    side = np.cross(-back, UP)
+    side = side / np.linalg.norm(side) if np.linalg.norm(side) > 1e-12 else np.array([1.0, 0.0, 0.0])
+    up = np.cross(side, -back)
+    lo, hi = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
+    corners = np.array([[(lo, hi)[i >> k & 1][k] for k in range(3)] for i in range(8)]) - target
+    tan_v = math.tan(math.radians(fovy_deg) / 2.0) / margin
+    tan_h = tan_v * aspect
+    toward = corners @ back  # how much nearer the camera each corner is than the target
+    need = np.maximum(np.abs(corners @ side) / tan_h, np.abs(corners @ up) / tan_v) + toward
+    return float(max(need.max(), 1e-9))
 
 
 def fit_distance(radius: float, fovy_deg: float, aspect: float, margin: float = 1.08) -> float:

@@ -19,7 +19,7 @@ import numpy as np
 
 import formats
 from mocapctl.raster import takes
-from mocapctl.raster.camera import Camera, follows
+from mocapctl.raster.camera import Camera, fill_at, follows
 from mocapctl.raster.errors import RenderError
 from mocapctl.raster.renderer import Renderer, Style, camera_for
 
@@ -187,7 +187,13 @@ def _pick_frame(take, n: int) -> np.ndarray:
 
 def _setup(take, opts: Options, first=None):
     framing = take.survey.framing()
-    opts.follow = follows("follow" if opts.follow else opts.camera, framing.radius, framing.scale)
+    mode = "follow" if opts.follow else opts.camera
+    fills = ()
+    if mode == "auto":  # how big the figure would be in the still frame of the whole take, and followed
+        fills = tuple(fill_at(framing.height or 0.0, c.distance, c.fovy) for c in (
+            camera_for(f, opts.width, opts.height, opts.azimuth, opts.elevation)
+            for f in (framing, framing.around(framing.center))))
+    opts.follow = follows(mode, *fills)
     if opts.follow:
         c = _centroid(take.head[0] if first is None else first)
         center = framing.center.copy() if c is None else np.array([c[0], framing.center[1], c[2]])

@@ -10,12 +10,13 @@ buffers are allocated once, in ``__init__``.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from mocapctl.raster.camera import Camera, fit_distance, normalize
+from mocapctl.raster.camera import Camera, fit_box_distance, fit_distance, normalize
 from mocapctl.raster.errors import RenderError
 
 
@@ -41,13 +42,19 @@ class Framing:
     ``center`` and ``radius``: the bounding sphere of everything framed;
     ``scale``: the size of the figure itself (the largest bounding-box
     diagonal of a single frame), which sets sphere, bone, checker and shadow
-    sizes; ``ground_y``: the lowest point (minus a joint radius).
+    sizes; ``ground_y``: the lowest point (minus a joint radius); ``lo``, ``hi``:
+    the box of everything framed (None: only the sphere is known, as for
+    ``--follow``), which the camera fits tighter than the sphere; ``height``: the
+    figure's typical height (the median over frames; None: not known).
     """
 
     center: np.ndarray
     radius: float
     scale: float
     ground_y: float
+    lo: np.ndarray | None = None
+    hi: np.ndarray | None = None
+    height: float | None = None
 
     @classmethod
     def of(cls, positions: np.ndarray) -> "Framing":
@@ -59,27 +66,34 @@ class Framing:
         return Survey.of([p], len(p)).framing()
 
     @classmethod
-    def of_bounds(cls, lo, hi, scale: float) -> "Framing":
-        """The framing of points within ``lo``..``hi`` (per axis) of a figure of size ``scale``."""
+    def of_bounds(cls, lo, hi, scale: float, height: float | None = None) -> "Framing":
+        """The framing of points within ``lo``..``hi`` (per axis) of a figure of size ``scale``
+        (and ``height`` tall)."""
         ground = float(lo[1]) - 0.022 * scale
         hi_g = np.array(hi, dtype=np.float64)
         lo_g = np.array(lo, dtype=np.float64)
         lo_g[1] = ground
         center = (lo_g + hi_g) / 2.0
         radius = max(float(np.linalg.norm(hi_g - lo_g)) / 2.0, 0.25 * scale)
-        return cls(center, radius, scale, ground)
+        if radius > float(np.linalg.norm(hi_g - lo_g)) / 2.0:  # a speck: framed by its sphere
+            return cls(center, radius, scale, ground, height=height)
+        return cls(center, radius, scale, ground, lo_g, hi_g, height)
 
     def around(self, center) -> "Framing":
         """The same sizes, centred elsewhere: the framing of ``--follow`` (the figure, not the path)."""
-        return Framing(np.asarray(center, dtype=np.float64), 0.6 * self.scale, self.scale, self.ground_y)
+        return Framing(np.asarray(center, dtype=np.float64), 0.6 * self.scale, self.scale, self.ground_y,
+                       height=self.height)
 
 
 def camera_for(framing: Framing, width: int, height: int, azimuth: float = 30.0, elevation: float = 15.0,
                distance: float | None = None, fovy: float = 40.0) -> Camera:
-    """An orbit camera aimed at ``framing``'s centre; ``distance`` None: near enough that its
-    bounding sphere fills the picture."""
+    """An orbit camera aimed at ``framing``'s centre; ``distance`` None: as near as it can be
+    with its bounding sphere or its box (every corner) in the picture."""
     if distance is None:
         distance = fit_distance(framing.radius, fovy, width / height)
+        if framing.lo is not None:
+            distance = min(distance, fit_box_distance(framing.lo, framing.hi, framing.center, azimuth,
+                                                      elevation, fovy, width / height))
     elif not distance > 0:
         raise RenderError(f"camera distance must be positive, got {distance}")
     return Camera(width, height, framing.center, distance, azimuth, elevation, fovy)
@@ -182,7 +196,7 @@ class Renderer:
         for cam in {id(self.camera): self.camera, id(self.out_camera): self.out_camera}.values():
             cam.target = c.copy()
             cam.update()
-        self.framing = Framing(c, self.framing.radius, self.framing.scale, self.framing.ground_y)
+        self.framing = dataclasses.replace(self.framing, center=c)
         self._background()
 
     def duplicate(self, src: np.ndarray, dst: np.ndarray) -> None:

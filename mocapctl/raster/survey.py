@@ -95,6 +95,13 @@ class Survey:
 
         return figure_size(np.stack(self.size_frames), len(self.size_frames)) if self.size_frames else 0.0
 
+    def height(self) -> float:
+        """The figure's typical height: the median over the frames :meth:`size` looks at of
+        each frame's extent along Y (up, as drawn); 0 when nothing is seen."""
+        heights = [float(np.ptp(f[np.isfinite(f).all(axis=1), 1])) for f in self.size_frames
+                   if np.isfinite(f).all(axis=1).any()]
+        return float(np.median(heights)) if heights else 0.0
+
     def framing(self):
         from mocapctl.raster.renderer import Framing
 
@@ -106,7 +113,7 @@ class Survey:
         scale = self.size()
         if not scale > 0:  # a single point: any size will do
             scale = max(self.biggest, 1.0)
-        return Framing.of_bounds(self.lo, self.hi, scale)
+        return Framing.of_bounds(self.lo, self.hi, scale, self.height())
 
 
 class UpGuess:
