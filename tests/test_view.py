@@ -289,6 +289,21 @@ def test_a_skeleton_s_page_gets_render_s_sizes_and_no_links():
     assert m["links"] == [] and m["radius"] == figure.joint_radius and m["bone_radius"] == figure.bone_radius
 
 
+@pytest.mark.parametrize("file, follow", [("walk.bvh", True), ("corpus:mocapbank_crlf_zxy.bvh", False)])
+def test_the_page_follows_a_file_s_figure_where_render_s_default_camera_does(file, follow, corpus):
+    import formats
+    from mocapctl.raster import job
+    from mocapctl.raster.takes import from_file
+    from mocapctl.view.sources import FileSource
+
+    path = str(corpus / file[7:]) if file.startswith("corpus:") else str(DATA / file)
+    m = FileSource(formats.open(path)).message
+    opts = job.Options(width=1280, height=720)
+    job._setup(from_file(formats.open(path)), opts)
+    assert m["follow"] is opts.follow is follow  # a walk is followed, a dance on the spot framed still
+    assert m["follow_radius"] == pytest.approx(0.6 * m["scale"])
+
+
 def test_a_live_marker_stream_s_page_gets_render_s_links_after_its_first_second():
     import formats
     from mocapctl.raster.takes import from_reader

@@ -185,15 +185,21 @@ def _pick_frame(take, n: int) -> np.ndarray:
     raise RenderError(f"{take.source}: --frame {n} is past the end of the take ({seen} frames)")
 
 
+def following(framing, mode: str, width: int, height: int, azimuth: float = 30.0,
+              elevation: float = 15.0) -> bool:
+    """Whether ``--camera mode`` follows the figure of a take framed so (``camera.follows``:
+    for ``auto``, how big the figure is in the still view of the whole take, and followed)."""
+    fills = ()
+    if mode == "auto":
+        fills = tuple(fill_at(framing.height or 0.0, c.distance, c.fovy) for c in (
+            camera_for(f, width, height, azimuth, elevation) for f in (framing, framing.around(framing.center))))
+    return follows(mode, *fills)
+
+
 def _setup(take, opts: Options, first=None):
     framing = take.survey.framing()
-    mode = "follow" if opts.follow else opts.camera
-    fills = ()
-    if mode == "auto":  # how big the figure would be in the still frame of the whole take, and followed
-        fills = tuple(fill_at(framing.height or 0.0, c.distance, c.fovy) for c in (
-            camera_for(f, opts.width, opts.height, opts.azimuth, opts.elevation)
-            for f in (framing, framing.around(framing.center))))
-    opts.follow = follows(mode, *fills)
+    opts.follow = following(framing, "follow" if opts.follow else opts.camera, opts.width, opts.height,
+                            opts.azimuth, opts.elevation)
     if opts.follow:
         c = _centroid(take.head[0] if first is None else first)
         center = framing.center.copy() if c is None else np.array([c[0], framing.center[1], c[2]])

@@ -60,21 +60,27 @@ def header_message(*, mode: str, name: str, header, hierarchy, names: list[str],
             "frame_rate": header.frame_rate, "frame_count": header.frame_count, "units": header.units,
             "count": count, "names": names, "sides": sides_of(names),
             "palette": _palette(), "bones": _bones(hierarchy, count), "markers": markers,
-            "links": [], "link_sides": [], "scale": None, "radius": None, "bone_radius": None}
+            "links": [], "link_sides": [], "scale": None, "radius": None, "bone_radius": None,
+            "follow": False, "follow_radius": None}
 
 
 def figure_message(survey, markers: bool, hierarchy, sides) -> dict:
     """How big render draws the figure and which markers it links (``mocapctl.raster.scene``:
     ``RADII``, ``links_of``), from a :class:`~mocapctl.raster.survey.Survey` of the take (a
     file's every frame, a live stream's first second, as render surveys them): the figure's
-    size, the dots' and bones' radii in the take's units, the links and their sides."""
+    size, the dots' and bones' radii in the take's units, the links and their sides, and
+    whether render's default camera would follow the figure (and the sphere it frames)."""
+    from mocapctl.raster.job import following
     from mocapctl.raster.scene import RADII, figure_kind, link_sides, links_of
 
-    scale = survey.framing().scale
+    framing = survey.framing()
+    scale = framing.scale
     links = links_of(markers, hierarchy, survey.link_frames, scale)
     joint, bone = RADII[figure_kind(markers, hierarchy)]
     return {"type": "figure", "scale": scale, "radius": joint * scale, "bone_radius": bone * scale,
-            "links": links.tolist(), "link_sides": link_sides(sides, links)}
+            "links": links.tolist(), "link_sides": link_sides(sides, links),
+            # render's --camera auto at 1280x720: follow the figure (a sphere this big) or frame the take
+            "follow": following(framing, "auto", 1280, 720), "follow_radius": framing.around(framing.center).radius}
 
 
 def block_message(first_index: int, positions: np.ndarray, time_s: float = 0.0, wall: float = 0.0) -> bytes:

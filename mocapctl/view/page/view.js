@@ -85,6 +85,14 @@ function frame(points) {
   const size = Math.hypot(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]) || 1;
   cam.target = [(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, (lo[2] + hi[2]) / 2];
   cam.dist = size / 2 / Math.tan(FOV / 2) * 1.15 + size * 0.1;
+  if (header.follow && header.follow_radius) {   // render's camera: near the figure, following it
+    const aspect = canvas.width / canvas.height || 16 / 9, half = Math.min(FOV / 2, Math.atan(Math.tan(FOV / 2) * aspect));
+    cam.dist = 1.08 * header.follow_radius / Math.sin(half);
+    const first = points.subarray(0, header.count * 3);
+    let n = 0, x = 0, z = 0;
+    for (let i = 0; i < first.length; i += 3) if (!Number.isNaN(first[i])) { x += first[i]; z += first[i + 2]; n++; }
+    if (n) { cam.target[0] = x / n; cam.target[2] = z / n; }
+  }
   cam.ground = lo[1];
   cam.extent = Math.max(hi[0] - lo[0], hi[2] - lo[2], size / 2);
   cam.scale = header.scale || (header.mode === "file" ? figureSize(points) : size);
@@ -137,7 +145,7 @@ function draw(now) {
   g.fillRect(0, 0, canvas.width, canvas.height);
   if (!header) return;
   const points = currentFrame(now);
-  if (points && header.mode === "live") follow(points);
+  if (points && (header.mode === "live" || header.follow)) follow(points);
   const v = view();
   grid(v);
   if (points) { shadow(v, points); figure(v, points); }
@@ -171,7 +179,8 @@ function currentFrame(now) {
 
 function push(list, value) { list.push(value); if (list.length > 60) list.shift(); }
 
-// a live figure walks away: keep the target on it, smoothly, over the ground
+// a live figure (or a file's that travels, as render follows it) walks away: keep the target
+// on it, smoothly, over the ground
 function follow(points) {
   let n = 0, x = 0, z = 0;
   for (let i = 0; i < points.length; i += 3) {
