@@ -82,6 +82,21 @@ def test_the_projection_kernel_matches_the_camera(mode):
     assert np.isnan(out).any() and np.isfinite(out).any()  # some points behind the camera
 
 
+@pytest.mark.parametrize("azimuth, elevation, aspect", [(30.0, 15.0, 16 / 9), (0.0, 0.0, 1.0), (135.0, 40.0, 0.5)])
+def test_the_box_fit_puts_every_corner_of_the_box_in_the_picture_and_one_at_its_margin(azimuth, elevation, aspect):
+    lo, hi = np.array([-3.0, 0.0, -0.5]), np.array([2.0, 1.8, 1.5])
+    target = (lo + hi) / 2
+    d = cam_mod.fit_box_distance(lo, hi, target, azimuth, elevation, 40.0, aspect)
+    cam = Camera(int(round(360 * aspect)), 360, target, d, azimuth, elevation, 40.0)
+    corners = np.array([[(lo, hi)[i >> k & 1][k] for k in range(3)] for i in range(8)])
+    x, y = cam.project(corners)[:, 0], cam.project(corners)[:, 1]
+    w, h = cam.width, cam.height
+    assert (x >= 0).all() and (x <= w).all() and (y >= 0).all() and (y <= h).all()
+    # the tightest corner sits at the margin (1.15: 1/1.15 of the half-width or half-height)
+    reach = max(np.abs(x - w / 2).max() / (w / 2), np.abs(y - h / 2).max() / (h / 2))
+    assert reach == pytest.approx(1 / 1.15, rel=1e-9)
+
+
 def test_orbit_eye_follows_azimuth_and_elevation():
     assert cam_mod.orbit_eye([0, 0, 0], 90.0, 0.0, 2.0) == pytest.approx([2, 0, 0])
     assert cam_mod.orbit_eye([0, 0, 0], 0.0, 90.0, 2.0) == pytest.approx([0, 2, 0], abs=1e-12)

@@ -8,8 +8,9 @@
 
 ``fit_box_distance`` backs an orbit camera off until a box (the whole take's
 bounds) fits the picture, each corner within its width and height;
-``follows(mode, fill)`` decides ``render --camera auto``: follow the figure when
-that fixed view would show it smaller than ``FILL`` of the picture's height.
+``follows(mode, still, following)`` decides ``render --camera auto``: follow the
+figure when that fixed view would show it smaller than ``FILL`` of the picture's
+height and following it would show it bigger (``fill_at``: how big).
 
 ``Camera`` bundles an orbit camera (azimuth about the world's +Y from +Z,
 elevation above the ground plane, distance from the target) with its image
