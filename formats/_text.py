@@ -338,6 +338,16 @@ class FirstError:
             raise self.error
 
 
+def cut_in_a_line(data) -> bool:
+    """Whether ``data`` (the lines of a file) ends inside a line: its last line has no newline."""
+    return bytes(data[-1:]) not in (b"", b"\n")
+
+
+def whole_lines(data):
+    """``data`` up to and with its last newline: a last line cut in the middle dropped."""
+    return data[:bytes(data).rfind(b"\n") + 1]
+
+
 def _check_count(n: int, ncols: int, path: str, line: int, what: str):
     if n != ncols:
         raise FormatError(f"{what} has {n} values, expected {ncols}", path, line)

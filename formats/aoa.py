@@ -26,7 +26,8 @@ import numpy as np
 
 from formats._source import COUNT, ChunkWriter, TextSink, binary_target, read_bytes as read_all, source_name, \
     writable_rate
-from formats._text import AUTO, BOM, decode, figure_size, line_count, number, parse_table, write_rows, writer_precision
+from formats._text import AUTO, BOM, cut_in_a_line, decode, figure_size, line_count, number, parse_table, \
+    whole_lines, write_rows, writer_precision
 from formats.errors import FormatError, TruncatedFileError
 from formats.model import MarkerTake
 
@@ -55,8 +56,8 @@ def loads(data: bytes | str, name: str = "<string>", partial: bool = False) -> M
     pos = lines.tell()
     body = memoryview(data)[min(pos, len(data)):]
     notes = []
-    if partial and not bytes(body[-1:]) in (b"", b"\n"):
-        body = body[:bytes(body).rfind(b"\n") + 1]  # a last line cut in the middle is no marker
+    if partial and cut_in_a_line(body):
+        body = whole_lines(body)  # a last line cut in the middle is no marker
     rows, excess = _marker_lines(body, frames, markers, 0, name, line + 1)
     if partial and markers and len(rows) < frames * markers:
         held = len(rows) // markers
@@ -155,9 +156,9 @@ def _marker_lines(data, frames: int, markers: int, done: int, name: str, line: i
     try:
         return parse_table(data, 3, need, name, line, allow_nan=True, what="marker line", jit=jit)
     except FormatError:
-        if bytes(data[-1:]) in (b"", b"\n"):
+        if not cut_in_a_line(data):
             raise
-        whole = data[:bytes(data).rfind(b"\n") + 1]  # a bad line before the cut is raised here
+        whole = whole_lines(data)  # a bad line before the cut is raised here
         rows, excess = parse_table(whole, 3, need, name, line, allow_nan=True, what="marker line", jit=jit)
         if excess is not None or len(rows) >= need:
             raise

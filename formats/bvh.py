@@ -35,8 +35,8 @@ import numpy as np
 
 from formats._source import COUNT, ChunkWriter, TextSink, binary_target, open_binary, read_bytes as read_all, \
     source_name
-from formats._text import AUTO, BOM, decimals_for, decode, frame_time as exact_frame_time, line_count, number, \
-    parse_table, use_kernel, write_rows
+from formats._text import AUTO, BOM, cut_in_a_line, decimals_for, decode, frame_time as exact_frame_time, line_count, number, \
+    parse_table, use_kernel, whole_lines, write_rows
 from formats.errors import FormatError, TruncatedFileError, quote
 from formats.model import CHANNEL_NAMES, Header, Joint, Motion, Skeleton
 
@@ -78,8 +78,7 @@ def loads(data: bytes | str, name: str = "<string>", partial: bool = False) -> M
     except FormatError:
         if not partial:
             raise
-        whole = bytes(body)
-        whole = whole[:whole.rfind(b"\n") + 1]  # a last line cut in the middle is no frame
+        whole = whole_lines(body)  # a last line cut in the middle is no frame
         channels = _parse_frames(whole, skel, declared, name, line + 1, final=False, done=0, jit=jit)
         if len(channels) >= declared:
             raise
@@ -235,9 +234,9 @@ def _parse_frames(data, skel, declared, label, first_line, final, done, jit):
     except TruncatedFileError:
         raise
     except FormatError:
-        if not final or bytes(data[-1:]) in (b"", b"\n"):
+        if not final or not cut_in_a_line(data):
             raise
-        whole = data[:bytes(data).rfind(b"\n") + 1]  # a bad line before the cut is raised here
+        whole = whole_lines(data)  # a bad line before the cut is raised here
         rows = _frame_lines(whole, skel, declared, label, first_line, False, done, jit)
         if done + len(rows) >= declared:
             raise
