@@ -11,7 +11,8 @@ matrices ``(..., 3, 3)``, quaternions ``(..., 4)`` as ``(w, x, y, z)``; the
 ``unwrap_*`` functions work along the first axis (frames).
 
 Products of small matrices that must give the same bits everywhere (a reader's
-conversion, the IK solver) go through :func:`matmul` — each element the sum of its
+conversion, the IK solver) go through :func:`matmul` (and lengths and dot products
+through :func:`norms` and :func:`dots`) — each element the sum of its
 products in index order, by numpy's elementwise multiply and add — not through
 ``np.matmul``, which hands a stack of 3×3 matrices to BLAS, whose kernel is picked
 per CPU (with fused multiply-adds on one, without on another) and for some shapes
@@ -73,6 +74,17 @@ def matmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
                 acc = acc + a[..., i, j] * b[..., j, k]
             out[..., i, k] = acc
     return out
+
+
+def norms(v: np.ndarray) -> np.ndarray:
+    """``|v|`` of vectors ``(..., 3)``, written out (``sqrt(x*x + y*y + z*z)``): each
+    length's bits depend on its vector alone (``np.linalg.norm`` of one vector is BLAS's dot)."""
+    return np.sqrt(v[..., 0] * v[..., 0] + v[..., 1] * v[..., 1] + v[..., 2] * v[..., 2])
+
+
+def dots(v: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """``v · a`` of vectors ``v (..., 3)`` with one ``a (3,)``, written out (not BLAS's gemv)."""
+    return v[..., 0] * a[0] + v[..., 1] * a[1] + v[..., 2] * a[2]
 
 
 def euler_to_matrix(degrees: np.ndarray, order: str) -> np.ndarray:

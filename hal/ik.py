@@ -48,7 +48,7 @@ import numpy as np
 
 from formats.conventions import POSITION_MODES
 from formats.model import POSITION_CHANNELS, Joint, Skeleton
-from formats.rotations import check_order, matmul, matrix_to_euler, unwrap_euler
+from formats.rotations import check_order, dots, matmul, matrix_to_euler, norms, unwrap_euler
 from hal import gaps
 from hal.errors import KinematicsError
 
@@ -130,17 +130,6 @@ def rest_height(skeleton: Skeleton) -> float:
     pos = rest_positions(skeleton)
     h = float(np.max(pos.max(axis=0) - pos.min(axis=0))) if len(pos) else 0.0
     return h if h > 0 else 1.0
-
-
-def norms(v: np.ndarray) -> np.ndarray:
-    """``|v|`` of vectors ``(..., 3)``, written out (``sqrt(x*x + y*y + z*z)``): each
-    length's bits depend on its vector alone (``np.linalg.norm`` of one vector is BLAS's dot)."""
-    return np.sqrt(v[..., 0] * v[..., 0] + v[..., 1] * v[..., 1] + v[..., 2] * v[..., 2])
-
-
-def dots(v: np.ndarray, a: np.ndarray) -> np.ndarray:
-    """``v · a`` of vectors ``v (..., 3)`` with one ``a (3,)``, written out (not BLAS's gemv)."""
-    return v[..., 0] * a[0] + v[..., 1] * a[1] + v[..., 2] * a[2]
 
 
 def min_rotation(a: np.ndarray, b: np.ndarray, scale: float | None = None) -> np.ndarray:
@@ -344,11 +333,7 @@ class Solver:
                     unit = rest[int(np.argmax(norms(rest)))]
                     unit = unit / norms(unit)
                     weights = dots(rest, unit)  # signed lengths along the common direction
-                    b = obs[:, 0]
-                    if len(tj) > 1:
-                        b = weights[0] * b
-                        for k in range(1, len(tj)):
-                            b = b + weights[k] * obs[:, k]
+                    b = obs[:, 0] if len(tj) == 1 else matmul(weights[None], obs)[:, 0]
                     r = min_rotation(unit, b, scale=self._bone_scale(j, b))
             local[j] = r
             world[j] = r if wp is None else matmul(wp, r)
