@@ -186,8 +186,7 @@ def test_a_missing_input_file_exits_2_naming_it(name, tmp_path):
     err = res.stderr.decode()
     assert res.returncode == 2, (name, err)
     assert "nope.bvh" in err and "Traceback" not in err
-    if name != "render":  # render's is click's usage error, which says "does not exist"
-        assert err.count("\n") == 1 and "no such file" in err, err
+    assert err.count("\n") == 1 and "no such file" in err, err
     assert sorted(os.listdir(tmp_path)) == []
 
 

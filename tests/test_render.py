@@ -416,7 +416,8 @@ def test_input_files_that_cannot_be_rendered(run_cli, tmp_path):
     assert res.returncode == 2 and b"cannot tell the format" in res.stderr
     assert res.stderr.count(b"\n") == 1 and res.stderr.startswith(b"mocapctl: error: ")
     res = run_cli("render", str(tmp_path / "missing.bvh"), "-o", str(tmp_path / "x.png"))
-    assert res.returncode == 2 and b"does not exist" in res.stderr
+    assert res.returncode == 2 and b"missing.bvh: no such file" in res.stderr
+    assert res.stderr.count(b"\n") == 1 and res.stderr.startswith(b"mocapctl: error: ")
     assert sorted(os.listdir(tmp_path)) == ["take.xyz"]
 
 
@@ -579,7 +580,7 @@ def test_a_hierarchy_that_is_missing_or_has_no_skeleton_is_refused(run_cli, tmp_
     assert res.returncode == 2 and b"must have a skeleton" in res.stderr and res.stderr.count(b"\n") == 1
     res = run_cli("render", str(tmp_path / "take.trc"), "--hierarchy", str(tmp_path / "missing.asf"),
                   "-o", str(tmp_path / "x.png"))
-    assert res.returncode == 2 and b"does not exist" in res.stderr
+    assert res.returncode == 2 and b"missing.asf: no such file" in res.stderr and res.stderr.count(b"\n") == 1
     assert not (tmp_path / "x.png").exists()
 
 

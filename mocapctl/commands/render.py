@@ -27,15 +27,12 @@ def _size(ctx, param, value):
     return w, h
 
 
-def _existing(ctx, param, value):
-    """A path that exists (a ``?query`` after it: the format's options); INPUT may be ``-``."""
-    if value is None or (value == "-" and param.name == "input"):
-        return value
+def _hierarchy(ctx, param, value):
+    """``--hierarchy``: a file (stdin is the take's); a missing one is ``formats.open``'s
+    one-line "no such file", as a missing INPUT is."""
     if value == "-":
         raise click.BadParameter("stdin is for the take; give the hierarchy as a file")
-    if os.path.exists(value) or os.path.exists(value.partition("?")[0]):
-        return value
-    raise click.BadParameter(f"{value!r} does not exist")
+    return value
 
 
 def _colour(ctx, param, value):
@@ -75,7 +72,7 @@ class _Progress:
 
 
 @click.command("render")
-@click.argument("input", default="-", metavar="[INPUT]", callback=_existing)
+@click.argument("input", default="-", metavar="[INPUT]")
 @click.option("-o", "--output", "output", required=True, metavar="OUT",
               help="OUT.mp4 (H.264), OUT.gif, OUT.png (one frame), a folder (PNG per frame), "
                    "or OUT.glb/.obj/.ply (the posed figure of one frame as a mesh).")
@@ -102,7 +99,7 @@ class _Progress:
               help="The take's up axis (x, y, z, -x, -y, -z). Default: what its header says (BVH, "
                    "ASF: y; C3D: POINT:Y_SCREEN), else the axis the figure is tallest along (a "
                    "note on stderr says which).")
-@click.option("--hierarchy", metavar="FILE", callback=_existing, default=None,
+@click.option("--hierarchy", metavar="FILE", callback=_hierarchy, default=None,
               help="Any file or stream with a skeleton (BVH, ASF, a stream...) whose joints give "
                    "bones between markers (marker i = joint i).")
 @click.option("-f", "--force", is_flag=True, help="Replace OUT if it exists.")
