@@ -49,13 +49,15 @@ class TruncatedFileError(FormatError):
     """A file holds fewer frames than its header promises: it was cut short (exit 1, as a
     stream cut before its end record). ``held`` whole frames are there of the ``promised``;
     the reader's option ``partial="yes"`` reads them (how a command asks for that, the CLI
-    edge says: ``mocapctl.messages.partial_hint``)."""
+    edge says: ``mocapctl.messages.partial_hint``). ``device``: the URI of the file device
+    that met it, whose ``?partial=yes`` plays what it holds (None: a file opened as a file)."""
 
     exit_code = 1
 
     def __init__(self, message: str, path: str | None = None, line: int | None = None,
                  offset: int | None = None, held: int | None = None, promised: int | None = None):
         self.held, self.promised = held, promised
+        self.device: str | None = None
         super().__init__(message, path, line, offset)
 
 

@@ -50,18 +50,20 @@ def partial_hint(exc: BaseException, command=None) -> str | None:
     ``?partial=yes`` for a file device (``capture --device``), the command's ``--partial``
     (``convert``), else the file's ``?partial=yes``, which every command that opens a file
     takes (``formats.open``). None for any other error."""
-    if not hasattr(exc, "held") or not hasattr(exc, "promised"):
+    from formats.errors import TruncatedFileError
+
+    if not isinstance(exc, TruncatedFileError):
         return None
     held = "the frames it holds" if exc.held is None else \
         f"the {exc.held} frame{'' if exc.held == 1 else 's'} it holds"
     options = {getattr(p, "name", None) for p in getattr(command, "params", ())}
-    device = getattr(exc, "device", None)
+    device = exc.device
     if device:  # capture --device URI, serve --device URI; view takes the URI as its INPUT
         uri = f"'{_with_query(device, 'partial=yes')}'"
         return f"cut short: {'--device ' if 'device' in options else ''}{uri} plays {held}"
     if "partial" in options:
         return f"cut short: --partial reads {held}"
-    path = getattr(exc, "path", None) or "FILE"
+    path = exc.path or "FILE"
     return f"cut short: '{path}?partial=yes' reads {held}"
 
 

@@ -119,7 +119,7 @@ class FileDevice(Device):
         try:
             yield
         except TruncatedFileError as e:
-            if "partial" in {o.name for o in self.options}:
+            if _PARTIAL in self.options:
                 e.device = self.uri
             raise
 
