@@ -106,11 +106,8 @@ def fit_box_distance(lo, hi, target, azimuth_deg: float, elevation_deg: float, f
     """The distance at which an orbit camera aimed at ``target`` sees every corner of the box
     ``lo``..``hi`` inside the picture, ``margin`` times inside its edges: a take's path framed
     by the width a wide picture has, not by the bounding sphere fitted to its height."""
-    az, el = math.radians(azimuth_deg), math.radians(elevation_deg)
-    back = np.array([math.cos(el) * math.sin(az), math.sin(el), math.cos(el) * math.cos(az)])  # to the eye
-    side = np.cross(-back, UP)
-    side = side / np.linalg.norm(side) if np.linalg.norm(side) > 1e-12 else np.array([1.0, 0.0, 0.0])
-    up = np.cross(side, -back)
+    view = lookat(orbit_eye(np.zeros(3), azimuth_deg, elevation_deg, 1.0), np.zeros(3))
+    side, up, back = view[0, :3], view[1, :3], view[2, :3]  # the picture's right, up, and to the eye
     lo, hi = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
     corners = np.array([[(lo, hi)[i >> k & 1][k] for k in range(3)] for i in range(8)]) - target
     tan_v = math.tan(math.radians(fovy_deg) / 2.0) / margin
