@@ -461,9 +461,12 @@ def test_ctrl_c_in_the_first_milliseconds_is_an_exit_status_not_a_traceback():
     """SIGINT while the interpreter and click load (issue 12, case 14): at a spread of delays
     over start-up, never a traceback; 130 once Python handles SIGINT (before, the default
     action ends the process: -2). A signal inside CPython's own initialisation or runpy's
-    search for the package (frozen frames only, before any code of ours), or inside site's
-    reading of a ``.pth`` file (an editable install's: site prints "Error processing line"
-    and goes on), makes CPython print an error we cannot catch: not counted."""
+    search for and compiling of the package (no frame of a file of ours: mocapctl/, hal/,
+    formats/), or inside site's reading of a ``.pth`` file (an editable install's: site
+    prints "Error processing line" and goes on), makes CPython print an error we cannot
+    catch: not counted. One with a frame of ours (``mocapctl/__main__.py``'s own imports)
+    is ours to catch."""
+    ours = [f'File "{ROOT / package}{os.sep}'.encode() for package in ("mocapctl", "hal", "formats")]
     codes, delay = [], 0.0
     for _ in range(60):  # delays growing until the command got far enough (a loaded machine starts slowly)
         proc = subprocess.Popen(mocapctl_argv("info", str(ROOT / "data" / "walk.bvh")), env=ENV,
@@ -473,8 +476,8 @@ def test_ctrl_c_in_the_first_milliseconds_is_an_exit_status_not_a_traceback():
         _, err = proc.communicate(timeout=WAIT)
         delay = delay * 1.25 + 0.004
         if err.startswith((b"Fatal Python error: init_", b"Error processing line")) or (  # CPython's start, site, runpy
-                b"Traceback" in err and b'File "/' not in err):  # finding the package: before
-            continue                                             # any code of ours runs
+                b"Traceback" in err and not any(frame in err for frame in ours)):  # finding the package:
+            continue                                                             # before any code of ours
         assert b"Traceback" not in err and b"KeyboardInterrupt" not in err, (delay, err.decode())
         assert proc.returncode in (0, 130, -signal.SIGINT), (delay, proc.returncode, err.decode())
         codes.append(proc.returncode)
@@ -492,3 +495,4 @@ def test_every_stopping_signal_is_held_while_an_encoder_starts():
         blocked = signal.pthread_sigmask(signal.SIG_BLOCK, [])
     assert set(signals.SIGNALS) <= blocked
     assert not set(signals.SIGNALS) & signal.pthread_sigmask(signal.SIG_BLOCK, [])
+
