@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import contextlib
 import signal
+import sys
 import threading
 from typing import Iterator
 
@@ -98,9 +99,25 @@ def raise_signal(signum, _frame):
 
 def install_handlers() -> None:
     """SIGINT raises KeyboardInterrupt, the other :data:`SIGNALS` :class:`Terminated`, each
-    remembered in :data:`pending` (main thread only; the CLI edge calls this)."""
+    remembered in :data:`pending` (main thread only; the CLI edge calls this). Python
+    drops such an exception where it cannot raise it (a finalizer, an import lock's
+    callback) and prints "Exception ignored in ..." with a traceback: the hook set here
+    keeps that quiet, since :data:`pending` holds the signal and the exit status says it."""
     if threading.current_thread() is threading.main_thread():
         _install(raise_signal)
+        if not getattr(sys.unraisablehook, "quiets_signals", False):  # once, however often main runs
+            sys.unraisablehook = quiet_signals(sys.unraisablehook)
+
+
+def quiet_signals(hook):
+    """``hook`` for every unraisable exception but the one a signal of ours raised (a
+    KeyboardInterrupt while :data:`pending` is set)."""
+    def quiet(unraisable):
+        if not (pending is not None and isinstance(unraisable.exc_value, KeyboardInterrupt)):
+            hook(unraisable)
+
+    quiet.quiets_signals = True
+    return quiet
 
 
 def check() -> None:

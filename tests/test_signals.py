@@ -496,3 +496,25 @@ def test_every_stopping_signal_is_held_while_an_encoder_starts():
     assert set(signals.SIGNALS) <= blocked
     assert not set(signals.SIGNALS) & signal.pthread_sigmask(signal.SIG_BLOCK, [])
 
+
+def test_a_signal_python_could_not_raise_is_not_printed_as_an_ignored_exception(monkeypatch):
+    # a SIGINT inside an import lock's callback printed "Exception ignored in ... Traceback"
+    # before the command exited 130 (seen once in 600 starts): the signal is in pending, and
+    # the exit status says it; any other unraisable exception still reaches the hook
+    from types import SimpleNamespace
+
+    from mocapctl import signals
+
+    seen = []
+    hook = signals.quiet_signals(seen.append)
+    monkeypatch.setattr(signals, "pending", signal.SIGINT)
+    hook(SimpleNamespace(exc_value=KeyboardInterrupt()))
+    hook(SimpleNamespace(exc_value=signals.Terminated(signal.SIGTERM)))
+    assert seen == []
+    other = SimpleNamespace(exc_value=ValueError("a finalizer's own error"))
+    hook(other)
+    assert seen == [other]
+    monkeypatch.setattr(signals, "pending", None)
+    stray = SimpleNamespace(exc_value=KeyboardInterrupt())
+    hook(stray)  # no signal of ours: not ours to hide
+    assert seen == [other, stray]
