@@ -92,6 +92,19 @@ def same_file(a, b) -> bool:
         return False
 
 
+def file_key(path):
+    """What ``path`` is, comparable across names: ``(device, inode)`` of the file it names
+    (symlinks followed; a hard link is the same file), or, for a name that is no file yet,
+    its real path (symlinked folders resolved, so two spellings of one future file are
+    equal). Two keys are equal when writing one name would write the other."""
+    path = os.fspath(path)
+    try:
+        st = os.stat(path)
+    except (OSError, ValueError):
+        return os.path.realpath(path)
+    return (st.st_dev, st.st_ino)
+
+
 def written_in_place(path) -> bool:
     """Whether ``path`` is written directly instead of replaced: a character or block device,
     FIFO or socket (symlinks followed), or a name under ``/dev/`` or ``/proc/``."""

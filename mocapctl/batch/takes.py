@@ -20,10 +20,13 @@ from __future__ import annotations
 
 import glob
 import os
+import re
 import string
 from dataclasses import dataclass
 
+from formats.errors import quote
 from mocapctl.batch.errors import BatchUsageError
+from mocapctl.files import file_key
 
 FIELDS = ("stem", "name", "ext", "parent", "relpath", "reldir")
 _MAGIC = set("*?[")
@@ -104,34 +107,99 @@ def fields(source: Source) -> dict[str, str]:
             "relpath": relpath, "reldir": os.path.dirname(relpath) or "."}
 
 
+#: the longest path and file name (a path's component) an output may have, in bytes (Linux's
+#: PATH_MAX and NAME_MAX): a longer name no file system takes, so it is refused at plan time
+PATH_MAX = 4096
+NAME_MAX = 255
+
+
+def _bad(template: str, what: str) -> BatchUsageError:
+    return BatchUsageError(f"-o {quote(template, limit=200)}: {what}")
+
+
 def check_template(template: str) -> None:
-    """Raise BatchUsageError for a template naming an unknown field, or naming none."""
+    """Raise BatchUsageError for a template naming an unknown field, or naming none, or one
+    whose format spec or conversion does not format a name (``{stem:d}``, ``{stem!z}``), or
+    asks for a width no path can have (``{stem:>300000000}``, refused before it is built)."""
     try:
-        names = [f for _, f, _, _ in string.Formatter().parse(template) if f is not None]
+        parsed = [(f, spec or "", conv) for _, f, spec, conv in string.Formatter().parse(template)
+                  if f is not None]
     except ValueError as e:
-        raise BatchUsageError(f"-o {template!r}: {e}") from None
-    unknown = [n for n in names if n not in FIELDS]
+        raise _bad(template, str(e)) from None
+    unknown = [n for n, _, _ in parsed if n not in FIELDS]
     if unknown:
-        raise BatchUsageError(f"-o {template!r}: unknown field {{{unknown[0]}}} "
-                              f"(fields: {', '.join('{' + f + '}' for f in FIELDS)})")
-    if not names:
-        raise BatchUsageError(f"-o {template!r} names no field: every take would write the same "
-                              "file (e.g. 'out/{stem}.trc')")
+        raise _bad(template, f"unknown field {{{quote(unknown[0], marks=False)}}} "
+                             f"(fields: {', '.join('{' + f + '}' for f in FIELDS)})")
+    if not parsed:
+        raise _bad(template, "names no field: every take would write the same file (e.g. 'out/{stem}.trc')")
+    for name, spec, _ in parsed:
+        if "{" in spec or "}" in spec:
+            raise _bad(template, f"the format spec of {{{name}}} names a field: a spec is fixed text")
+        for digits in re.findall(r"\d+", spec):  # width, precision: no number in a spec may exceed a path
+            if len(digits.lstrip("0")) > len(str(PATH_MAX)) or int(digits) > PATH_MAX:
+                raise _bad(template, f"{{{name}:{quote(spec, marks=False)}}} asks for a width beyond "
+                                     f"the longest path ({PATH_MAX} bytes)")
+    try:
+        template.format_map({f: "x" for f in FIELDS})
+    except (ValueError, TypeError) as e:
+        raise _bad(template, str(e)) from None
+
+
+def _output(template: str, source: Source) -> str:
+    """The output of ``source``: the template formatted (checked by :func:`check_template`),
+    refused when no file system takes the name (longer than PATH_MAX or NAME_MAX bytes)."""
+    try:
+        output = os.path.normpath(template.format_map(fields(source)))
+    except (ValueError, TypeError) as e:
+        raise _bad(template, f"{source.path}: {e}") from None
+    raw = os.fsencode(output)
+    if len(raw) > PATH_MAX:
+        raise _bad(template, f"the output of {quote(source.path)} would be a path of {len(raw)} bytes, "
+                             f"beyond the longest path ({PATH_MAX} bytes)")
+    longest = max(raw.split(b"/"), key=len)
+    if len(longest) > NAME_MAX:
+        raise _bad(template, f"the output of {quote(source.path)} would have a name of {len(longest)} "
+                             f"bytes ({quote(os.fsdecode(longest))}), beyond the longest file name "
+                             f"({NAME_MAX} bytes)")
+    return output
 
 
 def plan(sources: list[Source], template: str) -> list[Take]:
-    """A take per input, its output named by ``template``; two inputs may not share an output."""
+    """A take per input, its output named by ``template``; two inputs may not share an output
+    (by name, through symlinks or hard links), and no output may be an input of the run (a
+    take would replace a file another take reads)."""
     check_template(template)
+    inputs = {file_key(_path(s.path)): s.path for s in sources}
     takes, owner = [], {}
     for s in sources:
-        output = os.path.normpath(template.format_map(fields(s)))
-        key = os.path.abspath(output)
+        output = _output(template, s)
+        key = file_key(output)
         if key in owner:
             raise BatchUsageError(f"{owner[key]} and {s.path} would both write {output}: "
                                   "use {relpath} or {parent} in -o")
+        if key in inputs:
+            raise BatchUsageError(f"the output of {s.path} would be {output}, which is an input "
+                                  f"of this run ({inputs[key]}): choose an -o that names no input")
         owner[key] = s.path
         takes.append(Take(s.path, output))
     return takes
+
+
+def check_manifest(path: str, takes: list[Take], also: list[str] = ()) -> None:
+    """Refuse a manifest that is an input of the run, one of its planned outputs, or one of
+    ``also`` (the ``--from-list`` file): writing the manifest would replace it."""
+    key = file_key(path)
+    for t in takes:
+        if file_key(_path(t.input)) == key:
+            raise BatchUsageError(f"the manifest {path} is an input of this run ({t.input}): writing it "
+                                  "would replace the input; choose another --manifest")
+        if file_key(t.output) == key:
+            raise BatchUsageError(f"the manifest {path} is the output of {t.input} ({t.output}): the two "
+                                  "would replace each other; choose another --manifest or -o")
+    for other in also:
+        if file_key(other) == key:
+            raise BatchUsageError(f"the manifest {path} is the --from-list file {other}: writing it "
+                                  "would replace the list; choose another --manifest")
 
 
 def template_folder(template: str) -> str:

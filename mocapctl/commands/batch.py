@@ -71,7 +71,7 @@ def batch(ctx, command, args, template, from_list, jobs, scheduler, manifest, re
     from mocapctl.batch.errors import BatchUsageError
     from mocapctl.batch.progress import StderrReporter, summary_line
     from mocapctl.batch.runner import Options, run
-    from mocapctl.batch.takes import expand, plan, read_list, template_folder
+    from mocapctl.batch.takes import check_manifest, expand, plan, read_list, template_folder
 
     group = ctx.parent.command if ctx.parent is not None else None
     target = group.get_command(ctx.parent, command) if isinstance(group, click.Group) else None
@@ -87,6 +87,8 @@ def batch(ctx, command, args, template, from_list, jobs, scheduler, manifest, re
         raise BatchUsageError("--from-list names no file")
     fc.check(takes[0], options)
     path = manifest or mf.default_path(template_folder(template))
+    listing = [from_list.name] if from_list is not None and from_list.name not in ("-", "<stdin>") else []
+    check_manifest(path, takes, listing)
     opts = Options(jobs=jobs, scheduler=scheduler, manifest=path, force=force,
                    retry_failed=retry_failed, dashboard=dashboard)
     summary = run(fc, takes, options, opts, path,
