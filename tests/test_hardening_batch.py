@@ -1,17 +1,23 @@
 """``mocapctl batch`` under attack: its plan, its manifest and its output names (issue 23).
 
 Most runs here are ``--jobs 1`` through the CLI edge in this process (no
-cluster: the takes run one after another here), on takes of a few frames.
+cluster: the takes run one after another here), on takes of a few frames;
+the one test that needs two runs at once starts the first as a process.
 """
 
 from __future__ import annotations
 
+import fcntl
+import json
 import os
+import subprocess
+import time
 import tracemalloc
 from pathlib import Path
 
+from mocapctl.batch import manifest as mf
 from mocapctl.batch.takes import Source, plan
-from tests.support.cli import main_cli
+from tests.support.cli import checkout_env, main_cli, mocapctl_argv
 from tests.support.takes import cmu_like_bvh
 
 FROM_UNITS = ["--from-units", "cm"]
@@ -30,6 +36,10 @@ def _takes(folder: Path, *names: str, frames: int = 5) -> list[Path]:
 def _batch(*args: str):
     """``mocapctl batch convert ARGS --from-units cm --jobs 1`` in this process."""
     return main_cli("batch", "convert", *args, *FROM_UNITS, "--jobs", "1")
+
+
+def _records(path: Path) -> list[dict]:
+    return [json.loads(line) for line in path.read_text(encoding="utf-8").splitlines()]
 
 
 def _one_line(stderr: bytes) -> str:
@@ -77,6 +87,56 @@ def test_a_manifest_that_names_an_input_or_a_planned_output_is_refused_before_an
     assert _snapshot(tmp_path / "out") == outputs
 
 
+# ---- 2. skip only what a done take of this command line made ------------------------------------
+
+def test_only_an_output_a_done_take_of_the_same_command_line_made_is_skipped(tmp_path):
+    _takes(tmp_path / "in", "a.bvh", "b.bvh")
+    pattern, out = str(tmp_path / "in" / "*.bvh"), tmp_path / "out"
+    template, manifest = str(out / "{stem}.trc"), out / mf.NAME
+    first = _batch(pattern, "-o", template)
+    assert first.returncode == 0, first.stderr
+    made = {r["output"]: r for r in _records(manifest)}
+    whole = (out / "a.trc").read_bytes()
+
+    # a rerun with the same command line skips both, and so does the one after it
+    for _ in range(2):
+        again = _batch(pattern, "-o", template)
+        assert again.returncode == 0 and b"0 done, 2 skipped, 0 failed" in again.stderr, again.stderr
+        assert [r["status"] for r in _records(manifest)] == ["skipped", "skipped"]
+
+    # a truncated output is not skipped, not recorded as skipped, and not replaced without --force
+    os.truncate(out / "a.trc", 10)
+    cut = _batch(pattern, "-o", template)
+    assert cut.returncode == 1, cut.stderr
+    assert f"not replaced: {out / 'a.trc'} exists, but it changed since it was made (size 10, recorded " \
+           f"{len(whole)})".encode() in cut.stderr
+    assert b"1 not replaced" in cut.stderr
+    rec = {r["output"]: r for r in _records(manifest)}[str(out / "a.trc")]
+    assert rec["size"] == made[str(out / "a.trc")]["size"] == len(whole) and rec["status"] != "failed"
+    assert (out / "a.trc").stat().st_size == 10
+
+    # other options (they shape the output): nothing is skipped
+    other = _batch(pattern, "-o", template, "--precision", "2")
+    assert other.returncode == 1, other.stderr
+    assert other.stderr.count(b"it was made with other options") == 2
+    assert b"0 done, 0 skipped" in other.stderr and b"2 not replaced" in other.stderr
+    # --force makes them with these options; then a rerun of that command line skips them
+    forced = _batch(pattern, "-o", template, "--precision", "2", "--force")
+    assert forced.returncode == 0 and b"2 done" in forced.stderr, forced.stderr
+    assert (out / "a.trc").read_bytes() != whole
+    assert _batch(pattern, "-o", template, "--precision", "2").returncode == 0
+    assert [r["status"] for r in _records(manifest)] == ["skipped", "skipped"]
+
+
+def test_an_output_the_manifest_does_not_know_is_not_taken_for_done(tmp_path):
+    _takes(tmp_path / "in", "a.bvh")
+    (tmp_path / "out").mkdir()
+    (tmp_path / "out" / "a.trc").write_bytes(b"someone else's file\n")
+    r = _batch(str(tmp_path / "in" / "*.bvh"), "-o", str(tmp_path / "out" / "{stem}.trc"))
+    assert r.returncode == 1 and b"the manifest has no record of it (--force replaces it)" in r.stderr
+    assert (tmp_path / "out" / "a.trc").read_bytes() == b"someone else's file\n"
+
+
 # ---- 3. no output is an input; no two takes write one file -------------------------------------
 
 def test_a_planned_output_that_is_an_input_of_the_same_run_is_refused_naming_both(tmp_path, monkeypatch):
@@ -101,6 +161,55 @@ def test_two_takes_planned_to_one_file_through_a_symlinked_folder_are_refused(tm
     assert not any((tmp_path / "d1" / "out").iterdir())
 
 
+# ---- 4. one run at a time on a manifest ---------------------------------------------------------
+
+def test_a_batch_on_a_manifest_another_run_holds_exits_1_at_once_and_writes_nothing(tmp_path):
+    _takes(tmp_path / "in", "a.bvh")
+    out = tmp_path / "out"
+    out.mkdir()
+    manifest = out / mf.NAME
+    manifest.write_bytes(b'{"input": "x.bvh", "output": "x.trc", "status": "failed"}\n')
+    with open(manifest, "ab") as held:  # what a running batch holds
+        fcntl.flock(held.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        start = time.monotonic()
+        r = _batch(str(tmp_path / "in" / "*.bvh"), "-o", str(out / "{stem}.trc"))
+        seconds = time.monotonic() - start
+    assert r.returncode == 1, r.stderr
+    assert "another batch is running on this manifest" in _one_line(r.stderr) and str(manifest) in r.stderr.decode()
+    assert seconds < 30
+    assert manifest.read_bytes() == b'{"input": "x.bvh", "output": "x.trc", "status": "failed"}\n'
+    assert sorted(p.name for p in out.iterdir()) == [mf.NAME]
+
+
+def test_two_batches_at_once_on_one_manifest_the_second_stops_and_the_first_s_manifest_is_right(tmp_path):
+    n = 8
+    _takes(tmp_path / "in", *(f"t{i}.bvh" for i in range(n)), frames=300)
+    out = tmp_path / "out"
+    args = ["batch", "convert", str(tmp_path / "in" / "*.bvh"), "-o", str(out / "{stem}.trc"), *FROM_UNITS,
+            "--jobs", "1"]
+    first = subprocess.Popen(mocapctl_argv(*args), env=checkout_env(), stdout=subprocess.DEVNULL,
+                             stderr=subprocess.PIPE)
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and first.poll() is None:
+            if (out / mf.NAME).exists() and (out / mf.NAME).read_bytes().count(b"\n") >= 1:
+                break
+            time.sleep(0.02)
+        assert first.poll() is None, "the first batch ended before the second started"
+        second = main_cli(*args)
+        running = first.poll() is None
+        _, stderr = first.communicate(timeout=300)
+    finally:
+        if first.poll() is None:
+            first.kill()
+            first.wait(30)
+    assert running, "the second batch did not stop while the first ran"
+    assert second.returncode == 1 and "another batch is running" in _one_line(second.stderr)
+    assert first.returncode == 0, stderr
+    assert [r["status"] for r in _records(out / mf.NAME)] == ["done"] * n
+    assert len(list(out.glob("*.trc"))) == n
+
+
 # ---- 16. a template's format specs ------------------------------------------------------------------
 
 def test_a_template_whose_format_spec_or_conversion_cannot_name_a_file_is_exit_2_at_once(tmp_path):
@@ -114,7 +223,45 @@ def test_a_template_whose_format_spec_or_conversion_cannot_name_a_file_is_exit_2
     assert not (tmp_path / "o").exists()
 
 
-# ---- 22. bounded names ----------------------------------------------------
+# ---- 17. a damaged manifest -------------------------------------------------------------------
+
+def test_a_manifest_line_cut_inside_a_multibyte_character_is_ignored_and_the_run_resumes(tmp_path):
+    _takes(tmp_path / "in", "wälk.bvh", "läuf.bvh")
+    pattern, out = str(tmp_path / "in" / "*.bvh"), tmp_path / "out"
+    template, manifest = str(out / "{stem}.trc"), out / mf.NAME
+    assert _batch(pattern, "-o", template).returncode == 0
+    line = manifest.read_bytes().splitlines(keepends=True)[0]
+    cut = line[:line.index("ä".encode()) + 1]  # the first byte of 'ä' only: a run killed mid-append
+    with open(manifest, "ab") as fp:
+        fp.write(cut)
+    r = _batch(pattern, "-o", template)
+    assert r.returncode == 0 and b"0 done, 2 skipped" in r.stderr, r.stderr
+    assert b"ignored" not in r.stderr  # a torn last line is no news
+    assert [rec["status"] for rec in _records(manifest)] == ["skipped", "skipped"]
+
+    # a damaged line anywhere else is ignored with a note naming the manifest and the line
+    lines = manifest.read_bytes().splitlines(keepends=True)
+    manifest.write_bytes(lines[0] + cut + b"\n" + lines[1])
+    r = _batch(pattern, "-o", template)
+    assert r.returncode == 0, r.stderr
+    assert f"mocapctl batch: {manifest}:2: not UTF-8: ignored".encode() in r.stderr
+    assert b"0 done, 2 skipped" in r.stderr
+    assert len(_records(manifest)) == 2  # and the rewrite left it out
+
+
+def test_a_record_appended_after_a_torn_line_starts_a_line_of_its_own(tmp_path):
+    path = tmp_path / mf.NAME
+    path.write_bytes(b'{"input": "w\xc3\xa4lk.bvh", "output": "a.trc", "status": "done"}\n{"input": "l\xc3')
+    m = mf.Manifest(str(path))
+    assert set(m.open()) == {mf.key("a.trc")} and m.notes == []
+    m.append(mf.record("convert", [], "b.bvh", str(tmp_path / "b.trc"), "failed", 0.1, "bad", 2))
+    m.close()
+    contents = mf.read(str(path))
+    assert set(contents.records) == {mf.key("a.trc"), mf.key(str(tmp_path / "b.trc"))}
+    assert contents.notes == [] and contents.torn is None
+
+
+# ---- 22. bounded names, bounded manifest lines ----------------------------------------------------
 
 def test_a_template_naming_a_path_no_file_system_takes_is_refused_without_building_it(tmp_path):
     _takes(tmp_path / "in", "a.bvh")
@@ -137,3 +284,55 @@ def test_a_template_naming_a_path_no_file_system_takes_is_refused_without_buildi
     assert len(os.path.basename(ok)) == 255
 
 
+def test_reading_a_manifest_holds_no_more_than_its_line_limit(tmp_path):
+    path = tmp_path / mf.NAME
+    good = json.dumps({"input": "a.bvh", "output": "a.trc", "status": "done"}).encode() + b"\n"
+    with open(path, "wb") as fp:
+        fp.write(b'{"input": "' + b"x" * (24 << 20) + b'"}\n')  # 24 MB on one line
+        fp.write(good)
+    tracemalloc.start()
+    try:
+        records = mf.load(str(path))
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert set(records) == {mf.key("a.trc")}
+    assert peak < 4 << 20, peak  # a few MiB: the line limit, not the 24 MB line
+    contents = mf.read(str(path))
+    assert contents.notes == [f"{path}:1: longer than {mf.LINE_LIMIT} bytes: ignored "
+                              "(the manifest is rewritten without it at the end of this run)"]
+
+
+def test_a_record_with_more_notes_than_a_line_holds_is_cut_to_fit_and_reads_back(tmp_path):
+    rec = mf.record("convert", [], "a.bvh", "a.trc", "done", 0.1)
+    rec["notes"] = [f"note {i}: " + "n" * 1000 for i in range(5000)]  # 5 MB of notes
+    data = mf.line(rec)
+    assert len(data) <= mf.LINE_LIMIT and data.endswith(b"\n")
+    back = json.loads(data)
+    assert back["notes"][:3] == rec["notes"][:3] and back["notes"][-1].endswith("more lines not kept")
+    path = tmp_path / mf.NAME
+    path.write_bytes(data)
+    assert mf.read(str(path)).records[mf.key("a.trc")]["status"] == "done"
+
+
+def test_a_manifest_replaced_between_its_open_and_its_lock_is_opened_again(tmp_path, monkeypatch):
+    """Another run's rewrite (a rename over the manifest) can come between this run's open and
+    its flock: the lock would be on a file no longer there, so the run opens the new one."""
+    path = tmp_path / mf.NAME
+    path.write_bytes(b'{"input": "a.bvh", "output": "old.trc", "status": "done"}\n')
+    real, calls = fcntl.flock, []
+
+    def rewritten_meanwhile(fd, op):
+        calls.append(os.fstat(fd).st_ino)
+        if len(calls) == 1:
+            (tmp_path / "new").write_bytes(b'{"input": "a.bvh", "output": "new.trc", "status": "done"}\n')
+            os.replace(tmp_path / "new", path)
+        return real(fd, op)
+
+    monkeypatch.setattr(mf.fcntl, "flock", rewritten_meanwhile)
+    m = mf.Manifest(str(path))
+    assert set(m.open()) == {mf.key("new.trc")}
+    m.append(mf.record("convert", [], "b.bvh", "b.trc", "failed", 0.1, "bad", 2))
+    m.close()
+    assert len(calls) == 2 and calls[1] == path.stat().st_ino
+    assert set(mf.load(str(path))) == {mf.key("new.trc"), mf.key("b.trc")}

@@ -72,5 +72,7 @@ def summary_line(s: Summary) -> str:
     parts = [f"{s.done} done", f"{s.skipped} skipped", f"{s.failed} failed"]
     if s.held:
         parts.append(f"{s.held} failed before, not retried (--retry-failed)")
+    if s.kept:
+        parts.append(f"{s.kept} not replaced (they exist, not made by this command line: --force)")
     head = "interrupted: " if s.interrupted else ""
     return f"{head}{s.total} takes: {', '.join(parts)} in {s.seconds:.1f} s; manifest {s.manifest}"

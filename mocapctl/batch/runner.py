@@ -10,8 +10,11 @@ and one line by the CLI edge's own classification (``mocapctl.messages``),
 and what the command says on stderr (convert's notes) is kept as the take's
 notes.
 
-:func:`run` is the loop: takes whose output exists are skipped (unless
-``force``), takes recorded as failed wait for ``retry_failed``; the first
+:func:`run` is the loop: it takes the manifest's lock (a second run on
+it stops at once), skips a take whose output is the one a done take of
+the same command line made (unless ``force``), keeps an output that exists
+but is not (it says why; ``force`` replaces it), lets takes recorded as
+failed wait for ``retry_failed``; the first
 take to do runs here, in the parent, which compiles (or loads) the numba
 kernels into the cache before any worker starts (concurrent cache writes
 can crash numba); the rest go to the executor of :mod:`.engine`, at most as
@@ -40,6 +43,7 @@ from mocapctl.batch.takes import Take
 from mocapctl.messages import classify, message, printable
 
 WARM_TRIES = 5  # takes tried in the parent for one that succeeds
+KEPT_SHOWN = 10  # outputs not replaced named one by one; the rest counted
 _COMMANDS: dict = {}
 
 
@@ -107,6 +111,7 @@ class Summary:
     skipped: int = 0
     failed: int = 0
     held: int = 0                  # failed in an earlier run, not retried (no --retry-failed)
+    kept: int = 0                  # the output exists, not made by this command line: not replaced
     interrupted: int = 0           # 130 / 143 when SIGINT / SIGTERM stopped the run
     manifest: str = ""
     seconds: float = 0.0
@@ -114,7 +119,7 @@ class Summary:
 
     @property
     def exit_code(self) -> int:
-        return self.interrupted or (1 if (self.failed or self.held) else 0)
+        return self.interrupted or (1 if (self.failed or self.held or self.kept) else 0)
 
 
 class Reporter:
@@ -127,20 +132,25 @@ class Reporter:
     def close(self) -> None: ...
 
 
-def select(takes: list[Take], previous: dict, force: bool, retry_failed: bool):
-    """(to do, skipped: the output exists, held: failed before and not to be retried)."""
-    todo, skipped, held = [], [], []
+def select(cmd_name: str, takes: list[Take], options: list[str], previous: dict, force: bool,
+           retry_failed: bool):
+    """(to do, skipped, kept, held): skipped, a take whose output is the one a done take of this
+    command line made (:func:`.manifest.why_not_made`), as (take, its record); kept, one whose
+    output exists and is not, as (take, why), left alone; held, one that failed before and is
+    not to be retried."""
+    todo, skipped, kept, held = [], [], [], []
     for t in takes:
         prev = previous.get(mf.key(t.output))
         if force:
             todo.append(t)
         elif os.path.exists(t.output):
-            skipped.append(t)
+            why = mf.why_not_made(prev, cmd_name, options, t.input, t.output)
+            (kept if why else skipped).append((t, why or prev))
         elif prev is not None and prev["status"] == "failed" and not retry_failed:
             held.append(t)
         else:
             todo.append(t)
-    return todo, skipped, held
+    return todo, skipped, kept, held
 
 
 def run(cmd: FileCommand, takes: list[Take], options: list[str], opts: Options,
@@ -149,11 +159,21 @@ def run(cmd: FileCommand, takes: list[Take], options: list[str], opts: Options,
     start = time.perf_counter()
     summary = Summary(total=len(takes), manifest=manifest_path)
     manifest = mf.Manifest(manifest_path)
-    todo, skipped, held = select(takes, mf.load(manifest_path), opts.force, opts.retry_failed)
-    summary.held = len(held)
-    for t in skipped:
-        manifest.append(mf.record(cmd.name, options, t.input, t.output, "skipped"))
-    summary.skipped = len(skipped)
+    previous = manifest.open()  # the lock first: nothing is read or written without it
+    try:
+        for note in manifest.notes:
+            reporter.say(note)
+        todo, skipped, kept, held = select(cmd.name, takes, options, previous, opts.force, opts.retry_failed)
+        summary.held, summary.kept, summary.skipped = len(held), len(kept), len(skipped)
+        for t, prev in skipped:
+            manifest.append(mf.skipped(prev, cmd.name, options, t.input, t.output))
+        for t, why in kept[:KEPT_SHOWN]:
+            reporter.say(f"not replaced: {t.output} exists, but {why} (--force replaces it)")
+        if len(kept) > KEPT_SHOWN:
+            reporter.say(f"not replaced: {len(kept) - KEPT_SHOWN} more outputs that exist")
+    except BaseException:
+        manifest.close()
+        raise
     reporter.started(summary, len(todo))
 
     def finish(take: Take, out: dict) -> None:

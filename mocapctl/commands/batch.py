@@ -59,12 +59,15 @@ def batch(ctx, command, args, template, from_list, jobs, scheduler, manifest, re
 
     Each take runs the same code as the single command, in Dask worker
     processes that import once; outputs are byte for byte what the command
-    writes alone. An output that exists is done (skipped unless --force); a
-    take that failed before waits for --retry-failed; the manifest records
-    every take (input, output, its size and mtime, options, version, status,
-    seconds, error). Ctrl-C starts nothing new, lets running takes finish
-    and leaves a manifest that resumes. Exit 0 when every take is done, 1
-    when any failed, 2 for bad usage, 130/143 when interrupted.
+    writes alone. An output a done take of the same command line made, and
+    unchanged since, is skipped (unless --force); one that exists otherwise
+    is not replaced, and said so (--force replaces it); a take that failed
+    before waits for --retry-failed; the manifest records every take (input,
+    output, its size and mtime, options, version, status, seconds, error),
+    and one run at a time holds it. Ctrl-C starts nothing new, lets running
+    takes finish and leaves a manifest that resumes. Exit 0 when every take
+    is done, 1 when any failed or was not replaced, 2 for bad usage, 130/143
+    when interrupted.
     """
     from mocapctl.batch import manifest as mf
     from mocapctl.batch.command import file_command
