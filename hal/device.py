@@ -166,6 +166,12 @@ class Device(abc.ABC):
         before ``_frames`` returns; the capture then ends with ``reason`` and ``end_detail``."""
         self._source_end = (reason, detail)
 
+    def dropped_note(self) -> str | None:
+        """What ``frames_dropped`` counted, in a few words, for a live device whose drops are
+        its own (``vmc://`` refuses malformed packets); None for the rest: a network device's
+        are frames its server dropped for a slow reader, a realtime one's frames it skipped."""
+        return None
+
     def _set_hierarchy(self, skeleton) -> Setup:
         """Link a hierarchy to the device; the new Setup. Optional."""
         raise NotSupportedError(f"{self.scheme}: this device's hierarchy is fixed by its source "

@@ -22,10 +22,14 @@ This module is what ``mocapctl serve --listen osc://...?profile=vmc`` (out)
 and the ``vmc://`` driver (in) share: :func:`local_pose` (a skeleton's world
 transforms to VMC bone transforms), :func:`to_unity` / :func:`from_unity`,
 :func:`encode_frame` (bundles of at most :data:`MAX_PACKET` bytes) and
-:func:`decode_packet`. OSC encoding and parsing is python-osc's.
+:func:`decode_packet`. OSC messages are python-osc's to build and parse; bundles are
+put together and taken apart here (``decode_packet`` by a bounded loop, for any datagram a
+stranger sends), and :func:`check_messages` refuses what a VMC message cannot carry.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -150,22 +154,116 @@ def encode_frame(time: float, bones: list[str], positions, quats, loaded: int = 
     return [_bundle(p) for p in packets]
 
 
+_BUNDLE = b"#bundle\0"
+MAX_DEPTH = 8  # bundles nested deeper are refused (VMC senders nest none; python-osc recursed)
+_TYPE_TAGS = frozenset("ifdhsbTFNtrm[]")  # the argument types python-osc parses (it logs others)
+
+
 def decode_packet(data: bytes) -> tuple[bool, list[tuple[str, list]]]:
-    """``(is_bundle, [(address, arguments), ...])`` of one UDP datagram (nested bundles flattened).
+    """``(is_bundle, [(address, arguments), ...])`` of one UDP datagram (nested bundles flattened,
+    in the order they come: VMC senders send "immediately", and time tags are not waited for).
 
-    ValueError for a datagram that is not OSC.
+    ValueError, saying what is wrong, for a datagram that is not OSC: an element that is neither
+    a message nor a bundle, a size that runs past the datagram, bundles nested deeper than
+    :data:`MAX_DEPTH`, a type tag python-osc does not parse. The bundles are unpacked here, by a
+    loop (python-osc's parser recurses, and logs through the root logger what it skips); each
+    message is python-osc's to parse, once its type tags are known to be ones it parses.
     """
-    from pythonosc.osc_bundle import OscBundle
-    from pythonosc.osc_message import OscMessage
-    from pythonosc.osc_packet import OscPacket, ParseError
-
-    try:
-        packet = OscPacket(data)
-    except ParseError as e:
-        raise ValueError(f"not an OSC packet ({e})") from None
-    bundled = OscBundle.dgram_is_bundle(data)
+    if not data.startswith(_BUNDLE):
+        return False, [_decode_message(data)]
     out = []
-    for timed in packet.messages:
-        msg: OscMessage = timed.message
-        out.append((msg.address, list(msg.params)))
-    return bundled, out
+    stack = [_elements(data)]
+    while stack:
+        element = next(stack[-1], None)
+        if element is None:
+            stack.pop()
+        elif element.startswith(_BUNDLE):
+            if len(stack) >= MAX_DEPTH:
+                raise ValueError(f"bundles nested more than {MAX_DEPTH} deep")
+            stack.append(_elements(element))
+        else:
+            out.append(_decode_message(element))
+    return True, out
+
+
+def _elements(bundle: bytes):
+    """The elements of one bundle (its size-prefixed contents, after the header and time tag)."""
+    if len(bundle) < _BUNDLE_HEAD:
+        raise ValueError("a bundle shorter than its header")
+    i = _BUNDLE_HEAD
+    while i < len(bundle):
+        size = int.from_bytes(bundle[i:i + 4], "big", signed=True)
+        if i + 4 > len(bundle) or size <= 0 or i + 4 + size > len(bundle):
+            raise ValueError(f"a bundle element of size {size} at byte {i} of {len(bundle)}")
+        yield bundle[i + 4:i + 4 + size]
+        i += 4 + size
+
+
+def _decode_message(dgram: bytes) -> tuple[str, list]:
+    from pythonosc.osc_message import OscMessage
+    from pythonosc.osc_message import ParseError as MessageError
+    from pythonosc.parsing.osc_types import ParseError, get_string
+
+    if not dgram.startswith(b"/"):
+        raise ValueError("neither an OSC message nor a bundle")
+    try:
+        address, i = get_string(dgram, 0)
+        if i < len(dgram):
+            tags, _ = get_string(dgram, i)
+            unknown = set(tags[1:]) - _TYPE_TAGS
+            if not tags.startswith(",") or unknown:
+                raise ValueError(f"{address[:40]}: type tags {tags[:20]!r} are not OSC's")
+        message = OscMessage(dgram)
+        return message.address, list(message.params)
+    except (ParseError, MessageError, ValueError, IndexError, OverflowError) as e:
+        raise ValueError(f"not an OSC message ({str(e)[:80]})") from None
+
+
+# ------------------------------------------------------------------ in: what a message may carry
+
+MIN_QUAT = 1e-6  # a quaternion shorter than this is no rotation (a float32 unit one is 1 +- 1e-7)
+
+
+def check_messages(messages: list[tuple[str, list]]) -> list[tuple[str, list]]:
+    """The messages of one packet as the receiver reads them, or ValueError saying what one of
+    them cannot carry. ``/VMC/Ext/Bone/Pos`` and ``/VMC/Ext/Root/Pos``: a name and seven finite
+    numbers whose quaternion has a length (returned as floats, the quaternion normalised);
+    ``/VMC/Ext/T``: a finite number (returned as a float). Other addresses pass unread (VMC
+    has many: blend shapes, cameras, trackers)."""
+    out = []
+    for address, args in messages:
+        if address in (BONE, ROOT):
+            out.append((address, _transform(address, args)))
+        elif address == TIME:
+            out.append((address, [_number(address, args, 0)]))
+        else:
+            out.append((address, args))
+    return out
+
+
+def _number(address: str, args: list, k: int) -> float:
+    from formats.errors import quote
+
+    if k >= len(args):
+        raise ValueError(f"{address} has {len(args)} arguments, not {k + 1}")
+    v = args[k]
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise ValueError(f"{address} argument {k + 1} is {quote(v, 20)}, not a number")
+    v = float(v)
+    if not math.isfinite(v):
+        raise ValueError(f"{address} argument {k + 1} is {v}, not a finite number")
+    return v
+
+
+def _transform(address: str, args: list) -> list:
+    from formats.errors import quote
+
+    if not args or not isinstance(args[0], str):
+        raise ValueError(f"{address} argument 1 is {quote(args[0], 20) if args else 'missing'}, "
+                         "not a name")
+    values = [_number(address, args, k) for k in range(1, 8)]
+    length = math.hypot(*values[3:])  # no overflow or underflow on the way
+    if not length >= MIN_QUAT or not math.isfinite(length):
+        raise ValueError(f"{address} {quote(args[0], 20)}: a quaternion of length {length:.3g}, "
+                         "no rotation")
+    return [args[0], *values[:3], *(v / length for v in values[3:])]

@@ -143,9 +143,12 @@ class PacingStats:
                 f"last frame (drift) {d['drift'] * ms:.3f} ms after its scheduled time")
 
 
-def dropped_line(uri: str, dropped: int) -> str:
+def dropped_line(uri: str, dropped: int, note: str | None = None) -> str:
     """The one line ``capture`` prints when its live device's source dropped frames for it
     (a ``tcp://`` or ``ws://`` server under ``latest``: this reader was slower than the
-    source); the end record's ``dropped`` has the same count."""
+    source), or the device dropped what it says in ``note`` (``Device.dropped_note``); the end
+    record's ``dropped`` has the same count."""
+    if note is not None:
+        return f"capture: {uri}: {note} ({dropped} in the end record's \"dropped\")"
     return (f"capture: {uri}: the source dropped {dropped} frame{'s' if dropped != 1 else ''} for "
             "this reader, which read slower than it sent (\"dropped\" in the end record)")

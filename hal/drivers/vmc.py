@@ -33,9 +33,10 @@ for the first frame, which names the bones. The device is live
 
 from __future__ import annotations
 
+import math
 import socket
 import time
-from collections import deque
+from collections import Counter, deque
 
 import numpy as np
 
@@ -51,6 +52,7 @@ ORDER = "ZXY"
 _POLL = 0.1  # seconds: how soon a wait for packets notices stop()
 _RATE_FRAMES = 10  # frames the rate is measured over
 _RATE_WINDOW = 1.0  # seconds after the first frame to wait for them, at most
+_BEHIND = 1.0  # seconds of frames timed before the last one written that end the capture
 
 
 class _Assembler:
@@ -85,16 +87,16 @@ class _Assembler:
         if bundled and not (self.uses_time or self.by_bundle) and self._repeats(messages):
             self.by_bundle = True  # what is held was a frame of its own: no T is coming for it
             frames.append(self._take())
-        for address, args in messages:
-            if address == BONE and len(args) >= 8 and isinstance(args[0], str):
+        for address, args in messages:  # checked already (hal.vmc.check_messages)
+            if address == BONE:
                 if args[0] in humanoid.PARENTS:
                     self.bones[args[0]] = (args[1:4], args[4:8])
                 else:
                     self.ignored.add(args[0])
-            elif address == ROOT and len(args) >= 8:
+            elif address == ROOT:
                 self.root = (args[1:4], args[4:8])
-            elif address == TIME and args:
-                self.time = float(args[0])
+            elif address == TIME:
+                self.time = args[0]
                 self.uses_time = True
                 if not bundled:
                     frame = self._take()
@@ -121,8 +123,7 @@ class _Assembler:
         """Whether a bundle names a bone that the held messages carry already."""
         from hal.vmc import BONE
 
-        return any(address == BONE and args and isinstance(args[0], str) and args[0] in self.bones
-                   for address, args in messages)
+        return any(address == BONE and args[0] in self.bones for address, args in messages)
 
     def _take(self):
         frame = (self.time, self.root, self.bones)
@@ -161,6 +162,8 @@ class VmcDevice(Device):
         self.sock.settimeout(_POLL)
         self.port = self.sock.getsockname()[1]
         self._assembler = _Assembler()
+        self.refused: Counter = Counter()  # packets ("malformed") and frames ("time") refused
+        self._last_refusal = ""  # the last one's sender and why
         self._pending: deque = deque()  # whole frames from one datagram, not yet taken
         self._early: deque = deque()  # frames received while opening, delivered first
         first = self._receive(time.monotonic() + self.settings["timeout"])
@@ -182,7 +185,7 @@ class VmcDevice(Device):
 
     def _receive(self, deadline: float):
         """The next whole frame ``(time, root, bones, sender, wall)``; None at ``deadline`` or stop."""
-        from hal.vmc import decode_packet
+        from hal.vmc import check_messages, decode_packet
 
         while self._stop_request is None:
             if self._pending:
@@ -198,8 +201,10 @@ class VmcDevice(Device):
             wall = time.time()
             try:
                 bundled, messages = decode_packet(data)
-            except ValueError:
-                continue  # not OSC: ignored, as every OSC receiver does
+                messages = check_messages(messages)
+            except ValueError as e:  # not OSC, or not what a VMC message carries: refused, counted
+                self._refuse("malformed", str(e), sender)
+                continue
             self._pending.extend((t, root, bones, sender, wall)
                                  for t, root, bones in self._assembler.feed(bundled, messages))
         return None
@@ -262,22 +267,59 @@ class VmcDevice(Device):
                     self._hips_pos = np.asarray(bones[b][0], dtype=np.float64)
         _, local = from_unity(np.zeros((len(self._bones), 3)), self._quats)
         hips_p, hips_r = from_unity(self._hips_pos, self._quats[0])
-        if root is not None:
-            root_p, root_r = from_unity(root[0], root[1])
-            hips_p = root_p + root_r @ hips_p
-            hips_r = root_r @ hips_r
+        with np.errstate(over="ignore", invalid="ignore"):  # a huge position: refused, not warned
+            if root is not None:
+                root_p, root_r = from_unity(root[0], root[1])
+                hips_p = root_p + root_r @ hips_p
+                hips_r = root_r @ hips_r
         local[0] = hips_r
         euler = matrix_to_euler(local, ORDER)
         return np.concatenate([hips_p, euler.reshape(-1)])
 
     def _frames(self, start: int):
+        self.frames_dropped = sum(self.refused.values())  # those refused while opening too
+        last, back = -math.inf, None  # the last time written; since when the sender's is behind it
         while True:
             frame = self._early.popleft() if self._early else self._receive(None)
             if frame is None:
                 return
-            t, root, bones, _sender, wall = frame
+            t, root, bones, sender, wall = frame
             if t is None:  # no /VMC/Ext/T: the receive clock, from 0 at the first frame
                 if self._t0 is None:
                     self._t0 = wall
                 t = wall - self._t0
-            yield self._channels(root, bones), None, {"time": t, "wall": wall}
+            if t < last:  # a datagram overtaken on the way, or a sender whose clock went back
+                self._refuse("time", f"/VMC/Ext/T {t:g} is before the previous frame's ({last:g})",
+                             sender)
+                back = wall if back is None else back
+                if wall - back >= _BEHIND:  # not one datagram late: the sender started again
+                    self._end_source("stopped", f"the sender's time went back ({t:g} after {last:g}) "
+                                                f"and stayed behind for {_BEHIND:g} s")
+                    return
+                continue
+            back = None
+            channels = self._channels(root, bones)
+            if not np.isfinite(channels).all():  # finite values whose transform overflowed
+                self._refuse("malformed", "a transform too large to compute", sender)
+                continue
+            last = t
+            yield channels, None, {"time": t, "wall": wall}
+
+    def _refuse(self, kind: str, why: str, sender) -> None:
+        """Count a packet (``malformed``) or a frame (``time``) refused, in ``frames_dropped`` too."""
+        self.refused[kind] += 1
+        self.frames_dropped += 1
+        self._last_refusal = f"the last from {sender[0]}:{sender[1]}: {why}"
+
+    def dropped_note(self) -> str | None:
+        if not self.refused:
+            return None
+        parts = [f"{self.refused['malformed']} malformed packet{_s(self.refused['malformed'])}"
+                 if self.refused["malformed"] else "",
+                 f"{self.refused['time']} frame{_s(self.refused['time'])} with a time before the "
+                 "previous frame's" if self.refused["time"] else ""]
+        return f"refused {', '.join(p for p in parts if p)}; {self._last_refusal}"
+
+
+def _s(n: int) -> str:
+    return "" if n == 1 else "s"

@@ -78,10 +78,11 @@ def capture(device, frames, realtime, loop, output, force, stats):
             if dev.end_detail:
                 extra["detail"] = dev.end_detail
             writer.end("interrupted" if stop.signum else (dev.end_reason or "complete"), **extra)
+    note = dev.dropped_note() if live and dev.frames_dropped else None
     if meter is not None:
         click.echo(meter.report(), err=True)
-    elif live and dev.frames_dropped:
+    if live and dev.frames_dropped and (meter is None or note is not None):
         from mocapctl.pacing import dropped_line
 
-        click.echo(dropped_line(device, dev.frames_dropped), err=True)
+        click.echo(dropped_line(device, dev.frames_dropped, note), err=True)
     stop.exit_if_signalled()
