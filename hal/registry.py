@@ -23,6 +23,7 @@ an unknown or malformed option lists the valid ones; a missing file names it.
 from __future__ import annotations
 
 import importlib
+import socket
 from dataclasses import dataclass
 from urllib.parse import parse_qsl, unquote
 
@@ -177,6 +178,25 @@ def split_host_port(text: str, what: str = "device", default_port: int | None = 
     if not port.isdigit() or not 0 <= int(port) <= 65535:
         raise DeviceError(f"{what} {text!r}: port {port!r} is not a number from 0 to 65535")
     return host, int(port)
+
+
+def resolve(host: str, port: int, kind: int = socket.SOCK_DGRAM) -> tuple[int, tuple]:
+    """``(family, sockaddr)`` to reach (or bind) ``host``:``port``, the first getaddrinfo
+    gives for that socket ``kind`` (UDP by default; ``socket.SOCK_STREAM`` for TCP): so a
+    name is resolved once, at start, and a name that does not resolve is
+    DeviceUnavailableError (exit 1), ``"HOST: name does not resolve (why)"``, one line that
+    the caller prefixes with what it was opening (``serve``'s endpoints and the network
+    devices share it)."""
+    from formats.errors import quote
+    from hal.errors import DeviceUnavailableError
+
+    try:
+        family, _, _, _, sockaddr = socket.getaddrinfo(host, port, type=kind)[0]
+    except (socket.gaierror, UnicodeError) as e:  # UnicodeError: a name IDNA cannot encode
+        why = getattr(e, "strerror", None) or "not a host name"
+        raise DeviceUnavailableError(f"{quote(host, marks=False)}: name does not resolve "
+                                     f"({why})") from None
+    return family, sockaddr
 
 
 def open(uri: str, **options):  # noqa: A001 - hal.open, like io.open

@@ -9,16 +9,17 @@ line about what it refused.
 
 from __future__ import annotations
 
-import itertools
 import math
 import random
+import time
 
 import orjson
 import pytest
 
 from tests.support import performer
-from tests.support.cli import one_line, run_mocapctl
+from tests.support.cli import main_cli, one_line, run_mocapctl
 from tests.support.net import free_udp_port
+from tests.support.paths import DATA
 
 FRAMES = 40
 
@@ -183,3 +184,73 @@ def test_a_first_frame_with_a_nan_offset_or_a_zero_quaternion_does_not_name_the_
     assert [j["name"] for j in header["skeleton"]["joints"]] == list(performer.BONES)
     assert all(math.isfinite(v) for j in header["skeleton"]["joints"] for v in j["offset"])
     assert "2 malformed packets" in one_line(r)
+
+
+# ------------------------------------------------------------------ item 7: VMC out to nowhere
+
+WALK = str(DATA / "walk.bvh")
+
+
+@pytest.mark.parametrize("host, why", [("nonexistent.invalid", "name does not resolve"),
+                                       ("255.255.255.255", "cannot send there (Permission denied)")],
+                         ids=["no-such-name", "broadcast"])
+def test_an_osc_endpoint_that_cannot_be_reached_is_exit_1_with_one_line_before_any_frame(host, why):
+    started = time.monotonic()
+    r = run_mocapctl("serve", WALK, "--from-units", "in", "--listen", f"osc://{host}:39539?profile=vmc",
+                     timeout=60)
+    assert r.returncode == 1, r.stderr.decode()
+    line = one_line(r)
+    assert f"osc://{host}:39539: " in line and why in line, line
+    assert time.monotonic() - started < 30  # at start: not after the take's 3 s of sending to nowhere
+
+
+def test_a_send_error_on_the_first_packet_ends_serve_with_exit_1_naming_the_endpoint(monkeypatch):
+    # an endpoint that passed the check at start but refuses the first packet (here: the check
+    # skipped, and the broadcast address): the session ends at once, exit 1, one line
+    import socket
+
+    monkeypatch.setattr("mocapctl.serve.vmc._reachable",
+                        lambda host, port, where: (socket.AF_INET, ("255.255.255.255", port)))
+    started = time.monotonic()
+    r = main_cli("serve", WALK, "--from-units", "in", "--listen", "osc://127.0.0.1:39541?profile=vmc")
+    assert r.returncode == 1, r.stderr.decode()
+    line = one_line(r)
+    assert "osc://127.0.0.1:39541: cannot send there (Permission denied)" in line, line
+    assert time.monotonic() - started < 2.5  # the take lasts 3 s
+
+
+def test_a_send_error_after_packets_went_out_is_counted_not_fatal():
+    import asyncio
+    import errno
+
+    import formats
+    from mocapctl.serve.vmc import VmcSender
+
+    class Flaky:  # sends 3 packets, then an unreachable network (a cable pulled)
+        sent = 0
+
+        def sendto(self, packet, address):
+            Flaky.sent += 1
+            if Flaky.sent > 3:
+                raise OSError(errno.ENETUNREACH, "Network is unreachable")
+
+        def close(self):
+            pass
+
+    take = formats.open(WALK).read()
+    sender = VmcSender(take.header(), "127.0.0.1", 9, from_units="in")
+    sender.sock.close()
+    sender.sock = Flaky()
+    failed, lines = [], []
+    sender.fail, sender.report = failed.append, lines.append
+
+    async def run():
+        for i in range(4):  # the queue's length (QUEUE): none dropped
+            sender.put({"time": i / 60, "channels": take.channels[i]})
+        sender.finish()
+        await sender.run()
+
+    asyncio.run(run())
+    assert failed == [] and sender.frames == 4 and sender.packets == 3
+    assert lines == [f"vmc to 127.0.0.1:9: 4 frames in 3 bundles, 0 dropped, {sender.errors} not sent"]
+    assert sender.errors == 4 * len(sender.encode({"time": 0.0, "channels": take.channels[0]})) - 3

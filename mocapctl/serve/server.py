@@ -452,6 +452,7 @@ async def _run(source: Source, endpoints, queue: int, client_timeout: float, blo
                 print_address(ep.url())
         for sub in hub.subscribers:
             sub.report = hub.log
+            sub.fail = lambda error: hub.finish("stopped", None, error)  # an endpoint that failed
         thread = threading.Thread(target=source.run, args=(loop, hub), name="mocapctl-serve-source",
                                   daemon=True)
         thread.start()
@@ -459,6 +460,8 @@ async def _run(source: Source, endpoints, queue: int, client_timeout: float, blo
             if stop.signum and not source.stopped:
                 source.stop()
             await asyncio.sleep(_TICK)
+        if hub.failed is not None and not source.stopped:
+            source.stop()  # an endpoint failed (osc://): the session is over
         # the source has ended: let every client have its queue and end record
         deadline = time.monotonic() + client_timeout + 1.0
         while hub.clients and time.monotonic() < deadline:
@@ -471,7 +474,8 @@ async def _run(source: Source, endpoints, queue: int, client_timeout: float, blo
             except (asyncio.TimeoutError, TimeoutError):
                 pass
         thread.join(1.0)
-        hub.log(source.summary())
+        if hub.failed is None:  # a failed session ends with its one line, the error
+            hub.log(source.summary())
     finally:
         for server in servers:
             server.close()

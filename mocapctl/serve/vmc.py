@@ -16,6 +16,7 @@ frames when it falls behind (counted).
 from __future__ import annotations
 
 import asyncio
+import errno
 import socket
 import time
 from collections import deque
@@ -25,6 +26,8 @@ import numpy as np
 from mocapctl.serve.errors import ServeError
 
 QUEUE = 4  # frames waiting for the encoder before the oldest is dropped
+#: send errors that lose a packet, not the endpoint: counted ("not sent"), even on the first
+TRANSIENT = (errno.EAGAIN, errno.EWOULDBLOCK, errno.ENOBUFS, errno.EINTR, errno.ECONNREFUSED)
 
 
 def _units_scale(header, from_units: str | None) -> float:
@@ -71,14 +74,18 @@ class VmcSender:
                              f"Hips (joints: {', '.join(self.skeleton.names[:8])}...); see hal.humanoid")
         self.scale = _units_scale(header, from_units)
         self.basis = _basis(header)
-        self.address = (host, port)
-        self.sock = socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET, socket.SOCK_DGRAM)
+        self.host, self.port = host, port
+        self.where = f"osc://[{host}]:{port}" if ":" in host else f"osc://{host}:{port}"
+        family, self.address = _reachable(host, port, self.where)
+        self.sock = socket.socket(family, socket.SOCK_DGRAM)
         self.sock.setblocking(False)
         self.queue: deque = deque()
         self.event = asyncio.Event()
         self.ended = False
         self.frames = self.dropped = self.packets = self.errors = 0
         self.report = None  # the hub's log, set before the first frame
+        self.fail = None  # the hub's way to end the session with an error, set with report
+        self.failure: ServeError | None = None
         self._started = time.monotonic()
         self.encode({"time": 0.0, "channels": np.zeros(self.skeleton.channel_count)})  # compile fk now
 
@@ -126,14 +133,42 @@ class VmcSender:
                 try:
                     self.sock.sendto(packet, self.address)
                     self.packets += 1
-                except OSError:  # a full socket buffer or an unreachable receiver: UDP loses it
+                except OSError as e:  # a full socket buffer or an unreachable receiver: UDP loses it
+                    if not self.packets and e.errno not in TRANSIENT:  # ... but never one sent
+                        self.failure = ServeError(f"{self.where}: cannot send there "
+                                                  f"({e.strerror or e})", exit_code=1)
+                        break
                     self.errors += 1
+            if self.failure is not None:
+                break
             self.frames += 1
         self.sock.close()
-        if self.report is not None:
+        if self.failure is not None:
+            if self.fail is not None:
+                self.fail(self.failure)
+        elif self.report is not None:
             self.report(self.summary())
 
     def summary(self) -> str:
-        host, port = self.address
-        return (f"vmc to {host}:{port}: {self.frames} frames in {self.packets} bundles, "
-                f"{self.dropped} dropped, {self.errors} not sent")
+        return (f"vmc to {self.where.removeprefix('osc://')}: {self.frames} frames in "
+                f"{self.packets} bundles, {self.dropped} dropped, {self.errors} not sent")
+
+
+def _reachable(host: str, port: int, where: str) -> tuple[int, tuple]:
+    """The address family and socket address of ``host``:``port``, resolved once, and checked
+    reachable without sending anything: a UDP socket connected there fails at once where no
+    packet could go (a broadcast address, EACCES; no route, ENETUNREACH). ServeError (exit 1)
+    naming ``where`` if not."""
+    from hal.errors import DeviceUnavailableError
+    from hal.registry import resolve
+
+    try:
+        family, address = resolve(host, port)
+    except DeviceUnavailableError as e:
+        raise ServeError(f"{where}: {e}", exit_code=1) from None
+    with socket.socket(family, socket.SOCK_DGRAM) as probe:
+        try:
+            probe.connect(address)
+        except OSError as e:
+            raise ServeError(f"{where}: cannot send there ({e.strerror or e})", exit_code=1) from None
+    return family, address
