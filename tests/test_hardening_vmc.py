@@ -254,3 +254,12 @@ def test_a_send_error_after_packets_went_out_is_counted_not_fatal():
     assert failed == [] and sender.frames == 4 and sender.packets == 3
     assert lines == [f"vmc to 127.0.0.1:9: 4 frames in 3 bundles, 0 dropped, {sender.errors} not sent"]
     assert sender.errors == 4 * len(sender.encode({"time": 0.0, "channels": take.channels[0]})) - 3
+
+
+def test_a_vmc_device_on_a_name_that_does_not_resolve_says_so_in_one_line():
+    r = run_mocapctl("capture", "--device", "vmc://nonexistent.invalid:39539", "--frames", "1", timeout=60)
+    assert r.returncode == 1
+    # (the resolver's why in brackets: "Name or service not known", or without DNS a "Temporary
+    # failure in name resolution")
+    assert one_line(r).startswith("mocapctl: error: vmc://nonexistent.invalid:39539: "
+                                  "nonexistent.invalid: name does not resolve (")

@@ -44,7 +44,7 @@ from formats.model import Joint, Skeleton
 from hal import humanoid
 from hal.device import Device, Option, Setup
 from hal.errors import DeviceError, DeviceUnavailableError
-from hal.registry import split_host_port
+from hal.registry import resolve, split_host_port
 
 ROOT_CHANNELS = ("Xposition", "Yposition", "Zposition", "Zrotation", "Xrotation", "Yrotation")
 BONE_CHANNELS = ("Zrotation", "Xrotation", "Yrotation")
@@ -151,10 +151,13 @@ class VmcDevice(Device):
 
         path = self.path or f"127.0.0.1:{DEFAULT_PORT}"
         self.host, self.port = split_host_port(path, "vmc", DEFAULT_PORT)
-        family = socket.AF_INET6 if ":" in self.host else socket.AF_INET
+        try:
+            family, address = resolve(self.host, self.port)
+        except DeviceUnavailableError as e:
+            raise DeviceUnavailableError(f"vmc://{self.host}:{self.port}: {e}") from None
         self.sock = socket.socket(family, socket.SOCK_DGRAM)
         try:
-            self.sock.bind((self.host, self.port))
+            self.sock.bind(address)
         except OSError as e:
             self.sock.close()
             raise DeviceUnavailableError(f"vmc://{self.host}:{self.port}: cannot listen "
