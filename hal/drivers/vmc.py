@@ -26,6 +26,13 @@ protocol and the coordinates):
   not rebased), else the receive clock from 0 at the first frame; the
   declared rate is measured over the first frames unless ``?rate=`` gives it.
 
+Anyone can send to the port: a malformed packet (not OSC, bundles nested too deep, a
+Bone/Root/T message without the finite numbers and the quaternion it needs:
+``hal.vmc.check_messages``) is refused whole, and so is a frame timed before the last one
+written (the stream's times never go back); both count in ``frames_dropped`` and
+``dropped_note`` says what was refused. A sender whose time stays behind for a second (it
+started again) ends the capture, ``stopped``, saying so.
+
 The socket is bound when the device opens, and ``_open`` waits (``?timeout=``)
 for the first frame, which names the bones. The device is live
 (``realtime_capable`` False): frames come when the sender sends them.
@@ -78,7 +85,6 @@ class _Assembler:
         self.joined = False  # unbundled: a /VMC/Ext/T seen, so the next frame is whole
         self.first = None  # the first frame, until the second shows whether it is whole
         self.started = False  # the first frame was passed on (or dropped)
-        self.ignored: set[str] = set()
 
     def feed(self, bundled: bool, messages) -> list:
         from hal.vmc import BONE, ROOT, TIME
@@ -89,10 +95,8 @@ class _Assembler:
             frames.append(self._take())
         for address, args in messages:  # checked already (hal.vmc.check_messages)
             if address == BONE:
-                if args[0] in humanoid.PARENTS:
+                if args[0] in humanoid.PARENTS:  # another name is no humanoid bone: ignored
                     self.bones[args[0]] = (args[1:4], args[4:8])
-                else:
-                    self.ignored.add(args[0])
             elif address == ROOT:
                 self.root = (args[1:4], args[4:8])
             elif address == TIME:
