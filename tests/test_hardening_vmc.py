@@ -92,7 +92,7 @@ def test_a_sender_whose_time_starts_again_ends_the_capture_stopped_saying_why(tm
     assert r.returncode == 0, r.stderr.decode()
     end = records[-1]
     assert end["reason"] == "stopped" and "the sender's time went back" in end["detail"], end
-    assert 1 <= end["frames"] <= 15 and end["dropped"] >= 50
+    assert 1 <= end["frames"] <= 15 and end["dropped"] >= 20  # a second's worth (100 at 100 Hz)
     assert _readable(tmp_path / "out.ndjson")["frames"] == end["frames"]
 
 

@@ -340,6 +340,7 @@ class Source:
         self.stopped = False
         self.published = 0
         self.skipped = None  # a device's count of frames it skipped, when it has one
+        self.dropped_note = None  # what the device says it dropped, when it is not that
 
     def stop(self) -> None:
         self.stopped = True
@@ -349,6 +350,9 @@ class Source:
         """What the source did: frames published, and those a paced device skipped to stay
         on its clock (the source thread was held up: a loaded machine)."""
         skipped = self.skipped() if self.skipped is not None else 0
+        note = self.dropped_note() if skipped and self.dropped_note is not None else None
+        if note is not None:  # a device whose drops are its own (vmc:// refuses bad packets)
+            return f"source: {self.published} frames; {note}"
         return f"source: {self.published} frames" + (f", {skipped} skipped to stay on the clock"
                                                        if skipped else "")
 
@@ -405,6 +409,7 @@ def device_source(uri: str, realtime: bool) -> tuple[Source, object]:
     source = Source(device.header(uri), records(), lambda: device.stop("interrupted"), pace=False)
     source.end_reason = lambda: (device.end_reason or "complete", device.end_detail)
     source.skipped = lambda: device.frames_dropped
+    source.dropped_note = device.dropped_note
     return source, device
 
 
