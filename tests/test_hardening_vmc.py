@@ -263,3 +263,16 @@ def test_a_vmc_device_on_a_name_that_does_not_resolve_says_so_in_one_line():
     # failure in name resolution")
     assert one_line(r).startswith("mocapctl: error: vmc://nonexistent.invalid:39539: "
                                   "nonexistent.invalid: name does not resolve (")
+
+
+def test_bundles_are_unpacked_as_python_osc_unpacks_them_up_to_8_deep_and_refused_deeper():
+    from pythonosc.osc_packet import OscPacket
+
+    from hal.vmc import MAX_DEPTH, decode_packet
+
+    for depth in range(MAX_DEPTH):  # frame() is a bundle: MAX_DEPTH bundles in all at most
+        data = performer.nested(depth, performer.frame(3))
+        theirs = [(m.message.address, m.message.params) for m in OscPacket(data).messages]
+        assert decode_packet(data) == (True, theirs)
+    with pytest.raises(ValueError, match="nested more than 8 deep"):
+        decode_packet(performer.nested(MAX_DEPTH, performer.frame(3)))
