@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import random
+import struct
 import time
 
 import orjson
@@ -276,3 +277,22 @@ def test_bundles_are_unpacked_as_python_osc_unpacks_them_up_to_8_deep_and_refuse
         assert decode_packet(data) == (True, theirs)
     with pytest.raises(ValueError, match="nested more than 8 deep"):
         decode_packet(performer.nested(MAX_DEPTH, performer.frame(3)))
+
+
+def test_a_frame_whose_transform_overflows_is_refused_and_the_next_frame_is_whole(tmp_path):
+    # finite doubles (OSC's "d") whose composition is not: Root at 1e308 and Hips at 1e308
+    def huge(n):
+        big = performer.raw_message(performer.ROOT, "sdddffff", performer.padded(b"root") + struct.pack(
+            ">dddffff", 1e308, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0))
+        hips = performer.raw_message(performer.BONE, "sdddffff", performer.padded(b"Hips") + struct.pack(
+            ">dddffff", 1e308, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0))
+        return performer.bundle(hips, *performer.bone_messages(n)[1:], big,
+                                performer.message(performer.TIME, n / performer.RATE + 0.001))
+
+    r, records = _capture(tmp_path, _interleaved(lambda k, n: huge(n)))
+    assert r.returncode == 0, r.stderr.decode()
+    assert "a transform too large to compute" in one_line(r)
+    frames = records[1:-1]
+    assert len(frames) == FRAMES
+    assert all(v is not None and abs(v) < 10 for f in frames for v in f["channels"][:3])
+    assert _readable(tmp_path / "out.ndjson")["frames"] == FRAMES

@@ -305,8 +305,10 @@ class VmcDevice(Device):
                     return
                 continue
             back = None
+            kept = self._quats.copy(), self._hips_pos.copy()
             channels = self._channels(root, bones)
             if not np.isfinite(channels).all():  # finite values whose transform overflowed
+                self._quats, self._hips_pos = kept  # the bones keep their last good rotations
                 self._refuse("malformed", "a transform too large to compute", sender)
                 continue
             last = t

@@ -33,13 +33,14 @@ def message(address: str, *args) -> bytes:
     return builder.build().dgram
 
 
-def _padded(text: bytes) -> bytes:
+def padded(text: bytes) -> bytes:
+    """An OSC string's bytes: NUL-terminated, padded to a multiple of 4."""
     return text + b"\0" * (4 - len(text) % 4)
 
 
 def raw_message(address: str, tags: str, payload: bytes = b"") -> bytes:
     """An OSC message with these type tags and argument bytes, whatever they are."""
-    return _padded(address.encode()) + _padded(("," + tags).encode()) + payload
+    return padded(address.encode()) + padded(("," + tags).encode()) + payload
 
 
 def bundle(*elements: bytes) -> bytes:
