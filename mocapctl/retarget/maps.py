@@ -24,7 +24,6 @@ refused, naming the bones, unless it is a map.json, which says so itself
 
 from __future__ import annotations
 
-import json
 import os
 from dataclasses import dataclass, field
 
@@ -60,12 +59,20 @@ def _unmapped(source: Skeleton, pairs) -> list[str]:
 
 
 def read_map_file(path: str) -> dict[str, str | None]:
-    """``{source name: target name or None}`` from a JSON file; FilterError if it is not one."""
+    """``{source name: target name or None}`` from a JSON file; FilterError naming the file if it
+    is not one (not there, not UTF-8, not JSON, nested deeper than JSON is read: ``formats._json``)."""
+    from formats import _json
+    from formats.errors import FormatError
+
     try:
-        with open(path, encoding="utf-8") as fp:
-            data = json.load(fp)
-    except json.JSONDecodeError as e:
-        raise FilterError(f"not a JSON bone map: {e.msg} (line {e.lineno})", path) from None
+        with open(path, "rb") as fp:
+            data = _json.loads(fp.read(), path, "a JSON bone map")
+    except FileNotFoundError:
+        raise FilterError("no such file (the --map bone map)", path) from None
+    except OSError as e:
+        raise FilterError(f"cannot read the --map bone map ({e.strerror})", path) from None
+    except FormatError as e:
+        raise FilterError(f"{e.message} (line {e.line})" if e.line else e.message, path) from None
     if not isinstance(data, dict) or not all(isinstance(k, str) and (v is None or isinstance(v, str))
                                              for k, v in data.items()):
         raise FilterError('a bone map is a JSON object {"source joint": "target joint", ...}', path)
