@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from formats.gltf import read, write as write_gltf  # noqa: F401 (read: the same for both)
+from formats.gltf import companion_files, read, write as write_gltf  # noqa: F401 (the same for both)
 
 
 def write(take, target) -> None:

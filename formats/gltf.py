@@ -39,7 +39,7 @@ import pygltflib as g
 
 from formats import pose, units as length_units
 from formats.conventions import DEFAULT_FORWARD
-from formats.errors import FormatError
+from formats.errors import FormatError, quote
 from formats.model import Motion
 from formats.rotations import change_of_basis, matrix_to_quat, unwrap_quat
 
@@ -254,10 +254,15 @@ def _turn_z_onto(z: np.ndarray) -> np.ndarray:
 # --------------------------------------------------------------------------- reading
 
 _COMPONENTS = {5120: np.int8, 5121: np.uint8, 5122: np.int16, 5123: np.uint16, 5125: np.uint32, 5126: np.float32}
+_INDEX_COMPONENTS = (5121, 5123, 5125)  # what a sparse accessor's indices may be
 _WIDTH = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16}
 READ_ORDER = "ZXY"  # glTF stores quaternions; the Euler order the channels are written in
 MAX_VALUES = 1 << 28  # an accessor of more numbers than this is refused, not allocated
-MAX_FRAMES = 10_000_000
+MAX_FRAMES = 1_000_000  # a resampled animation of more frames is refused
+FRAMES_PER_KEY = 1_000  # and so is one of more frames than this per key the file holds
+MAX_TAKE_VALUES = 1 << 27  # frames x channels of the take read (1 GiB of float64) at most
+MAX_EMPTY_COUNT = MAX_FRAMES  # elements of an accessor without a bufferView (zeros, or sparse) at most
+MIN_QUAT_NORM = 1e-6  # a rotation quaternion shorter than this is refused (it is no rotation)
 
 
 def read(source, name: str | None = None) -> Motion:
@@ -272,12 +277,21 @@ def read(source, name: str | None = None) -> Motion:
     (the median step) from its first key time: LINEAR and STEP as the
     specification says, CUBICSPLINE at its keys' values, linearly between.
     Metres, Y up, +Z forward, as glTF is.
+
+    What is refused (FormatError, exit 2), before anything is sized by it: nodes
+    whose children are not a forest (a cycle, a node with two parents); a buffer
+    URI that is not ``data:`` or a regular file inside the glTF's folder
+    (:func:`buffer_path`), or a buffer, bufferView or accessor larger than the
+    data under it; an accessor without a bufferView of more than
+    ``MAX_EMPTY_COUNT`` elements; a resampling of more than ``MAX_FRAMES`` frames
+    (or ``FRAMES_PER_KEY`` per key); a take of more than ``MAX_TAKE_VALUES``
+    numbers; a rotation quaternion of length 0 or a value that is not finite.
     """
     where = name or (os.fspath(source) if isinstance(source, (str, os.PathLike)) else "<input>")
     if isinstance(source, (str, os.PathLike)):
         with open(source, "rb") as fp:
             data = fp.read()
-        folder = os.path.dirname(os.fspath(source))
+        folder = os.path.dirname(os.fspath(source)) or "."
     else:
         data, folder = source.read(), None
     doc, blob = _parse(data, where)
@@ -291,9 +305,100 @@ def read(source, name: str | None = None) -> Motion:
                           f"{str(e)[:60]})", where) from None
 
 
+def companion_files(path, **_options) -> list[str]:
+    """The files besides ``path`` that reading it takes: its external buffers, where
+    :func:`buffer_path` finds them (what ``formats.File.paths`` lists, so that no output
+    replaces one). ``[]`` for a document that cannot be read: the reader says why."""
+    path = os.fspath(path)
+    try:
+        with open(path, "rb") as fp:
+            head = fp.read(20)
+            if head[:4] == b"glTF" and len(head) == 20:  # a GLB: its JSON chunk, not its binary one
+                import struct
+
+                data = head + fp.read(struct.unpack_from("<I", head, 12)[0])
+            else:
+                data = head + fp.read()
+        doc, _ = _parse(data, path)
+        buffers = doc.get("buffers") or []
+        folder = os.path.dirname(path) or "."
+        found = []
+        for i, buf in enumerate(buffers if isinstance(buffers, list) else []):
+            uri = buf.get("uri") if isinstance(buf, dict) else None
+            if isinstance(uri, str) and not uri.startswith("data:"):
+                try:
+                    found.append(buffer_path(uri, folder, path, i))
+                except FormatError:
+                    pass  # refused when it is read
+        return found
+    except (OSError, FormatError):
+        return []
+
+
+def buffer_path(uri: str, folder: str, where: str, index: int) -> str:
+    """The file buffer ``index``'s ``uri`` (not a ``data:`` URI) names, symlinks resolved.
+
+    Only a relative URI naming a file inside the glTF's ``folder`` is read: it is
+    percent-decoded first (the glTF specification's URIs are), then refused if it has a
+    scheme (``file:``, ``http:``), a query or fragment, is an absolute path, or resolves
+    (``..``, a symlink) to a path outside the folder, as the folder itself resolves."""
+    from urllib.parse import unquote, urlsplit
+
+    what = f"buffer {index} ({quote(uri)})"
+    try:
+        parts = urlsplit(uri)
+    except ValueError:
+        raise FormatError(f"{what} is not a URI", where) from None
+    if parts.scheme or parts.netloc or parts.query or parts.fragment:
+        raise FormatError(f"{what}: only data: URIs and relative paths inside the glTF's folder are read", where)
+    rel = unquote(uri)
+    if not rel or "\0" in rel:
+        raise FormatError(f"{what} names no file", where)
+    if os.path.isabs(rel):
+        raise FormatError(f"{what} is an absolute path; only files inside the glTF's folder are read", where)
+    base = os.path.realpath(folder)
+    full = os.path.realpath(os.path.join(base, rel))
+    if os.path.commonpath([base, full]) != base:
+        raise FormatError(f"{what} leads out of the glTF's folder ({quote(full)}); only files inside it "
+                          "are read", where)
+    return full
+
+
+def _read_buffer_file(path: str, length: int, where: str, what: str) -> bytes:
+    """The first ``length`` bytes of the regular file ``path``: never a FIFO or a device (opened
+    without blocking, then refused), never more than ``length`` bytes, never a symlink swapped in."""
+    import stat
+
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_CLOEXEC", 0)
+    try:
+        fd = os.open(path, flags)
+    except OSError as e:
+        raise FormatError(f"{what}: cannot read {quote(path)} ({e.strerror})", where) from None
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            raise FormatError(f"{what}: {quote(path)} is not a regular file", where)
+        if st.st_size < length:
+            raise FormatError(f"{what}: {quote(path)} holds {st.st_size} bytes, less than the buffer's "
+                              f"byteLength {length}", where)
+        parts, got = [], 0
+        while got < length:
+            part = os.read(fd, min(length - got, 1 << 24))
+            if not part:
+                raise FormatError(f"{what}: {quote(path)} ended after {got} of {length} bytes", where)
+            parts.append(part)
+            got += len(part)
+        return b"".join(parts)
+    except OSError as e:
+        raise FormatError(f"{what}: cannot read {quote(path)} ({e.strerror})", where) from None
+    finally:
+        os.close(fd)
+
+
 def _parse(data: bytes, where: str) -> tuple[dict, bytes | None]:
-    import json
     import struct
+
+    from formats import _json
 
     if data[:4] == b"glTF":
         if len(data) < 20:
@@ -311,69 +416,209 @@ def _parse(data: bytes, where: str) -> tuple[dict, bytes | None]:
         text, blob = chunks[b"JSON"], chunks.get(b"BIN\0")
     else:
         text, blob = data, None
-    try:
-        doc = json.loads(text)
-    except (ValueError, UnicodeDecodeError) as e:
-        raise FormatError(f"not glTF JSON: {str(e)[:80]}", where) from None
+    doc = _json.loads(text, where, "glTF JSON")
     asset = doc.get("asset") if isinstance(doc, dict) else None
     if not isinstance(asset, dict) or not str(asset.get("version", "")).startswith("2"):
         raise FormatError("not a glTF 2.0 document (asset.version)", where)
     return doc, blob
 
 
+def _count(value) -> bool:
+    """Whether a document's value is a count or an index: an integer >= 0 (not a bool)."""
+    return isinstance(value, int) and not isinstance(value, bool) and value >= 0
+
+
+def _node_label(nodes: list, n: int) -> str:
+    name = nodes[n].get("name") if isinstance(nodes[n], dict) else None
+    return f"node {n} ({quote(name)})" if isinstance(name, str) else f"node {n}"
+
+
+def _parents(nodes: list, where: str) -> list[int]:
+    """Each node's parent (-1: none). A FormatError unless the nodes' children make a forest, as
+    glTF says: children that are not nodes, a node that is the child of two nodes (or twice of
+    one), a cycle (a node its own ancestor). Linear in the nodes and children, no recursion."""
+    parent = [-1] * len(nodes)
+    for p, node in enumerate(nodes):
+        if not isinstance(node, dict):
+            raise FormatError(f"node {p} is not an object", where)
+        kids = node.get("children", [])
+        if not isinstance(kids, list):
+            raise FormatError(f"the children of {_node_label(nodes, p)} are not a list", where)
+        for c in kids:
+            if not (_count(c) and c < len(nodes)):
+                raise FormatError(f"{_node_label(nodes, p)} has a child {quote(c)} that is not a node", where)
+            if parent[c] != -1:
+                again = "twice" if parent[c] == p else f"and of {_node_label(nodes, parent[c])}"
+                raise FormatError(f"{_node_label(nodes, c)} is a child of {_node_label(nodes, p)} {again}: "
+                                  "a node has one parent", where)
+            parent[c] = p
+    state = bytearray(len(nodes))  # 0: not seen, 1: on the chain being walked, 2: the chain ends
+    for start in range(len(nodes)):
+        chain, n = [], start
+        while n != -1 and state[n] == 0:
+            state[n] = 1
+            chain.append(n)
+            n = parent[n]
+        if n != -1 and state[n] == 1:
+            raise FormatError(f"{_node_label(nodes, n)} is its own ancestor: the nodes' children make "
+                              "a cycle", where)
+        for m in chain:
+            state[m] = 2
+    return parent
+
+
+def _joint_order(nodes: list, parent: list[int], joints: list[int], members: set) -> list[int]:
+    """The joints depth first (a parent before its children, children in order) from each
+    joint whose parent is not a joint, in the skin's order. No recursion."""
+    order: list[int] = []
+    for root in joints:
+        if parent[root] in members:
+            continue
+        stack = [root]
+        while stack:
+            n = stack.pop()
+            order.append(n)
+            stack.extend(reversed([c for c in nodes[n].get("children", []) if c in members]))
+    return order
+
+
 class _Reader:
     def __init__(self, doc: dict, blob: bytes | None, folder: str | None, where: str):
         self.doc, self.blob, self.folder, self.where = doc, blob, folder, where
         self._buffers: dict[int, bytes] = {}
+        self.keys_held = 0  # the key times of the tracks read: what bounds a resampling
 
     def fail(self, message: str):
         return FormatError(message, self.where)
 
+    def _item(self, kind: str, i) -> dict:
+        items = self.doc.get(kind)
+        if not (_count(i) and isinstance(items, list) and i < len(items) and isinstance(items[i], dict)):
+            raise self.fail(f"{kind[:-1]} {quote(i)} is not in the file")
+        return items[i]
+
     def buffer(self, i: int) -> bytes:
+        """Buffer ``i``'s ``byteLength`` bytes: the GLB's binary chunk, a ``data:`` URI, or a file
+        inside the glTF's folder (:func:`buffer_path`), read no further than that length."""
         if i not in self._buffers:
-            buf = self.doc["buffers"][i]
-            uri = buf.get("uri")
+            buf = self._item("buffers", i)
+            length, uri = buf.get("byteLength"), buf.get("uri")
+            if not (_count(length) and length > 0):
+                raise self.fail(f"buffer {i} has no byteLength (a positive integer)")
             if uri is None:
                 if self.blob is None:
                     raise self.fail(f"buffer {i} has no uri and there is no GLB binary chunk")
                 data = self.blob
+            elif not isinstance(uri, str):
+                raise self.fail(f"buffer {i}'s uri is not a string")
             elif uri.startswith("data:"):
-                data = base64.b64decode(uri.partition(",")[2])
+                data = self._data_uri(uri, i)
             else:
-                from urllib.parse import unquote
-
                 if self.folder is None:
-                    raise self.fail(f"buffer {i} is the file {uri!r}, and a stream has no folder to find it in")
-                try:
-                    with open(os.path.join(self.folder, unquote(uri)), "rb") as fp:
-                        data = fp.read()
-                except OSError as e:
-                    raise self.fail(f"buffer {i}: cannot read {uri[:80]!r} ({e.strerror})") from None
-            self._buffers[i] = data
+                    raise self.fail(f"buffer {i} is the file {quote(uri)}, and a stream has no folder to find it in")
+                what = f"buffer {i} ({quote(uri)})"
+                data = _read_buffer_file(buffer_path(uri, self.folder, self.where, i), length, self.where, what)
+            if len(data) < length:
+                raise self.fail(f"buffer {i} holds {len(data)} bytes, less than its byteLength {length}")
+            self._buffers[i] = memoryview(data)[:length]
         return self._buffers[i]
 
-    def accessor(self, i: int) -> np.ndarray:
-        """Accessor ``i`` as float64 ``(count, width)`` (normalised integers scaled to [-1, 1] / [0, 1])."""
-        try:
-            acc = self.doc["accessors"][i]
-            dtype = np.dtype(_COMPONENTS[acc["componentType"]]).newbyteorder("<")
-            width, count = _WIDTH[acc["type"]], int(acc["count"])
-            if not 0 <= count * width <= MAX_VALUES:
-                raise ValueError(f"count {count}")
+    def _data_uri(self, uri: str, i: int) -> bytes:
+        import binascii
+        from urllib.parse import unquote_to_bytes
+
+        head, comma, body = uri.partition(",")
+        if not comma:
+            raise self.fail(f"buffer {i}'s data: URI has no ','")
+        if head.endswith(";base64"):
+            try:
+                return base64.b64decode(body)
+            except (binascii.Error, ValueError):
+                raise self.fail(f"buffer {i}'s data: URI is not base64") from None
+        return unquote_to_bytes(body)
+
+    def view(self, v) -> memoryview:
+        """bufferView ``v``'s bytes, checked to lie inside its buffer."""
+        view = self._item("bufferViews", v)
+        b, start, length = view.get("buffer"), view.get("byteOffset", 0), view.get("byteLength")
+        if not (_count(b) and _count(start) and _count(length)):
+            raise self.fail(f"bufferView {v} has no buffer, byteOffset or byteLength (integers >= 0)")
+        data = self.buffer(b)
+        if start + length > len(data):
+            raise self.fail(f"bufferView {v} (bytes {start} to {start + length}) runs past the end of "
+                            f"buffer {b} ({len(data)} bytes)")
+        return data[start:start + length]
+
+    def _rows(self, i, v, offset, count: int, width: int, dtype, stride=None) -> np.ndarray:
+        """``count`` elements of ``width`` ``dtype`` numbers from bufferView ``v`` at ``offset``,
+        as float64 ``(count, width)``; a FormatError (naming accessor ``i``) if they do not fit."""
+        data = self.view(v)
+        size = dtype.itemsize * width
+        stride = stride or size
+        if not (_count(offset) and _count(stride) and stride >= size):
+            raise self.fail(f"accessor {i}: byteOffset {quote(offset)} or byteStride {quote(stride)} "
+                            f"is not an integer (a stride at least the element's {size} bytes)")
+        need = offset + stride * (count - 1) + size if count else offset
+        if need > len(data):
+            raise self.fail(f"accessor {i}: {count} elements of {size} bytes (stride {stride}) from byte "
+                            f"{offset} need {need} bytes, and bufferView {v} holds {len(data)}")
+        rows = np.ndarray((count, width), dtype, buffer=data, offset=offset, strides=(stride, dtype.itemsize))
+        return rows.astype(np.float64)
+
+    def accessor(self, i) -> np.ndarray:
+        """Accessor ``i`` as float64 ``(count, width)`` (normalised integers scaled to [-1, 1] / [0, 1]):
+        from its bufferView, else zeros, then its sparse values, each checked against the data under it."""
+        acc = self._item("accessors", i)
+        component, kind, count = acc.get("componentType"), acc.get("type"), acc.get("count")
+        if component not in _COMPONENTS or kind not in _WIDTH or not _count(count):
+            raise self.fail(f"accessor {i} has no componentType, type or count glTF knows")
+        dtype = np.dtype(_COMPONENTS[component]).newbyteorder("<")
+        width = _WIDTH[kind]
+        if count * width > MAX_VALUES:
+            raise self.fail(f"accessor {i} has {count} elements of {width}, more than the {MAX_VALUES} "
+                            "numbers an accessor is read with")
+        if "bufferView" in acc:
+            v = acc["bufferView"]
+            out = self._rows(i, v, acc.get("byteOffset", 0), count, width, dtype,
+                             self._item("bufferViews", v).get("byteStride"))
+        elif count > MAX_EMPTY_COUNT:
+            raise self.fail(f"accessor {i} has no bufferView (its values are zeros or sparse) and "
+                            f"{count} elements, more than the {MAX_EMPTY_COUNT} such an accessor may have")
+        else:
             out = np.zeros((count, width))
-            if "bufferView" in acc:
-                view = self.doc["bufferViews"][acc["bufferView"]]
-                data = self.buffer(view.get("buffer", 0))
-                start = view.get("byteOffset", 0) + acc.get("byteOffset", 0)
-                stride = view.get("byteStride") or dtype.itemsize * width
-                rows = np.ndarray((count, width), dtype, buffer=data, offset=start, strides=(stride, dtype.itemsize))
-                with np.errstate(invalid="ignore", over="ignore"):
-                    out = rows.astype(np.float64)
-            if acc.get("normalized") and dtype.kind in "iu":
-                out = np.maximum(out / np.iinfo(dtype).max, -1.0)
-        except (KeyError, IndexError, TypeError, ValueError) as e:
-            raise self.fail(f"accessor {i} cannot be read ({type(e).__name__}: {str(e)[:60]})") from None
+        if "sparse" in acc:
+            self._sparse(i, acc["sparse"], out, width, dtype)
+        if acc.get("normalized") and dtype.kind in "iu":
+            out = np.maximum(out / np.iinfo(dtype).max, -1.0)
         return out
+
+    def _sparse(self, i, sparse, out: np.ndarray, width: int, dtype) -> None:
+        """Put a sparse accessor's values into ``out`` (its base: zeros or its bufferView's)."""
+        try:
+            n, idx, val = sparse["count"], sparse["indices"], sparse["values"]
+            idx_type = idx["componentType"]
+            idx_view, val_view = idx["bufferView"], val["bufferView"]
+        except (KeyError, TypeError):
+            raise self.fail(f"accessor {i}'s sparse has no count, indices or values") from None
+        if not (_count(n) and 0 < n <= len(out)) or idx_type not in _INDEX_COMPONENTS:
+            raise self.fail(f"accessor {i}'s sparse count {quote(n)} or index type {quote(idx_type)} "
+                            f"is not one glTF allows for {len(out)} elements")
+        at = self._rows(i, idx_view, idx.get("byteOffset", 0), n, 1, np.dtype(_COMPONENTS[idx_type]).newbyteorder("<"))
+        at = at[:, 0].astype(np.int64)
+        if at.max() >= len(out):
+            raise self.fail(f"accessor {i}'s sparse index {int(at.max())} is past its {len(out)} elements")
+        out[at] = self._rows(i, val_view, val.get("byteOffset", 0), n, width, dtype)
+
+    def _plan(self, order: list[int], parent: list[int], members: set, tracks: dict) -> list[tuple]:
+        """Per joint in ``order``: ``(node, root, turned, moved, end site)``."""
+        nodes = self.doc["nodes"]
+        plan = []
+        for n in order:
+            root = parent[n] not in members
+            turned, moved = (n, "rotation") in tracks, (n, "translation") in tracks
+            leaf = not any(c in members for c in nodes[n].get("children", []))
+            plan.append((n, root, turned, moved, leaf and not root and not turned and not moved))
+        return plan
 
     def motion(self) -> Motion:
         from formats.model import Joint, Skeleton
@@ -381,49 +626,41 @@ class _Reader:
 
         doc = self.doc
         skins = doc.get("skins") or []
-        if len(skins) != 1:
-            raise self.fail(f"a take in glTF is one skinned skeleton, and this file has {len(skins)} skins")
+        if not isinstance(skins, list) or len(skins) != 1:
+            raise self.fail(f"a take in glTF is one skinned skeleton, and this file has "
+                            f"{len(skins) if isinstance(skins, list) else 'no list of'} skins")
         nodes = doc.get("nodes") or []
-        joints = list(skins[0].get("joints") or [])
-        if not joints or not all(isinstance(n, int) and 0 <= n < len(nodes) for n in joints):
+        if not isinstance(nodes, list):
+            raise self.fail("the file's nodes are not a list")
+        joints = skins[0].get("joints") if isinstance(skins[0], dict) else None
+        if not joints or not isinstance(joints, list) or not all(_count(n) and n < len(nodes) for n in joints):
             raise self.fail("the skin's joints are not nodes of the file")
-        parent = {c: p for p, n in enumerate(nodes) for c in n.get("children", [])}
+        if len(set(joints)) != len(joints):
+            raise self.fail("the skin lists a joint twice")
+        parent = _parents(nodes, self.where)
         members = set(joints)
-        tracks = self._tracks(members)
-        order: list[int] = []  # depth first from the joints whose parent is not a joint
-
-        def visit(n):
-            if n in index_seen:
-                raise self.fail(f"node {n} is its own ancestor, or two nodes' child")
-            index_seen.add(n)
-            order.append(n)
-            for c in nodes[n].get("children", []):
-                if c in members:
-                    visit(c)
-
-        index_seen: set[int] = set()
-
-        for n in joints:
-            if parent.get(n) not in members:
-                visit(n)
+        order = _joint_order(nodes, parent, joints, members)
         index = {n: i for i, n in enumerate(order)}
+        tracks = self._tracks(members, nodes)
+        plan = self._plan(order, parent, members, tracks)
         times, step = self._frame_times(tracks)
         frames = len(times)
+        width = sum(0 if end else 3 + (3 if root or moved else 0) for _, root, _, moved, end in plan)
+        if frames * width > MAX_TAKE_VALUES:
+            raise self.fail(f"the take would be {frames} frames of {width} channels, more than the "
+                            f"{MAX_TAKE_VALUES} numbers a glTF take is read into")
         scale = None
         skel_joints, columns = [], []
-        for i, n in enumerate(order):
-            t, r, s = self._trs(nodes[n])
+        for i, (n, root, turned, moved, end) in enumerate(plan):
+            t, r, s = self._trs(nodes, n)
             if not np.allclose(s, 1.0, rtol=1e-5):
                 raise self.fail(f"joint {nodes[n].get('name', n)!r} is scaled ({', '.join(f'{v:g}' for v in s)}); "
                                 "BVH-like skeletons have no scale")
-            root = parent.get(n) not in members
-            turned = (n, "rotation") in tracks
-            moved = (n, "translation") in tracks
             quat = self._sample(tracks[(n, "rotation")], times, quaternion=True) if turned else np.tile(r, (frames, 1))
             trans = self._sample(tracks[(n, "translation")], times) if moved else np.tile(t, (frames, 1))
             rot = quat_to_matrix(quat[:, [3, 0, 1, 2]])
             if root:  # the nodes above the skeleton (an Armature) folded into its root
-                a_rot, a_pos, a_scale = self._above(parent, parent.get(n), nodes)
+                a_rot, a_pos, a_scale = self._above(parent, parent[n], nodes)
                 if scale is not None and not np.isclose(a_scale, scale, rtol=1e-6):
                     raise self.fail("the skeleton's roots are scaled differently")
                 scale = a_scale
@@ -433,10 +670,10 @@ class _Reader:
             else:
                 trans = trans * (scale or 1.0)
                 offset = t * (scale or 1.0)
-            name = nodes[n].get("name") or f"joint{i}"
-            leaf = not any(c in members for c in nodes[n].get("children", []))
+            name = nodes[n].get("name")
+            name = name if isinstance(name, str) and name else f"joint{i}"
             p = -1 if root else index[parent[n]]
-            if leaf and not root and not turned and not moved:
+            if end:
                 skel_joints.append(Joint(name, p, tuple(float(v) for v in offset), (), end_site=True))
                 continue
             chans = []
@@ -449,7 +686,7 @@ class _Reader:
         channels = np.concatenate(columns, axis=1) if columns else np.zeros((frames, 0))
         return Motion(Skeleton(tuple(skel_joints)), channels, step, "m", {}, up="y", forward="z")
 
-    def _tracks(self, members: set) -> dict:
+    def _tracks(self, members: set, nodes: list) -> dict:
         """``{(node, "rotation" | "translation"): (times, values, interpolation)}`` of the first animation."""
         anims = self.doc.get("animations") or []
         tracks = {}
@@ -458,71 +695,109 @@ class _Reader:
         anim = anims[0]
         for ch in anim.get("channels", []):
             target = ch.get("target", {})
-            if target.get("node") in members and target.get("path") in ("rotation", "translation"):
+            node, path = target.get("node"), target.get("path")
+            if node in members and path in ("rotation", "translation"):
                 try:
                     sampler = anim["samplers"][ch["sampler"]]
-                    keys = self.accessor(sampler["input"])[:, 0]
-                    values = self.accessor(sampler["output"])
+                    inp, out = sampler["input"], sampler["output"]
                 except (KeyError, IndexError, TypeError):
-                    raise self.fail(f"animation channel for node {target.get('node')} has no sampler") from None
+                    raise self.fail(f"animation channel for node {node} has no sampler") from None
+                keys, values = self.accessor(inp)[:, 0], self.accessor(out)
                 how = sampler.get("interpolation", "LINEAR")
                 if how not in ("LINEAR", "STEP", "CUBICSPLINE"):
                     raise self.fail(f"unknown interpolation {str(how)[:20]!r}")
-                if len(keys) == 0 or np.any(np.diff(keys) < 0):
-                    raise self.fail(f"the key times of node {target['node']}'s {target['path']} do not increase")
-                tracks[(target["node"], target["path"])] = (keys, values, how)
+                what = f"the {path} of {_node_label(nodes, node)}"
+                if len(keys) == 0 or not np.isfinite(keys).all() or np.any(np.diff(keys) < 0):
+                    raise self.fail(f"the key times of {what} (accessor {inp}) do not increase")
+                self._check_values(values[1::3] if how == "CUBICSPLINE" else values, path, what, out)
+                self.keys_held += len(keys)
+                tracks[(node, path)] = (keys, values, how)
         return tracks
 
-    def _trs(self, node: dict):
-        """A node's rest ``(translation (3,), rotation xyzw (4,), scale (3,))``."""
-        if "matrix" in node:
-            m = np.asarray(node["matrix"], dtype=np.float64).reshape(4, 4).T  # column-major
-            s = np.linalg.norm(m[:3, :3], axis=0)
-            r = m[:3, :3] / np.where(s > 0, s, 1.0)
-            q = matrix_to_quat(r)
-            return m[:3, 3], q[[1, 2, 3, 0]], s
-        return (np.asarray(node.get("translation", (0, 0, 0)), dtype=np.float64),
-                np.asarray(node.get("rotation", (0, 0, 0, 1)), dtype=np.float64),
-                np.asarray(node.get("scale", (1, 1, 1)), dtype=np.float64))
+    def _check_values(self, values: np.ndarray, path: str, what: str, acc) -> None:
+        """A track's key values: finite, three numbers a translation, four a rotation, whose
+        length is not 0 (glTF's rotations are unit quaternions: they are normalised, but a
+        zero one is no rotation at all)."""
+        width = 4 if path == "rotation" else 3
+        if values.shape[1] != width:
+            raise self.fail(f"{what} (accessor {acc}) has {values.shape[1]} numbers a key, not {width}")
+        if not np.isfinite(values).all():
+            raise self.fail(f"{what} (accessor {acc}) has a value that is not a finite number")
+        if path == "rotation":
+            short = np.flatnonzero(np.sqrt(np.sum(values * values, axis=1)) < MIN_QUAT_NORM)
+            if len(short):
+                raise self.fail(f"{what} (accessor {acc}) is a quaternion of length 0 at key {int(short[0])} "
+                                "(glTF rotations are unit quaternions)")
 
-    def _above(self, parent: dict, p, nodes) -> tuple[np.ndarray, np.ndarray, float]:
-        """The world transform of the nodes above a root joint: ``(R, t, uniform scale)``."""
+    def _trs(self, nodes: list, n: int):
+        """Node ``n``'s rest ``(translation (3,), rotation xyzw (4,), scale (3,))``; a FormatError for
+        numbers of the wrong count, a zero rotation or a singular matrix."""
+        node = nodes[n]
+        try:
+            if "matrix" in node:
+                m = np.asarray(node["matrix"], dtype=np.float64).reshape(4, 4).T  # column-major
+                s = np.linalg.norm(m[:3, :3], axis=0)
+                if not np.all(s > 1e-12):
+                    raise self.fail(f"the matrix of {_node_label(nodes, n)} is singular")
+                return m[:3, 3], matrix_to_quat(m[:3, :3] / s)[[1, 2, 3, 0]], s
+            t = np.asarray(node.get("translation", (0, 0, 0)), dtype=np.float64).reshape(3)
+            r = np.asarray(node.get("rotation", (0, 0, 0, 1)), dtype=np.float64).reshape(4)
+            s = np.asarray(node.get("scale", (1, 1, 1)), dtype=np.float64).reshape(3)
+        except (TypeError, ValueError):
+            raise self.fail(f"{_node_label(nodes, n)}: its translation, rotation, scale or matrix is not "
+                            "3, 4, 3 or 16 numbers") from None
+        if not np.sqrt(np.sum(r * r)) >= MIN_QUAT_NORM:
+            raise self.fail(f"the rotation of {_node_label(nodes, n)} is a quaternion of length 0 "
+                            "(glTF rotations are unit quaternions)")
+        return t, r, s
+
+    def _above(self, parent: list[int], p: int, nodes) -> tuple[np.ndarray, np.ndarray, float]:
+        """The world transform of the nodes above a root joint: ``(R, t, uniform scale)`` (the
+        chain ends: :func:`_parents` refused cycles)."""
         from formats.rotations import quat_to_matrix
 
         m = np.eye(4)
-        while p is not None:
-            t, q, s = self._trs(nodes[p])
+        while p != -1:
+            t, q, s = self._trs(nodes, p)
             local = np.eye(4)
             local[:3, :3] = quat_to_matrix(q[[3, 0, 1, 2]]) * s
             local[:3, 3] = t
             m = local @ m
-            p = parent.get(p)
+            p = parent[p]
         s = np.linalg.norm(m[:3, :3], axis=0)
         if not np.allclose(s, s[0], rtol=1e-6) or not s[0] > 0:
             raise self.fail(f"the nodes above the skeleton scale it unevenly ({', '.join(f'{v:g}' for v in s)})")
         return m[:3, :3] / s[0], m[:3, 3], float(s[0])
 
-    @staticmethod
-    def _frame_times(tracks: dict) -> tuple[np.ndarray, float]:
+    def _frame_times(self, tracks: dict) -> tuple[np.ndarray, float]:
         """``(times, frame time)``: the keys of the longest track where they are evenly spaced and
         span the animation (as an exporter's baked keys are), else from the first key to the last
-        at the median key step. No animation: one frame."""
+        at the median key step: at most ``MAX_FRAMES`` frames, and ``FRAMES_PER_KEY`` for each
+        key the file holds (a FormatError saying how many it would make). No animation: one frame."""
         if not tracks:
             return np.zeros(1), 1.0 / 30
         inputs = [t for t, _, _ in tracks.values()]
         t0, t1 = min(t[0] for t in inputs), max(t[-1] for t in inputs)
-        longest = max(inputs, key=len)
-        if len(longest) < 2 or not t1 > t0:
+        if not t1 > t0:
             return np.array([t0]), 1.0 / 30
+        moving = [t for t in inputs if t[-1] > t[0]]  # tracks with two key times at least
+        if not moving:  # each track keys one time only, and they differ
+            return np.array([t0, t1]), float(t1 - t0)
+        longest = max(moving, key=len)
         step = (longest[-1] - longest[0]) / (len(longest) - 1)
         if (np.allclose(np.diff(longest), step, rtol=1e-3, atol=0)
                 and longest[0] <= t0 + 1e-6 * step and longest[-1] >= t1 - 1e-6 * step):
             return longest.copy(), float(step)
         steps = np.diff(longest)
         step = float(np.median(steps[steps > 0]))
-        count = int(round((t1 - t0) / step)) + 1
-        if not 0 < count <= MAX_FRAMES:
-            raise ValueError(f"{count} frames at the median key step")
+        count = (t1 - t0) / step + 1
+        limit = min(MAX_FRAMES, FRAMES_PER_KEY * self.keys_held)
+        if not count <= limit:
+            raise self.fail(f"resampling the animation at its median key step ({step:.6g} s, from {t0:.6g} s "
+                            f"to {t1:.6g} s) would make {count:.0f} frames; at most {limit} are made "
+                            f"({FRAMES_PER_KEY} for each of the {self.keys_held} keys the file holds, "
+                            f"{MAX_FRAMES} in all)")
+        count = int(round(count - 1)) + 1
         return t0 + np.arange(count) * step, step
 
     @staticmethod

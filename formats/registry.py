@@ -80,7 +80,7 @@ class FileFormat:
     extra: str | None = None  # the mocapctl extra that installs it (``pip install 'mocapctl[gltf]'``)
     header_only: bool = False  # the module reads the header without the frames (``read_header``)
     blocks: bool = False  # the module reads a long file a block at a time (``read_blocks``)
-    companions: bool = False  # reading takes other files too (``companion_files``: ASF and AMC)
+    companions: bool = False  # reading takes other files too (``companion_files``: ASF and AMC, glTF's buffers)
     chunks: bool = False  # the module reads a long file as takes of a few frames (``read_chunks``)
     writer: bool = False  # the module writes a take a chunk at a time (``Writer``)
 
@@ -136,9 +136,10 @@ FORMATS: dict[str, FileFormat] = {
                       description="Acclaim motion; its .asf is found beside it or given as "
                                   "'subject.asf?motion=take.amc'"),
     "gltf": FileFormat("gltf", (".gltf",), "formats.gltf", "motion", library="pygltflib",
-                       extra="gltf", description="glTF 2.0 JSON (buffer embedded): skinned skeleton + animation"),
+                       extra="gltf", companions=True,
+                       description="glTF 2.0 JSON (buffer embedded): skinned skeleton + animation"),
     "glb": FileFormat("glb", (".glb",), "formats.glb", "motion", library="pygltflib",
-                      extra="gltf", description="binary glTF 2.0: skinned skeleton + animation"),
+                      extra="gltf", companions=True, description="binary glTF 2.0: skinned skeleton + animation"),
     STREAM: FileFormat(STREAM, STREAM_EXTENSIONS, "formats.stream", STREAM, header_only=True,
                        description="the mocapctl frame stream (NDJSON); '-' is stdin/stdout"),
 }
@@ -302,8 +303,8 @@ class File:
 
     @property
     def paths(self) -> list[str]:
-        """Every file reading this takes: the path and, for ASF/AMC, the other of the pair
-        (``companion_files``): what an output must never replace."""
+        """Every file reading this takes: the path and, for ASF/AMC, the other of the pair, for
+        glTF its external buffers (``companion_files``): what an output must never replace."""
         if is_std(self.path):
             return []
         if not self.properties.companions:
