@@ -540,7 +540,7 @@ class _Reader:
     def view(self, v) -> memoryview:
         """bufferView ``v``'s bytes, checked to lie inside its buffer."""
         view = self._item("bufferViews", v)
-        b, start, length = view.get("buffer"), view.get("byteOffset", 0), view.get("byteLength")
+        b, start, length = view.get("buffer", 0), view.get("byteOffset", 0), view.get("byteLength")
         if not (_count(b) and _count(start) and _count(length)):
             raise self.fail(f"bufferView {v} has no buffer, byteOffset or byteLength (integers >= 0)")
         data = self.buffer(b)

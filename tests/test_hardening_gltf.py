@@ -208,6 +208,29 @@ def test_an_external_buffer_is_an_input_no_output_replaces(tmp_path, name):
     assert (tmp_path / "take_buffer.bin").read_bytes() == data
 
 
+@pytest.mark.parametrize("replaced", ["buffer", "target", "map"])
+def test_retarget_replaces_neither_its_targets_files_nor_its_bone_map(tmp_path, replaced):
+    """`retarget take.bvh --to rig.gltf -o rig_buffer.bin --force` replaced the target's buffer
+    (and `-o` the --to file or the --map file replaced that): they are inputs too."""
+    import shutil
+
+    src, data = external(tmp_path, "rig_buffer.bin", None, name="rig.gltf")
+    (tmp_path / "rig_buffer.bin").write_bytes(data)
+    rig = shutil.copy(WALK, tmp_path / "rig.bvh")
+    bone_map = tmp_path / "map.json"
+    bone_map.write_text('{"Hips": "Hips"}')
+    to, extra, out = {"buffer": (src, [], tmp_path / "rig_buffer.bin"),
+                      "target": (str(rig), [], tmp_path / "rig.bvh"),
+                      "map": (str(rig), ["--map", str(bone_map)], bone_map)}[replaced]
+    before = out.read_bytes()
+    if replaced == "buffer":  # a two-joint rig: name its one joint with channels
+        extra = ["--map", str(tmp_path / "j0.json")]
+        (tmp_path / "j0.json").write_text('{"Hips": "j0"}')
+    r = main_cli("retarget", WALK, "--to", to, *extra, "-o", str(out), "--force")
+    assert r.returncode != 0 and "refusing to overwrite an input file" in r.stderr.decode(), r.stderr
+    assert out.read_bytes() == before
+
+
 # ------------------------------------------------------------------ 18: deep JSON
 
 

@@ -36,6 +36,8 @@ class Filter:
 
     #: frames of delay the method itself adds at most (batching comes on top; None: the whole take)
     latency: int = 0
+    #: files the filter read besides its input (retarget's --to and --map): no output replaces them
+    input_files: tuple[str, ...] = ()
 
     def __init__(self, header: Header):
         self.in_header = header
@@ -166,7 +168,7 @@ def filter_file(input, output, make, force: bool = False, batch: int = DEFAULT_B
         with stop.waiting():
             reader = source.reader(live=True)
         filt = make(reader.header)
-        with files.output(output, force, inputs=source.paths) as out:
+        with files.output(output, force, inputs=source.paths + list(filt.input_files)) as out:
             run(filt, reader, out, batch, stop)
     return filt
 

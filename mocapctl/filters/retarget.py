@@ -9,6 +9,8 @@ N are held until frame N has come (it is the rest pose of the whole take).
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
 from formats.stream.arrays import channels_array
@@ -39,6 +41,7 @@ class Retarget(Filter):
                               name)
         self.target = target
         self.map = maps.resolve(skel, target.skeleton, map)
+        self.input_files = tuple(target.paths) + ((map,) if map is not None and os.path.isfile(map) else ())
         self.source_pose = parse_pose(source_pose)
         self.target_pose = parse_pose(target_pose)
         self.notes: list[str] = []

@@ -13,7 +13,7 @@ rest poses, the root path scaled by the hip heights). The stream filter is
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -35,6 +35,7 @@ class Target:
     forward: str | None = None
     channels: np.ndarray | None = None  # its frames, when it has any (for --target-pose frame:N)
     source: str = ""
+    paths: list[str] = field(default_factory=list)  # the files it was read from (formats.File.paths)
 
 
 def load_target(path, need_frames: bool = False) -> Target:
@@ -50,7 +51,7 @@ def load_target(path, need_frames: bool = False) -> Target:
     if header.skeleton is None or not len(header.skeleton):
         raise FilterError(f"a retarget target needs a hierarchy, and this {f.properties.name} "
                           f"{'stream' if f.is_stream else 'file'} has none", f.name)
-    return Target(header.skeleton, f.name, header.units, header.up, header.forward, channels, f.source)
+    return Target(header.skeleton, f.name, header.units, header.up, header.forward, channels, f.source, f.paths)
 
 
 def retarget_motion(motion: Motion, target: Target, map: str | None = None, source_pose: str = "zero",
