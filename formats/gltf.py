@@ -487,6 +487,7 @@ class _Reader:
         self.doc, self.blob, self.folder, self.where = doc, blob, folder, where
         self._buffers: dict[int, bytes] = {}
         self.keys_held = 0  # the key times of the tracks read: what bounds a resampling
+        self._world: dict[int, np.ndarray] = {}  # world matrices of nodes above the joints (_above)
 
     def fail(self, message: str):
         return FormatError(message, self.where)
@@ -649,26 +650,26 @@ class _Reader:
         if frames * width > MAX_TAKE_VALUES:
             raise self.fail(f"the take would be {frames} frames of {width} channels, more than the "
                             f"{MAX_TAKE_VALUES} numbers a glTF take is read into")
+        rest = [self._trs(nodes, n) for n, *_ in plan]
+        scaled = [k for k, (_, _, s) in enumerate(rest) if not np.allclose(s, 1.0, rtol=1e-5)] if rest else []
+        if scaled:
+            n, s = plan[scaled[0]][0], rest[scaled[0]][2]
+            raise self.fail(f"joint {nodes[n].get('name', n)!r} is scaled ({', '.join(f'{v:g}' for v in s)}); "
+                            "BVH-like skeletons have no scale")
         scale = None
-        skel_joints, columns = [], []
+        skel_joints, columns, still = [], [], []  # still: (column, joint) turned by its rest rotation alone
         for i, (n, root, turned, moved, end) in enumerate(plan):
-            t, r, s = self._trs(nodes, n)
-            if not np.allclose(s, 1.0, rtol=1e-5):
-                raise self.fail(f"joint {nodes[n].get('name', n)!r} is scaled ({', '.join(f'{v:g}' for v in s)}); "
-                                "BVH-like skeletons have no scale")
-            quat = self._sample(tracks[(n, "rotation")], times, quaternion=True) if turned else np.tile(r, (frames, 1))
-            trans = self._sample(tracks[(n, "translation")], times) if moved else np.tile(t, (frames, 1))
-            rot = quat_to_matrix(quat[:, [3, 0, 1, 2]])
+            t, r, _ = rest[i]
             if root:  # the nodes above the skeleton (an Armature) folded into its root
                 a_rot, a_pos, a_scale = self._above(parent, parent[n], nodes)
                 if scale is not None and not np.isclose(a_scale, scale, rtol=1e-6):
                     raise self.fail("the skeleton's roots are scaled differently")
                 scale = a_scale
-                rot = a_rot @ rot
+                trans = self._sample(tracks[(n, "translation")], times) if moved else np.tile(t, (frames, 1))
                 trans = a_pos + a_scale * (trans @ a_rot.T)
                 offset = trans[0] if frames else a_pos + a_scale * (a_rot @ t)
             else:
-                trans = trans * (scale or 1.0)
+                trans = (self._sample(tracks[(n, "translation")], times) * (scale or 1.0)) if moved else None
                 offset = t * (scale or 1.0)
             name = nodes[n].get("name")
             name = name if isinstance(name, str) and name else f"joint{i}"
@@ -681,8 +682,19 @@ class _Reader:
                 chans += ["Xposition", "Yposition", "Zposition"]
                 columns.append(trans)
             chans += [f"{a}rotation" for a in READ_ORDER]
-            columns.append(unwrap_euler(matrix_to_euler(rot, READ_ORDER)))
+            if turned or root:
+                quat = self._sample(tracks[(n, "rotation")], times, quaternion=True) if turned else np.tile(r, (frames, 1))
+                rot = quat_to_matrix(quat[:, [3, 0, 1, 2]])
+                columns.append(unwrap_euler(matrix_to_euler(a_rot @ rot if root else rot, READ_ORDER)))
+            else:  # the same angles every frame: made for all such joints at once, below
+                still.append((len(columns), i))
+                columns.append(None)
             skel_joints.append(Joint(name, p, tuple(float(v) for v in offset), tuple(chans)))
+        if still:  # a constant track is its own unwrapping (unwrap_euler leaves it bit for bit)
+            quats = np.array([rest[i][1] for _, i in still])
+            angles = matrix_to_euler(quat_to_matrix(quats[:, [3, 0, 1, 2]]), READ_ORDER)
+            for (c, _), a in zip(still, angles):
+                columns[c] = np.broadcast_to(a, (frames, 3))
         channels = np.concatenate(columns, axis=1) if columns else np.zeros((frames, 0))
         return Motion(Skeleton(tuple(skel_joints)), channels, step, "m", {}, up="y", forward="z")
 
@@ -752,18 +764,22 @@ class _Reader:
         return t, r, s
 
     def _above(self, parent: list[int], p: int, nodes) -> tuple[np.ndarray, np.ndarray, float]:
-        """The world transform of the nodes above a root joint: ``(R, t, uniform scale)`` (the
-        chain ends: :func:`_parents` refused cycles)."""
+        """The world transform of the nodes above a root joint: ``(R, t, uniform scale)``. Each
+        node's world matrix is made once (``_world``), so many roots under one long chain cost
+        the chain once; the walk up ends (:func:`_parents` refused cycles)."""
         from formats.rotations import quat_to_matrix
 
-        m = np.eye(4)
-        while p != -1:
-            t, q, s = self._trs(nodes, p)
+        chain = []
+        while p != -1 and p not in self._world:
+            chain.append(p)
+            p = parent[p]
+        m = np.eye(4) if p == -1 else self._world[p]
+        for n in reversed(chain):  # from the top down
+            t, q, s = self._trs(nodes, n)
             local = np.eye(4)
             local[:3, :3] = quat_to_matrix(q[[3, 0, 1, 2]]) * s
             local[:3, 3] = t
-            m = local @ m
-            p = parent[p]
+            m = self._world[n] = m @ local
         s = np.linalg.norm(m[:3, :3], axis=0)
         if not np.allclose(s, s[0], rtol=1e-6) or not s[0] > 0:
             raise self.fail(f"the nodes above the skeleton scale it unevenly ({', '.join(f'{v:g}' for v in s)})")

@@ -97,6 +97,25 @@ def test_a_20000_joint_chain_reads_without_recursion(tmp_path):
     assert list(motion.skeleton.parents[:4]) == [-1, 0, 1, 2] and motion.skeleton.parents[-1] == 19_998
 
 
+def test_many_roots_under_a_long_chain_cost_the_chain_once(tmp_path, monkeypatch):
+    """1,000 joints, each a root under the same 1,000 nodes: the walk up from every root made
+    each root's transform anew (10^6 node transforms, quadratic); now each node's is made once."""
+    from formats import gltf
+
+    above, roots = 1000, 1000
+    nodes = [{"name": f"up{i}", "children": [i + 1]} for i in range(above)]
+    nodes[-1]["children"] = list(range(above, above + roots))
+    nodes += [{"name": f"root{i}", "translation": [float(i), 0.0, 0.0]} for i in range(roots)]
+    doc = {"asset": {"version": "2.0"}, "nodes": nodes, "skins": [{"joints": list(range(above, above + roots))}]}
+    src = gltf_files.write(tmp_path / "roots.gltf", doc)
+    calls = []
+    real = gltf._Reader._trs
+    monkeypatch.setattr(gltf._Reader, "_trs", lambda self, *a: calls.append(1) or real(self, *a))
+    motion = formats.open(src).read()
+    assert len(motion.skeleton.roots) == roots and motion.channels[0, 6 * 999] == 999.0
+    assert len(calls) <= above + roots, len(calls)
+
+
 # ------------------------------------------------------------------ 9: buffer URIs
 
 
