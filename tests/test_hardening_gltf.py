@@ -231,16 +231,15 @@ def test_an_external_buffer_is_an_input_no_output_replaces(tmp_path, name):
 def test_retarget_replaces_neither_its_targets_files_nor_its_bone_map(tmp_path, replaced):
     """`retarget take.bvh --to rig.gltf -o rig_buffer.bin --force` replaced the target's buffer
     (and `-o` the --to file or the --map file replaced that): they are inputs too."""
-    import shutil
-
     src, data = external(tmp_path, "rig_buffer.bin", None, name="rig.gltf")
     (tmp_path / "rig_buffer.bin").write_bytes(data)
-    rig = shutil.copy(WALK, tmp_path / "rig.bvh")
+    rig = tmp_path / "rig.ndjson"  # a stream: what retarget writes
+    assert main_cli("convert", WALK, str(rig)).returncode == 0
     bone_map = tmp_path / "map.json"
     bone_map.write_text('{"Hips": "Hips"}')
     to, extra, out = {"buffer": (src, [], tmp_path / "rig_buffer.bin"),
-                      "target": (str(rig), [], tmp_path / "rig.bvh"),
-                      "map": (str(rig), ["--map", str(bone_map)], bone_map)}[replaced]
+                      "target": (str(rig), [], rig),
+                      "map": (WALK, ["--map", str(bone_map)], bone_map)}[replaced]
     before = out.read_bytes()
     if replaced == "buffer":  # a two-joint rig: name its one joint with channels
         extra = ["--map", str(tmp_path / "j0.json")]
