@@ -36,6 +36,10 @@ from mocapctl.serve.errors import ServeError
 SNDBUF = 64 * 1024  # bytes of kernel send buffer per client socket
 WRITE_HIGH = 16 * 1024  # bytes the transport buffers before drain() waits
 CLOSE_GRACE = 5.0  # seconds a closing connection has to take what is buffered for it
+#: what a ws:// client may send (it has nothing to say: it is read and discarded): a message of
+#: at most 64 KiB (a bigger one closes the connection, 1009), at most 4 of them buffered unread
+WS_MAX_MESSAGE = 64 * 1024
+WS_MAX_QUEUE = 4
 _TICK = 0.1  # seconds: how soon the loop notices a signal or the source's end
 
 
@@ -300,9 +304,12 @@ async def start_ws(hub: Hub, host: str, port: int):
             except (asyncio.TimeoutError, TimeoutError, OSError, ConnectionError):
                 pass
 
-        async def watch():
+        async def watch():  # what the client sends is read and discarded; its hang-up is noticed
             try:
-                await ws.wait_closed()
+                async for _ in ws:
+                    pass
+            except Exception:  # noqa: BLE001 - ConnectionClosedError and kin: it has gone
+                pass
             finally:
                 client.gone = True
                 client.event.set()
@@ -314,7 +321,8 @@ async def start_ws(hub: Hub, host: str, port: int):
             watcher.cancel()
 
     server = await serve(handle, host, port, ping_interval=10, ping_timeout=hub.client_timeout,
-                         compression=None, write_limit=WRITE_HIGH, max_size=2 ** 20)
+                         compression=None, write_limit=WRITE_HIGH, max_size=WS_MAX_MESSAGE,
+                         max_queue=WS_MAX_QUEUE)
     return server, list(server.sockets)[0].getsockname()[1]
 
 
