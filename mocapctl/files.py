@@ -58,8 +58,17 @@ def output(path, force: bool = False, inputs=()) -> Iterator[IO[bytes]]:
     _refuse_inputs(os.fspath(path), inputs)
     check_stream_name(path)
     if written_in_place(path):
-        with open(path, "wb") as fp:
-            yield fp
+        with _naming(os.fspath(path)):
+            fp = open(path, "wb")
+        try:
+            try:
+                yield fp
+            except BaseException as e:
+                _name_output(e, None, os.fspath(path))
+                raise
+        finally:
+            with _naming(os.fspath(path)):
+                fp.close()  # what the block wrote is flushed here: /dev/full says ENOSPC now
     else:
         with atomic_output(path, force=force, inputs=inputs) as fp:
             yield fp
@@ -156,7 +165,7 @@ def atomic_path(path, force: bool = False, suffix: str = "", inputs=()) -> Itera
     A device or FIFO (:func:`written_in_place`) gets the finished temporary's bytes
     copied into it. An error that names the temporary is made to name ``path``.
     """
-    path = os.fspath(path)
+    path = named = os.fspath(path)
     _refuse_inputs(path, inputs)
     in_place = written_in_place(path)
     if not in_place:
@@ -166,8 +175,7 @@ def atomic_path(path, force: bool = False, suffix: str = "", inputs=()) -> Itera
         if os.path.lexists(path) and not force:
             raise OutputExistsError(errno.EEXIST, "output exists (use --force to replace it)", path)
     folder = tempfile.gettempdir() if in_place else os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix=".mocapctl-", suffix=suffix or os.path.splitext(path)[1], dir=folder)
-    os.close(fd)
+    tmp = _temporary(named, folder, suffix or os.path.splitext(path)[1])
     kept = False
     try:
         try:
@@ -176,8 +184,9 @@ def atomic_path(path, force: bool = False, suffix: str = "", inputs=()) -> Itera
             _name_output(e, tmp, path)
             raise
         if in_place:
-            with open(tmp, "rb") as src, open(path, "wb") as dst:
-                shutil.copyfileobj(src, dst, 1 << 20)
+            with open(tmp, "rb") as src, _naming(path):
+                with open(path, "wb") as dst:
+                    shutil.copyfileobj(src, dst, 1 << 20)
             os.unlink(tmp)
             return
         os.chmod(tmp, _new_file_mode(path))
@@ -198,17 +207,50 @@ def atomic_path(path, force: bool = False, suffix: str = "", inputs=()) -> Itera
         raise
 
 
-def _name_output(exc: BaseException, tmp: str, path: str) -> None:
+def _temporary(named: str, folder: str, suffix: str, make=tempfile.mkstemp) -> str:
+    """A new temporary file (``make``: ``tempfile.mkdtemp`` for a folder) in ``folder``, for the
+    output ``named``; an error names that output, not the temporary it could not make (a
+    folder that does not exist: a typo, or a dangling symlink's target's)."""
+    try:
+        made = make(prefix=".mocapctl-", suffix=suffix, dir=folder)
+    except FileNotFoundError:
+        why = f"the folder {folder} does not exist"
+        if os.path.islink(named):
+            why = f"it links to {os.readlink(named)}, and {why}"
+        raise FileNotFoundError(errno.ENOENT, why, named) from None
+    except OSError as e:
+        raise OSError(e.errno, f"cannot create a file in {folder}: {e.strerror}", named) from None
+    if isinstance(made, tuple):
+        os.close(made[0])
+        return made[1]
+    return made
+
+
+@contextlib.contextmanager
+def _naming(path: str):
+    """Writing to ``path`` itself: an OSError that names no file (ENOSPC from /dev/full,
+    EPIPE from a FIFO) is made to name it."""
+    try:
+        yield
+    except OSError as e:
+        if e.filename is None:
+            e.filename = path
+        raise
+
+
+def _name_output(exc: BaseException, tmp: str | None, path: str) -> None:
     """Make an error raised while writing ``tmp`` name ``path``, the output the user asked for."""
     if isinstance(exc, OSError):
         if exc.filename is None and exc.errno in (errno.ENOSPC, errno.EDQUOT, errno.EFBIG):
             exc.filename = path  # a write or flush names no file: it was the output's
             return
         name = exc.filename
-        if isinstance(name, (str, os.PathLike)):
+        if tmp is not None and isinstance(name, (str, os.PathLike)):
             name = os.fspath(name)
             if name == tmp or name.startswith(tmp + os.sep):
                 exc.filename = path + name[len(tmp):]
+        return
+    if tmp is None:
         return
     base, want = os.path.basename(tmp), os.path.basename(path)
     if getattr(exc, "path", None) == tmp:
@@ -323,7 +365,7 @@ def atomic_dir(path, force: bool = False) -> Iterator[str]:
         raise OutputExistsError(17, "output exists and is not a folder", path)
     if os.path.isdir(path) and any(os.scandir(path)) and not force:
         raise OutputExistsError(17, "output folder is not empty (use --force to write into it)", path)
-    tmp = tempfile.mkdtemp(prefix=".mocapctl-", dir=os.path.dirname(os.path.abspath(path)))
+    tmp = _temporary(path, os.path.dirname(os.path.abspath(path)), "", make=tempfile.mkdtemp)
     try:
         try:
             yield tmp

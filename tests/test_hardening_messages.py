@@ -116,3 +116,41 @@ def test_a_writer_error_names_the_output_not_its_temporary(tmp_path):
     assert r.returncode == 2
     assert "x.c3d" in one_line(r) and ".mocapctl-" not in one_line(r), one_line(r)
     assert os.listdir(tmp_path) == []
+
+
+# ------------------------------------------------------------------ issue 23: every OS error names its file
+
+@pytest.mark.parametrize("command", [["capture", "-d", "synth:walk", "-n", "100", "-o", "/dev/full"],
+                                     ["fk", WALK, "-o", "/dev/full"],
+                                     ["convert", WALK, "/dev/full", "--to", "trc", "--from-units", "in"]])
+def test_a_full_device_as_output_is_named(command):
+    """-o /dev/full: before, "[Errno 28] No space left on device", naming nothing."""
+    if not os.path.exists("/dev/full"):
+        pytest.skip("no /dev/full here")
+    r = main_cli(*command)
+    assert r.returncode == 1
+    assert one_line(r) == "mocapctl: error: /dev/full: No space left on device"
+
+
+@pytest.mark.parametrize("command", [["capture", "-d", "synth:walk", "-n", "10", "-o", "{out}.ndjson"],
+                                     ["fk", WALK, "-o", "{out}.ndjson"],
+                                     ["convert", WALK, "{out}.trc", "--from-units", "in"]])
+def test_a_dangling_symlink_into_a_missing_folder_names_the_output_not_a_temporary(tmp_path, command):
+    """Before: "…/missing/.mocapctl-qib9jp1l.trc: No such file or directory", a name the user
+    never gave. Now the output as named, where it points, and which folder is missing."""
+    out = tmp_path / "take"
+    args = [a.format(out=out) for a in command]
+    link = args[-1] if command[0] != "convert" else args[2]
+    os.symlink(tmp_path / "missing" / "take.out", link)
+    r = main_cli(*args, "--force")
+    assert r.returncode == 1
+    assert one_line(r) == (f"mocapctl: error: {link}: it links to {tmp_path / 'missing' / 'take.out'}, "
+                           f"and the folder {tmp_path / 'missing'} does not exist")
+    assert sorted(os.listdir(tmp_path)) == [os.path.basename(link)]
+
+
+def test_an_output_in_a_folder_that_does_not_exist_names_the_output(tmp_path):
+    r = main_cli("convert", WALK, str(tmp_path / "nope" / "take.trc"), "--from-units", "in")
+    assert r.returncode == 1
+    assert one_line(r) == (f"mocapctl: error: {tmp_path / 'nope' / 'take.trc'}: the folder "
+                           f"{tmp_path / 'nope'} does not exist")
