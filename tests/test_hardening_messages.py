@@ -154,3 +154,21 @@ def test_an_output_in_a_folder_that_does_not_exist_names_the_output(tmp_path):
     assert r.returncode == 1
     assert one_line(r) == (f"mocapctl: error: {tmp_path / 'nope' / 'take.trc'}: the folder "
                            f"{tmp_path / 'nope'} does not exist")
+
+
+@pytest.mark.parametrize("scheme", ["tcp", "ws"])
+def test_a_listen_name_that_does_not_resolve_names_the_endpoint(scheme):
+    """Before: "[Errno -2] Name or service not known" (and a warning line before it). .invalid
+    never resolves (RFC 6761)."""
+    r = run_mocapctl("serve", WALK, "--listen", f"{scheme}://nonexistent.invalid:0", timeout=60)
+    assert r.returncode == 1 and r.stdout == b""
+    line = one_line(r)
+    assert line.startswith(f"mocapctl: error: cannot listen on {scheme}://nonexistent.invalid:0: the name "
+                           "'nonexistent.invalid' does not resolve ("), line
+
+
+def test_a_view_host_that_does_not_resolve_says_so():
+    r = main_cli("view", WALK, "--host", "nonexistent.invalid")
+    assert r.returncode == 1 and r.stdout == b""
+    assert one_line(r).startswith("mocapctl: error: cannot listen on nonexistent.invalid port 0: the name "
+                                  "'nonexistent.invalid' does not resolve (")

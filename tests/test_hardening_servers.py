@@ -74,3 +74,82 @@ def test_ws_clients_that_send_megabytes_cost_the_server_a_bounded_amount_of_memo
         assert not any(t.is_alive() for t in senders)
     # view's bound is ~1.3 MB a client; 3 MiB each is a generous margin (before: 17 MB each)
     assert grown < 3 * CLIENTS, f"serve grew {grown:.1f} MiB for {CLIENTS} clients"
+
+
+# ------------------------------------------------------------------ view off loopback
+
+def view_off_loopback(host: str, to: str = "127.0.0.1") -> dict:
+    from tests.support.netns import LAN4, LAN6, in_namespace
+    from tests.support.paths import DATA
+
+    requests = [["rebind.attacker.example", None], [LAN4, None], [f"[{LAN6}]", None],
+                ["127.0.0.1", None], ["localhost", None], [LAN4, "http://rebind.attacker.example"],
+                [LAN4, f"http://{LAN4}:PORT"]]
+    return in_namespace({"args": [str(DATA / "walk.bvh"), "--host", host], "to": to,
+                         "requests": requests})
+
+
+def test_a_viewer_on_every_interface_answers_only_to_the_machines_own_names_and_warns():
+    """view --host 0.0.0.0: before, the DNS-rebinding guard was off (any Host got 200, /stream
+    101) and nothing warned. Now one warning line, one URL, and only the machine's addresses."""
+    seen = view_off_loopback("0.0.0.0")
+    port = seen["urls"][0].rsplit(":", 1)[1].strip("/")
+    assert seen["urls"] == [f"http://0.0.0.0:{port}/"]
+    warnings = [line for line in seen["stderr"].splitlines() if "warning" in line]
+    assert warnings == ["mocapctl view: warning: listening on 0.0.0.0, not loopback: anyone who can "
+                        "reach it can watch, and there is no authentication (trusted networks only)"]
+    # a rebinding name is refused; the machine's addresses (a LAN one, loopback) are served
+    assert seen["get"][:5] == [421, 200, 200, 200, 200]
+    assert seen["stream"][:5] == [421, 101, 101, 101, 101]
+    # a page of another site opening the stream (its Host the LAN address) is refused, the
+    # viewer's own page is not
+    assert seen["stream"][5:] == [403, 101]
+
+
+
+def test_a_viewer_on_every_address_prints_a_url_per_socket_all_on_one_port():
+    """view --host '': before, it listened on 0.0.0.0 and on [::] on a second port it never
+    printed. Now a URL per socket, one port, and the IPv6 socket (asked here over ::1) is
+    guarded as the IPv4 one."""
+    seen = view_off_loopback("", to="::1")
+    port = seen["urls"][0].rsplit(":", 1)[1].strip("/")
+    assert sorted(seen["urls"]) == [f"http://0.0.0.0:{port}/", f"http://[::]:{port}/"]
+    assert sum("warning: listening on every address" in line for line in seen["stderr"].splitlines()) == 1
+    assert seen["get"] == [421, 200, 200, 200, 200, 200, 200]
+    assert seen["stream"] == [421, 101, 101, 101, 101, 403, 101]
+
+
+# ------------------------------------------------------------------ serve's ws://: the same guard
+
+def ws_handshake(port: int, host: str, origin: str | None = None) -> int:
+    """The status of a ``ws://`` handshake sent to 127.0.0.1:``port`` naming ``host`` (101: open)."""
+    import socket
+
+    from websockets.exceptions import InvalidStatus
+    from websockets.sync.client import connect
+
+    sock = socket.create_connection(("127.0.0.1", port), timeout=10)
+    try:
+        with connect(f"ws://{host}:{port}/", sock=sock, origin=origin, proxy=None, open_timeout=10) as ws:
+            ws.recv(timeout=10)
+            return 101
+    except InvalidStatus as e:
+        return e.response.status_code
+
+
+def test_serve_ws_refuses_a_rebinding_name_and_pages_of_other_sites():
+    """Before, serve's ws:// had no guard at all: any web page open in a browser on the machine
+    could read the live stream (WebSockets are not bound by the same-origin policy). Now a page
+    must be this machine's, and name the server as it is named."""
+    with serving("--device", "synth:walk?rate=60&frames=100000", "--listen", "ws://127.0.0.1:0") as server:
+        _, port = server.address()
+        # programs send no Origin (the ws:// device): served, under any name of the machine
+        assert ws_handshake(port, "127.0.0.1") == 101
+        assert ws_handshake(port, "studio-pc.example") == 101
+        assert ws_handshake(port, "localhost", "http://localhost:8080") == 101  # a page of this machine
+        # a page of another site, directly or rebound to 127.0.0.1, or sandboxed ("null")
+        assert ws_handshake(port, "127.0.0.1", "https://attacker.example") == 403
+        assert ws_handshake(port, "rebind.attacker.example", "http://rebind.attacker.example") == 403
+        assert ws_handshake(port, "127.0.0.1", "null") == 403
+        # a local page's origin, but the request names another server
+        assert ws_handshake(port, "rebind.attacker.example", "http://localhost:8080") == 421

@@ -56,11 +56,6 @@ def serve(input, device, listen, print_address, backpressure, queue, client_time
     if device is not None and input != "-":
         raise click.UsageError("give a device (--device) or an input FILE, not both")
     endpoints = [parse_endpoint(text) for text in listen]
-    for ep in endpoints:
-        if not ep.loopback and ep.scheme != "osc":
-            click.echo(f"serve: warning: listening on {ep.host}, not loopback: anyone who can reach "
-                       "it can connect, and there is no authentication (trusted networks only)",
-                       err=True)
     with signals.deferred() as stop:
         run(device, None if device is not None else input, endpoints, backpressure=backpressure,
             queue=queue, client_timeout=client_timeout, print_address=print_address,

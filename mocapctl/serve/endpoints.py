@@ -12,7 +12,6 @@ from mocapctl.serve.errors import ServeError
 SCHEMES = ("tcp", "ws", "osc")
 PROFILES = ("vmc",)  # what an osc:// endpoint speaks
 VMC_PORT = 39539  # the VMC protocol's usual receiver port
-LOOPBACK = ("127.0.0.1", "localhost", "::1")
 
 
 @dataclass(frozen=True)
@@ -30,7 +29,9 @@ class Endpoint:
 
     @property
     def loopback(self) -> bool:
-        return self.host in LOOPBACK
+        from mocapctl.addresses import is_loopback
+
+        return is_loopback(self.host)
 
 
 def parse_endpoint(text: str) -> Endpoint:

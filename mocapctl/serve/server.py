@@ -31,6 +31,7 @@ import time
 from collections import deque
 
 from formats.stream import StreamWriter, positions_for_record
+from mocapctl.addresses import Names, cannot_listen, off_loopback_warning
 from mocapctl.serve.errors import ServeError
 
 SNDBUF = 64 * 1024  # bytes of kernel send buffer per client socket
@@ -320,10 +321,29 @@ async def start_ws(hub: Hub, host: str, port: int):
         finally:
             watcher.cancel()
 
+    guard: list = []  # the Names it answers to, once bound
+
+    def process_request(connection, request):
+        """No page of another site (a browser sends its page's Origin; WebSockets have no
+        same-origin policy): a page may read the stream only if this machine served it, and
+        only under a name of this server (no DNS rebinding). Programs send no Origin, and
+        may name the server as they like (a DNS name of the machine)."""
+        origins = request.headers.get_all("Origin")
+        if not origins:
+            return None
+        if len(origins) > 1 or not guard[0].local_origin(origins[0]):
+            return connection.respond(403, "the stream is not for pages of other sites\n")
+        hosts = request.headers.get_all("Host")
+        if len(hosts) != 1 or not guard[0].allows(hosts[0]):
+            return connection.respond(421, "not this server's name\n")
+        return None
+
     server = await serve(handle, host, port, ping_interval=10, ping_timeout=hub.client_timeout,
                          compression=None, write_limit=WRITE_HIGH, max_size=WS_MAX_MESSAGE,
-                         max_queue=WS_MAX_QUEUE)
-    return server, list(server.sockets)[0].getsockname()[1]
+                         max_queue=WS_MAX_QUEUE, process_request=process_request)
+    bound = [sock.getsockname()[:2] for sock in server.sockets]
+    guard.append(Names(host, bound))
+    return server, bound[0][1]
 
 
 # ------------------------------------------------------------------ the source
@@ -448,13 +468,15 @@ async def _run(source: Source, endpoints, queue: int, client_timeout: float, blo
     servers = []
     try:
         for ep in endpoints:
-            if ep.scheme == "tcp":
-                server, port = await start_tcp(hub, ep.host, ep.port)
+            if ep.scheme in ("tcp", "ws"):
+                start = start_tcp if ep.scheme == "tcp" else start_ws
+                try:
+                    server, port = await start(hub, ep.host, ep.port)
+                except OSError as e:
+                    raise ServeError(cannot_listen(ep.url(), ep.host, e), exit_code=1) from None
                 servers.append(server)
-                print_address(ep.url(port))
-            elif ep.scheme == "ws":
-                server, port = await start_ws(hub, ep.host, ep.port)
-                servers.append(server)
+                if not ep.loopback:  # once it listens (a name that does not resolve: one line, the error)
+                    hub.log(off_loopback_warning(ep.host, "connect"))
                 print_address(ep.url(port))
             else:
                 from mocapctl.serve.vmc import VmcSender

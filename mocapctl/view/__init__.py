@@ -62,8 +62,10 @@ def open_source(path: str, stop: signals.Stop, hierarchy: str | None = None, dev
 def view(path: str, host: str = "127.0.0.1", port: int = 0, open_browser: bool = False,
          hierarchy: str | None = None, up: str | None = None, on_url=None, log=None) -> None:
     """Serve ``path`` (see the module doc); ``hierarchy``, ``up``: as for :func:`open_source`;
-    ``on_url(url)`` once it listens (default: print it, flushed, on stdout); ``log(message)``:
+    ``on_url(url)`` once it listens, for each socket (default: print it, flushed, on stdout, a
+    line each; off loopback a warning on stderr first); ``log(message)``:
     notes for the user (default: stderr)."""
+    from mocapctl.addresses import is_loopback, off_loopback_warning
     from mocapctl.view.server import ViewServer
 
     log = log or (lambda m: print(f"mocapctl view: {m}", file=sys.stderr, flush=True))
@@ -77,14 +79,17 @@ def view(path: str, host: str = "127.0.0.1", port: int = 0, open_browser: bool =
         if server is not None:
             server.stop()
 
-    def listening(url):
-        (on_url or (lambda u: print(u, flush=True)))(url)
+    def listening(urls):
+        if not is_loopback(host):
+            log(off_loopback_warning(host, "watch"))
+        for url in urls:
+            (on_url or (lambda u: print(u, flush=True)))(url)
         what = (f"{source.frame_count} frames" if source.mode == "file" else "live, the latest frame")
-        log(f"showing {source.name} ({what}) at {url}; Ctrl-C stops")
+        log(f"showing {source.name} ({what}) at {' and '.join(urls)}; Ctrl-C stops")
         if open_browser:
             import webbrowser
 
-            webbrowser.open(url)
+            webbrowser.open(urls[0])
 
     def ended():
         if source.error is None:

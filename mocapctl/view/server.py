@@ -4,10 +4,11 @@ websockets' asyncio server answers every request: ``process_request`` serves
 the two files of the page (``/`` and ``/view.js``, from ``mocapctl/view/page/``,
 read once; no path ever reaches the file system) and lets only ``/stream``
 through to the WebSocket handshake. Everything else is a 404, traversal forms
-included (``/../../etc/passwd``, ``/%2e%2e/...``). Bound to loopback (the
-default), a request must also name the server as its ``Host`` (no DNS
-rebinding), and a WebSocket opened from a page must come from the viewer's own
-origin (no other site in the browser can read the frames).
+included (``/../../etc/passwd``, ``/%2e%2e/...``). A request must name the
+server as its ``Host`` (no DNS rebinding: :class:`mocapctl.addresses.Names`,
+the loopback names on loopback, the machine's addresses and host name off it),
+and a WebSocket opened from a page must come from the viewer's own origin (no
+other site in the browser can read the frames).
 
 On ``/stream`` a page gets the source's header message (JSON), then, for a
 file, every frame in binary blocks; for a live source, the latest frame each
@@ -20,15 +21,17 @@ message when the input ends.
 from __future__ import annotations
 
 import asyncio
-import ipaddress
 import json
 import logging
 from importlib import resources
+
+from mocapctl.addresses import Names, cannot_listen, url_host
 
 PAGE_FILES = {"/": ("index.html", "text/html; charset=utf-8"),
               "/view.js": ("view.js", "text/javascript; charset=utf-8")}
 STREAM_PATH = "/stream"
 CLOSE_WAIT = 3  # seconds the server waits for its connections to close when it stops
+SAME_PORT_TRIES = 5  # port 0 on several sockets ('', localhost): tries to get one port for all
 HEADERS = [("Cache-Control", "no-store"), ("X-Content-Type-Options", "nosniff"),
            ("Referrer-Policy", "no-referrer"),
            ("Content-Security-Policy", "default-src 'self'; connect-src 'self'; img-src 'self' data:; "
@@ -45,15 +48,6 @@ def page_files() -> dict[str, tuple[bytes, str]]:
     """The page's files by URL path: (content, content type), from the installed package."""
     folder = resources.files("mocapctl.view") / "page"
     return {path: ((folder / name).read_bytes(), kind) for path, (name, kind) in PAGE_FILES.items()}
-
-
-def is_loopback(host: str) -> bool:
-    if host == "localhost":
-        return True
-    try:
-        return ipaddress.ip_address(host).is_loopback
-    except ValueError:
-        return False
 
 
 def _quiet_logger() -> logging.Logger:
@@ -75,6 +69,8 @@ class ViewServer:
         self.host = host
         self.port = port
         self.files = page_files()
+        self.bound: list[tuple[str, int]] = []  # (address, port) of each listening socket
+        self.names: Names | None = None  # the Host values it answers to, once it listens
         self.clients = 0
         self._loop: asyncio.AbstractEventLoop | None = None
         self._stopped: asyncio.Event | None = None
@@ -110,12 +106,6 @@ class ViewServer:
 
     # -- HTTP -------------------------------------------------------------------------
 
-    def _allowed_hosts(self) -> set[str] | None:
-        if not is_loopback(self.host):
-            return None  # reachable under names we cannot know
-        names = ("127.0.0.1", "localhost", "[::1]", self.url.split("/")[2].rsplit(":", 1)[0])
-        return {f"{name}:{self.port}" for name in names}
-
     def process_request(self, connection, request):
         from websockets.datastructures import Headers
         from websockets.http11 import Response
@@ -125,14 +115,14 @@ class ViewServer:
                                ("Connection", "close"), *HEADERS])
             return Response(status, reason, headers, body)
 
-        host = request.headers.get("Host", "")
-        allowed = self._allowed_hosts()
-        if allowed is not None and host not in allowed:
+        hosts = request.headers.get_all("Host")
+        host = hosts[0] if len(hosts) == 1 else ""
+        if not self.names.allows(host):
             return respond(421, "Misdirected Request", b"421 not this server's name\n")
         path = request.path.split("?", 1)[0]
         if path == STREAM_PATH:
-            origin = request.headers.get("Origin")
-            if origin is not None and origin != f"http://{host}":
+            origins = request.headers.get_all("Origin")
+            if origins and (len(origins) > 1 or not self.names.same_origin(origins[0], host)):
                 return respond(403, "Forbidden", b"403 the stream is for the viewer's own page\n")
             return None  # on to the WebSocket handshake
         if path in self.files:
@@ -177,7 +167,7 @@ class ViewServer:
     # -- running ----------------------------------------------------------------------
 
     async def serve(self, on_listening) -> None:
-        """Listen, call ``on_listening(url)``, serve until :meth:`stop`, then close every connection."""
+        """Listen, call ``on_listening(urls)`` (one per socket), serve until :meth:`stop`, then close every connection."""
         from websockets.asyncio.server import serve
 
         self._loop = asyncio.get_running_loop()
@@ -187,17 +177,11 @@ class ViewServer:
             return
         if hasattr(self.source, "on_frame"):
             self.source.on_frame = self.source.on_end = self._published
+        server = await self._listen(serve)
         try:
-            server = await serve(self._handler, self.host, self.port, process_request=self.process_request,
-                                 logger=_quiet_logger(), close_timeout=2, max_size=2 ** 16, compression=None)
-        except OSError as e:  # asyncio's text: "error while attempting to bind on address ...: why"
-            why = (e.strerror or str(e)).rsplit(": ", 1)[-1]
-            raise ViewError(f"cannot listen on {self.host} port {self.port}: {why}") from None
-        try:
-            self.port = server.sockets[0].getsockname()[1]
             if hasattr(self.source, "start"):
                 self.source.start()
-            on_listening(self.url)
+            on_listening(self.urls)
             await self._stopped.wait()
         finally:
             server.close()  # pages get a closing handshake (close_timeout bounds each)
@@ -208,10 +192,40 @@ class ViewServer:
                 # waits out open_timeout): dropped when the loop closes
                 pass
 
+    async def _listen(self, serve):
+        """websockets' server on ``host``:``port``; the sockets' addresses in :attr:`bound`.
+        ``''`` and a name of several addresses (``localhost``) give a socket each, on one port
+        (port 0: the first socket's free port, tried on the others a few times)."""
+        port = self.port
+        for attempt in range(SAME_PORT_TRIES):
+            try:
+                server = await serve(self._handler, self.host or None, port,
+                                     process_request=self.process_request, logger=_quiet_logger(),
+                                     close_timeout=2, max_size=2 ** 16, compression=None)
+            except OSError as e:
+                if port != self.port:  # the free port of one family is taken in the other
+                    port = self.port
+                    continue
+                raise ViewError(cannot_listen(f"{self.host or repr('')} port {self.port}", self.host, e)) from None
+            bound = [sock.getsockname()[:2] for sock in server.sockets]
+            if len({p for _, p in bound}) == 1 or self.port != 0 or attempt == SAME_PORT_TRIES - 1:
+                break
+            port = bound[0][1]  # port 0 gave each socket its own: again, all on the first's
+            server.close()
+            await server.wait_closed()
+        self.bound = bound
+        self.port = bound[0][1]
+        self.names = Names(self.host, bound)
+        return server
+
+    @property
+    def urls(self) -> list[str]:
+        """One URL per listening socket, as bound (``http://0.0.0.0:PORT/``, ``http://[::]:PORT/``)."""
+        return [f"http://{url_host(address)}:{port}/" for address, port in self.bound]
+
     @property
     def url(self) -> str:
-        host = f"[{self.host}]" if ":" in self.host else self.host
-        return f"http://{host}:{self.port}/"
+        return self.urls[0] if self.bound else f"http://{url_host(self.host)}:{self.port}/"
 
     def run(self, on_listening) -> None:
         """:meth:`serve` in a new event loop, in this thread (returns after :meth:`stop`)."""
