@@ -172,3 +172,38 @@ def test_a_view_host_that_does_not_resolve_says_so():
     assert r.returncode == 1 and r.stdout == b""
     assert one_line(r).startswith("mocapctl: error: cannot listen on nonexistent.invalid port 0: the name "
                                   "'nonexistent.invalid' does not resolve (")
+
+
+# ------------------------------------------------------------------ issue 23: nothing but our one line
+
+@pytest.mark.parametrize("name", ["v.mp4", "v.gif"])
+def test_render_onto_a_full_disk_prints_only_its_one_line(tmp_path, name):
+    """render -q of an mp4 onto a full disk: before, seven ffmpeg lines came first."""
+    from tests.support.disks import small_disk
+
+    with small_disk(tmp_path / "disk") as disk:
+        r = run_mocapctl("render", WALK, "-o", str(disk / name), "-q", "--size", "640x360", "--ssaa", "1")
+        assert r.returncode == 1
+        line = one_line(r)
+        assert line.startswith(f"mocapctl: error: {disk / name}: the encoder (ffmpeg) ")
+        assert "No space left on device" in line and "the disk is full" in line, line
+        assert os.listdir(disk) == []
+
+
+def test_what_the_encoder_prints_reaches_only_our_message(tmp_path):
+    """A stand-in ffmpeg that says seven things and exits 1: its last line is quoted in ours,
+    none of them reaches stderr on its own (before: all seven did)."""
+    import stat
+
+    exe = tmp_path / "ffmpeg"
+    exe.write_text("#!/bin/sh\nfor i in 1 2 3 4 5 6; do echo \"[out#0/mp4 @ 0x1] trouble $i\" >&2; done\n"
+                   "echo '[out#0/mp4 @ 0x1] Error closing file: Input/output error' >&2\n"
+                   "cat > /dev/null\nexit 1\n")
+    exe.chmod(exe.stat().st_mode | stat.S_IEXEC)
+    out = tmp_path / "v.mp4"
+    r = run_mocapctl("render", WALK, "-o", str(out), "-q", "--size", "64x64",
+                     env_extra={"IMAGEIO_FFMPEG_EXE": str(exe)})
+    assert r.returncode == 1
+    assert one_line(r) == (f"mocapctl: error: {out}: the encoder (ffmpeg) failed "
+                           "(Error closing file: Input/output error)")
+    assert not out.exists()

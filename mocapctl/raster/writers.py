@@ -5,8 +5,9 @@ Writers take a file name (the temporary one from ``mocapctl.files``) and
 frames as ``(H, W, 3)`` uint8 arrays: ``append(frame)``, ``close()``,
 ``abort()`` (stop now, the file will be thrown away).
 
-Video goes through imageio-ffmpeg and the ffmpeg binary it bundles (nothing
-to install but the wheel); the encoder process starts on the caller's thread.
+Video goes through the ffmpeg binary imageio-ffmpeg bundles (nothing to install
+but the wheel), fed raw frames on its stdin; the encoder process starts on the
+caller's thread, and its stderr goes to a log our messages quote.
 
 Nothing is trusted: ``close()`` raises :class:`EncoderError` when ffmpeg
 exited non-zero or the file it wrote does not open or holds another number
@@ -39,114 +40,27 @@ GIF_PALETTE = "palettegen=max_colors=256:stats_mode=full:reserve_transparent=1"
 GIF_USE = "paletteuse=dither=none:diff_mode=rectangle"
 
 
-class VideoWriter:
-    """mp4 (libx264, yuv420p, +faststart) through imageio-ffmpeg's ``write_frames``, which
-    streams frames to the ffmpeg it bundles (GIF: :class:`GifWriter`).
+class _Ffmpeg:
+    """An ffmpeg process fed raw frames on its stdin, its stderr in a log file of its own that
+    only our messages quote (its last line): nothing of ffmpeg's reaches our stderr (a full
+    disk made it print seven lines before our one). Started on the caller's (main) thread:
+    forking from a thread other than the main one while numba's TBB threading layer is up
+    leaves TBB in an undefined state in the child, and numba says so on stderr."""
 
-    The ffmpeg process starts here, in the constructor: on the caller's (main) thread,
-    never from the encoder thread at the first frame. Forking from a thread other than
-    the main one while numba's TBB threading layer is up leaves TBB in an undefined
-    state in the child, and numba says so on stderr.
-    """
+    path: str
+    frames: int
 
-    def __init__(self, path: str, fps: float, kind: str = "mp4", size=None, preset: str = X264_PRESET):
-        import imageio_ffmpeg
-
-        self._gen = self._process = None
-        self.path = path
-        self.frames = 0
-        if size is None:
-            raise ValueError("a video writer needs the frame size")
-        size = (int(size[0]), int(size[1]))
-        if kind != "mp4":
-            raise ValueError(f"unknown video kind {kind!r}")
-        # what imageio's FFMPEG plugin passed (the same bytes); sizes are even (checked by
-        # the caller): no rescaling by imageio-ffmpeg
-        self._gen = imageio_ffmpeg.write_frames(
-            path, size, pix_fmt_in="rgb24", pix_fmt_out="yuv420p", fps=float(fps), codec="libx264",
-            quality=X264_QUALITY, macro_block_size=2, ffmpeg_log_level="error",
-            output_params=["-preset", preset, "-movflags", "+faststart"])
-        try:
-            with signals_held():
-                self._gen.send(None)  # starts ffmpeg
-            self._process = _ffmpeg_process(self._gen)  # while the generator still holds it
-        except BaseException:
-            self.abort()  # a signal while it started: it stops before the output is removed
-            raise
-
-    def append(self, frame: np.ndarray) -> None:
-        try:
-            self._gen.send(np.ascontiguousarray(frame))
-        except OSError as e:  # the pipe to ffmpeg broke: ffmpeg stopped, say why
-            self._stopped(e)
-        self.frames += 1
-
-    def close(self) -> None:
-        try:
-            self._gen.close()
-        except OSError as e:
-            self._stopped(e)
-        status = None if self._process is None else self._process.poll()
-        if status:
-            raise EncoderError(f"{self.path}: the encoder (ffmpeg) failed, exit status {status}"
-                               f"{_disk_note(self.path)}")
-        verify_video(self.path, self.frames)
-
-    def _stopped(self, error: OSError):
-        status = None
-        if self._process is not None:
-            with contextlib.suppress(Exception):
-                status = self._process.wait(timeout=10)
-        how = f"exit status {status}" if status is not None else type(error).__name__
-        raise EncoderError(f"{self.path}: the encoder (ffmpeg) stopped after {self.frames} frames "
-                           f"({how}){_disk_note(self.path)}") from None
-
-    def abort(self) -> None:
-        with contextlib.suppress(OSError, RuntimeError, ValueError):
-            if self._gen is not None:
-                self._gen.close()
-
-
-class GifWriter:
-    """An animated GIF (looping) with one palette, made from ``samples`` (a few rendered
-    frames spread over the clip), then every frame mapped onto it by ffmpeg.
-
-    Both ffmpeg processes start here, on the caller's thread (see :class:`VideoWriter`).
-    """
-
-    def __init__(self, path: str, fps: float, size, samples):
+    def _start(self, cmd: list[str]) -> None:
         import subprocess
         import tempfile
-        from fractions import Fraction
 
-        import imageio_ffmpeg
-
-        w, h = int(size[0]), int(size[1])
-        self.path = path
-        self.frames = 0
-        self._exe = imageio_ffmpeg.get_ffmpeg_exe()
-        rate = str(Fraction(float(fps)).limit_denominator(1000))
-        raw = ["-f", "rawvideo", "-pix_fmt", "rgb24", "-s", f"{w}x{h}"]
-        self._tmp = tempfile.TemporaryDirectory(prefix="mocapctl-gif-")
-        palette = os.path.join(self._tmp.name, "palette.png")
-        self._log = open(os.path.join(self._tmp.name, "ffmpeg.log"), "w+b")  # noqa: SIM115 - closed in close()
-        pal = subprocess.run([self._exe, "-hide_banner", "-loglevel", "error", *raw, "-i", "-",
-                              "-vf", GIF_PALETTE, "-frames:v", "1", "-y", palette],
-                             input=b"".join(np.ascontiguousarray(f, np.uint8).tobytes() for f in samples),
-                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
-        if pal.returncode != 0:
-            self._log.close()
-            self._tmp.cleanup()
-            why = _last_line(pal.stderr)[:60]
-            raise EncoderError(f"{path}: the encoder (ffmpeg) could not make the GIF's palette "
-                               f"(exit status {pal.returncode}{': ' + why if why else ''}){_disk_note(path)}")
         self._proc = None
+        self._tmp = tempfile.TemporaryDirectory(prefix="mocapctl-ffmpeg-")
+        self._log = open(os.path.join(self._tmp.name, "ffmpeg.log"), "w+b")  # noqa: SIM115 - closed in _done()
         try:
             with signals_held():
-                self._proc = subprocess.Popen(
-                    [self._exe, "-hide_banner", "-loglevel", "error", *raw, "-r", rate, "-i", "-", "-i", palette,
-                     "-lavfi", f"[0:v][1:v]{GIF_USE}", "-loop", "0", "-f", "gif", "-y", path],
-                    stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=self._log, start_new_session=True)
+                self._proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.DEVNULL,
+                                              stderr=self._log, start_new_session=True)
         except BaseException:
             self.abort()
             raise
@@ -161,6 +75,7 @@ class GifWriter:
         self.frames += 1
 
     def _error(self) -> str:
+        """ffmpeg's last line (cut short), else its exit status."""
         self._log.seek(0)
         return _last_line(self._log.read())[:60] or f"exit status {self._proc.returncode}"
 
@@ -172,8 +87,7 @@ class GifWriter:
                 raise EncoderError(f"{self.path}: the encoder (ffmpeg) failed ({self._error()})"
                                    f"{_disk_note(self.path)}")
         finally:
-            self._log.close()
-            self._tmp.cleanup()
+            self._done()
         verify_video(self.path, self.frames)
 
     def abort(self) -> None:
@@ -182,20 +96,85 @@ class GifWriter:
             with contextlib.suppress(OSError, ValueError):
                 self._proc.stdin.close()
             self._proc.wait()
+        self._done()
+
+    def _done(self) -> None:
         self._log.close()
         self._tmp.cleanup()
 
 
+class VideoWriter(_Ffmpeg):
+    """mp4: libx264, yuv420p, +faststart; the command imageio-ffmpeg's ``write_frames`` ran
+    for imageio's FFMPEG plugin (the same bytes: quality 7 is crf 15), run here so that
+    ffmpeg's stderr goes to its log (GIF: :class:`GifWriter`)."""
+
+    def __init__(self, path: str, fps: float, kind: str = "mp4", size=None, preset: str = X264_PRESET):
+        from fractions import Fraction
+
+        import imageio_ffmpeg
+
+        self.path = path
+        self.frames = 0
+        if size is None:
+            raise ValueError("a video writer needs the frame size")
+        if kind != "mp4":
+            raise ValueError(f"unknown video kind {kind!r}")
+        # sizes are even (checked by the caller): no rescaling
+        w, h = int(size[0]), int(size[1])
+        rate = str(Fraction(float(fps)).limit_denominator())
+        crf = int((1 - X264_QUALITY / 10.0) * 51)
+        self._start([imageio_ffmpeg.get_ffmpeg_exe(), "-y", "-f", "rawvideo", "-vcodec", "rawvideo",
+                     "-s", f"{w}x{h}", "-pix_fmt", "rgb24", "-r", rate, "-i", "-", "-an",
+                     "-vcodec", "libx264", "-pix_fmt", "yuv420p", "-crf", str(crf), "-v", "error",
+                     "-preset", preset, "-movflags", "+faststart", path])
+
+
+class GifWriter(_Ffmpeg):
+    """An animated GIF (looping) with one palette, made from ``samples`` (a few rendered
+    frames spread over the clip), then every frame mapped onto it by ffmpeg.
+
+    Both ffmpeg processes start here, on the caller's thread (see :class:`_Ffmpeg`).
+    """
+
+    def __init__(self, path: str, fps: float, size, samples):
+        import subprocess
+        import tempfile
+        from fractions import Fraction
+
+        import imageio_ffmpeg
+
+        w, h = int(size[0]), int(size[1])
+        self.path = path
+        self.frames = 0
+        exe = imageio_ffmpeg.get_ffmpeg_exe()
+        rate = str(Fraction(float(fps)).limit_denominator(1000))
+        raw = ["-f", "rawvideo", "-pix_fmt", "rgb24", "-s", f"{w}x{h}"]
+        self._palette_dir = tempfile.TemporaryDirectory(prefix="mocapctl-gif-")
+        palette = os.path.join(self._palette_dir.name, "palette.png")
+        pal = subprocess.run([exe, "-hide_banner", "-loglevel", "error", *raw, "-i", "-",
+                              "-vf", GIF_PALETTE, "-frames:v", "1", "-y", palette],
+                             input=b"".join(np.ascontiguousarray(f, np.uint8).tobytes() for f in samples),
+                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
+        if pal.returncode != 0:
+            self._palette_dir.cleanup()
+            why = _last_line(pal.stderr)[:60]
+            raise EncoderError(f"{path}: the encoder (ffmpeg) could not make the GIF's palette "
+                               f"(exit status {pal.returncode}{': ' + why if why else ''}){_disk_note(path)}")
+        self._start([exe, "-hide_banner", "-loglevel", "error", *raw, "-r", rate, "-i", "-", "-i", palette,
+                     "-lavfi", f"[0:v][1:v]{GIF_USE}", "-loop", "0", "-f", "gif", "-y", path])
+
+    def _done(self) -> None:
+        super()._done()
+        self._palette_dir.cleanup()
+
+
 def _last_line(text: bytes) -> str:
-    lines = text.decode("utf-8", "replace").strip().splitlines()
-    return lines[-1] if lines else ""
+    """ffmpeg's last message, without the ``[out#0/mp4 @ 0x55...]`` of the part that said it."""
+    import re
 
-
-def _ffmpeg_process(gen):
-    """The ffmpeg process (``subprocess.Popen``) behind an imageio-ffmpeg ``write_frames``
-    generator, for its exit status (imageio-ffmpeg never checks it), or None."""
-    frame = getattr(gen, "gi_frame", None)
-    return None if frame is None else frame.f_locals.get("p")
+    lines = [line for line in text.decode("utf-8", "replace").strip().splitlines()
+             if line.strip() and not line.strip().startswith("Last message repeated")]
+    return re.sub(r"^\[[^\]]*\]\s*", "", lines[-1].strip()) if lines else ""
 
 
 def _disk_note(path: str) -> str:
