@@ -207,3 +207,45 @@ def test_what_the_encoder_prints_reaches_only_our_message(tmp_path):
     assert one_line(r) == (f"mocapctl: error: {out}: the encoder (ffmpeg) failed "
                            "(Error closing file: Input/output error)")
     assert not out.exists()
+
+
+def serve_once(data: bytes):
+    """A TCP server on 127.0.0.1 that sends ``data`` to its first client and hangs up; its port
+    (the thread is a daemon, bounded by its own timeout)."""
+    import socket
+    import threading
+
+    server = socket.create_server(("127.0.0.1", 0))
+    server.settimeout(60)
+
+    def run():
+        with server:
+            try:
+                conn, _ = server.accept()
+            except OSError:
+                return
+            with conn:
+                conn.sendall(data)
+
+    threading.Thread(target=run, daemon=True).start()
+    return server.getsockname()[1]
+
+
+@pytest.mark.parametrize("cut, detail", [(0, "the server went away without an end record"),
+                                         (7, "the server went away without an end record: cut in the "
+                                             "middle of a line")])
+def test_a_served_stream_cut_short_says_truncated_once(cut, detail):
+    """Before: "tcp://…:22: stream truncated after 21 frames (the server went away without an end
+    record: tcp://…:22: stream truncated after 21 frames (no end record))"."""
+    from tests.support.streams import mech_header, stream_bytes
+
+    header = mech_header()
+    lines = stream_bytes(header, channels=[[0.0] * header.channel_count] * 4).splitlines(keepends=True)
+    frames = [line for line in lines if b'"type":"end"' not in line]  # the header and 4 frames
+    data = b"".join(frames[:-1]) + (frames[-1][:cut] if cut else frames[-1])
+    port = serve_once(data)
+    r = main_cli("capture", "--device", f"tcp://127.0.0.1:{port}")
+    assert r.returncode == 1
+    held = 4 if not cut else 3  # line 5: the last frame's, whole or cut
+    assert one_line(r) == (f"mocapctl: error: tcp://127.0.0.1:{port}:5: stream truncated after "
+                           f"{held} frames ({detail})")

@@ -68,6 +68,7 @@ class TruncatedStreamError(StreamError):
 
     def __init__(self, name: str, line: int, frames: int, detail: str = "no end record"):
         self.frames = frames
+        self.detail = detail  # how it was cut: what a message that wraps this one quotes
         super().__init__(f"stream truncated after {frames} frames ({detail})", name, line)
 
 

@@ -195,8 +195,8 @@ class NetDevice(Device):
                 rec = next(it)
             except StopIteration:
                 return
-            except TruncatedStreamError as e:
-                raise _Gone(str(e)) from None
+            except TruncatedStreamError as e:  # how it was cut, not its whole message again
+                raise _Gone("" if e.detail == "no end record" else e.detail) from None
             except OSError as e:  # reset by the peer
                 raise _Gone(e.strerror or str(e)) from None
             yield rec
@@ -226,8 +226,9 @@ class NetDevice(Device):
                                     "wall": wall, "latency": None if sent is None else wall - sent}
             except _Gone as e:
                 if not self.settings["reconnect"]:
+                    why = "the server went away without an end record" + (f": {e}" if str(e) else "")
                     raise TruncatedStreamError(self.address, self._reader.line, self.frames_delivered,
-                                               f"the server went away without an end record: {e}") from None
+                                               why) from None
                 if not self._reconnect():
                     return
                 last_source, gaps = None, 0
