@@ -153,3 +153,23 @@ def test_serve_ws_refuses_a_rebinding_name_and_pages_of_other_sites():
         assert ws_handshake(port, "127.0.0.1", "null") == 403
         # a local page's origin, but the request names another server
         assert ws_handshake(port, "rebind.attacker.example", "http://localhost:8080") == 421
+
+
+def test_the_names_a_server_answers_to_are_its_own_in_any_case_and_with_its_port():
+    from mocapctl.addresses import Names
+
+    names = Names("127.0.0.1", [("127.0.0.1", 8000)])
+    assert names.allows("LocalHost:8000") and names.allows("[::1]:8000") and names.allows("127.0.0.1:8000")
+    assert not names.allows("localhost:8001") and not names.allows("localhost") and not names.allows("")
+    assert not names.allows("rebind.attacker.example:8000")
+    assert Names("127.0.0.1", [("127.0.0.1", 80)]).allows("localhost")  # a browser leaves :80 out
+    assert names.local_origin("http://localhost:3000") and not names.local_origin("http://evil.example")
+    assert not names.local_origin("null") and not names.local_origin("file://")
+
+
+def test_open_sends_the_browser_to_loopback_for_a_wildcard_socket():
+    from mocapctl.view import browser_url
+
+    assert browser_url("http://0.0.0.0:8000/") == "http://127.0.0.1:8000/"
+    assert browser_url("http://[::]:8000/") == "http://[::1]:8000/"
+    assert browser_url("http://10.0.0.5:8000/") == "http://10.0.0.5:8000/"

@@ -12,7 +12,10 @@ from formats.conventions import AXES  # light: no numpy
 @click.option("--port", type=click.IntRange(0, 65535), default=0, show_default=True,
               help="Port to listen on (0: a free one).")
 @click.option("--host", default="127.0.0.1", show_default=True,
-              help="Address to listen on. Anything but loopback lets other machines watch.")
+              help="Address to listen on (0.0.0.0: every IPv4 interface, '::' every IPv6 one, '': "
+                   "both). Anything but "
+                   "loopback lets other machines watch (a warning says so); the page then answers "
+                   "to this machine's addresses and host name.")
 @click.option("--open", "open_browser", is_flag=True, help="Open the page in the default browser.")
 @click.option("--hierarchy", metavar="FILE", type=click.Path(dir_okay=False), default=None,
               help="Any file or stream with a skeleton (BVH, ASF, a stream...) whose joints give "

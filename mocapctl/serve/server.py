@@ -331,6 +331,8 @@ async def start_ws(hub: Hub, host: str, port: int):
         origins = request.headers.get_all("Origin")
         if not origins:
             return None
+        if not guard:  # between binding and knowing its own names
+            return connection.respond(503, "starting\n")
         if len(origins) > 1 or not guard[0].local_origin(origins[0]):
             return connection.respond(403, "the stream is not for pages of other sites\n")
         hosts = request.headers.get_all("Host")

@@ -29,6 +29,12 @@ def device_uri(path: str) -> bool:
     return m.group(1).lower() in registry.schemes()
 
 
+def browser_url(url: str) -> str:
+    """The URL ``--open`` opens: ``url``, with a wildcard address (``0.0.0.0``, ``[::]``: not
+    an address to connect to, and browsers refuse it) as loopback, which it also listens on."""
+    return url.replace("//0.0.0.0:", "//127.0.0.1:", 1).replace("//[::]:", "//[::1]:", 1)
+
+
 def open_source(path: str, stop: signals.Stop, hierarchy: str | None = None, devices: list | None = None,
                 up: str | None = None, note=None):
     """A FileSource for any file ``formats.open`` reads; a LiveSource for ``-`` (stdin),
@@ -89,7 +95,7 @@ def view(path: str, host: str = "127.0.0.1", port: int = 0, open_browser: bool =
         if open_browser:
             import webbrowser
 
-            webbrowser.open(urls[0])
+            webbrowser.open(browser_url(urls[0]))
 
     def ended():
         if source.error is None:

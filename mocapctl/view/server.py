@@ -115,6 +115,8 @@ class ViewServer:
                                ("Connection", "close"), *HEADERS])
             return Response(status, reason, headers, body)
 
+        if self.names is None:  # between binding and knowing its own names
+            return respond(503, "Service Unavailable", b"503 starting\n")
         hosts = request.headers.get_all("Host")
         host = hosts[0] if len(hosts) == 1 else ""
         if not self.names.allows(host):
@@ -211,6 +213,7 @@ class ViewServer:
             if len({p for _, p in bound}) == 1 or self.port != 0 or attempt == SAME_PORT_TRIES - 1:
                 break
             port = bound[0][1]  # port 0 gave each socket its own: again, all on the first's
+            self.names = None
             server.close()
             await server.wait_closed()
         self.bound = bound
