@@ -184,19 +184,24 @@ def resolve(host: str, port: int, kind: int = socket.SOCK_DGRAM) -> tuple[int, t
     """``(family, sockaddr)`` to reach (or bind) ``host``:``port``, the first getaddrinfo
     gives for that socket ``kind`` (UDP by default; ``socket.SOCK_STREAM`` for TCP): so a
     name is resolved once, at start, and a name that does not resolve is
-    DeviceUnavailableError (exit 1), ``"HOST: name does not resolve (why)"``, one line that
-    the caller prefixes with what it was opening (``serve``'s endpoints and the network
-    devices share it)."""
-    from formats.errors import quote
+    DeviceUnavailableError (exit 1), :func:`unresolved`'s line, that the caller prefixes
+    with what it was opening (``serve``'s endpoints and the network devices share it)."""
     from hal.errors import DeviceUnavailableError
 
     try:
         family, _, _, _, sockaddr = socket.getaddrinfo(host, port, type=kind)[0]
     except (socket.gaierror, UnicodeError) as e:  # UnicodeError: a name IDNA cannot encode
-        why = getattr(e, "strerror", None) or "not a host name"
-        raise DeviceUnavailableError(f"{quote(host, marks=False)}: name does not resolve "
-                                     f"({why})") from None
+        raise DeviceUnavailableError(unresolved(host, e)) from None
     return family, sockaddr
+
+
+def unresolved(host: str, error: Exception) -> str:
+    """What a name that does not resolve is called in every message (socket's own
+    "[Errno -2] Name or service not known" names nothing)."""
+    from formats.errors import quote
+
+    why = getattr(error, "strerror", None) or "not a host name"
+    return f"the name {quote(host)} does not resolve ({why})"
 
 
 def open(uri: str, **options):  # noqa: A001 - hal.open, like io.open

@@ -45,7 +45,9 @@ def cannot_listen(where: str, host: str, error: OSError) -> str:
     not known" names nothing); asyncio's "error while attempting to bind on address ...: why"
     is cut to its why."""
     if isinstance(error, socket.gaierror):
-        return f"cannot listen on {where}: the name {host!r} does not resolve ({error.strerror})"
+        from hal.registry import unresolved
+
+        return f"cannot listen on {where}: {unresolved(host, error)}"
     why = (error.strerror or str(error)).rsplit(": ", 1)[-1]
     return f"cannot listen on {where}: {why}"
 

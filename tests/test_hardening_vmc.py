@@ -192,7 +192,7 @@ def test_a_first_frame_with_a_nan_offset_or_a_zero_quaternion_does_not_name_the_
 WALK = str(DATA / "walk.bvh")
 
 
-@pytest.mark.parametrize("host, why", [("nonexistent.invalid", "name does not resolve"),
+@pytest.mark.parametrize("host, why", [("nonexistent.invalid", "the name 'nonexistent.invalid' does not resolve"),
                                        ("255.255.255.255", "cannot send there (Permission denied)")],
                          ids=["no-such-name", "broadcast"])
 def test_an_osc_endpoint_that_cannot_be_reached_is_exit_1_with_one_line_before_any_frame(host, why):
@@ -263,7 +263,7 @@ def test_a_vmc_device_on_a_name_that_does_not_resolve_says_so_in_one_line():
     # (the resolver's why in brackets: "Name or service not known", or without DNS a "Temporary
     # failure in name resolution")
     assert one_line(r).startswith("mocapctl: error: vmc://nonexistent.invalid:39539: "
-                                  "nonexistent.invalid: name does not resolve (")
+                                  "the name 'nonexistent.invalid' does not resolve (")
 
 
 def test_bundles_are_unpacked_as_python_osc_unpacks_them_up_to_8_deep_and_refused_deeper():
