@@ -12,11 +12,11 @@ import json
 import os
 import subprocess
 import time
-import tracemalloc
 from pathlib import Path
 
 from mocapctl.batch import manifest as mf
 from mocapctl.batch.takes import Source, plan
+from tests.support import memory
 from tests.support.cli import checkout_env, main_cli, mocapctl_argv
 from tests.support.takes import cmu_like_bvh
 
@@ -266,14 +266,10 @@ def test_a_record_appended_after_a_torn_line_starts_a_line_of_its_own(tmp_path):
 def test_a_template_naming_a_path_no_file_system_takes_is_refused_without_building_it(tmp_path):
     _takes(tmp_path / "in", "a.bvh")
     pattern = str(tmp_path / "in" / "*.bvh")
-    tracemalloc.start()
-    try:
+    with memory.traced() as mem:
         r = _batch(pattern, "-o", str(tmp_path / "o" / "{stem:>5000000}.trc"))
-        peak = tracemalloc.get_traced_memory()[1]
-    finally:
-        tracemalloc.stop()
     assert r.returncode == 2 and "beyond the longest path (4096 bytes)" in _one_line(r.stderr)
-    assert peak < 2_000_000, peak  # the 5 MB name was never made
+    assert mem.peak < 2_000_000, mem.peak  # the 5 MB name was never made
     deep = "/".join(["{stem:>200}"] * 21)  # every name fits, the path (4,221 bytes) does not
     for template, text in ((str(tmp_path / "o" / "{stem:>300}.trc"), "beyond the longest file name (255 bytes)"),
                            (str(tmp_path / "o" / deep), "beyond the longest path (4096 bytes)")):
@@ -290,14 +286,10 @@ def test_reading_a_manifest_holds_no_more_than_its_line_limit(tmp_path):
     with open(path, "wb") as fp:
         fp.write(b'{"input": "' + b"x" * (24 << 20) + b'"}\n')  # 24 MB on one line
         fp.write(good)
-    tracemalloc.start()
-    try:
+    with memory.traced() as mem:
         records = mf.load(str(path))
-        peak = tracemalloc.get_traced_memory()[1]
-    finally:
-        tracemalloc.stop()
     assert set(records) == {mf.key("a.trc")}
-    assert peak < 4 << 20, peak  # a few MiB: the line limit, not the 24 MB line
+    assert mem.peak < 4 << 20, mem.peak  # a few MiB: the line limit, not the 24 MB line
     contents = mf.read(str(path))
     assert contents.notes == [f"{path}:1: longer than {mf.LINE_LIMIT} bytes: ignored "
                               "(the manifest is rewritten without it at the end of this run)"]

@@ -18,7 +18,7 @@ import pytest
 
 import formats
 from formats.errors import FormatError
-from tests.support import gltf_files
+from tests.support import gltf_files, memory
 from tests.support.cli import main_cli, one_line, run_mocapctl
 from tests.support.paths import DATA
 
@@ -286,19 +286,12 @@ def test_key_times_that_would_resample_to_80000_frames_from_4_keys_are_refused_s
 
 
 def test_a_resampling_to_10_million_frames_is_refused_before_anything_is_allocated(tmp_path):
-    import tracemalloc
-
     keys = np.concatenate([np.arange(5000) * 2.0**-20, [9.5]])  # steps of 0.95 microseconds
     doc = gltf_files.animated(keys, [STILL, TURN] * 2500 + [TURN])
     src = gltf_files.write(tmp_path / "keys.gltf", doc)
-    tracemalloc.start()
-    try:
-        with pytest.raises(FormatError, match="would make 9961473 frames; at most 1000000 are made"):
-            formats.open(src).read()
-        _, peak = tracemalloc.get_traced_memory()
-    finally:
-        tracemalloc.stop()
-    assert peak < 20 << 20, peak
+    with memory.traced() as mem, pytest.raises(FormatError, match="would make 9961473 frames; at most 1000000 are made"):
+        formats.open(src).read()
+    assert mem.peak < 20 << 20, mem.peak
 
 
 def test_an_accessor_longer_than_its_buffer_view_is_refused(tmp_path):
@@ -336,17 +329,10 @@ def test_an_accessor_without_a_buffer_view_is_bounded(tmp_path):
 
 
 def test_an_accessor_of_2_28_zeros_is_refused_without_allocating_it(tmp_path):
-    import tracemalloc
-
     src = gltf_files.write(tmp_path / "zeros.gltf", without_buffer_views(1 << 28))
-    tracemalloc.start()
-    try:
-        with pytest.raises(FormatError, match="268435456 elements"):
-            formats.open(src).read()
-        _, peak = tracemalloc.get_traced_memory()
-    finally:
-        tracemalloc.stop()
-    assert peak < 20 << 20, peak
+    with memory.traced() as mem, pytest.raises(FormatError, match="268435456 elements"):
+        formats.open(src).read()
+    assert mem.peak < 20 << 20, mem.peak
 
 
 def test_a_sparse_accessor_takes_its_values_and_its_indices_are_checked(tmp_path):
@@ -392,27 +378,29 @@ def test_a_bone_map_that_is_not_utf8_is_one_line_naming_the_file(tmp_path):
 # ------------------------------------------------------------------ 24: a zero quaternion
 
 
+def convert_without_warnings(src, out):
+    """convert in this process, asserting it warned nothing (numpy's RuntimeWarnings reach stderr)."""
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
+        r = convert(src, out)
+    assert not seen, [str(w.message) for w in seen]
+    return r
+
+
 def test_a_zero_quaternion_in_a_rotation_track_is_refused_naming_the_accessor_without_warnings(tmp_path):
     """It gave NaN channels, exit 0, and numpy RuntimeWarnings on stderr. glTF rotations are unit
     quaternions; a zero one is no rotation: exit 2, naming the accessor and the key."""
     doc = gltf_files.animated([0.0, 1.0, 2.0], [STILL, [0.0, 0.0, 0.0, 0.0], TURN])
     src = gltf_files.write(tmp_path / "zero_quat.gltf", doc)
-    with warnings.catch_warnings(record=True) as seen:
-        warnings.simplefilter("always")
-        r = convert(src, tmp_path / "out.bvh")
-    refused(r, "zero_quat.gltf", "accessor 1", "length 0 at key 1")
-    assert not seen, [str(w.message) for w in seen]
+    refused(convert_without_warnings(src, tmp_path / "out.bvh"), "zero_quat.gltf", "accessor 1",
+            "length 0 at key 1")
 
 
 def test_a_zero_rest_rotation_is_refused_naming_the_node(tmp_path):
     doc = gltf_files.chain(3)
     doc["nodes"][1]["rotation"] = [0, 0, 0, 0]
     src = gltf_files.write(tmp_path / "zero_rest.gltf", doc)
-    with warnings.catch_warnings(record=True) as seen:
-        warnings.simplefilter("always")
-        r = convert(src, tmp_path / "out.bvh")
-    refused(r, "zero_rest.gltf", "node 1 ('j1')", "length 0")
-    assert not seen, [str(w.message) for w in seen]
+    refused(convert_without_warnings(src, tmp_path / "out.bvh"), "zero_rest.gltf", "node 1 ('j1')", "length 0")
 
 
 def test_a_key_value_that_is_not_finite_is_refused(tmp_path):

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from formats.stream import StreamError, StreamReader, StreamWriter
+from tests.support import memory
 from tests.support.cli import main_cli, one_line
 from tests.support.paths import DATA
 
@@ -20,19 +21,13 @@ WALK = str(DATA / "walk.bvh")
 def test_gapfill_allocates_nothing_per_pair_of_markers():
     """12,000 markers, 3 frames (277 KB) asked for 3.4 GB: (m, m) arrays made up front even
     without --rigid auto. Here 2,000 markers (192 MB before; a test must not take 3.4 GB)."""
-    import tracemalloc
-
     from mocapctl.filters.gapfill import GapFill
     from tests.support.streams import marker_header
 
     header = marker_header([f"m{i}" for i in range(2_000)])
-    tracemalloc.start()
-    try:
+    with memory.traced() as mem:
         GapFill(header)
-        _, peak = tracemalloc.get_traced_memory()
-    finally:
-        tracemalloc.stop()
-    assert peak < 50 * 2**20, peak
+    assert mem.peak < 50 * 2**20, mem.peak
 
 
 def test_gapfill_rigid_auto_refuses_more_markers_than_it_can_pair():

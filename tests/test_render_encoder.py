@@ -19,6 +19,7 @@ import pytest
 
 from mocapctl.raster import writers
 from mocapctl.raster.errors import EncoderError
+from tests.support import disks
 from tests.support.cli import run_mocapctl
 from tests.support.paths import ROOT
 
@@ -32,16 +33,8 @@ def leftovers(folder) -> list[str]:
 @pytest.fixture
 def small_disk(tmp_path):
     """A 120 KiB tmpfs (the issue's reproduction); skips where mounting is not allowed."""
-    mnt = tmp_path / "disk"
-    mnt.mkdir()
-    r = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=120k", "tmpfs", str(mnt)],
-                       capture_output=True)
-    if r.returncode != 0:
-        pytest.skip(f"cannot mount a tmpfs here: {r.stderr.decode().strip()[:80]}")
-    try:
+    with disks.small_disk(tmp_path / "disk") as mnt:
         yield mnt
-    finally:
-        subprocess.run(["umount", "-l", str(mnt)], capture_output=True)
 
 
 @pytest.mark.parametrize("name", ["v.mp4", "v.gif", "frames/", "still.png"])
