@@ -397,16 +397,21 @@ class LineSource:
     """Lines from a file descriptor, able to tell whether a whole line is there already.
 
     ``readline`` blocks like a file's; ``has_line()`` never blocks: True when a
-    complete line (or the end of the file) can be read at once. Wrap a pipe in
-    it and hand it to :class:`StreamReader` to use :meth:`StreamReader.batches`.
+    complete line (or the end of the file) can be read at once, or when more than
+    ``max_line`` bytes (the reader's limit, :func:`max_line_bytes`) of a line are
+    held, so that a line without end costs at most the limit and one read block,
+    and is refused as soon as it passes the limit. Wrap a pipe in it and hand it
+    to :class:`StreamReader` to use :meth:`StreamReader.batches`.
     """
 
-    def __init__(self, fd: int, read_size: int = 1 << 16):
+    def __init__(self, fd: int, read_size: int = 1 << 16, max_line: int | None = None):
         self._fd = fd
         self._buf = bytearray()
         self._pos = 0
+        self._scan = 0  # no newline in _buf[_pos:_scan]: the next search starts at _scan
         self._eof = False
         self._read_size = read_size
+        self._max_line = max_line_bytes() if max_line is None else max_line
 
     @classmethod
     def wrap(cls, fp):
@@ -425,13 +430,20 @@ class LineSource:
             return
         if self._pos:  # drop what was consumed; what is left is part of one line
             del self._buf[:self._pos]
+            self._scan = max(0, self._scan - self._pos)
             self._pos = 0
         self._buf += chunk
 
+    def _newline(self) -> int:
+        """Where the next newline is, or -1; a byte is searched once however often this is
+        asked while a long line arrives (linear, not quadratic, in the line's length)."""
+        nl = self._buf.find(b"\n", max(self._scan, self._pos))
+        self._scan = len(self._buf) if nl < 0 else nl
+        return nl
+
     def readline(self, size: int = -1) -> bytes:
-        scan = self._pos
         while True:
-            nl = self._buf.find(b"\n", scan)
+            nl = self._newline()
             if nl >= 0:
                 end = nl + 1
                 break
@@ -440,15 +452,19 @@ class LineSource:
                 end = len(self._buf)
                 break
             self._fill()
-            scan = self._pos + have
         if 0 <= size < end - self._pos:
             end = self._pos + size
         line = bytes(self._buf[self._pos:end])
         self._pos = end
         return line
 
+    def _whole(self) -> bool:
+        """A line, the end of the file, or more than the longest line a reader takes (which
+        ``readline(max_line + 1)`` returns at once for the reader to refuse) is held."""
+        return self._eof or self._newline() >= 0 or len(self._buf) - self._pos > self._max_line
+
     def has_line(self) -> bool:
-        if self._eof or self._buf.find(b"\n", self._pos) >= 0:
+        if self._whole():
             return True
         try:
             readable = select.select([self._fd], [], [], 0)[0]
@@ -457,7 +473,7 @@ class LineSource:
         if not readable:
             return False
         self._fill()
-        return self._eof or self._buf.find(b"\n", self._pos) >= 0
+        return self._whole()
 
 
 # --------------------------------------------------------------------------- writer
