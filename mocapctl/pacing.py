@@ -43,7 +43,8 @@ class Histogram:
             from array import array
 
             self.bins = array("q", bytes(8 * BINS))
-        self.bins[min(max(int(value / BIN), 0), BINS - 1)] += 1
+        # compared before int(): 1e308 / BIN is inf, which int() refuses (OverflowError)
+        self.bins[BINS - 1 if not value < BINS * BIN else max(int(value / BIN), 0)] += 1
         self.count += 1
         self.total += value
         self.max = max(self.max, value)
