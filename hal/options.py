@@ -35,6 +35,7 @@ class Option:
     help: str
     minimum: float | None = None  # inclusive lower bound for numbers
     choices: tuple[str, ...] | None = None
+    maximum: float | None = None  # inclusive upper bound for numbers
 
     @property
     def type_name(self) -> str:
@@ -43,7 +44,7 @@ class Option:
     def parse(self, value, scheme: str = "device"):
         """``value`` (a URI string or a Python value) converted and checked, else DeviceError."""
         bad = DeviceError(f"{scheme}: option {self.name!r} expects {_TYPE_WORDS[self.type]}"
-                          + (f" >= {self.minimum:g}" if self.minimum is not None else "")
+                          + _bounds(self.minimum, self.maximum)
                           + (f" (one of {', '.join(self.choices)})" if self.choices else "")
                           + f", got {value!r}")
         if value is None:
@@ -77,9 +78,17 @@ class Option:
             out = str(value)
         if self.minimum is not None and out < self.minimum:
             raise bad
+        if self.maximum is not None and out > self.maximum:
+            raise bad
         if self.choices is not None and out not in self.choices:
             raise bad
         return out
+
+
+def _bounds(low: float | None, high: float | None) -> str:
+    if low is not None and high is not None:
+        return f" from {low:g} to {high:g}"
+    return f" >= {low:g}" if low is not None else f" <= {high:g}" if high is not None else ""
 
 
 #: Options every device takes, handled by ``hal.device.Device`` itself.
