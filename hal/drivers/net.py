@@ -15,22 +15,39 @@ no gap shows: the served end record's ``dropped`` (the server's own count for
 this client) is the true count of the connection it ends.
 
 A server that goes away without an end record is a truncated stream
-(:class:`formats.stream.TruncatedStreamError`, exit 1, the frames counted).
-With ``?reconnect=true`` the device retries instead, with a backoff from
+(:class:`formats.stream.TruncatedStreamError`, exit 1, the frames counted), and
+so is one that stalls: no whole record for ``?timeout=`` seconds (10) after the
+header. With ``?reconnect=true`` the device retries instead, with a backoff from
 0.5 s doubling to 8 s, and resumes with the new server's frames; a new
 server whose header differs ends the stream (reason ``stopped``, the detail
 says why). The end record of a served stream ends the device's stream too.
+
+What a server sends is bounded and checked as it arrives: a line (TCP) or a
+message (WebSocket) over the stream's line limit (``$MOCAPCTL_MAX_LINE_BYTES``,
+64 MiB) is refused as soon as it passes the limit; ``source_index`` is a frame
+index (an integer from 0 to 2^53 - 1) that jumps ahead by at most
+:data:`MAX_SOURCE_GAP` frames; ``t_wall`` a Unix time before the year 10000;
+the end record's ``dropped`` a count. Anything else is bad input (exit 2,
+:class:`formats.stream.StreamError` naming the address and line). A WebSocket
+handshake that fails in any way is a runtime failure (exit 1), one line.
 """
 
 from __future__ import annotations
 
+import contextlib
+import logging
 import select
 import socket
+import struct
 import time
 from typing import Iterator
 
-from formats.stream import LineSource, StreamError, StreamReader, TruncatedStreamError
+import orjson
+
+from formats.errors import quote
+from formats.stream import MAX_LINE_ENV, LineSource, StreamError, StreamReader, TruncatedStreamError
 from formats.stream import channels_array, header_to_record, positions_array
+from formats.stream.codec import max_line_bytes
 from hal.device import Device, Option, Setup
 from hal.errors import DeviceError, DeviceUnavailableError
 from hal.registry import split_host_port
@@ -38,14 +55,35 @@ from hal.registry import split_host_port
 BACKOFF_FIRST = 0.5  # seconds before the first reconnect attempt
 BACKOFF_MAX = 8.0  # the longest wait between attempts
 _POLL = 0.1  # seconds: how soon a wait for data notices stop()
+#: ``source_index`` and counts of frames: JSON's exact integers (a double holds them all)
+MAX_INDEX = 2 ** 53 - 1
+#: the most frames a server may say it dropped between two frames it sent (a jump of
+#: ``source_index``): 4.3 billion, over a year of a 120 Hz source; more is bad input
+MAX_SOURCE_GAP = 2 ** 32
+#: ``t_wall`` is a Unix time from 1970 to before the year 10000 (a latency of 1e308 s
+#: overflowed ``capture --stats``)
+MAX_WALL = 253402300800.0
+#: the longest ``timeout``: a year (a socket's timeout of 1e10 s overflowed its clock)
+MAX_TIMEOUT = 365 * 86400.0
 
 
 class _Gone(Exception):
-    """The connection closed or failed under the reader (EOF, reset)."""
+    """The connection closed, failed or stalled under the reader; the message says which."""
+
+
+_RESET = struct.pack("ii", 1, 0)  # SO_LINGER on, 0 s: close() resets the connection
+_MESSAGE_TOO_BIG = 1009  # the WebSocket close code (RFC 6455) websockets sends past max_size
+
+
+class _TooLong(Exception):
+    """A WebSocket message over the line limit: the client closed the connection (1009)."""
 
 
 class _Lines:
-    """Record lines from one connection, for StreamReader: ``readline``, and ``ready(timeout)``."""
+    """Record lines from one connection, for StreamReader: ``ready(timeout)`` waits (at most
+    ``timeout``) until a whole record line is there; ``readline`` never waits: it returns the
+    line that is there, or b"" (the end) when there is none. Every wait is in ``ready``, which
+    the device calls before each read, so each wait sees ``stop()`` and the idle timeout."""
 
     def ready(self, timeout: float) -> bool:  # pragma: no cover - interface
         raise NotImplementedError
@@ -69,7 +107,7 @@ class _TcpLines(_Lines):
         return self.source.has_line()
 
     def readline(self, size: int = -1) -> bytes:
-        return self.source.readline(size)
+        return self.source.readline(size) if self.source.has_line() else b""
 
     def close(self) -> None:
         self.sock.close()
@@ -90,8 +128,18 @@ class _WsLines(_Lines):
         try:
             message = self.ws.recv(timeout=timeout)
         except TimeoutError:
+            # a message over max_size: websockets sent its close (1009) at the message's
+            # header, but reads what the server goes on sending until it closes; say so now
+            sent = self.ws.protocol.close_sent
+            if sent is not None and sent.code == _MESSAGE_TOO_BIG:
+                with contextlib.suppress(OSError):  # and read no more of it: reset, not closed
+                    self.ws.socket.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, _RESET)
+                    self.ws.socket.shutdown(socket.SHUT_RDWR)
+                raise _TooLong() from None
             return False
-        except ConnectionClosed:
+        except ConnectionClosed as e:
+            if e.sent is not None and e.sent.code == _MESSAGE_TOO_BIG:  # ours: max_size
+                raise _TooLong() from None
             message = b""
         if isinstance(message, str):
             message = message.encode()
@@ -99,13 +147,20 @@ class _WsLines(_Lines):
         return True
 
     def readline(self, size: int = -1) -> bytes:
-        while not self.ready(_POLL):
-            pass
+        if not self.ready(0):
+            return b""
         line, self.pending = self.pending, None
         return line
 
     def close(self) -> None:
         self.ws.close()
+
+
+def _shown(value) -> str:
+    """A value a server sent, quoted briefly for a message (an array or object by its kind)."""
+    if isinstance(value, (list, dict)):
+        return "an array" if isinstance(value, list) else "an object"
+    return quote(orjson.dumps(value).decode())
 
 
 def _comparable(header) -> dict:
@@ -126,8 +181,10 @@ class NetDevice(Device):
         Option("reconnect", bool, False,
                "when the server goes away without an end record, retry (backoff 0.5 s to 8 s) "
                "and resume, instead of ending as a truncated stream"),
-        Option("timeout", float, 10.0, "seconds to wait for the server to accept and send its header",
-               minimum=0.001),
+        Option("timeout", float, 10.0,
+               "seconds to wait for the server to accept and send its header, and then for each "
+               "record: a server that sends no whole record for this long has stalled (a truncated "
+               "stream, or with reconnect a reconnect)", minimum=0.001, maximum=MAX_TIMEOUT),
     )
 
     # ---- what a transport provides
@@ -173,10 +230,17 @@ class NetDevice(Device):
                 if self._stop_request is not None:
                     raise DeviceUnavailableError(f"{self.address}: stopped while waiting for the header")
             reader = StreamReader(lines, self.address)
+        except _TooLong:
+            lines.close()
+            raise self._too_long(1) from None
         except BaseException:
             lines.close()
             raise
         return lines, reader
+
+    def _too_long(self, line: int) -> StreamError:
+        return StreamError(f"message longer than {max_line_bytes()} bytes (the limit; set "
+                           f"${MAX_LINE_ENV} to raise it)", self.address, line)
 
     def _close(self) -> None:
         lines = getattr(self, "_lines", None)
@@ -185,65 +249,113 @@ class NetDevice(Device):
             self._lines = None
 
     def _records(self) -> Iterator[dict]:
-        """The frames of the current connection; _Gone when it breaks without an end record."""
+        """The frames of the current connection; _Gone when it breaks without an end record,
+        or stalls: no whole record within the ``timeout``."""
         it = iter(self._reader)
+        idle = self.settings["timeout"]
         while True:
+            deadline = time.monotonic() + idle
             try:
                 while not self._lines.ready(_POLL):
                     if self._stop_request is not None:
                         return
+                    if time.monotonic() >= deadline:
+                        raise _Gone(f"the server stalled: no whole record for {idle:g} s "
+                                    "(the device's timeout)")
                 rec = next(it)
             except StopIteration:
                 return
             except TruncatedStreamError as e:  # how it was cut, not its whole message again
-                raise _Gone("" if e.detail == "no end record" else e.detail) from None
+                raise _Gone("the server went away without an end record"
+                            + ("" if e.detail == "no end record" else f" ({e.detail})")) from None
             except OSError as e:  # reset by the peer
-                raise _Gone(e.strerror or str(e)) from None
+                raise _Gone(f"the server went away without an end record: {e.strerror or e}") from None
+            except _TooLong:
+                raise self._too_long(self._reader.line + 1) from None
             yield rec
 
     def _frames(self, start: int):
         header = self._header
         channels = self._caps.channel_count if self._caps.channel_count else None
         positions = header.position_count
-        last_source = None
-        gaps = 0  # frames dropped on this connection, as seen in source_index
+        self._last_source = None
+        self._gaps = 0  # frames dropped on this connection, as seen in source_index
         while True:
             try:
                 for rec in self._records():
-                    wall = time.time()
-                    ch = channels_array([rec], channels, self.address)[0] if (
-                        channels and rec.get("channels") is not None) else None
-                    pos = positions_array([rec], positions, self.address)[0] if (
-                        rec.get("positions") is not None) else None
-                    source = rec.get("source_index", rec.get("index"))
-                    if last_source is not None and isinstance(source, int) and source > last_source + 1:
-                        self.frames_dropped += source - last_source - 1
-                        gaps += source - last_source - 1
-                    last_source = source if isinstance(source, int) else last_source
-                    sent = rec.get("t_wall")
-                    sent = float(sent) if isinstance(sent, (int, float)) and not isinstance(sent, bool) else None
-                    yield ch, pos, {"time": rec["time"], "source_index": source, "sent": sent,
-                                    "wall": wall, "latency": None if sent is None else wall - sent}
+                    yield self._frame(rec, channels, positions)
             except _Gone as e:
                 if not self.settings["reconnect"]:
-                    why = "the server went away without an end record" + (f": {e}" if str(e) else "")
                     raise TruncatedStreamError(self.address, self._reader.line, self.frames_delivered,
-                                               why) from None
+                                               str(e)) from None
                 if not self._reconnect():
                     return
-                last_source, gaps = None, 0
+                self._last_source, self._gaps = None, 0
                 continue
             end = self.end_record = self._reader.end
             if end is not None:
-                served = end.get("dropped")
-                if type(served) is int and served > gaps:  # the server's count: the true one
-                    self.frames_dropped += served - gaps
-                reason = end.get("reason", "complete")
-                detail = end.get("detail")
-                if reason == "interrupted":  # the server's signal, not ours
-                    reason, detail = "stopped", detail or "the server was interrupted"
-                self._end_source(reason, detail)
+                self._ended(end)
             return
+
+    def _frame(self, rec: dict, channels, positions):
+        """A served frame record as the device delivers it, its extra keys checked."""
+        wall = time.time()
+        ch = channels_array([rec], channels, self.address)[0] if (
+            channels and rec.get("channels") is not None) else None
+        pos = positions_array([rec], positions, self.address)[0] if (
+            rec.get("positions") is not None) else None
+        source = self._source_index(rec)
+        sent = self._sent(rec)
+        return ch, pos, {"time": rec["time"], "source_index": source, "sent": sent,
+                         "wall": wall, "latency": None if sent is None else wall - sent}
+
+    def _source_index(self, rec: dict) -> int:
+        """The frame's index at the source; a gap since the last frame counts as dropped."""
+        source = rec.get("source_index", rec.get("index"))  # the reader checked index
+        if type(source) is not int or not 0 <= source <= MAX_INDEX:
+            self._bad(f"source_index {_shown(source)} is not a frame index (an integer from 0 "
+                      "to 2^53 - 1)")
+        last = self._last_source
+        if last is not None and source > last + 1:  # a source that starts again is no gap
+            gap = source - last - 1
+            if gap > MAX_SOURCE_GAP:
+                self._bad(f"source_index jumps from {last} to {source}: more than "
+                          f"{MAX_SOURCE_GAP} frames dropped between two frames")
+            self._count_dropped(gap)
+            self._gaps += gap
+        self._last_source = source
+        return source
+
+    def _sent(self, rec: dict) -> float | None:
+        """``t_wall``, the server's send time (Unix seconds), or None if it does not say."""
+        sent = rec.get("t_wall")
+        if sent is None:
+            return None
+        if isinstance(sent, bool) or not isinstance(sent, (int, float)) or not 0 <= sent < MAX_WALL:
+            self._bad(f"t_wall {_shown(sent)} is not a Unix time (seconds from 1970 to before "
+                      "the year 10000)")
+        return float(sent)
+
+    def _ended(self, end: dict) -> None:
+        """The served end record: the server's count of frames dropped, and its reason."""
+        served = end.get("dropped")
+        if served is not None and (type(served) is not int or not 0 <= served <= MAX_INDEX):
+            self._bad(f"end record 'dropped' {_shown(served)} is not a count of frames")
+        if served is not None and served > self._gaps:  # the server's count: the true one
+            self._count_dropped(served - self._gaps)
+        reason = end.get("reason", "complete")
+        detail = end.get("detail")
+        if reason == "interrupted":  # the server's signal, not ours
+            reason, detail = "stopped", detail or "the server was interrupted"
+        self._end_source(reason, detail)
+
+    def _count_dropped(self, frames: int) -> None:
+        if self.frames_dropped + frames > MAX_INDEX:
+            self._bad("more than 2^53 - 1 frames dropped in all: not a count")
+        self.frames_dropped += frames
+
+    def _bad(self, message: str):
+        raise StreamError(message, self.address, self._reader.line)
 
     def _retry(self, deadline: float | None, first_wait: float = 0.0):
         """Connect, retrying with the backoff (0.5 s doubling to 8 s) until ``deadline``; None if
@@ -293,12 +405,38 @@ class WsDevice(NetDevice):
     description = "a frame stream served over WebSocket (mocapctl serve --listen ws://HOST:PORT)"
 
     def _connect_lines(self, timeout: float) -> _Lines:
-        from websockets.exceptions import InvalidHandshake, InvalidURI
+        from websockets.exceptions import ConnectionClosed, InvalidHandshake, WebSocketException
         from websockets.sync.client import connect
 
-        try:
-            ws = connect(f"ws://{self.host}:{self.port}/", open_timeout=timeout,
-                         max_size=None, compression=None)
-        except (InvalidHandshake, InvalidURI) as e:
-            raise DeviceError(f"{self.address}: not a mocapctl WebSocket server ({e})") from None
-        return _WsLines(ws)
+        try:  # a message of the line limit, less the newline a line has; 2 queued at most
+            ws = connect(f"ws://{self.host}:{self.port}/", open_timeout=timeout, compression=None,
+                         max_size=max(1, max_line_bytes() - 1), max_queue=2, close_timeout=1,
+                         logger=_quiet_logger())
+        except InvalidHandshake as e:  # an answer that is no WebSocket handshake
+            raise DeviceUnavailableError(f"{self.address}: not a mocapctl WebSocket server "
+                                         f"({_first_line(e)})") from None
+        except (ConnectionClosed, AssertionError):
+            # websockets 17 raises ConnectionClosedError, or, when the close races its own
+            # send, an AssertionError from its send_context (seen once in five)
+            raise DeviceUnavailableError(f"{self.address}: the server closed the connection "
+                                         "during the WebSocket handshake") from None
+        except WebSocketException as e:
+            raise DeviceUnavailableError(f"{self.address}: the WebSocket handshake failed "
+                                         f"({_first_line(e) or type(e).__name__})") from None
+        # entered as the context manager it is (websockets 17 warns of a connection that was
+        # not); its exit is a close(), which _WsLines.close does
+        return _WsLines(ws.__enter__())
+
+
+def _first_line(exc: BaseException) -> str:
+    return quote(str(exc).split("\n")[0], 120, marks=False)
+
+
+def _quiet_logger() -> logging.Logger:
+    """websockets' logger for our client: its "unexpected internal error" tracebacks (a
+    connection that closed during the handshake) would be lines on stderr besides ours."""
+    logger = logging.getLogger("hal.drivers.net.ws")
+    logger.propagate = False
+    if not logger.handlers:
+        logger.addHandler(logging.NullHandler())
+    return logger
