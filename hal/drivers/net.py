@@ -49,7 +49,7 @@ from formats.stream import MAX_LINE_ENV, LineSource, StreamError, StreamReader, 
 from formats.stream import channels_array, header_to_record, positions_array
 from formats.stream.codec import max_line_bytes
 from hal.device import Device, Option, Setup
-from hal.errors import DeviceError, DeviceUnavailableError
+from hal.errors import DeviceUnavailableError
 from hal.registry import split_host_port
 
 BACKOFF_FIRST = 0.5  # seconds before the first reconnect attempt
