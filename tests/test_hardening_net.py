@@ -1,7 +1,10 @@
 """The ``tcp://`` and ``ws://`` devices against servers that misbehave (issue 23, items 12, 14, 15, 20).
 
-What docs/network.md promises: a server that stalls is waited on for the
-device's ``timeout`` and no longer (a truncated stream, exit 1); a line or
+What docs/network.md promises: a server that stalls in the middle of a record
+is waited on for the device's ``timeout`` and no longer (a truncated stream,
+exit 1), one quiet between records as long as ``idle`` says (no limit by
+default), and a connection found dead (TCP keepalive, WebSocket pings) ends in
+one line as a server that went away does; a line or
 message over the line limit is refused as soon as it passes it (exit 2); what
 a server says about its frames (``source_index``, ``t_wall``, ``dropped``) is
 checked (exit 2 naming the address and line); a broken WebSocket handshake is
@@ -20,7 +23,8 @@ import pytest
 
 from tests.support.cli import main_cli, run_mocapctl
 from tests.support.fake_net import (accept_websocket, end_line, frame, frame_line, header_line, line,
-                                    read_request, scripted_server, stall, text_frame_head, ws_server)
+                                    read_request, reset, scripted_server, stall, text_frame,
+                                    text_frame_head, ws_server)
 
 
 def _one_line(stderr: bytes) -> str:
@@ -42,46 +46,214 @@ def test_a_tcp_server_that_stalls_mid_line_ends_the_capture_as_truncated_after_t
 
     with scripted_server(script) as server:
         started = time.monotonic()
-        r = run_mocapctl("capture", "--device", server.url(query="timeout=1"), timeout=60)
+        r = run_mocapctl("capture", "--device", server.url(query="timeout=0.5"), timeout=60)
         took = time.monotonic() - started
     err = _one_line(r.stderr)
     assert r.returncode == 1, err
-    assert err.startswith(f"mocapctl: error: {server.url()}:6: stream truncated after 5 frames")
-    assert "the server stalled: no whole record for 1 s" in err
+    assert err == (f"mocapctl: error: {server.url()}:6: stream truncated after 5 frames (the server "
+                   "stalled in the middle of a record: the rest did not come within 0.5 s (the "
+                   "device's timeout))")
     records = _records(r.stdout)
     assert [rec["type"] for rec in records] == ["header"] + ["frame"] * 5  # no end record: cut
     assert took < 45
 
 
-def test_a_ws_server_that_stalls_ends_the_capture_as_truncated_after_the_timeout():
-    def handler(ws, stop):
-        ws.send(header_line().decode())
-        for i in range(3):
-            ws.send(frame_line(i).decode())
-        stall(stop)  # the connection stays open, and answers pings
+#: the part of a WebSocket message a server sends before it stalls, after the header and 3 frames
+_WS_PARTS = {
+    "the first fragment of a message": text_frame_head(12, fin=False) + b'{"type":"fra',
+    "half a frame": text_frame_head(len(frame_line(3)) - 1) + frame_line(3)[:20],
+    "a frame's head alone": text_frame_head(len(frame_line(3)) - 1),
+}
 
-    with ws_server(handler) as server:
-        r = run_mocapctl("capture", "--device", server.url("ws", "timeout=1"), timeout=60)
+
+@pytest.mark.parametrize("part", list(_WS_PARTS))
+def test_a_ws_server_that_stalls_mid_message_ends_the_capture_as_truncated_after_the_timeout(part):
+    def script(conn, _, stop):
+        accept_websocket(conn)
+        conn.sendall(b"".join(text_frame(raw) for raw in [header_line()] + [frame_line(i) for i in range(3)])
+                     + _WS_PARTS[part])
+        stall(stop)
+
+    with scripted_server(script) as server:
+        started = time.monotonic()
+        r = run_mocapctl("capture", "--device", server.url("ws", "timeout=0.5"), timeout=60)
+        took = time.monotonic() - started
     err = _one_line(r.stderr)
     assert r.returncode == 1, err
-    assert "stream truncated after 3 frames (the server stalled: no whole record for 1 s" in err
+    assert err == (f"mocapctl: error: {server.url('ws')}:4: stream truncated after 3 frames (the "
+                   "server stalled in the middle of a record: the rest did not come within 0.5 s "
+                   "(the device's timeout))")
+    assert took < 45
 
 
-def test_with_reconnect_a_stalled_server_is_left_and_the_next_one_resumes_the_stream():
+def _quiet_then_done_tcp(pause: float):
+    def script(conn, _, stop):
+        conn.sendall(header_line() + b"".join(frame_line(i) for i in range(3)))
+        stop.wait(pause)  # the source is silent: serve sends nothing, and the connection is open
+        conn.sendall(b"".join(frame_line(i) for i in range(3, 5)) + end_line(5))
+    return scripted_server(script)
+
+
+def _quiet_then_done_ws(pause: float):
+    def handler(ws, stop):
+        for raw in [header_line()] + [frame_line(i) for i in range(3)]:
+            ws.send(raw.decode())
+        stop.wait(pause)  # a websockets server: it answers the client's pings meanwhile
+        for raw in [frame_line(3), frame_line(4), end_line(5)]:
+            ws.send(raw.decode())
+    return ws_server(handler)
+
+
+_QUIET = {"tcp": _quiet_then_done_tcp, "ws": _quiet_then_done_ws}
+
+
+@pytest.mark.parametrize("scheme", ["tcp", "ws"])
+def test_a_server_quiet_between_records_for_longer_than_the_timeout_is_waited_on(scheme):
+    """A source that pauses (a VMC performer who stops): serve sends nothing, and the capture
+    goes on; the timeout is for the rest of a record begun, not for the next record."""
+    with _QUIET[scheme](2.0) as server:
+        r = run_mocapctl("capture", "--device", server.url(scheme, "timeout=0.5"), timeout=60)
+    assert r.returncode == 0, r.stderr
+    records = _records(r.stdout)
+    assert [rec["type"] for rec in records] == ["header"] + ["frame"] * 5 + ["end"]
+    assert records[-1]["reason"] == "complete"
+
+
+@pytest.mark.parametrize("scheme", ["tcp", "ws"])
+def test_with_idle_a_server_that_sends_nothing_for_that_long_ends_the_capture_as_truncated(scheme):
+    with _QUIET[scheme](30.0) as server:
+        started = time.monotonic()
+        r = run_mocapctl("capture", "--device", server.url(scheme, "timeout=5&idle=0.5"), timeout=60)
+        took = time.monotonic() - started
+    err = _one_line(r.stderr)
+    assert r.returncode == 1, err
+    assert err == (f"mocapctl: error: {server.url(scheme)}:4: stream truncated after 3 frames (the "
+                   "server sent nothing for 0.5 s (the device's idle limit))")
+    assert [rec["type"] for rec in _records(r.stdout)] == ["header"] + ["frame"] * 3
+    assert took < 25
+
+
+def test_idle_is_bounded_as_the_timeout_is_and_0_means_no_limit():
+    r = main_cli("capture", "--device", "tcp://127.0.0.1:1?idle=-1")
+    assert r.returncode == 2
+    assert _one_line(r.stderr) == ("mocapctl: error: tcp: option 'idle' expects a number from 0 to "
+                                   "3.1536e+07, got '-1'")
+    with _QUIET["tcp"](1.0) as server:
+        ok = main_cli("capture", "--device", server.url(query="timeout=0.5&idle=0"))
+    assert ok.returncode == 0, ok.stderr
+    assert len(_records(ok.stdout)) == 7
+
+
+_FIRST_SERVER_STOPS = {
+    "stalls mid-line (timeout)": ("timeout=0.5&reconnect=true", b'{"type":"fr'),
+    "goes quiet (idle)": ("timeout=5&idle=0.5&reconnect=true", b""),
+}
+
+
+@pytest.mark.parametrize("how", list(_FIRST_SERVER_STOPS))
+def test_with_reconnect_a_stalled_or_idle_server_is_left_and_the_next_one_resumes_the_stream(how):
+    query, tail = _FIRST_SERVER_STOPS[how]
+
     def script(conn, index, stop):
         if index == 0:
-            conn.sendall(header_line() + frame_line(0) + frame_line(1))
+            conn.sendall(header_line() + frame_line(0) + frame_line(1) + tail)
             stall(stop)
         else:
             conn.sendall(header_line() + b"".join(frame_line(i) for i in range(3)) + end_line(3))
 
     with scripted_server(script) as server:
-        r = run_mocapctl("capture", "--device", server.url(query="timeout=1&reconnect=true"), timeout=60)
+        r = run_mocapctl("capture", "--device", server.url(query=query), timeout=60)
         assert server.connections == 2
     assert r.returncode == 0, r.stderr
     records = _records(r.stdout)
     assert [rec["type"] for rec in records] == ["header"] + ["frame"] * 5 + ["end"]
     assert [rec["source_index"] for rec in records[1:-1]] == [0, 1, 0, 1, 2]
+
+
+@pytest.mark.parametrize("scheme", ["tcp", "ws"])
+def test_the_devices_connection_has_tcp_keepalive_on(scheme):
+    """So that a host that vanished (a cable, a killed VM) makes a quiet connection fail."""
+    import socket
+
+    import hal
+
+    with _QUIET[scheme](5.0) as server, hal.open(server.url(scheme, "timeout=5")) as dev:
+        lines = dev._lines
+        sock = lines.sock if scheme == "tcp" else lines.ws.socket
+        assert sock.getsockopt(socket.SOL_SOCKET, socket.SO_KEEPALIVE) == 1
+        if hasattr(socket, "TCP_KEEPIDLE"):  # Linux: probe after 30 s, every 10 s, 3 times
+            assert [sock.getsockopt(socket.IPPROTO_TCP, getattr(socket, name)) for name in
+                    ("TCP_KEEPIDLE", "TCP_KEEPINTVL", "TCP_KEEPCNT")] == [30, 10, 3]
+
+
+def test_a_quiet_connection_that_fails_ends_the_capture_as_truncated_in_one_line():
+    """A reset after a pause longer than the timeout: the connection-lost path, one line."""
+    def script(conn, _, stop):
+        conn.sendall(header_line() + frame_line(0) + frame_line(1))
+        stop.wait(1.0)
+        reset(conn)
+
+    with scripted_server(script) as server:
+        r = run_mocapctl("capture", "--device", server.url(query="timeout=0.5"), timeout=60)
+    err = _one_line(r.stderr)
+    assert r.returncode == 1, err
+    assert err == (f"mocapctl: error: {server.url()}:3: stream truncated after 2 frames (the server "
+                   "went away without an end record: Connection reset by peer)")
+
+
+def test_a_connection_the_tcp_keepalive_finds_dead_ends_the_capture_as_truncated_in_one_line(monkeypatch):
+    """What the kernel reports when its keepalive probes go unanswered: the quiet socket turns
+    readable and its read fails with ETIMEDOUT (simulated: loopback cannot lose its peer)."""
+    import errno
+    import stat
+    import threading
+
+    dead = threading.Event()
+    real_read = os.read
+
+    def read(fd, n):
+        if dead.is_set() and stat.S_ISSOCK(os.fstat(fd).st_mode):
+            raise TimeoutError(errno.ETIMEDOUT, os.strerror(errno.ETIMEDOUT))
+        return real_read(fd, n)
+
+    monkeypatch.setattr(os, "read", read)
+
+    def script(conn, _, stop):
+        conn.sendall(header_line() + frame_line(0) + frame_line(1))
+        stop.wait(1.0)
+        dead.set()
+        conn.sendall(b" ")  # readable now, as the dead connection is
+
+    with scripted_server(script) as server:
+        r = main_cli("capture", "--device", server.url(query="timeout=0.5"))
+    err = _one_line(r.stderr)
+    assert r.returncode == 1, err
+    assert err == (f"mocapctl: error: {server.url()}:3: stream truncated after 2 frames (the server "
+                   "went away without an end record: Connection timed out)")
+
+
+def test_a_ws_server_that_answers_no_ping_ends_the_capture_as_truncated_in_one_line(monkeypatch):
+    """websockets' keepalive (a ping every 20 s, 20 s for its pong; here 0.2 and 0.5 s) finds
+    a dead peer while the stream is quiet; the server here reads nothing, so answers no ping."""
+    from hal.drivers import net
+
+    monkeypatch.setattr(net, "PING_INTERVAL", 0.2)
+    monkeypatch.setattr(net, "PING_TIMEOUT", 0.5)
+
+    def script(conn, _, stop):
+        accept_websocket(conn)
+        conn.sendall(b"".join(text_frame(raw) for raw in (header_line(), frame_line(0), frame_line(1))))
+        stall(stop)
+
+    with scripted_server(script) as server:
+        started = time.monotonic()
+        r = main_cli("capture", "--device", server.url("ws", "timeout=5"))
+        took = time.monotonic() - started
+    err = _one_line(r.stderr)
+    assert r.returncode == 1, err
+    assert err == (f"mocapctl: error: {server.url('ws')}:3: stream truncated after 2 frames (the "
+                   "server answered no ping for 0.5 s: the connection is lost)")
+    assert took < 20
 
 
 def test_an_endless_tcp_line_is_refused_as_soon_as_it_passes_the_line_limit():

@@ -463,6 +463,12 @@ class LineSource:
         ``readline(max_line + 1)`` returns at once for the reader to refuse) is held."""
         return self._eof or self._newline() >= 0 or len(self._buf) - self._pos > self._max_line
 
+    @property
+    def held(self) -> int:
+        """Bytes read and not yet returned: when ``has_line()`` is False, the start of a
+        line whose rest has not come (0: nothing is held between lines)."""
+        return len(self._buf) - self._pos
+
     def has_line(self) -> bool:
         if self._whole():
             return True

@@ -16,11 +16,21 @@ this client) is the true count of the connection it ends.
 
 A server that goes away without an end record is a truncated stream
 (:class:`formats.stream.TruncatedStreamError`, exit 1, the frames counted), and
-so is one that stalls: no whole record for ``?timeout=`` seconds (10) after the
-header. With ``?reconnect=true`` the device retries instead, with a backoff from
-0.5 s doubling to 8 s, and resumes with the new server's frames; a new
-server whose header differs ends the stream (reason ``stopped``, the detail
-says why). The end record of a served stream ends the device's stream too.
+so is one that stalls in the middle of a record: part of a record (a line, a
+WebSocket message) came, and not the rest of it within ``?timeout=`` seconds
+(10). A server that is quiet between whole records is not stalled: ``serve``
+sends nothing while its source sends nothing (a performer who stops, a device
+between takes), so it is waited on without limit, unless ``?idle=`` seconds
+(0: no limit) says how long it may be idle. A host that vanished while the
+stream is quiet (a cable, a killed VM) is found by the connection's keepalive:
+TCP keepalive on the socket (:data:`KEEPALIVE`), and on ``ws://`` websockets'
+pings too (:data:`PING_INTERVAL`, :data:`PING_TIMEOUT`); the connection then
+fails, and the stream is truncated as when the server went away. With
+``?reconnect=true`` the device retries instead of ending (a stalled or idle
+server is left), with a backoff from 0.5 s doubling to 8 s, and resumes with
+the new server's frames; a new server whose header differs ends the stream
+(reason ``stopped``, the detail says why). The end record of a served stream
+ends the device's stream too.
 
 What a server sends is bounded and checked as it arrives: a line (TCP) or a
 message (WebSocket) over the stream's line limit (``$MOCAPCTL_MAX_LINE_BYTES``,
@@ -63,8 +73,16 @@ MAX_SOURCE_GAP = 2 ** 32
 #: ``t_wall`` is a Unix time from 1970 to before the year 10000 (a latency of 1e308 s
 #: overflowed ``capture --stats``)
 MAX_WALL = 253402300800.0
-#: the longest ``timeout``: a year (a socket's timeout of 1e10 s overflowed its clock)
+#: the longest ``timeout`` and ``idle``: a year (a socket's timeout of 1e10 s overflowed its clock)
 MAX_TIMEOUT = 365 * 86400.0
+#: TCP keepalive of the device's connection: probe after 30 s without traffic, every 10 s,
+#: and give up after 3 unanswered (a vanished host is noticed in about a minute, idle or not)
+KEEPALIVE = {"TCP_KEEPIDLE": 30, "TCP_KEEPINTVL": 10, "TCP_KEEPCNT": 3}
+#: ws://: websockets' own keepalive: a ping every 20 s, and no pong within 20 s is a lost
+#: connection (websockets' defaults, said here: they find a dead peer while the stream is quiet)
+PING_INTERVAL = 20.0
+PING_TIMEOUT = 20.0
+_PING_FAILED = 1011  # the close code websockets sends when a keepalive ping timed out
 
 
 class _Gone(Exception):
@@ -83,9 +101,14 @@ class _Lines:
     """Record lines from one connection, for StreamReader: ``ready(timeout)`` waits (at most
     ``timeout``) until a whole record line is there; ``readline`` never waits: it returns the
     line that is there, or b"" (the end) when there is none. Every wait is in ``ready``, which
-    the device calls before each read, so each wait sees ``stop()`` and the idle timeout."""
+    the device calls before each read, so each wait sees ``stop()``, the timeout of a record
+    begun and the idle limit; ``partial()``, asked when ``ready`` said no, tells them apart:
+    True when part of the next record has come (a stall), False when nothing has (quiet)."""
 
     def ready(self, timeout: float) -> bool:  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def partial(self) -> bool:  # pragma: no cover - interface
         raise NotImplementedError
 
     def readline(self, size: int = -1) -> bytes:  # pragma: no cover - interface
@@ -105,6 +128,9 @@ class _TcpLines(_Lines):
             return True
         select.select([self.sock], [], [], timeout)
         return self.source.has_line()
+
+    def partial(self) -> bool:
+        return self.source.held > 0  # the start of a line, its newline not yet come
 
     def readline(self, size: int = -1) -> bytes:
         return self.source.readline(size) if self.source.has_line() else b""
@@ -140,11 +166,28 @@ class _WsLines(_Lines):
         except ConnectionClosed as e:
             if e.sent is not None and e.sent.code == _MESSAGE_TOO_BIG:  # ours: max_size
                 raise _TooLong() from None
+            _lost(e)
             message = b""
         if isinstance(message, str):
             message = message.encode()
         self.pending = message + b"\n" if message else b""
         return True
+
+    def partial(self) -> bool:
+        """Part of a message has come: a fragment of a fragmented one, or part of a frame. This
+        reads websockets' protocol state (17: ``current_size``, the reader's buffer, where its
+        parser waits), pinned by tests/test_hardening_net.py; without it, no part is seen (a
+        quiet connection, which the pings still watch)."""
+        protocol = self.ws.protocol
+        try:
+            if protocol.current_size is not None or protocol.reader.buffer:
+                return True
+            waiting = protocol.parser  # between frames, its innermost wait is reader.at_eof()
+            while waiting.gi_yieldfrom is not None:
+                waiting = waiting.gi_yieldfrom
+            return waiting.gi_code.co_name != "at_eof"
+        except AttributeError:
+            return False
 
     def readline(self, size: int = -1) -> bytes:
         if not self.ready(0):
@@ -154,6 +197,18 @@ class _WsLines(_Lines):
 
     def close(self) -> None:
         self.ws.close()
+
+
+def _lost(closed) -> None:
+    """_Gone for a WebSocket connection that was lost, not closed: no pong to a keepalive
+    ping, or the socket failed (TCP keepalive: timed out; reset)."""
+    sent = closed.sent
+    if sent is not None and sent.code == _PING_FAILED and "ping" in sent.reason:
+        raise _Gone(f"the server answered no ping for {PING_TIMEOUT:g} s: the connection "
+                    "is lost") from None
+    cause = closed.__cause__
+    if isinstance(cause, OSError):
+        raise _Gone(f"the connection was lost: {cause.strerror or cause}") from None
 
 
 def _shown(value) -> str:
@@ -182,9 +237,15 @@ class NetDevice(Device):
                "when the server goes away without an end record, retry (backoff 0.5 s to 8 s) "
                "and resume, instead of ending as a truncated stream"),
         Option("timeout", float, 10.0,
-               "seconds to wait for the server to accept and send its header, and then for each "
-               "record: a server that sends no whole record for this long has stalled (a truncated "
-               "stream, or with reconnect a reconnect)", minimum=0.001, maximum=MAX_TIMEOUT),
+               "seconds to wait for the server to accept and send its header, and then for the "
+               "rest of a record once part of it came: a server that sends half a record and no "
+               "more for this long has stalled (a truncated stream, or with reconnect a "
+               "reconnect)", minimum=0.001, maximum=MAX_TIMEOUT),
+        Option("idle", float, 0.0,
+               "seconds the server may send no record before the stream ends as a truncated "
+               "stream (or with reconnect, a reconnect); 0: no limit, as serve sends nothing "
+               "while its source sends nothing",
+               minimum=0.0, maximum=MAX_TIMEOUT),
     )
 
     # ---- what a transport provides
@@ -233,6 +294,10 @@ class NetDevice(Device):
         except _TooLong:
             lines.close()
             raise self._too_long(1) from None
+        except (_Gone, OSError) as e:  # lost before the header came
+            lines.close()
+            text = str(e) if isinstance(e, _Gone) else f"the connection was lost: {e.strerror or e}"
+            raise DeviceUnavailableError(f"{self.address}: {text} (before the header)") from None
         except BaseException:
             lines.close()
             raise
@@ -250,18 +315,12 @@ class NetDevice(Device):
 
     def _records(self) -> Iterator[dict]:
         """The frames of the current connection; _Gone when it breaks without an end record,
-        or stalls: no whole record within the ``timeout``."""
+        stalls (:meth:`_wait`) or is lost."""
         it = iter(self._reader)
-        idle = self.settings["timeout"]
         while True:
-            deadline = time.monotonic() + idle
             try:
-                while not self._lines.ready(_POLL):
-                    if self._stop_request is not None:
-                        return
-                    if time.monotonic() >= deadline:
-                        raise _Gone(f"the server stalled: no whole record for {idle:g} s "
-                                    "(the device's timeout)")
+                if not self._wait():
+                    return
                 rec = next(it)
             except StopIteration:
                 return
@@ -273,6 +332,29 @@ class NetDevice(Device):
             except _TooLong:
                 raise self._too_long(self._reader.line + 1) from None
             yield rec
+
+    def _wait(self) -> bool:
+        """Wait for a whole record: True once it is there, False when stopped. _Gone when part
+        of a record came and not the rest within ``timeout`` seconds, or when nothing came
+        for ``idle`` seconds (if set); a server quiet between records is waited on."""
+        timeout, idle = self.settings["timeout"], self.settings["idle"]
+        quiet_since = time.monotonic()
+        begun = None  # when part of the next record was first seen
+        while not self._lines.ready(_POLL):
+            if self._stop_request is not None:
+                return False
+            now = time.monotonic()
+            if not self._lines.partial():
+                begun = None
+                if idle and now - quiet_since >= idle:
+                    raise _Gone(f"the server sent nothing for {idle:g} s (the device's idle "
+                                "limit)")
+                continue
+            begun = now if begun is None else begun
+            if now - begun >= timeout:
+                raise _Gone(f"the server stalled in the middle of a record: the rest did not "
+                            f"come within {timeout:g} s (the device's timeout)")
+        return True
 
     def _frames(self, start: int):
         header = self._header
@@ -395,6 +477,7 @@ class TcpDevice(NetDevice):
         sock = socket.create_connection((self.host, self.port), timeout=timeout)
         sock.settimeout(None)  # blocking: LineSource reads the descriptor; waits go through select
         sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        keep_alive(sock)
         return _TcpLines(sock)
 
 
@@ -411,6 +494,7 @@ class WsDevice(NetDevice):
         try:  # a message of the line limit, less the newline a line has; 2 queued at most
             ws = connect(f"ws://{self.host}:{self.port}/", open_timeout=timeout, compression=None,
                          max_size=max(1, max_line_bytes() - 1), max_queue=2, close_timeout=1,
+                         ping_interval=PING_INTERVAL, ping_timeout=PING_TIMEOUT,
                          logger=_quiet_logger())
         except InvalidHandshake as e:  # an answer that is no WebSocket handshake
             raise DeviceUnavailableError(f"{self.address}: not a mocapctl WebSocket server "
@@ -423,9 +507,23 @@ class WsDevice(NetDevice):
         except WebSocketException as e:
             raise DeviceUnavailableError(f"{self.address}: the WebSocket handshake failed "
                                          f"({_first_line(e) or type(e).__name__})") from None
+        with contextlib.suppress(OSError):  # closed already: the first read says so
+            keep_alive(ws.socket)
         # entered as the context manager it is (websockets 17 warns of a connection that was
         # not); its exit is a close(), which _WsLines.close does
         return _WsLines(ws.__enter__())
+
+
+def keep_alive(sock: socket.socket) -> None:
+    """TCP keepalive on ``sock`` (:data:`KEEPALIVE` where the platform has those options): a
+    peer that vanished makes a read fail (ETIMEDOUT) though the stream was quiet."""
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_KEEPALIVE, 1)
+    for name, value in KEEPALIVE.items():
+        option = getattr(socket, name, None)
+        if option is None and name == "TCP_KEEPIDLE":  # macOS calls it TCP_KEEPALIVE
+            option = getattr(socket, "TCP_KEEPALIVE", None)
+        if option is not None:
+            sock.setsockopt(socket.IPPROTO_TCP, option, value)
 
 
 def _first_line(exc: BaseException) -> str:

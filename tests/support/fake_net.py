@@ -166,8 +166,24 @@ def accept_websocket(conn: socket.socket) -> None:
                   f"Sec-WebSocket-Accept: {websocket_accept(request)}\r\n\r\n").encode())
 
 
-def text_frame_head(length: int) -> bytes:
-    """The head of one unmasked, final WebSocket text frame of ``length`` bytes (RFC 6455 5.2)."""
+def text_frame_head(length: int, fin: bool = True, opcode: int = 0x1) -> bytes:
+    """The head of one unmasked WebSocket frame of ``length`` bytes (RFC 6455 5.2): by default
+    a final text frame; ``fin=False`` for the first of a fragmented message, ``opcode=0`` for
+    the fragments after it."""
     import struct
 
-    return bytes([0x81, 127]) + struct.pack(">Q", length)
+    return bytes([(0x80 if fin else 0) | opcode, 127]) + struct.pack(">Q", length)
+
+
+def text_frame(record_line: bytes) -> bytes:
+    """A record line as the one text frame a served stream sends it in (without its newline)."""
+    payload = record_line.rstrip(b"\n")
+    return text_frame_head(len(payload)) + payload
+
+
+def reset(conn: socket.socket) -> None:
+    """Close ``conn`` with a reset (SO_LINGER 0 s): the client's next read fails (ECONNRESET)."""
+    import struct
+
+    conn.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))
+    conn.close()
