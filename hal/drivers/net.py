@@ -326,7 +326,7 @@ class NetDevice(Device):
                 return
             except TruncatedStreamError as e:  # how it was cut, not its whole message again
                 raise _Gone("the server went away without an end record"
-                            + ("" if e.detail == "no end record" else f" ({e.detail})")) from None
+                            + ("" if e.detail == "no end record" else f": {e.detail}")) from None
             except OSError as e:  # reset by the peer
                 raise _Gone(f"the server went away without an end record: {e.strerror or e}") from None
             except _TooLong:
