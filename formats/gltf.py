@@ -622,15 +622,28 @@ class _Reader:
         return plan
 
     def motion(self) -> Motion:
-        from formats.model import Joint, Skeleton
-        from formats.rotations import matrix_to_euler, quat_to_matrix, unwrap_euler
+        from formats.model import Skeleton
 
-        doc = self.doc
-        skins = doc.get("skins") or []
+        nodes, joints = self._skin()
+        parent = _parents(nodes, self.where)
+        members = set(joints)
+        order = _joint_order(nodes, parent, joints, members)
+        tracks = self._tracks(members, nodes)
+        plan = self._plan(order, parent, members, tracks)
+        times, step = self._frame_times(tracks)
+        self._check_size(len(times), plan)
+        rest = [self._trs(nodes, n) for n, *_ in plan]
+        self._check_unscaled(nodes, plan, rest)
+        skel_joints, channels = self._joints(nodes, parent, plan, rest, tracks, times)
+        return Motion(Skeleton(tuple(skel_joints)), channels, step, "m", {}, up="y", forward="z")
+
+    def _skin(self) -> tuple[list, list[int]]:
+        """``(nodes, the skin's joints)``: one skin, whose joints are nodes of the file, each once."""
+        skins = self.doc.get("skins") or []
         if not isinstance(skins, list) or len(skins) != 1:
             raise self.fail(f"a take in glTF is one skinned skeleton, and this file has "
                             f"{len(skins) if isinstance(skins, list) else 'no list of'} skins")
-        nodes = doc.get("nodes") or []
+        nodes = self.doc.get("nodes") or []
         if not isinstance(nodes, list):
             raise self.fail("the file's nodes are not a list")
         joints = skins[0].get("joints") if isinstance(skins[0], dict) else None
@@ -638,44 +651,48 @@ class _Reader:
             raise self.fail("the skin's joints are not nodes of the file")
         if len(set(joints)) != len(joints):
             raise self.fail("the skin lists a joint twice")
-        parent = _parents(nodes, self.where)
-        members = set(joints)
-        order = _joint_order(nodes, parent, joints, members)
-        index = {n: i for i, n in enumerate(order)}
-        tracks = self._tracks(members, nodes)
-        plan = self._plan(order, parent, members, tracks)
-        times, step = self._frame_times(tracks)
-        frames = len(times)
+        return nodes, joints
+
+    def _check_size(self, frames: int, plan: list[tuple]) -> None:
+        """Refuse a take of more than MAX_TAKE_VALUES numbers before any is sampled."""
         width = sum(0 if end else 3 + (3 if root or moved else 0) for _, root, _, moved, end in plan)
         if frames * width > MAX_TAKE_VALUES:
             raise self.fail(f"the take would be {frames} frames of {width} channels, more than the "
                             f"{MAX_TAKE_VALUES} numbers a glTF take is read into")
-        rest = [self._trs(nodes, n) for n, *_ in plan]
-        scaled = [k for k, (_, _, s) in enumerate(rest) if not np.allclose(s, 1.0, rtol=1e-5)] if rest else []
+
+    def _check_unscaled(self, nodes: list, plan: list[tuple], rest: list[tuple]) -> None:
+        scaled = [k for k, (_, _, s) in enumerate(rest) if not np.allclose(s, 1.0, rtol=1e-5)]
         if scaled:
             n, s = plan[scaled[0]][0], rest[scaled[0]][2]
             raise self.fail(f"joint {nodes[n].get('name', n)!r} is scaled ({', '.join(f'{v:g}' for v in s)}); "
                             "BVH-like skeletons have no scale")
+
+    def _joints(self, nodes, parent, plan, rest, tracks, times) -> tuple[list, np.ndarray]:
+        """``(the skeleton's joints, the channels (frames, n))`` of the joints ``plan`` lists."""
+        from formats.model import Joint
+
+        frames = len(times)
+        index = {n: i for i, (n, *_) in enumerate(plan)}
         scale = None
         skel_joints, columns, still = [], [], []  # still: (column, joint) turned by its rest rotation alone
         for i, (n, root, turned, moved, end) in enumerate(plan):
             t, r, _ = rest[i]
+            above = None
             if root:  # the nodes above the skeleton (an Armature) folded into its root
-                a_rot, a_pos, a_scale = self._above(parent, parent[n], nodes)
-                if scale is not None and not np.isclose(a_scale, scale, rtol=1e-6):
+                above = self._above(parent, parent[n], nodes)
+                if scale is not None and not np.isclose(above[2], scale, rtol=1e-6):
                     raise self.fail("the skeleton's roots are scaled differently")
-                scale = a_scale
-                trans = self._sample(tracks[(n, "translation")], times) if moved else np.tile(t, (frames, 1))
-                trans = a_pos + a_scale * (trans @ a_rot.T)
-                offset = trans[0] if frames else a_pos + a_scale * (a_rot @ t)
+                scale = above[2]
+                trans, offset = self._root_place(tracks.get((n, "translation")), t, times, above)
             else:
                 trans = (self._sample(tracks[(n, "translation")], times) * (scale or 1.0)) if moved else None
                 offset = t * (scale or 1.0)
             name = nodes[n].get("name")
             name = name if isinstance(name, str) and name else f"joint{i}"
             p = -1 if root else index[parent[n]]
+            offset = tuple(float(v) for v in offset)
             if end:
-                skel_joints.append(Joint(name, p, tuple(float(v) for v in offset), (), end_site=True))
+                skel_joints.append(Joint(name, p, offset, (), end_site=True))
                 continue
             chans = []
             if root or moved:
@@ -683,20 +700,45 @@ class _Reader:
                 columns.append(trans)
             chans += [f"{a}rotation" for a in READ_ORDER]
             if turned or root:
-                quat = self._sample(tracks[(n, "rotation")], times, quaternion=True) if turned else np.tile(r, (frames, 1))
-                rot = quat_to_matrix(quat[:, [3, 0, 1, 2]])
-                columns.append(unwrap_euler(matrix_to_euler(a_rot @ rot if root else rot, READ_ORDER)))
+                columns.append(self._angles(tracks.get((n, "rotation")), r, times, above))
             else:  # the same angles every frame: made for all such joints at once, below
                 still.append((len(columns), i))
                 columns.append(None)
-            skel_joints.append(Joint(name, p, tuple(float(v) for v in offset), tuple(chans)))
-        if still:  # a constant track is its own unwrapping (unwrap_euler leaves it bit for bit)
-            quats = np.array([rest[i][1] for _, i in still])
-            angles = matrix_to_euler(quat_to_matrix(quats[:, [3, 0, 1, 2]]), READ_ORDER)
-            for (c, _), a in zip(still, angles):
-                columns[c] = np.broadcast_to(a, (frames, 3))
+            skel_joints.append(Joint(name, p, offset, tuple(chans)))
+        self._still_angles(columns, still, rest, frames)
         channels = np.concatenate(columns, axis=1) if columns else np.zeros((frames, 0))
-        return Motion(Skeleton(tuple(skel_joints)), channels, step, "m", {}, up="y", forward="z")
+        return skel_joints, channels
+
+    def _root_place(self, track, t: np.ndarray, times: np.ndarray, above) -> tuple[np.ndarray, np.ndarray]:
+        """A root joint's ``(translation every frame, offset)``, in the world of the nodes ``above``
+        it (``(R, t, scale)``); ``track`` its translation track, if it has one."""
+        a_rot, a_pos, a_scale = above
+        trans = self._sample(track, times) if track is not None else np.tile(t, (len(times), 1))
+        trans = a_pos + a_scale * (trans @ a_rot.T)
+        offset = trans[0] if len(times) else a_pos + a_scale * (a_rot @ t)
+        return trans, offset
+
+    def _angles(self, track, r: np.ndarray, times: np.ndarray, above) -> np.ndarray:
+        """A turned (or root) joint's unwrapped angles every frame: its rotation track, else its
+        rest rotation ``r``; a root's turned by the nodes ``above`` it."""
+        from formats.rotations import matrix_to_euler, quat_to_matrix, unwrap_euler
+
+        quat = self._sample(track, times, quaternion=True) if track is not None else np.tile(r, (len(times), 1))
+        rot = quat_to_matrix(quat[:, [3, 0, 1, 2]])
+        return unwrap_euler(matrix_to_euler(above[0] @ rot if above is not None else rot, READ_ORDER))
+
+    @staticmethod
+    def _still_angles(columns: list, still: list[tuple[int, int]], rest: list[tuple], frames: int) -> None:
+        """Fill the columns of the joints turned by their rest rotation alone, all at once (a
+        constant track is its own unwrapping: unwrap_euler leaves it bit for bit)."""
+        from formats.rotations import matrix_to_euler, quat_to_matrix
+
+        if not still:
+            return
+        quats = np.array([rest[i][1] for _, i in still])
+        angles = matrix_to_euler(quat_to_matrix(quats[:, [3, 0, 1, 2]]), READ_ORDER)
+        for (c, _), a in zip(still, angles):
+            columns[c] = np.broadcast_to(a, (frames, 3))
 
     def _tracks(self, members: set, nodes: list) -> dict:
         """``{(node, "rotation" | "translation"): (times, values, interpolation)}`` of the first animation."""
