@@ -21,11 +21,18 @@ the kernel has it, else hard-linked and unlinked, so an output another
 command created meanwhile is never replaced (the error then names where this
 command's output was kept). The file is fsynced before the rename, its
 folder after.
+
+Temporaries are named ``.mocapctl-*``; inside :func:`tagged_temporaries`
+(``mocapctl batch``, for each take) ``.mocapctl-TAG-*``, so that whoever set
+the tag can remove exactly those a killed process left
+(:func:`remove_temporaries`), and a temporary that lost the race to its
+output is removed, not kept.
 """
 
 from __future__ import annotations
 
 import contextlib
+import contextvars
 import errno
 import os
 import shutil
@@ -127,6 +134,46 @@ def written_in_place(path) -> bool:
     return not stat.S_ISREG(st.st_mode) or os.path.abspath(path).startswith(IN_PLACE_PREFIXES)
 
 
+_TAG: contextvars.ContextVar[str] = contextvars.ContextVar("mocapctl_temporary_tag", default="")
+
+
+@contextlib.contextmanager
+def tagged_temporaries(tag: str) -> Iterator[None]:
+    """Inside (this thread), temporaries are named ``.mocapctl-TAG-*``; one that lost the
+    race to its output (another command wrote it meanwhile) is removed, not kept."""
+    token = _TAG.set(tag)
+    try:
+        yield
+    finally:
+        _TAG.reset(token)
+
+
+def _temporary_prefix() -> str:
+    tag = _TAG.get()
+    return f".mocapctl-{tag}-" if tag else ".mocapctl-"
+
+
+def remove_temporaries(folder: str, tag: str) -> list[str]:
+    """Remove the temporaries (files and folders) named ``.mocapctl-TAG-*`` in ``folder``:
+    what :func:`tagged_temporaries` ``(TAG)`` or ``(TAG-more)`` made there and a process
+    killed before it could clean up left. Returns their paths."""
+    prefix = f".mocapctl-{tag}-"
+    removed = []
+    try:
+        entries = list(os.scandir(folder))
+    except OSError:
+        return removed
+    for entry in entries:
+        if entry.name.startswith(prefix):
+            with contextlib.suppress(OSError):
+                if entry.is_dir(follow_symlinks=False):
+                    shutil.rmtree(entry.path)
+                else:
+                    os.unlink(entry.path)
+                removed.append(entry.path)
+    return removed
+
+
 @contextlib.contextmanager
 def atomic_output(path, force: bool = False, mode: str = "wb", inputs=()) -> Iterator[IO]:
     """Write ``path`` through a temporary file renamed into place on success.
@@ -195,6 +242,9 @@ def atomic_path(path, force: bool = False, suffix: str = "", inputs=()) -> Itera
         try:
             publish(tmp, path, replace=force)
         except OutputExistsError as e:  # created while we wrote: keep both, say where ours is
+            if _TAG.get():  # a batch's take: no temporary outlives its run
+                raise OutputExistsError(errno.EEXIST, "output exists (another command wrote it while "
+                                        "this one ran; use --force to replace)", path) from e
             kept = True
             raise OutputExistsError(errno.EEXIST, "output exists (another command wrote it while "
                                     f"this one ran; this output is kept as {tmp}; use --force to "
@@ -212,7 +262,7 @@ def _temporary(named: str, folder: str, suffix: str, make=tempfile.mkstemp) -> s
     output ``named``; an error names that output, not the temporary it could not make (a
     folder that does not exist: a typo, or a dangling symlink's target's)."""
     try:
-        made = make(prefix=".mocapctl-", suffix=suffix, dir=folder)
+        made = make(prefix=_temporary_prefix(), suffix=suffix, dir=folder)
     except FileNotFoundError:
         why = f"the folder {folder} does not exist"
         if os.path.islink(named):

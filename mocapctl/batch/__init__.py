@@ -8,7 +8,8 @@
   resumable;
 - :mod:`.runner`: the work of one take in a worker (:func:`.runner.run_take`,
   the command's own click object run in-process) and the loop that hands
-  takes to a ``concurrent.futures.Executor``;
-- :mod:`.engine`: that executor, Dask distributed's ``Client.get_executor()``
-  on a ``LocalCluster`` or an existing scheduler (the ``batch`` extra).
+  takes to the engine, each within its time limit;
+- :mod:`.engine`: Dask distributed, a ``concurrent.futures.Future`` per take,
+  on a ``LocalCluster`` of ours (TLS with a certificate made for the run) or
+  an existing scheduler (the ``batch`` extra).
 """

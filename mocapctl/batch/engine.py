@@ -1,35 +1,121 @@
-"""The engine: Dask distributed behind ``concurrent.futures.Executor`` (``Client.get_executor()``).
+"""The engine: Dask distributed, behind ``concurrent.futures`` futures.
 
 By default a ``LocalCluster`` on 127.0.0.1 with one single-threaded worker
-process per job; with ``scheduler`` an existing cluster (its workers need
-mocapctl installed and must see the same paths). The runner sees only an
-Executor and the number of takes that run at once (the workers' threads),
-so local and cluster runs take one path. Dask is the ``batch`` extra and is
-imported only here, only when a batch has work to do.
+process per job, its scheduler, nannies and workers speaking TLS with a
+certificate made for this run only (``Security.temporary()``: mutual TLS,
+so a process that does not hold it -- another user's ``distributed.Client``
+-- cannot connect, let alone run code as the batch user). With
+``scheduler`` an existing cluster (its workers need mocapctl installed and
+must see the same paths; its security is its owner's: the Client takes
+Dask's configuration, ``distributed.comm.tls.*``). The runner sees only
+:meth:`Engine.submit` (a ``concurrent.futures.Future`` per take),
+:meth:`Engine.stop` (a take over its time limit) and the number of takes
+that run at once (the workers' threads), so local and cluster runs take one
+path. Dask is the ``batch`` extra and is imported only here, only when a
+batch has work to do.
 """
 
 from __future__ import annotations
 
+import concurrent.futures as cf
 import contextlib
 import logging
 import os
-from concurrent.futures import Executor
-from dataclasses import dataclass
+import re
+import socket
+from dataclasses import dataclass, field
 from typing import Iterator
 
-from mocapctl.batch.errors import BatchError, MissingEngineError
+from mocapctl.batch.errors import BatchError, BatchUsageError, MissingEngineError
 
-CONNECT_TIMEOUT = 30.0  # seconds to reach a scheduler
+CONNECT_TIMEOUT = 10.0  # seconds to reach a scheduler (after a plain connect that answered)
 WORKERS_TIMEOUT = 60.0  # seconds to wait for a first worker on an existing cluster
+STOP_TIMEOUT = 20.0     # seconds for a nanny to restart the worker of a take over its time limit
+CLOSE_TIMEOUT = 10.0    # seconds for the local cluster to shut down
 WORKER_SETUP = "mocapctl.batch.worker"  # preloaded by each local worker: it ignores SIGINT
+_ADDRESS = re.compile(r"(?:(?P<scheme>tcp|tls)://)?(?P<host>\[[0-9a-fA-F:.]+\]|[^\s/:\[\]]+):(?P<port>[0-9]{1,5})")
+
+
+def check_scheduler(address: str) -> tuple[str, int]:
+    """(host, port) of a ``--scheduler`` address, ``tcp://HOST:PORT``, ``tls://HOST:PORT`` or
+    ``HOST:PORT`` (tcp, as Dask reads it); BatchUsageError (exit 2) for anything else."""
+    m = _ADDRESS.fullmatch(address)
+    if m is None or not 0 < int(m["port"]) < 65536:
+        raise BatchUsageError(f"--scheduler {address!r} is not a Dask scheduler's address "
+                              "(tcp://HOST:PORT or tls://HOST:PORT)")
+    return m["host"].strip("[]"), int(m["port"])
+
+
+def _probe(address: str) -> None:
+    """A plain TCP connect, bounded: an address where nothing listens fails at once, before
+    Dask's client would retry it for its whole timeout."""
+    host, port = check_scheduler(address)
+    try:
+        with socket.create_connection((host, port), timeout=CONNECT_TIMEOUT):
+            pass
+    except OSError as e:
+        reason = "timed out" if isinstance(e, TimeoutError) else (e.strerror or str(e))
+        raise BatchError(f"cannot reach the Dask scheduler at {address}: {reason}") from None
 
 
 @dataclass
 class Engine:
-    executor: Executor
+    client: object          # the distributed.Client
     slots: int              # takes running at once: the workers' threads
     dashboard: str | None   # the dashboard's URL, when there is one
-    client: object          # the distributed.Client (for the worker memory figures of the bench)
+    address: str = ""       # the scheduler's
+    _dask: dict = field(default_factory=dict)  # concurrent future -> Dask future
+
+    def submit(self, fn, *args) -> cf.Future:
+        """``fn(*args)`` on a worker, as a concurrent.futures.Future."""
+        future = self.client.submit(fn, *args, pure=False)
+        out: cf.Future = cf.Future()
+        out.set_running_or_notify_cancel()
+
+        def cascade(f) -> None:
+            if out.done():
+                return
+            try:
+                out.set_result(f.result())
+            except BaseException as e:  # noqa: BLE001 - the worker's failure, or a cancel
+                with contextlib.suppress(cf.InvalidStateError):
+                    out.set_exception(e)
+
+        future.add_done_callback(cascade)
+        self._dask[out] = future
+        return out
+
+    def forget(self, future: cf.Future) -> None:
+        self._dask.pop(future, None)
+
+    def cancel(self, futures) -> None:
+        """Abandon takes: cancelled on the scheduler (a running one's thread runs on until its
+        worker goes: the local cluster's go when it closes)."""
+        dask_futures = [self._dask.pop(f) for f in futures if f in self._dask]
+        with contextlib.suppress(Exception):
+            self.client.cancel(dask_futures, force=True)
+
+    def stop(self, future: cf.Future) -> bool:
+        """Cancel a running take and restart the worker process that runs it (its thread cannot
+        be stopped otherwise); True if a worker was restarted. On a cluster of someone else's,
+        a worker without a nanny cannot be restarted: the take is only cancelled."""
+        dask_future = self._dask.pop(future, None)
+        if dask_future is None:
+            return False
+        try:
+            running = self.client.processing()
+        except Exception:  # noqa: BLE001 - a scheduler that does not answer: the take is only cancelled
+            running = {}
+        workers = [w for w, keys in running.items() if dask_future.key in keys]
+        with contextlib.suppress(Exception):
+            self.client.cancel([dask_future], force=True)
+        if not workers:
+            return False
+        try:
+            status = self.client.restart_workers(workers, timeout=STOP_TIMEOUT, raise_for_error=False)
+        except Exception:  # noqa: BLE001 - the take is failed either way; the run goes on
+            return False
+        return all(v == "OK" for v in status.values())
 
 
 def _has_bokeh() -> bool:
@@ -48,6 +134,47 @@ def _distributed():
     return distributed
 
 
+def _security(distributed):
+    """A certificate and key made for this run (mutual TLS); it needs ``cryptography``."""
+    try:
+        return distributed.security.Security.temporary()
+    except ImportError as e:
+        raise MissingEngineError(e.name or "cryptography") from None
+
+
+def _client(distributed, address: str):
+    """``distributed.Client(address)``; one that fails to connect is marked closed, or its
+    ``__del__`` would wait 20 s for a scheduler it never reached and print a traceback."""
+    client = distributed.Client.__new__(distributed.Client)
+    try:
+        client.__init__(address, timeout=CONNECT_TIMEOUT, set_as_default=False)
+    except BaseException:
+        client.status = "closed"
+        raise
+    return client
+
+
+def _connect(distributed, scheduler: str):
+    _probe(scheduler)
+    try:
+        client = _client(distributed, scheduler)
+    except TypeError as e:  # Dask's word for a tls:// address with no TLS configured
+        if "ssl_context" not in str(e):
+            raise
+        raise BatchError(f"the Dask scheduler at {scheduler} speaks TLS: give mocapctl its certificates "
+                         "in Dask's configuration (distributed.comm.tls.*, docs/batch.md)") from None
+    except (OSError, ValueError) as e:
+        raise BatchError(f"cannot connect to the Dask scheduler at {scheduler}: "
+                         f"{type(e).__name__}: {e}".rstrip(": ")) from None
+    try:
+        client.wait_for_workers(1, timeout=WORKERS_TIMEOUT)
+    except (TimeoutError, OSError):
+        client.close()
+        raise BatchError(f"the Dask scheduler at {scheduler} has no worker "
+                         f"(waited {WORKERS_TIMEOUT:g} s)") from None
+    return client
+
+
 @contextlib.contextmanager
 def open_engine(jobs: int | None = None, scheduler: str | None = None,
                 dashboard: bool = False) -> Iterator[Engine]:
@@ -55,35 +182,27 @@ def open_engine(jobs: int | None = None, scheduler: str | None = None,
     cluster = None
     try:
         if scheduler:
-            try:
-                client = distributed.Client(scheduler, timeout=CONNECT_TIMEOUT, set_as_default=False)
-            except OSError as e:
-                raise BatchError(f"cannot reach the Dask scheduler at {scheduler}: {e}") from None
-            try:
-                client.wait_for_workers(1, timeout=WORKERS_TIMEOUT)
-            except TimeoutError:
-                client.close()
-                raise BatchError(f"the Dask scheduler at {scheduler} has no worker "
-                                 f"(waited {WORKERS_TIMEOUT:g} s)") from None
+            client = _connect(distributed, scheduler)
         else:
             n = jobs or os.cpu_count() or 1
             # the scheduler serves HTTP (health, metrics) even without a dashboard: on
             # 127.0.0.1, on a free port (not 8787, which another cluster may hold)
             cluster = distributed.LocalCluster(
                 n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                protocol="tls", security=_security(distributed),
                 scheduler_kwargs={"dashboard": dashboard, "dashboard_address": "127.0.0.1:0"},
-                silence_logs=logging.ERROR, preload=[WORKER_SETUP])
+                silence_logs=logging.CRITICAL, preload=[WORKER_SETUP])  # its errors reach us as failed takes
             client = distributed.Client(cluster, set_as_default=False)
-        link = None
-        if dashboard:
-            with contextlib.suppress(Exception):  # no dashboard is no reason to fail the batch
-                if client.run_on_scheduler(_has_bokeh) and "dashboard" in client.scheduler_info()["services"]:
-                    link = client.dashboard_link
-        slots = sum(client.nthreads().values()) or 1
         try:
-            yield Engine(client.get_executor(), slots, link, client)
+            link = None
+            if dashboard:
+                with contextlib.suppress(Exception):  # no dashboard is no reason to fail the batch
+                    if client.run_on_scheduler(_has_bokeh) and "dashboard" in client.scheduler_info()["services"]:
+                        link = client.dashboard_link
+            slots = sum(client.nthreads().values()) or 1
+            yield Engine(client, slots, link, client.scheduler.address)
         finally:
-            client.close()
+            client.close(timeout=CLOSE_TIMEOUT)
     finally:
         if cluster is not None:
-            cluster.close()
+            cluster.close(timeout=CLOSE_TIMEOUT)

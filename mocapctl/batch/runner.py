@@ -17,10 +17,17 @@ but is not (it says why; ``force`` replaces it), lets takes recorded as
 failed wait for ``retry_failed``; the first
 take to do runs here, in the parent, which compiles (or loads) the numba
 kernels into the cache before any worker starts (concurrent cache writes
-can crash numba); the rest go to the executor of :mod:`.engine`, at most as
+can crash numba); the rest go to the workers of :mod:`.engine`, at most as
 many at once as it has slots, so that Ctrl-C finds only running takes in
 flight: nothing new starts, the running ones finish and are recorded (a
-second Ctrl-C abandons them), and the manifest resumes.
+second Ctrl-C abandons them), and the manifest resumes. SIGTERM (and every
+other stopping signal) abandons them at once.
+
+A take has ``take_timeout`` seconds (in a worker: the worker process is
+restarted under it; in this process: :class:`TakeTimeout` is raised in it);
+over the limit it is failed and the run goes on. Every take's temporaries
+are tagged with the run and the take (:func:`mocapctl.files.tagged_temporaries`),
+so those a killed or abandoned take left are removed by name, and no other.
 """
 
 from __future__ import annotations
@@ -29,7 +36,9 @@ import contextlib
 import importlib
 import io
 import os
+import secrets
 import signal
+import tempfile
 import threading
 import time
 from collections import deque
@@ -37,6 +46,7 @@ from concurrent.futures import FIRST_COMPLETED, wait
 from dataclasses import dataclass, field
 
 from mocapctl import signals
+from mocapctl.files import remove_temporaries, tagged_temporaries
 from mocapctl.batch import manifest as mf
 from mocapctl.batch.command import FileCommand
 from mocapctl.batch.takes import Take
@@ -44,6 +54,7 @@ from mocapctl.messages import classify, message, printable
 
 WARM_TRIES = 5  # takes tried in the parent for one that succeeds
 KEPT_SHOWN = 10  # outputs not replaced named one by one; the rest counted
+TAKE_TIMEOUT = 3600.0  # seconds a take may run (--take-timeout; 0: no limit)
 _COMMANDS: dict = {}
 
 
@@ -56,12 +67,13 @@ def load_command(spec: str):
     return cmd
 
 
-def run_take(spec: str, argv: list[str]) -> dict:
+def run_take(spec: str, argv: list[str], tag: str = "") -> dict:
     """Run ``mocapctl <command> ARGV`` in this process: ``{"code", "error", "seconds", "notes"}``.
 
     On the main thread a signal (Ctrl-C) stops the take and is raised again
     (KeyboardInterrupt, or :class:`mocapctl.signals.Terminated`), as the
-    single command would exit 130/143.
+    single command would exit 130/143. ``tag`` names the take's temporaries
+    (``.mocapctl-TAG-*``).
     """
     import click
 
@@ -69,7 +81,7 @@ def run_take(spec: str, argv: list[str]) -> dict:
     notes = io.StringIO()
     code, error = 0, None
     start = time.perf_counter()
-    with contextlib.redirect_stderr(notes):
+    with contextlib.redirect_stderr(notes), tagged_temporaries(tag):
         try:
             rv = cmd.main(argv, prog_name=f"mocapctl {cmd.name}", standalone_mode=False)
             if isinstance(rv, int) and not isinstance(rv, bool):
@@ -94,6 +106,57 @@ def run_take(spec: str, argv: list[str]) -> dict:
             "notes": [printable(line) for line in notes.getvalue().splitlines() if line.strip()]}
 
 
+class TakeTimeout(BaseException):
+    """A take in this process ran past its time limit (a BaseException, as KeyboardInterrupt
+    is: the command's cleanup runs, its ``except Exception`` does not keep it)."""
+
+
+@contextlib.contextmanager
+def _time_limit(seconds: float):
+    """Raise :class:`TakeTimeout` in this (the main) thread after ``seconds``: a watchdog
+    thread sends it SIGVTALRM, which no command uses and which interrupts a blocking call
+    (an ``open`` of a FIFO no one writes). Off the main thread, or 0: no limit."""
+    if not seconds or threading.current_thread() is not threading.main_thread() \
+            or not hasattr(signal, "pthread_kill"):
+        yield
+        return
+    armed = [True]
+
+    def on_signal(_signum, _frame):
+        if armed[0]:
+            armed[0] = False
+            raise TakeTimeout()
+
+    main = threading.main_thread().ident
+    previous = signal.signal(signal.SIGVTALRM, on_signal)
+    timer = threading.Timer(seconds, signal.pthread_kill, (main, signal.SIGVTALRM))
+    timer.daemon = True
+    timer.start()
+    try:
+        yield
+    finally:
+        armed[0] = False
+        timer.cancel()
+        timer.join()
+        # never back to the default action (which kills) while a late signal may be pending
+        signal.signal(signal.SIGVTALRM, previous if callable(previous) else signal.SIG_IGN)
+
+
+def _over_time(limit: float, seconds: float) -> dict:
+    return {"code": 1, "error": f"stopped: the take ran longer than {limit:g} s (--take-timeout)",
+            "seconds": seconds, "notes": []}
+
+
+def run_here(spec: str, argv: list[str], tag: str, limit: float) -> dict:
+    """:func:`run_take` in this process, stopped after ``limit`` seconds (0: no limit)."""
+    start = time.perf_counter()
+    try:
+        with _time_limit(limit):
+            return run_take(spec, argv, tag)
+    except TakeTimeout:
+        return _over_time(limit, time.perf_counter() - start)
+
+
 @dataclass
 class Options:
     jobs: int | None = None        # worker processes of the local cluster (default: one per core)
@@ -102,6 +165,7 @@ class Options:
     force: bool = False            # run every take, replacing outputs
     retry_failed: bool = False     # also run the takes the manifest records as failed
     dashboard: bool = False        # say where Dask's dashboard is
+    take_timeout: float = TAKE_TIMEOUT  # seconds a take may run (0: no limit)
 
 
 @dataclass
@@ -160,10 +224,14 @@ def run(cmd: FileCommand, takes: list[Take], options: list[str], opts: Options,
     summary = Summary(total=len(takes), manifest=manifest_path)
     manifest = mf.Manifest(manifest_path)
     previous = manifest.open()  # the lock first: nothing is read or written without it
+    stack = contextlib.ExitStack()  # the engine, entered below
+    engine = None
     try:
         for note in manifest.notes:
             reporter.say(note)
         todo, skipped, kept, held = select(cmd.name, takes, options, previous, opts.force, opts.retry_failed)
+        if todo and opts.scheduler:  # reached before anything is written or run: a wrong address fails at once
+            engine = _open_engine(stack, opts, reporter)
         summary.held, summary.kept, summary.skipped = len(held), len(kept), len(skipped)
         for t, prev in skipped:
             manifest.append(mf.skipped(prev, cmd.name, options, t.input, t.output))
@@ -172,6 +240,7 @@ def run(cmd: FileCommand, takes: list[Take], options: list[str], opts: Options,
         if len(kept) > KEPT_SHOWN:
             reporter.say(f"not replaced: {len(kept) - KEPT_SHOWN} more outputs that exist")
     except BaseException:
+        stack.close()
         manifest.close()
         raise
     reporter.started(summary, len(todo))
@@ -190,69 +259,91 @@ def run(cmd: FileCommand, takes: list[Take], options: list[str], opts: Options,
         reporter.finished(take, rec, summary)
 
     queue = deque(todo)
+    run_id = secrets.token_hex(4)
+    tags = {t: f"{run_id}-{i}" for i, t in enumerate(todo)}  # names of each take's temporaries
+    folders = sorted({os.path.dirname(os.path.abspath(t.output)) for t in todo})
     try:
-        for folder in sorted({os.path.dirname(os.path.abspath(t.output)) for t in todo}):
-            os.makedirs(folder, exist_ok=True)
-        # in this process until one take is done: the numba kernels it needs are then in the
-        # cache before a worker starts (a take that fails may not have reached them); all of
-        # them with --jobs 1 on no cluster (this process is that one worker, already warm)
-        alone = opts.jobs == 1 and not opts.scheduler
-        tries = 0
-        while queue and (alone or tries < WARM_TRIES):
-            take = queue.popleft()
-            out = run_take(cmd.spec, cmd.argv(take, options, opts.force))
-            finish(take, out)
-            tries += 1
-            if out["code"] == 0 and not alone:
-                break
-        if queue:
-            _dispatch(cmd, queue, options, opts, finish, summary, reporter)
+        with stack:
+            for folder in folders:
+                os.makedirs(folder, exist_ok=True)
+            # in this process until one take is done: the numba kernels it needs are then in the
+            # cache before a worker starts (a take that fails may not have reached them); all of
+            # them with --jobs 1 on no cluster (this process is that one worker, already warm)
+            alone = opts.jobs == 1 and not opts.scheduler
+            tries = 0
+            while queue and (alone or tries < WARM_TRIES):
+                take = queue.popleft()
+                out = run_here(cmd.spec, cmd.argv(take, options, opts.force), tags[take], opts.take_timeout)
+                finish(take, out)
+                tries += 1
+                if out["code"] == 0 and not alone:
+                    break
+            if queue:
+                _dispatch(engine or _open_engine(stack, opts, reporter), cmd, queue, options, opts,
+                          tags, finish, summary, reporter)
     except KeyboardInterrupt as e:  # SIGINT, or SIGTERM as mocapctl.signals.Terminated
         summary.interrupted = signals.EXIT_SIGNAL_BASE + int(getattr(e, "signum", signal.SIGINT))
     finally:
         summary.seconds = time.perf_counter() - start
         reporter.close()
+        for folder in folders + [tempfile.gettempdir()]:  # (an output written in place: in the temp folder)
+            remove_temporaries(folder, run_id)  # of takes killed, retried, timed out, abandoned
         manifest.compact([t.output for t in takes])
     return summary
 
 
-def _dispatch(cmd, queue, options, opts, finish, summary, reporter) -> None:
+def _open_engine(stack: contextlib.ExitStack, opts: Options, reporter: Reporter):
     from mocapctl.batch.engine import open_engine
 
-    with open_engine(opts.jobs, opts.scheduler, opts.dashboard) as engine:
-        if opts.dashboard:
-            reporter.say(f"dashboard: {engine.dashboard}" if engine.dashboard else
-                         "no dashboard: it needs the Python package 'bokeh' on the scheduler")
-        inflight: dict = {}
-        try:
-            while queue or inflight:
-                while queue and len(inflight) < engine.slots:
-                    take = queue.popleft()
-                    inflight[engine.executor.submit(run_take, cmd.spec,
-                                                    cmd.argv(take, options, opts.force))] = take
-                done, _ = wait(list(inflight), timeout=0.5, return_when=FIRST_COMPLETED)
-                for f in done:
-                    finish(inflight.pop(f), _outcome(f))
-                reporter.tick(summary)
-        except KeyboardInterrupt:
-            queue.clear()
-            if inflight:
-                reporter.say(f"interrupted: letting {len(inflight)} running take(s) finish "
-                             "(Ctrl-C again to abandon them)")
-                try:
-                    for f in _as_done(inflight):
-                        finish(inflight.pop(f), _outcome(f))
-                except KeyboardInterrupt:
-                    for f in inflight:
-                        f.cancel()
-                    reporter.say(f"abandoned {len(inflight)} running take(s): not in the manifest")
-            raise
+    engine = stack.enter_context(open_engine(opts.jobs, opts.scheduler, opts.dashboard))
+    if opts.dashboard:
+        reporter.say(f"dashboard: {engine.dashboard}" if engine.dashboard else
+                     "no dashboard: it needs the Python package 'bokeh' on the scheduler")
+    return engine
 
 
-def _as_done(inflight: dict):
-    while inflight:
-        done, _ = wait(list(inflight), return_when=FIRST_COMPLETED)
-        yield from done
+def _dispatch(engine, cmd, queue, options, opts, tags, finish, summary, reporter) -> None:
+    inflight: dict = {}  # future -> (take, when it was handed out)
+
+    def collect() -> None:
+        done, _ = wait(list(inflight), timeout=0.5, return_when=FIRST_COMPLETED)
+        for f in done:
+            engine.forget(f)
+            finish(inflight.pop(f)[0], _outcome(f))
+        now = time.monotonic()
+        for f, (take, started) in list(inflight.items()):
+            if opts.take_timeout and now - started > opts.take_timeout and not f.done():
+                del inflight[f]
+                engine.stop(f)  # its worker restarted: the take stops using the CPU
+                remove_temporaries(os.path.dirname(os.path.abspath(take.output)), tags[take])
+                finish(take, _over_time(opts.take_timeout, now - started))
+
+    try:
+        while queue or inflight:
+            while queue and len(inflight) < engine.slots:
+                take = queue.popleft()
+                future = engine.submit(run_take, cmd.spec, cmd.argv(take, options, opts.force), tags[take])
+                inflight[future] = (take, time.monotonic())
+            collect()
+            reporter.tick(summary)
+    except KeyboardInterrupt as first:
+        queue.clear()
+        stop = first
+        if inflight and not isinstance(first, signals.Terminated):  # Ctrl-C: let them finish
+            reporter.say(f"interrupted: letting {len(inflight)} running take(s) finish "
+                         "(Ctrl-C again to abandon them)")
+            try:
+                while inflight:
+                    collect()
+            except KeyboardInterrupt as again:
+                stop = again
+        for f in [f for f in inflight if f.done()]:  # what came back before it stopped is recorded
+            engine.forget(f)
+            finish(inflight.pop(f)[0], _outcome(f))
+        if inflight:
+            engine.cancel(list(inflight))
+            reporter.say(f"abandoned {len(inflight)} running take(s): not in the manifest")
+        raise stop from None
 
 
 def _outcome(future) -> dict:

@@ -41,12 +41,15 @@ def _spec(command: click.Command) -> str:
                    "folder of the outputs).")
 @click.option("--retry-failed", is_flag=True,
               help="Also run the takes the manifest records as failed (by default they wait).")
+@click.option("--take-timeout", type=click.FloatRange(min=0), default=3600, show_default=True,
+              metavar="SECONDS", help="A take that runs longer fails (its worker is restarted) and the "
+                                      "batch goes on; 0: no limit.")
 @force_opt
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar and no summary when all went well.")
 @click.option("--dashboard", is_flag=True, help="Print the URL of Dask's dashboard (needs bokeh).")
 @click.pass_context
-def batch(ctx, command, args, template, from_list, jobs, scheduler, manifest, retry_failed, force,
-          quiet, dashboard):
+def batch(ctx, command, args, template, from_list, jobs, scheduler, manifest, retry_failed, take_timeout,
+          force, quiet, dashboard):
     """Run COMMAND (convert, render, fk, a filter: any command with an input and an
     output file) on every input, each output named by TEMPLATE. Every option
     that is not batch's own goes to COMMAND.
@@ -80,6 +83,10 @@ def batch(ctx, command, args, template, from_list, jobs, scheduler, manifest, re
     target = group.get_command(ctx.parent, command) if isinstance(group, click.Group) else None
     if target is None or command == "batch":
         raise BatchUsageError(f"no command {command!r} to run in a batch")
+    if scheduler:
+        from mocapctl.batch.engine import check_scheduler
+
+        check_scheduler(scheduler)
     fc = file_command(command, target, _spec(target))
     inputs, options = fc.split(list(args))
     listed = read_list(from_list.read()) if from_list is not None else []
@@ -93,7 +100,7 @@ def batch(ctx, command, args, template, from_list, jobs, scheduler, manifest, re
     listing = [from_list.name] if from_list is not None and from_list.name not in ("-", "<stdin>") else []
     check_manifest(path, takes, listing)
     opts = Options(jobs=jobs, scheduler=scheduler, manifest=path, force=force,
-                   retry_failed=retry_failed, dashboard=dashboard)
+                   retry_failed=retry_failed, dashboard=dashboard, take_timeout=take_timeout)
     summary = run(fc, takes, options, opts, path,
                   StderrReporter(command, bar=not quiet and sys.stderr.isatty()))
     if summary.exit_code or not quiet:
