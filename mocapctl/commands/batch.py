@@ -34,8 +34,9 @@ def _spec(command: click.Command) -> str:
               help="Worker processes of the local Dask cluster (default: one per core); 1: the "
                    "takes run one after another in this process, no cluster.")
 @click.option("--scheduler", metavar="ADDRESS",
-              help="Run on an existing Dask cluster (tcp://HOST:8786) instead of a local one; its "
-                   "workers need mocapctl installed and must see the same paths.")
+              help="Run on an existing Dask cluster (tcp://HOST:8786, tls://HOST:8786) instead of a local "
+                   "one; its workers need mocapctl installed and must see the same paths; its "
+                   "security is its owner's (docs/batch.md).")
 @click.option("--manifest", metavar="FILE",
               help="The JSON-lines record of the takes (default: mocapctl-batch.jsonl in the "
                    "folder of the outputs).")
@@ -68,9 +69,10 @@ def batch(ctx, command, args, template, from_list, jobs, scheduler, manifest, re
     before waits for --retry-failed; the manifest records every take (input,
     output, its size and mtime, options, version, status, seconds, error),
     and one run at a time holds it. Ctrl-C starts nothing new, lets running
-    takes finish and leaves a manifest that resumes. Exit 0 when every take
-    is done, 1 when any failed or was not replaced, 2 for bad usage, 130/143
-    when interrupted.
+    takes finish and leaves a manifest that resumes; SIGTERM abandons them at
+    once; a take over --take-timeout fails and the batch goes on. Exit 0 when
+    every take is done, 1 when any failed or was not replaced, 2 for bad
+    usage, 130/143 when interrupted.
     """
     from mocapctl.batch import manifest as mf
     from mocapctl.batch.command import file_command
