@@ -17,7 +17,8 @@ from pathlib import Path
 import pytest
 
 from mocapctl.files import atomic_output
-from tests.support.batchruns import batch_in_background, temporaries, wait_until, worker_processes
+from tests.support.batchruns import (batch_in_background, connect_client, temporaries, wait_until,
+                                     worker_processes)
 from tests.support.cli import main_cli, run_mocapctl
 from tests.support.takes import cmu_like_bvh
 
@@ -69,7 +70,6 @@ def local_engine():
 
 
 def test_the_local_cluster_speaks_tls_and_a_client_without_its_certificate_cannot_run_code(local_engine):
-    import distributed
     from distributed.security import Security
 
     ours = local_engine.client.scheduler.address
@@ -78,7 +78,7 @@ def test_the_local_cluster_speaks_tls_and_a_client_without_its_certificate_canno
     for address, security in ((ours, None), (plain, None), (ours, Security.temporary())):  # another certificate
         start = time.monotonic()
         with pytest.raises(Exception):  # noqa: B017 - Dask's error differs by how the handshake fails
-            client = distributed.Client(address, security=security, timeout=5, set_as_default=False)
+            client = connect_client(address, security)
             try:
                 client.submit(os.getuid).result(timeout=10)  # what the attacker wanted
             finally:

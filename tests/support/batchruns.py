@@ -54,3 +54,18 @@ def worker_processes(pid: int) -> list:
     import psutil
 
     return [c for c in psutil.Process(pid).children() if "spawn_main" in " ".join(c.cmdline())]
+
+
+def connect_client(address: str, security=None, timeout: float = 5):
+    """``distributed.Client(address)`` as an outsider tries it. One that fails is marked
+    closed: Dask's ``__del__`` of a half-made Client would otherwise stop its event loop from
+    inside a garbage collection, which can hang the test process."""
+    import distributed
+
+    client = distributed.Client.__new__(distributed.Client)
+    try:
+        client.__init__(address, security=security, timeout=timeout, set_as_default=False)
+    except BaseException:
+        client.status = "closed"
+        raise
+    return client
