@@ -143,6 +143,15 @@ def test_a_take_that_hangs_in_the_batch_process_fails_after_take_timeout_and_the
     assert b"Traceback" not in r.stderr and temporaries(out) == []
 
 
+def test_take_timeout_is_a_finite_number_of_seconds_or_usage_exit_2(tmp_path):
+    _takes(tmp_path / "in", ["a.bvh"])
+    for value in ("nan", "inf", "1e300", "-1"):
+        r = main_cli("batch", "convert", str(tmp_path / "in" / "a.bvh"), "-o", str(tmp_path / "o" / "{stem}.trc"),
+                     *FROM_UNITS, "--jobs", "1", "--take-timeout", value)
+        assert r.returncode == 2 and b"--take-timeout" in r.stderr, (value, r.stderr)
+    assert not (tmp_path / "o").exists()
+
+
 def test_a_take_that_hangs_in_a_worker_fails_after_take_timeout_and_the_rest_run(tmp_path):
     src = tmp_path / "in"
     _takes(src, ["a.bvh", "c.bvh", "d.bvh", "e.bvh"])  # a: the first take, in the batch process

@@ -22,6 +22,12 @@ def _spec(command: click.Command) -> str:
     raise BatchUsageError(f"{command.name!r} cannot be imported by name, so it cannot run in workers")
 
 
+def _finite(_ctx, param, value):
+    if value != value:  # NaN passes every range check
+        raise click.BadParameter("nan is not a number of seconds", param=param)
+    return value
+
+
 @click.command("batch", context_settings={"ignore_unknown_options": True})
 @click.argument("command", metavar="COMMAND")
 @click.argument("args", nargs=-1, type=click.UNPROCESSED, metavar="INPUTS... [OPTIONS]")
@@ -42,9 +48,10 @@ def _spec(command: click.Command) -> str:
                    "folder of the outputs).")
 @click.option("--retry-failed", is_flag=True,
               help="Also run the takes the manifest records as failed (by default they wait).")
-@click.option("--take-timeout", type=click.FloatRange(min=0), default=3600, show_default=True,
-              metavar="SECONDS", help="A take that runs longer fails (its worker is restarted) and the "
-                                      "batch goes on; 0: no limit.")
+@click.option("--take-timeout", type=click.FloatRange(min=0, max=1e6), default=3600, show_default=True,
+              callback=_finite, metavar="SECONDS",
+              help="A take that runs longer fails (its worker is restarted) and the batch goes on; "
+                   "0: no limit.")
 @force_opt
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar and no summary when all went well.")
 @click.option("--dashboard", is_flag=True, help="Print the URL of Dask's dashboard (needs bokeh).")
