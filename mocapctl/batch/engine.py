@@ -46,7 +46,7 @@ def check_scheduler(address: str) -> tuple[str, int]:
     return m["host"].strip("[]"), int(m["port"])
 
 
-def _probe(address: str) -> None:
+def probe(address: str) -> None:
     """A plain TCP connect, bounded: an address where nothing listens fails at once, before
     Dask's client would retry it for its whole timeout."""
     host, port = check_scheduler(address)
@@ -155,7 +155,7 @@ def _client(distributed, address: str):
 
 
 def _connect(distributed, scheduler: str):
-    _probe(scheduler)
+    probe(scheduler)
     try:
         client = _client(distributed, scheduler)
     except TypeError as e:  # Dask's word for a tls:// address with no TLS configured

@@ -222,6 +222,10 @@ def run(cmd: FileCommand, takes: list[Take], options: list[str], opts: Options,
     reporter = reporter or Reporter()
     start = time.perf_counter()
     summary = Summary(total=len(takes), manifest=manifest_path)
+    if opts.scheduler:  # a scheduler where nothing listens fails before anything is written
+        from mocapctl.batch.engine import probe
+
+        probe(opts.scheduler)
     manifest = mf.Manifest(manifest_path)
     previous = manifest.open()  # the lock first: nothing is read or written without it
     stack = contextlib.ExitStack()  # the engine, entered below
