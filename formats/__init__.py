@@ -11,11 +11,11 @@ This package's import stays light: modules load when first used.
 
 from formats.errors import FormatError, MissingLibraryError, TruncatedFileError
 
-__all__ = ["FormatError", "MissingLibraryError", "TruncatedFileError", "open", "read_hierarchy"]
+__all__ = ["FormatError", "MissingLibraryError", "TruncatedFileError", "input_paths", "open", "read_hierarchy"]
 
 
 def __getattr__(name):
-    if name in ("open", "read_hierarchy"):
+    if name in ("input_paths", "open", "read_hierarchy"):
         from formats import registry
 
         return getattr(registry, name)

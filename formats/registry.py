@@ -532,3 +532,13 @@ def read_hierarchy(path) -> object:
         raise FormatError(f"a hierarchy must have a skeleton, and this {f.properties.name} "
                           f"{'stream' if f.is_stream else 'file'} has none", f.name)
     return skeleton
+
+
+def input_paths(path) -> list[str]:
+    """Every file reading ``path`` takes (``File.paths``: a glTF's buffers, the other of an
+    ASF/AMC pair), for a file an option names (``--hierarchy``): what no output may replace.
+    Just ``[path]`` when it cannot be opened (its reader says why when it reads it)."""
+    try:
+        return open(path).paths
+    except (ValueError, OSError):  # FormatError is a ValueError
+        return [os.fspath(path)]

@@ -227,6 +227,25 @@ def test_an_external_buffer_is_an_input_no_output_replaces(tmp_path, name):
     assert (tmp_path / "take_buffer.bin").read_bytes() == data
 
 
+@pytest.mark.parametrize("command", ["convert", "render", "capture"])
+def test_a_hierarchy_s_external_buffer_is_an_input_no_output_replaces(tmp_path, command):
+    """`--hierarchy rig.gltf` (capture: `?hierarchy=`) listed rig.gltf as an input, not the
+    buffer it reads: `-o rig_buffer.bin --force` would have replaced it (a buffer's name is
+    the file's to choose: `.png`, which render writes)."""
+    buffer = "rig_buffer.png" if command == "render" else "rig_buffer.bin"
+    rig, data = external(tmp_path, buffer, None, name="rig.gltf")
+    (tmp_path / buffer).write_bytes(data)
+    out = str(tmp_path / buffer)
+    aoa = str(tmp_path / "rig.aoa")  # a marker per joint: what the hierarchy solves
+    assert main_cli("convert", rig, aoa).returncode == 0
+    args = {"convert": ("convert", aoa, out, "--to", "bvh", "--hierarchy", rig, "--force"),
+            "render": ("render", aoa, "-o", out, "--hierarchy", rig, "--up", "y", "--force"),
+            "capture": ("capture", "--device", f"aoa:{aoa}?hierarchy={rig}", "-o", out, "--force")}[command]
+    r = main_cli(*args)
+    assert r.returncode != 0 and "input" in one_line(r), r.stderr
+    assert (tmp_path / buffer).read_bytes() == data
+
+
 @pytest.mark.parametrize("replaced", ["buffer", "target", "map"])
 def test_retarget_replaces_neither_its_targets_files_nor_its_bone_map(tmp_path, replaced):
     """`retarget take.bvh --to rig.gltf -o rig_buffer.bin --force` replaced the target's buffer

@@ -124,10 +124,13 @@ class FileDevice(Device):
             raise
 
     def input_files(self) -> list[str]:
-        """The file, the other of an ASF/AMC pair (``formats.File.paths``) and the hierarchy."""
+        """The file, the other of an ASF/AMC pair (``formats.File.paths``) and the hierarchy (with
+        its own: a glTF's buffers)."""
+        import formats
+
         self.init()
         hierarchy = self.settings.get("hierarchy")
-        return self._file.paths + ([hierarchy] if hierarchy else [])
+        return self._file.paths + (formats.input_paths(hierarchy) if hierarchy else [])
 
     def _close(self) -> None:
         self._file = None

@@ -56,7 +56,8 @@ def convert(input_path, output_path, opts: Options | None = None, from_format: s
         with files.output(dst.path) as fp:
             dst.write(transform(read(src, opts), src, holds, opts), opts.precision, target=fp)
         return opts
-    inputs = src.paths + [p for p in (opts.hierarchy, opts.marker_map) if p is not None]
+    inputs = src.paths + (formats.input_paths(opts.hierarchy) if opts.hierarchy is not None else [])
+    inputs += [opts.marker_map] if opts.marker_map is not None else []
     # The temporary output exists from here on, and is removed if anything fails.
     with files.atomic_path(dst.path, opts.force, inputs=inputs) as tmp:
         if chunked(src, dst, opts):

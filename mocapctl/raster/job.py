@@ -115,7 +115,7 @@ def render(input, output: str, opts: Options, hierarchy=None, force: bool = Fals
     skeleton = formats.read_hierarchy(hierarchy) if hierarchy is not None else None
     with formats.open(input) as f:
         take = takes.from_file(f, skeleton, opts.up, opts.note)
-        write(take, output, kind, opts, force, inputs=f.paths + ([hierarchy] if hierarchy else []))
+        write(take, output, kind, opts, force, inputs=f.paths + (formats.input_paths(hierarchy) if hierarchy else []))
 
 
 def write(take, output: str, kind: str, opts: Options, force: bool = False, inputs=()) -> None:
