@@ -751,22 +751,35 @@ class _Reader:
             target = ch.get("target", {})
             node, path = target.get("node"), target.get("path")
             if node in members and path in ("rotation", "translation"):
-                try:
-                    sampler = anim["samplers"][ch["sampler"]]
-                    inp, out = sampler["input"], sampler["output"]
-                except (KeyError, IndexError, TypeError):
-                    raise self.fail(f"animation channel for node {node} has no sampler") from None
-                keys, values = self.accessor(inp)[:, 0], self.accessor(out)
-                how = sampler.get("interpolation", "LINEAR")
-                if how not in ("LINEAR", "STEP", "CUBICSPLINE"):
-                    raise self.fail(f"unknown interpolation {str(how)[:20]!r}")
                 what = f"the {path} of {_node_label(nodes, node)}"
-                if len(keys) == 0 or not np.isfinite(keys).all() or np.any(np.diff(keys) < 0):
-                    raise self.fail(f"the key times of {what} (accessor {inp}) do not increase")
-                self._check_values(values[1::3] if how == "CUBICSPLINE" else values, path, what, out)
-                self.keys_held += len(keys)
-                tracks[(node, path)] = (keys, values, how)
+                if (node, path) in tracks:  # the specification forbids it; which one wins is a guess
+                    raise self.fail(f"two channels of the first animation target {what}")
+                tracks[(node, path)] = self._track(anim, ch, path, what)
         return tracks
+
+    def _track(self, anim: dict, ch: dict, path: str, what: str) -> tuple:
+        """One channel's ``(key times, values, interpolation)``: SCALAR key times that do not
+        decrease, and one value a key (three, CUBICSPLINE's in-tangent, value and out-tangent)."""
+        try:
+            sampler = anim["samplers"][ch["sampler"]]
+            inp, out = sampler["input"], sampler["output"]
+        except (KeyError, IndexError, TypeError):
+            raise self.fail(f"the animation channel of {what} has no sampler") from None
+        how = sampler.get("interpolation", "LINEAR")
+        if how not in ("LINEAR", "STEP", "CUBICSPLINE"):
+            raise self.fail(f"unknown interpolation {str(how)[:20]!r}")
+        if self._item("accessors", inp).get("type") != "SCALAR":
+            raise self.fail(f"the key times of {what} (accessor {inp}) are not SCALAR")
+        keys, values = self.accessor(inp)[:, 0], self.accessor(out)
+        if len(keys) == 0 or not np.isfinite(keys).all() or np.any(np.diff(keys) < 0):
+            raise self.fail(f"the key times of {what} (accessor {inp}) do not increase")
+        per_key = 3 if how == "CUBICSPLINE" else 1
+        if len(values) != per_key * len(keys):
+            raise self.fail(f"{what}: accessor {out} has {len(values)} values for the {len(keys)} key times "
+                            f"of accessor {inp} ({how} has {per_key} a key)")
+        self._check_values(values[1::3] if how == "CUBICSPLINE" else values, path, what, out)
+        self.keys_held += len(keys)
+        return keys, values, how
 
     def _check_values(self, values: np.ndarray, path: str, what: str, acc) -> None:
         """A track's key values: finite, three numbers a translation, four a rotation, whose

@@ -1,0 +1,77 @@
+"""The glTF reader under a second attack (issue 23, red team over items 5, 9, 18, 19, 24).
+
+What the first pass left: a take read wrong without a word (a sampler whose values do not
+match its key times, two channels on one target, a huge rest rotation), numpy warnings and
+messages that blame the output, and messages that quote a name unbounded. Every file is
+crafted by the test in tmp_path (``tests/support/gltf_files.py``); a bad file is exit 2 and
+one line naming it.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+from tests.support import gltf_files
+from tests.support.cli import main_cli, one_line
+
+TURN = [0.0, 0.0, 0.38268343, 0.9238795]  # 45 degrees about z (x, y, z, w)
+STILL = [0.0, 0.0, 0.0, 1.0]
+
+
+def refused(result, *words: str) -> str:
+    """The one line of a command that refused its input (exit 2), holding every one of ``words``."""
+    assert result.returncode == 2, (result.returncode, result.stdout[-300:], result.stderr)
+    line = one_line(result)
+    for word in words:
+        assert word in line, line
+    return line
+
+
+def convert(path, out, *options) -> object:
+    """convert in this process, asserting it warned nothing (numpy's RuntimeWarnings reach stderr)."""
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
+        r = main_cli("convert", str(path), str(out), "--force", *options)
+    assert not [w for w in seen if not issubclass(w.category, ResourceWarning)], [str(w.message) for w in seen]
+    return r
+
+
+# ------------------------------------------------------------------ samplers and channels
+
+
+def _with_values(times, values, interpolation="LINEAR", key_type="SCALAR") -> dict:
+    doc = gltf_files.animated(times, values)
+    doc["animations"][0]["samplers"][0]["interpolation"] = interpolation
+    doc["accessors"][0]["type"] = key_type
+    if key_type != "SCALAR":
+        doc["accessors"][0]["count"] = len(times) // 3
+    return doc
+
+
+@pytest.mark.parametrize("case, doc, words", [
+    ("fewer", lambda: _with_values([0.0, 1.0, 2.0, 3.0], [STILL, TURN]), ["2 values for the 4 key times"]),
+    ("more", lambda: _with_values([0.0, 1.0], [STILL, TURN, STILL, TURN]), ["4 values for the 2 key times"]),
+    ("cubic", lambda: _with_values([0.0, 1.0], [STILL, STILL, STILL, TURN], "CUBICSPLINE"),
+     ["4 values for the 2 key times", "CUBICSPLINE has 3 a key"]),
+    ("vec3_keys", lambda: _with_values([0.0, 0.5, 0.7, 1.0, 1.5, 1.7], [STILL, TURN], key_type="VEC3"),
+     ["key times", "accessor 0", "not SCALAR"]),
+])
+def test_a_sampler_whose_values_do_not_match_its_key_times_is_refused(tmp_path, case, doc, words):
+    """Four key times and two values held the last value for three frames, exit 0; four values
+    for two keys dropped two; CUBICSPLINE values not three a key took tangents for values; VEC3
+    key times were read as their first column. The specification says one value a key (three
+    for CUBICSPLINE) and SCALAR key times: anything else is exit 2 naming the accessors."""
+    src = gltf_files.write(tmp_path / f"{case}.gltf", doc())
+    refused(convert(src, tmp_path / "out.bvh"), f"{case}.gltf", "node 0 ('j0')", *words)
+    assert not (tmp_path / "out.bvh").exists()
+
+
+def test_two_channels_on_one_target_are_refused(tmp_path):
+    """The second silently replaced the first (and 10^6 copies of one channel took a minute)."""
+    doc = gltf_files.animated([0.0, 1.0], [STILL, TURN])
+    doc["animations"][0]["channels"] *= 2
+    src = gltf_files.write(tmp_path / "twice.gltf", doc)
+    refused(convert(src, tmp_path / "out.bvh"), "twice.gltf", "two channels", "the rotation of node 0 ('j0')")
