@@ -32,6 +32,7 @@ animation (as we, Blender or three.js write them): see its doc.
 from __future__ import annotations
 
 import base64
+import math
 import os
 
 import numpy as np
@@ -296,7 +297,8 @@ def read(source, name: str | None = None) -> Motion:
         data, folder = source.read(), None
     doc, blob = _parse(data, where)
     try:
-        return _Reader(doc, blob, folder, where).motion()
+        with np.errstate(all="ignore"):  # what overflows is refused by name (_finite), not warned about
+            return _Reader(doc, blob, folder, where).motion()
     except FormatError:
         raise
     except (KeyError, IndexError, TypeError, ValueError, AttributeError, RecursionError, OverflowError) as e:
@@ -635,7 +637,23 @@ class _Reader:
         rest = [self._trs(nodes, n) for n, *_ in plan]
         self._check_unscaled(nodes, plan, rest)
         skel_joints, channels = self._joints(nodes, parent, plan, rest, tracks, times)
+        self._finite(skel_joints, channels)
         return Motion(Skeleton(tuple(skel_joints)), channels, step, "m", {}, up="y", forward="z")
+
+    def _finite(self, skel_joints: list, channels: np.ndarray) -> None:
+        """Refuse a take whose offsets or channels are not finite: numbers of the file that are
+        finite each but overflow together (a translation of 1e308 under a scale of 10, nodes
+        above the skeleton scaling it by 1e200 twice), naming the first joint it happens to."""
+        finite = np.isfinite(channels).all(axis=0)
+        bad, col = [], 0
+        for joint in skel_joints:
+            if not (np.isfinite(joint.offset).all() and finite[col:col + len(joint.channels)].all()):
+                bad.append(joint)
+                break
+            col += len(joint.channels)
+        if bad:
+            raise self.fail(f"joint {quote(bad[0].name)}: its transform overflows (the translations, "
+                            "rotations and scales of the nodes make numbers too large for a float)")
 
     def _skin(self) -> tuple[list, list[int]]:
         """``(nodes, the skin's joints)``: one skin, whose joints are nodes of the file, each once."""
@@ -664,7 +682,7 @@ class _Reader:
         scaled = [k for k, (_, _, s) in enumerate(rest) if not np.allclose(s, 1.0, rtol=1e-5)]
         if scaled:
             n, s = plan[scaled[0]][0], rest[scaled[0]][2]
-            raise self.fail(f"joint {nodes[n].get('name', n)!r} is scaled ({', '.join(f'{v:g}' for v in s)}); "
+            raise self.fail(f"joint {_node_label(nodes, n)} is scaled ({', '.join(f'{v:g}' for v in s)}); "
                             "BVH-like skeletons have no scale")
 
     def _joints(self, nodes, parent, plan, rest, tracks, times) -> tuple[list, np.ndarray]:
@@ -801,21 +819,24 @@ class _Reader:
         numbers of the wrong count, a zero rotation or a singular matrix."""
         node = nodes[n]
         try:
-            if "matrix" in node:
-                m = np.asarray(node["matrix"], dtype=np.float64).reshape(4, 4).T  # column-major
-                s = np.linalg.norm(m[:3, :3], axis=0)
-                if not np.all(s > 1e-12):
-                    raise self.fail(f"the matrix of {_node_label(nodes, n)} is singular")
-                return m[:3, 3], matrix_to_quat(m[:3, :3] / s)[[1, 2, 3, 0]], s
+            m = np.asarray(node["matrix"], dtype=np.float64).reshape(4, 4).T if "matrix" in node else None
             t = np.asarray(node.get("translation", (0, 0, 0)), dtype=np.float64).reshape(3)
             r = np.asarray(node.get("rotation", (0, 0, 0, 1)), dtype=np.float64).reshape(4)
             s = np.asarray(node.get("scale", (1, 1, 1)), dtype=np.float64).reshape(3)
         except (TypeError, ValueError):
             raise self.fail(f"{_node_label(nodes, n)}: its translation, rotation, scale or matrix is not "
                             "3, 4, 3 or 16 numbers") from None
-        if not np.sqrt(np.sum(r * r)) >= MIN_QUAT_NORM:
+        if m is not None:  # column-major; its scale is its columns' lengths
+            s = np.linalg.norm(m[:3, :3], axis=0)
+            if not np.all(s > 1e-12):  # (a FormatError is a ValueError: not inside the try above)
+                raise self.fail(f"the matrix of {_node_label(nodes, n)} is singular")
+            return m[:3, 3], matrix_to_quat(m[:3, :3] / s)[[1, 2, 3, 0]], s
+        length = math.hypot(*r)  # hypot does not overflow, as r @ r would for 1e200
+        if not length >= MIN_QUAT_NORM:
             raise self.fail(f"the rotation of {_node_label(nodes, n)} is a quaternion of length 0 "
                             "(glTF rotations are unit quaternions)")
+        if not np.isfinite(r @ r):  # normalised as quat_to_matrix would, without overflowing
+            r = r / length
         return t, r, s
 
     def _above(self, parent: list[int], p: int, nodes) -> tuple[np.ndarray, np.ndarray, float]:
@@ -836,6 +857,8 @@ class _Reader:
             local[:3, 3] = t
             m = self._world[n] = m @ local
         s = np.linalg.norm(m[:3, :3], axis=0)
+        if not np.isfinite(m).all():
+            raise self.fail("the nodes above the skeleton transform it by numbers too large for a float")
         if not np.allclose(s, s[0], rtol=1e-6) or not s[0] > 0:
             raise self.fail(f"the nodes above the skeleton scale it unevenly ({', '.join(f'{v:g}' for v in s)})")
         return m[:3, :3] / s[0], m[:3, 3], float(s[0])

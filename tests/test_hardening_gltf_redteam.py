@@ -75,3 +75,59 @@ def test_two_channels_on_one_target_are_refused(tmp_path):
     doc["animations"][0]["channels"] *= 2
     src = gltf_files.write(tmp_path / "twice.gltf", doc)
     refused(convert(src, tmp_path / "out.bvh"), "twice.gltf", "two channels", "the rotation of node 0 ('j0')")
+
+
+# ------------------------------------------------------------------ numbers finite each, too large together
+
+
+def test_a_rest_rotation_whose_square_overflows_is_read_as_the_rotation_it_is(tmp_path):
+    """[1e200, 0, 0, 1e200] is 90 degrees about x; its squared length overflowed, numpy warned,
+    and the joint was read unturned, exit 0."""
+    doc = gltf_files.chain(2)
+    doc["nodes"][0]["rotation"] = [1e200, 0, 0, 1e200]
+    src = gltf_files.write(tmp_path / "huge_rotation.gltf", doc)
+    assert convert(src, tmp_path / "out.bvh").returncode == 0
+    from formats import bvh
+
+    angles = bvh.read(tmp_path / "out.bvh").channels[0, 3:6]  # Z, X, Y
+    np.testing.assert_allclose(angles, [0.0, 90.0, 0.0], atol=1e-9)
+
+
+@pytest.mark.parametrize("case, change", [
+    ("above", lambda d: d["nodes"].extend([{"name": "A", "children": [3], "scale": [1e200] * 3},
+                                           {"name": "B", "children": [0], "scale": [1e200] * 3}])),
+    ("offset", lambda d: (d["nodes"][1].update(translation=[1.7e308, 0, 0]),
+                          d["nodes"].append({"name": "A", "children": [0], "scale": [10, 10, 10]}))),
+])
+@pytest.mark.parametrize("out", ["out.bvh", "out.ndjson"])
+def test_transforms_that_overflow_together_are_refused_naming_the_glTF_without_warnings(tmp_path, case, change, out):
+    """Two scales of 1e200 above the skeleton, or a translation of 1.7e308 under a scale of 10:
+    numpy warned on stderr, then the writer blamed the output ('out.bvh: cannot write non-finite
+    channel values') or said 'skeleton joint 0: float() argument must be ... NoneType'."""
+    doc = gltf_files.chain(2)
+    change(doc)
+    src = gltf_files.write(tmp_path / f"{case}.gltf", doc)
+    line = refused(convert(src, tmp_path / out), f"{case}.gltf", "too large for a float")
+    assert out not in line and "NoneType" not in line
+
+
+def test_a_singular_matrix_is_called_singular(tmp_path):
+    """A node matrix of 1e-200 (its scale underflows to 0) was 'not 16 numbers': the singular
+    matrix's FormatError, a ValueError, was caught as a parsing error."""
+    doc = gltf_files.chain(2)
+    doc["nodes"][0]["matrix"] = [1e-200, 0, 0, 0, 0, 1e-200, 0, 0, 0, 0, 1e-200, 0, 0, 0, 0, 1]
+    src = gltf_files.write(tmp_path / "singular.gltf", doc)
+    refused(convert(src, tmp_path / "out.bvh"), "singular.gltf", "the matrix of node 0 ('j0') is singular")
+
+
+# ------------------------------------------------------------------ messages quote input briefly
+
+
+@pytest.mark.parametrize("name", ["x" * 1_000_000, ["a"] * 100_000, "\x1b[31mred\x07"])
+def test_a_scaled_joint_is_refused_quoting_its_name_briefly(tmp_path, name):
+    """The message held the node's name whole (a million characters, or a list's repr)."""
+    doc = gltf_files.chain(2)
+    doc["nodes"][1].update(name=name, scale=[2, 2, 2])
+    src = gltf_files.write(tmp_path / "scaled.gltf", doc)
+    line = refused(convert(src, tmp_path / "out.bvh"), "scaled.gltf", "node 1", "is scaled (2, 2, 2)")
+    assert len(line) < 300 and "\x1b" not in line and "\x07" not in line, line[:300]
