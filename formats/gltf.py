@@ -264,6 +264,7 @@ FRAMES_PER_KEY = 1_000  # and so is one of more frames than this per key the fil
 MAX_TAKE_VALUES = 1 << 27  # frames x channels of the take read (1 GiB of float64) at most
 MAX_EMPTY_COUNT = MAX_FRAMES  # elements of an accessor without a bufferView (zeros, or sparse) at most
 MIN_QUAT_NORM = 1e-6  # a rotation quaternion shorter than this is refused (it is no rotation)
+MAX_JOINTS = 1 << 15  # joints of the skin, and nodes above its roots, at most (a joint costs ~0.3 ms)
 
 
 def read(source, name: str | None = None) -> Motion:
@@ -667,6 +668,8 @@ class _Reader:
         joints = skins[0].get("joints") if isinstance(skins[0], dict) else None
         if not joints or not isinstance(joints, list) or not all(_count(n) and n < len(nodes) for n in joints):
             raise self.fail("the skin's joints are not nodes of the file")
+        if len(joints) > MAX_JOINTS:
+            raise self.fail(f"the skin has {len(joints)} joints, more than the {MAX_JOINTS} a take is read with")
         if len(set(joints)) != len(joints):
             raise self.fail("the skin lists a joint twice")
         return nodes, joints
@@ -849,6 +852,9 @@ class _Reader:
         while p != -1 and p not in self._world:
             chain.append(p)
             p = parent[p]
+            if len(chain) + len(self._world) > MAX_JOINTS:
+                raise self.fail(f"more than {MAX_JOINTS} nodes above the skeleton's roots, the most a take is "
+                                "read with")
         m = np.eye(4) if p == -1 else self._world[p]
         for n in reversed(chain):  # from the top down
             t, q, s = self._trs(nodes, n)

@@ -131,3 +131,25 @@ def test_a_scaled_joint_is_refused_quoting_its_name_briefly(tmp_path, name):
     src = gltf_files.write(tmp_path / "scaled.gltf", doc)
     line = refused(convert(src, tmp_path / "out.bvh"), "scaled.gltf", "node 1", "is scaled (2, 2, 2)")
     assert len(line) < 300 and "\x1b" not in line and "\x07" not in line, line[:300]
+
+
+# ------------------------------------------------------------------ joints and nodes bounded
+
+
+def test_a_skin_of_more_joints_than_the_limit_is_refused_before_they_are_read(tmp_path):
+    """A skin of 10^6 joints, each a root (a 27 MB file), was read at ~0.5 ms a joint: minutes.
+    A take is read with at most MAX_JOINTS (32,768) joints; 40,000 took 15 s, now refused at once."""
+    n = 40_000
+    doc = {"asset": {"version": "2.0"}, "nodes": [{"name": f"j{i}"} for i in range(n)],
+           "skins": [{"joints": list(range(n))}]}
+    src = gltf_files.write(tmp_path / "many_roots.gltf", doc)
+    refused(convert(src, tmp_path / "out.bvh"), "many_roots.gltf", "the skin has 40000 joints", "32768")
+
+
+def test_more_nodes_above_the_skeleton_than_the_limit_are_refused(tmp_path):
+    """A chain of 10^6 nodes above a two-joint skin (a 24 MB file) took 79 s and 735 MB."""
+    doc = gltf_files.chain(2)
+    first = len(doc["nodes"])
+    doc["nodes"] += [{"children": [first + i + 1]} for i in range(40_000)] + [{"children": [0]}]
+    src = gltf_files.write(tmp_path / "tall.gltf", doc)
+    refused(convert(src, tmp_path / "out.bvh"), "tall.gltf", "more than 32768 nodes above the skeleton")
