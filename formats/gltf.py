@@ -367,14 +367,37 @@ def buffer_path(uri: str, folder: str, where: str, index: int) -> str:
     return full
 
 
-def _read_buffer_file(path: str, length: int, where: str, what: str) -> bytes:
-    """The first ``length`` bytes of the regular file ``path``: never a FIFO or a device (opened
-    without blocking, then refused), never more than ``length`` bytes, never a symlink swapped in."""
+def _open_beneath(path: str, folder: str) -> int:
+    """A descriptor of ``path`` (resolved, inside the resolved ``folder``) opened from ``folder`` down
+    one name at a time, none followed if it is a symlink: a folder on the way swapped for a
+    symlink after :func:`buffer_path` resolved it fails (ELOOP/ENOTDIR) instead of leading out."""
+    rel = os.path.relpath(path, folder)
+    names = rel.split(os.sep)
+    if ".." in names:  # the folder itself moved since buffer_path resolved it
+        raise OSError(0, "it is no longer inside the glTF's folder")
+    nofollow, cloexec = getattr(os, "O_NOFOLLOW", 0), getattr(os, "O_CLOEXEC", 0)
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | nofollow | cloexec
+    if os.open not in os.supports_dir_fd:  # no openat here: the last name alone is not followed
+        return os.open(path, flags)
+    fd = os.open(folder, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0) | cloexec)
+    try:
+        for name in names[:-1]:
+            inner = os.open(name, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0) | nofollow | cloexec, dir_fd=fd)
+            os.close(fd)
+            fd = inner
+        return os.open(names[-1], flags, dir_fd=fd)
+    finally:
+        os.close(fd)
+
+
+def _read_buffer_file(path: str, length: int, where: str, what: str, folder: str) -> bytes:
+    """The first ``length`` bytes of the regular file ``path`` inside ``folder`` (both resolved):
+    never a FIFO or a device (opened without blocking, then refused), never more than ``length``
+    bytes, never through a symlink swapped in, for the file or a folder above it (_open_beneath)."""
     import stat
 
-    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_CLOEXEC", 0)
     try:
-        fd = os.open(path, flags)
+        fd = _open_beneath(path, folder)
     except OSError as e:
         raise FormatError(f"{what}: cannot read {quote(path)} ({e.strerror})", where) from None
     try:
@@ -521,7 +544,8 @@ class _Reader:
                 if self.folder is None:
                     raise self.fail(f"buffer {i} is the file {quote(uri)}, and a stream has no folder to find it in")
                 what = f"buffer {i} ({quote(uri)})"
-                data = _read_buffer_file(buffer_path(uri, self.folder, self.where, i), length, self.where, what)
+                path = buffer_path(uri, self.folder, self.where, i)
+                data = _read_buffer_file(path, length, self.where, what, os.path.realpath(self.folder))
             if len(data) < length:
                 raise self.fail(f"buffer {i} holds {len(data)} bytes, less than its byteLength {length}")
             self._buffers[i] = memoryview(data)[:length]

@@ -153,3 +153,40 @@ def test_more_nodes_above_the_skeleton_than_the_limit_are_refused(tmp_path):
     doc["nodes"] += [{"children": [first + i + 1]} for i in range(40_000)] + [{"children": [0]}]
     src = gltf_files.write(tmp_path / "tall.gltf", doc)
     refused(convert(src, tmp_path / "out.bvh"), "tall.gltf", "more than 32768 nodes above the skeleton")
+
+
+# ------------------------------------------------------------------ buffers: a folder swapped after the check
+
+
+def test_a_folder_above_the_buffer_swapped_for_a_symlink_after_the_check_is_not_followed(tmp_path, monkeypatch):
+    """The buffer's path was resolved and checked, then opened with O_NOFOLLOW, which guards its
+    last name only: 'take/sub' replaced by a symlink to another folder between the check and the
+    open made the reader take that folder's buf.bin (a secret's bytes in the output, exit 0).
+    The file is opened from the glTF's folder down one name at a time, none followed."""
+    import formats.gltf as gltf_module
+
+    doc = gltf_files.animated([0.0, 1.0], [STILL, TURN])
+    blob = gltf_files.buffer_bytes(doc)
+    doc["buffers"][0]["uri"] = "sub/buf.bin"
+    (tmp_path / "take" / "sub").mkdir(parents=True)
+    (tmp_path / "take" / "sub" / "buf.bin").write_bytes(blob)
+    (tmp_path / "secret").mkdir()
+    secret = np.concatenate([np.zeros(2, np.float32), np.tile(np.float32([0.0, 0.0, 1.0, 0.0]), 2)])
+    (tmp_path / "secret" / "buf.bin").write_bytes(secret.tobytes())  # 180 degrees: what would leak
+    src = gltf_files.write(tmp_path / "take" / "swap.gltf", doc)
+    checked = gltf_module.buffer_path
+
+    sub, kept = tmp_path / "take" / "sub", tmp_path / "take" / "kept"
+
+    def check_then_swap(*args):  # each check sees the real folder, what follows the symlink
+        if sub.is_symlink():
+            sub.unlink()
+            kept.rename(sub)
+        path = checked(*args)
+        sub.rename(kept)
+        sub.symlink_to(tmp_path / "secret")
+        return path
+
+    monkeypatch.setattr(gltf_module, "buffer_path", check_then_swap)
+    refused(convert(src, tmp_path / "out.bvh"), "swap.gltf", "buffer 0", "cannot read")
+    assert not (tmp_path / "out.bvh").exists()
