@@ -328,7 +328,7 @@ def companion_files(path, **_options) -> list[str]:
         found = []
         for i, buf in enumerate(buffers if isinstance(buffers, list) else []):
             uri = buf.get("uri") if isinstance(buf, dict) else None
-            if isinstance(uri, str) and not uri.startswith("data:"):
+            if isinstance(uri, str) and not _is_data_uri(uri):
                 try:
                     found.append(buffer_path(uri, folder, path, i))
                 except FormatError:
@@ -336,6 +336,11 @@ def companion_files(path, **_options) -> list[str]:
         return found
     except (OSError, FormatError):
         return []
+
+
+def _is_data_uri(uri: str) -> bool:
+    """Whether ``uri`` is a ``data:`` URI (a URI's scheme is case-insensitive: ``DATA:`` is one)."""
+    return uri[:5].lower() == "data:"
 
 
 def buffer_path(uri: str, folder: str, where: str, index: int) -> str:
@@ -538,7 +543,7 @@ class _Reader:
                 data = self.blob
             elif not isinstance(uri, str):
                 raise self.fail(f"buffer {i}'s uri is not a string")
-            elif uri.startswith("data:"):
+            elif _is_data_uri(uri):
                 data = self._data_uri(uri, i)
             else:
                 if self.folder is None:
@@ -553,14 +558,17 @@ class _Reader:
 
     def _data_uri(self, uri: str, i: int) -> bytes:
         import binascii
-        from urllib.parse import unquote_to_bytes
+        from urllib.parse import unquote, unquote_to_bytes
 
         head, comma, body = uri.partition(",")
         if not comma:
             raise self.fail(f"buffer {i}'s data: URI has no ','")
-        if head.endswith(";base64"):
+        if head.lower().endswith(";base64"):
+            # percent-decoded (a URI may escape '+', '/', '='), whitespace dropped, then strictly
+            # base64: b64decode without validate skips any other character, shifting the bytes after it
+            text = "".join(unquote(body).split())
             try:
-                return base64.b64decode(body)
+                return base64.b64decode(text, validate=True)
             except (binascii.Error, ValueError):
                 raise self.fail(f"buffer {i}'s data: URI is not base64") from None
         return unquote_to_bytes(body)

@@ -190,3 +190,38 @@ def test_a_folder_above_the_buffer_swapped_for_a_symlink_after_the_check_is_not_
     monkeypatch.setattr(gltf_module, "buffer_path", check_then_swap)
     refused(convert(src, tmp_path / "out.bvh"), "swap.gltf", "buffer 0", "cannot read")
     assert not (tmp_path / "out.bvh").exists()
+
+
+# ------------------------------------------------------------------ data: URIs
+
+
+def _data_uri_variant(doc: dict, change) -> dict:
+    uri = doc["buffers"][0]["uri"]
+    head, _, body = uri.partition(",")
+    doc["buffers"][0]["uri"] = change(head, body)
+    return doc
+
+
+@pytest.mark.parametrize("case, change", [
+    ("upper", lambda head, body: head.upper() + "," + body),
+    ("escaped", lambda head, body: head + "," + body.replace("+", "%2B").replace("/", "%2F").replace("=", "%3D")),
+    ("wrapped", lambda head, body: head + "," + "\n".join(body[k:k + 76] for k in range(0, len(body), 76))),
+])
+def test_a_data_uri_is_read_in_any_case_escaped_or_wrapped(tmp_path, case, change):
+    """'DATA:' (a URI's scheme is case-insensitive) was refused as 'only data: URIs ... are read';
+    base64 with '+' escaped as %2B was 'not base64'. Whitespace (a wrapped URI) is dropped, as before."""
+    doc = gltf_files.animated([0.0, 1.0, 2.0], [STILL, [0.0, 0.62, 0.0, 0.78], TURN])
+    assert "+" in doc["buffers"][0]["uri"] or "/" in doc["buffers"][0]["uri"]
+    plain = gltf_files.write(tmp_path / "plain.gltf", doc)
+    src = gltf_files.write(tmp_path / f"{case}.gltf", _data_uri_variant(doc, change))
+    import formats
+
+    assert convert(src, tmp_path / "out.bvh").returncode == 0
+    np.testing.assert_array_equal(formats.open(src).read().channels, formats.open(plain).read().channels)
+
+
+def test_a_data_uri_with_a_character_outside_base64_is_refused_not_skipped(tmp_path):
+    """b64decode without validate skips what is not base64 (here '!!!!' before the data)."""
+    doc = _data_uri_variant(gltf_files.animated([0.0, 1.0], [STILL, TURN]), lambda h, b: h + ",!!!!" + b)
+    src = gltf_files.write(tmp_path / "junk.gltf", doc)
+    refused(convert(src, tmp_path / "out.bvh"), "junk.gltf", "buffer 0's data: URI is not base64")
