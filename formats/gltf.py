@@ -594,6 +594,11 @@ class _Reader:
         if not (_count(offset) and _count(stride) and stride >= size):
             raise self.fail(f"accessor {i}: byteOffset {quote(offset)} or byteStride {quote(stride)} "
                             f"is not an integer (a stride at least the element's {size} bytes)")
+        start = self._item("bufferViews", v).get("byteOffset", 0) + offset
+        if start % dtype.itemsize or stride % dtype.itemsize:  # the specification's alignment
+            raise self.fail(f"accessor {i}: its numbers of {dtype.itemsize} bytes start at byte {start} of their "
+                            f"buffer and stride {stride}, not multiples of {dtype.itemsize}: they would be "
+                            "read across each other")
         need = offset + stride * (count - 1) + size if count else offset
         if need > len(data):
             raise self.fail(f"accessor {i}: {count} elements of {size} bytes (stride {stride}) from byte "
@@ -643,6 +648,10 @@ class _Reader:
         at = at[:, 0].astype(np.int64)
         if at.max() >= len(out):
             raise self.fail(f"accessor {i}'s sparse index {int(at.max())} is past its {len(out)} elements")
+        if np.any(np.diff(at) <= 0):  # the specification: strictly increasing (a repeated one: which value?)
+            k = int(np.flatnonzero(np.diff(at) <= 0)[0]) + 1
+            raise self.fail(f"accessor {i}'s sparse indices do not increase (index {k} is {int(at[k])}, "
+                            f"after {int(at[k - 1])})")
         out[at] = self._rows(i, val_view, val.get("byteOffset", 0), n, width, dtype)
 
     def _plan(self, order: list[int], parent: list[int], members: set, tracks: dict) -> list[tuple]:

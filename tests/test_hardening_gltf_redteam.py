@@ -225,3 +225,47 @@ def test_a_data_uri_with_a_character_outside_base64_is_refused_not_skipped(tmp_p
     doc = _data_uri_variant(gltf_files.animated([0.0, 1.0], [STILL, TURN]), lambda h, b: h + ",!!!!" + b)
     src = gltf_files.write(tmp_path / "junk.gltf", doc)
     refused(convert(src, tmp_path / "out.bvh"), "junk.gltf", "buffer 0's data: URI is not base64")
+
+
+# ------------------------------------------------------------------ accessors: layout and sparse order
+
+
+def test_an_accessor_whose_stride_is_not_a_multiple_of_its_numbers_is_refused(tmp_path):
+    """A byteStride of 17 for float32 VEC4 read the second key from byte 17: its numbers across
+    two floats' bytes (a 180-degree turn for 45), exit 0. The specification wants offsets and
+    strides that are multiples of the component's size."""
+    doc = gltf_files.animated([0.0, 1.0], [STILL, TURN])
+    blob = gltf_files.buffer_bytes(doc) + b"\0" * 4
+    doc["buffers"][0] = {"byteLength": len(blob), "uri": gltf_files.data_uri(blob)}
+    doc["bufferViews"][1].update(byteLength=36, byteStride=17)
+    src = gltf_files.write(tmp_path / "stride.gltf", doc)
+    refused(convert(src, tmp_path / "out.bvh"), "stride.gltf", "accessor 1", "stride 17", "multiples of 4")
+
+
+@pytest.mark.parametrize("indices", [[1, 1], [2, 1]])
+def test_sparse_indices_that_do_not_increase_are_refused(tmp_path, indices):
+    """[1, 1] took the second value for key 1 (which one wins is numpy's choice), [2, 1] was read
+    out of the order the specification demands; both exit 0."""
+    doc = gltf_files.animated([0.0, 1.0, 2.0], [STILL, STILL, STILL])
+    blob = (gltf_files.buffer_bytes(doc) + np.array(indices, np.uint32).tobytes()
+            + np.array([TURN, STILL], np.float32).tobytes())
+    base = len(gltf_files.buffer_bytes(doc))
+    doc["buffers"][0] = {"byteLength": len(blob), "uri": gltf_files.data_uri(blob)}
+    doc["bufferViews"] += [{"buffer": 0, "byteOffset": base, "byteLength": 8},
+                           {"buffer": 0, "byteOffset": base + 8, "byteLength": 32}]
+    doc["accessors"][1]["sparse"] = {"count": 2, "indices": {"bufferView": 2, "componentType": 5125},
+                                     "values": {"bufferView": 3}}
+    src = gltf_files.write(tmp_path / "sparse.gltf", doc)
+    refused(convert(src, tmp_path / "out.bvh"), "sparse.gltf", "accessor 1's sparse indices do not increase",
+            f"index 1 is {indices[1]}, after {indices[0]}")
+
+
+def test_a_signalling_nan_key_value_is_refused_without_a_numpy_warning(tmp_path):
+    """A float32 signalling NaN (0x7fa00000, what a fuzzed file held) made numpy warn 'invalid
+    value encountered in cast' on stderr before the value was refused."""
+    doc = gltf_files.animated([0.0, 1.0], [STILL, TURN])
+    blob = bytearray(gltf_files.buffer_bytes(doc))
+    blob[8 + 16:8 + 20] = (0x7FA00000).to_bytes(4, "little")  # key 1's x
+    doc["buffers"][0]["uri"] = gltf_files.data_uri(bytes(blob))
+    src = gltf_files.write(tmp_path / "snan.gltf", doc)
+    refused(convert(src, tmp_path / "out.bvh"), "snan.gltf", "accessor 1", "not a finite number")
