@@ -498,6 +498,28 @@ def _parents(nodes: list, where: str) -> list[int]:
     return parent
 
 
+def _between(parent: list[int], joints: list[int]) -> set[int]:
+    """The nodes that are not joints but lie between two joints (a joint's ancestor whose own
+    ancestor is a joint): read as joints, or the joints under them would not move with the joints
+    above (they were read as roots of their own, still while the joint above turned). Each node
+    is walked once (``above``: whether a joint is above it), so many roots under one long chain
+    cost the chain once."""
+    members = set(joints)
+    above: dict[int, bool] = {}
+    found: set[int] = set()
+    for j in joints:
+        chain, p = [], parent[j]
+        while p != -1 and p not in members and p not in above:
+            chain.append(p)
+            p = parent[p]
+        joint_above = p != -1 and (p in members or above[p])
+        for n in chain:
+            above[n] = joint_above
+        if joint_above:
+            found.update(chain)
+    return found
+
+
 def _joint_order(nodes: list, parent: list[int], joints: list[int], members: set) -> list[int]:
     """The joints depth first (a parent before its children, children in order) from each
     joint whose parent is not a joint, in the skin's order. No recursion."""
@@ -670,7 +692,10 @@ class _Reader:
 
         nodes, joints = self._skin()
         parent = _parents(nodes, self.where)
-        members = set(joints)
+        members = set(joints) | _between(parent, joints)
+        if len(members) > MAX_JOINTS:
+            raise self.fail(f"the skin's {len(joints)} joints and the nodes between them are {len(members)}, "
+                            f"more than the {MAX_JOINTS} a take is read with")
         order = _joint_order(nodes, parent, joints, members)
         tracks = self._tracks(members, nodes)
         plan = self._plan(order, parent, members, tracks)

@@ -269,3 +269,34 @@ def test_a_signalling_nan_key_value_is_refused_without_a_numpy_warning(tmp_path)
     doc["buffers"][0]["uri"] = gltf_files.data_uri(bytes(blob))
     src = gltf_files.write(tmp_path / "snan.gltf", doc)
     refused(convert(src, tmp_path / "out.bvh"), "snan.gltf", "accessor 1", "not a finite number")
+
+
+# ------------------------------------------------------------------ a node between two joints
+
+
+def test_a_joint_under_a_node_that_is_not_a_joint_moves_with_the_joint_above(tmp_path):
+    """j0 (a joint, turned 45 degrees about z) -> node 1 (not in the skin) -> j2 (a joint): j2 was
+    read as a root of its own and stood still while j0 turned, exit 0. The node between two
+    joints is read as a joint, so j2 turns with j0 as it does in the glTF."""
+    from hal.kinematics import forward
+
+    doc = gltf_files.animated([0.0, 1.0], [STILL, TURN], joints=3)
+    doc["skins"][0]["joints"] = [0, 2]
+    src = gltf_files.write(tmp_path / "gap.gltf", doc)
+    import formats
+
+    motion = formats.open(src).read()
+    assert list(motion.skeleton.names) == ["j0", "j1", "j2"] and list(motion.skeleton.parents) == [-1, 0, 1]
+    world = np.asarray(forward(motion.skeleton, motion.channels))
+    c = np.cos(np.pi / 4)
+    np.testing.assert_allclose(world[1, 2], [-0.2 * c, 0.1 + 0.2 * c, 0.0], atol=1e-6)
+    assert convert(src, tmp_path / "out.bvh").returncode == 0
+
+
+def test_nodes_between_joints_count_towards_the_joint_limit(tmp_path):
+    """Two joints with 40,000 nodes between them would be read as 40,002 joints."""
+    doc = gltf_files.chain(40_002)
+    doc["skins"][0]["joints"] = [0, 40_001]
+    src = gltf_files.write(tmp_path / "long_gap.gltf", doc)
+    refused(convert(src, tmp_path / "out.bvh"), "long_gap.gltf", "the skin's 2 joints and the nodes between them "
+            "are 40002", "32768")
