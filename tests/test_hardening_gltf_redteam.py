@@ -300,3 +300,29 @@ def test_nodes_between_joints_count_towards_the_joint_limit(tmp_path):
     src = gltf_files.write(tmp_path / "long_gap.gltf", doc)
     refused(convert(src, tmp_path / "out.bvh"), "long_gap.gltf", "the skin's 2 joints and the nodes between them "
             "are 40002", "32768")
+
+
+def _quantised(values, component: int, dtype, normalized=True) -> dict:
+    doc = gltf_files.animated([0.0, 1.0], [STILL, TURN])
+    keys = gltf_files.buffer_bytes(doc)[:8]
+    blob = keys + np.asarray(values, dtype).tobytes()
+    blob += b"\0" * (-len(blob) % 4)
+    doc["buffers"][0] = {"byteLength": len(blob), "uri": gltf_files.data_uri(blob)}
+    doc["bufferViews"][1]["byteLength"] = len(blob) - 8
+    doc["accessors"][1].update(componentType=component, normalized=normalized)
+    return doc
+
+
+@pytest.mark.parametrize("component, dtype, scale", [(5120, np.int8, 127), (5121, np.uint8, 255),
+                                                     (5122, np.int16, 32767), (5123, np.uint16, 65535)])
+def test_normalized_integer_rotations_are_read_as_the_specification_scales_them(tmp_path, component, dtype, scale):
+    """Animation outputs may be normalised bytes and shorts (signed: max(c / 127, -1)); they were
+    read right before this pass, and this keeps them so."""
+    quats = np.round(np.asarray([STILL, TURN]) * scale).astype(dtype)
+    src = gltf_files.write(tmp_path / "quantised.gltf", _quantised(quats, component, dtype))
+    import formats
+
+    z = formats.open(src).read().channels[1, 3]  # Zrotation of the root at key 1
+    expected = np.degrees(2 * np.arctan2(quats[1, 2] / scale, quats[1, 3] / scale))
+    np.testing.assert_allclose(z, expected, atol=1e-9)
+
