@@ -263,6 +263,8 @@ MAX_FRAMES = 1_000_000  # a resampled animation of more frames is refused
 FRAMES_PER_KEY = 1_000  # and so is one of more frames than this per key the file holds
 MAX_TAKE_VALUES = 1 << 27  # frames x channels of the take read (1 GiB of float64) at most
 MAX_EMPTY_COUNT = MAX_FRAMES  # elements of an accessor without a bufferView (zeros, or sparse) at most
+MAX_BUFFER_FILE_BYTES = 1 << 30  # an external buffer's byteLength at most: it is read whole, and a file
+#                                  (a sparse one) can claim any size at no cost to whoever made it
 MIN_QUAT_NORM = 1e-6  # a rotation quaternion shorter than this is refused (it is no rotation)
 MAX_JOINTS = 1 << 15  # joints of the skin, and nodes above its roots, at most (a joint costs ~0.3 ms)
 
@@ -571,6 +573,9 @@ class _Reader:
                 if self.folder is None:
                     raise self.fail(f"buffer {i} is the file {quote(uri)}, and a stream has no folder to find it in")
                 what = f"buffer {i} ({quote(uri)})"
+                if length > MAX_BUFFER_FILE_BYTES:
+                    raise self.fail(f"{what} has a byteLength of {length}, more than the {MAX_BUFFER_FILE_BYTES} "
+                                    "bytes an external buffer is read with")
                 path = buffer_path(uri, self.folder, self.where, i)
                 data = _read_buffer_file(path, length, self.where, what, os.path.realpath(self.folder))
             if len(data) < length:

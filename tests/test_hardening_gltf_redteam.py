@@ -326,3 +326,30 @@ def test_normalized_integer_rotations_are_read_as_the_specification_scales_them(
     expected = np.degrees(2 * np.arctan2(quats[1, 2] / scale, quats[1, 3] / scale))
     np.testing.assert_allclose(z, expected, atol=1e-9)
 
+
+
+# ------------------------------------------------------------------ an external buffer's size bounded
+
+
+def test_an_external_buffer_larger_than_the_limit_is_refused_before_it_is_read(tmp_path, monkeypatch):
+    """A buffer file is read whole, and a sparse file claims any size for free: a byteLength of
+    1 TB over a sparse 1 TB buf.bin (80 bytes of it used) read until memory ran out. An external
+    buffer is read with at most MAX_BUFFER_FILE_BYTES (1 GiB); here 1 MiB, against a 64 MiB file."""
+    from tests.support import memory
+    import formats
+    import formats.gltf as gltf_module
+
+    default = getattr(gltf_module, "MAX_BUFFER_FILE_BYTES", None)
+    monkeypatch.setattr(gltf_module, "MAX_BUFFER_FILE_BYTES", 1 << 20, raising=False)
+    doc = gltf_files.animated([0.0, 1.0], [STILL, TURN])
+    blob = gltf_files.buffer_bytes(doc)
+    with open(tmp_path / "buf.bin", "wb") as fp:
+        fp.write(blob)
+        fp.truncate(64 << 20)  # sparse: 64 MiB on paper
+    doc["buffers"][0] = {"byteLength": 64 << 20, "uri": "buf.bin"}
+    src = gltf_files.write(tmp_path / "sparse_buffer.gltf", doc)
+    with memory.traced() as mem, pytest.raises(formats.FormatError, match="byteLength of 67108864, more than "
+                                                                            "the 1048576 bytes"):
+        formats.open(src).read()
+    assert mem.peak < 8 << 20, mem.peak
+    assert default == 1 << 30
