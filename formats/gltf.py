@@ -439,9 +439,15 @@ def _parse(data: bytes, where: str) -> tuple[dict, bytes | None]:
         _, version, length = struct.unpack_from("<4sII", data)
         if version != 2:
             raise FormatError(f"GLB version {version}; glTF 2.0 is read", where, offset=4)
+        if length != len(data):  # chunks past a short one were dropped, a long one is a file cut short
+            raise FormatError(f"the GLB header says the file is {length} bytes, and it is {len(data)}"
+                              + (": cut short" if length > len(data) else ""), where, offset=8)
         chunks, at = {}, 12
-        while at + 8 <= min(length, len(data)):
+        while at + 8 <= length:
             size, kind = struct.unpack_from("<I4s", data, at)
+            if at + 8 + size > length:
+                raise FormatError(f"a GLB chunk of {size} bytes runs past the end of the file ({length} bytes)",
+                                  where, offset=at)
             chunks.setdefault(kind, data[at + 8:at + 8 + size])
             at += 8 + size + (-size % 4)
         if b"JSON" not in chunks:

@@ -353,3 +353,27 @@ def test_an_external_buffer_larger_than_the_limit_is_refused_before_it_is_read(t
         formats.open(src).read()
     assert mem.peak < 8 << 20, mem.peak
     assert default == 1 << 30
+
+
+# ------------------------------------------------------------------ GLB containers
+
+
+def _glb(tmp_path) -> bytes:
+    doc = gltf_files.animated([0.0, 1.0], [STILL, TURN])
+    return open(gltf_files.write(tmp_path / "take.glb", doc), "rb").read()
+
+
+@pytest.mark.parametrize("case, change, words", [
+    ("short_header", lambda b: b[:8] + (60).to_bytes(4, "little") + b[12:],
+     ["@8", "the GLB header says the file is 60 bytes"]),
+    ("long_header", lambda b: b[:8] + (2**32 - 1).to_bytes(4, "little") + b[12:], ["cut short"]),
+    ("long_bin_chunk", lambda b: b[:-48] + (2**32 - 1).to_bytes(4, "little") + b[-44:],
+     ["a GLB chunk of 4294967295 bytes runs past the end of the file"]),
+])
+def test_a_glb_whose_lengths_disagree_with_the_file_is_refused_saying_so(tmp_path, case, change, words):
+    """A header length shorter than the file dropped the chunks past it ('buffer 0 has no uri
+    and there is no GLB binary chunk'); a header or BIN chunk length past the end of the file
+    was read as if it were right, exit 0."""
+    src = tmp_path / f"{case}.glb"
+    src.write_bytes(change(_glb(tmp_path)))
+    refused(convert(src, tmp_path / "out.bvh"), f"{case}.glb", *words)
