@@ -377,3 +377,21 @@ def test_a_glb_whose_lengths_disagree_with_the_file_is_refused_saying_so(tmp_pat
     src = tmp_path / f"{case}.glb"
     src.write_bytes(change(_glb(tmp_path)))
     refused(convert(src, tmp_path / "out.bvh"), f"{case}.glb", *words)
+
+
+# ------------------------------------------------------------------ a --map bone map's names in messages
+
+
+@pytest.mark.parametrize("name", ["Hips" * 250_000, "\x1b]0;owned\x07Hips"])
+def test_a_bone_map_naming_a_joint_that_is_not_there_quotes_it_briefly(tmp_path, name):
+    """'the source skeleton has no joint ...' held the map's name whole (a million characters)."""
+    import json
+
+    from tests.support.paths import DATA
+
+    bone_map = tmp_path / "map.json"
+    bone_map.write_text(json.dumps({name: "Hips"}))
+    walk = str(DATA / "walk.bvh")
+    r = main_cli("retarget", walk, "--to", walk, "--map", str(bone_map), "-o", str(tmp_path / "out.ndjson"))
+    line = refused(r, "the source skeleton has no joint")
+    assert len(line) < 300 and "\x1b" not in line and "\x07" not in line, line[:300]

@@ -27,6 +27,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, field
 
+from formats.errors import quote
 from formats.model import Skeleton
 from mocapctl.filters.driver import FilterError
 
@@ -89,10 +90,11 @@ def by_names(source: Skeleton, target: Skeleton, names: dict[str, str | None], h
             continue
         for name, skel, side in ((s_name, source, "source"), (t_name, target, "target")):
             if name not in skel.names:
-                raise FilterError(f"the {side} skeleton has no joint {name!r}", where)
+                raise FilterError(f"the {side} skeleton has no joint {quote(name)}", where)
         t = target.index(t_name)
         if t in seen:
-            raise FilterError(f"target joint {t_name!r} follows both {seen[t]!r} and {s_name!r}", where)
+            raise FilterError(f"target joint {quote(t_name)} follows both {quote(seen[t])} and {quote(s_name)}",
+                              where)
         seen[t] = s_name
         pairs.append((t, source.index(s_name)))
     pairs.sort()
