@@ -549,6 +549,7 @@ class _Reader:
         self._buffers: dict[int, bytes] = {}
         self.keys_held = 0  # the key times of the tracks read: what bounds a resampling
         self._world: dict[int, np.ndarray] = {}  # world matrices of nodes above the joints (_above)
+        self._accessors: dict[int, np.ndarray] = {}  # each accessor read once, however many samplers share it
 
     def fail(self, message: str):
         return FormatError(message, self.where)
@@ -641,8 +642,15 @@ class _Reader:
 
     def accessor(self, i) -> np.ndarray:
         """Accessor ``i`` as float64 ``(count, width)`` (normalised integers scaled to [-1, 1] / [0, 1]):
-        from its bufferView, else zeros, then its sparse values, each checked against the data under it."""
+        from its bufferView, else zeros, then its sparse values, each checked against the data under it.
+        Read once (a thousand samplers sharing one key accessor held a thousand copies of it); the
+        array is shared, so not to be written to."""
         acc = self._item("accessors", i)
+        if i not in self._accessors:
+            self._accessors[i] = self._read_accessor(i, acc)
+        return self._accessors[i]
+
+    def _read_accessor(self, i: int, acc: dict) -> np.ndarray:
         component, kind, count = acc.get("componentType"), acc.get("type"), acc.get("count")
         if component not in _COMPONENTS or kind not in _WIDTH or not _count(count):
             raise self.fail(f"accessor {i} has no componentType, type or count glTF knows")

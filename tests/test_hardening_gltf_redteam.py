@@ -395,3 +395,26 @@ def test_a_bone_map_naming_a_joint_that_is_not_there_quotes_it_briefly(tmp_path,
     r = main_cli("retarget", walk, "--to", walk, "--map", str(bone_map), "-o", str(tmp_path / "out.ndjson"))
     line = refused(r, "the source skeleton has no joint")
     assert len(line) < 300 and "\x1b" not in line and "\x07" not in line, line[:300]
+
+
+# ------------------------------------------------------------------ accessors shared by many samplers
+
+
+def test_samplers_sharing_one_accessor_hold_one_copy_of_it(tmp_path, monkeypatch):
+    """A 668 KB file whose 1,000 joints' tracks share one sampler of 20,000 keys took 1.77 GB
+    (each track read its own float64 copy of the keys and values) before the take's own size was
+    checked. Here 100 joints share 4,096 keys, and the take limit is lowered so that the take is
+    refused: what was read before that is one copy (old: 100 copies, a 17 MB peak)."""
+    import formats
+    import formats.gltf as gltf_module
+    from tests.support import memory
+
+    monkeypatch.setattr(gltf_module, "MAX_TAKE_VALUES", 1 << 20)
+    keys = 4096
+    doc = gltf_files.animated(np.arange(keys) / 30.0, np.tile(STILL, (keys, 1)), joints=100)
+    doc["animations"][0]["channels"] = [{"sampler": 0, "target": {"node": j, "path": "rotation"}}
+                                        for j in range(100)]
+    src = gltf_files.write(tmp_path / "shared.gltf", doc)
+    with memory.traced() as mem, pytest.raises(formats.FormatError, match="4096 frames of 303 channels"):
+        formats.open(src).read()
+    assert mem.peak < 6 << 20, mem.peak
