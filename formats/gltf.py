@@ -548,6 +548,7 @@ class _Reader:
         self.doc, self.blob, self.folder, self.where = doc, blob, folder, where
         self._buffers: dict[int, bytes] = {}
         self.keys_held = 0  # the key times of the tracks read: what bounds a resampling
+        self._key_accessors: set[int] = set()  # ... each accessor of them counted once
         self._world: dict[int, np.ndarray] = {}  # world matrices of nodes above the joints (_above)
         self._accessors: dict[int, np.ndarray] = {}  # each accessor read once, however many samplers share it
 
@@ -884,7 +885,9 @@ class _Reader:
             raise self.fail(f"{what}: accessor {out} has {len(values)} values for the {len(keys)} key times "
                             f"of accessor {inp} ({how} has {per_key} a key)")
         self._check_values(values[1::3] if how == "CUBICSPLINE" else values, path, what, out)
-        self.keys_held += len(keys)
+        if inp not in self._key_accessors:  # samplers sharing key times hold them once
+            self._key_accessors.add(inp)
+            self.keys_held += len(keys)
         return keys, values, how
 
     def _check_values(self, values: np.ndarray, path: str, what: str, acc) -> None:

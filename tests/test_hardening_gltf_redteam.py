@@ -418,3 +418,16 @@ def test_samplers_sharing_one_accessor_hold_one_copy_of_it(tmp_path, monkeypatch
     with memory.traced() as mem, pytest.raises(formats.FormatError, match="4096 frames of 303 channels"):
         formats.open(src).read()
     assert mem.peak < 6 << 20, mem.peak
+
+
+def test_key_times_shared_by_many_samplers_count_once_towards_the_resampling_limit(tmp_path):
+    """The resampling limit is 1,000 frames for each key the file holds; 200 tracks sharing
+    four key times [0, 1, 2, 10000] ms counted 800 keys, so 10,001 frames were made from four
+    numbers (by the same arithmetic, 43 joints' 86 tracks sharing 13 key times reach the
+    1,000,000-frame limit: a 1 GiB take from a file of a few KB)."""
+    doc = gltf_files.animated([0.0, 0.001, 0.002, 10.0], [STILL, TURN, STILL, TURN], joints=200)
+    doc["animations"][0]["channels"] = [{"sampler": 0, "target": {"node": j, "path": "rotation"}}
+                                        for j in range(200)]
+    src = gltf_files.write(tmp_path / "shared_keys.gltf", doc)
+    refused(convert(src, tmp_path / "out.bvh"), "shared_keys.gltf", "would make 10001 frames", "at most 4000",
+            "the 4 keys the file holds")
