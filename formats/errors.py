@@ -8,11 +8,26 @@ from __future__ import annotations
 QUOTE_LIMIT = 60
 
 
+def _text(value, limit: int) -> str:
+    """``str(value)``, but a list, tuple, dict or set (a JSON value) shown a few levels deep and a
+    few items long: ``str`` of one nested 1,000 deep raises RecursionError, and of a million
+    items makes megabytes to show sixty characters of."""
+    if not isinstance(value, (list, tuple, dict, set, frozenset)):
+        return str(value)
+    import reprlib
+
+    shown = reprlib.Repr()
+    shown.maxlevel = 4
+    shown.maxlist = shown.maxtuple = shown.maxdict = shown.maxset = shown.maxfrozenset = 8
+    shown.maxstring = shown.maxother = limit
+    return shown.repr(value)
+
+
 def quote(value, limit: int = QUOTE_LIMIT, marks: bool = True) -> str:
     """``value`` (input text: a token, a line, a name) as messages quote it: at most ``limit``
     characters (then ``…``), control characters escaped (``\\x1b``, ``\\r``), in quotes
     unless ``marks`` is false. Every message that shows input goes through this."""
-    text = str(value)
+    text = _text(value, limit)
     shown = "".join(c if c.isprintable() else c.encode("unicode_escape").decode("ascii")
                     for c in text[:limit]) + ("…" if len(text) > limit else "")
     return f"'{shown}'" if marks else shown

@@ -21,6 +21,17 @@ def test_quote_bounds_and_escapes():
     assert quote("\x1b]0;pwn\x07\r") == "'\\x1b]0;pwn\\x07\\r'"
 
 
+def test_quote_shows_a_json_value_of_any_depth_or_length_briefly():
+    """str() of a list nested 1,000 deep (a glTF or bone map value) raised RecursionError inside
+    the message that was to name it; one of a million items was made whole to show 60 characters."""
+    deep = []
+    for _ in range(1000):
+        deep = [deep]
+    assert quote(deep) == "'[[[[[...]]]]]'"
+    assert quote(list(range(10**6))) == "'[0, 1, 2, 3, 4, 5, 6, 7, ...]'"
+    assert quote([1.5, "a", None]) == "'" + str([1.5, "a", None]) + "'"  # small values as str() shows them
+
+
 def test_a_file_that_is_not_bvh_is_not_quoted(tmp_path):
     secret = tmp_path / "shadow"
     secret.write_text("root:$6$secrethash:20228:0:99999:7:::\n")
