@@ -204,6 +204,8 @@ def _decode_message(dgram: bytes) -> tuple[str, list]:
     from pythonosc.osc_message import ParseError as MessageError
     from pythonosc.parsing.osc_types import ParseError, get_string
 
+    from formats.errors import quote
+
     if not dgram.startswith(b"/"):
         raise ValueError("neither an OSC message nor a bundle")
     try:
@@ -212,11 +214,12 @@ def _decode_message(dgram: bytes) -> tuple[str, list]:
             tags, _ = get_string(dgram, i)
             unknown = set(tags[1:]) - _TYPE_TAGS
             if not tags.startswith(",") or unknown:
-                raise ValueError(f"{address[:40]}: type tags {tags[:20]!r} are not OSC's")
+                raise ValueError(f"{quote(address, 40, marks=False)}: type tags {quote(tags, 20)} "
+                                 "are not OSC's")
         message = OscMessage(dgram)
         return message.address, list(message.params)
     except (ParseError, MessageError, ValueError, IndexError, OverflowError) as e:
-        raise ValueError(f"not an OSC message ({str(e)[:80]})") from None
+        raise ValueError(f"not an OSC message ({quote(e, 80, marks=False)})") from None
 
 
 # ------------------------------------------------------------------ in: what a message may carry

@@ -123,6 +123,18 @@ def test_a_malformed_packet_is_dropped_and_counted_and_the_capture_goes_on(tmp_p
     assert "refused" in line and "malformed packet" in line, line
 
 
+def test_a_packet_whose_address_holds_control_characters_is_refused_with_them_escaped(tmp_path):
+    # the refusal names the packet's address: a stranger's escape sequences (a terminal's colour,
+    # bell, title) are shown escaped, never written to the terminal as they came
+    evil = performer.raw_message("/\x1b[31mred\x1b]0;title\x07", "Q")
+    r, records = _capture(tmp_path, _interleaved(lambda k, n: evil))
+    assert r.returncode == 0, r.stderr.decode()
+    assert records[-1]["frames"] == FRAMES and records[-1]["dropped"] >= 1
+    line = one_line(r)
+    assert "malformed packet" in line and "\\x1b[31mred" in line, line
+    assert all(c.isprintable() for c in line), line
+
+
 def _mutated(rng: random.Random, data: bytes) -> bytes:
     out = bytearray(data)
     for _ in range(rng.randint(1, 4)):
