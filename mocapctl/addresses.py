@@ -17,6 +17,7 @@ from __future__ import annotations
 import ipaddress
 import socket
 import sys
+import time
 
 LOOPBACK_NAMES = ("localhost", "127.0.0.1", "::1")
 WILDCARDS = ("", "0.0.0.0", "::")  # what binds every interface ('' : both families)
@@ -50,6 +51,32 @@ def cannot_listen(where: str, host: str, error: OSError) -> str:
         return f"cannot listen on {where}: {unresolved(host, error)}"
     why = (error.strerror or str(error)).rsplit(": ", 1)[-1]
     return f"cannot listen on {where}: {why}"
+
+
+#: seconds between two of a server's lines about connections it cannot accept (a burst is one line)
+ACCEPT_NOTE_EVERY = 10.0
+
+
+def accept_errors(log):
+    """An event loop exception handler for a server: a connection it cannot accept (EMFILE,
+    ENFILE, ENOBUFS: the clients took every file descriptor the process may open) is one line
+    through ``log`` at most every :data:`ACCEPT_NOTE_EVERY` seconds, not asyncio's traceback
+    for each attempt (hundreds a second); asyncio waits a second and accepts again, as before.
+    Anything else goes to asyncio's own handler."""
+    last = [-ACCEPT_NOTE_EVERY]
+
+    def handler(loop, context) -> None:
+        error = context.get("exception")
+        if isinstance(error, OSError) and "accept" in context.get("message", ""):
+            now = time.monotonic()
+            if now - last[0] >= ACCEPT_NOTE_EVERY:
+                last[0] = now
+                log(f"cannot accept a connection ({error.strerror or error}): too many clients "
+                    "for the process's limit of open files; the next ones wait")
+            return
+        loop.default_exception_handler(context)
+
+    return handler
 
 
 def url_host(address: str) -> str:

@@ -173,3 +173,83 @@ def test_open_sends_the_browser_to_loopback_for_a_wildcard_socket():
     assert browser_url("http://0.0.0.0:8000/") == "http://127.0.0.1:8000/"
     assert browser_url("http://[::]:8000/") == "http://[::1]:8000/"
     assert browser_url("http://10.0.0.5:8000/") == "http://10.0.0.5:8000/"
+
+
+# ------------------------------------------------------------------ more clients than open files
+
+FILE_LIMIT = 64  # the server's RLIMIT_NOFILE: FLOOD connections take every descriptor
+FLOOD = 100
+
+
+def _flooded(argv: list[str], first_line, served) -> tuple[str, bool]:
+    """Run ``argv`` limited to FILE_LIMIT open files, open FLOOD connections to the port
+    ``first_line(line)`` finds in its first stdout line, close them, then ask ``served(port)``
+    whether a new client is served; its stderr after SIGINT (bounded), and that answer."""
+    import signal
+    import subprocess
+
+    from tests.support.cli import checkout_env
+    from tests.support.net import flood_connections, open_file_limit, read_lines
+
+    proc = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, env=checkout_env(),
+                            preexec_fn=open_file_limit(FILE_LIMIT))
+    try:
+        port = first_line(read_lines(proc.stdout, 1, 60)[0].decode())
+        assert flood_connections(port, FLOOD, hold=1.5) > FILE_LIMIT // 2
+        ok = served(port)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate(timeout=10)
+    return err.decode(errors="replace"), ok
+
+
+def _accept_lines(err: str) -> list[str]:
+    return [line for line in err.splitlines() if "cannot accept a connection" in line]
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/status"), reason="RLIMIT_NOFILE as on Linux")
+def test_more_clients_than_serve_may_open_files_cost_one_line_not_a_traceback_each():
+    """Before: asyncio's 'socket.accept() out of system resource' and a traceback for every
+    attempt (1,665 lines for 100 connections to a server of 64 files). Now one line, and the
+    next client is served once the others have gone."""
+    from tests.support.cli import mocapctl_argv
+    from tests.support.net import LineClient
+
+    def served(port: int) -> bool:
+        client = LineClient("127.0.0.1", port, timeout=10)
+        try:
+            return b'"type":"header"' in client.readline(timeout=10)
+        finally:
+            client.close()
+
+    err, ok = _flooded(mocapctl_argv("serve", "--device", "synth:walk?rate=30&loop=true",
+                                     "--listen", "tcp://127.0.0.1:0", "--print-address"),
+                       lambda line: int(line.rsplit(":", 1)[1]), served)
+    assert "Traceback" not in err and "out of system resource" not in err, err[-2000:]
+    assert len(_accept_lines(err)) == 1, err[-2000:]
+    assert _accept_lines(err)[0].startswith("serve: cannot accept a connection (Too many open files)")
+    assert ok
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/status"), reason="RLIMIT_NOFILE as on Linux")
+def test_more_clients_than_view_may_open_files_cost_one_line_not_a_traceback_each():
+    import urllib.request
+
+    from tests.support.cli import mocapctl_argv
+    from tests.support.paths import DATA
+
+    def served(port: int) -> bool:
+        opener = urllib.request.build_opener(urllib.request.ProxyHandler({}))
+        with opener.open(f"http://127.0.0.1:{port}/", timeout=10) as r:
+            return r.status == 200
+
+    err, ok = _flooded(mocapctl_argv("view", str(DATA / "walk.bvh")),
+                       lambda line: int(line.rsplit(":", 1)[1].strip("/")), served)
+    assert "Traceback" not in err and "out of system resource" not in err, err[-2000:]
+    assert len(_accept_lines(err)) == 1, err[-2000:]
+    assert _accept_lines(err)[0].startswith("mocapctl view: cannot accept a connection")
+    assert ok

@@ -31,7 +31,7 @@ import time
 from collections import deque
 
 from formats.stream import StreamWriter, positions_for_record
-from mocapctl.addresses import Names, cannot_listen, off_loopback_warning
+from mocapctl.addresses import Names, accept_errors, cannot_listen, off_loopback_warning
 from mocapctl.serve.errors import ServeError
 
 SNDBUF = 64 * 1024  # bytes of kernel send buffer per client socket
@@ -467,6 +467,7 @@ async def _run(source: Source, endpoints, queue: int, client_timeout: float, blo
                print_address, stop, vmc_options: dict) -> Hub:
     loop = asyncio.get_running_loop()
     hub = Hub(source.header, queue, client_timeout, block)
+    loop.set_exception_handler(accept_errors(hub.log))  # clients past the open-file limit: one line
     servers = []
     try:
         for ep in endpoints:

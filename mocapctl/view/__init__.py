@@ -105,7 +105,7 @@ def view(path: str, host: str = "127.0.0.1", port: int = 0, open_browser: bool =
     with signals.deferred(on_signal=interrupted) as stop:
         try:
             source = open_source(path, stop, hierarchy, devices, up, note=log)
-            server = ViewServer(source, host, port, on_end=ended)
+            server = ViewServer(source, host, port, on_end=ended, log=log)
             if stop.signum is None:
                 server.run(listening)
         finally:

@@ -23,9 +23,10 @@ from __future__ import annotations
 import asyncio
 import json
 import logging
+import sys
 from importlib import resources
 
-from mocapctl.addresses import Names, cannot_listen, url_host
+from mocapctl.addresses import Names, accept_errors, cannot_listen, url_host
 
 PAGE_FILES = {"/": ("index.html", "text/html; charset=utf-8"),
               "/view.js": ("view.js", "text/javascript; charset=utf-8")}
@@ -63,8 +64,9 @@ class ViewServer:
     """Serve ``source`` (a :class:`~mocapctl.view.sources.FileSource` or ``LiveSource``)
     on ``host``:``port`` (0: a free port) until :meth:`stop`."""
 
-    def __init__(self, source, host: str = "127.0.0.1", port: int = 0, on_end=None):
+    def __init__(self, source, host: str = "127.0.0.1", port: int = 0, on_end=None, log=None):
         self.source = source
+        self.log = log or (lambda m: print(f"mocapctl view: {m}", file=sys.stderr, flush=True))
         self.on_end = on_end  # called once (in the server's thread) when a live input ends
         self.host = host
         self.port = port
@@ -173,6 +175,7 @@ class ViewServer:
         from websockets.asyncio.server import serve
 
         self._loop = asyncio.get_running_loop()
+        self._loop.set_exception_handler(accept_errors(self.log))  # past the open-file limit: one line
         self._stopped = asyncio.Event()
         self._tick = asyncio.Event()
         if self._stop_requested:

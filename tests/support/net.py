@@ -204,3 +204,31 @@ def oscdump_serve(*serve_args: str, port: int = 39600) -> list[str]:
         assert r.returncode == 0, r.stderr.decode()[-2000:]
         with open(f"{tmp}/dump.txt") as f:
             return f.read().splitlines()
+
+
+def open_file_limit(n: int):
+    """A ``preexec_fn`` for a child that may open at most ``n`` files (RLIMIT_NOFILE): a few
+    dozen clients then take every descriptor a server has."""
+    import resource
+
+    def limit() -> None:
+        resource.setrlimit(resource.RLIMIT_NOFILE, (n, n))
+
+    return limit
+
+
+def flood_connections(port: int, count: int, hold: float) -> int:
+    """Open ``count`` TCP connections to 127.0.0.1:``port`` at once (each connect bounded to 2 s),
+    hold them ``hold`` seconds without a byte, close them; how many connected."""
+    socks = []
+    try:
+        for _ in range(count):
+            try:
+                socks.append(socket.create_connection(("127.0.0.1", port), timeout=2))
+            except OSError:
+                pass
+        time.sleep(hold)
+        return len(socks)
+    finally:
+        for s in socks:
+            s.close()
