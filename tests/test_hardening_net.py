@@ -469,3 +469,42 @@ def test_a_websocket_header_over_the_line_limit_is_refused_naming_line_1(monkeyp
     err = _one_line(r.stderr)
     assert r.returncode == 2, err
     assert err.startswith(f"mocapctl: error: {server.url('ws')}:1: message longer than 4096 bytes")
+
+
+# ------------------------------------------------------------------ what websockets refuses is bad input
+
+def _ws_after_two_frames(message: bytes):
+    """A server that sends the header and frames 0 and 1, then ``message`` (raw WebSocket frames),
+    then frame 2 and the end record, then stalls."""
+    def script(conn, _, stop):
+        accept_websocket(conn)
+        conn.sendall(b"".join(text_frame(raw) for raw in (header_line(), frame_line(0), frame_line(1)))
+                     + message + text_frame(frame_line(2)) + text_frame(end_line(3)))
+        stall(stop)
+
+    return script
+
+
+_WS_REFUSED = {
+    # websockets joins at most 4096 fragments (MAX_FRAGMENTS): 5,000 of one byte, 55 KB in all,
+    # were called 'message longer than 67108864 bytes'
+    "5,000 fragments": (text_frame_head(1, fin=False) + b"{"
+                        + b"".join(text_frame_head(1, fin=False, opcode=0) + b" " for _ in range(5000))
+                        + text_frame_head(1, opcode=0) + b"}",
+                        "a message in more than 4096 fragments (websockets' limit"),
+    # text that is not UTF-8 was 'the server went away without an end record' (exit 1)
+    "not UTF-8": (text_frame_head(12) + b'{"x":"\xff\xfe"}'.ljust(12),
+                  "a text message that is not UTF-8 (invalid start byte at position 6)"),
+    # an empty message ended the stream as truncated (exit 1), though the server went on
+    "empty": (text_frame_head(0), "not a JSON record: input data is empty"),
+}
+
+
+@pytest.mark.parametrize("message", list(_WS_REFUSED))
+def test_a_websocket_message_websockets_or_the_reader_refuses_is_bad_input_naming_its_line(message):
+    raw, why = _WS_REFUSED[message]
+    with scripted_server(_ws_after_two_frames(raw)) as server:
+        r = main_cli("capture", "--device", server.url("ws", "timeout=10"))
+    err = _one_line(r.stderr)
+    assert r.returncode == 2, err
+    assert err.startswith(f"mocapctl: error: {server.url('ws')}:4: {why}"), err

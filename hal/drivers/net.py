@@ -97,6 +97,14 @@ class _TooLong(Exception):
     """A WebSocket message over the line limit: the client closed the connection (1009)."""
 
 
+class _Refused(Exception):
+    """A WebSocket message websockets refused, not for its length: more fragments than it
+    joins (1009 "too many fragments"), or text that is not UTF-8 (1007); the message says which."""
+
+
+_INVALID_DATA = 1007  # the close code websockets sends for a text message that is not UTF-8
+
+
 class _Lines:
     """Record lines from one connection, for StreamReader: ``ready(timeout)`` waits (at most
     ``timeout``) until a whole record line is there; ``readline`` never waits: it returns the
@@ -164,13 +172,13 @@ class _WsLines(_Lines):
                 raise _TooLong() from None
             return False
         except ConnectionClosed as e:
-            if e.sent is not None and e.sent.code == _MESSAGE_TOO_BIG:  # ours: max_size
-                raise _TooLong() from None
+            _refused(e.sent)
             _lost(e)
-            message = b""
+            self.pending = b""  # closed: the end
+            return True
         if isinstance(message, str):
             message = message.encode()
-        self.pending = message + b"\n" if message else b""
+        self.pending = message + b"\n"  # an empty message is a blank line, as over TCP
         return True
 
     def partial(self) -> bool:
@@ -197,6 +205,21 @@ class _WsLines(_Lines):
 
     def close(self) -> None:
         self.ws.close()
+
+
+def _refused(sent) -> None:
+    """_TooLong or _Refused when the close we sent (``sent``) refused a message."""
+    if sent is None:
+        return
+    if sent.code == _MESSAGE_TOO_BIG and "fragments" in sent.reason:  # websockets' MAX_FRAGMENTS
+        from websockets.sync.messages import MAX_FRAGMENTS
+
+        raise _Refused(f"a message in more than {MAX_FRAGMENTS} fragments (websockets' "
+                       "limit, $WEBSOCKETS_MAX_FRAGMENTS)") from None
+    if sent.code == _MESSAGE_TOO_BIG:  # ours: max_size
+        raise _TooLong() from None
+    if sent.code == _INVALID_DATA:
+        raise _Refused(f"a text message that is not UTF-8 ({quote(sent.reason, 60, marks=False)})") from None
 
 
 def _lost(closed) -> None:
@@ -294,6 +317,9 @@ class NetDevice(Device):
         except _TooLong:
             lines.close()
             raise self._too_long(1) from None
+        except _Refused as e:
+            lines.close()
+            raise StreamError(str(e), self.address, 1) from None
         except (_Gone, OSError) as e:  # lost before the header came
             lines.close()
             text = str(e) if isinstance(e, _Gone) else f"the connection was lost: {e.strerror or e}"
@@ -331,6 +357,8 @@ class NetDevice(Device):
                 raise _Gone(f"the server went away without an end record: {e.strerror or e}") from None
             except _TooLong:
                 raise self._too_long(self._reader.line + 1) from None
+            except _Refused as e:
+                raise StreamError(str(e), self.address, self._reader.line + 1) from None
             yield rec
 
     def _wait(self) -> bool:
