@@ -170,6 +170,42 @@ def test_with_reconnect_a_stalled_or_idle_server_is_left_and_the_next_one_resume
     assert [rec["source_index"] for rec in records[1:-1]] == [0, 1, 0, 1, 2]
 
 
+def test_with_reconnect_a_server_that_sends_its_header_and_closes_forever_is_retried_with_backoff():
+    """Each connection is a good header and nothing more: before, the backoff began again at
+    0.5 s after each (two connections a second, forever); now it doubles (0.5, 1, 2, 4 s...)
+    as for a server that does not answer, and Ctrl-C still ends the capture at once."""
+    import signal
+    import subprocess
+
+    from tests.support.cli import checkout_env, mocapctl_argv
+
+    def script(conn, index, stop):
+        conn.sendall(header_line() + (frame_line(0) if index == 0 else b""))
+
+    with scripted_server(script) as server:
+        proc = subprocess.Popen(mocapctl_argv("capture", "--device", server.url(query="reconnect=true")),
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=checkout_env())
+        try:
+            deadline = time.monotonic() + 60
+            while server.connections < 2 and time.monotonic() < deadline:  # the first reconnect
+                time.sleep(0.05)
+            first = time.monotonic()
+            time.sleep(4.0)  # 0.5 + 1 + 2 s of waits: at most 3 more connections (before: ~8)
+            more = server.connections - 2
+            proc.send_signal(signal.SIGINT)
+            out, err = proc.communicate(timeout=15)
+            stopped = time.monotonic() - first - 4.0
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.communicate(timeout=10)
+    assert 1 <= more <= 3, more
+    assert proc.returncode == 130 and stopped < 10, (proc.returncode, err)
+    records = _records(out)
+    assert [rec["type"] for rec in records] == ["header", "frame", "end"]
+    assert records[-1]["reason"] == "interrupted"
+
+
 @pytest.mark.parametrize("scheme", ["tcp", "ws"])
 def test_the_devices_connection_has_tcp_keepalive_on(scheme):
     """So that a host that vanished (a cable, a killed VM) makes a quiet connection fail."""

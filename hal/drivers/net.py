@@ -467,25 +467,36 @@ class NetDevice(Device):
     def _bad(self, message: str):
         raise StreamError(message, self.address, self._reader.line)
 
+    _pause = 0.0  # the wait before the attempt that connected last (0: the first connection)
+    _delivered = 0  # frames delivered when that connection began
+
     def _retry(self, deadline: float | None, first_wait: float = 0.0):
-        """Connect, retrying with the backoff (0.5 s doubling to 8 s) until ``deadline``; None if
-        stopped. At the deadline the last attempt's error is raised."""
-        wait, pause = BACKOFF_FIRST, first_wait
+        """Connect, retrying with the backoff (``first_wait``, then doubling to 8 s; 0.5 s
+        first) until ``deadline``; None if stopped. At the deadline the last attempt's error
+        is raised."""
+        pause = first_wait
+        wait = min(2 * first_wait, BACKOFF_MAX) if first_wait else BACKOFF_FIRST
         while True:
             if pause and self._sleep(pause if deadline is None else
                                      max(0.0, min(pause, deadline - time.monotonic()))):
                 return None
             try:
-                return self._connect(self.settings["timeout"])
+                connected = self._connect(self.settings["timeout"])
+                self._pause, self._delivered = pause, self.frames_delivered
+                return connected
             except (DeviceUnavailableError, StreamError):
                 if deadline is not None and time.monotonic() >= deadline:
                     raise
             pause, wait = wait, min(2 * wait, BACKOFF_MAX)
 
     def _reconnect(self) -> bool:
-        """Retry until a server answers with the same header (True), or stop / header change (False)."""
+        """Retry until a server answers with the same header (True), or stop / header change
+        (False). The backoff starts again at 0.5 s after a connection that delivered a frame;
+        after one that delivered none (a server that sends its header and closes, forever) it
+        goes on doubling from the wait before that connection."""
         self._lines.close()
-        connected = self._retry(None, BACKOFF_FIRST)
+        fruitless = self.frames_delivered == self._delivered and self._pause
+        connected = self._retry(None, min(2 * self._pause, BACKOFF_MAX) if fruitless else BACKOFF_FIRST)
         if connected is None:
             return False
         self._lines, self._reader = connected
