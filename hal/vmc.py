@@ -199,6 +199,19 @@ def _elements(bundle: bytes):
         i += 4 + size
 
 
+def _check_arrays(address: str, tags: str) -> None:
+    """ValueError for OSC arrays (``[`` ... ``]``) nested deeper than :data:`MAX_DEPTH`: VMC
+    sends none, and a list nested 30,000 deep cannot even be shown (RecursionError in its repr)."""
+    from formats.errors import quote
+
+    depth = 0
+    for c in tags:
+        depth += (c == "[") - (c == "]")
+        if depth > MAX_DEPTH:
+            raise ValueError(f"{quote(address, 40, marks=False)}: arrays nested more than "
+                             f"{MAX_DEPTH} deep")
+
+
 def _decode_message(dgram: bytes) -> tuple[str, list]:
     from pythonosc.osc_message import OscMessage
     from pythonosc.osc_message import ParseError as MessageError
@@ -216,6 +229,7 @@ def _decode_message(dgram: bytes) -> tuple[str, list]:
             if not tags.startswith(",") or unknown:
                 raise ValueError(f"{quote(address, 40, marks=False)}: type tags {quote(tags, 20)} "
                                  "are not OSC's")
+            _check_arrays(address, tags)
         message = OscMessage(dgram)
         return message.address, list(message.params)
     except (ParseError, MessageError, ValueError, IndexError, OverflowError) as e:

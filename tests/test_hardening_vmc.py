@@ -109,6 +109,10 @@ BAD_PACKETS = {
     "a bone named by a number": lambda n: performer.frame(
         n, Chest=(7, 0.0, 0.1, 0.0, 0.0, 0.0, 0.0, 1.0)),
     "bundles nested 2,000 deep": lambda n: performer.nested(2000, performer.frame(n)),
+    # python-osc parses OSC arrays without recursion, but the list they make could not even be
+    # shown in the refusal (RecursionError in its repr): one packet ended the capture
+    "a bone whose argument is arrays nested 30,000 deep": lambda n: performer.raw_message(
+        performer.BONE, "[" * 30000 + "]" * 30000),
 }
 
 

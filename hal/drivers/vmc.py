@@ -26,7 +26,7 @@ protocol and the coordinates):
   not rebased), else the receive clock from 0 at the first frame; the
   declared rate is measured over the first frames unless ``?rate=`` gives it.
 
-Anyone can send to the port: a malformed packet (not OSC, bundles nested too deep, a
+Anyone can send to the port: a malformed packet (not OSC, bundles or arrays nested too deep, a
 Bone/Root/T message without the finite numbers and the quaternion it needs:
 ``hal.vmc.check_messages``) is refused whole, and so is a frame timed before the last one
 written (the stream's times never go back); both count in ``frames_dropped`` and
