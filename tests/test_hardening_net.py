@@ -533,6 +533,11 @@ _WS_REFUSED = {
                   "a text message that is not UTF-8 (invalid start byte at position 6)"),
     # an empty message ended the stream as truncated (exit 1), though the server went on
     "empty": (text_frame_head(0), "not a JSON record: input data is empty"),
+    # frames RFC 6455 does not allow were 'the connection was lost: timed out while closing
+    # connection' (exit 1): a reserved bit (compression never agreed), a server's masked frame
+    "a reserved bit set": (b"\xc1\x02{}", "a frame WebSocket does not allow (reserved bits must be 0)"),
+    "a masked frame": (b"\x81\x82abcd" + bytes([ord("{") ^ ord("a"), ord("}") ^ ord("b")]),
+                       "a frame WebSocket does not allow (incorrect masking)"),
 }
 
 
@@ -540,7 +545,10 @@ _WS_REFUSED = {
 def test_a_websocket_message_websockets_or_the_reader_refuses_is_bad_input_naming_its_line(message):
     raw, why = _WS_REFUSED[message]
     with scripted_server(_ws_after_two_frames(raw)) as server:
+        started = time.monotonic()
         r = main_cli("capture", "--device", server.url("ws", "timeout=10"))
+        took = time.monotonic() - started
     err = _one_line(r.stderr)
     assert r.returncode == 2, err
     assert err.startswith(f"mocapctl: error: {server.url('ws')}:4: {why}"), err
+    assert took < 10  # not the 20 s of a ping's timeout that the refusing client waited out

@@ -99,10 +99,12 @@ class _TooLong(Exception):
 
 class _Refused(Exception):
     """A WebSocket message websockets refused, not for its length: more fragments than it
-    joins (1009 "too many fragments"), or text that is not UTF-8 (1007); the message says which."""
+    joins (1009 "too many fragments"), text that is not UTF-8 (1007), or a frame the protocol
+    does not allow (1002); the message says which."""
 
 
 _INVALID_DATA = 1007  # the close code websockets sends for a text message that is not UTF-8
+_PROTOCOL_ERROR = 1002  # ... for a frame RFC 6455 does not allow (reserved bits, a masked frame)
 
 
 class _Lines:
@@ -162,14 +164,15 @@ class _WsLines(_Lines):
         try:
             message = self.ws.recv(timeout=timeout)
         except TimeoutError:
-            # a message over max_size: websockets sent its close (1009) at the message's
-            # header, but reads what the server goes on sending until it closes; say so now
+            # a message refused (over max_size, not UTF-8, a frame the protocol forbids):
+            # websockets sent its close (1009, 1007, 1002) at once, but reads what the server
+            # goes on sending until it closes (or a ping times out, 20 s); say so now
             sent = self.ws.protocol.close_sent
-            if sent is not None and sent.code == _MESSAGE_TOO_BIG:
+            if sent is not None and sent.code in (_MESSAGE_TOO_BIG, _INVALID_DATA, _PROTOCOL_ERROR):
                 with contextlib.suppress(OSError):  # and read no more of it: reset, not closed
                     self.ws.socket.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, _RESET)
                     self.ws.socket.shutdown(socket.SHUT_RDWR)
-                raise _TooLong() from None
+                _refused(sent)
             return False
         except ConnectionClosed as e:
             _refused(e.sent)
@@ -220,6 +223,8 @@ def _refused(sent) -> None:
         raise _TooLong() from None
     if sent.code == _INVALID_DATA:
         raise _Refused(f"a text message that is not UTF-8 ({quote(sent.reason, 60, marks=False)})") from None
+    if sent.code == _PROTOCOL_ERROR:
+        raise _Refused(f"a frame WebSocket does not allow ({quote(sent.reason, 60, marks=False)})") from None
 
 
 def _lost(closed) -> None:
