@@ -292,6 +292,31 @@ def test_a_ws_server_that_answers_no_ping_ends_the_capture_as_truncated_in_one_l
     assert took < 20
 
 
+def test_a_stalled_tcp_server_is_timed_out_when_the_devices_socket_is_numbered_past_1024():
+    """A process with a thousand descriptors open (serve relaying to a thousand clients) opens
+    the device's socket past 1024, which select() cannot watch: the device then read it
+    blocking, and a stalled server hung it past its timeout, and past Ctrl-C. poll() can."""
+    from tests.support.net import past_select_limit
+
+    crowd = past_select_limit()
+    if crowd is None:
+        pytest.skip("the limit of open files cannot be raised past 1,400")
+
+    def script(conn, _, stop):
+        conn.sendall(header_line() + frame_line(0) + b'{"type":"fra')
+        stall(stop)
+
+    with scripted_server(script) as server:
+        started = time.monotonic()
+        r = run_mocapctl("capture", "--device", server.url("tcp", "timeout=0.5"), timeout=20,
+                         preexec_fn=crowd, close_fds=False)
+        took = time.monotonic() - started
+    err = _one_line(r.stderr)
+    assert r.returncode == 1, err
+    assert "the server stalled in the middle of a record" in err, err
+    assert took < 15
+
+
 def test_an_endless_tcp_line_is_refused_as_soon_as_it_passes_the_line_limit():
     limit = 1 << 20
     sent = []

@@ -393,6 +393,17 @@ def _valid_position(p) -> bool:
             and all(v.__class__ is float or v.__class__ is int for v in p))
 
 
+def wait_readable(fd: int, timeout: float) -> bool:
+    """Whether ``fd`` has something to read (data, or its end) within ``timeout`` seconds.
+    ``poll``, where there is one: ``select`` cannot watch a descriptor from 1024 on (a
+    ValueError; a process serving a thousand clients opens its device's socket past that)."""
+    if hasattr(select, "poll"):
+        poller = select.poll()
+        poller.register(fd, select.POLLIN)
+        return bool(poller.poll(max(0.0, timeout) * 1000.0))
+    return bool(select.select([fd], [], [], timeout)[0])
+
+
 class LineSource:
     """Lines from a file descriptor, able to tell whether a whole line is there already.
 
@@ -473,7 +484,7 @@ class LineSource:
         if self._whole():
             return True
         try:
-            readable = select.select([self._fd], [], [], 0)[0]
+            readable = wait_readable(self._fd, 0)
         except (OSError, ValueError):  # cannot poll this descriptor: behave like a file
             return True
         if not readable:

@@ -46,7 +46,6 @@ from __future__ import annotations
 
 import contextlib
 import logging
-import select
 import socket
 import struct
 import time
@@ -57,7 +56,7 @@ import orjson
 from formats.errors import quote
 from formats.stream import MAX_LINE_ENV, LineSource, StreamError, StreamReader, TruncatedStreamError
 from formats.stream import channels_array, header_to_record, positions_array
-from formats.stream.codec import max_line_bytes
+from formats.stream.codec import max_line_bytes, wait_readable
 from hal.device import Device, Option, Setup
 from hal.errors import DeviceUnavailableError
 from hal.registry import split_host_port
@@ -136,7 +135,7 @@ class _TcpLines(_Lines):
     def ready(self, timeout: float) -> bool:
         if self.source.has_line():
             return True
-        select.select([self.sock], [], [], timeout)
+        wait_readable(self.sock.fileno(), timeout)
         return self.source.has_line()
 
     def partial(self) -> bool:

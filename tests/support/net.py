@@ -232,3 +232,27 @@ def flood_connections(port: int, count: int, hold: float) -> int:
     finally:
         for s in socks:
             s.close()
+
+
+def past_select_limit(count: int = 1100):
+    """A ``preexec_fn`` for a child that starts with descriptors 3..``count`` open (/dev/null),
+    so that every socket it opens is numbered past 1024, beyond what ``select`` can watch (as
+    in a server with a thousand clients); run it with ``close_fds=False``. None where the
+    limit of open files cannot be raised that far."""
+    import resource
+
+    soft, hard = resource.getrlimit(resource.RLIMIT_NOFILE)
+    need = count + 256
+    if hard != resource.RLIM_INFINITY and hard < need:
+        return None
+
+    def crowd() -> None:
+        if soft != resource.RLIM_INFINITY and soft < need:
+            resource.setrlimit(resource.RLIMIT_NOFILE, (need, hard))
+        null = os.open(os.devnull, os.O_RDONLY)
+        os.set_inheritable(null, True)
+        for fd in range(3, count + 1):
+            if fd != null:
+                os.dup2(null, fd, inheritable=True)
+
+    return crowd
