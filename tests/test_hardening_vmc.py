@@ -229,11 +229,12 @@ def test_a_send_error_on_the_first_packet_ends_serve_with_exit_1_naming_the_endp
     monkeypatch.setattr("mocapctl.serve.vmc._reachable",
                         lambda host, port, where: (socket.AF_INET, ("255.255.255.255", port)))
     started = time.monotonic()
-    r = main_cli("serve", WALK, "--from-units", "in", "--listen", "osc://127.0.0.1:39541?profile=vmc")
+    r = main_cli("serve", "--device", "synth:walk?frames=6000&rate=60", "--listen",
+                 "osc://127.0.0.1:39541?profile=vmc")
     assert r.returncode == 1, r.stderr.decode()
     line = one_line(r)
     assert "osc://127.0.0.1:39541: cannot send there (Permission denied)" in line, line
-    assert time.monotonic() - started < 2.5  # the take lasts 3 s
+    assert time.monotonic() - started < 30  # at the first packet: the take lasts 100 s
 
 
 def test_a_send_error_after_packets_went_out_is_counted_not_fatal():
