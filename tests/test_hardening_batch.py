@@ -328,3 +328,67 @@ def test_a_manifest_replaced_between_its_open_and_its_lock_is_opened_again(tmp_p
     m.close()
     assert len(calls) == 2 and calls[1] == path.stat().st_ino
     assert set(mf.load(str(path))) == {mf.key("new.trc"), mf.key("b.trc")}
+
+
+# ---- red team: what else a run reads, and a manifest that is no file ----------------------------
+
+def test_an_output_that_is_the_from_list_file_is_refused_even_with_force(tmp_path):
+    src = _takes(tmp_path / "in", "a.bvh")[0]
+    listing = tmp_path / "in" / "a.trc"  # the list, named as a's output would be
+    listing.write_text(f"{src}\n")
+    r = main_cli("batch", "convert", "--from-list", str(listing), "-o", str(tmp_path / "in" / "{stem}.trc"),
+                 "--force", "--manifest", str(tmp_path / mf.NAME), *FROM_UNITS, "--jobs", "1")
+    assert r.returncode == 2, r.stderr
+    line = _one_line(r.stderr)
+    assert str(listing) in line and "--from-list" in line
+    assert listing.read_text() == f"{src}\n"
+    assert not (tmp_path / mf.NAME).exists()
+
+
+def _asf_amc(folder: Path) -> tuple[Path, Path]:
+    from tests.support.fuzz_targets import SMALL_AMC, SMALL_ASF
+
+    folder.mkdir(parents=True, exist_ok=True)
+    asf, amc = folder / "subject.asf", folder / "walk.amc"
+    asf.write_bytes(SMALL_ASF)
+    amc.write_bytes(SMALL_AMC)
+    return asf, amc
+
+
+def test_a_manifest_that_is_the_motion_file_of_an_asf_input_is_refused(tmp_path):
+    asf, amc = _asf_amc(tmp_path / "in")
+    before = _snapshot(tmp_path / "in")
+    r = main_cli("batch", "convert", f"{asf}?motion={amc}", "-o", str(tmp_path / "out" / "{stem}.trc"),
+                 "--manifest", str(amc), "--jobs", "1")
+    assert r.returncode == 2, r.stderr
+    assert "is an input of this run" in _one_line(r.stderr) and str(amc) in r.stderr.decode()
+    assert _snapshot(tmp_path / "in") == before
+    assert not (tmp_path / "out").exists()
+
+
+def test_an_output_that_another_take_reads_beside_its_input_is_refused(tmp_path):
+    asf, amc = _asf_amc(tmp_path / "d")
+    bvh = _takes(tmp_path / "d", "walk.bvh")[0]  # its output, d/walk.amc, is what the ASF take reads
+    before = _snapshot(tmp_path / "d")
+    # (--to trc: a TRC under any name) today both takes run, and the second replaces walk.amc
+    r = main_cli("batch", "convert", f"{asf}?motion={amc}", str(bvh), "-o", str(tmp_path / "d" / "{stem}.amc"),
+                 "--to", "trc", *FROM_UNITS, "--force", "--manifest", str(tmp_path / mf.NAME), "--jobs", "1")
+    assert r.returncode == 2, r.stderr
+    line = _one_line(r.stderr)
+    assert "is an input of this run" in line and str(amc) in line and str(bvh) in line
+    assert _snapshot(tmp_path / "d") == before
+
+
+def test_a_manifest_that_is_a_fifo_a_device_or_a_folder_is_refused_without_blocking(tmp_path):
+    src = _takes(tmp_path / "in", "a.bvh")[0]
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    (tmp_path / "folder").mkdir()
+    for manifest in (str(fifo), "/dev/zero", str(tmp_path / "folder")):
+        # a subprocess, bounded: an open of a FIFO no one reads would block this test forever
+        r = subprocess.run(mocapctl_argv("batch", "convert", str(src), "-o", str(tmp_path / "out" / "{stem}.trc"),
+                                         "--manifest", manifest, *FROM_UNITS, "--jobs", "1"),
+                           env=checkout_env(), capture_output=True, timeout=60)
+        assert r.returncode == 2, (manifest, r.stderr)
+        assert "is not a regular file" in _one_line(r.stderr) and manifest in r.stderr.decode()
+        assert not (tmp_path / "out").exists()

@@ -34,12 +34,13 @@ import errno
 import fcntl
 import json
 import os
+import stat
 import time
 from dataclasses import dataclass, field
 
 from formats.errors import quote
 from mocapctl import __version__
-from mocapctl.batch.errors import BatchError
+from mocapctl.batch.errors import BatchError, BatchUsageError
 
 NAME = "mocapctl-batch.jsonl"
 STATUSES = ("done", "skipped", "failed")
@@ -238,8 +239,21 @@ class Manifest:
 
     def _lock(self):
         """The manifest opened for appending and locked; None when the file was replaced
-        (a run's rewrite) between the open and the lock: the lock is on a file no longer there."""
-        fp = open(self.path, "ab")
+        (a run's rewrite) between the open and the lock: the lock is on a file no longer there.
+        Opened without blocking, and refused unless a regular file (a FIFO put there since the
+        plan was checked would block the open, a device the reading)."""
+        try:
+            fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT | os.O_NONBLOCK | os.O_CLOEXEC, 0o666)
+        except OSError as e:
+            if e.errno not in (errno.ENXIO, errno.EISDIR):  # ENXIO: a FIFO no one reads
+                raise
+            fd = None
+        if fd is None or not stat.S_ISREG(os.fstat(fd).st_mode):
+            if fd is not None:
+                os.close(fd)
+            raise BatchUsageError(f"the manifest {self.path} is not a regular file (a folder, FIFO or "
+                                  "device): choose another --manifest")
+        fp = os.fdopen(fd, "ab")
         try:
             fcntl.flock(fp.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError as e:

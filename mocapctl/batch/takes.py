@@ -21,10 +21,12 @@ from __future__ import annotations
 import glob
 import os
 import re
+import stat
 import string
 from dataclasses import dataclass
 
 from formats.errors import quote
+from formats.registry import input_paths
 from mocapctl.batch.errors import BatchUsageError
 from mocapctl.files import file_key
 
@@ -164,12 +166,20 @@ def _output(template: str, source: Source) -> str:
     return output
 
 
-def plan(sources: list[Source], template: str) -> list[Take]:
+def reads(spec: str) -> list[str]:
+    """Every file the take of input ``spec`` reads: its path and, for a regular file, what its
+    reader takes beside it (the AMC of ``subject.asf?motion=take.amc``, a glTF's buffers)."""
+    path = _path(spec)
+    return [path] + (input_paths(spec)[1:] if os.path.isfile(path) else [])
+
+
+def plan(sources: list[Source], template: str, listing: list[str] = ()) -> list[Take]:
     """A take per input, its output named by ``template``; two inputs may not share an output
-    (by name, through symlinks or hard links), and no output may be an input of the run (a
-    take would replace a file another take reads)."""
+    (by name, through symlinks or hard links), and no output may be a file the run reads (an
+    input, a file a take reads beside its input, the ``listing`` files: a take would replace it)."""
     check_template(template)
-    inputs = {file_key(_path(s.path)): s.path for s in sources}
+    inputs = {file_key(p): s.path for s in reversed(sources) for p in reads(s.path)}
+    inputs.update({file_key(p): f"the --from-list file {p}" for p in listing})
     takes, owner = [], {}
     for s in sources:
         output = _output(template, s)
@@ -186,13 +196,23 @@ def plan(sources: list[Source], template: str) -> list[Take]:
 
 
 def check_manifest(path: str, takes: list[Take], also: list[str] = ()) -> None:
-    """Refuse a manifest that is an input of the run, one of its planned outputs, or one of
-    ``also`` (the ``--from-list`` file): writing the manifest would replace it."""
+    """Refuse a manifest that is a file the run reads (an input, or what a take reads beside
+    it), one of its planned outputs, or one of ``also`` (the ``--from-list`` file): writing the
+    manifest would replace it; and one that is not a regular file (a FIFO would block the run,
+    a device never end its reading)."""
+    try:
+        mode = os.stat(path).st_mode
+    except OSError:
+        mode = None
+    if mode is not None and not stat.S_ISREG(mode):
+        raise BatchUsageError(f"the manifest {path} is not a regular file (a folder, FIFO or device): "
+                              "choose another --manifest")
     key = file_key(path)
     for t in takes:
-        if file_key(_path(t.input)) == key:
-            raise BatchUsageError(f"the manifest {path} is an input of this run ({t.input}): writing it "
-                                  "would replace the input; choose another --manifest")
+        for read in reads(t.input):
+            if file_key(read) == key:
+                raise BatchUsageError(f"the manifest {path} is an input of this run ({t.input}): writing it "
+                                      "would replace the input; choose another --manifest")
         if file_key(t.output) == key:
             raise BatchUsageError(f"the manifest {path} is the output of {t.input} ({t.output}): the two "
                                   "would replace each other; choose another --manifest or -o")

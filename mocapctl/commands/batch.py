@@ -101,12 +101,12 @@ def batch(ctx, command, args, template, from_list, jobs, scheduler, manifest, re
     listed = read_list(from_list.read()) if from_list is not None else []
     if not inputs and from_list is None:
         raise BatchUsageError("no INPUTS: give files, globs ('cmu/**/*.bvh') or --from-list FILE")
-    takes = plan(expand(inputs, listed), template)
+    listing = [from_list.name] if from_list is not None and from_list.name not in ("-", "<stdin>") else []
+    takes = plan(expand(inputs, listed), template, listing)
     if not takes:
         raise BatchUsageError("--from-list names no file")
     fc.check(takes[0], options)
     path = manifest or mf.default_path(template_folder(template))
-    listing = [from_list.name] if from_list is not None and from_list.name not in ("-", "<stdin>") else []
     check_manifest(path, takes, listing)
     opts = Options(jobs=jobs, scheduler=scheduler, manifest=path, force=force,
                    retry_failed=retry_failed, dashboard=dashboard, take_timeout=take_timeout)
