@@ -132,12 +132,14 @@ class Stop:
 
     ``on_signal(signum)``, if given, runs in the handler at the first signal: it
     must only set flags (``device.stop``, which a realtime device's sleep sees).
+    ``grace``: the seconds after the first signal until the command is stopped where it is.
     """
 
-    def __init__(self, on_signal=None):
+    def __init__(self, on_signal=None, grace: float = GRACE):
         self.signum: int | None = None
         self._waiting = False
         self._on_signal = on_signal
+        self._grace = grace
         self.timer = False  # whether the first signal armed the GRACE timer (cancelled on leaving)
 
     def _handler(self, signum, _frame):
@@ -147,7 +149,7 @@ class Stop:
             if self._on_signal is not None:
                 self._on_signal(signum)
             if hasattr(signal, "setitimer") and signal.getitimer(signal.ITIMER_REAL) == (0.0, 0.0):
-                signal.setitimer(signal.ITIMER_REAL, GRACE)  # its SIGALRM is a second signal
+                signal.setitimer(signal.ITIMER_REAL, self._grace)  # its SIGALRM is a second signal
                 self.timer = True
         if self._waiting or not first:
             self._waiting = False
@@ -194,13 +196,14 @@ class Stop:
 
 
 @contextlib.contextmanager
-def deferred(on_signal=None) -> Iterator[Stop]:
+def deferred(on_signal=None, grace: float = GRACE) -> Iterator[Stop]:
     """While inside, SIGINT, SIGTERM and the other :data:`SIGNALS` set ``stop.signum`` (see the module doc) and call
-    ``on_signal(signum)`` once, if given.
+    ``on_signal(signum)`` once, if given; ``grace`` seconds later the first one raises
+    :class:`Interrupted` if the block has not ended.
 
     Outside the main thread (no signals there) it yields a Stop that never fires.
     """
-    stop = Stop(on_signal)
+    stop = Stop(on_signal, grace)
     if threading.current_thread() is not threading.main_thread():
         yield stop
         return

@@ -247,3 +247,23 @@ def test_a_run_removes_the_temporaries_of_its_own_takes_by_name_and_no_other(tmp
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(names[2:])
     with tagged_temporaries("run3-7"), atomic_output(tmp_path / "n.trc") as fp:
         assert Path(fp.name).name.startswith(".mocapctl-run3-7-")
+
+
+# ---- red team: a signal while the local cluster starts ---------------------------------------------
+
+def test_a_sigterm_while_the_local_cluster_starts_stops_the_run_with_no_dask_traceback(tmp_path):
+    src = tmp_path / "in"
+    _takes(src, [f"t{i}.bvh" for i in range(6)])
+    out = tmp_path / "out"
+    with batch_in_background("batch", "convert", str(src / "*.bvh"), "-o", str(out / "{stem}.trc"), *FROM_UNITS,
+                             "--jobs", "2") as proc:
+        # the first take ran here; the cluster is starting when its first worker process is there
+        wait_until(lambda: worker_processes(proc.pid), 120, "the cluster starts", proc)
+        proc.send_signal(signal.SIGTERM)
+        _, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 143, stderr
+    text = stderr.decode()
+    assert "Traceback" not in text and "Exception ignored" not in text, text
+    assert text.count("\n") == 1 and "interrupted" in text, text
+    assert [r["status"] for r in _records(out).values()] == ["done"]
+    assert temporaries(out) == []

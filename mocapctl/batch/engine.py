@@ -22,16 +22,19 @@ import contextlib
 import logging
 import os
 import re
+import signal
 import socket
 from dataclasses import dataclass, field
 from typing import Iterator
 
+from mocapctl import signals
 from mocapctl.batch.errors import BatchError, BatchUsageError, MissingEngineError
 
 CONNECT_TIMEOUT = 10.0  # seconds to reach a scheduler (after a plain connect that answered)
 WORKERS_TIMEOUT = 60.0  # seconds to wait for a first worker on an existing cluster
 STOP_TIMEOUT = 20.0     # seconds for a nanny to restart the worker of a take over its time limit
 CLOSE_TIMEOUT = 10.0    # seconds for the local cluster to shut down
+START_GRACE = 30.0      # seconds a signal waits for the local cluster to finish starting
 WORKER_SETUP = "mocapctl.batch.worker"  # preloaded by each local worker: it ignores SIGINT
 _ADDRESS = re.compile(r"(?:(?P<scheme>tcp|tls)://)?(?P<host>\[[0-9a-fA-F:.]+\]|[^\s/:\[\]]+):(?P<port>[0-9]{1,5})")
 
@@ -187,12 +190,19 @@ def open_engine(jobs: int | None = None, scheduler: str | None = None,
             n = jobs or os.cpu_count() or 1
             # the scheduler serves HTTP (health, metrics) even without a dashboard: on
             # 127.0.0.1, on a free port (not 8787, which another cluster may hold)
-            cluster = distributed.LocalCluster(
-                n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                protocol="tls", security=_security(distributed),
-                scheduler_kwargs={"dashboard": dashboard, "dashboard_address": "127.0.0.1:0"},
-                silence_logs=logging.CRITICAL, preload=[WORKER_SETUP])  # its errors reach us as failed takes
-            client = distributed.Client(cluster, set_as_default=False)
+            # a signal while Dask starts its processes waits until they are up (at most
+            # START_GRACE s): raised inside, it left a half-made cluster that Dask's exit hook
+            # then failed to close, printing its tracebacks
+            with signals.deferred(grace=START_GRACE) as starting:
+                cluster = distributed.LocalCluster(
+                    n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                    protocol="tls", security=_security(distributed),
+                    scheduler_kwargs={"dashboard": dashboard, "dashboard_address": "127.0.0.1:0"},
+                    silence_logs=logging.CRITICAL, preload=[WORKER_SETUP])  # its errors reach us as failed takes
+                client = distributed.Client(cluster, set_as_default=False)
+            if starting.signum is not None:
+                client.close(timeout=CLOSE_TIMEOUT)
+                raise KeyboardInterrupt() if starting.signum == signal.SIGINT else signals.Terminated(starting.signum)
         try:
             link = None
             if dashboard:
