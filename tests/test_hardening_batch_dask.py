@@ -267,3 +267,20 @@ def test_a_sigterm_while_the_local_cluster_starts_stops_the_run_with_no_dask_tra
     assert text.count("\n") == 1 and "interrupted" in text, text
     assert [r["status"] for r in _records(out).values()] == ["done"]
     assert temporaries(out) == []
+
+
+def test_the_local_cluster_works_in_a_folder_of_its_own_not_a_shared_dask_scratch_space(tmp_path):
+    # $TMPDIR/dask-scratch-space, Dask's default, made first by another user (world-writable):
+    # who owns it can swap the workers' folders in it. The run's own folder goes with the run.
+    tmp = tmp_path / "tmp"
+    shared = tmp / "dask-scratch-space"
+    shared.mkdir(parents=True)
+    shared.chmod(0o777)
+    src = tmp_path / "in"
+    _takes(src, ["a.bvh", "b.bvh", "c.bvh"])
+    out = tmp_path / "out"
+    r = run_mocapctl("batch", "convert", str(src / "*.bvh"), "-o", str(out / "{stem}.trc"), *FROM_UNITS,
+                     "--jobs", "2", timeout=180, env_extra={"TMPDIR": str(tmp)})
+    assert r.returncode == 0, r.stderr
+    assert [r["status"] for r in _records(out).values()] == ["done"] * 3
+    assert list(shared.iterdir()) == [] and [p.name for p in tmp.iterdir()] == ["dask-scratch-space"]

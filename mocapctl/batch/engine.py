@@ -22,8 +22,10 @@ import contextlib
 import logging
 import os
 import re
+import shutil
 import signal
 import socket
+import tempfile
 from dataclasses import dataclass, field
 from typing import Iterator
 
@@ -182,27 +184,13 @@ def _connect(distributed, scheduler: str):
 def open_engine(jobs: int | None = None, scheduler: str | None = None,
                 dashboard: bool = False) -> Iterator[Engine]:
     distributed = _distributed()
-    cluster = None
+    cluster = scratch = None
     try:
         if scheduler:
             client = _connect(distributed, scheduler)
         else:
-            n = jobs or os.cpu_count() or 1
-            # the scheduler serves HTTP (health, metrics) even without a dashboard: on
-            # 127.0.0.1, on a free port (not 8787, which another cluster may hold)
-            # a signal while Dask starts its processes waits until they are up (at most
-            # START_GRACE s): raised inside, it left a half-made cluster that Dask's exit hook
-            # then failed to close, printing its tracebacks
-            with signals.deferred(grace=START_GRACE) as starting:
-                cluster = distributed.LocalCluster(
-                    n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                    protocol="tls", security=_security(distributed),
-                    scheduler_kwargs={"dashboard": dashboard, "dashboard_address": "127.0.0.1:0"},
-                    silence_logs=logging.CRITICAL, preload=[WORKER_SETUP])  # its errors reach us as failed takes
-                client = distributed.Client(cluster, set_as_default=False)
-            if starting.signum is not None:
-                client.close(timeout=CLOSE_TIMEOUT)
-                raise KeyboardInterrupt() if starting.signum == signal.SIGINT else signals.Terminated(starting.signum)
+            scratch = tempfile.mkdtemp(prefix="mocapctl-batch-dask-")
+            cluster, client = _local_cluster(distributed, jobs or os.cpu_count() or 1, dashboard, scratch)
         try:
             link = None
             if dashboard:
@@ -216,3 +204,33 @@ def open_engine(jobs: int | None = None, scheduler: str | None = None,
     finally:
         if cluster is not None:
             cluster.close(timeout=CLOSE_TIMEOUT)
+        if scratch is not None:
+            shutil.rmtree(scratch, ignore_errors=True)
+
+
+def _local_cluster(distributed, n: int, dashboard: bool, scratch: str):
+    """(cluster, client) of ``n`` worker processes on 127.0.0.1, speaking TLS.
+
+    The scheduler serves HTTP (health, metrics) even without a dashboard: on
+    127.0.0.1, on a free port (not 8787, which another cluster may hold). The
+    processes' working folders are in ``scratch``, this run's own (mode 0700), not
+    Dask's default ``$TMPDIR/dask-scratch-space``, which any local user can make
+    first and then swap the folders in it. A signal while Dask starts its processes
+    waits until they are up (at most START_GRACE s): raised inside, it left a
+    half-made cluster that Dask's exit hook then failed to close, printing its
+    tracebacks.
+    """
+    import dask
+
+    with signals.deferred(grace=START_GRACE) as starting, dask.config.set({"temporary-directory": scratch}):
+        cluster = distributed.LocalCluster(
+            n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+            protocol="tls", security=_security(distributed), local_directory=scratch,
+            scheduler_kwargs={"dashboard": dashboard, "dashboard_address": "127.0.0.1:0"},
+            silence_logs=logging.CRITICAL, preload=[WORKER_SETUP])  # its errors reach us as failed takes
+        client = distributed.Client(cluster, set_as_default=False)
+    if starting.signum is not None:
+        client.close(timeout=CLOSE_TIMEOUT)
+        cluster.close(timeout=CLOSE_TIMEOUT)
+        raise KeyboardInterrupt() if starting.signum == signal.SIGINT else signals.Terminated(starting.signum)
+    return cluster, client
