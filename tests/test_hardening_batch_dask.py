@@ -111,6 +111,19 @@ def test_a_scheduler_address_that_is_not_one_is_usage_exit_2_at_once(tmp_path):
     assert not (tmp_path / "o").exists()
 
 
+def test_a_scheduler_whose_host_is_no_host_name_or_ipv6_address_is_usage_exit_2(tmp_path):
+    # a label longer than 63 bytes or an empty one, which the IDNA codec refuses, and brackets
+    # that hold no IPv6 address: a usage error, never an internal error or a lookup
+    _takes(tmp_path / "in", ["a.bvh"])
+    for address in ("tcp://" + "a" * 70 + ".example:8786", "tcp://a..b:8786", "tls://[:]:8786", "[::g]:8786"):
+        r = main_cli("batch", "convert", str(tmp_path / "in" / "*.bvh"), "-o", str(tmp_path / "o" / "{stem}.trc"),
+                     *FROM_UNITS, "--scheduler", address)
+        assert r.returncode == 2, (address, r.stderr)
+        lines = r.stderr.decode().splitlines()
+        assert len(lines) == 1 and repr(address) in lines[0] and "internal" not in lines[0], lines
+    assert not (tmp_path / "o").exists()
+
+
 def test_a_scheduler_where_nothing_listens_fails_in_seconds_with_one_line_before_any_take_runs(tmp_path):
     _takes(tmp_path / "in", ["a.bvh", "b.bvh"])
     address = f"tcp://127.0.0.1:{_free_port()}"

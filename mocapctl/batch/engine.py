@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import contextlib
+import ipaddress
 import logging
 import os
 import re
@@ -45,10 +46,26 @@ def check_scheduler(address: str) -> tuple[str, int]:
     """(host, port) of a ``--scheduler`` address, ``tcp://HOST:PORT``, ``tls://HOST:PORT`` or
     ``HOST:PORT`` (tcp, as Dask reads it); BatchUsageError (exit 2) for anything else."""
     m = _ADDRESS.fullmatch(address)
-    if m is None or not 0 < int(m["port"]) < 65536:
+    if m is None or not 0 < int(m["port"]) < 65536 or not _is_host(m["host"]):
         raise BatchUsageError(f"--scheduler {address!r} is not a Dask scheduler's address "
                               "(tcp://HOST:PORT or tls://HOST:PORT)")
     return m["host"].strip("[]"), int(m["port"])
+
+
+def _is_host(host: str) -> bool:
+    """A host name the resolver takes (IDNA: no empty label, none over 63 bytes) or, in
+    brackets, an IPv6 address."""
+    if host.startswith("["):
+        try:
+            ipaddress.IPv6Address(host[1:-1])
+        except ValueError:
+            return False
+        return True
+    try:
+        host.encode("idna")
+    except UnicodeError:
+        return False
+    return True
 
 
 def probe(address: str) -> None:
