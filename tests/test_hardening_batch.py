@@ -392,3 +392,18 @@ def test_a_manifest_that_is_a_fifo_a_device_or_a_folder_is_refused_without_block
         assert r.returncode == 2, (manifest, r.stderr)
         assert "is not a regular file" in _one_line(r.stderr) and manifest in r.stderr.decode()
         assert not (tmp_path / "out").exists()
+
+
+def test_a_field_that_leads_out_of_the_folder_the_template_names_is_refused(tmp_path, monkeypatch):
+    # '../in/*/../../*.bvh' finds ../a.bvh with {relpath} '../a': 'out/{relpath}.trc' would write
+    # ./a.trc, outside out/; an input '../a.bvh' in 'out/{parent}/{stem}.trc' leaves out/ as well
+    _takes(tmp_path, "a.bvh")
+    (tmp_path / "in" / "x").mkdir(parents=True)
+    (tmp_path / "w").mkdir()
+    monkeypatch.chdir(tmp_path / "w")
+    for inputs, template in (("../in/*/../../*.bvh", "out/{relpath}.trc"), ("../a.bvh", "out/{parent}/{stem}.trc")):
+        r = main_cli("batch", "convert", inputs, "-o", template, *FROM_UNITS, "--jobs", "1", "--force")
+        assert r.returncode == 2, (template, r.stderr)
+        assert "outside out" in _one_line(r.stderr), r.stderr
+    assert list((tmp_path / "w").iterdir()) == []
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.bvh", "in", "w"]

@@ -166,6 +166,12 @@ def _output(template: str, source: Source) -> str:
     return output
 
 
+def _inside(path: str, folder: str) -> bool:
+    """Whether ``path`` names something in ``folder``, by name (``..`` resolved, not symlinks)."""
+    path, folder = os.path.abspath(path), os.path.abspath(folder)
+    return os.path.commonpath([path, folder]) == folder and path != folder
+
+
 def reads(spec: str) -> list[str]:
     """Every file the take of input ``spec`` reads: its path and, for a regular file, what its
     reader takes beside it (the AMC of ``subject.asf?motion=take.amc``, a glTF's buffers)."""
@@ -178,11 +184,15 @@ def plan(sources: list[Source], template: str, listing: list[str] = ()) -> list[
     (by name, through symlinks or hard links), and no output may be a file the run reads (an
     input, a file a take reads beside its input, the ``listing`` files: a take would replace it)."""
     check_template(template)
+    folder = template_folder(template)
     inputs = {file_key(p): s.path for s in reversed(sources) for p in reads(s.path)}
     inputs.update({file_key(p): f"the --from-list file {p}" for p in listing})
     takes, owner = [], {}
     for s in sources:
         output = _output(template, s)
+        if folder != "." and not _inside(output, folder):
+            raise _bad(template, f"the output of {s.path} would be {output}, outside {folder}, the folder "
+                                 "-o names (a field leads out of it with '..')")
         key = file_key(output)
         if key in owner:
             raise BatchUsageError(f"{owner[key]} and {s.path} would both write {output}: "
