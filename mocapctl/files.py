@@ -153,6 +153,14 @@ def _temporary_prefix() -> str:
     return f".mocapctl-{tag}-" if tag else ".mocapctl-"
 
 
+def temporary_folder(name: str) -> "tempfile.TemporaryDirectory":
+    """A folder of a command's own in ``$TMPDIR`` (``mocapctl-NAME-*``: an encoder's log); inside
+    :func:`tagged_temporaries` ``.mocapctl-TAG-NAME-*``, so that a take killed before it removed
+    it has it removed by the batch (:func:`remove_temporaries` of ``$TMPDIR``)."""
+    tag = _TAG.get()
+    return tempfile.TemporaryDirectory(prefix=f".mocapctl-{tag}-{name}-" if tag else f"mocapctl-{name}-")
+
+
 def remove_temporaries(folder: str, tag: str) -> list[str]:
     """Remove the temporaries (files and folders) named ``.mocapctl-TAG-*`` in ``folder``:
     what :func:`tagged_temporaries` ``(TAG)`` or ``(TAG-more)`` made there and a process

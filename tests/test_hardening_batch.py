@@ -407,3 +407,22 @@ def test_a_field_that_leads_out_of_the_folder_the_template_names_is_refused(tmp_
         assert "outside out" in _one_line(r.stderr), r.stderr
     assert list((tmp_path / "w").iterdir()) == []
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.bvh", "in", "w"]
+
+
+def test_the_encoders_log_folder_of_a_take_is_named_for_it_and_removed_with_its_temporaries(tmp_path, monkeypatch):
+    # a render take stopped in a worker (over --take-timeout, kill -9) cannot clean up: its
+    # ffmpeg log folder in $TMPDIR stayed behind, one per take, named like no take's
+    import tempfile
+
+    from mocapctl.files import remove_temporaries, tagged_temporaries
+    from mocapctl.raster.writers import VideoWriter
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    with tagged_temporaries("f00dcafe-3"):
+        writer = VideoWriter(str(tmp_path / "v.mp4"), 30, size=(64, 48))
+    try:
+        assert [p.name.startswith(".mocapctl-f00dcafe-3-") for p in tmp_path.iterdir()] == [True]
+        assert remove_temporaries(str(tmp_path), "f00dcafe")  # what the run does at its end
+        assert list(tmp_path.iterdir()) == []
+    finally:
+        writer.abort()

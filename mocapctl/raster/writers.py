@@ -25,6 +25,7 @@ import threading
 
 import numpy as np
 
+from mocapctl.files import temporary_folder
 from mocapctl.raster.errors import EncoderError
 from mocapctl.signals import held as signals_held
 
@@ -52,10 +53,9 @@ class _Ffmpeg:
 
     def _start(self, cmd: list[str]) -> None:
         import subprocess
-        import tempfile
 
         self._proc = None
-        self._tmp = tempfile.TemporaryDirectory(prefix="mocapctl-ffmpeg-")
+        self._tmp = temporary_folder("ffmpeg")
         self._log = open(os.path.join(self._tmp.name, "ffmpeg.log"), "w+b")  # noqa: SIM115 - closed in _done()
         try:
             with signals_held():
@@ -138,7 +138,6 @@ class GifWriter(_Ffmpeg):
 
     def __init__(self, path: str, fps: float, size, samples):
         import subprocess
-        import tempfile
         from fractions import Fraction
 
         import imageio_ffmpeg
@@ -149,7 +148,7 @@ class GifWriter(_Ffmpeg):
         exe = imageio_ffmpeg.get_ffmpeg_exe()
         rate = str(Fraction(float(fps)).limit_denominator(1000))
         raw = ["-f", "rawvideo", "-pix_fmt", "rgb24", "-s", f"{w}x{h}"]
-        self._palette_dir = tempfile.TemporaryDirectory(prefix="mocapctl-gif-")
+        self._palette_dir = temporary_folder("gif")
         palette = os.path.join(self._palette_dir.name, "palette.png")
         pal = subprocess.run([exe, "-hide_banner", "-loglevel", "error", *raw, "-i", "-",
                               "-vf", GIF_PALETTE, "-frames:v", "1", "-y", palette],
