@@ -426,3 +426,31 @@ def test_the_encoders_log_folder_of_a_take_is_named_for_it_and_removed_with_its_
         assert list(tmp_path.iterdir()) == []
     finally:
         writer.abort()
+
+
+def test_a_from_list_file_is_read_as_names_and_bounded(tmp_path):
+    src = _takes(tmp_path / "in", "a.bvh")[0]
+    odd = tmp_path / "in" / os.fsdecode(b"caf\xe9.bvh")  # a Latin-1 name: no UTF-8, yet a file
+    odd.write_bytes(src.read_bytes())
+    listing = tmp_path / "todo.txt"
+    listing.write_bytes(os.fsencode(f"{src}\n") + os.fsencode(str(odd)) + b"\n")
+    out = tmp_path / "out"
+    r = main_cli("batch", "convert", "--from-list", str(listing), "-o", str(out / "{stem}.trc"), *FROM_UNITS,
+                 "--jobs", "1")
+    assert r.returncode == 0, r.stderr
+    assert sorted(os.listdir(os.fsencode(out))) == [b"a.trc", b"caf\xe9.trc", os.fsencode(mf.NAME)]
+    # a list that never ends a line (/dev/zero; here 32 MiB of zeros), or one of garbage: exit 2 at
+    # its first bad line, holding no more than a line's limit of it (it was read whole, and
+    # /dev/zero until a MemoryError)
+    zeros, garbage = tmp_path / "zeros.txt", tmp_path / "garbage.txt"
+    with open(zeros, "wb") as fp:
+        fp.truncate(32 << 20)
+    garbage.write_bytes(b"\xff\xfe\x00zz\n" * 100_000)
+    for name, what in ((str(zeros), "longer than"), (str(garbage), "no such file")):
+        with memory.traced() as mem:
+            r = main_cli("batch", "convert", "--from-list", name, "-o", str(tmp_path / "o2" / "{stem}.trc"),
+                         *FROM_UNITS, "--jobs", "1")
+        assert r.returncode == 2, (name, r.stderr)
+        line = _one_line(r.stderr)
+        assert what in line and f"{name}:1" in line, line
+        assert mem.peak < 4 << 20, mem.peak

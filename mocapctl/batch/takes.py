@@ -99,6 +99,30 @@ def read_list(text: str) -> list[str]:
     return [s for s in (line.strip() for line in text.splitlines()) if s and not s.startswith("#")]
 
 
+#: the longest line of a --from-list file, in bytes: a path and a ``?query`` naming a few more
+LIST_LINE_LIMIT = 4 * 4096
+
+
+def read_list_file(fp, name: str) -> list[str]:
+    """:func:`read_list` of the binary file ``fp`` (named ``name``), read a line at a time: a
+    line is a file name in the file system's encoding (any bytes but NUL), and no more than
+    LIST_LINE_LIMIT of a line is held. A line longer than that, or naming no file, stops the
+    reading at once (BatchUsageError: ``/dev/zero`` or garbage is not read to its end)."""
+    paths, number = [], 0
+    while True:
+        line = fp.readline(LIST_LINE_LIMIT + 1)
+        if not line:
+            return paths
+        number += 1
+        if len(line) > LIST_LINE_LIMIT:
+            raise BatchUsageError(f"{name}:{number}: a line longer than {LIST_LINE_LIMIT} bytes: "
+                                  "not a path (--from-list takes one path a line)")
+        for path in read_list(os.fsdecode(line)):
+            if not os.path.exists(_path(path)):
+                raise BatchUsageError(f"{quote(path)}: no such file (in --from-list {name}:{number})")
+            paths.append(path)
+
+
 def fields(source: Source) -> dict[str, str]:
     path = _path(source.path)
     name = os.path.basename(path)

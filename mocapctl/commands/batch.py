@@ -34,7 +34,7 @@ def _finite(_ctx, param, value):
 @click.option("-o", "--output", "template", required=True, metavar="TEMPLATE",
               help="Each take's output, named by fields of its input: " + _FIELDS
                    + " (out/{stem}.trc, {parent}/{stem}.mp4, out/{relpath}.trc keeps the tree).")
-@click.option("--from-list", type=click.File("r"), metavar="FILE",
+@click.option("--from-list", type=click.File("rb"), metavar="FILE",
               help="Read input paths from FILE, one a line ('-': stdin; '#' comments).")
 @click.option("-j", "--jobs", type=click.IntRange(min=1), metavar="N",
               help="Worker processes of the local Dask cluster (default: one per core); 1: the "
@@ -86,7 +86,7 @@ def batch(ctx, command, args, template, from_list, jobs, scheduler, manifest, re
     from mocapctl.batch.errors import BatchUsageError
     from mocapctl.batch.progress import StderrReporter, summary_line
     from mocapctl.batch.runner import Options, run
-    from mocapctl.batch.takes import check_manifest, expand, plan, read_list, template_folder
+    from mocapctl.batch.takes import check_manifest, expand, plan, read_list_file, template_folder
 
     group = ctx.parent.command if ctx.parent is not None else None
     target = group.get_command(ctx.parent, command) if isinstance(group, click.Group) else None
@@ -98,7 +98,7 @@ def batch(ctx, command, args, template, from_list, jobs, scheduler, manifest, re
         check_scheduler(scheduler)
     fc = file_command(command, target, _spec(target))
     inputs, options = fc.split(list(args))
-    listed = read_list(from_list.read()) if from_list is not None else []
+    listed = read_list_file(from_list, from_list.name) if from_list is not None else []
     if not inputs and from_list is None:
         raise BatchUsageError("no INPUTS: give files, globs ('cmu/**/*.bvh') or --from-list FILE")
     listing = [from_list.name] if from_list is not None and from_list.name not in ("-", "<stdin>") else []
