@@ -7,6 +7,7 @@ the one test that needs two runs at once starts the first as a process.
 
 from __future__ import annotations
 
+import contextlib
 import fcntl
 import json
 import os
@@ -454,3 +455,21 @@ def test_a_from_list_file_is_read_as_names_and_bounded(tmp_path):
         line = _one_line(r.stderr)
         assert what in line and f"{name}:1" in line, line
         assert mem.peak < 4 << 20, mem.peak
+
+
+def test_a_manifest_that_cannot_be_written_is_one_line_naming_it(tmp_path):
+    from tests.support.disks import small_disk
+
+    src = _takes(tmp_path / "in", "a.bvh")[0]
+    with small_disk(tmp_path / "disk", "64k") as disk:
+        fd = os.open(disk / "filler", os.O_WRONLY | os.O_CREAT)  # the disk full, to the last byte
+        with contextlib.suppress(OSError):
+            while True:
+                os.write(fd, b"\0" * 512)
+        os.close(fd)
+        manifest = disk / mf.NAME
+        r = main_cli("batch", "convert", str(src), "-o", str(tmp_path / "out" / "{stem}.trc"), *FROM_UNITS,
+                     "--jobs", "1", "--manifest", str(manifest))
+    assert r.returncode == 1, r.stderr
+    line = _one_line(r.stderr)
+    assert line == f"mocapctl: error: {manifest}: No space left on device\n", line

@@ -30,6 +30,7 @@ file and line, and is gone when the run rewrites the file.
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import fcntl
 import json
@@ -206,6 +207,17 @@ def line(rec: dict) -> bytes:
     return data
 
 
+@contextlib.contextmanager
+def _naming(path: str):
+    """An OSError that names no file (a write's ENOSPC, an fdopen's EINVAL) is made to name the manifest."""
+    try:
+        yield
+    except OSError as e:
+        if e.filename is None:
+            e.filename = path
+        raise
+
+
 class Manifest:
     """A run's manifest: :meth:`open` locks it and reads it, :meth:`append` adds records as
     they come, :meth:`compact` rewrites it at the end (and lets the lock go)."""
@@ -219,6 +231,10 @@ class Manifest:
     def open(self) -> dict[str, dict]:
         """Take the manifest's lock (ManifestLockedError when another run holds it), read it,
         cut off a torn last line: the latest record of each output."""
+        with _naming(self.path):
+            return self._open()
+
+    def _open(self) -> dict[str, dict]:
         os.makedirs(os.path.dirname(os.path.abspath(self.path)), exist_ok=True)
         for _ in range(LOCK_TRIES):
             fp = self._lock()
@@ -279,8 +295,9 @@ class Manifest:
     def append(self, rec: dict) -> None:
         if self._fp is None:
             self.open()
-        self._fp.write(line(rec))
-        self._fp.flush()
+        with _naming(self.path):
+            self._fp.write(line(rec))
+            self._fp.flush()
         self.latest[key(rec["output"])] = rec
 
     def compact(self, order: list[str]) -> None:
@@ -289,7 +306,8 @@ class Manifest:
         from mocapctl.files import atomic_output
 
         if self._fp is not None:
-            self._fp.flush()
+            with _naming(self.path):
+                self._fp.flush()
         try:
             records = load(self.path)
             records.update(self.latest)
@@ -304,5 +322,6 @@ class Manifest:
 
     def close(self) -> None:
         if self._fp is not None:
-            self._fp.close()  # and the lock with it
-            self._fp = None
+            fp, self._fp = self._fp, None
+            with _naming(self.path):
+                fp.close()  # and the lock with it
