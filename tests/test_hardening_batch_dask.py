@@ -7,6 +7,7 @@ the others are real batch processes, each bounded in time.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -297,3 +298,38 @@ def test_the_local_cluster_works_in_a_folder_of_its_own_not_a_shared_dask_scratc
     assert r.returncode == 0, r.stderr
     assert [r["status"] for r in _records(out).values()] == ["done"] * 3
     assert list(shared.iterdir()) == [] and [p.name for p in tmp.iterdir()] == ["dask-scratch-space"]
+
+
+def test_a_scheduler_address_where_something_listens_and_never_answers_fails_in_bounded_time(tmp_path):
+    # it passed the plain connect, then Dask's Client waited on it forever (its timeout did not hold)
+    import threading
+
+    _takes(tmp_path / "in", ["a.bvh"])
+    server = socket.create_server(("127.0.0.1", 0))
+    held, stop = [], threading.Event()
+
+    def accept():
+        server.settimeout(0.2)
+        while not stop.is_set():
+            with contextlib.suppress(OSError):
+                held.append(server.accept()[0])  # and never a byte
+
+    thread = threading.Thread(target=accept, daemon=True)
+    thread.start()
+    address = f"tcp://127.0.0.1:{server.getsockname()[1]}"
+    try:
+        start = time.monotonic()
+        r = run_mocapctl("batch", "convert", str(tmp_path / "in" / "*.bvh"), "-o", str(tmp_path / "o" / "{stem}.trc"),
+                         *FROM_UNITS, "--scheduler", address, timeout=120)
+        seconds = time.monotonic() - start
+    finally:
+        stop.set()
+        thread.join(5)
+        for c in held:
+            c.close()
+        server.close()
+    assert r.returncode == 1, r.stderr
+    lines = r.stderr.decode().splitlines()
+    assert len(lines) == 1 and address in lines[0] and "did not answer" in lines[0], lines
+    assert seconds < 60
+    assert not list((tmp_path / "o").glob("*.trc"))

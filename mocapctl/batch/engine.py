@@ -34,6 +34,7 @@ from mocapctl import signals
 from mocapctl.batch.errors import BatchError, BatchUsageError, MissingEngineError
 
 CONNECT_TIMEOUT = 10.0  # seconds to reach a scheduler (after a plain connect that answered)
+ANSWER_TIMEOUT = 30.0   # seconds for a scheduler that accepted the connection to answer as one
 WORKERS_TIMEOUT = 60.0  # seconds to wait for a first worker on an existing cluster
 STOP_TIMEOUT = 20.0     # seconds for a nanny to restart the worker of a take over its time limit
 CLOSE_TIMEOUT = 10.0    # seconds for the local cluster to shut down
@@ -177,9 +178,17 @@ def _client(distributed, address: str):
 
 
 def _connect(distributed, scheduler: str):
+    from mocapctl.batch.runner import TakeTimeout, _time_limit
+
     probe(scheduler)
     try:
-        client = _client(distributed, scheduler)
+        # Dask's own timeout does not hold for a peer that accepts and never answers (it
+        # waited forever): the whole connect is bounded here
+        with _time_limit(ANSWER_TIMEOUT):
+            client = _client(distributed, scheduler)
+    except TakeTimeout:
+        raise BatchError(f"cannot connect to the Dask scheduler at {scheduler}: something listens there "
+                         f"but did not answer as a Dask scheduler within {ANSWER_TIMEOUT:g} s") from None
     except TypeError as e:  # Dask's word for a tls:// address with no TLS configured
         if "ssl_context" not in str(e):
             raise
