@@ -473,3 +473,15 @@ def test_a_manifest_that_cannot_be_written_is_one_line_naming_it(tmp_path):
     assert r.returncode == 1, r.stderr
     line = _one_line(r.stderr)
     assert line == f"mocapctl: error: {manifest}: No space left on device\n", line
+
+
+def test_a_manifest_that_is_the_folder_of_an_output_or_inside_one_is_refused_writing_nothing(tmp_path):
+    # --manifest out for 'out/{stem}.trc': the manifest was made as a file 'out', then the run
+    # failed to make its output folder ('File exists', exit 1), the stray file left behind
+    src = _takes(tmp_path / "in", "a.bvh")[0]
+    for template, manifest in (("out/{stem}.trc", "out"), ("{stem}", "a/m.jsonl")):
+        r = main_cli("batch", "convert", str(src), "-o", str(tmp_path / "w" / template), "--to", "trc", *FROM_UNITS,
+                     "--jobs", "1", "--manifest", str(tmp_path / "w" / manifest))
+        assert r.returncode == 2, (manifest, r.stderr)
+        assert "--manifest" in _one_line(r.stderr), r.stderr
+        assert not (tmp_path / "w").exists()

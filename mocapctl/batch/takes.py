@@ -250,6 +250,10 @@ def check_manifest(path: str, takes: list[Take], also: list[str] = ()) -> None:
         if file_key(t.output) == key:
             raise BatchUsageError(f"the manifest {path} is the output of {t.input} ({t.output}): the two "
                                   "would replace each other; choose another --manifest or -o")
+        real, output = os.path.realpath(path), os.path.realpath(t.output)
+        if _inside(output, real) or _inside(real, output):
+            raise BatchUsageError(f"the manifest {path} and the output of {t.input} ({t.output}) would be "
+                                  "a file inside the other; choose another --manifest or -o")
     for other in also:
         if file_key(other) == key:
             raise BatchUsageError(f"the manifest {path} is the --from-list file {other}: writing it "
