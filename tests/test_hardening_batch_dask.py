@@ -88,6 +88,26 @@ def test_the_local_cluster_speaks_tls_and_a_client_without_its_certificate_canno
     assert ours.startswith("tls://127.0.0.1:")
 
 
+def test_the_local_clusters_http_ports_serve_no_logs_or_call_stacks_without_dashboard(local_engine):
+    # plain HTTP on 127.0.0.1, no certificate asked: any local user read the scheduler's logs and
+    # the live call stacks of the running takes (/info/...), past the TLS of the cluster itself
+    import urllib.error
+    import urllib.request
+
+    info = local_engine.client.scheduler_info()
+    ports = [info["services"]["dashboard"]] + [w["services"]["dashboard"] for w in info["workers"].values()]
+    worker = next(iter(info["workers"]))
+    for port in ports:
+        base = f"http://127.0.0.1:{port}"
+        with urllib.request.urlopen(base + "/health", timeout=10) as r:
+            assert r.status == 200
+        for path in ("/info/main/logs.html", "/info/main/workers.html", "/json/identity.json",
+                     "/info/call-stacks/" + urllib.parse.quote(worker, safe="") + ".html", "/metrics"):
+            with pytest.raises(urllib.error.HTTPError) as e:
+                urllib.request.urlopen(base + path, timeout=10).close()
+            assert e.value.code == 404, (port, path)
+
+
 def test_a_take_over_its_time_limit_has_its_worker_restarted_and_the_cluster_goes_on(local_engine):
     before = local_engine.submit(os.getpid).result(timeout=30)  # the one worker's process
     stuck = local_engine.submit(time.sleep, 3600)

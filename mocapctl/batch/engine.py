@@ -39,6 +39,7 @@ WORKERS_TIMEOUT = 60.0  # seconds to wait for a first worker on an existing clus
 STOP_TIMEOUT = 20.0     # seconds for a nanny to restart the worker of a take over its time limit
 CLOSE_TIMEOUT = 10.0    # seconds for the local cluster to shut down
 START_GRACE = 30.0      # seconds a signal waits for the local cluster to finish starting
+HEALTH_ROUTE = "distributed.http.health"  # the one HTTP route of a cluster without a dashboard
 WORKER_SETUP = "mocapctl.batch.worker"  # preloaded by each local worker: it ignores SIGINT
 _ADDRESS = re.compile(r"(?:(?P<scheme>tcp|tls)://)?(?P<host>\[[0-9a-fA-F:.]+\]|[^\s/:\[\]]+):(?P<port>[0-9]{1,5})")
 
@@ -237,8 +238,10 @@ def open_engine(jobs: int | None = None, scheduler: str | None = None,
 def _local_cluster(distributed, n: int, dashboard: bool, scratch: str):
     """(cluster, client) of ``n`` worker processes on 127.0.0.1, speaking TLS.
 
-    The scheduler serves HTTP (health, metrics) even without a dashboard: on
-    127.0.0.1, on a free port (not 8787, which another cluster may hold). The
+    The scheduler and the workers serve HTTP even without a dashboard (on
+    127.0.0.1, on a free port: not 8787, which another cluster may hold), in
+    plain text to anyone on the machine: without a dashboard only ``/health``
+    (Dask's default routes show its logs and the running takes' call stacks). The
     processes' working folders are in ``scratch``, this run's own (mode 0700), not
     Dask's default ``$TMPDIR/dask-scratch-space``, which any local user can make
     first and then swap the folders in it. A signal while Dask starts its processes
@@ -248,7 +251,11 @@ def _local_cluster(distributed, n: int, dashboard: bool, scratch: str):
     """
     import dask
 
-    with signals.deferred(grace=START_GRACE) as starting, dask.config.set({"temporary-directory": scratch}):
+    config = {"temporary-directory": scratch}
+    if not dashboard:  # plain HTTP, no certificate: only /health, not the logs and call stacks of /info
+        config.update({"distributed.scheduler.http.routes": [HEALTH_ROUTE],
+                       "distributed.worker.http.routes": [HEALTH_ROUTE]})
+    with signals.deferred(grace=START_GRACE) as starting, dask.config.set(config):
         cluster = distributed.LocalCluster(
             n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
             protocol="tls", security=_security(distributed), local_directory=scratch,
