@@ -65,7 +65,7 @@ def output(path, force: bool = False, inputs=()) -> Iterator[IO[bytes]]:
     _refuse_inputs(os.fspath(path), inputs)
     check_stream_name(path)
     if written_in_place(path):
-        with _naming(os.fspath(path)):
+        with naming(os.fspath(path)):
             fp = open(path, "wb")
         try:
             try:
@@ -74,7 +74,7 @@ def output(path, force: bool = False, inputs=()) -> Iterator[IO[bytes]]:
                 _name_output(e, None, os.fspath(path))
                 raise
         finally:
-            with _naming(os.fspath(path)):
+            with naming(os.fspath(path)):
                 fp.close()  # what the block wrote is flushed here: /dev/full says ENOSPC now
     else:
         with atomic_output(path, force=force, inputs=inputs) as fp:
@@ -239,7 +239,7 @@ def atomic_path(path, force: bool = False, suffix: str = "", inputs=()) -> Itera
             _name_output(e, tmp, path)
             raise
         if in_place:
-            with open(tmp, "rb") as src, _naming(path):
+            with open(tmp, "rb") as src, naming(path):
                 with open(path, "wb") as dst:
                     shutil.copyfileobj(src, dst, 1 << 20)
             os.unlink(tmp)
@@ -285,9 +285,9 @@ def _temporary(named: str, folder: str, suffix: str, make=tempfile.mkstemp) -> s
 
 
 @contextlib.contextmanager
-def _naming(path: str):
+def naming(path: str):
     """Writing to ``path`` itself: an OSError that names no file (ENOSPC from /dev/full,
-    EPIPE from a FIFO) is made to name it."""
+    EPIPE from a FIFO, an fdopen's EINVAL) is made to name it."""
     try:
         yield
     except OSError as e:

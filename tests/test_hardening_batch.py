@@ -19,19 +19,11 @@ from mocapctl.batch import manifest as mf
 from mocapctl.batch.takes import Source, plan
 from tests.support import memory
 from tests.support.cli import checkout_env, main_cli, mocapctl_argv
-from tests.support.takes import cmu_like_bvh
+from tests.support.takes import bvh_takes
 
 FROM_UNITS = ["--from-units", "cm"]
 
 
-def _takes(folder: Path, *names: str, frames: int = 5) -> list[Path]:
-    folder.mkdir(parents=True, exist_ok=True)
-    paths = []
-    for i, name in enumerate(names):
-        p = folder / name
-        p.write_bytes(cmu_like_bvh(frames=frames, seed=i))
-        paths.append(p)
-    return paths
 
 
 def _batch(*args: str):
@@ -56,7 +48,7 @@ def _snapshot(folder: Path) -> dict[str, bytes]:
 # ---- 1. the manifest is no input and no output -------------------------------------------------
 
 def test_a_manifest_that_names_an_input_or_a_planned_output_is_refused_before_any_take_runs(tmp_path):
-    src = _takes(tmp_path / "in", "a.bvh", "b.bvh")
+    src = bvh_takes(tmp_path / "in", ["a.bvh", "b.bvh"])
     pattern, template = str(tmp_path / "in" / "*.bvh"), str(tmp_path / "out" / "{stem}.trc")
     (tmp_path / "link.bvh").symlink_to(src[0])
     (tmp_path / "outlink").symlink_to(tmp_path / "out", target_is_directory=True)
@@ -91,7 +83,7 @@ def test_a_manifest_that_names_an_input_or_a_planned_output_is_refused_before_an
 # ---- 2. skip only what a done take of this command line made ------------------------------------
 
 def test_only_an_output_a_done_take_of_the_same_command_line_made_is_skipped(tmp_path):
-    _takes(tmp_path / "in", "a.bvh", "b.bvh")
+    bvh_takes(tmp_path / "in", ["a.bvh", "b.bvh"])
     pattern, out = str(tmp_path / "in" / "*.bvh"), tmp_path / "out"
     template, manifest = str(out / "{stem}.trc"), out / mf.NAME
     first = _batch(pattern, "-o", template)
@@ -130,7 +122,7 @@ def test_only_an_output_a_done_take_of_the_same_command_line_made_is_skipped(tmp
 
 
 def test_an_output_the_manifest_does_not_know_is_not_taken_for_done(tmp_path):
-    _takes(tmp_path / "in", "a.bvh")
+    bvh_takes(tmp_path / "in", ["a.bvh"])
     (tmp_path / "out").mkdir()
     (tmp_path / "out" / "a.trc").write_bytes(b"someone else's file\n")
     r = _batch(str(tmp_path / "in" / "*.bvh"), "-o", str(tmp_path / "out" / "{stem}.trc"))
@@ -142,7 +134,7 @@ def test_an_output_the_manifest_does_not_know_is_not_taken_for_done(tmp_path):
 
 def test_a_planned_output_that_is_an_input_of_the_same_run_is_refused_naming_both(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)  # where the manifest of '{parent}/...' would go
-    src = _takes(tmp_path / "d", "a.bvh", "a_n.bvh")
+    src = bvh_takes(tmp_path / "d", ["a.bvh", "a_n.bvh"])
     before = _snapshot(tmp_path / "d")
     r = main_cli("batch", "convert", str(tmp_path / "d" / "*.bvh"), "-o", "{parent}/{stem}_n.bvh", "--force",
                  "--jobs", "1")
@@ -154,7 +146,7 @@ def test_a_planned_output_that_is_an_input_of_the_same_run_is_refused_naming_bot
 
 def test_two_takes_planned_to_one_file_through_a_symlinked_folder_are_refused(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    a, b = _takes(tmp_path / "d1", "a.bvh")[0], _takes(tmp_path / "d2", "a.bvh")[0]
+    a, b = bvh_takes(tmp_path / "d1", ["a.bvh"])[0], bvh_takes(tmp_path / "d2", ["a.bvh"])[0]
     (tmp_path / "d1" / "out").mkdir()
     (tmp_path / "d2" / "out").symlink_to(tmp_path / "d1" / "out", target_is_directory=True)
     r = main_cli("batch", "convert", str(a), str(b), "-o", "{parent}/out/{stem}.trc", *FROM_UNITS, "--jobs", "1")
@@ -165,7 +157,7 @@ def test_two_takes_planned_to_one_file_through_a_symlinked_folder_are_refused(tm
 # ---- 4. one run at a time on a manifest ---------------------------------------------------------
 
 def test_a_batch_on_a_manifest_another_run_holds_exits_1_at_once_and_writes_nothing(tmp_path):
-    _takes(tmp_path / "in", "a.bvh")
+    bvh_takes(tmp_path / "in", ["a.bvh"])
     out = tmp_path / "out"
     out.mkdir()
     manifest = out / mf.NAME
@@ -184,7 +176,7 @@ def test_a_batch_on_a_manifest_another_run_holds_exits_1_at_once_and_writes_noth
 
 def test_two_batches_at_once_on_one_manifest_the_second_stops_and_the_first_s_manifest_is_right(tmp_path):
     n = 8
-    _takes(tmp_path / "in", *(f"t{i}.bvh" for i in range(n)), frames=300)
+    bvh_takes(tmp_path / "in", [f"t{i}.bvh" for i in range(n)], frames=300)
     out = tmp_path / "out"
     args = ["batch", "convert", str(tmp_path / "in" / "*.bvh"), "-o", str(out / "{stem}.trc"), *FROM_UNITS,
             "--jobs", "1"]
@@ -214,7 +206,7 @@ def test_two_batches_at_once_on_one_manifest_the_second_stops_and_the_first_s_ma
 # ---- 16. a template's format specs ------------------------------------------------------------------
 
 def test_a_template_whose_format_spec_or_conversion_cannot_name_a_file_is_exit_2_at_once(tmp_path):
-    _takes(tmp_path / "in", "a.bvh")
+    bvh_takes(tmp_path / "in", ["a.bvh"])
     for field in ("{stem:d}", "{stem!z}", "{stem:,}", "{stem:=9}", "{stem:{ext}}"):
         r = _batch(str(tmp_path / "in" / "*.bvh"), "-o", str(tmp_path / "o" / f"{field}.trc"))
         assert r.returncode == 2, (field, r.stderr)
@@ -227,7 +219,7 @@ def test_a_template_whose_format_spec_or_conversion_cannot_name_a_file_is_exit_2
 # ---- 17. a damaged manifest -------------------------------------------------------------------
 
 def test_a_manifest_line_cut_inside_a_multibyte_character_is_ignored_and_the_run_resumes(tmp_path):
-    _takes(tmp_path / "in", "wälk.bvh", "läuf.bvh")
+    bvh_takes(tmp_path / "in", ["wälk.bvh", "läuf.bvh"])
     pattern, out = str(tmp_path / "in" / "*.bvh"), tmp_path / "out"
     template, manifest = str(out / "{stem}.trc"), out / mf.NAME
     assert _batch(pattern, "-o", template).returncode == 0
@@ -265,7 +257,7 @@ def test_a_record_appended_after_a_torn_line_starts_a_line_of_its_own(tmp_path):
 # ---- 22. bounded names, bounded manifest lines ----------------------------------------------------
 
 def test_a_template_naming_a_path_no_file_system_takes_is_refused_without_building_it(tmp_path):
-    _takes(tmp_path / "in", "a.bvh")
+    bvh_takes(tmp_path / "in", ["a.bvh"])
     pattern = str(tmp_path / "in" / "*.bvh")
     with memory.traced() as mem:
         r = _batch(pattern, "-o", str(tmp_path / "o" / "{stem:>5000000}.trc"))
@@ -334,7 +326,7 @@ def test_a_manifest_replaced_between_its_open_and_its_lock_is_opened_again(tmp_p
 # ---- red team: what else a run reads, and a manifest that is no file ----------------------------
 
 def test_an_output_that_is_the_from_list_file_is_refused_even_with_force(tmp_path):
-    src = _takes(tmp_path / "in", "a.bvh")[0]
+    src = bvh_takes(tmp_path / "in", ["a.bvh"])[0]
     listing = tmp_path / "in" / "a.trc"  # the list, named as a's output would be
     listing.write_text(f"{src}\n")
     r = main_cli("batch", "convert", "--from-list", str(listing), "-o", str(tmp_path / "in" / "{stem}.trc"),
@@ -369,7 +361,7 @@ def test_a_manifest_that_is_the_motion_file_of_an_asf_input_is_refused(tmp_path)
 
 def test_an_output_that_another_take_reads_beside_its_input_is_refused(tmp_path):
     asf, amc = _asf_amc(tmp_path / "d")
-    bvh = _takes(tmp_path / "d", "walk.bvh")[0]  # its output, d/walk.amc, is what the ASF take reads
+    bvh = bvh_takes(tmp_path / "d", ["walk.bvh"])[0]  # its output, d/walk.amc, is what the ASF take reads
     before = _snapshot(tmp_path / "d")
     # (--to trc: a TRC under any name) today both takes run, and the second replaces walk.amc
     r = main_cli("batch", "convert", f"{asf}?motion={amc}", str(bvh), "-o", str(tmp_path / "d" / "{stem}.amc"),
@@ -381,7 +373,7 @@ def test_an_output_that_another_take_reads_beside_its_input_is_refused(tmp_path)
 
 
 def test_a_manifest_that_is_a_fifo_a_device_or_a_folder_is_refused_without_blocking(tmp_path):
-    src = _takes(tmp_path / "in", "a.bvh")[0]
+    src = bvh_takes(tmp_path / "in", ["a.bvh"])[0]
     fifo = tmp_path / "fifo"
     os.mkfifo(fifo)
     (tmp_path / "folder").mkdir()
@@ -398,7 +390,7 @@ def test_a_manifest_that_is_a_fifo_a_device_or_a_folder_is_refused_without_block
 def test_a_field_that_leads_out_of_the_folder_the_template_names_is_refused(tmp_path, monkeypatch):
     # '../in/*/../../*.bvh' finds ../a.bvh with {relpath} '../a': 'out/{relpath}.trc' would write
     # ./a.trc, outside out/; an input '../a.bvh' in 'out/{parent}/{stem}.trc' leaves out/ as well
-    _takes(tmp_path, "a.bvh")
+    bvh_takes(tmp_path, ["a.bvh"])
     (tmp_path / "in" / "x").mkdir(parents=True)
     (tmp_path / "w").mkdir()
     monkeypatch.chdir(tmp_path / "w")
@@ -430,7 +422,7 @@ def test_the_encoders_log_folder_of_a_take_is_named_for_it_and_removed_with_its_
 
 
 def test_a_from_list_file_is_read_as_names_and_bounded(tmp_path):
-    src = _takes(tmp_path / "in", "a.bvh")[0]
+    src = bvh_takes(tmp_path / "in", ["a.bvh"])[0]
     odd = tmp_path / "in" / os.fsdecode(b"caf\xe9.bvh")  # a Latin-1 name: no UTF-8, yet a file
     odd.write_bytes(src.read_bytes())
     listing = tmp_path / "todo.txt"
@@ -460,7 +452,7 @@ def test_a_from_list_file_is_read_as_names_and_bounded(tmp_path):
 def test_a_manifest_that_cannot_be_written_is_one_line_naming_it(tmp_path):
     from tests.support.disks import small_disk
 
-    src = _takes(tmp_path / "in", "a.bvh")[0]
+    src = bvh_takes(tmp_path / "in", ["a.bvh"])[0]
     with small_disk(tmp_path / "disk", "64k") as disk:
         fd = os.open(disk / "filler", os.O_WRONLY | os.O_CREAT)  # the disk full, to the last byte
         with contextlib.suppress(OSError):
@@ -478,7 +470,7 @@ def test_a_manifest_that_cannot_be_written_is_one_line_naming_it(tmp_path):
 def test_a_manifest_that_is_the_folder_of_an_output_or_inside_one_is_refused_writing_nothing(tmp_path):
     # --manifest out for 'out/{stem}.trc': the manifest was made as a file 'out', then the run
     # failed to make its output folder ('File exists', exit 1), the stray file left behind
-    src = _takes(tmp_path / "in", "a.bvh")[0]
+    src = bvh_takes(tmp_path / "in", ["a.bvh"])[0]
     for template, manifest in (("out/{stem}.trc", "out"), ("{stem}", "a/m.jsonl")):
         r = main_cli("batch", "convert", str(src), "-o", str(tmp_path / "w" / template), "--to", "trc", *FROM_UNITS,
                      "--jobs", "1", "--manifest", str(tmp_path / "w" / manifest))

@@ -21,7 +21,7 @@ from mocapctl.files import atomic_output
 from tests.support.batchruns import (batch_in_background, connect_client, temporaries, wait_until,
                                      worker_processes)
 from tests.support.cli import main_cli, run_mocapctl
-from tests.support.takes import cmu_like_bvh
+from tests.support.takes import bvh_takes
 
 pytest.importorskip("distributed")
 
@@ -29,14 +29,6 @@ FROM_UNITS = ["--from-units", "cm"]
 MANIFEST = "mocapctl-batch.jsonl"
 
 
-def _takes(folder: Path, names, frames: int = 40) -> list[Path]:
-    folder.mkdir(parents=True, exist_ok=True)
-    paths = []
-    for i, name in enumerate(names):
-        p = folder / name
-        p.write_bytes(cmu_like_bvh(frames=frames, seed=i))
-        paths.append(p)
-    return paths
 
 
 def _hanging_input(folder: Path, name: str) -> Path:
@@ -120,7 +112,7 @@ def test_a_take_over_its_time_limit_has_its_worker_restarted_and_the_cluster_goe
 # ---- 16: a --scheduler that is not one -----------------------------------------------------------
 
 def test_a_scheduler_address_that_is_not_one_is_usage_exit_2_at_once(tmp_path):
-    _takes(tmp_path / "in", ["a.bvh"])
+    bvh_takes(tmp_path / "in", ["a.bvh"], frames=40)
     for address in ("foo", "tcp://127.0.0.1:99999", "http://127.0.0.1:8786", "tcp://:8786"):
         start = time.monotonic()
         r = run_mocapctl("batch", "convert", str(tmp_path / "in" / "*.bvh"), "-o", str(tmp_path / "o" / "{stem}.trc"),
@@ -135,7 +127,7 @@ def test_a_scheduler_address_that_is_not_one_is_usage_exit_2_at_once(tmp_path):
 def test_a_scheduler_whose_host_is_no_host_name_or_ipv6_address_is_usage_exit_2(tmp_path):
     # a label longer than 63 bytes or an empty one, which the IDNA codec refuses, and brackets
     # that hold no IPv6 address: a usage error, never an internal error or a lookup
-    _takes(tmp_path / "in", ["a.bvh"])
+    bvh_takes(tmp_path / "in", ["a.bvh"], frames=40)
     for address in ("tcp://" + "a" * 70 + ".example:8786", "tcp://a..b:8786", "tls://[:]:8786", "[::g]:8786"):
         r = main_cli("batch", "convert", str(tmp_path / "in" / "*.bvh"), "-o", str(tmp_path / "o" / "{stem}.trc"),
                      *FROM_UNITS, "--scheduler", address)
@@ -146,7 +138,7 @@ def test_a_scheduler_whose_host_is_no_host_name_or_ipv6_address_is_usage_exit_2(
 
 
 def test_a_scheduler_where_nothing_listens_fails_in_seconds_with_one_line_before_any_take_runs(tmp_path):
-    _takes(tmp_path / "in", ["a.bvh", "b.bvh"])
+    bvh_takes(tmp_path / "in", ["a.bvh", "b.bvh"], frames=40)
     address = f"tcp://127.0.0.1:{_free_port()}"
     start = time.monotonic()
     r = run_mocapctl("batch", "convert", str(tmp_path / "in" / "*.bvh"), "-o", str(tmp_path / "o" / "{stem}.trc"),
@@ -163,7 +155,7 @@ def test_a_scheduler_where_nothing_listens_fails_in_seconds_with_one_line_before
 def test_a_take_that_hangs_in_the_batch_process_fails_after_take_timeout_and_the_rest_run(tmp_path):
     """--jobs 1: every take runs in the batch process itself (here the hanging one first)."""
     src = tmp_path / "in"
-    _takes(src, ["b.bvh"])
+    bvh_takes(src, ["b.bvh"], frames=40)
     hang = _hanging_input(src, "a.bvh")
     out = tmp_path / "out"
     start = time.monotonic()
@@ -178,7 +170,7 @@ def test_a_take_that_hangs_in_the_batch_process_fails_after_take_timeout_and_the
 
 
 def test_take_timeout_is_a_finite_number_of_seconds_or_usage_exit_2(tmp_path):
-    _takes(tmp_path / "in", ["a.bvh"])
+    bvh_takes(tmp_path / "in", ["a.bvh"], frames=40)
     for value in ("nan", "inf", "1e300", "-1"):
         r = main_cli("batch", "convert", str(tmp_path / "in" / "a.bvh"), "-o", str(tmp_path / "o" / "{stem}.trc"),
                      *FROM_UNITS, "--jobs", "1", "--take-timeout", value)
@@ -188,7 +180,7 @@ def test_take_timeout_is_a_finite_number_of_seconds_or_usage_exit_2(tmp_path):
 
 def test_a_take_that_hangs_in_a_worker_fails_after_take_timeout_and_the_rest_run(tmp_path):
     src = tmp_path / "in"
-    _takes(src, ["a.bvh", "c.bvh", "d.bvh", "e.bvh"])  # a: the first take, in the batch process
+    bvh_takes(src, ["a.bvh", "c.bvh", "d.bvh", "e.bvh"], frames=40)  # a: the first take, in the batch process
     hang = _hanging_input(src, "b.bvh")                  # b: in a worker, as c, d and e
     out = tmp_path / "out"
     inputs = [str(src / n) for n in ("a.bvh", "b.bvh", "c.bvh", "d.bvh", "e.bvh")]
@@ -206,7 +198,7 @@ def test_a_take_that_hangs_in_a_worker_fails_after_take_timeout_and_the_rest_run
 
 def test_one_sigterm_stops_a_batch_whose_take_hangs_promptly_with_its_manifest_and_no_temporary(tmp_path):
     src = tmp_path / "in"
-    _takes(src, ["a.bvh", "c.bvh"])
+    bvh_takes(src, ["a.bvh", "c.bvh"], frames=40)
     hang = _hanging_input(src, "b.bvh")
     out = tmp_path / "out"
     with batch_in_background("batch", "convert", str(src / "a.bvh"), str(hang), str(src / "c.bvh"),
@@ -231,8 +223,8 @@ def test_one_sigterm_stops_a_batch_whose_take_hangs_promptly_with_its_manifest_a
 
 def test_a_worker_killed_mid_take_has_its_take_retried_right_and_leaves_no_temporary(tmp_path):
     src = tmp_path / "in"
-    _takes(src, ["a.bvh"])
-    big = _takes(tmp_path / "big", ["b.bvh"], frames=12000)[0]
+    bvh_takes(src, ["a.bvh"], frames=40)
+    big = bvh_takes(tmp_path / "big", ["b.bvh"], frames=12000)[0]
     (src / "b.bvh").write_bytes(big.read_bytes())
     expected = tmp_path / "single.trc"
     assert main_cli("convert", str(big), str(expected), *FROM_UNITS).returncode == 0
@@ -287,7 +279,7 @@ def test_a_run_removes_the_temporaries_of_its_own_takes_by_name_and_no_other(tmp
 
 def test_a_sigterm_while_the_local_cluster_starts_stops_the_run_with_no_dask_traceback(tmp_path):
     src = tmp_path / "in"
-    _takes(src, [f"t{i}.bvh" for i in range(6)])
+    bvh_takes(src, [f"t{i}.bvh" for i in range(6)], frames=40)
     out = tmp_path / "out"
     with batch_in_background("batch", "convert", str(src / "*.bvh"), "-o", str(out / "{stem}.trc"), *FROM_UNITS,
                              "--jobs", "2") as proc:
@@ -311,7 +303,7 @@ def test_the_local_cluster_works_in_a_folder_of_its_own_not_a_shared_dask_scratc
     shared.mkdir(parents=True)
     shared.chmod(0o777)
     src = tmp_path / "in"
-    _takes(src, ["a.bvh", "b.bvh", "c.bvh"])
+    bvh_takes(src, ["a.bvh", "b.bvh", "c.bvh"], frames=40)
     out = tmp_path / "out"
     r = run_mocapctl("batch", "convert", str(src / "*.bvh"), "-o", str(out / "{stem}.trc"), *FROM_UNITS,
                      "--jobs", "2", timeout=180, env_extra={"TMPDIR": str(tmp)})
@@ -324,7 +316,7 @@ def test_a_scheduler_address_where_something_listens_and_never_answers_fails_in_
     # it passed the plain connect, then Dask's Client waited on it forever (its timeout did not hold)
     import threading
 
-    _takes(tmp_path / "in", ["a.bvh"])
+    bvh_takes(tmp_path / "in", ["a.bvh"], frames=40)
     server = socket.create_server(("127.0.0.1", 0))
     held, stop = [], threading.Event()
 

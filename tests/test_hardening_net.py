@@ -37,6 +37,15 @@ def _records(stdout: bytes) -> list[dict]:
     return [orjson.loads(raw) for raw in stdout.splitlines()]
 
 
+def timed_capture(run, url: str, **options):
+    """``capture --device URL`` by ``run`` (``main_cli`` in this process, ``run_mocapctl`` in
+    another, with its ``options``): its result, its one stderr line and the seconds it took."""
+    started = time.monotonic()
+    r = run("capture", "--device", url, **options)
+    took = time.monotonic() - started
+    return r, _one_line(r.stderr), took
+
+
 # ------------------------------------------------------------------ 12: stalls and endless lines
 
 def test_a_tcp_server_that_stalls_mid_line_ends_the_capture_as_truncated_after_the_timeout():
@@ -45,10 +54,7 @@ def test_a_tcp_server_that_stalls_mid_line_ends_the_capture_as_truncated_after_t
         stall(stop)
 
     with scripted_server(script) as server:
-        started = time.monotonic()
-        r = run_mocapctl("capture", "--device", server.url(query="timeout=0.5"), timeout=60)
-        took = time.monotonic() - started
-    err = _one_line(r.stderr)
+        r, err, took = timed_capture(run_mocapctl, server.url(query="timeout=0.5"), timeout=60)
     assert r.returncode == 1, err
     assert err == (f"mocapctl: error: {server.url()}:6: stream truncated after 5 frames (the server "
                    "stalled in the middle of a record: the rest did not come within 0.5 s (the "
@@ -75,10 +81,7 @@ def test_a_ws_server_that_stalls_mid_message_ends_the_capture_as_truncated_after
         stall(stop)
 
     with scripted_server(script) as server:
-        started = time.monotonic()
-        r = run_mocapctl("capture", "--device", server.url("ws", "timeout=0.5"), timeout=60)
-        took = time.monotonic() - started
-    err = _one_line(r.stderr)
+        r, err, took = timed_capture(run_mocapctl, server.url("ws", "timeout=0.5"), timeout=60)
     assert r.returncode == 1, err
     assert err == (f"mocapctl: error: {server.url('ws')}:4: stream truncated after 3 frames (the "
                    "server stalled in the middle of a record: the rest did not come within 0.5 s "
@@ -122,10 +125,7 @@ def test_a_server_quiet_between_records_for_longer_than_the_timeout_is_waited_on
 @pytest.mark.parametrize("scheme", ["tcp", "ws"])
 def test_with_idle_a_server_that_sends_nothing_for_that_long_ends_the_capture_as_truncated(scheme):
     with _QUIET[scheme](30.0) as server:
-        started = time.monotonic()
-        r = run_mocapctl("capture", "--device", server.url(scheme, "timeout=5&idle=0.5"), timeout=60)
-        took = time.monotonic() - started
-    err = _one_line(r.stderr)
+        r, err, took = timed_capture(run_mocapctl, server.url(scheme, "timeout=5&idle=0.5"), timeout=60)
     assert r.returncode == 1, err
     assert err == (f"mocapctl: error: {server.url(scheme)}:4: stream truncated after 3 frames (the "
                    "server sent nothing for 0.5 s (the device's idle limit))")
@@ -282,10 +282,7 @@ def test_a_ws_server_that_answers_no_ping_ends_the_capture_as_truncated_in_one_l
         stall(stop)
 
     with scripted_server(script) as server:
-        started = time.monotonic()
-        r = main_cli("capture", "--device", server.url("ws", "timeout=5"))
-        took = time.monotonic() - started
-    err = _one_line(r.stderr)
+        r, err, took = timed_capture(main_cli, server.url("ws", "timeout=5"))
     assert r.returncode == 1, err
     assert err == (f"mocapctl: error: {server.url('ws')}:3: stream truncated after 2 frames (the "
                    "server answered no ping for 0.5 s: the connection is lost)")
@@ -307,11 +304,8 @@ def test_a_stalled_tcp_server_is_timed_out_when_the_devices_socket_is_numbered_p
         stall(stop)
 
     with scripted_server(script) as server:
-        started = time.monotonic()
-        r = run_mocapctl("capture", "--device", server.url("tcp", "timeout=0.5"), timeout=20,
-                         preexec_fn=crowd, close_fds=False)
-        took = time.monotonic() - started
-    err = _one_line(r.stderr)
+        r, err, took = timed_capture(run_mocapctl, server.url("tcp", "timeout=0.5"), timeout=20,
+                                     preexec_fn=crowd, close_fds=False)
     assert r.returncode == 1, err
     assert "the server stalled in the middle of a record" in err, err
     assert took < 15
@@ -483,10 +477,7 @@ def test_a_websocket_message_over_the_line_limit_is_refused_before_it_has_arrive
         ws.send(fragments())
 
     with ws_server(handler) as server:
-        started = time.monotonic()
-        r = main_cli("capture", "--device", server.url("ws", "timeout=30"))
-        took = time.monotonic() - started
-    err = _one_line(r.stderr)
+        r, err, took = timed_capture(main_cli, server.url("ws", "timeout=30"))
     assert r.returncode == 2, err
     assert err == (f"mocapctl: error: {server.url('ws')}:3: message longer than 65536 bytes (the "
                    "limit; set $MOCAPCTL_MAX_LINE_BYTES to raise it)")
@@ -509,10 +500,7 @@ def test_a_websocket_message_declared_larger_than_the_limit_is_refused_at_its_he
         stall(stop)
 
     with scripted_server(script) as server:
-        started = time.monotonic()
-        r = main_cli("capture", "--device", server.url("ws", "timeout=30"))
-        took = time.monotonic() - started
-    err = _one_line(r.stderr)
+        r, err, took = timed_capture(main_cli, server.url("ws", "timeout=30"))
     assert r.returncode == 2, err
     assert err.startswith(f"mocapctl: error: {server.url('ws')}:3: message longer than 1048576 bytes")
     assert took < 20
@@ -570,10 +558,7 @@ _WS_REFUSED = {
 def test_a_websocket_message_websockets_or_the_reader_refuses_is_bad_input_naming_its_line(message):
     raw, why = _WS_REFUSED[message]
     with scripted_server(_ws_after_two_frames(raw)) as server:
-        started = time.monotonic()
-        r = main_cli("capture", "--device", server.url("ws", "timeout=10"))
-        took = time.monotonic() - started
-    err = _one_line(r.stderr)
+        r, err, took = timed_capture(main_cli, server.url("ws", "timeout=10"))
     assert r.returncode == 2, err
     assert err.startswith(f"mocapctl: error: {server.url('ws')}:4: {why}"), err
     assert took < 10  # not the 20 s of a ping's timeout that the refusing client waited out

@@ -30,7 +30,6 @@ file and line, and is gone when the run rewrites the file.
 
 from __future__ import annotations
 
-import contextlib
 import errno
 import fcntl
 import json
@@ -42,6 +41,7 @@ from dataclasses import dataclass, field
 from formats.errors import quote
 from mocapctl import __version__
 from mocapctl.batch.errors import BatchError, BatchUsageError
+from mocapctl.files import atomic_output, naming
 
 NAME = "mocapctl-batch.jsonl"
 STATUSES = ("done", "skipped", "failed")
@@ -207,17 +207,6 @@ def line(rec: dict) -> bytes:
     return data
 
 
-@contextlib.contextmanager
-def _naming(path: str):
-    """An OSError that names no file (a write's ENOSPC, an fdopen's EINVAL) is made to name the manifest."""
-    try:
-        yield
-    except OSError as e:
-        if e.filename is None:
-            e.filename = path
-        raise
-
-
 class Manifest:
     """A run's manifest: :meth:`open` locks it and reads it, :meth:`append` adds records as
     they come, :meth:`compact` rewrites it at the end (and lets the lock go)."""
@@ -231,7 +220,7 @@ class Manifest:
     def open(self) -> dict[str, dict]:
         """Take the manifest's lock (ManifestLockedError when another run holds it), read it,
         cut off a torn last line: the latest record of each output."""
-        with _naming(self.path):
+        with naming(self.path):
             return self._open()
 
     def _open(self) -> dict[str, dict]:
@@ -295,7 +284,7 @@ class Manifest:
     def append(self, rec: dict) -> None:
         if self._fp is None:
             self.open()
-        with _naming(self.path):
+        with naming(self.path):
             self._fp.write(line(rec))
             self._fp.flush()
         self.latest[key(rec["output"])] = rec
@@ -303,10 +292,8 @@ class Manifest:
     def compact(self, order: list[str]) -> None:
         """Rewrite the file atomically: the latest record of each output, those of ``order``
         (outputs) first in that order, then any other outputs it held."""
-        from mocapctl.files import atomic_output
-
         if self._fp is not None:
-            with _naming(self.path):
+            with naming(self.path):
                 self._fp.flush()
         try:
             records = load(self.path)
@@ -323,5 +310,5 @@ class Manifest:
     def close(self) -> None:
         if self._fp is not None:
             fp, self._fp = self._fp, None
-            with _naming(self.path):
+            with naming(self.path):
                 fp.close()  # and the lock with it

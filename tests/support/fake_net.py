@@ -148,9 +148,6 @@ def ws_server(handler: Callable[[object, threading.Event], None]) -> Iterator[Sc
 
 def websocket_accept(request: bytes) -> str:
     """The Sec-WebSocket-Accept a correct server answers ``request`` with (RFC 6455)."""
-    import base64
-    import hashlib
-
     for header in request.split(b"\r\n"):
         name, _, value = header.partition(b":")
         if name.strip().lower() == b"sec-websocket-key":

@@ -130,6 +130,21 @@ def cmu_like_bvh(frames: int = 2700, seed: int = 0, rate: float = 120.0) -> byte
     return bvh.dumps(cmu_like_motion(frames, seed, rate), precision=6).encode()
 
 
+def bvh_takes(folder, names, frames: int = 5) -> list:
+    """Write a CMU-shaped take of ``frames`` frames (a seed each) as each of ``names`` in
+    ``folder`` (made if need be): a library for a batch to run over. Their paths."""
+    from pathlib import Path
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for i, name in enumerate(names):
+        p = folder / name
+        p.write_bytes(cmu_like_bvh(frames=frames, seed=i))
+        paths.append(p)
+    return paths
+
+
 def declared_z_up(motion):
     """``motion`` (Y up, +Z forward) re-expressed in a Z-up lab's axes (-Y forward) and declared
     so: offsets, rotation channels and position channels turned; the same figure in the world."""
