@@ -230,3 +230,40 @@ def held() -> Iterator[None]:
     finally:
         if hold:
             signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+class TimeLimit(BaseException):
+    """A block ran past its :func:`time_limit` (a BaseException, as KeyboardInterrupt
+    is: the command's cleanup runs, its ``except Exception`` does not keep it)."""
+
+
+@contextlib.contextmanager
+def time_limit(seconds: float) -> Iterator[None]:
+    """Raise :class:`TimeLimit` in this (the main) thread after ``seconds``: a watchdog
+    thread sends it SIGVTALRM, which no command uses and which interrupts a blocking call
+    (an ``open`` of a FIFO no one writes). Off the main thread, or 0: no limit. ``mocapctl
+    batch`` bounds a take in its own process with it, and a scheduler's answer."""
+    if not seconds or threading.current_thread() is not threading.main_thread() \
+            or not hasattr(signal, "pthread_kill"):
+        yield
+        return
+    armed = [True]
+
+    def on_signal(_signum, _frame):
+        if armed[0]:
+            armed[0] = False
+            raise TimeLimit()
+
+    main = threading.main_thread().ident
+    previous = signal.signal(signal.SIGVTALRM, on_signal)
+    timer = threading.Timer(seconds, signal.pthread_kill, (main, signal.SIGVTALRM))
+    timer.daemon = True
+    timer.start()
+    try:
+        yield
+    finally:
+        armed[0] = False
+        timer.cancel()
+        timer.join()
+        # never back to the default action (which kills) while a late signal may be pending
+        signal.signal(signal.SIGVTALRM, previous if callable(previous) else signal.SIG_IGN)

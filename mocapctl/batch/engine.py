@@ -179,15 +179,13 @@ def _client(distributed, address: str):
 
 
 def _connect(distributed, scheduler: str):
-    from mocapctl.batch.runner import TakeTimeout, _time_limit
-
     probe(scheduler)
     try:
         # Dask's own timeout does not hold for a peer that accepts and never answers (it
         # waited forever): the whole connect is bounded here
-        with _time_limit(ANSWER_TIMEOUT):
+        with signals.time_limit(ANSWER_TIMEOUT):
             client = _client(distributed, scheduler)
-    except TakeTimeout:
+    except signals.TimeLimit:
         raise BatchError(f"cannot connect to the Dask scheduler at {scheduler}: something listens there "
                          f"but did not answer as a Dask scheduler within {ANSWER_TIMEOUT:g} s") from None
     except TypeError as e:  # Dask's word for a tls:// address with no TLS configured

@@ -24,7 +24,7 @@ second Ctrl-C abandons them), and the manifest resumes. SIGTERM (and every
 other stopping signal) abandons them at once.
 
 A take has ``take_timeout`` seconds (in a worker: the worker process is
-restarted under it; in this process: :class:`TakeTimeout` is raised in it);
+restarted under it; in this process: :class:`mocapctl.signals.TimeLimit` is raised in it);
 over the limit it is failed and the run goes on. Every take's temporaries
 are tagged with the run and the take (:func:`mocapctl.files.tagged_temporaries`),
 so those a killed or abandoned take left are removed by name, and no other.
@@ -106,42 +106,6 @@ def run_take(spec: str, argv: list[str], tag: str = "") -> dict:
             "notes": [printable(line) for line in notes.getvalue().splitlines() if line.strip()]}
 
 
-class TakeTimeout(BaseException):
-    """A take in this process ran past its time limit (a BaseException, as KeyboardInterrupt
-    is: the command's cleanup runs, its ``except Exception`` does not keep it)."""
-
-
-@contextlib.contextmanager
-def _time_limit(seconds: float):
-    """Raise :class:`TakeTimeout` in this (the main) thread after ``seconds``: a watchdog
-    thread sends it SIGVTALRM, which no command uses and which interrupts a blocking call
-    (an ``open`` of a FIFO no one writes). Off the main thread, or 0: no limit."""
-    if not seconds or threading.current_thread() is not threading.main_thread() \
-            or not hasattr(signal, "pthread_kill"):
-        yield
-        return
-    armed = [True]
-
-    def on_signal(_signum, _frame):
-        if armed[0]:
-            armed[0] = False
-            raise TakeTimeout()
-
-    main = threading.main_thread().ident
-    previous = signal.signal(signal.SIGVTALRM, on_signal)
-    timer = threading.Timer(seconds, signal.pthread_kill, (main, signal.SIGVTALRM))
-    timer.daemon = True
-    timer.start()
-    try:
-        yield
-    finally:
-        armed[0] = False
-        timer.cancel()
-        timer.join()
-        # never back to the default action (which kills) while a late signal may be pending
-        signal.signal(signal.SIGVTALRM, previous if callable(previous) else signal.SIG_IGN)
-
-
 def _over_time(limit: float, seconds: float) -> dict:
     return {"code": 1, "error": f"stopped: the take ran longer than {limit:g} s (--take-timeout)",
             "seconds": seconds, "notes": []}
@@ -151,9 +115,9 @@ def run_here(spec: str, argv: list[str], tag: str, limit: float) -> dict:
     """:func:`run_take` in this process, stopped after ``limit`` seconds (0: no limit)."""
     start = time.perf_counter()
     try:
-        with _time_limit(limit):
+        with signals.time_limit(limit):
             return run_take(spec, argv, tag)
-    except TakeTimeout:
+    except signals.TimeLimit:
         return _over_time(limit, time.perf_counter() - start)
 
 
