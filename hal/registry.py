@@ -23,6 +23,7 @@ an unknown or malformed option lists the valid ones; a missing file names it.
 from __future__ import annotations
 
 import importlib
+import ipaddress
 import socket
 from dataclasses import dataclass
 from urllib.parse import parse_qsl, unquote
@@ -171,6 +172,10 @@ def split_host_port(text: str, what: str = "device", default_port: int | None = 
             host, port = rest, None
     if not host:
         raise DeviceError(f"{what} {text!r}: expected HOST:PORT (for example 127.0.0.1:7000)")
+    if not is_host(host, bracketed=rest.startswith("[")):
+        from formats.errors import quote
+
+        raise DeviceError(f"{what} {text!r}: {quote(host)} is no host name or address")
     if port in (None, ""):
         if default_port is None:
             raise DeviceError(f"{what} {text!r}: no port (expected HOST:PORT, for example {host}:7000)")
@@ -178,6 +183,23 @@ def split_host_port(text: str, what: str = "device", default_port: int | None = 
     if not port.isdigit() or not 0 <= int(port) <= 65535:
         raise DeviceError(f"{what} {text!r}: port {port!r} is not a number from 0 to 65535")
     return host, int(port)
+
+
+def is_host(host: str, bracketed: bool = False) -> bool:
+    """``host`` is one the resolver takes: an IPv6 address (``bracketed``: it was in ``[...]``),
+    or a name or IPv4 address IDNA encodes (no empty label, none over 63 bytes: ``a..b`` made
+    socket's lookup raise UnicodeError, an internal error)."""
+    if bracketed or ":" in host:
+        try:
+            ipaddress.IPv6Address(host.split("%", 1)[0])
+        except ValueError:
+            return False
+        return True
+    try:
+        host.encode("idna")
+    except UnicodeError:
+        return False
+    return True
 
 
 def resolve(host: str, port: int, kind: int = socket.SOCK_DGRAM) -> tuple[int, tuple]:

@@ -185,6 +185,29 @@ def test_a_view_host_that_does_not_resolve_says_so():
                                   "'nonexistent.invalid' does not resolve (")
 
 
+@pytest.mark.parametrize("scheme", ["tcp", "ws"])
+def test_a_device_name_that_does_not_resolve_says_so_as_the_servers_do(scheme):
+    """Before: 'cannot connect (Name or service not known)', where serve and the VMC endpoints
+    said "the name ... does not resolve"."""
+    r = main_cli("capture", "--device", f"{scheme}://nonexistent.invalid:1")
+    assert r.returncode == 1
+    assert one_line(r).startswith(f"mocapctl: error: {scheme}://nonexistent.invalid:1: the name "
+                                  "'nonexistent.invalid' does not resolve (")
+
+
+@pytest.mark.parametrize("args", [("capture", "--device", "tcp://a..b:1"), ("capture", "--device", "ws://a..b:1"),
+                                  ("capture", "--device", "vmc://a..b:39539"), ("capture", "--device", "tcp://[::g]:1"),
+                                  ("serve", WALK, "--listen", "tcp://a..b:0"), ("view", WALK, "--host", "a..b")],
+                         ids=["tcp", "ws", "vmc", "tcp-ipv6", "serve", "view"])
+def test_a_host_that_is_no_host_name_is_usage_exit_2(args):
+    """'a..b' (an empty label) made the resolver's IDNA codec raise UnicodeError: an internal
+    error in every command that takes a host (hal.registry.is_host, as batch's --scheduler)."""
+    r = main_cli(*args)
+    assert r.returncode == 2, r.stderr
+    line = r.stderr.decode().strip().splitlines()[-1]
+    assert "is no host name or address" in line and "internal error" not in r.stderr.decode(), r.stderr
+
+
 # ------------------------------------------------------------------ issue 23: nothing but our one line
 
 @pytest.mark.parametrize("name", ["v.mp4", "v.gif"])

@@ -59,7 +59,7 @@ from formats.stream import channels_array, header_to_record, positions_array
 from formats.stream.codec import max_line_bytes, wait_readable
 from hal.device import Device, Option, Setup
 from hal.errors import DeviceUnavailableError
-from hal.registry import split_host_port
+from hal.registry import split_host_port, unresolved
 
 BACKOFF_FIRST = 0.5  # seconds before the first reconnect attempt
 BACKOFF_MAX = 8.0  # the longest wait between attempts
@@ -308,6 +308,8 @@ class NetDevice(Device):
         """Connect and read the header; DeviceUnavailableError if nobody answers in time."""
         try:
             lines = self._connect_lines(timeout)
+        except socket.gaierror as e:  # the one phrase for it (serve's, the VMC endpoints')
+            raise DeviceUnavailableError(f"{self.address}: {unresolved(self.host, e)}") from None
         except (OSError, TimeoutError) as e:
             raise DeviceUnavailableError(f"{self.address}: cannot connect ({e.strerror or e})") from None
         try:

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import contextlib
-import ipaddress
 import logging
 import os
 import re
@@ -30,6 +29,7 @@ import tempfile
 from dataclasses import dataclass, field
 from typing import Iterator
 
+from hal.registry import is_host
 from mocapctl import signals
 from mocapctl.batch.errors import BatchError, BatchUsageError, MissingEngineError
 
@@ -48,26 +48,11 @@ def check_scheduler(address: str) -> tuple[str, int]:
     """(host, port) of a ``--scheduler`` address, ``tcp://HOST:PORT``, ``tls://HOST:PORT`` or
     ``HOST:PORT`` (tcp, as Dask reads it); BatchUsageError (exit 2) for anything else."""
     m = _ADDRESS.fullmatch(address)
-    if m is None or not 0 < int(m["port"]) < 65536 or not _is_host(m["host"]):
+    host = m["host"].strip("[]") if m else ""
+    if m is None or not 0 < int(m["port"]) < 65536 or not is_host(host, bracketed=m["host"].startswith("[")):
         raise BatchUsageError(f"--scheduler {address!r} is not a Dask scheduler's address "
                               "(tcp://HOST:PORT or tls://HOST:PORT)")
-    return m["host"].strip("[]"), int(m["port"])
-
-
-def _is_host(host: str) -> bool:
-    """A host name the resolver takes (IDNA: no empty label, none over 63 bytes) or, in
-    brackets, an IPv6 address."""
-    if host.startswith("["):
-        try:
-            ipaddress.IPv6Address(host[1:-1])
-        except ValueError:
-            return False
-        return True
-    try:
-        host.encode("idna")
-    except UnicodeError:
-        return False
-    return True
+    return host, int(m["port"])
 
 
 def probe(address: str) -> None:

@@ -7,11 +7,20 @@ import click
 from formats.conventions import AXES  # light: no numpy
 
 
+def _host(value: str) -> str:
+    """``--host``: '' (every address) or a host the resolver takes (hal.registry.is_host)."""
+    from hal.registry import is_host
+
+    if value and not is_host(value.strip("[]"), bracketed=value.startswith("[")):
+        raise click.BadParameter(f"{value!r} is no host name or address")
+    return value
+
+
 @click.command("view")
 @click.argument("input", metavar="INPUT")
 @click.option("--port", type=click.IntRange(0, 65535), default=0, show_default=True,
               help="Port to listen on (0: a free one).")
-@click.option("--host", default="127.0.0.1", show_default=True,
+@click.option("--host", default="127.0.0.1", show_default=True, callback=lambda _ctx, _param, value: _host(value),
               help="Address to listen on (0.0.0.0: every IPv4 interface, '::' every IPv6 one, '': "
                    "both). Anything but "
                    "loopback lets other machines watch (a warning says so); the page then answers "
