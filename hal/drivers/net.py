@@ -186,7 +186,7 @@ class _WsLines(_Lines):
     def partial(self) -> bool:
         """Part of a message has come: a fragment of a fragmented one, or part of a frame. This
         reads websockets' protocol state (17: ``current_size``, the reader's buffer, where its
-        parser waits), pinned by tests/test_hardening_net.py; without it, no part is seen (a
+        parser waits), pinned by tests/test_network_misbehaving_servers.py; without it, no part is seen (a
         quiet connection, which the pings still watch)."""
         protocol = self.ws.protocol
         try:

@@ -1,4 +1,4 @@
-"""``mocapctl batch`` under attack: its plan, its manifest and its output names (issue 23).
+"""``mocapctl batch`` : its plan, its manifest and its output names .
 
 Most runs here are ``--jobs 1`` through the CLI edge in this process (no
 cluster: the takes run one after another here), on takes of a few frames;
