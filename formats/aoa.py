@@ -30,8 +30,9 @@ from formats._text import AUTO, BOM, cut_in_a_line, decode, figure_size, line_co
     whole_lines, write_rows, writer_precision
 from formats.errors import FormatError, TruncatedFileError
 from formats.model import MarkerTake
+from formats.reader import Format
 
-__all__ = ["read", "loads", "write", "dumps"]
+__all__ = ["Aoa", "read", "loads", "write", "dumps", "Writer"]
 
 _PAIR = re.compile(r"([A-Za-z_]+)\s*=\s*(\S*)")
 _KEYS = {"frames": "frames", "nummarkers": "markers", "numarkers": "markers",
@@ -73,25 +74,10 @@ def loads(data: bytes | str, name: str = "<string>", partial: bool = False) -> M
     return _take(rows, frames, markers, hz, meta)
 
 
-def read_header(source, name=None, partial: str = "no"):
-    """The file's :class:`~formats.model.Header` from its header line (the frame count it
-    declares); no marker line read."""
-    path = source_name(source, name)
-    with _open_past_bom(source) as fp:
-        frames, markers, hz, meta, _ = _head(fp.readline, path)
-    return _take(np.empty((0, 3)), 0, markers, hz, meta).header().replace(frame_count=frames)
-
-
-def read_chunks(source, size: int = 4096, name=None):
-    """The take of an AOA file (a path) as MarkerTakes of up to ``size`` frames, in order,
-    its marker lines read a block at a time (bounded memory) by the one table parser
-    (``formats._text.parse_table``); together they are the take ``read`` gives, and a bad
-    line, too many or too few lines are the errors ``read`` gives (raised when reading
-    reaches them, after the chunks before)."""
+def _chunks(source, size: int, path: str):
     from formats._source import line_blocks, rows_in_chunks
     from formats._text import use_kernel
 
-    path = source_name(source, name)
     with _open_past_bom(source) as fp:
         frames, markers, hz, meta, line = _head(fp.readline, path)
         jit = use_kernel(os.fstat(fp.fileno()).st_size)
@@ -266,3 +252,34 @@ class Writer(ChunkWriter):
         # NaN formats as "nan" (with %f and repr alike): a missing marker is "nan\tnan\tnan".
         write_rows(self.sink, pos.reshape(-1, 3), self.precision, sep="\t")
         self.done += pos.shape[0]
+
+
+class Aoa(Format):
+    """An AOA file as ``formats.File`` reads it: ``read()`` (:func:`read`), ``header()`` from
+    its header line, ``chunks(size)`` its marker lines read a block at a time; ``partial=yes``:
+    read whole."""
+
+    def read(self) -> MarkerTake:
+        return read(self.source, self.name, **self.options)
+
+    def header(self):
+        """The file's :class:`~formats.model.Header` from its header line (the frame count it
+        declares); no marker line read."""
+        if self.partial:
+            return super().header()
+        with _open_past_bom(self.source) as fp:
+            frames, markers, hz, meta, _ = _head(fp.readline, self.name)
+        return _take(np.empty((0, 3)), 0, markers, hz, meta).header().replace(frame_count=frames)
+
+    def chunks(self, size: int):
+        """The take of an AOA file (a path) as MarkerTakes of up to ``size`` frames, in order,
+        its marker lines read a block at a time (bounded memory) by the one table parser
+        (``formats._text.parse_table``); together they are the take ``read`` gives, and a bad
+        line, too many or too few lines are the errors ``read`` gives (raised when reading
+        reaches them, after the chunks before)."""
+        if self.partial:
+            return super().chunks(size)
+        return _chunks(self.source, size, self.name)
+
+    write = staticmethod(write)
+    Writer = Writer

@@ -48,6 +48,7 @@ import numpy as np
 
 from formats._source import read_bytes, source_name
 from formats.errors import FormatError
+from formats.reader import Format
 from formats.model import Joint, Motion, Skeleton
 from formats.units import normalise, scale as unit_scale
 from formats.rotations import axis_matrix, matmul, matrix_to_euler, unwrap_degrees
@@ -480,18 +481,6 @@ def motion_path(asf_path, motion) -> str:
     return motion
 
 
-def companion_files(path, motion=None, **_options) -> list[str]:
-    """The other files reading ``path`` takes: the AMC ``motion`` (where :func:`motion_path`
-    finds it), or the ASF found beside an AMC; what ``formats.File.paths`` lists."""
-    path = os.fspath(path)
-    if motion is not None:
-        return [motion_path(path, motion)]
-    if path.lower().endswith(".amc"):
-        asf = _find_asf(path)
-        return [asf] if asf else []
-    return []
-
-
 def read(source, name: str | None = None, motion=None, units: str | None = "in",
          rate: float = 120.0) -> Motion:
     """Read an ASF skeleton (and an AMC motion) into a Motion; see the module docstring.
@@ -523,3 +512,22 @@ def read(source, name: str | None = None, motion=None, units: str | None = "in",
         raise FormatError(f"no such file (the motion of {os.fspath(source)})", os.fspath(motion))
     return read_amc(motion, asf, units=units, frame_rate=rate)
 
+
+class AsfAmc(Format):
+    """An ASF skeleton (with the AMC ``motion=`` plays on it), or an AMC with its ASF beside
+    it, as ``formats.File`` reads it: ``read()`` (:func:`read`), read whole."""
+
+    def read(self) -> Motion:
+        return read(self.source, self.name, **self.options)
+
+    def companion_files(self) -> list[str]:
+        """The other files reading the file takes: the AMC ``motion`` (where :func:`motion_path`
+        finds it), or the ASF found beside an AMC; what ``formats.File.paths`` lists."""
+        path = os.fspath(self.source)
+        motion = self.options.get("motion")
+        if motion is not None:
+            return [motion_path(path, motion)]
+        if path.lower().endswith(".amc"):
+            asf = _find_asf(path)
+            return [asf] if asf else []
+        return []

@@ -3,9 +3,9 @@
 Reading::
 
     motion = bvh.read("walk.bvh")                    # formats.model.Motion
-    skel, frame_time, frames = bvh.read_skeleton("walk.bvh")   # header only
-    skel, frame_time, frames, chunks = bvh.iter_chunks("walk.bvh", 4096)
-    for block in chunks: ...                         # (n, channels) float64
+    header = bvh.Bvh("walk.bvh").header()            # header only (formats.model.Header)
+    for chunk in bvh.Bvh("walk.bvh").chunks(4096):   # Motions of up to 4096 frames,
+        ...                                          # in bounded memory
 
 Writing: ``bvh.write(motion, "out.bvh", precision=6)``, ``bvh.dumps(motion)``.
 
@@ -39,9 +39,9 @@ from formats._text import AUTO, BOM, cut_in_a_line, decimals_for, decode, frame_
     parse_table, use_kernel, whole_lines, write_rows
 from formats.errors import FormatError, TruncatedFileError, quote
 from formats.model import CHANNEL_NAMES, Header, Joint, Motion, Skeleton
+from formats.reader import Format
 
-__all__ = ["read", "loads", "read_header", "read_skeleton", "iter_chunks", "read_blocks", "read_chunks",
-           "write", "dumps", "Writer"]
+__all__ = ["Bvh", "read", "loads", "write", "dumps", "Writer"]
 
 _CHANNELS = {c.lower(): c for c in CHANNEL_NAMES}
 _FRAMES = re.compile(r"frames\s*:\s*(.*)", re.IGNORECASE)
@@ -88,72 +88,8 @@ def loads(data: bytes | str, name: str = "<string>", partial: bool = False) -> M
     return Motion(skel, channels, frame_time, up=UP, forward=FORWARD)
 
 
-def read_skeleton(source, name=None):
-    """``(Skeleton, frame_time, declared frame count)``: the header only, no frame data read."""
-    fp, close = open_binary(source)
-    try:
-        skel, frame_time, declared, _ = _Header(fp, source_name(source, name)).parse()
-    finally:
-        if close:
-            fp.close()
-    return skel, frame_time, declared
-
-
-def read_header(source, name=None, partial: str = "no") -> Header:
-    """The file's :class:`Header` (skeleton, rate, declared frame count); no frame data read
-    (so ``partial`` changes nothing). BVH files declare no units; their axes are the
-    format's convention, Y up, +Z forward."""
-    skel, frame_time, declared = read_skeleton(source, name)
-    motion = Motion(skel, np.zeros((0, skel.channel_count)), frame_time, up=UP, forward=FORWARD)
-    return motion.header().replace(frame_count=declared)
-
-
-def read_blocks(source, size: int = 4096, name=None):
-    """``(channels, None)`` blocks of up to ``size`` frames, read in bounded memory
-    (what ``formats.File.blocks`` yields for every format)."""
-    _, _, _, chunks = iter_chunks(source, size, name)
-    try:
-        for block in chunks:
-            yield block, None
-    finally:
-        chunks.close()
-
-
-def read_chunks(source, size: int = 4096, name=None):
-    """The file as Motions of up to ``size`` frames, in order, read in bounded memory."""
-    skel, frame_time, _, chunks = iter_chunks(source, size, name)
-    empty = True
-    try:
-        for block in chunks:
-            empty = False
-            yield Motion(skel, block, frame_time, up=UP, forward=FORWARD)
-    finally:
-        chunks.close()
-    if empty:
-        yield Motion(skel, np.zeros((0, skel.channel_count)), frame_time, up=UP, forward=FORWARD)
-
-
-def iter_chunks(source, frames_per_chunk: int = 4096, name=None):
-    """``(Skeleton, frame_time, declared frames, chunks)`` reading in bounded memory.
-
-    ``chunks`` yields ``(n, channel_count)`` float64 arrays of
-    ``frames_per_chunk`` frames (the last may be shorter). Errors in the data
-    (and a frame count short of ``Frames:``) raise ``FormatError`` when the
-    iteration reaches them. A file opened here is closed when the iteration
-    ends.
-    """
-    if frames_per_chunk < 1:
-        raise ValueError("frames_per_chunk must be at least 1")
-    label = source_name(source, name)
-    fp, close = open_binary(source)
-    try:
-        skel, frame_time, declared, line = _Header(fp, label).parse()
-    except BaseException:
-        if close:
-            fp.close()
-        raise
-    return skel, frame_time, declared, _chunks(fp, close, skel, declared, label, line + 1,
-                                               frames_per_chunk, use_kernel(_size(fp)))
+def _motion(skel, channels, frame_time) -> Motion:
+    return Motion(skel, channels, frame_time, up=UP, forward=FORWARD)
 
 
 def _size(fp) -> int | None:
@@ -167,7 +103,8 @@ def _size(fp) -> int | None:
     return st.st_size if stat.S_ISREG(st.st_mode) else None
 
 
-def _chunks(fp, close, skel, declared, label, first_line, per_chunk, jit):
+def _frame_blocks(fp, close, skel, declared, label, first_line, per_chunk, jit):
+    """``(n, channel_count)`` float64 arrays of ``per_chunk`` frames (the last may be shorter)."""
     ncols = skel.channel_count
     # One reusable buffer: whole lines are parsed in place, the partial last
     # line moves to the front, the buffer grows only for a longer line.
@@ -576,3 +513,57 @@ def channel_decimals(skel: Skeleton) -> int:
         rest[i] = rest[j.parent] + skel.offsets[i] if j.parent >= 0 else skel.offsets[i]
     size = float(np.linalg.norm(rest.max(axis=0) - rest.min(axis=0))) if len(skel) else 0.0
     return max(ANGLE_DECIMALS, decimals_for(size))
+
+
+class Bvh(Format):
+    """A BVH file (a path, or a binary or text file object) as ``formats.File`` reads it:
+    ``read()`` the whole take (:func:`read`), ``header()`` the header alone (no frame data
+    read), ``chunks(size)`` Motions of up to ``size`` frames read in bounded memory (errors
+    in the data, and a frame count short of ``Frames:``, raised when reading reaches them;
+    a file opened here is closed when the iteration ends). ``partial=yes``: read whole."""
+
+    def read(self) -> Motion:
+        return read(self.source, self.name, **self.options)
+
+    def header(self) -> Header:
+        """The file's :class:`Header` (skeleton, rate, declared frame count); no frame data
+        read. BVH files declare no units; their axes are the format's convention, Y up, +Z
+        forward."""
+        if self.partial:
+            return super().header()
+        fp, close = open_binary(self.source)
+        try:
+            skel, frame_time, declared, _ = _Header(fp, self.name).parse()
+        finally:
+            if close:
+                fp.close()
+        return _motion(skel, np.zeros((0, skel.channel_count)), frame_time).header().replace(frame_count=declared)
+
+    def chunks(self, size: int):
+        if self.partial:
+            return super().chunks(size)
+        if size < 1:
+            raise ValueError("a chunk holds at least 1 frame")
+        return self._chunks(size)
+
+    def _chunks(self, size: int):
+        fp, close = open_binary(self.source)
+        try:
+            skel, frame_time, declared, line = _Header(fp, self.name).parse()
+        except BaseException:
+            if close:
+                fp.close()
+            raise
+        blocks = _frame_blocks(fp, close, skel, declared, self.name, line + 1, size, use_kernel(_size(fp)))
+        empty = True
+        try:
+            for block in blocks:
+                empty = False
+                yield _motion(skel, block, frame_time)
+        finally:
+            blocks.close()
+        if empty:
+            yield _motion(skel, np.zeros((0, skel.channel_count)), frame_time)
+
+    write = staticmethod(write)
+    Writer = Writer

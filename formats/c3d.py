@@ -36,6 +36,7 @@ from formats._source import ChunkWriter, marker_table, open_target, writable_rat
 from formats._source import target_name as _target_name
 from formats.errors import FormatError, MissingLibraryError, TruncatedFileError
 from formats.model import MarkerTake
+from formats.reader import Format
 from formats.units import normalise
 
 # What the c3d library raises on malformed headers and parameter sections.
@@ -538,3 +539,29 @@ class Writer(ChunkWriter):
         extra = (self.done * self.markers * 16) % 512  # the data starts on a block boundary
         if extra:
             self.fp.write(b"\x00" * (512 - extra))
+
+
+class C3d(Format):
+    """A C3D file as ``formats.File`` reads it: ``read()`` (:func:`read`), ``first_pass()``
+    (:func:`scan`: its layout checked, the up axis its markers vote for), ``header()``
+    (that pass's), ``chunks(size)`` (:func:`read_chunks`, after it); ``partial=yes``: read
+    whole."""
+
+    def read(self) -> MarkerTake:
+        return read(self.source, self.name, **self.options)
+
+    def first_pass(self):
+        return None if self.partial else scan(self.source, self.name)
+
+    def header(self):
+        if self.partial:
+            return super().header()
+        return self.scanned().header()
+
+    def chunks(self, size: int):
+        if self.partial:
+            return super().chunks(size)
+        return read_chunks(self.source, size, self.name, scanned=self.scanned())
+
+    write = staticmethod(write)
+    Writer = Writer

@@ -29,6 +29,7 @@ from formats._text import AUTO, TimeColumn, figure_size, locate_bad_cell, printe
     uneven_note, writer_precision
 from formats.errors import FormatError
 from formats.model import MarkerTake
+from formats.reader import Format
 
 # What np.loadtxt reads as a number (nan: an unseen marker; inf is refused later).
 _EMPTY_CELL = re.compile(r"(^|,)[ ]*(?=,|$)", re.M)
@@ -207,12 +208,6 @@ def scan(source, name: str | None = None, rate: float | None = None, units: str 
     return Scan(frames, take, uneven=uneven)
 
 
-def read_header(source, name: str | None = None, rate: float | None = None, units: str | None = None):
-    """The file's :class:`~formats.model.Header`: its rate and frame count are those the rows
-    say, so this is :func:`scan`'s pass over the file (in bounded memory)."""
-    return scan(source, name, rate, units).header()
-
-
 def read_chunks(source, size: int = 4096, name: str | None = None, rate: float | None = None,
                 units: str | None = None, scanned=None):
     """The take of a CSV file (a path) as MarkerTakes of up to ``size`` frames, in order, read
@@ -318,3 +313,25 @@ class Writer(ChunkWriter):
             np.savetxt(buf, table[lo:lo + ROWS], fmt=self.fmt, newline="\n")
             self.text(buf.getvalue().replace("nan", ""))
         self.done += frames
+
+
+class Csv(Format):
+    """A positions CSV as ``formats.File`` reads it: ``read()`` (:func:`read`), ``first_pass()``
+    (:func:`scan`: its rows counted and checked, the rate its time column shows),
+    ``header()`` (that pass's), ``chunks(size)`` (:func:`read_chunks`, after it)."""
+
+    def read(self) -> MarkerTake:
+        return read(self.source, self.name, **self.options)
+
+    def first_pass(self):
+        return scan(self.source, self.name, **self.options)
+
+    def header(self):
+        """The file's Header: its rate and frame count are those the rows say (the first pass)."""
+        return self.scanned().header()
+
+    def chunks(self, size: int):
+        return read_chunks(self.source, size, self.name, scanned=self.scanned(), **self.options)
+
+    write = staticmethod(write)
+    Writer = Writer

@@ -2,9 +2,15 @@
 
 from __future__ import annotations
 
-from formats.gltf import companion_files, read, write as write_gltf  # noqa: F401 (the same for both)
+from formats.gltf import Gltf, write as write_gltf
 
 
 def write(take, target) -> None:
     """Write ``take`` (a Motion) as GLB to ``target`` (a path or a binary file object)."""
     write_gltf(take, target, binary=True)
+
+
+class Glb(Gltf):
+    """A GLB file: read as :class:`formats.gltf.Gltf` reads one, written binary."""
+
+    write = staticmethod(write)

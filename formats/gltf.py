@@ -42,6 +42,7 @@ from formats import pose, units as length_units
 from formats.conventions import DEFAULT_FORWARD
 from formats.errors import FormatError, quote
 from formats.model import Motion
+from formats.reader import Format
 from formats.rotations import change_of_basis, matrix_to_quat, unwrap_quat
 
 FLOAT, USHORT, UINT = 5126, 5123, 5125
@@ -308,36 +309,6 @@ def read(source, name: str | None = None) -> Motion:
         # the document's structure is not what glTF says (a node that is not an object ...)
         raise FormatError(f"a glTF document this reader cannot follow ({type(e).__name__}: "
                           f"{str(e)[:60]})", where) from None
-
-
-def companion_files(path, **_options) -> list[str]:
-    """The files besides ``path`` that reading it takes: its external buffers, where
-    :func:`buffer_path` finds them (what ``formats.File.paths`` lists, so that no output
-    replaces one). ``[]`` for a document that cannot be read: the reader says why."""
-    path = os.fspath(path)
-    try:
-        with open(path, "rb") as fp:
-            head = fp.read(20)
-            if head[:4] == b"glTF" and len(head) == 20:  # a GLB: its JSON chunk, not its binary one
-                import struct
-
-                data = head + fp.read(struct.unpack_from("<I", head, 12)[0])
-            else:
-                data = head + fp.read()
-        doc, _ = _parse(data, path)
-        buffers = doc.get("buffers") or []
-        folder = os.path.dirname(path) or "."
-        found = []
-        for i, buf in enumerate(buffers if isinstance(buffers, list) else []):
-            uri = buf.get("uri") if isinstance(buf, dict) else None
-            if isinstance(uri, str) and not _is_data_uri(uri):
-                try:
-                    found.append(buffer_path(uri, folder, path, i))
-                except FormatError:
-                    pass  # refused when it is read
-        return found
-    except (OSError, FormatError):
-        return []
 
 
 def _is_data_uri(uri: str) -> bool:
@@ -1008,3 +979,47 @@ class _Reader:
         if quaternion:
             return slerp(values[i], values[i + 1], u)
         return values[i] + u[:, None] * (values[i + 1] - values[i])
+
+
+def _companion_files(path) -> list[str]:
+    """The files besides ``path`` that reading it takes: its external buffers (:meth:`Gltf.companion_files`)."""
+    path = os.fspath(path)
+    try:
+        with open(path, "rb") as fp:
+            head = fp.read(20)
+            if head[:4] == b"glTF" and len(head) == 20:  # a GLB: its JSON chunk, not its binary one
+                import struct
+
+                data = head + fp.read(struct.unpack_from("<I", head, 12)[0])
+            else:
+                data = head + fp.read()
+        doc, _ = _parse(data, path)
+        buffers = doc.get("buffers") or []
+        folder = os.path.dirname(path) or "."
+        found = []
+        for i, buf in enumerate(buffers if isinstance(buffers, list) else []):
+            uri = buf.get("uri") if isinstance(buf, dict) else None
+            if isinstance(uri, str) and not _is_data_uri(uri):
+                try:
+                    found.append(buffer_path(uri, folder, path, i))
+                except FormatError:
+                    pass  # refused when it is read
+        return found
+    except (OSError, FormatError):
+        return []
+
+
+class Gltf(Format):
+    """A glTF file (``.gltf``, or ``.glb``: :class:`formats.glb.Glb`) as ``formats.File``
+    reads it: ``read()`` (:func:`read`), read whole."""
+
+    def read(self) -> Motion:
+        return read(self.source, self.name)
+
+    def companion_files(self) -> list[str]:
+        """The files besides this one that reading it takes: its external buffers, where
+        :func:`buffer_path` finds them (what ``formats.File.paths`` lists, so that no output
+        replaces one). ``[]`` for a document that cannot be read: the reader says why."""
+        return _companion_files(self.source)
+
+    write = staticmethod(write)

@@ -65,34 +65,29 @@ class FormatOption:
 
 @dataclass(frozen=True)
 class FileFormat:
-    """What a format is and can do: the ``properties`` of an opened file."""
+    """What a format is: the ``properties`` of an opened file; ``reader`` names its
+    :class:`formats.reader.Format` (``"module:Class"``), imported when first used."""
 
     name: str
     extensions: tuple[str, ...]
-    module: str
+    reader: str
     holds: str  # "motion" | "markers" | "stream" (either, or both)
-    can_read: bool = True
-    can_write: bool = True
     precision: bool = False  # the writer takes a number of decimals
     description: str = ""
     options: tuple[FormatOption, ...] = ()
     library: str | None = None  # a PyPI package the module needs
     extra: str | None = None  # the mocapctl extra that installs it (``pip install 'mocapctl[gltf]'``)
-    header_only: bool = False  # the module reads the header without the frames (``read_header``)
-    blocks: bool = False  # the module reads a long file a block at a time (``read_blocks``)
-    companions: bool = False  # reading takes other files too (``companion_files``: ASF and AMC, glTF's buffers)
-    chunks: bool = False  # the module reads a long file as takes of a few frames (``read_chunks``)
-    writer: bool = False  # the module writes a take a chunk at a time (``Writer``)
 
-    def load(self):
+    def load(self, writing: bool = False):
+        """The format's :class:`~formats.reader.Format` subclass."""
+        module, _, cls = self.reader.partition(":")
         try:
-            return importlib.import_module(self.module)
+            return getattr(importlib.import_module(module), cls)
         except ImportError as e:
             if self.library and getattr(e, "name", None) == self.library:
-                verb = "reading" if self.can_read else "writing"
                 install = f"'mocapctl[{self.extra}]'" if self.extra else self.library
-                raise MissingLibraryError(f"{verb} {self.name} files needs the Python package "
-                                          f"{self.library!r}: pip install {install}") from None
+                raise MissingLibraryError(f"{'writing' if writing else 'reading'} {self.name} files needs "
+                                          f"the Python package {self.library!r}: pip install {install}") from None
             raise
 
 
@@ -109,38 +104,34 @@ _ASF_OPTIONS = (
 )
 
 FORMATS: dict[str, FileFormat] = {
-    "bvh": FileFormat("bvh", (".bvh",), "formats.bvh", "motion", precision=True, header_only=True, blocks=True,
-                      chunks=True, writer=True, description="Biovision hierarchy: skeleton + joint angles",
-                      options=(_PARTIAL,)),
-    "aoa": FileFormat("aoa", (".aoa",), "formats.aoa", "markers", precision=True, chunks=True, writer=True,
+    "bvh": FileFormat("bvh", (".bvh",), "formats.bvh:Bvh", "motion", precision=True,
+                      description="Biovision hierarchy: skeleton + joint angles", options=(_PARTIAL,)),
+    "aoa": FileFormat("aoa", (".aoa",), "formats.aoa:Aoa", "markers", precision=True,
                       description="Adaptive Optics marker positions", options=(_PARTIAL,)),
-    "trc": FileFormat("trc", (".trc",), "formats.trc", "markers", precision=True, chunks=True, writer=True,
+    "trc": FileFormat("trc", (".trc",), "formats.trc:Trc", "markers", precision=True,
                       description="OpenSim / Motion Analysis marker table (tab-separated)",
                       options=(FormatOption("zeros", str, "a '0 0 0' triple: a marker not seen (the "
                                                           "placeholder many exporters write) or a "
                                                           "marker at the origin",
                                             choices=("missing", "keep"), default="missing"),)),
-    "c3d": FileFormat("c3d", (".c3d",), "formats.c3d", "markers", library="c3d", chunks=True, writer=True,
+    "c3d": FileFormat("c3d", (".c3d",), "formats.c3d:C3d", "markers", library="c3d",
                       description="C3D biomechanics binary (points; analog not read)",
                       options=(_PARTIAL,)),
-    "csv": FileFormat("csv", (".csv",), "formats.csv", "markers", precision=True, chunks=True, writer=True,
+    "csv": FileFormat("csv", (".csv",), "formats.csv:Csv", "markers", precision=True,
                       description="positions table: time, <name>_x, <name>_y, <name>_z",
                       options=(FormatOption("rate", float, "frames per second (default: from the time column)"),
                                FormatOption("units", str, "the unit of the numbers (CSV does not say)",
                                             choices=("mm", "cm", "m", "in")))),
-    "asf": FileFormat("asf", (".asf",), "formats.asf_amc", "motion", can_write=False, options=_ASF_OPTIONS,
-                      companions=True,
+    "asf": FileFormat("asf", (".asf",), "formats.asf_amc:AsfAmc", "motion", options=_ASF_OPTIONS,
                       description="Acclaim skeleton (CMU); 'subject.asf?motion=take.amc' adds a motion"),
-    "amc": FileFormat("amc", (".amc",), "formats.asf_amc", "motion", can_write=False, options=_ASF_OPTIONS,
-                      companions=True,
+    "amc": FileFormat("amc", (".amc",), "formats.asf_amc:AsfAmc", "motion", options=_ASF_OPTIONS,
                       description="Acclaim motion; its .asf is found beside it or given as "
                                   "'subject.asf?motion=take.amc'"),
-    "gltf": FileFormat("gltf", (".gltf",), "formats.gltf", "motion", library="pygltflib",
-                       extra="gltf", companions=True,
+    "gltf": FileFormat("gltf", (".gltf",), "formats.gltf:Gltf", "motion", library="pygltflib", extra="gltf",
                        description="glTF 2.0 JSON (buffer embedded): skinned skeleton + animation"),
-    "glb": FileFormat("glb", (".glb",), "formats.glb", "motion", library="pygltflib",
-                      extra="gltf", companions=True, description="binary glTF 2.0: skinned skeleton + animation"),
-    STREAM: FileFormat(STREAM, STREAM_EXTENSIONS, "formats.stream", STREAM, header_only=True,
+    "glb": FileFormat("glb", (".glb",), "formats.glb:Glb", "motion", library="pygltflib", extra="gltf",
+                      description="binary glTF 2.0: skinned skeleton + animation"),
+    STREAM: FileFormat(STREAM, STREAM_EXTENSIONS, "formats.stream:Stream", STREAM,
                        description="the mocapctl frame stream (NDJSON); '-' is stdin/stdout"),
 }
 
@@ -252,10 +243,8 @@ def open(path, format: str | None = None, writing: bool = False, **options) -> "
     if is_std(text) and fmt.name != STREAM:
         raise FormatError(f"{fmt.name} files cannot be {'written to stdout' if writing else 'read from stdin'}"
                           "; '-' is a mocapctl stream", where)
-    if writing and not fmt.can_write:
+    if writing and fmt.load(writing).write is None:
         raise FormatError(f"mocapctl cannot write {fmt.name} files", where)
-    if not writing and not fmt.can_read:
-        raise FormatError(f"mocapctl cannot read {fmt.name} files (it writes them)", where)
     options = {**query, **options}
     known = {o.name: o for o in fmt.options}
     for key in options:
@@ -271,7 +260,9 @@ def open(path, format: str | None = None, writing: bool = False, **options) -> "
 
 @dataclass
 class File:
-    """A path (or ``-``) and its format: ``read()``, ``read_header()``, ``reader()``, ``write()``.
+    """A path (or ``-``) and its format: ``read()``, ``read_header()``, ``chunks()``,
+    ``reader()``, ``write()``, ``writer()``, all from the format's one interface
+    (:class:`formats.reader.Format`).
 
     ``properties`` is the :class:`FileFormat`; ``options`` the reader options
     given (``motion=`` for ASF). Use it as a context manager when you take a
@@ -283,9 +274,7 @@ class File:
     options: dict = field(default_factory=dict)
     writing: bool = False
     _open: list = field(default_factory=list, repr=False)
-    _take: object = field(default=None, repr=False)
-    _header: object = field(default=None, repr=False)  # a stream's header, once takes() read it
-    _scan: object = field(default=None, repr=False)  # a C3D, TRC or CSV first pass (formats._source.Scan)
+    _format: object = field(default=None, repr=False)  # the format's reader of this file (formats.reader.Format)
 
     @property
     def name(self) -> str:
@@ -307,168 +296,72 @@ class File:
         glTF its external buffers (``companion_files``): what an output must never replace."""
         if is_std(self.path):
             return []
-        if not self.properties.companions:
-            return [self.path]
-        return [self.path] + self._module().companion_files(self.path, **self.options)
+        return [self.path] + self.format.companion_files()
 
     @property
     def is_stream(self) -> bool:
         return self.properties.name == STREAM
 
-    def _module(self):
-        return self.properties.load()
-
-    def _input(self):
-        return sys.stdin.buffer if is_std(self.path) else self.path
+    @property
+    def format(self):
+        """The format's :class:`~formats.reader.Format` of this file, made once."""
+        if self._format is None:
+            source = (sys.stdout.buffer if self.writing else sys.stdin.buffer) if is_std(self.path) else self.path
+            self._format = self.properties.load(self.writing)(source, name=self.name, **self.options)
+        return self._format
 
     def read(self):
         """The whole take: a :class:`~formats.model.Motion` or :class:`~formats.model.MarkerTake`
-        (its ``metadata["source"]`` says where it came from, as a stream header's ``source``)."""
-        if self._take is None:
-            self._take = self._module().read(self._input(), name=self.name, **self.options)
-            self._take.metadata.setdefault("source", self.source)
-        return self._take
+        (its ``metadata["source"]`` says where it came from, as a stream header's ``source``),
+        read once."""
+        take = self.format.whole()
+        take.metadata.setdefault("source", self.source)
+        return take
 
     def read_header(self):
-        """The take's :class:`~formats.model.Header`, reading as little as the format allows:
-        the header alone where the format can (BVH, the stream), a first chunk and the frame
-        count for a format read in chunks (C3D, TRC, AOA, CSV), else the whole file (kept,
-        so a ``read()`` after it costs nothing)."""
-        if self._header is not None:
-            return self._header
-        if self._chunked() and not self.properties.header_only:  # a first chunk, and the count
-            return self._chunks_header(next(self.takes(READER_CHUNK)))
-        if self._take is not None or not self.properties.header_only:
-            return self.read().header()
-        header = self._module().read_header(self._input(), name=self.name, **self.options)
+        """The take's :class:`~formats.model.Header`, reading as little as the format allows
+        (``Format.header``): the header alone (BVH, AOA, a stream: the one :meth:`chunks`
+        read, once it started), the first pass (C3D, TRC, CSV: :meth:`scanned`), else the
+        whole file (kept, so a ``read()`` after it costs nothing)."""
+        header = self.format.header()
         return header if header.source else header.replace(source=self.source)
 
-    def reader(self, live: bool = False):
-        """The take as a stream of frames: a :class:`~formats.stream.StreamReader` for a
-        stream (``live``: able to tell when the next frame has not arrived yet, for
-        ``batches``), else a :class:`~formats.stream.TakeReader` over the file's take (BVH,
-        C3D, TRC, AOA, CSV: over its :meth:`takes`, read a block at a time, in bounded memory)."""
-        from formats import stream
-
-        if not self.is_stream:
-            if self._chunked():
-                parts = self.takes(READER_CHUNK)
-                first = next(parts)
-                return stream.TakeReader(first, self.name, self.source, rest=parts,
-                                         header=self._chunks_header(first))
-            return stream.TakeReader(self.read(), self.name, self.source)
-        fp = sys.stdin.buffer if is_std(self.path) else builtins.open(self.path, "rb")
-        if not is_std(self.path):
-            self._open.append(fp)
-        return stream.StreamReader(stream.LineSource.wrap(fp) if live else fp, self.name)
-
-    def blocks(self, size: int):
-        """``(channels or None, positions or None)`` arrays of up to ``size`` frames, in order:
-        what a file device plays. A BVH file is read a block at a time (bounded memory), and
-        so are the formats that read in chunks (:meth:`takes`); a file read ``partial=yes``
-        is read whole (what a cut file holds is known at its end)."""
-        from formats.model import Motion
-
-        if self.properties.blocks and self.options.get("partial", "no") != "yes":
-            yield from self._module().read_blocks(self.path, size, name=self.name)
-            return
-        if self._chunked():
-            for take in self.takes(size):
-                yield (take.channels if isinstance(take, Motion) else None), take.positions
-            return
-
-        take = self.read()
-        channels = take.channels if isinstance(take, Motion) else None
-        positions = take.positions
-        for lo in range(0, take.frame_count, size):
-            yield (None if channels is None else channels[lo:lo + size],
-                   None if positions is None else positions[lo:lo + size])
-
-    def takes(self, size: int = 4096):
-        """The take as takes of up to ``size`` frames, in order (Motions or MarkerTakes,
-        each with the metadata ``read()`` gives): a stream as its frames arrive, BVH, C3D,
-        TRC, AOA and CSV a block at a time (bounded memory; C3D, TRC and CSV after a first
-        pass, :meth:`scanned`), any other file (and a file read with ``partial=yes``) read
-        whole and cut."""
-        from dataclasses import replace
-
-        from formats.model import Motion
-
-        if self.is_stream:
-            from formats.stream import channels_array, positions_array
-            from formats.stream.take import take_of
-
-            with self:
-                reader = self.reader()
-                h = self._header = reader.header.replace(source=reader.header.source or self.source)
-                count = h.position_count or None
-                empty = True
-                for batch in reader.chunks(size):
-                    empty = False
-                    channels = (channels_array(batch, h.channel_count, self.name)
-                                if h.skeleton is not None and batch[0].get("channels") is not None else None)
-                    positions = None
-                    if batch[0].get("positions") is not None:
-                        count = count or len(batch[0]["positions"])
-                        positions = positions_array(batch, count, self.name)
-                    yield take_of(h, channels, positions, self.name)
-                if empty:
-                    yield take_of(h, None, None, self.name)
-            return
-        if self._chunked(whole=False):
-            module = self._module()
-            options = self._chunk_options()
-            if hasattr(module, "scan"):
-                options["scanned"] = self.scanned()
-            for take in module.read_chunks(self.path, size, name=self.name, **options):
-                take.metadata.setdefault("source", self.source)
-                yield take
-            return
-        take = self.read()
-        later = {k: v for k, v in take.metadata.items() if k != "notes"}  # notes: the first chunk's
-        for lo in range(0, max(take.frame_count, 1), size):
-            meta = take.metadata if lo == 0 else dict(later)
-            if isinstance(take, Motion):
-                yield replace(take, channels=take.channels[lo:lo + size], metadata=meta,
-                              positions=None if take.positions is None else take.positions[lo:lo + size])
-            else:
-                yield replace(take, positions=take.positions[lo:lo + size], metadata=meta,
-                              times=None if take.times is None else take.times[lo:lo + size])
-
     def frame_count(self) -> int | None:
-        """How many frames the take's header declares (None: it does not say), reading as
-        little as the format allows: the header alone for BVH, AOA and streams (a stream's:
-        the one :meth:`takes` read, once it started), the first pass for C3D, TRC and CSV
-        (:meth:`scanned`)."""
-        if self._chunked() and not self.properties.header_only:
-            if hasattr(self._module(), "scan"):
-                return self.scanned().frames
-            return self._module().read_header(self._input(), name=self.name).frame_count
+        """How many frames the take's header declares (None: it does not say)."""
         return self.read_header().frame_count
-
-    def _chunked(self, whole: bool = True) -> bool:
-        """Whether this file is read in chunks (:meth:`takes`): a format that can, and no
-        ``partial=yes`` (a file cut short is read whole: what it holds is known at its end);
-        ``whole``: and not read whole already."""
-        return (self.properties.chunks and self.options.get("partial", "no") != "yes"
-                and not (whole and self._take is not None))
 
     def scanned(self):
         """The first pass of a format that needs one before its chunks (TRC, CSV: the frame
         count, the rate the Time column gives; C3D: the up axis its markers show;
-        ``formats._source.Scan``), made once."""
-        if self._scan is None:
-            self._scan = self._module().scan(self.path, name=self.name, **self._chunk_options())
-        return self._scan
+        ``formats._source.Scan``; None for the others), made once."""
+        return self.format.scanned()
 
-    def _chunk_options(self) -> dict:
-        """The options a module's ``read_chunks`` and ``scan`` take: the file's, but
-        ``partial`` (a file read in chunks is not read ``partial``: :meth:`_chunked`)."""
-        return {k: v for k, v in self.options.items() if k != "partial"}
+    def chunks(self, size: int = 4096):
+        """The take as takes of up to ``size`` frames, in order (Motions or MarkerTakes,
+        each with the metadata ``read()`` gives, its notes on the first only): a stream as
+        its frames arrive, BVH, C3D, TRC, AOA and CSV a block at a time (bounded memory;
+        C3D, TRC and CSV after a first pass, :meth:`scanned`), any other file (and a file
+        read with ``partial=yes``) read whole and cut."""
+        for take in self.format.chunks(size):
+            take.metadata.setdefault("source", self.source)
+            yield take
 
-    def _chunks_header(self, first):
-        """The header of a take read in chunks: its first chunk's, with the file's frame count."""
-        return first.header(self.source).replace(frame_count=self.frame_count())
+    def reader(self, live: bool = False):
+        """The take as a stream of frames: a :class:`~formats.stream.StreamReader` for a
+        stream (``live``: able to tell when the next frame has not arrived yet, for
+        ``batches``), else a :class:`~formats.stream.TakeReader` over the file's
+        :meth:`chunks` (BVH, C3D, TRC, AOA, CSV: read a block at a time, in bounded memory)."""
+        from formats import stream
+
+        if not self.is_stream:
+            parts = self.chunks(READER_CHUNK)
+            first = next(parts)
+            return stream.TakeReader(first, self.name, self.source, rest=parts,
+                                     header=first.header(self.source).replace(frame_count=self.frame_count()))
+        fp = sys.stdin.buffer if is_std(self.path) else builtins.open(self.path, "rb")
+        if not is_std(self.path):
+            self._open.append(fp)
+        return stream.StreamReader(stream.LineSource.wrap(fp) if live else fp, self.name)
 
     def writer(self, like, frames: int | None, precision: int | None = None, target=None, **kwargs):
         """A writer of this format taking the frames a chunk at a time (``write(take)``, then
@@ -477,26 +370,25 @@ class File:
         ``target``: a binary file object, seekable when ``frames`` is None; ``kwargs``: the
         module Writer's own (``size=``: the whole take's figure size, for ``AUTO`` precision)."""
         fmt = self.properties
-        if not fmt.writer:
+        if self.format.Writer is None:
             raise FormatError(f"{fmt.name} files are written whole, not a chunk at a time", self.name)
         self.check_precision(precision)
         if precision is not None:
             kwargs["precision"] = precision
-        return self._module().Writer(target, like, frames, name=self.name, **kwargs)
+        return self.format.Writer(target, like, frames, name=self.name, **kwargs)
 
     def write(self, take, precision: int | None = None, target=None) -> None:
         """Write ``take`` (a Motion or MarkerTake) in this format to the path (or ``target``,
         a binary file object or another path, e.g. a temporary one); ``precision``:
         decimals, for formats that take them (a FormatError for the others)."""
-        fmt = self.properties
-        if not fmt.can_write:
-            raise FormatError(f"mocapctl cannot write {fmt.name} files", self.name)
+        if self.format.write is None:
+            raise FormatError(f"mocapctl cannot write {self.properties.name} files", self.name)
         self.check_precision(precision)
         kwargs = {} if precision is None else {"precision": precision}
         if target is None:
             target = sys.stdout.buffer if is_std(self.path) else self.path
         try:
-            self._module().write(take, target, **kwargs)
+            self.format.write(take, target, **kwargs)
         except FormatError as e:  # about a temporary name the caller gave: say the output's
             if not isinstance(target, (str, os.PathLike)) or e.path != os.fspath(target) or target == self.path:
                 raise

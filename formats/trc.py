@@ -32,6 +32,7 @@ from formats._text import AUTO, TimeColumn, figure_size, locate_bad_cell, printe
     ranked, step_rate, uneven_note, writer_precision
 from formats.errors import FormatError
 from formats.model import MarkerTake
+from formats.reader import Format
 from formats.units import normalise
 
 _TRAILING_BLANKS = re.compile(r"[ \t]+$", re.M)
@@ -567,12 +568,6 @@ def scan(source, name: str | None = None, zeros: str = "missing"):
     return Scan(frames, take, head=head, tab=bool(tab), uneven=uneven)
 
 
-def read_header(source, name: str | None = None, zeros: str = "missing"):
-    """The file's :class:`~formats.model.Header`: its rate and frame count are those the rows
-    say, so this is :func:`scan`'s pass over the file (in bounded memory)."""
-    return scan(source, name, zeros).header()
-
-
 def read_chunks(source, size: int = 4096, name: str | None = None, zeros: str = "missing", scanned=None):
     """The take of a TRC file (a path) as MarkerTakes of up to ``size`` frames, in order, read
     a block of lines at a time (bounded memory): after :func:`scan`'s pass (``scanned``: one
@@ -643,3 +638,25 @@ def _data(fp, path: str):
             line += block.count(b"\n")
 
     return head, blocks()
+
+
+class Trc(Format):
+    """A TRC file as ``formats.File`` reads it: ``read()`` (:func:`read`), ``first_pass()``
+    (:func:`scan`: its rows counted and checked, the rate its Time column shows),
+    ``header()`` (that pass's), ``chunks(size)`` (:func:`read_chunks`, after it)."""
+
+    def read(self) -> MarkerTake:
+        return read(self.source, self.name, **self.options)
+
+    def first_pass(self):
+        return scan(self.source, self.name, **self.options)
+
+    def header(self):
+        """The file's Header: its rate and frame count are those the rows say (the first pass)."""
+        return self.scanned().header()
+
+    def chunks(self, size: int):
+        return read_chunks(self.source, size, self.name, scanned=self.scanned(), **self.options)
+
+    write = staticmethod(write)
+    Writer = Writer

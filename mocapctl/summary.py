@@ -94,8 +94,8 @@ class _Box:
 
 def summarize(path) -> dict:
     """The summary of the input at ``path`` (see the module doc): a stream is read
-    frame by frame, a file of a format that reads in blocks (BVH, C3D, TRC, AOA, CSV) a block at a time
-    (``File.takes``), any other file whole (``File.read()``).
+    frame by frame, a file as its chunks (``File.chunks``: BVH, C3D, TRC, AOA, CSV a block at a
+    time, any other file read whole and cut).
 
     ``formats.FormatError`` when the format cannot be told or the file is bad; a
     truncated stream raises ``TruncatedStreamError`` with the summary of what
@@ -109,22 +109,18 @@ def summarize(path) -> dict:
         if f.is_stream:
             return summarize_stream(f.reader())
         name = display_name(path)  # as given: with its ?motion= if it has one
-        if f.properties.chunks:  # a block at a time: memory does not grow with the take
-            parts = f.takes(FILE_CHUNK)
-            take, declared = next(parts), f.frame_count()
-        else:
-            parts, take = (), f.read()
-            declared = take.frame_count
+        parts = f.chunks(FILE_CHUNK)  # a block at a time, where the format can: memory does not grow with the take
+        take, declared = next(parts), f.frame_count()
         if isinstance(take, Motion):
             return summarize_motion(take, name, f.properties.name, parts, declared)
         return summarize_take(take, name, f.properties.name, parts)
 
 
-FILE_CHUNK = 4096  # frames of a file read at a time, for the formats that read in blocks
+FILE_CHUNK = 4096  # frames of a file read at a time
 
 
 def summarize_motion(motion, source: str, fmt: str = "bvh", rest=(), declared: int | None = None) -> dict:
-    """The summary of ``motion`` and the chunks ``rest`` that follow it (``File.takes``),
+    """The summary of ``motion`` and the chunks ``rest`` that follow it (``File.chunks``),
     ``declared`` the frame count its header gives (None: the frames there are)."""
     out = _base(source, fmt, "mechanical", motion.frame_rate, motion.skeleton, None, motion.units,
                 motion.up, motion.forward)
@@ -135,7 +131,7 @@ def summarize_motion(motion, source: str, fmt: str = "bvh", rest=(), declared: i
 
 
 def summarize_take(take, source: str, fmt: str = "aoa", rest=()) -> dict:
-    """The summary of ``take`` and the chunks ``rest`` that follow it (``File.takes``: the
+    """The summary of ``take`` and the chunks ``rest`` that follow it (``File.chunks``: the
     first chunk's metadata is the file's)."""
     names = take.names if take.names is not None else [None] * take.marker_count
     out = _base(source, fmt, "optical", take.frame_rate, None, names, take.units, take.up, take.forward)

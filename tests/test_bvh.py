@@ -104,15 +104,15 @@ def test_corpus_round_trip_keeps_hierarchy_and_values(path, corpus):
     assert np.allclose(rounded.channels, motion.channels, rtol=0, atol=5.1e-7)
 
 
-def test_read_skeleton_and_iter_chunks_agree_with_read(corpus):
+def test_the_header_and_the_chunks_agree_with_read(corpus):
     path = corpus / "cmu_01_01_cgspeed_mb.bvh"
     motion = bvh.read(path)
-    skel, frame_time, frames = bvh.read_skeleton(path)
-    assert skel == motion.skeleton and frame_time == motion.frame_time and frames == 2752
-    skel, frame_time, frames, chunks = bvh.iter_chunks(path, frames_per_chunk=1000)
-    blocks = list(chunks)
-    assert [len(b) for b in blocks] == [1000, 1000, 752]
-    assert np.array_equal(np.concatenate(blocks), motion.channels)
+    header = bvh.Bvh(path).header()
+    assert header == motion.header().replace(frame_count=2752)  # the skeleton, the rate, the axes
+    blocks = list(bvh.Bvh(path).chunks(1000))
+    assert [b.frame_count for b in blocks] == [1000, 1000, 752]
+    assert all(b.skeleton == motion.skeleton and b.frame_time == motion.frame_time for b in blocks)
+    assert np.array_equal(np.concatenate([b.channels for b in blocks]), motion.channels)
 
 
 # -- variants real exporters write --------------------------------------------
@@ -188,9 +188,9 @@ def test_read_accepts_paths_and_binary_and_text_files(tmp_path):
         assert bvh.read(source).channels.shape == (2, 9)
 
 
-def test_read_skeleton_does_not_read_frame_data():
-    skel, ft, frames = bvh.read_skeleton(io.BytesIO(SMALL.replace("1 2 3", "garbage").encode()))
-    assert len(skel) == 3 and frames == 2
+def test_the_header_does_not_read_frame_data():
+    header = bvh.Bvh(io.BytesIO(SMALL.replace("1 2 3", "garbage").encode())).header()
+    assert len(header.skeleton) == 3 and header.frame_count == 2
 
 
 # -- errors: file, line, what was expected ------------------------------------
@@ -240,20 +240,18 @@ def test_a_header_claiming_billions_of_frames_fails_without_allocating_for_them(
     text = SMALL.replace("Frames: 2", "Frames: 900000000000")
     with pytest.raises(FormatError, match="Frames: 900000000000 but the file has only 2"):
         bvh.loads(text)
-    skel, ft, frames, chunks = bvh.iter_chunks(io.BytesIO(text.encode()))
-    assert frames == 900000000000
+    assert bvh.Bvh(io.BytesIO(text.encode())).header().frame_count == 900000000000
     with pytest.raises(FormatError, match="only 2"):
-        list(chunks)
+        list(bvh.Bvh(io.BytesIO(text.encode())).chunks(4096))
 
 
-def test_iter_chunks_yields_good_frames_before_a_late_error():
+def test_chunks_yield_good_frames_before_a_late_error():
     body = "\n".join(" ".join(["1"] * 9) for _ in range(20000))  # 360 kB: several blocks
     text = SMALL.split("Frames")[0] + f"Frames: 20001\nFrame Time: 0.1\n{body}\n1 2\n"
-    skel, ft, frames, chunks = bvh.iter_chunks(io.BytesIO(text.encode()), frames_per_chunk=4)
     got = []
     with pytest.raises(FormatError, match=r":20019: frame line has 2 values, expected 9"):
-        for block in chunks:
-            got.append(block)
+        for chunk in bvh.Bvh(io.BytesIO(text.encode())).chunks(4):
+            got.append(chunk.channels)
     assert all(len(b) == 4 for b in got) and len(got) >= 1000
     assert np.all(np.concatenate(got) == 1.0)
 
@@ -414,11 +412,10 @@ class Trickle:
 
 @pytest.mark.parametrize("step", [1, 7, 1 << 20])
 @pytest.mark.parametrize("tail", ["", "\n", "\n\n"])
-def test_iter_chunks_from_a_pipe_with_short_reads(step, tail):
+def test_chunks_from_a_pipe_with_short_reads(step, tail):
     body = "\n".join(" ".join([str(i)] * 9) for i in range(50)) + tail
     text = SMALL.split("Frames")[0] + "Frames: 50\nFrame Time: 0.1\n" + body
-    skel, ft, frames, chunks = bvh.iter_chunks(Trickle(text.encode(), step), frames_per_chunk=16)
-    blocks = list(chunks)
+    blocks = [chunk.channels for chunk in bvh.Bvh(Trickle(text.encode(), step)).chunks(16)]
     assert [len(b) for b in blocks] == [16, 16, 16, 2]
     assert np.concatenate(blocks)[:, 0].tolist() == list(map(float, range(50)))
 
@@ -432,10 +429,10 @@ def test_small_and_large_file_paths_read_the_same(path, monkeypatch):
     data = path.read_bytes()
     monkeypatch.setattr(_text, "JIT_MIN_BYTES", 10 ** 12)  # always the plain-Python path
     plain = bvh.loads(data, path.name)
-    chunked_plain = np.concatenate(list(bvh.iter_chunks(path, 500)[3]) or [np.zeros((0, 0))])
+    chunked_plain = np.concatenate([c.channels for c in bvh.Bvh(path).chunks(500)])
     monkeypatch.setattr(_text, "JIT_MIN_BYTES", 0)  # always the kernel
     kernel = bvh.loads(data, path.name)
-    chunked_kernel = np.concatenate(list(bvh.iter_chunks(path, 500)[3]) or [np.zeros((0, 0))])
+    chunked_kernel = np.concatenate([c.channels for c in bvh.Bvh(path).chunks(500)])
     assert plain.skeleton == kernel.skeleton
     for a in (kernel.channels, chunked_plain.reshape(kernel.channels.shape),
               chunked_kernel.reshape(kernel.channels.shape)):

@@ -77,7 +77,7 @@ def test_sample_aoa_through_capture_is_optical(runner):
 def test_aoa_with_a_hierarchy_carries_the_skeleton(runner):
     uri = f"aoa:{DATA / 'walk.aoa'}?hierarchy={DATA / 'walk.bvh'}"
     header, frames, _ = captured(runner, uri)
-    skeleton = bvh.read_skeleton(DATA / "walk.bvh")[0]
+    skeleton = bvh.Bvh(DATA / "walk.bvh").header().skeleton
     assert header.skeleton == skeleton and header.markers == skeleton.names
     assert header.channel_count == 57 and "channels" not in frames[0]
     summary = orjson.loads(runner.invoke(cli, ["info", "--json", "-"], input=res_bytes(runner, uri)).stdout_bytes)

@@ -109,7 +109,7 @@ def test_the_ways_to_name_an_asf_amc_pair_agree():
         np.testing.assert_array_equal(m.channels, a.channels)
     assert a.frame_count == 2 and a.frame_rate == pytest.approx(120.0)
     assert formats.open(f"{asf}?motion=07_02.amc").properties.name == "asf"
-    assert by_extension(asf).name == "asf" and by_extension(amc).module == "formats.asf_amc"
+    assert by_extension(asf).name == "asf" and by_extension(amc).load() is asf_amc.AsfAmc
     assert formats.open(f"{asf}?motion=07_02.amc&rate=60").read().frame_rate == 60.0
 
 

@@ -105,10 +105,9 @@ def test_a_bvh_claiming_10_to_the_12_frames_with_2_lines_is_a_clear_error():
     text = chain_bvh(3, frames=2, declared=10**12)
     with pytest.raises(FormatError, match=r"Frames: 1000000000000 but the file has only 2 frame lines"):
         bvh.loads(text, "liar.bvh")
-    _, _, declared, chunks = bvh.iter_chunks(io.BytesIO(text), 4096, name="liar.bvh")
-    assert declared == 10**12
+    assert bvh.Bvh(io.BytesIO(text), name="liar.bvh").header().frame_count == 10**12
     with pytest.raises(FormatError, match=r"only 2 frame lines"):
-        list(chunks)
+        list(bvh.Bvh(io.BytesIO(text), name="liar.bvh").chunks(4096))
     assert _peak_bytes(lambda: bvh.loads(text, "liar.bvh")) < 10 * 2**20  # no 10^12-row array
 
 

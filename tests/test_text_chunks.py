@@ -1,4 +1,4 @@
-"""TRC, AOA and CSV read a block of lines at a time (``read_chunks``) give the take ``read``
+"""TRC, AOA and CSV read a block of lines at a time (their format's ``chunks``) give the take ``read``
 gives, cut into chunks: the same positions bit for bit, the same rate, names, units and
 metadata (notes on the first chunk only), and the same error, naming the same line, for bad
 input, wherever the chunks and the blocks of bytes fall."""
@@ -19,10 +19,11 @@ from tests.support.cli import main_cli
 from tests.support.paths import CORPUS, DATA
 
 MODULES = {"trc": trc, "aoa": aoa, "csv": fcsv}
+READERS = {trc: trc.Trc, aoa: aoa.Aoa, fcsv: fcsv.Csv}  # each module's formats.reader.Format
 
 
 def _chunks(module, path, size, **options):
-    return list(module.read_chunks(str(path), size, **options))
+    return list(READERS[module](str(path), **options).chunks(size))
 
 
 def assert_same(whole, parts, size):
@@ -209,11 +210,11 @@ def test_reader_options_go_through_the_chunks(tmp_path):
         f = formats.open(f"{path}?zeros={zeros}")
         whole = formats.open(f"{path}?zeros={zeros}").read()
         assert whole.metadata["zero_triples"] == 50
-        assert_same(whole, list(f.takes(7)), 7)
+        assert_same(whole, list(f.chunks(7)), 7)
     csv_path = tmp_path / "x.csv"
     csv_path.write_text("\n".join(_csv_text(50)) + "\n")
     f = formats.open(f"{csv_path}?rate=25&units=cm")
-    parts = list(f.takes(9))
+    parts = list(f.chunks(9))
     assert_same(formats.open(f"{csv_path}?rate=25&units=cm").read(), parts, 9)
     assert parts[0].frame_rate == 25.0 and parts[0].units == "cm" and f.frame_count() == 50
 
@@ -223,7 +224,7 @@ def test_partial_reads_the_file_whole(tmp_path):
     src = tmp_path / "cut.aoa"
     src.write_bytes((DATA / "walk.aoa").read_bytes()[:-500])
     f = formats.open(f"{src}?partial=yes")
-    parts = list(f.takes(10))
+    parts = list(f.chunks(10))
     whole = formats.open(f"{src}?partial=yes").read()
     assert_same(whole, parts, 10)
     assert f.frame_count() == whole.frame_count < 180
@@ -235,12 +236,12 @@ def test_file_devices_play_a_block_at_a_time(tmp_path, monkeypatch, ext):
     src = tmp_path / f"walk.{ext}"
     assert main_cli("convert", str(DATA / "walk.aoa"), str(src), "--from-units", "cm").returncode == 0
     before = main_cli("capture", "--device", f"{ext}:{src}")
-    module = formats.registry.FORMATS[ext].load()
+    reader = formats.registry.FORMATS[ext].load()  # the format's formats.reader.Format
 
     def whole(*a, **k):
         raise AssertionError("read whole")
 
-    monkeypatch.setattr(module, "read", whole)
+    monkeypatch.setattr(reader, "read", whole)
     f = formats.open(src)
     assert f.read_header().frame_count == 180
     after = main_cli("capture", "--device", f"{ext}:{src}")
@@ -252,7 +253,7 @@ def test_file_devices_play_a_block_at_a_time(tmp_path, monkeypatch, ext):
 @pytest.mark.parametrize("ext", ["trc", "aoa", "c3d"])
 def test_capture_of_many_blocks_is_the_capture_of_the_file_read_whole(tmp_path, monkeypatch, ext):
     """Chunks (256 frames) across many blocks of lines stream the bytes the whole read did."""
-    from dataclasses import replace
+    from formats.reader import Format
 
     walk = formats.open(DATA / "walk.aoa").read()
     take = MarkerTake(np.concatenate([walk.positions] * 4), walk.frame_rate, None, "cm")  # 720 frames
@@ -260,7 +261,7 @@ def test_capture_of_many_blocks_is_the_capture_of_the_file_read_whole(tmp_path, 
     formats.open(src, writing=True).write(take)
     monkeypatch.setattr(_source, "TEXT_BLOCK", 5000)
     chunked = main_cli("capture", "--device", f"{ext}:{src}")
-    monkeypatch.setitem(formats.registry.FORMATS, ext, replace(formats.registry.FORMATS[ext], chunks=False))
+    monkeypatch.setattr(formats.registry.FORMATS[ext].load(), "chunks", Format.chunks)  # read whole, then cut
     whole = main_cli("capture", "--device", f"{ext}:{src}")
     assert chunked.returncode == whole.returncode == 0
     assert chunked.stdout == whole.stdout and chunked.stdout.count(b'"type":"frame"') == 720

@@ -3,8 +3,8 @@
 ``codec`` is the one reader and writer of records (:class:`StreamReader`,
 :class:`StreamWriter`, :class:`LineSource`); ``arrays`` turns batches of frames
 into numpy arrays and back; ``take`` reads and writes whole takes and offers a
-take in memory as a stream (:class:`TakeReader`). As a format module it has
-``read``, ``read_header`` and ``write`` like ``formats.bvh``.
+take in memory as a stream (:class:`TakeReader`). As a format it is
+:class:`Stream` (``formats.reader.Format``), as ``formats.bvh`` is ``Bvh``.
 """
 
 from formats.model import Header
@@ -14,10 +14,10 @@ from formats.stream.codec import (END_REASONS, MAX_JSON_DEPTH, MAX_LINE_BYTES, M
                                   LineSource, StreamError, StreamReader, StreamWriter,
                                   TruncatedStreamError, encode, header_from_record, header_to_record,
                                   max_line_bytes, positions_for_record)
-from formats.stream.take import TakeReader, read, read_frames, read_header, take_of, write
+from formats.stream.take import Stream, TakeReader, read, read_frames, read_header, take_of, write
 
 __all__ = ["Header", "StreamReader", "StreamWriter", "LineSource", "StreamError", "TruncatedStreamError",
-           "TakeReader", "read", "read_header", "write", "read_frames", "take_of", "channels_array",
+           "Stream", "TakeReader", "read", "read_header", "write", "read_frames", "take_of", "channels_array",
            "positions_array", "frame_arrays", "put_frame_arrays", "frame_record", "frame_records", "frames_of", "encode",
            "header_to_record", "header_from_record", "positions_for_record", "max_line_bytes",
            "VERSION", "MAX_LINE_BYTES", "MAX_LINE_ENV", "MAX_JSON_DEPTH", "END_REASONS"]

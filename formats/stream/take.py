@@ -7,7 +7,8 @@ world positions they also carry, if any), else a
 :class:`TakeReader` is the other direction: a take already in memory (any file
 ``formats.open`` reads) offered with the interface of
 :class:`~formats.stream.codec.StreamReader`, so a command or filter takes a
-file as readily as a stream.
+file as readily as a stream. :class:`Stream` is the stream as a format
+(:class:`formats.reader.Format`), for ``formats.open``.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from typing import Iterator
 import numpy as np
 
 from formats.model import Header, MarkerTake, Motion
+from formats.reader import Format
 from formats.stream.arrays import channels_array, frame_record, frames_of, positions_array
 from formats.stream.codec import StreamError, StreamReader, StreamWriter, TruncatedStreamError
 
@@ -189,3 +191,47 @@ class TakeReader:
     def __iter__(self) -> Iterator[dict]:
         for batch in self.chunks(256):
             yield from batch
+
+
+class Stream(Format):
+    """A stream (a path, or a binary file object: stdin) as ``formats.File`` reads it:
+    ``read()`` (:func:`read`), ``header()`` its header record (the one :meth:`chunks` read,
+    once it started), ``chunks(size)`` its frames as takes, as they arrive."""
+
+    _header = None
+
+    def read(self) -> Motion | MarkerTake:
+        return read(self.source, self.name)
+
+    def header(self) -> Header:
+        if self._header is None:
+            if self._whole is not None:
+                return self._whole.header()
+            return read_header(self.source, self.name)
+        return self._header
+
+    def chunks(self, size: int):
+        from formats._source import open_binary
+
+        fp, close = open_binary(self.source)
+        try:
+            reader = StreamReader(fp, self.name)
+            h = self._header = reader.header
+            count = h.position_count or None
+            empty = True
+            for batch in reader.chunks(size):
+                empty = False
+                channels = (channels_array(batch, h.channel_count, self.name)
+                            if h.skeleton is not None and batch[0].get("channels") is not None else None)
+                positions = None
+                if batch[0].get("positions") is not None:
+                    count = count or len(batch[0]["positions"])
+                    positions = positions_array(batch, count, self.name)
+                yield take_of(h, channels, positions, self.name)
+            if empty:
+                yield take_of(h, None, None, self.name)
+        finally:
+            if close:
+                fp.close()
+
+    write = staticmethod(write)

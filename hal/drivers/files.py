@@ -4,9 +4,9 @@ The paper emulates its devices with files: an optical system by playing an
 AOA marker file, a mechanical one by playing a BVH. Every file format
 ``formats.open`` reads plays the same way here: ``_open`` reads the file's
 header (``File.read_header``: hierarchy, rate, frame count, units, marker
-names; a chunked format's from its first block), ``_frames`` plays
-``File.blocks`` (BVH, C3D, TRC and AOA a block at a time, in bounded memory;
-ASF/AMC read whole). Values pass
+names: BVH's and AOA's from the header alone, TRC's, CSV's and C3D's from a
+first pass), ``_frames`` plays ``File.chunks`` (BVH, C3D, TRC, AOA and CSV a
+block at a time, in bounded memory; ASF/AMC read whole). Values pass
 through exactly as the file has them, in the units the file declares.
 
 * ``bvh:walk.bvh`` joint angles (mechanical); ``?chunk=`` frames read at a time;
@@ -102,11 +102,16 @@ class FileDevice(Device):
         return self._setup_for(skeleton)
 
     def _frames(self, start: int):
+        """The file's frames, read ``chunk`` at a time (``formats.File.chunks``: in bounded
+        memory for BVH, C3D, TRC, AOA and CSV; a file read ``partial=yes`` is read whole)."""
+        from formats.model import Motion
+
         size = self.settings.get("chunk") or 256
         with self._cut_short():
-            for channels, positions in self._file.blocks(size):
-                block = channels if channels is not None else positions
-                for i in range(len(block)):
+            for take in self._file.chunks(size):
+                channels = take.channels if isinstance(take, Motion) else None
+                positions = take.positions
+                for i in range(take.frame_count):
                     yield (None if channels is None else channels[i],
                            None if positions is None else positions[i])
 

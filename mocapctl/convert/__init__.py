@@ -84,7 +84,7 @@ def chunked(src, dst, opts: Options) -> bool:
     writes the figure; and a cut BVH, AOA or C3D file is read whole anyway).
     :func:`write_chunks` may still take the whole take (a stream on stdin that the
     conversion would have to read twice)."""
-    return bool(dst.properties.writer) and not opts.partial
+    return dst.format.Writer is not None and not opts.partial
 
 
 def write_chunks(src, dst, opts: Options, path: str) -> None:
@@ -94,19 +94,19 @@ def write_chunks(src, dst, opts: Options, path: str) -> None:
     if its chunks did not solve as the whole take does (then convert solves it whole)."""
     holds = dst.properties.holds
     step = Transform(src, holds, opts)
-    parts = src.takes(CHUNK)
+    parts = src.chunks(CHUNK)
     first = next(parts)
     again = not (src.is_stream and files.is_std(src.path))  # the input can be read a second time
     solves = step.solves(first)
     frames = None
     if solves and again:  # IK: a first pass for what it needs from the whole take
         parts.close()
-        frames = step.first_pass(src.takes(CHUNK))
-        parts = src.takes(CHUNK)
+        frames = step.first_pass(src.chunks(CHUNK))
+        parts = src.chunks(CHUNK)
         first = next(parts)
     _remark(first, src, opts, empty=False)  # the reader's remarks are the first chunk's
     if not solves:
-        frames = src.frame_count()  # a stream's: the header takes() read
+        frames = src.frame_count()  # a stream's: the header chunks() read
     frames = step.count(frames, first.frame_rate)
     auto = opts.precision is None and dst.properties.precision and holds == "markers"
     if (frames is None and (dst.properties.name == "c3d" or auto)) or (auto and not again) \
@@ -122,7 +122,7 @@ def write_chunks(src, dst, opts: Options, path: str) -> None:
         from formats._text import figure_size_chunks
 
         sizing = Transform(src, holds, opts)
-        sized = (sizing(part).positions for part in src.takes(CHUNK))
+        sized = (sizing(part).positions for part in src.chunks(CHUNK))
         extra["size"] = figure_size_chunks(sized, frames)
     with open(path, "wb") as fp:
         writer = None
@@ -137,7 +137,7 @@ def write_chunks(src, dst, opts: Options, path: str) -> None:
 
 
 def join(parts):
-    """One take of consecutive chunks (``File.takes``)."""
+    """One take of consecutive chunks (``File.chunks``)."""
     from dataclasses import replace
 
     import numpy as np

@@ -126,8 +126,7 @@ def run_bvh(data: bytes) -> None:
 
     bvh.loads(data, "fuzz.bvh")
     # the chunked reader (the bvh: device's path) must agree on what is an error
-    _, _, _, chunks = bvh.iter_chunks(io.BytesIO(data), 2, name="fuzz.bvh")
-    for _ in chunks:
+    for _ in bvh.Bvh(io.BytesIO(data), name="fuzz.bvh").chunks(2):
         pass
 
 

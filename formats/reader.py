@@ -1,0 +1,105 @@
+"""The one interface of a file format: a :class:`Format` is what ``formats.File`` asks of one.
+
+In the spirit of imageio v3's ``PluginV3``: each format module defines one
+subclass, and ``formats.registry`` names it in one line of ``FORMATS``. An
+instance reads (or writes) one file: ``Format(source, name=None, **options)``,
+``source`` a path or a binary file object, ``name`` what messages call it,
+``options`` the reader options the registry checked. What a format defines:
+
+* ``read()``: the whole take (a ``Motion`` or ``MarkerTake``); every format has it;
+* ``header()``: the take's :class:`~formats.model.Header`, reading as little as the
+  format can (default: the whole take's, read once, :meth:`Format.whole`);
+* ``chunks(size)``: the take as takes of up to ``size`` frames, in order, each with the
+  metadata ``read`` gives (its notes on the first only); in bounded memory where the
+  format can (default: read whole and cut, :func:`cut`);
+* ``first_pass()``: what the chunks need learnt from every frame before the first one
+  (a :class:`formats._source.Scan`: the frame count, the rate a Time column shows, the
+  up axis a C3D's markers vote for), or None (the default); :meth:`Format.scanned`
+  makes it once;
+* ``companion_files()``: the other files reading takes (an ASF's AMC, a glTF's buffers);
+  default none;
+* ``write(take, target, precision=None)``: the take written whole (None: the format is
+  not written); ``Writer``: the class that writes it a chunk at a time
+  (``Writer(fp, like, frames, name=..., **kwargs)``, ``write(chunk)``, ``finish()``), or
+  None.
+
+A file read ``partial=yes`` (a file cut short gives the frames it holds) is read whole:
+what a cut file holds is known only at its end (:attr:`Format.partial`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+from formats._source import source_name
+
+
+class Format:
+    """A file format's reader (and writer), for one file; see the module doc."""
+
+    #: writes the take a chunk at a time (``formats._source.ChunkWriter``), or None
+    Writer = None
+    #: ``write(take, target, precision=None)``, a method of the formats that write; None
+    #: for those mocapctl reads only
+    write = None
+
+    def __init__(self, source, name: str | None = None, **options):
+        self.source = source
+        self.name = source_name(source, name)
+        self.options = options
+        self._whole = None
+        self._scan = None
+
+    @property
+    def partial(self) -> bool:
+        """Read with ``partial=yes``: a file cut short gives the whole frames it holds (so it
+        is read whole: its header and chunks are the whole take's)."""
+        return self.options.get("partial", "no") == "yes"
+
+    def read(self):
+        """The whole take."""
+        raise NotImplementedError
+
+    def header(self):
+        """The take's Header; the whole take's by default."""
+        return self.whole().header()
+
+    def chunks(self, size: int):
+        """The take as takes of up to ``size`` frames, in order; the whole take cut by default."""
+        return cut(self.whole(), size)
+
+    def first_pass(self):
+        """What a pass over every frame learns before the first chunk; None: no such pass."""
+        return None
+
+    def companion_files(self) -> list[str]:
+        """The files besides this one that reading it takes."""
+        return []
+
+    def whole(self):
+        """:meth:`read`, once: the take read whole is kept."""
+        if self._whole is None:
+            self._whole = self.read()
+        return self._whole
+
+    def scanned(self):
+        """:meth:`first_pass`, once."""
+        if self._scan is None:
+            self._scan = self.first_pass()
+        return self._scan
+
+
+def cut(take, size: int):
+    """``take`` as takes of up to ``size`` frames, in order (one without frames when it has
+    none), each with its metadata; its notes on the first only."""
+    from formats.model import Motion
+
+    later = {k: v for k, v in take.metadata.items() if k != "notes"}  # notes: the first chunk's
+    for lo in range(0, max(take.frame_count, 1), size):
+        meta = take.metadata if lo == 0 else dict(later)
+        if isinstance(take, Motion):
+            yield replace(take, channels=take.channels[lo:lo + size], metadata=meta,
+                          positions=None if take.positions is None else take.positions[lo:lo + size])
+        else:
+            yield replace(take, positions=take.positions[lo:lo + size], metadata=meta,
+                          times=None if take.times is None else take.times[lo:lo + size])
