@@ -52,24 +52,6 @@ def open_target(target):
         yield target
 
 
-@contextlib.contextmanager
-def text_target(target):
-    """``(text file, name or None)`` to write to: a path (opened UTF-8, ``\n`` line ends),
-    a text file object, or a binary one (wrapped, and detached again afterwards)."""
-    if isinstance(target, (str, os.PathLike)):
-        with open(target, "w", encoding="utf-8", newline="\n") as fp:
-            yield fp, os.fspath(target)
-    elif isinstance(target, io.TextIOBase):
-        yield target, None
-    else:
-        text = io.TextIOWrapper(target, encoding="utf-8", newline="\n", write_through=True)
-        try:
-            yield text, None
-            text.flush()
-        finally:
-            text.detach()
-
-
 def marker_table(take, target) -> tuple:
     """``(positions (F, M, 3) float64, names)`` of a MarkerTake about to be written.
 

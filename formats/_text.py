@@ -114,7 +114,7 @@ def rate_candidates(n: int, first, last) -> list:
 
 
 def rate_tolerance(decimals: int | None, first, last) -> float:
-    """How far from ``first + i / rate`` a time may be and still fit (:func:`fits_rate`):
+    """How far from ``first + i / rate`` a time may be and still fit (:func:`even_rate`):
     a unit of the last of the ``decimals`` printed, and a few units of round-off."""
     return (0.0 if decimals is None else 10.0 ** -decimals) \
         + 8 * np.finfo(np.float64).eps * max(abs(first), abs(last))
@@ -128,16 +128,6 @@ def rate_deviation(times, first, start: int, rate: float) -> float:
     if not len(t):
         return 0.0
     return float(np.max(np.abs(t - (first + np.arange(start, start + len(t)) / rate))))
-
-
-def fits_rate(times, rate: float, decimals: int | None) -> bool:
-    """Whether ``times`` are ``times[0] + i / rate`` to within a unit of the last of the
-    ``decimals`` printed (each time and the first are rounded: half a unit each), and a
-    few units of float round-off."""
-    t = np.asarray(times, dtype=np.float64)
-    if len(t) < 2:
-        return True
-    return rate_deviation(t, t[0], 0, rate) <= rate_tolerance(decimals, t[0], t[-1])
 
 
 def step_rate(times, decimals: int | None, declared: float | None = None) -> float:

@@ -14,14 +14,16 @@ format's options (``subject.asf?motion=take.amc``)::
     motion = f.read()            # formats.model.Motion
     formats.open("walk.aoa").write(take, precision=3)
 
-Every format module offers the same functions: ``read(source, name=None,
-**options)`` and, when it can write, ``write(take, target, precision=...)``;
-those that can read a header without the frames (BVH, the stream) also
-``read_header``; BVH, C3D, TRC, AOA and CSV ``read_chunks`` (a long file as
-takes of a few frames, in bounded memory; C3D, TRC and CSV after a first
-pass, ``scan``), and BVH ``read_blocks`` (raw blocks, for a device).
-:class:`FileFormat` (the ``properties``) says which of these a format has,
-what it holds, and which options it knows. Modules are imported when first used.
+Every format is one class with one small interface, :class:`formats.reader.Format`
+(as imageio v3's ``PluginV3``): ``read()`` the whole take, ``header()``, ``chunks(size)``
+(the take as takes of a few frames: in bounded memory for BVH, C3D, TRC, AOA and CSV),
+an optional ``first_pass()`` (C3D, TRC and CSV), ``companion_files()`` (ASF/AMC, glTF),
+``write`` and a ``Writer`` (a chunk at a time) or None. :class:`File` derives the rest
+from it: it asks the format, never what it can do. :class:`FileFormat` (the
+``properties``) describes a format: its extensions, what it holds, its options, the
+library it needs, whether its writer takes decimals, and where its class is (imported
+when first used). A new format is one module (a ``Format`` subclass) and one line of
+:data:`FORMATS` (and ``sniff()``, if its first bytes tell it).
 """
 
 from __future__ import annotations
@@ -35,7 +37,7 @@ from dataclasses import dataclass, field
 from formats.errors import FormatError, MissingLibraryError
 
 STREAM = "stream"
-READER_CHUNK = 4096  # frames a file's reader() reads at a time, for formats that can
+READER_CHUNK = 4096  # frames a file's reader() reads at a time
 #: files that hold a frame stream (``docs/stream.md``)
 STREAM_EXTENSIONS = (".ndjson", ".jsonl")
 
@@ -415,9 +417,9 @@ class File:
 
 
 def read_hierarchy(path) -> object:
-    """The skeleton of any file or stream that has one (``--hierarchy`` everywhere):
-    a BVH's or a stream's header only, a chunked format's first chunk, an ASF (with its
-    AMC, if it names one) read whole (``File.read_header``); FormatError when there is none."""
+    """The skeleton of any file or stream that has one (``--hierarchy`` everywhere), from its
+    header (``File.read_header``: a BVH's or a stream's header alone, an ASF (with its AMC,
+    if it names one) read whole); FormatError when there is none."""
     f = open(path)
     skeleton = f.read_header().skeleton
     if skeleton is None:
