@@ -76,6 +76,11 @@ class Format:
         """The files besides this one that reading it takes."""
         return []
 
+    @property
+    def kept(self):
+        """The take, if it was read whole (:meth:`whole`); else None."""
+        return self._whole
+
     def whole(self):
         """:meth:`read`, once: the take read whole is kept."""
         if self._whole is None:

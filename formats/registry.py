@@ -352,12 +352,17 @@ class File:
         """The take as a stream of frames: a :class:`~formats.stream.StreamReader` for a
         stream (``live``: able to tell when the next frame has not arrived yet, for
         ``batches``), else a :class:`~formats.stream.TakeReader` over the file's
-        :meth:`chunks` (BVH, C3D, TRC, AOA, CSV: read a block at a time, in bounded memory)."""
+        :meth:`chunks` (BVH, C3D, TRC, AOA, CSV: read a block at a time, in bounded memory),
+        or over the one take of a file read whole (its ``rest`` then a tuple: nothing more
+        to read)."""
         from formats import stream
 
         if not self.is_stream:
             parts = self.chunks(READER_CHUNK)
             first = next(parts)
+            if self.format.kept is not None:  # the chunks cut the take read whole
+                parts.close()
+                return stream.TakeReader(self.read(), self.name, self.source)
             return stream.TakeReader(first, self.name, self.source, rest=parts,
                                      header=first.header(self.source).replace(frame_count=self.frame_count()))
         fp = sys.stdin.buffer if is_std(self.path) else builtins.open(self.path, "rb")

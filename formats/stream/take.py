@@ -205,8 +205,8 @@ class Stream(Format):
 
     def header(self) -> Header:
         if self._header is None:
-            if self._whole is not None:
-                return self._whole.header()
+            if self.kept is not None:
+                return self.kept.header()
             return read_header(self.source, self.name)
         return self._header
 

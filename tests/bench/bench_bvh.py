@@ -7,7 +7,7 @@ corpus file cmu_01_01_cgspeed_mb.bvh (~19.5 MB), then times, best of
 ``--repeat``:
 
 - ours: ``formats.bvh.loads`` (the whole file, header included; the numba
-  kernel, compiled and cached before timing) and ``iter_chunks``;
+  kernel, compiled and cached before timing) and ``Bvh.chunks``;
 - our pure-Python reference path (``MOCAPCTL_NO_JIT=1`` behaviour);
 - plain numpy on the MOTION data alone: ``np.loadtxt``,
   ``np.array(data.split(), dtype=float)``, ``np.fromstring(text, sep=" ")``
@@ -80,11 +80,10 @@ def main():
     rows["ours: bvh.loads (whole file)"] = (mb, t)
 
     def chunked():
-        skel, ft, n, chunks = bvh.iter_chunks(io.BytesIO(data))
-        return sum(len(c) for c in chunks)
+        return sum(c.frame_count for c in bvh.Bvh(io.BytesIO(data)).chunks(4096))
     t, n = best(chunked, args.repeat)
     assert n == args.frames
-    rows["ours: bvh.iter_chunks(4096)"] = (mb, t)
+    rows["ours: bvh.Bvh.chunks(4096)"] = (mb, t)
 
     t, ref = best(lambda: parse_table_reference(body, 96, args.frames, "x")[0], 1)
     assert ref.tobytes() == ours.channels.tobytes()

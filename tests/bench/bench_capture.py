@@ -6,7 +6,7 @@ Throughput, best of ``--repeat``, on a 20,000-frame 96-channel file made by
 tiling the corpus file cmu_01_01_cgspeed_mb.bvh, writing the stream into
 memory:
 
-- baseline: ``formats.bvh.iter_chunks`` straight into ``StreamWriter`` (one
+- baseline: ``formats.bvh.Bvh.chunks`` straight into ``StreamWriter`` (one
   dict per row): the least any capture must do;
 - ours: ``hal.open("bvh:...")`` -> ``frames()`` -> a record of the frame's
   arrays -> ``StreamWriter`` (what ``mocapctl capture`` does), and the same
@@ -51,11 +51,13 @@ def baseline(path):
     from formats import bvh
     from formats.stream import StreamWriter
 
-    skel, ft, count, chunks = bvh.iter_chunks(path, 256)
+    reader = bvh.Bvh(path)
+    h = reader.header()
+    skel, ft, count = h.skeleton, 1 / h.frame_rate, h.frame_count
     w = StreamWriter(io.BytesIO(), header_for(skel, 1 / ft, count))
     i = 0
-    for block in chunks:
-        for row in block:
+    for chunk in reader.chunks(256):
+        for row in chunk.channels:
             w.write({"time": i * ft, "channels": row})
             i += 1
     w.end()
@@ -111,7 +113,7 @@ def main():
 
     n = args.frames
     print(f"{n} frames x 96 channels ({len(data) / 1e6:.1f} MB BVH) to an in-memory stream, best of {args.repeat}:")
-    print(f"  baseline iter_chunks -> StreamWriter   {n / t_base:10.0f} frames/s   1.00x")
+    print(f"  baseline Bvh.chunks -> StreamWriter   {n / t_base:10.0f} frames/s   1.00x")
     print(f"  ours hal.open(bvh:) -> frames()        {n / t_ours:10.0f} frames/s   {t_base / t_ours:.2f}x")
     print(f"  ours + callback + buffer               {n / t_full:10.0f} frames/s   {t_base / t_full:.2f}x")
     print(f"  synth:walk (57 channels, generated)    {n / t_synth:10.0f} frames/s")
