@@ -26,6 +26,7 @@ EXCESS_ROW = 2  # a non-blank line beyond ``out``'s rows
 
 _TWO53 = 9007199254740992
 _DIGIT_LIMIT = 100000000000000000  # 1e17: m * 10 + d stays below 2**63
+_P10 = tuple(float(10 ** k) for k in range(23))  # 10.0**k, each exact
 
 
 @jit
@@ -38,6 +39,140 @@ def count_lines(buf):
     return n
 
 
+@jit(inline="always")
+def _is_space(c):
+    """Whitespace between the numbers of a line (the newline, 10, ends the line)."""
+    return c == 32 or c == 9 or c == 13 or c == 11 or c == 12
+
+
+@jit(inline="always")
+def _ends_number(c):
+    """What may follow a number: whitespace or the newline."""
+    return _is_space(c) or c == 10
+
+
+@jit(inline="always")
+def _is_digit(c):
+    return c >= 48 and c <= 57
+
+
+@jit(inline="always")
+def _mantissa(buf, i, n):
+    """The digits at ``buf[i]``, a decimal point among them: ``(i, m, nd, e10, slow, dot)``,
+    the position after them, the mantissa ``m`` of their first 17 or so digits, how many
+    digits, the power of ten ``m`` is scaled by, whether digits were dropped (then
+    ``float()`` converts the number), and whether there was a point."""
+    m = 0
+    nd = 0
+    e10 = 0
+    slow = False
+    while i < n and _is_digit(buf[i]):
+        if m < _DIGIT_LIMIT:
+            m = m * 10 + (int(buf[i]) - 48)
+        else:
+            e10 += 1
+            slow = True
+        nd += 1
+        i += 1
+    dot = i < n and buf[i] == 46
+    if dot:
+        i += 1
+        while i < n and _is_digit(buf[i]):
+            if m < _DIGIT_LIMIT:
+                m = m * 10 + (int(buf[i]) - 48)
+                e10 -= 1
+            else:
+                slow = True
+            nd += 1
+            i += 1
+    return i, m, nd, e10, slow, dot
+
+
+@jit(inline="always")
+def _exponent(buf, i, n, e10):
+    """The digits of an exponent at ``buf[i]`` (past its ``e``), a sign first, added to
+    ``e10``: ``(i, e10, ok)``; not ``ok`` when there are no digits."""
+    eneg = False
+    if i < n and (buf[i] == 45 or buf[i] == 43):
+        eneg = buf[i] == 45
+        i += 1
+    ed = 0
+    ev = 0
+    while i < n and _is_digit(buf[i]):
+        if ev < 100000:
+            ev = ev * 10 + (int(buf[i]) - 48)
+        ed += 1
+        i += 1
+    if eneg:
+        ev = -ev
+    return i, e10 + ev, ed > 0
+
+
+@jit(inline="always")
+def _scaled(m, e10, slow, neg):
+    """``±m * 10**e10`` by Clinger's fast path: ``(value, slow)``, ``slow`` when the path
+    does not apply (the value is then left to ``float()``)."""
+    value = 0.0
+    if m == 0:
+        value = 0.0
+    elif slow or m >= _TWO53 or e10 > 22 or e10 < -22:
+        slow = True
+    elif e10 >= 0:
+        value = float(m) * _P10[e10]
+    else:
+        value = float(m) / _P10[-e10]
+    return (-value if neg else value), slow
+
+
+@jit(inline="always")
+def _is_nan(buf, i, n):
+    """Whether ``nan`` (any case) is at ``buf[i]``, with a byte after it."""
+    return (i + 2 < n and (buf[i] | 32) == 110 and (buf[i + 1] | 32) == 97
+            and (buf[i + 2] | 32) == 110)
+
+
+@jit(inline="always")
+def _line(buf, i, n, ncols, out, row, allow_nan):
+    """The numbers of the line at ``buf[i]`` into ``out[row]`` (the first ``ncols``):
+    ``(i, count, flag, status)``, the position of the line's newline (or the end), how
+    many numbers, 1 when some number needs ``float()``, and ``OK``, ``BAD_LINE`` (a bad
+    token) or ``EXCESS_ROW`` (a number, and ``row`` is past ``out``'s rows). The token
+    loop is here rather than in a helper per number: that call costs 5% (measured)."""
+    col = 0
+    flag = 0
+    while i < n and buf[i] != 10:
+        c = buf[i]
+        if _is_space(c):
+            i += 1
+            continue
+        if col == 0 and row >= out.shape[0]:
+            return i, col, flag, EXCESS_ROW
+        neg = c == 45
+        if neg or c == 43:
+            i += 1
+        i, m, nd, e10, slow, dot = _mantissa(buf, i, n)
+        if nd == 0:
+            # not a number, unless a "nan" where missing data are allowed
+            if not (allow_nan and not dot and _is_nan(buf, i, n)):
+                return i, col, flag, BAD_LINE
+            i += 3
+            value = np.nan
+        else:
+            if i < n and (buf[i] == 101 or buf[i] == 69):
+                i, e10, ok = _exponent(buf, i + 1, n, e10)
+                if not ok:
+                    return i, col, flag, BAD_LINE
+            value, slow = _scaled(m, e10, slow, neg)
+            if slow:
+                flag = 1
+        if i < n and not _ends_number(buf[i]):
+            return i, col, flag, BAD_LINE
+        if col < ncols:
+            out[row, col] = value
+        col += 1
+    return i, col, flag, OK
+
+
 @jit
 def parse_rows(buf, ncols, out, row_line, row_flag, allow_nan):
     """Parse ``buf`` (uint8) into ``out`` (rows, ncols).
@@ -48,104 +183,15 @@ def parse_rows(buf, ncols, out, row_line, row_flag, allow_nan):
     ``row_line`` gets its line index and ``row_flag`` 1 when some token needs
     ``float()``.
     """
-    p10 = np.empty(23, dtype=np.float64)
-    p = 1.0
-    for k in range(23):
-        p10[k] = p
-        p *= 10.0
     n = buf.size
-    cap = out.shape[0]
     i = 0
     line = 0
     row = 0
     while i <= n:
-        col = 0
-        flag = 0
         line_start = i
-        while i < n and buf[i] != 10:
-            c = buf[i]
-            if c == 32 or c == 9 or c == 13 or c == 11 or c == 12:
-                i += 1
-                continue
-            if col == 0 and row >= cap:
-                return row, EXCESS_ROW, line, line_start
-            # one token
-            neg = False
-            if c == 45 or c == 43:
-                neg = c == 45
-                i += 1
-            m = 0
-            nd = 0
-            e10 = 0
-            slow = False
-            dot = False
-            while i < n and buf[i] >= 48 and buf[i] <= 57:
-                if m < _DIGIT_LIMIT:
-                    m = m * 10 + (int(buf[i]) - 48)
-                else:
-                    e10 += 1
-                    slow = True
-                nd += 1
-                i += 1
-            if i < n and buf[i] == 46:
-                dot = True
-                i += 1
-                while i < n and buf[i] >= 48 and buf[i] <= 57:
-                    if m < _DIGIT_LIMIT:
-                        m = m * 10 + (int(buf[i]) - 48)
-                        e10 -= 1
-                    else:
-                        slow = True
-                    nd += 1
-                    i += 1
-            value = 0.0
-            if nd == 0:
-                # not a number, unless a "nan" where missing data are allowed
-                if (allow_nan and not dot and i + 2 < n and (buf[i] | 32) == 110
-                        and (buf[i + 1] | 32) == 97 and (buf[i + 2] | 32) == 110):
-                    i += 3
-                    value = np.nan
-                else:
-                    return row, BAD_LINE, line, line_start
-            else:
-                if i < n and (buf[i] == 101 or buf[i] == 69):
-                    i += 1
-                    eneg = False
-                    if i < n and (buf[i] == 45 or buf[i] == 43):
-                        eneg = buf[i] == 45
-                        i += 1
-                    ed = 0
-                    ev = 0
-                    while i < n and buf[i] >= 48 and buf[i] <= 57:
-                        if ev < 100000:
-                            ev = ev * 10 + (int(buf[i]) - 48)
-                        ed += 1
-                        i += 1
-                    if ed == 0:
-                        return row, BAD_LINE, line, line_start
-                    if eneg:
-                        e10 -= ev
-                    else:
-                        e10 += ev
-                if m == 0:
-                    value = 0.0
-                elif slow or m >= _TWO53 or e10 > 22 or e10 < -22:
-                    slow = True
-                elif e10 >= 0:
-                    value = float(m) * p10[e10]
-                else:
-                    value = float(m) / p10[-e10]
-                if slow:
-                    flag = 1
-                if neg:
-                    value = -value
-            if i < n:
-                c = buf[i]
-                if not (c == 32 or c == 9 or c == 13 or c == 11 or c == 12 or c == 10):
-                    return row, BAD_LINE, line, line_start
-            if col < ncols:
-                out[row, col] = value
-            col += 1
+        i, col, flag, status = _line(buf, i, n, ncols, out, row, allow_nan)
+        if status != OK:
+            return row, status, line, line_start
         if col != 0:
             if col != ncols:
                 return row, BAD_LINE, line, line_start
