@@ -132,6 +132,56 @@ def _grow(rect, r0, r1, c0, c1):
         rect[3] = c1
 
 
+@jit(nogil=True, inline="always")
+def _finite(x, y, z):
+    return math.isfinite(x) and math.isfinite(y) and math.isfinite(z)
+
+
+@jit(nogil=True, inline="always")
+def _box(x0, y0, x1, y1, x2, y2, height, width):
+    """The pixels whose centres may lie in the triangle, clamped to the image:
+    ``(r0, r1, c0, c1)``, inclusive; empty when ``r0 > r1`` or ``c0 > c1``."""
+    c0 = math.ceil(min(x0, x1, x2) - 0.5)
+    c1 = math.floor(max(x0, x1, x2) - 0.5)
+    r0 = math.ceil(min(y0, y1, y2) - 0.5)
+    r1 = math.floor(max(y0, y1, y2) - 0.5)
+    if c0 < 0:
+        c0 = 0
+    if r0 < 0:
+        r0 = 0
+    if c1 > width - 1:
+        c1 = width - 1
+    if r1 > height - 1:
+        r1 = height - 1
+    return r0, r1, c0, c1
+
+
+@jit(nogil=True, inline="always")
+def _row_span(x0, y0, x1, y1, x2, y2, py, c0, c1):
+    """``(lo, hi)``: the columns (floats) where all three edge functions can be <= 0 on the
+    row through ``py``, within ``c0..c1`` and one pixel wider on each side than computed
+    (the exact test per pixel decides, as in the reference); ``lo > hi``: none."""
+    lo = c0 * 1.0
+    hi = c1 * 1.0
+    for e in range(3):
+        if e == 0:
+            xa, ya, ex, ey = x1, y1, x2 - x1, y2 - y1
+        elif e == 1:
+            xa, ya, ex, ey = x2, y2, x0 - x2, y0 - y2
+        else:
+            xa, ya, ex, ey = x0, y0, x1 - x0, y1 - y0
+        if ey == 0.0:
+            if ex * (py - ya) > 0.0:
+                return 1.0, 0.0
+            continue
+        bound = xa + ex * (py - ya) / ey - 0.5  # the column (as a float) where w = 0
+        if ey > 0.0:
+            lo = max(lo, math.ceil(bound) - 1.0)
+        else:
+            hi = min(hi, math.floor(bound) + 1.0)
+    return lo, hi
+
+
 @jit(nogil=True)
 def draw_triangles(screen, normals, faces, face_rgb, light, ambient, color, depth, rect):
     """Fill triangles with a z-buffer test, back-face culling and Gouraud-interpolated
@@ -152,26 +202,13 @@ def draw_triangles(screen, normals, faces, face_rgb, light, ambient, color, dept
         x0, y0, z0 = screen[a, 0], screen[a, 1], screen[a, 2]
         x1, y1, z1 = screen[b, 0], screen[b, 1], screen[b, 2]
         x2, y2, z2 = screen[c, 0], screen[c, 1], screen[c, 2]
-        if not (math.isfinite(x0) and math.isfinite(y0) and math.isfinite(z0)
-                and math.isfinite(x1) and math.isfinite(y1) and math.isfinite(z1)
-                and math.isfinite(x2) and math.isfinite(y2) and math.isfinite(z2)):
+        if not (_finite(x0, y0, z0) and _finite(x1, y1, z1) and _finite(x2, y2, z2)):
             continue
         area = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)
         if area >= 0.0:  # back face (or degenerate): front faces have area < 0 with y down
             continue
         kept += 1
-        c0 = math.ceil(min(x0, x1, x2) - 0.5)
-        c1 = math.floor(max(x0, x1, x2) - 0.5)
-        r0 = math.ceil(min(y0, y1, y2) - 0.5)
-        r1 = math.floor(max(y0, y1, y2) - 0.5)
-        if c0 < 0:
-            c0 = 0
-        if r0 < 0:
-            r0 = 0
-        if c1 > width - 1:
-            c1 = width - 1
-        if r1 > height - 1:
-            r1 = height - 1
+        r0, r1, c0, c1 = _box(x0, y0, x1, y1, x2, y2, height, width)
         if c0 > c1 or r0 > r1:
             continue
         _grow(rect, r0, r1, c0, c1)
@@ -184,28 +221,8 @@ def draw_triangles(screen, normals, faces, face_rgb, light, ambient, color, dept
         cr, cg, cb = face_rgb[f, 0] * 255.0, face_rgb[f, 1] * 255.0, face_rgb[f, 2] * 255.0
         for row in range(int(r0), int(r1) + 1):
             py = row + 0.5
-            # the columns where all three edge functions can be <= 0 on this row, one pixel
-            # wider on each side than computed: the exact test below decides, as in the reference
-            lo = c0 * 1.0
-            hi = c1 * 1.0
-            empty = False
-            for e in range(3):
-                if e == 0:
-                    xa, ya, ex, ey = x1, y1, x2 - x1, y2 - y1
-                elif e == 1:
-                    xa, ya, ex, ey = x2, y2, x0 - x2, y0 - y2
-                else:
-                    xa, ya, ex, ey = x0, y0, x1 - x0, y1 - y0
-                if ey == 0.0:
-                    if ex * (py - ya) > 0.0:
-                        empty = True
-                    continue
-                bound = xa + ex * (py - ya) / ey - 0.5  # the column (as a float) where w = 0
-                if ey > 0.0:
-                    lo = max(lo, math.ceil(bound) - 1.0)
-                else:
-                    hi = min(hi, math.floor(bound) + 1.0)
-            if empty or lo > hi:
+            lo, hi = _row_span(x0, y0, x1, y1, x2, y2, py, c0, c1)
+            if lo > hi:
                 continue
             for col in range(int(lo), int(hi) + 1):
                 px = col + 0.5
