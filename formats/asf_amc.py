@@ -139,84 +139,15 @@ def read_asf(source, name: str | None = None) -> Asf:
                 raise FormatError(f"bone {bone.get('name', '?')!r} has no 'end'", path, n)
             section = key
             seen_sections.add(section)
-            if section == ":name" and len(parts) > 1:
-                asf.name = " ".join(parts[1:])
-            elif section == ":version" and len(parts) > 1:
-                asf.metadata["asf_version"] = parts[1]
-            continue
-        if section == ":units":
-            if key == "length":
-                asf.length_unit = _numbers(parts[1:], 1, "length unit", path, n)[0]
-                if asf.length_unit <= 0:
-                    raise FormatError("length unit must be positive", path, n)
-            elif key == "angle":
-                if len(parts) < 2 or parts[1].lower() not in ("deg", "rad"):
-                    raise FormatError("angle unit must be 'deg' or 'rad'", path, n)
-                asf.angle_unit = parts[1].lower()
-            elif key == "mass" and len(parts) > 1:
-                asf.metadata["asf_mass_unit"] = parts[1]
+            _section_line(asf, section, parts)
+        elif section == ":units":
+            _units_line(asf, key, parts, path, n)
         elif section == ":root":
-            if key == "order":
-                order = tuple(p.lower() for p in parts[1:])
-                allowed = {"tx", "ty", "tz", "rx", "ry", "rz"}
-                if not order or any(o not in allowed for o in order) or len(set(order)) != len(order):
-                    raise FormatError(f"root order {' '.join(parts[1:])!r}: use TX TY TZ RX RY RZ",
-                                      path, n)
-                asf.root_order = order
-            elif key == "axis":
-                asf.root_axis = _order(parts[1] if len(parts) > 1 else "", path, n)
-            elif key == "position":
-                asf.root_position = _numbers(parts[1:], 3, "root position", path, n)
-            elif key == "orientation":
-                asf.root_orientation = _numbers(parts[1:], 3, "root orientation", path, n)
+            _root_line(asf, key, parts, path, n)
         elif section == ":bonedata":
-            if key == "begin":
-                if bone is not None:
-                    raise FormatError("'begin' inside a bone: the previous one has no 'end'", path, n)
-                bone = {"line": n}
-            elif key == "end":
-                if bone is None:
-                    raise FormatError("'end' without 'begin'", path, n)
-                asf.bones[_finish_bone(bone, path, n).name] = _finish_bone(bone, path, n)
-                bone = None
-            elif bone is None:
-                raise FormatError(f"{parts[0]!r} outside a begin/end block", path, n)
-            elif key == "name":
-                if len(parts) < 2:
-                    raise FormatError("bone name missing", path, n)
-                bone["name"] = parts[1]
-            elif key == "direction":
-                bone["direction"] = _numbers(parts[1:], 3, "direction", path, n)
-            elif key == "length":
-                bone["length"] = _numbers(parts[1:], 1, "length", path, n)[0]
-            elif key == "axis":
-                bone["axis"] = _numbers(parts[1:], 3, "axis", path, n)
-                bone["axis_order"] = _order(parts[4] if len(parts) > 4 else "XYZ", path, n)
-            elif key == "dof":
-                dof = tuple(p.lower() for p in parts[1:])
-                for d in dof:
-                    if d in ("tx", "ty", "tz", "l"):
-                        raise FormatError(f"dof {d!r} on a bone (translation/stretch) is not "
-                                          "supported", path, n)
-                    if d not in _ROTATION_DOFS:
-                        raise FormatError(f"unknown dof {d!r}", path, n)
-                if len(set(dof)) != len(dof):
-                    raise FormatError("a dof is listed twice", path, n)
-                bone["dof"] = dof
+            bone = _bone_line(asf, bone, key, parts, path, n)
         elif section == ":hierarchy":
-            if key == "begin":
-                in_hierarchy = True
-            elif key == "end":
-                in_hierarchy = False
-            elif in_hierarchy:
-                parent = parts[0]
-                if parent != "root" and parent not in asf.bones:
-                    raise FormatError(f"hierarchy names {parent!r}, which no bone is called", path, n)
-                for child in parts[1:]:
-                    if child not in asf.bones:
-                        raise FormatError(f"hierarchy names {child!r}, which no bone is called",
-                                          path, n)
-                    asf.children.setdefault(parent, []).append(child)
+            in_hierarchy = _hierarchy_line(asf, in_hierarchy, key, parts, path, n)
     if bone is not None:
         raise FormatError(f"bone {bone.get('name', '?')!r} has no 'end'", path, len(lines))
     if ":bonedata" not in seen_sections and ":root" not in seen_sections:
@@ -225,6 +156,109 @@ def read_asf(source, name: str | None = None) -> Asf:
         asf.root_order = ("tx", "ty", "tz", "rx", "ry", "rz")
     _check_tree(asf, path)
     return asf
+
+
+def _section_line(asf: Asf, section: str, parts) -> None:
+    """A section's keyword line: ``:name`` and ``:version`` carry a value."""
+    if section == ":name" and len(parts) > 1:
+        asf.name = " ".join(parts[1:])
+    elif section == ":version" and len(parts) > 1:
+        asf.metadata["asf_version"] = parts[1]
+
+
+def _units_line(asf: Asf, key: str, parts, path: str, n: int) -> None:
+    """A line of ``:units``: ``length``, ``angle``, ``mass``."""
+    if key == "length":
+        asf.length_unit = _numbers(parts[1:], 1, "length unit", path, n)[0]
+        if asf.length_unit <= 0:
+            raise FormatError("length unit must be positive", path, n)
+    elif key == "angle":
+        if len(parts) < 2 or parts[1].lower() not in ("deg", "rad"):
+            raise FormatError("angle unit must be 'deg' or 'rad'", path, n)
+        asf.angle_unit = parts[1].lower()
+    elif key == "mass" and len(parts) > 1:
+        asf.metadata["asf_mass_unit"] = parts[1]
+
+
+def _root_line(asf: Asf, key: str, parts, path: str, n: int) -> None:
+    """A line of ``:root``: ``order``, ``axis``, ``position``, ``orientation``."""
+    if key == "order":
+        order = tuple(p.lower() for p in parts[1:])
+        allowed = {"tx", "ty", "tz", "rx", "ry", "rz"}
+        if not order or any(o not in allowed for o in order) or len(set(order)) != len(order):
+            raise FormatError(f"root order {' '.join(parts[1:])!r}: use TX TY TZ RX RY RZ",
+                              path, n)
+        asf.root_order = order
+    elif key == "axis":
+        asf.root_axis = _order(parts[1] if len(parts) > 1 else "", path, n)
+    elif key == "position":
+        asf.root_position = _numbers(parts[1:], 3, "root position", path, n)
+    elif key == "orientation":
+        asf.root_orientation = _numbers(parts[1:], 3, "root orientation", path, n)
+
+
+def _bone_line(asf: Asf, bone: dict | None, key: str, parts, path: str, n: int) -> dict | None:
+    """A line of ``:bonedata`` into ``bone``, the block being read (None: between blocks);
+    returns the block being read after it (a bone's ``end`` adds it to ``asf.bones``)."""
+    if key == "begin":
+        if bone is not None:
+            raise FormatError("'begin' inside a bone: the previous one has no 'end'", path, n)
+        return {"line": n}
+    if key == "end":
+        if bone is None:
+            raise FormatError("'end' without 'begin'", path, n)
+        done = _finish_bone(bone, path, n)
+        asf.bones[done.name] = done
+        return None
+    if bone is None:
+        raise FormatError(f"{parts[0]!r} outside a begin/end block", path, n)
+    if key == "name":
+        if len(parts) < 2:
+            raise FormatError("bone name missing", path, n)
+        bone["name"] = parts[1]
+    elif key == "direction":
+        bone["direction"] = _numbers(parts[1:], 3, "direction", path, n)
+    elif key == "length":
+        bone["length"] = _numbers(parts[1:], 1, "length", path, n)[0]
+    elif key == "axis":
+        bone["axis"] = _numbers(parts[1:], 3, "axis", path, n)
+        bone["axis_order"] = _order(parts[4] if len(parts) > 4 else "XYZ", path, n)
+    elif key == "dof":
+        bone["dof"] = _dof(parts[1:], path, n)
+    return bone
+
+
+def _dof(words, path: str, n: int) -> tuple[str, ...]:
+    """A bone's ``dof`` list: rotations only, each once."""
+    dof = tuple(p.lower() for p in words)
+    for d in dof:
+        if d in ("tx", "ty", "tz", "l"):
+            raise FormatError(f"dof {d!r} on a bone (translation/stretch) is not "
+                              "supported", path, n)
+        if d not in _ROTATION_DOFS:
+            raise FormatError(f"unknown dof {d!r}", path, n)
+    if len(set(dof)) != len(dof):
+        raise FormatError("a dof is listed twice", path, n)
+    return dof
+
+
+def _hierarchy_line(asf: Asf, in_hierarchy: bool, key: str, parts, path: str, n: int) -> bool:
+    """A line of ``:hierarchy`` (``begin``, ``end``, or a parent and its children between
+    them); returns whether the lines after it are between ``begin`` and ``end``."""
+    if key == "begin":
+        return True
+    if key == "end":
+        return False
+    if in_hierarchy:
+        parent = parts[0]
+        if parent != "root" and parent not in asf.bones:
+            raise FormatError(f"hierarchy names {parent!r}, which no bone is called", path, n)
+        for child in parts[1:]:
+            if child not in asf.bones:
+                raise FormatError(f"hierarchy names {child!r}, which no bone is called",
+                                  path, n)
+            asf.children.setdefault(parent, []).append(child)
+    return in_hierarchy
 
 
 def _finish_bone(b: dict, path: str, line: int) -> Bone:
