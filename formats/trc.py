@@ -169,34 +169,49 @@ def _head(raw: bytes, path: str) -> _Head:
     if len(values) < len(keys):
         raise FormatError(f"{len(keys)} header names on line 2 but {len(values)} values here", path, 3)
     header = dict(zip(keys, values))
-    for key in ("NumMarkers",):
-        if key not in header:
-            raise FormatError(f"header line 2 has no {key}", path, 2)
+    if "NumMarkers" not in header:
+        raise FormatError("header line 2 has no NumMarkers", path, 2)
+    rate_key, rate = _rate(header, path)
+    n_markers = _count(header, "NumMarkers", path)
+    declared_frames = _count(header, "NumFrames", path) if header.get("NumFrames") else None
+    declared_units = header.get("Units") or None
+    units = _units(declared_units) if declared_units else None
+    names = _marker_names(lines, n_markers, path)
+
+    offset, first_line = _data_start(raw, lines, cuts)
+    return _Head(first, header, rate_key, rate, n_markers, declared_frames, units, declared_units, names,
+                 offset, first_line)
+
+
+def _rate(header: dict, path: str) -> tuple[str, float]:
+    """``(key, rate)``: the header's DataRate, else its CameraRate; FormatError unless positive."""
     rate_key = "DataRate" if "DataRate" in header else "CameraRate"
     if rate_key not in header:
         raise FormatError("header line 2 has neither DataRate nor CameraRate", path, 2)
     rate = _number(header[rate_key], rate_key, path, 3)
     if rate <= 0:
         raise FormatError(f"{rate_key} must be positive, not {header[rate_key]}", path, 3)
-    n_markers = _number(header["NumMarkers"], "NumMarkers", path, 3)
-    if n_markers != int(n_markers) or n_markers < 0:
-        raise FormatError(f"NumMarkers {header['NumMarkers']!r} is not a count", path, 3)
-    n_markers = int(n_markers)
-    declared_frames = None
-    if header.get("NumFrames"):
-        declared_frames = _number(header["NumFrames"], "NumFrames", path, 3)
-        if declared_frames != int(declared_frames) or declared_frames < 0:
-            raise FormatError(f"NumFrames {header['NumFrames']!r} is not a count", path, 3)
-        declared_frames = int(declared_frames)
+    return rate_key, rate
 
-    units = None
-    declared_units = header.get("Units") or None
-    if declared_units:
-        try:
-            units = normalise(declared_units)
-        except ValueError:
-            units = None
 
+def _count(header: dict, key: str, path: str) -> int:
+    """The header's value of ``key`` (NumMarkers, NumFrames) as a count; FormatError on line 3."""
+    value = _number(header[key], key, path, 3)
+    if value != int(value) or value < 0:
+        raise FormatError(f"{key} {header[key]!r} is not a count", path, 3)
+    return int(value)
+
+
+def _units(declared: str) -> str | None:
+    """The header's Units as one of ours, None if we do not know them."""
+    try:
+        return normalise(declared)
+    except ValueError:
+        return None
+
+
+def _marker_names(lines, n_markers: int, path: str) -> list:
+    """The marker names of line 4 (``Frame#<tab>Time<tab>name...``), as many as NumMarkers says."""
     if len(lines) < 4:
         raise FormatError("no marker names line (Frame# Time name ...)", path, 4)
     name_cells = lines[3].rstrip(" \t").split("\t")
@@ -206,16 +221,18 @@ def _head(raw: bytes, path: str) -> _Head:
     if len(names) != n_markers:
         raise FormatError(f"NumMarkers is {n_markers} but this line names {len(names)} markers",
                           path, 4)
+    return names
 
-    # Line 5 (X1 Y1 Z1 ...) is optional in some writers; data starts after it and any blank lines.
+
+def _data_start(raw: bytes, lines, cuts) -> tuple[int, int]:
+    """``(offset, first_line)`` of the data in ``raw``, after the header ``lines`` (ending at
+    the newlines ``cuts``): line 5 (X1 Y1 Z1 ...) is optional in some writers; data starts
+    after it (and any blank lines, not skipped here)."""
     if len(lines) < 5:
-        offset, first_line = len(raw), 5
-    elif _looks_like_data(lines[4]):
-        offset, first_line = cuts[3] + 1, 5
-    else:
-        offset, first_line = (cuts[4] + 1 if len(cuts) == 5 else len(raw)), 6
-    return _Head(first, header, rate_key, rate, n_markers, declared_frames, units, declared_units, names,
-                 offset, first_line)
+        return len(raw), 5
+    if _looks_like_data(lines[4]):
+        return cuts[3] + 1, 5
+    return (cuts[4] + 1 if len(cuts) == 5 else len(raw)), 6
 
 
 def _ends_in_tab(raw: bytes, offset: int) -> bool:
