@@ -426,5 +426,8 @@ _path = st.text(st.characters(blacklist_categories=("Cs",)), max_size=30)
 def test_parse_uri_reads_back_what_urlencode_wrote(scheme, path, options):
     from urllib.parse import quote, urlencode
 
-    uri = f"{scheme}:{quote(path, safe='/')}" + (f"?{urlencode(options)}" if options else "")
+    written = quote(path, safe='/')
+    if written.startswith("//"):  # scheme://... is the URL form, whose '//' the parser drops: say it
+        written = "//" + written
+    uri = f"{scheme}:{written}" + (f"?{urlencode(options)}" if options else "")
     assert parse_uri(uri) == (scheme, path, options)
