@@ -77,8 +77,9 @@ class TruncatedFileError(FormatError):
 
 
 class MissingLibraryError(FormatError):
-    """A format's module needs a Python package that is not installed (exit 1: the
-    installation, not the input, is at fault)."""
+    """A format's module, or a device driver (``hal.registry``), needs a Python package that
+    is not installed (exit 1: the installation, not the input, is at fault). The one class of
+    it: defined here, the lowest layer, for both."""
 
     exit_code = 1
 

@@ -16,7 +16,8 @@ in the entry-point group ``mocapctl.drivers`` (name = scheme, value =
 ``"package.module:DeviceClass"``); a built-in scheme cannot be taken over.
 
 Errors keep apart what went wrong: an unknown scheme lists the known ones;
-a driver whose library is missing says which library (:class:`MissingLibraryError`);
+a driver whose library is missing says which library (``formats.errors.MissingLibraryError``,
+as a format's, exit 1);
 an unknown or malformed option lists the valid ones; a missing file names it.
 """
 
@@ -28,6 +29,7 @@ import socket
 from dataclasses import dataclass
 from urllib.parse import parse_qsl, unquote
 
+from formats.errors import MissingLibraryError
 from hal.errors import DeviceError
 
 BUILTIN: dict[str, str] = {
@@ -43,10 +45,6 @@ BUILTIN: dict[str, str] = {
 }
 
 ENTRY_POINT_GROUP = "mocapctl.drivers"
-
-
-class MissingLibraryError(DeviceError):
-    """The driver exists but a library it needs is not installed."""
 
 
 class DriverLoadError(DeviceError):
@@ -248,7 +246,7 @@ def open(uri: str, **options):  # noqa: A001 - hal.open, like io.open
 def _describe(scheme: str, target: str, origin: str) -> DriverInfo:
     try:
         cls = _import(scheme, target)
-    except DeviceError as e:
+    except (DeviceError, MissingLibraryError) as e:
         return DriverInfo(scheme, target, origin, error=str(e))
     return DriverInfo(scheme, target, origin, description=cls.description, kind=cls.kind,
                       path_help=cls.path_help, realtime_capable=cls.realtime_capable,

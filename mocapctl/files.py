@@ -42,13 +42,14 @@ import tempfile
 from typing import IO, Iterator
 
 from formats.registry import is_std
+from mocapctl.errors import MocapctlError
 
 #: names written in place, whatever they resolve to (``/dev/stdout`` is a symlink to the terminal,
 #: a pipe or the file the shell opened)
 IN_PLACE_PREFIXES = ("/dev/", "/proc/")
 
 
-class OutputExistsError(FileExistsError):
+class OutputExistsError(MocapctlError, FileExistsError):
     """An output file exists and ``--force`` was not given (exit 1)."""
 
     exit_code = 1
@@ -81,7 +82,7 @@ def output(path, force: bool = False, inputs=()) -> Iterator[IO[bytes]]:
             yield fp
 
 
-class OutputNameError(ValueError):
+class OutputNameError(MocapctlError, ValueError):
     """A stream output named like a file of another format (``-o take.bvh``): usage, exit 2."""
 
     exit_code = 2

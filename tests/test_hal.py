@@ -13,7 +13,8 @@ from hal.buffer import CaptureBuffer
 from hal.device import Device, Option, Setup  # the driver API, as a plug-in imports it (docs/hal.md)
 from hal.errors import DeviceError, NotSupportedError
 from hal.options import COMMON_OPTIONS, parse_options
-from hal.registry import MissingLibraryError, parse_uri
+from formats.errors import MissingLibraryError
+from hal.registry import parse_uri
 from hal.skeletons import REST_HEIGHT, human23
 
 

@@ -1,9 +1,11 @@
-"""The errors of ``mocapctl batch``, each with its exit code."""
+"""The errors of ``mocapctl batch``, in the ``mocapctl.errors`` tree, each with its exit code."""
 
 from __future__ import annotations
 
+from mocapctl.errors import MocapctlError
 
-class BatchError(Exception):
+
+class BatchError(MocapctlError):
     """A batch cannot run (exit 1): the engine is missing, the cluster cannot be reached."""
 
     exit_code = 1

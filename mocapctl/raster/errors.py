@@ -1,9 +1,11 @@
-"""The one error type of the renderer; the CLI edge reports it in one line, exit 2."""
+"""The errors of the renderer, in the ``mocapctl.errors`` tree; the CLI edge reports them in one line."""
 
 from __future__ import annotations
 
+from mocapctl.errors import MocapctlError
 
-class RenderError(ValueError):
+
+class RenderError(MocapctlError, ValueError):
     """The input cannot be rendered as asked (no frames, no positions, bad frame number...)."""
 
     exit_code = 2

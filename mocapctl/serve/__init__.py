@@ -6,7 +6,7 @@ the VMC protocol (OSC bundles over UDP) to an ``osc://`` receiver.
 """
 
 from mocapctl.serve.endpoints import Endpoint, parse_endpoint
-from mocapctl.serve.errors import ServeError
+from mocapctl.serve.errors import ServeError, ServeRuntimeError
 from mocapctl.serve.server import run
 
-__all__ = ["Endpoint", "ServeError", "parse_endpoint", "run"]
+__all__ = ["Endpoint", "ServeError", "ServeRuntimeError", "parse_endpoint", "run"]

@@ -32,7 +32,7 @@ from collections import deque
 
 from formats.stream import StreamWriter, positions_for_record
 from mocapctl.addresses import Names, accept_errors, cannot_listen, off_loopback_warning
-from mocapctl.serve.errors import ServeError
+from mocapctl.serve.errors import ServeError, ServeRuntimeError
 
 SNDBUF = 64 * 1024  # bytes of kernel send buffer per client socket
 WRITE_HIGH = 16 * 1024  # bytes the transport buffers before drain() waits
@@ -476,7 +476,7 @@ async def _run(source: Source, endpoints, queue: int, client_timeout: float, blo
                 try:
                     server, port = await start(hub, ep.host, ep.port)
                 except OSError as e:
-                    raise ServeError(cannot_listen(ep.url(), ep.host, e), exit_code=1) from None
+                    raise ServeRuntimeError(cannot_listen(ep.url(), ep.host, e)) from None
                 servers.append(server)
                 if not ep.loopback:  # once it listens (a name that does not resolve: one line, the error)
                     hub.log(off_loopback_warning(ep.host, "connect"))
@@ -567,6 +567,6 @@ def run(device: str | None, input_path: str | None, listen, backpressure: str = 
         raise hub.failed
     reason, detail = hub.ended
     if block and hub.first_left and reason == "stopped":
-        raise ServeError(f"the client left after {hub.first.writer.frames_written} frames, "
-                         "before the end of the take", exit_code=1)
+        raise ServeRuntimeError(f"the client left after {hub.first.writer.frames_written} frames, "
+                                "before the end of the take")
     return reason

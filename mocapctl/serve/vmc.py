@@ -23,7 +23,7 @@ from collections import deque
 
 import numpy as np
 
-from mocapctl.serve.errors import ServeError
+from mocapctl.serve.errors import ServeError, ServeRuntimeError
 
 QUEUE = 4  # frames waiting for the encoder before the oldest is dropped
 #: send errors that lose a packet, not the endpoint: counted ("not sent"), even on the first
@@ -85,7 +85,7 @@ class VmcSender:
         self.frames = self.dropped = self.packets = self.errors = 0
         self.report = None  # the hub's log, set before the first frame
         self.fail = None  # the hub's way to end the session with an error, set with report
-        self.failure: ServeError | None = None
+        self.failure: ServeRuntimeError | None = None
         self._started = time.monotonic()
         self.encode({"time": 0.0, "channels": np.zeros(self.skeleton.channel_count)})  # compile fk now
 
@@ -135,8 +135,8 @@ class VmcSender:
                     self.packets += 1
                 except OSError as e:  # a full socket buffer or an unreachable receiver: UDP loses it
                     if not self.packets and e.errno not in TRANSIENT:  # ... but never one sent
-                        self.failure = ServeError(f"{self.where}: cannot send there "
-                                                  f"({e.strerror or e})", exit_code=1)
+                        self.failure = ServeRuntimeError(f"{self.where}: cannot send there "
+                                                         f"({e.strerror or e})")
                         break
                     self.errors += 1
             if self.failure is not None:
@@ -157,7 +157,7 @@ class VmcSender:
 def _reachable(host: str, port: int, where: str) -> tuple[int, tuple]:
     """The address family and socket address of ``host``:``port``, resolved once, and checked
     reachable without sending anything: a UDP socket connected there fails at once where no
-    packet could go (a broadcast address, EACCES; no route, ENETUNREACH). ServeError (exit 1)
+    packet could go (a broadcast address, EACCES; no route, ENETUNREACH). ServeRuntimeError
     naming ``where`` if not."""
     from hal.errors import DeviceUnavailableError
     from hal.registry import resolve
@@ -165,10 +165,10 @@ def _reachable(host: str, port: int, where: str) -> tuple[int, tuple]:
     try:
         family, address = resolve(host, port)
     except DeviceUnavailableError as e:
-        raise ServeError(f"{where}: {e}", exit_code=1) from None
+        raise ServeRuntimeError(f"{where}: {e}") from None
     with socket.socket(family, socket.SOCK_DGRAM) as probe:
         try:
             probe.connect(address)
         except OSError as e:
-            raise ServeError(f"{where}: cannot send there ({e.strerror or e})", exit_code=1) from None
+            raise ServeRuntimeError(f"{where}: cannot send there ({e.strerror or e})") from None
     return family, address

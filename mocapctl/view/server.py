@@ -27,6 +27,7 @@ import sys
 from importlib import resources
 
 from mocapctl.addresses import Names, accept_errors, cannot_listen, url_host
+from mocapctl.errors import MocapctlError
 
 PAGE_FILES = {"/": ("index.html", "text/html; charset=utf-8"),
               "/view.js": ("view.js", "text/javascript; charset=utf-8")}
@@ -39,7 +40,7 @@ HEADERS = [("Cache-Control", "no-store"), ("X-Content-Type-Options", "nosniff"),
                                        "style-src 'self' 'unsafe-inline'")]
 
 
-class ViewError(RuntimeError):
+class ViewError(MocapctlError, RuntimeError):
     """The viewer cannot serve (its port is taken, the address is not this machine's)."""
 
     exit_code = 1
