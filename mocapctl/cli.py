@@ -5,8 +5,9 @@ built-ins, the ``mocapctl.commands`` entry-point group for plugins); a plugin
 that fails to import becomes a command that reports why, instead of breaking
 the whole CLI (as rasterio's ``rio`` does).
 
-This is the only place where exceptions become messages: a typed error from
-``formats``, ``hal`` or ``mocapctl`` (each carries its ``exit_code``) turns
+This is the only place where exceptions become messages: the group runs through
+``mocapctl.messages.run`` (as each take of ``mocapctl batch`` does), and a typed error
+from ``formats``, ``hal`` or ``mocapctl`` (each carries its ``exit_code``) turns
 into one line on stderr and that exit code (0 success, 1 runtime failure or truncated input, 2 bad usage or bad
 input data; 128 + the signal number, 130 SIGINT, 143 SIGTERM, 129 SIGHUP, when a signal
 stopped the command; one line says so when the signal stopped it where it stood,
@@ -23,11 +24,8 @@ import sys
 import click
 
 from mocapctl import __version__, signals
-from mocapctl.messages import classify as _classify, message as _message, printable
+from mocapctl.messages import printable, run
 from mocapctl.commands import BUILTIN
-
-_DEBUG = False
-_COMMAND = None  # the subcommand being run: the error hints name its options (messages.message)
 
 
 def _plugin_entry_points() -> dict:
@@ -47,11 +45,12 @@ def _broken_command(name: str, why: str) -> click.Command:
     return broken
 
 
-class _ReaderGone(Exception):
-    """Stdout's reader went away (EPIPE). Carried past click, which would exit 1 on it."""
+class _ReaderGone(BaseException):
+    """Stdout's reader went away (EPIPE). Carried past click, which would exit 1 on it, and
+    past ``messages.run``, which would make it an error's line."""
 
 
-class _Stopped(Exception):
+class _Stopped(BaseException):
     """A signal stopped the command where it stood (its KeyboardInterrupt reached the edge:
     e.g. ``capture`` waiting for a live device's first frame). Carried past click, which
     would print a blank line and "Aborted." for it."""
@@ -62,6 +61,22 @@ class _Stopped(Exception):
 
 
 class LazyGroup(click.Group):
+    #: the subcommand being run: the error hints name its options (``messages.run``)
+    running: click.Command | None = None
+
+    def main(self, *args, **kwargs):
+        """click's ``main``, but a usage error is shown as click shows it (the usage, the
+        hint, then the error: several lines, as every click program's), and a signal while
+        click parsed the group's own options is a stop like any other."""
+        try:
+            return super().main(*args, **kwargs)
+        except click.ClickException as e:
+            e.show()
+            return e.exit_code
+        except click.Abort as e:
+            cause = e.__cause__ if isinstance(e.__cause__, KeyboardInterrupt) else KeyboardInterrupt()
+            raise _Stopped(int(getattr(cause, "signum", signal.SIGINT))) from None
+
     def invoke(self, ctx):
         try:
             return super().invoke(ctx)
@@ -71,9 +86,8 @@ class LazyGroup(click.Group):
             raise _Stopped(int(getattr(e, "signum", signal.SIGINT))) from None
 
     def resolve_command(self, ctx, args):
-        global _COMMAND
         name, command, rest = super().resolve_command(ctx, args)
-        _COMMAND = command
+        self.running = command
         return name, command, rest
 
     def list_commands(self, ctx):
@@ -100,7 +114,7 @@ class LazyGroup(click.Group):
 @click.group(cls=LazyGroup, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, "-V", "--version", prog_name="mocapctl")
 @click.option("--debug", is_flag=True, help="Show full tracebacks instead of one-line errors.")
-def cli(debug):
+def cli(debug):  # --debug is read by main, before click parses (a usage error's traceback)
     """Motion-capture devices and files as streams of frames.
 
     Each command reads or writes the mocapctl frame stream (one JSON object
@@ -113,8 +127,6 @@ def cli(debug):
     or bad input data, 128 + N stopped by signal N: 130 SIGINT, 143 SIGTERM,
     129 SIGHUP (the stream still ends with an "interrupted" end record).
     """
-    global _DEBUG
-    _DEBUG = _DEBUG or debug
 
 
 def _quiet_broken_pipe() -> None:
@@ -136,7 +148,7 @@ def _import_orjson_with_signals_held() -> None:
     SIGTERM at start-up. A signal that came during the import is acted on after.
     """
     with signals.deferred() as held:
-        import orjson  # noqa: F401
+        __import__("orjson")  # for its initialisation alone: nothing here uses it
     if held.signum is not None:
         sys.exit(held.exit_code)
 
@@ -169,53 +181,40 @@ def _say_stopped(signum: int) -> None:
         name = signal.Signals(signum).name
     except ValueError:
         name = f"signal {signum}"
-    command = f"{_COMMAND.name}: " if _COMMAND is not None and _COMMAND.name else ""
+    running = cli.running
+    command = f"{running.name}: " if running is not None and running.name else ""
     click.echo(f"mocapctl: {command}stopped by {name}", err=True)
 
 
 def main(argv: list[str] | None = None) -> None:
-    global _DEBUG, _COMMAND
     if sys.stdout is None:  # started with fd 1 closed
         sys.stdout = _ClosedStdout()
     args = sys.argv[1:] if argv is None else list(argv)
-    _COMMAND = None
-    _DEBUG = "--debug" in args or os.environ.get("MOCAPCTL_DEBUG") == "1"
+    cli.running = None
+    debug = "--debug" in args or os.environ.get("MOCAPCTL_DEBUG") == "1"
     try:  # a Ctrl-C in the first milliseconds is an exit status too, never a traceback
         _import_orjson_with_signals_held()
         signals.install_handlers()  # SIGTERM, SIGHUP ... unwind like Ctrl-C: temporaries are removed
     except KeyboardInterrupt as e:
         sys.exit(signals.exit_code(e))
     try:
-        rv = cli.main(args=args, prog_name="mocapctl", standalone_mode=False)
-    except click.exceptions.Exit as e:
-        sys.exit(e.exit_code)
-    except click.ClickException as e:
-        e.show()
-        sys.exit(e.exit_code)
+        code, line = run(cli, args, "mocapctl", debug)
     except _Stopped as e:
         _say_stopped(e.signum)
         sys.exit(signals.EXIT_SIGNAL_BASE + e.signum)
-    except click.Abort as e:  # a signal while click parsed the group's own options
-        cause = e.__cause__ if isinstance(e.__cause__, KeyboardInterrupt) else KeyboardInterrupt()
-        _say_stopped(int(getattr(cause, "signum", signal.SIGINT)))
-        sys.exit(signals.exit_code(cause))
     except KeyboardInterrupt as e:  # SIGINT, or signals.Terminated for SIGTERM, SIGHUP ...
         sys.exit(signals.exit_code(e))
     except signals.Interrupted as e:  # a signal while a command waited for its input
         sys.exit(signals.EXIT_SIGNAL_BASE + int(e.signum))
-    except (BrokenPipeError, _ReaderGone):
+    except _ReaderGone:
         _quiet_broken_pipe()
         sys.exit(0)
-    except Exception as e:  # noqa: BLE001 - the CLI edge: every error becomes one line
-        if _DEBUG:
-            raise
-        code = _classify(e)
-        if code is None:
-            click.echo(f"mocapctl: internal error: {type(e).__name__}: {_message(e, _COMMAND)} "
-                       "(run with --debug for the traceback)", err=True)
-            sys.exit(1)
-        click.echo(f"mocapctl: error: {_message(e, _COMMAND)}", err=True)
+    if code is None:
+        click.echo(f"mocapctl: {line} (run with --debug for the traceback)", err=True)
+        sys.exit(1)
+    if line is not None:
+        click.echo(f"mocapctl: error: {line}", err=True)
         sys.exit(code)
     if signals.pending is not None:  # a signal whose exception something swallowed
         sys.exit(signals.EXIT_SIGNAL_BASE + int(signals.pending))
-    sys.exit(rv if isinstance(rv, int) else 0)
+    sys.exit(code)

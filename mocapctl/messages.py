@@ -1,16 +1,58 @@
 """An error as an exit code and one printable line: the classification the CLI edge uses.
 
-``mocapctl/cli.py`` prints these for the command that failed; ``mocapctl batch``
-records them per take in its manifest. Every typed error of ``formats``,
-``hal`` and ``mocapctl`` carries its ``exit_code`` (2 bad input or usage, 1 a
-failure at run time); any other OSError is a failure of the machine (1).
+:func:`run` runs a click command in this process and gives its exit code and the
+one line that says why it failed: ``mocapctl/cli.py`` runs the ``mocapctl`` group
+through it and prints that line; ``mocapctl batch`` runs each take's command
+through it and records the line and code in its manifest. Every typed error
+carries its ``exit_code`` (2 bad input or usage, 1 a failure at run time) as a
+class attribute, in one tree per layer: ``formats``' ``FormatError`` and
+``StreamError``, ``hal.errors.HalError``, ``mocapctl.errors.MocapctlError``;
+any other OSError is a failure of the machine (1).
 """
 
 from __future__ import annotations
 
+import click
+
+from mocapctl import signals
+
+
+def run(command: click.Command, argv: list[str], prog_name: str, debug: bool = False) \
+        -> tuple[int | None, str | None]:
+    """Run ``command`` on ``argv`` in this process: (exit code, the one line saying why it
+    failed, or None when it did not or said so itself).
+
+    The code is the command's (what it returned, or its ``ctx.exit``), a click usage error's,
+    or the typed error's (:func:`classify`); None for an error no type tells (a bug: the line
+    says ``internal error: TYPE: ...``, the CLI adds how to see its traceback). ``debug``: an
+    error other than click's is raised instead. A signal is raised, as a KeyboardInterrupt
+    (click's ``Abort`` of it becomes that again) or :class:`mocapctl.signals.Interrupted`;
+    what the caller does with it is its own. The hints of :func:`message` name the options
+    of the command run: ``command``'s, or for a group its ``running`` subcommand's, when it
+    keeps one (the CLI's group does).
+    """
+    try:
+        rv = command.main(argv, prog_name=prog_name, standalone_mode=False)
+    except click.Abort as e:  # click's form of a KeyboardInterrupt
+        raise (e.__cause__ if isinstance(e.__cause__, KeyboardInterrupt) else KeyboardInterrupt()) from None
+    except click.ClickException as e:
+        return e.exit_code, printable(e.format_message().split("\n")[0])
+    except signals.Interrupted:  # a signal while the command waited for its input
+        raise
+    except Exception as e:  # noqa: BLE001 - the edge: every error becomes its code and one line
+        if debug:
+            raise
+        ran = getattr(command, "running", None) or command
+        code = classify(e)
+        if code is None:
+            return None, f"internal error: {type(e).__name__}: {message(e, ran)}"
+        return code, message(e, ran)
+    return (rv if isinstance(rv, int) and not isinstance(rv, bool) else 0), None
+
 
 def classify(exc: BaseException) -> int | None:
-    """Exit code for an error we know how to report in one line, else None."""
+    """Exit code for an error we know how to report in one line, else None: a typed error's
+    ``exit_code``, 1 for any other OSError."""
     code = getattr(exc, "exit_code", None)
     if isinstance(code, int) and not isinstance(code, bool):
         return code

@@ -21,9 +21,9 @@ import click
 import pytest
 
 from mocapctl.batch import manifest as mf
-from mocapctl.batch.command import file_command
+from mocapctl.commands.batch import file_command
 from mocapctl.batch.errors import BatchUsageError, MissingEngineError
-from mocapctl.batch.runner import run_take
+from mocapctl.batch.runner import run_job
 from mocapctl.batch.takes import Source, expand, fields, plan, read_list, template_folder
 from tests.support.cli import checkout_env, main_cli, run_mocapctl
 from tests.support.takes import cmu_like_bvh
@@ -304,7 +304,7 @@ def test_a_take_on_a_worker_thread_installs_no_signal_handler_and_writes_what_th
     real = signal.signal
     signal.signal = spy
     try:
-        t = threading.Thread(target=lambda: result.update(run_take(
+        t = threading.Thread(target=lambda: result.update(run_job(
             "mocapctl.commands.smooth:smooth", [str(src), "--cutoff", "6", "-o", str(tmp_path / "take.ndjson")])))
         t.start()
         t.join(120)
@@ -318,12 +318,12 @@ def test_a_take_on_a_worker_thread_installs_no_signal_handler_and_writes_what_th
 def test_a_failed_take_is_its_exit_code_and_the_edge_s_one_line(tmp_path):
     bad = tmp_path / "bad.bvh"
     bad.write_bytes(b"HIERARCHY\nROOT x\n{\n\tOFFSET 0 0 z\x07q\n")
-    out = run_take("mocapctl.commands.convert:convert", [str(bad), str(tmp_path / "bad.trc"), *FROM_UNITS])
+    out = run_job("mocapctl.commands.convert:convert", [str(bad), str(tmp_path / "bad.trc"), *FROM_UNITS])
     single = main_cli("convert", str(bad), str(tmp_path / "bad.trc"), *FROM_UNITS)
     assert out["code"] == single.returncode == 2
     assert single.stderr.decode().strip() == f"mocapctl: error: {out['error']}"
     assert "\\x07" in out["error"]
-    usage = run_take("mocapctl.commands.smooth:smooth", [str(bad), "--cutoff", "x", "-o", str(tmp_path / "s.ndjson")])
+    usage = run_job("mocapctl.commands.smooth:smooth", [str(bad), "--cutoff", "x", "-o", str(tmp_path / "s.ndjson")])
     assert usage["code"] == 2 and "'x' is not a valid float" in usage["error"]
     assert not os.path.exists(tmp_path / "bad.trc")
 
@@ -371,16 +371,16 @@ def test_the_progress_line_and_the_failures_on_stderr():
 
     from mocapctl.batch.progress import StderrReporter, summary_line
     from mocapctl.batch.runner import Summary
-    from mocapctl.batch.takes import Take
+    from mocapctl.batch.takes import Job
 
     err = io.StringIO()
     rep = StderrReporter("convert", bar=True, stream=err)
     s = Summary(total=3, skipped=1, manifest="out/mocapctl-batch.jsonl")
     rep.started(s, 2)
     s.done = 1
-    rep.finished(Take("a.bvh", "a.trc"), {"status": "done"}, s)
+    rep.finished(Job("a.bvh", "a.trc"), {"status": "done"}, s)
     s.failed = 1
-    rep.finished(Take("b.bvh", "b.trc"), {"status": "failed", "error": "b.bvh:3: bad"}, s)
+    rep.finished(Job("b.bvh", "b.trc"), {"status": "failed", "error": "b.bvh:3: bad"}, s)
     rep.close()
     text = err.getvalue()
     assert "batch convert: 1/2 run, 0 failed" in text and "takes/s, ETA" in text
@@ -390,7 +390,7 @@ def test_the_progress_line_and_the_failures_on_stderr():
     quiet = io.StringIO()
     rep = StderrReporter("convert", bar=False, stream=quiet)
     rep.started(s, 2)
-    rep.finished(Take("a.bvh", "a.trc"), {"status": "done"}, s)
+    rep.finished(Job("a.bvh", "a.trc"), {"status": "done"}, s)
     rep.close()
     assert quiet.getvalue() == ""
 

@@ -43,3 +43,16 @@ def test_the_checker_sees_a_lazy_import(tmp_path):
     """The pattern catches an import indented inside a function, as the issue asks."""
     text = "def f():\n    from hal.device import Device\n    import mocapctl.files\n"
     assert [m.group(1) for m in IMPORT.finditer(text)] == ["hal.device", "mocapctl.files"]
+
+
+#: the modules of mocapctl's library that know click: the CLI's edge and what its commands share
+CLICK_EDGE = {"cli.py", "messages.py", "options.py", "signals.py"}
+
+
+def test_only_the_cli_edge_and_the_commands_know_click():
+    """``mocapctl batch`` runs a command through ``messages.run`` and learns its options in
+    ``commands/batch.py``: no library package (batch/, raster/, filters/ ...) imports click."""
+    knowing = [f"{path}:{line}" for path, line, mod in _imports("mocapctl")
+               if mod.split(".")[0] == "click" and "commands" not in path.parts
+               and not (len(path.parts) == 2 and path.name in CLICK_EDGE)]
+    assert knowing == [], "library modules importing click:\n" + "\n".join(knowing)

@@ -32,9 +32,9 @@ class StderrReporter(Reporter):
         self._todo = todo
         self._base = summary.skipped
 
-    def finished(self, take, rec, summary: Summary) -> None:
+    def finished(self, job, rec, summary: Summary) -> None:
         if rec["status"] == "failed":
-            self.say(f"failed: {take.input}: {rec['error']}")
+            self.say(f"failed: {job.input}: {rec['error']}")
         self.tick(summary, force=True)
 
     def tick(self, summary: Summary, force: bool = False) -> None:

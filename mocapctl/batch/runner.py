@@ -1,33 +1,33 @@
-"""Run a batch: choose what is to do, run each take as the single command would, record it.
+"""Run a batch: choose what is to do, run each job as the single command would, record it.
 
-:func:`run_take` is the whole work of one take, in a worker or in this
-process: the command's own click object, run in-process with the argv a
-user would type (``cmd.main(argv, standalone_mode=False)``), so a take's
-output is byte for byte what ``mocapctl COMMAND ...`` writes. It installs no
-signal handler (Dask runs it outside the main thread, where
-``mocapctl.signals`` leaves handlers alone); an error becomes its exit code
-and one line by the CLI edge's own classification (``mocapctl.messages``),
-and what the command says on stderr (convert's notes) is kept as the take's
-notes.
+A job (:class:`.takes.Job`) is one take of the batch: an input and the output
+the template names for it. :func:`run_job` is the whole work of one job, in a
+worker or in this process: the command's own click object, run in-process with
+the argv a user would type, through the CLI edge's own :func:`mocapctl.messages.run`,
+so a job's output is byte for byte what ``mocapctl COMMAND ...`` writes, and
+its failure is the exit code and one line the single command ends with. It
+installs no signal handler (Dask runs it outside the main thread, where
+``mocapctl.signals`` leaves handlers alone); what the command says on stderr
+(convert's notes) is kept as the job's notes.
 
 :func:`run` is the loop: it takes the manifest's lock (a second run on
-it stops at once), skips a take whose output is the one a done take of
+it stops at once), skips a job whose output is the one a done job of
 the same command line made (unless ``force``), keeps an output that exists
-but is not (it says why; ``force`` replaces it), lets takes recorded as
+but is not (it says why; ``force`` replaces it), lets jobs recorded as
 failed wait for ``retry_failed``; the first
-take to do runs here, in the parent, which compiles (or loads) the numba
+job to do runs here, in the parent, which compiles (or loads) the numba
 kernels into the cache before any worker starts (concurrent cache writes
 can crash numba); the rest go to the workers of :mod:`.engine`, at most as
-many at once as it has slots, so that Ctrl-C finds only running takes in
+many at once as it has slots, so that Ctrl-C finds only running jobs in
 flight: nothing new starts, the running ones finish and are recorded (a
 second Ctrl-C abandons them), and the manifest resumes. SIGTERM (and every
 other stopping signal) abandons them at once.
 
-A take has ``take_timeout`` seconds (in a worker: the worker process is
+A job has ``take_timeout`` seconds (in a worker: the worker process is
 restarted under it; in this process: :class:`mocapctl.signals.TimeLimit` is raised in it);
-over the limit it is failed and the run goes on. Every take's temporaries
-are tagged with the run and the take (:func:`mocapctl.files.tagged_temporaries`),
-so those a killed or abandoned take left are removed by name, and no other.
+over the limit it is failed and the run goes on. Every job's temporaries
+are tagged with the run and the job (:func:`mocapctl.files.tagged_temporaries`),
+so those a killed or abandoned job left are removed by name, and no other.
 """
 
 from __future__ import annotations
@@ -45,12 +45,11 @@ from collections import deque
 from concurrent.futures import FIRST_COMPLETED, wait
 from dataclasses import dataclass, field
 
-from mocapctl import signals
+from mocapctl import messages, signals
 from mocapctl.files import remove_temporaries, tagged_temporaries
 from mocapctl.batch import manifest as mf
 from mocapctl.batch.command import FileCommand
-from mocapctl.batch.takes import Take
-from mocapctl.messages import classify, message, printable
+from mocapctl.batch.takes import Job
 
 WARM_TRIES = 5  # takes tried in the parent for one that succeeds
 KEPT_SHOWN = 10  # outputs not replaced named one by one; the rest counted
@@ -67,43 +66,29 @@ def load_command(spec: str):
     return cmd
 
 
-def run_take(spec: str, argv: list[str], tag: str = "") -> dict:
+def run_job(spec: str, argv: list[str], tag: str = "") -> dict:
     """Run ``mocapctl <command> ARGV`` in this process: ``{"code", "error", "seconds", "notes"}``.
 
-    On the main thread a signal (Ctrl-C) stops the take and is raised again
+    On the main thread a signal (Ctrl-C) stops the job and is raised again
     (KeyboardInterrupt, or :class:`mocapctl.signals.Terminated`), as the
-    single command would exit 130/143. ``tag`` names the take's temporaries
+    single command would exit 130/143. ``tag`` names the job's temporaries
     (``.mocapctl-TAG-*``).
     """
-    import click
-
     cmd = load_command(spec)
     notes = io.StringIO()
-    code, error = 0, None
     start = time.perf_counter()
     with contextlib.redirect_stderr(notes), tagged_temporaries(tag):
-        try:
-            rv = cmd.main(argv, prog_name=f"mocapctl {cmd.name}", standalone_mode=False)
-            if isinstance(rv, int) and not isinstance(rv, bool):
-                code = rv
-        except click.Abort as e:  # click's form of a KeyboardInterrupt
-            raise (e.__cause__ if isinstance(e.__cause__, KeyboardInterrupt) else KeyboardInterrupt()) from None
-        except click.exceptions.Exit as e:
-            code = e.exit_code
-        except click.ClickException as e:
-            code, error = e.exit_code, printable(e.format_message().split("\n")[0])
+        try:  # a job's failure is recorded (its code, the edge's one line), the batch goes on
+            code, error = messages.run(cmd, argv, f"mocapctl {cmd.name}")
         except signals.Interrupted as e:
             raise signals.Terminated() if e.signum == signal.SIGTERM else KeyboardInterrupt() from None
-        except Exception as e:  # noqa: BLE001 - a take's failure is recorded, the batch goes on
-            c = classify(e)
-            code = 1 if c is None else c
-            error = message(e, cmd) if c is not None else f"internal error: {type(e).__name__}: {message(e)}"
+    code = 1 if code is None else code  # an internal error
     if code >= signals.EXIT_SIGNAL_BASE and threading.current_thread() is threading.main_thread():
         raise signals.Terminated() if code == signals.EXIT_SIGNAL_BASE + signal.SIGTERM else KeyboardInterrupt()
     if code and error is None:
         error = f"exit status {code}"
     return {"code": code, "error": error, "seconds": time.perf_counter() - start,
-            "notes": [printable(line) for line in notes.getvalue().splitlines() if line.strip()]}
+            "notes": [messages.printable(line) for line in notes.getvalue().splitlines() if line.strip()]}
 
 
 def _over_time(limit: float, seconds: float) -> dict:
@@ -112,18 +97,18 @@ def _over_time(limit: float, seconds: float) -> dict:
 
 
 def run_here(spec: str, argv: list[str], tag: str, limit: float) -> dict:
-    """:func:`run_take` in this process, stopped after ``limit`` seconds (0: no limit)."""
+    """:func:`run_job` in this process, stopped after ``limit`` seconds (0: no limit)."""
     start = time.perf_counter()
     try:
         with signals.time_limit(limit):
-            return run_take(spec, argv, tag)
+            return run_job(spec, argv, tag)
     except signals.TimeLimit:
         return _over_time(limit, time.perf_counter() - start)
 
 
 @dataclass
 class Options:
-    jobs: int | None = None        # worker processes of the local cluster (default: one per core)
+    workers: int | None = None     # worker processes of the local cluster, --jobs (default: one per core)
     scheduler: str | None = None   # tcp://HOST:PORT of an existing Dask scheduler
     manifest: str | None = None    # default: mocapctl-batch.jsonl in the outputs' folder
     force: bool = False            # run every take, replacing outputs
@@ -143,7 +128,7 @@ class Summary:
     interrupted: int = 0           # 130 / 143 when SIGINT / SIGTERM stopped the run
     manifest: str = ""
     seconds: float = 0.0
-    failures: list = field(default_factory=list)   # (take, error), this run's
+    failures: list = field(default_factory=list)   # (job, error), this run's
 
     @property
     def exit_code(self) -> int:
@@ -154,20 +139,20 @@ class Reporter:
     """What the run tells as it goes; the command draws it (a progress bar, one line per failure)."""
 
     def started(self, summary: Summary, todo: int) -> None: ...
-    def finished(self, take: Take, rec: dict, summary: Summary) -> None: ...
+    def finished(self, job: Job, rec: dict, summary: Summary) -> None: ...
     def tick(self, summary: Summary) -> None: ...
     def say(self, text: str) -> None: ...
     def close(self) -> None: ...
 
 
-def select(cmd_name: str, takes: list[Take], options: list[str], previous: dict, force: bool,
+def select(cmd_name: str, jobs: list[Job], options: list[str], previous: dict, force: bool,
            retry_failed: bool):
-    """(to do, skipped, kept, held): skipped, a take whose output is the one a done take of this
-    command line made (:func:`.manifest.why_not_made`), as (take, its record); kept, one whose
-    output exists and is not, as (take, why), left alone; held, one that failed before and is
+    """(to do, skipped, kept, held): skipped, a job whose output is the one a done job of this
+    command line made (:func:`.manifest.why_not_made`), as (job, its record); kept, one whose
+    output exists and is not, as (job, why), left alone; held, one that failed before and is
     not to be retried."""
     todo, skipped, kept, held = [], [], [], []
-    for t in takes:
+    for t in jobs:
         prev = previous.get(mf.key(t.output))
         if force:
             todo.append(t)
@@ -181,11 +166,11 @@ def select(cmd_name: str, takes: list[Take], options: list[str], previous: dict,
     return todo, skipped, kept, held
 
 
-def run(cmd: FileCommand, takes: list[Take], options: list[str], opts: Options,
+def run(cmd: FileCommand, jobs: list[Job], options: list[str], opts: Options,
         manifest_path: str, reporter: Reporter | None = None) -> Summary:
     reporter = reporter or Reporter()
     start = time.perf_counter()
-    summary = Summary(total=len(takes), manifest=manifest_path)
+    summary = Summary(total=len(jobs), manifest=manifest_path)
     if opts.scheduler:  # a scheduler where nothing listens fails before anything is written
         from mocapctl.batch.engine import probe
 
@@ -197,7 +182,7 @@ def run(cmd: FileCommand, takes: list[Take], options: list[str], opts: Options,
     try:
         for note in manifest.notes:
             reporter.say(note)
-        todo, skipped, kept, held = select(cmd.name, takes, options, previous, opts.force, opts.retry_failed)
+        todo, skipped, kept, held = select(cmd.name, jobs, options, previous, opts.force, opts.retry_failed)
         if todo and opts.scheduler:  # reached before anything is written or run: a wrong address fails at once
             engine = _open_engine(stack, opts, reporter)
         summary.held, summary.kept, summary.skipped = len(held), len(kept), len(skipped)
@@ -213,8 +198,8 @@ def run(cmd: FileCommand, takes: list[Take], options: list[str], opts: Options,
         raise
     reporter.started(summary, len(todo))
 
-    def finish(take: Take, out: dict) -> None:
-        rec = mf.record(cmd.name, options, take.input, take.output, "done" if out["code"] == 0 else "failed",
+    def finish(job: Job, out: dict) -> None:
+        rec = mf.record(cmd.name, options, job.input, job.output, "done" if out["code"] == 0 else "failed",
                         out["seconds"], out["error"], out["code"] or None)
         if out["notes"]:
             rec["notes"] = out["notes"]
@@ -223,26 +208,26 @@ def run(cmd: FileCommand, takes: list[Take], options: list[str], opts: Options,
             summary.done += 1
         else:
             summary.failed += 1
-            summary.failures.append((take, out["error"]))
-        reporter.finished(take, rec, summary)
+            summary.failures.append((job, out["error"]))
+        reporter.finished(job, rec, summary)
 
     queue = deque(todo)
     run_id = secrets.token_hex(4)
-    tags = {t: f"{run_id}-{i}" for i, t in enumerate(todo)}  # names of each take's temporaries
+    tags = {t: f"{run_id}-{i}" for i, t in enumerate(todo)}  # names of each job's temporaries
     folders = sorted({os.path.dirname(os.path.abspath(t.output)) for t in todo})
     try:
         with stack:
             for folder in folders:
                 os.makedirs(folder, exist_ok=True)
-            # in this process until one take is done: the numba kernels it needs are then in the
-            # cache before a worker starts (a take that fails may not have reached them); all of
+            # in this process until one job is done: the numba kernels it needs are then in the
+            # cache before a worker starts (a job that fails may not have reached them); all of
             # them with --jobs 1 on no cluster (this process is that one worker, already warm)
-            alone = opts.jobs == 1 and not opts.scheduler
+            alone = opts.workers == 1 and not opts.scheduler
             tries = 0
             while queue and (alone or tries < WARM_TRIES):
-                take = queue.popleft()
-                out = run_here(cmd.spec, cmd.argv(take, options, opts.force), tags[take], opts.take_timeout)
-                finish(take, out)
+                job = queue.popleft()
+                out = run_here(cmd.spec, cmd.argv(job, options, opts.force), tags[job], opts.take_timeout)
+                finish(job, out)
                 tries += 1
                 if out["code"] == 0 and not alone:
                     break
@@ -255,15 +240,15 @@ def run(cmd: FileCommand, takes: list[Take], options: list[str], opts: Options,
         summary.seconds = time.perf_counter() - start
         reporter.close()
         for folder in folders + [tempfile.gettempdir()]:  # (an output written in place: in the temp folder)
-            remove_temporaries(folder, run_id)  # of takes killed, retried, timed out, abandoned
-        manifest.compact([t.output for t in takes])
+            remove_temporaries(folder, run_id)  # of jobs killed, retried, timed out, abandoned
+        manifest.compact([t.output for t in jobs])
     return summary
 
 
 def _open_engine(stack: contextlib.ExitStack, opts: Options, reporter: Reporter):
     from mocapctl.batch.engine import open_engine
 
-    engine = stack.enter_context(open_engine(opts.jobs, opts.scheduler, opts.dashboard))
+    engine = stack.enter_context(open_engine(opts.workers, opts.scheduler, opts.dashboard))
     if opts.dashboard:
         reporter.say(f"dashboard: {engine.dashboard}" if engine.dashboard else
                      "no dashboard: it needs the Python package 'bokeh' on the scheduler")
@@ -271,7 +256,7 @@ def _open_engine(stack: contextlib.ExitStack, opts: Options, reporter: Reporter)
 
 
 def _dispatch(engine, cmd, queue, options, opts, tags, finish, summary, reporter) -> None:
-    inflight: dict = {}  # future -> (take, when it was handed out)
+    inflight: dict = {}  # future -> (job, when it was handed out)
 
     def collect() -> None:
         done, _ = wait(list(inflight), timeout=0.5, return_when=FIRST_COMPLETED)
@@ -279,19 +264,19 @@ def _dispatch(engine, cmd, queue, options, opts, tags, finish, summary, reporter
             engine.forget(f)
             finish(inflight.pop(f)[0], _outcome(f))
         now = time.monotonic()
-        for f, (take, started) in list(inflight.items()):
+        for f, (job, started) in list(inflight.items()):
             if opts.take_timeout and now - started > opts.take_timeout and not f.done():
                 del inflight[f]
-                engine.stop(f)  # its worker restarted: the take stops using the CPU
-                remove_temporaries(os.path.dirname(os.path.abspath(take.output)), tags[take])
-                finish(take, _over_time(opts.take_timeout, now - started))
+                engine.stop(f)  # its worker restarted: the job stops using the CPU
+                remove_temporaries(os.path.dirname(os.path.abspath(job.output)), tags[job])
+                finish(job, _over_time(opts.take_timeout, now - started))
 
     try:
         while queue or inflight:
             while queue and len(inflight) < engine.slots:
-                take = queue.popleft()
-                future = engine.submit(run_take, cmd.spec, cmd.argv(take, options, opts.force), tags[take])
-                inflight[future] = (take, time.monotonic())
+                job = queue.popleft()
+                future = engine.submit(run_job, cmd.spec, cmd.argv(job, options, opts.force), tags[job])
+                inflight[future] = (job, time.monotonic())
             collect()
             reporter.tick(summary)
     except KeyboardInterrupt as first:
@@ -315,9 +300,9 @@ def _dispatch(engine, cmd, queue, options, opts, tags, finish, summary, reporter
 
 
 def _outcome(future) -> dict:
-    """A future's result; a take whose worker died is a failure of its own."""
+    """A future's result; a job whose worker died is a failure of its own."""
     try:
         return future.result()
-    except Exception as e:  # noqa: BLE001 - the worker, not the take, failed: record it, go on
-        return {"code": 1, "error": f"the worker failed: {type(e).__name__}: {message(e)}",
+    except Exception as e:  # noqa: BLE001 - the worker, not the job, failed: record it, go on
+        return {"code": 1, "error": f"the worker failed: {type(e).__name__}: {messages.message(e)}",
                 "seconds": 0.0, "notes": []}

@@ -1,4 +1,5 @@
-"""Inputs and outputs of a batch: files, globs or a list of paths, and the output template.
+"""Inputs and outputs of a batch: files, globs or a list of paths, and the output template;
+:func:`plan` makes them the batch's jobs (:class:`Job`: an input, its output).
 
 A template names each output with fields of its input, Python ``str.format``
 style (``{{`` for a brace)::
@@ -35,7 +36,10 @@ _MAGIC = set("*?[")
 
 
 @dataclass(frozen=True)
-class Take:
+class Job:
+    """One job of a batch: the command run on one input (a take's file), writing the output
+    the template names for it."""
+
     input: str   # as the command will be given it (a ?query kept)
     output: str
 
@@ -197,21 +201,21 @@ def _inside(path: str, folder: str) -> bool:
 
 
 def reads(spec: str) -> list[str]:
-    """Every file the take of input ``spec`` reads: its path and, for a regular file, what its
+    """Every file the job of input ``spec`` reads: its path and, for a regular file, what its
     reader takes beside it (the AMC of ``subject.asf?motion=take.amc``, a glTF's buffers)."""
     path = _path(spec)
     return [path] + (input_paths(spec)[1:] if os.path.isfile(path) else [])
 
 
-def plan(sources: list[Source], template: str, listing: list[str] = ()) -> list[Take]:
-    """A take per input, its output named by ``template``; two inputs may not share an output
+def plan(sources: list[Source], template: str, listing: list[str] = ()) -> list[Job]:
+    """A job per input, its output named by ``template``; two inputs may not share an output
     (by name, through symlinks or hard links), and no output may be a file the run reads (an
-    input, a file a take reads beside its input, the ``listing`` files: a take would replace it)."""
+    input, a file a job reads beside its input, the ``listing`` files: a job would replace it)."""
     check_template(template)
     folder = template_folder(template)
     inputs = {file_key(p): s.path for s in reversed(sources) for p in reads(s.path)}
     inputs.update({file_key(p): f"the --from-list file {p}" for p in listing})
-    takes, owner = [], {}
+    jobs, owner = [], {}
     for s in sources:
         output = _output(template, s)
         if folder != "." and not _inside(output, folder):
@@ -225,12 +229,12 @@ def plan(sources: list[Source], template: str, listing: list[str] = ()) -> list[
             raise BatchUsageError(f"the output of {s.path} would be {output}, which is an input "
                                   f"of this run ({inputs[key]}): choose an -o that names no input")
         owner[key] = s.path
-        takes.append(Take(s.path, output))
-    return takes
+        jobs.append(Job(s.path, output))
+    return jobs
 
 
-def check_manifest(path: str, takes: list[Take], also: list[str] = ()) -> None:
-    """Refuse a manifest that is a file the run reads (an input, or what a take reads beside
+def check_manifest(path: str, jobs: list[Job], also: list[str] = ()) -> None:
+    """Refuse a manifest that is a file the run reads (an input, or what a job reads beside
     it), one of its planned outputs, or one of ``also`` (the ``--from-list`` file): writing the
     manifest would replace it; and one that is not a regular file (a FIFO would block the run,
     a device never end its reading)."""
@@ -242,7 +246,7 @@ def check_manifest(path: str, takes: list[Take], also: list[str] = ()) -> None:
         raise BatchUsageError(f"the manifest {path} is not a regular file (a folder, FIFO or device): "
                               "choose another --manifest")
     key = file_key(path)
-    for t in takes:
+    for t in jobs:
         for read in reads(t.input):
             if file_key(read) == key:
                 raise BatchUsageError(f"the manifest {path} is an input of this run ({t.input}): writing it "

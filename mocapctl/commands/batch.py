@@ -1,4 +1,8 @@
-"""``mocapctl batch COMMAND INPUTS... -o TEMPLATE``: one file-to-file command over many takes."""
+"""``mocapctl batch COMMAND INPUTS... -o TEMPLATE``: one file-to-file command over many takes.
+
+What batch needs to know of the command it runs is read here, off its click parameters
+(:func:`file_command`, :func:`check`): the library (``mocapctl/batch/``) knows no click.
+"""
 
 from __future__ import annotations
 
@@ -20,6 +24,43 @@ def _spec(command: click.Command) -> str:
     from mocapctl.batch.errors import BatchUsageError
 
     raise BatchUsageError(f"{command.name!r} cannot be imported by name, so it cannot run in workers")
+
+
+def file_command(name: str, command: click.Command, spec: str):
+    """``command`` as a :class:`mocapctl.batch.command.FileCommand`; BatchUsageError if it is not
+    file-to-file (one INPUT argument, and an OUTPUT argument or an ``-o/--output`` option)."""
+    from mocapctl.batch.command import FileCommand
+    from mocapctl.batch.errors import BatchUsageError
+
+    args = [p for p in command.params if isinstance(p, click.Argument)]
+    if isinstance(command, click.Group) or not args or len(args) > 2 or any(a.nargs != 1 for a in args):
+        raise BatchUsageError(f"{name!r} is not a file-to-file command (one INPUT and an output)")
+    output_option = None
+    if len(args) == 1:
+        output = next((p for p in command.params if isinstance(p, click.Option) and p.name == "output"
+                       and not p.is_flag), None)
+        if output is None:
+            raise BatchUsageError(f"{name!r} writes no output file (it has no OUTPUT or -o), "
+                                  "so it cannot run in a batch")
+        output_option = ([o for o in output.opts if o.startswith("--")] or output.opts)[0]
+    passing = {}  # every spelling of an option that passes through, with the values it takes
+    for p in command.params:
+        if isinstance(p, click.Option) and not (p.name == "force" or output_option in p.opts):
+            for o in p.opts + p.secondary_opts:
+                passing[o] = 0 if (p.is_flag or p.count) else p.nargs
+    return FileCommand(name, spec, output_option, any(p.name == "force" for p in command.params), passing)
+
+
+def check(command: click.Command, fc, job, options: list[str]) -> None:
+    """Parse one job's argv as ``command`` would (types, choices, files that must exist), so
+    that bad usage is one exit 2 before any job runs."""
+    from mocapctl.batch.errors import BatchUsageError
+
+    try:
+        ctx = command.make_context(f"mocapctl {fc.name}", fc.argv(job, options))
+        ctx.close()
+    except click.UsageError as e:
+        raise BatchUsageError(f"{fc.name}: {e.format_message()}") from None
 
 
 def _finite(_ctx, param, value):
@@ -82,7 +123,6 @@ def batch(ctx, command, args, template, from_list, jobs, scheduler, manifest, re
     usage, 130/143 when interrupted.
     """
     from mocapctl.batch import manifest as mf
-    from mocapctl.batch.command import file_command
     from mocapctl.batch.errors import BatchUsageError
     from mocapctl.batch.progress import StderrReporter, summary_line
     from mocapctl.batch.runner import Options, run
@@ -102,15 +142,15 @@ def batch(ctx, command, args, template, from_list, jobs, scheduler, manifest, re
     if not inputs and from_list is None:
         raise BatchUsageError("no INPUTS: give files, globs ('cmu/**/*.bvh') or --from-list FILE")
     listing = [from_list.name] if from_list is not None and from_list.name not in ("-", "<stdin>") else []
-    takes = plan(expand(inputs, listed), template, listing)
-    if not takes:
+    planned = plan(expand(inputs, listed), template, listing)
+    if not planned:
         raise BatchUsageError("--from-list names no file")
-    fc.check(takes[0], options)
+    check(target, fc, planned[0], options)
     path = manifest or mf.default_path(template_folder(template))
-    check_manifest(path, takes, listing)
-    opts = Options(jobs=jobs, scheduler=scheduler, manifest=path, force=force,
+    check_manifest(path, planned, listing)
+    opts = Options(workers=jobs, scheduler=scheduler, manifest=path, force=force,
                    retry_failed=retry_failed, dashboard=dashboard, take_timeout=take_timeout)
-    summary = run(fc, takes, options, opts, path,
+    summary = run(fc, planned, options, opts, path,
                   StderrReporter(command, bar=not quiet and sys.stderr.isatty()))
     if summary.exit_code or not quiet:
         click.echo(f"mocapctl batch: {summary_line(summary)}", err=True)
