@@ -17,7 +17,6 @@ import numpy as np
 
 from formats.rotations import matrix_to_euler
 
-POSES = ("zero", "tpose", "frame:N")
 _FRAME = re.compile(r"^frame:(\d+)$")
 
 # (bone, the next bone down the chain, where the bone points in a T-pose, in the HAL's axes:
