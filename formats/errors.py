@@ -1,5 +1,5 @@
 """The errors every file reader and writer raises: FormatError, TruncatedFileError and
-MissingLibraryError."""
+MissingLibraryError (which the HAL's driver registry raises too: the one class of it)."""
 
 from __future__ import annotations
 
