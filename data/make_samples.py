@@ -6,7 +6,7 @@
 ``walk.bvh`` is the synth driver's walk (``synth:walk``) on the paper's
 23-joint skeleton (``hal.skeletons.human23``), FRAMES frames at RATE Hz,
 written with 6 decimals. ``walk.aoa`` is its forward kinematics
-(``hal.kinematics.reference.forward`` of the values as written in
+(``hal.kinematics.forward`` of the values as written in
 walk.bvh): every joint, End Sites included, as one marker, 23 in all, in
 joint order, so marker i is joint i as in the paper's Fig. 9, written with
 3 decimals under a header spelled like Fig. 9's.
@@ -31,7 +31,7 @@ def render() -> dict[str, bytes]:
     import hal
     from formats import aoa, bvh
     from formats.model import MarkerTake
-    from hal.kinematics.reference import forward
+    from hal.kinematics import forward
 
     with hal.open(URI) as dev:
         buf = dev.create_buffer()

@@ -23,7 +23,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from formats.model import Joint, Skeleton  # noqa: E402
-from hal.kinematics.reference import forward  # noqa: E402
+from hal.kinematics import forward  # noqa: E402
 from formats.rotations import euler_to_matrix, matrix_to_euler  # noqa: E402
 from mocapctl.filters.driver import run  # noqa: E402
 from formats.stream import (Header, StreamReader, StreamWriter, channels_array, frame_records,  # noqa: E402

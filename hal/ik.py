@@ -3,7 +3,7 @@
 The paper's optical-to-mechanical direction (AOA → BVH): given a
 :class:`formats.model.Skeleton` and world positions ``(F, J, 3)`` where marker
 i belongs to joint i, find every joint's local rotation (and the root's
-translation) so that forward kinematics (``hal.kinematics.reference``) puts
+translation) so that forward kinematics (``hal.kinematics``) puts
 each joint on its marker. Everything is vectorised over frames; the loop runs
 over joints only. A frame's arithmetic never depends on the frames solved with it:
 products of small matrices go through ``formats.rotations.matmul`` (elementwise,
@@ -32,7 +32,7 @@ the rest vectors of j's *targets* onto the observed vectors ``p_t - p_j``:
 
 Position channels take the observed local translation (the root's from the
 root marker; any other joint with position channels likewise), with
-``replace`` or ``add`` semantics as in ``hal.kinematics.reference``. Bone
+``replace`` or ``add`` semantics as in ``hal.kinematics``. Bone
 lengths are not changed to fit the markers: their disagreement with the
 hierarchy is measured and reported, as are the missing markers filled by
 linear interpolation before solving (``hal.gaps``, the first and last
@@ -459,10 +459,11 @@ def reorder_rotations(skeleton: Skeleton, channels: np.ndarray, order: str,
     blocks of one take (empty at the first): the blocks then give what the whole take
     gives, the angles unwrapped across them.
     """
-    from hal.kinematics.reference import local_rotations
+    from formats.pose import local_rotations
+    from hal.kinematics import check_channels
 
     order = check_order(order)
-    channels = np.asarray(channels, dtype=np.float64)
+    channels = check_channels(skeleton, channels)
     rot = local_rotations(skeleton, channels)
     joints = []
     for j, joint in enumerate(skeleton.joints):

@@ -234,6 +234,33 @@ def test_several_roots_are_independent():
     np.testing.assert_allclose(pos, [[1, 0, 0], [1, 1, 0], [0, 5, 0], [1, 5, 0]], atol=1e-12)
 
 
+# --------------------------------------------------------------------------- frames of a stream
+
+def test_frame_positions_of_a_chunk_keep_carried_positions_and_compute_the_rest():
+    """What fk, render and view call: the kernels over a chunk of frame records, a frame's own
+    positions kept; the same bits whatever the chunks (a live frame is a chunk of one)."""
+    from hal.kinematics import frame_positions
+
+    skel = paper_skeleton()
+    ch = np.random.default_rng(3).uniform(-180.0, 180.0, (7, skel.channel_count))
+    frames = [{"index": i, "channels": ch[i].tolist()} for i in range(7)]
+    frames[2]["positions"] = [[1.0, 2.0, 3.0]] * 5
+    frames[5]["channels"][4] = None  # a null channel: the positions it moves are unknown
+    ch[5, 4] = np.nan
+    want = forward(skel, ch)
+    assert np.isnan(want[5]).any()
+    got = frame_positions(skel, frames)
+    mixed = want.copy()
+    mixed[2] = [1.0, 2.0, 3.0]
+    np.testing.assert_array_equal(got, mixed)
+    np.testing.assert_array_equal(frame_positions(skel, frames, carried=False), want)
+    one_by_one = np.concatenate([frame_positions(skel, frames[i:i + 1]) for i in range(7)])
+    np.testing.assert_array_equal(one_by_one, got)
+    np.testing.assert_array_equal(frame_positions(skel, frames[2:3]), [mixed[2]])  # all carried
+    np.testing.assert_array_equal(frame_positions(skel, frames, "<test>", "add", carried=False),
+                                  forward(skel, ch, "add"))
+
+
 # --------------------------------------------------------------------------- errors
 
 @pytest.mark.parametrize("fk", [forward, reference.forward])

@@ -56,3 +56,28 @@ def test_only_the_cli_edge_and_the_commands_know_click():
                if mod.split(".")[0] == "click" and "commands" not in path.parts
                and not (len(path.parts) == 2 and path.name in CLICK_EDGE)]
     assert knowing == [], "library modules importing click:\n" + "\n".join(knowing)
+
+
+#: who outside tests/ imports the plain-numpy FK (hal/kinematics/reference.py), and why: every
+#: other caller runs the compiled kernels (hal.kinematics.forward, frame_positions)
+REFERENCE_USERS = {
+    "mocapctl/filters/normalise.py": "the floor height of frames without positions: the kernels "
+                                     "differ from the reference in the last bit, which would move "
+                                     "normalise --floor's output",
+}
+REFERENCE_IMPORT = re.compile(r"^\s*(?:from\s+hal\.kinematics\.reference\s+import|import\s+hal\.kinematics\.reference"
+                              r"|from\s+hal\.kinematics\s+import\s+(?:\([^)]*|[^\n]*)\breference\b)", re.M)
+
+
+def test_the_fk_reference_is_imported_by_the_tests_alone():
+    users = sorted({str(path.relative_to(ROOT)) for path in ROOT.rglob("*.py")
+                    if path.relative_to(ROOT).parts[0] != "tests" and not path.relative_to(ROOT).parts[0].startswith(".")
+                    and REFERENCE_IMPORT.search(path.read_text(encoding="utf-8"))})
+    assert users == sorted(REFERENCE_USERS), "modules outside tests/ importing hal.kinematics.reference"
+
+
+def test_the_reference_checker_sees_each_way_of_importing_it():
+    for text in ("    from hal.kinematics.reference import forward\n", "import hal.kinematics.reference\n",
+                 "from hal.kinematics import BLOCK, reference\n", "from hal.kinematics import (\n    forward, reference)\n"):
+        assert REFERENCE_IMPORT.search(text), text
+    assert not REFERENCE_IMPORT.search("from hal.kinematics import forward, frame_positions\n")

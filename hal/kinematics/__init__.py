@@ -3,7 +3,9 @@
 :func:`forward` has the signature and results of :func:`reference.forward`
 (the plain-numpy implementation every faster kernel is tested against) and
 runs the numba kernels of :mod:`kernels`. :func:`prepare` turns a skeleton
-into the flat arrays the kernels take, once per skeleton.
+into the flat arrays the kernels take, once per skeleton. :func:`frame_positions`
+is the same forward kinematics over a chunk of stream frames (records), what
+``mocapctl fk``, render and view call. The reference is for the tests.
 
 Convention (docs/kinematics.md): rotation channels compose in CHANNELS order
 (``Zrotation Xrotation Yrotation`` → Rz·Rx·Ry, column vectors, degrees); a
@@ -19,7 +21,8 @@ import numpy as np
 
 from hal.errors import KinematicsError
 
-from formats.conventions import POSITION_MODES  # noqa: E402 (a re-export for callers)
+from formats.conventions import POSITION_MODES  # a re-export for callers
+
 PARALLEL_MIN_FRAMES = 2048  # below this, threads cost more than they save
 BLOCK = 64  # frames per kernel block (sines and cosines of a block stay in cache)
 
@@ -79,9 +82,12 @@ def prepare(skeleton) -> Prepared:
 
 def check_channels(skeleton, channels) -> np.ndarray:
     """``channels`` as a C-contiguous ``(F, C)`` float64 array, or KinematicsError."""
-    from hal.kinematics.reference import _channels
-
-    return np.ascontiguousarray(_channels(skeleton, channels))
+    arr = np.asarray(channels, dtype=np.float64)
+    want = skeleton.channel_count
+    if arr.ndim != 2 or arr.shape[1] != want:
+        raise KinematicsError(f"channels of shape {arr.shape} do not fit a skeleton of "
+                              f"{len(skeleton)} joints and {want} channels (expected (frames, {want}))")
+    return np.ascontiguousarray(arr)
 
 
 def forward(skeleton, channels, position_channels: str = "replace", rotations: bool = False,
@@ -120,3 +126,28 @@ def run_kernels(kernels, skeleton, channels, position_channels="replace", rotati
         kernel(prep.parents, prep.offsets, prep.rot_cols, prep.rot_axes, prep.pos_cols,
                position_channels == "add", ch, pos, rot, rotations, BLOCK)
     return (pos, rot) if rotations else pos
+
+
+def frame_positions(skeleton, frames: list[dict], name: str = "<stream>",
+                    position_channels: str = "replace", carried: bool = True) -> np.ndarray:
+    """``(len(frames), J, 3)`` world positions of a chunk of stream frames (records, as
+    :class:`formats.stream.StreamReader` yields them), by :func:`forward` of their
+    ``channels`` (``formats.stream.channels_array``: NaN for null, a StreamError naming
+    the frame for a value that is not a number).
+
+    ``carried``: the positions a frame carries are kept (``formats.stream.positions_array``),
+    forward kinematics runs only for the frames without them; False: every frame's
+    positions come from its channels (``mocapctl fk``). A frame's result does not depend on
+    the frames computed with it, so any chunking gives the same bits.
+    """
+    from formats.stream.arrays import channels_array, positions_array
+
+    todo = [f for f in frames if f.get("positions") is None] if carried else frames
+    if len(todo) < len(frames):  # positions that came with the frames are kept
+        out = positions_array(frames, len(skeleton), name)
+        if todo:
+            lacking = [i for i, f in enumerate(frames) if f.get("positions") is None]
+            out[lacking] = forward(skeleton, channels_array(todo, skeleton.channel_count, name),
+                                   position_channels)
+        return out
+    return forward(skeleton, channels_array(frames, skeleton.channel_count, name), position_channels)

@@ -18,27 +18,18 @@ from __future__ import annotations
 
 import numpy as np
 
-from hal.errors import KinematicsError
 from formats import pose
-
-
-def _channels(skeleton, channels) -> np.ndarray:
-    arr = np.asarray(channels, dtype=np.float64)
-    want = skeleton.channel_count
-    if arr.ndim != 2 or arr.shape[1] != want:
-        raise KinematicsError(f"channels of shape {arr.shape} do not fit a skeleton of "
-                              f"{len(skeleton)} joints and {want} channels (expected (frames, {want}))")
-    return arr
+from hal.kinematics import check_channels
 
 
 def local_translations(skeleton, channels: np.ndarray, position_channels: str = "replace") -> np.ndarray:
     """``(F, J, 3)`` local translations: OFFSETs with position channels applied (``formats.pose``)."""
-    return pose.local_translations(skeleton, _channels(skeleton, channels), position_channels)
+    return pose.local_translations(skeleton, check_channels(skeleton, channels), position_channels)
 
 
 def local_rotations(skeleton, channels: np.ndarray) -> np.ndarray:
     """``(F, J, 3, 3)`` local rotation matrices from the rotation channels (``formats.pose``)."""
-    return pose.local_rotations(skeleton, _channels(skeleton, channels))
+    return pose.local_rotations(skeleton, check_channels(skeleton, channels))
 
 
 def forward(skeleton, channels: np.ndarray, position_channels: str = "replace",

@@ -2,7 +2,7 @@
 
 Every frame that carries ``channels`` gets ``positions``: the world position
 of each skeleton joint (End Sites included, in the header's joint order),
-computed per batch by :func:`hal.kinematics.forward` (``position_channels``:
+computed per chunk by :func:`hal.kinematics.frame_positions` (``position_channels``:
 how a position channel moves its joint, ``docs/kinematics.md``). A frame's
 old ``positions`` are replaced; with ``drop_channels`` its ``channels`` go.
 The header is passed on unchanged (positions are in the skeleton's units).
@@ -14,7 +14,6 @@ NaN, which the stream writer writes as ``null``.
 from __future__ import annotations
 
 from formats.conventions import POSITION_MODES
-from formats.stream.arrays import channels_array
 from mocapctl.filters.driver import Filter
 
 
@@ -37,10 +36,9 @@ class ForwardKinematics(Filter):
             return frames
         todo = [f for f in frames if f.get("channels") is not None]
         if todo:
-            from hal.kinematics import forward  # numba loads with the first frame, after the header
+            from hal.kinematics import frame_positions  # numba loads with the first frame, after the header
 
-            channels = channels_array(todo, self.skeleton.channel_count, self.name)
-            positions = forward(self.skeleton, channels, self.position_channels)
+            positions = frame_positions(self.skeleton, todo, self.name, self.position_channels, carried=False)
             for frame, p in zip(todo, positions):
                 frame["positions"] = p
                 if self.drop_channels:

@@ -20,7 +20,7 @@ There is one way in, :func:`from_file`, and one way from frames to positions:
 the file's :meth:`~formats.registry.File.reader` (a stream's frames as they
 arrive, any other file's take as frames), chunk by chunk; positions that
 come with the frames are kept, joint angles without them go through
-``hal.kinematics.forward``.
+``hal.kinematics.frame_positions``.
 """
 
 from __future__ import annotations
@@ -79,27 +79,23 @@ def from_file(f, hierarchy=None, up: str | None = None, note=None) -> Take:
 
 def _positions(reader, hierarchy=None) -> Iterator[np.ndarray]:
     """``(n, count, 3)`` positions of ``reader``'s frames, as the take holds them: those
-    that came with the frames, else forward kinematics of the joint angles."""
-    from formats.stream import channels_array, positions_array
+    that came with the frames, else forward kinematics of the joint angles
+    (:func:`hal.kinematics.frame_positions`)."""
+    from formats.stream import positions_array
 
     h = reader.header
     name = reader.name
-    skeleton = h.skeleton
-    markers = h.markers is not None
+    skeleton = None if h.markers is not None else h.skeleton
     count = h.position_count
     check_drawable(h, hierarchy, name)
 
     def to_positions(frames: list[dict]) -> np.ndarray:
-        if all(f.get("positions") is not None for f in frames):
-            return positions_array(frames, count, name)
-        if skeleton is None or markers:
+        if skeleton is not None:
+            return kinematics.frame_positions(skeleton, frames, name)
+        if any(f.get("positions") is None for f in frames):
             raise RenderError(f"{name}: frame {frames[0]['index']} has no positions and the take "
                               "has no skeleton to compute them from")
-        out = kinematics.forward(skeleton, channels_array(frames, skeleton.channel_count, name))
-        have = [i for i, f in enumerate(frames) if f.get("positions") is not None]
-        if have:  # a mixed chunk: keep the positions that came with the frames
-            out[have] = positions_array([frames[i] for i in have], count, name)
-        return out
+        return positions_array(frames, count, name)
 
     return (to_positions(c) for c in reader.chunks(CHUNK))
 

@@ -143,8 +143,6 @@ class LiveSource:
 
     def __init__(self, header, batches, name: str, end_reason=lambda: "complete", hierarchy=None,
                  up: str | None = None):
-        from formats.stream import positions_array
-        from mocapctl.filters.fk import ForwardKinematics
         from mocapctl.raster.takes import check_drawable, y_up_basis
 
         check_drawable(header, hierarchy, name)
@@ -153,10 +151,13 @@ class LiveSource:
         self.count = header.position_count
         self._batches = batches
         self._end_reason = end_reason
-        self._positions_array = positions_array
-        self._fk = ForwardKinematics(header, name=name)
-        if self._fk.skeleton is not None:  # load the compiled kernel now, not with the first frame
-            self._fk.push([{"channels": np.zeros(self._fk.skeleton.channel_count)}])
+        skeleton = header.skeleton
+        #: what forward kinematics computes a frame's positions from, when it carries none
+        self._skeleton = skeleton if header.markers is None and skeleton is not None and skeleton.channel_count else None
+        if self._skeleton is not None:  # load the compiled kernel now, not with the first frame
+            from hal.kinematics import forward
+
+            forward(self._skeleton, np.zeros((1, skeleton.channel_count)))
         # ``up`` (view --up) overrules the header's axes, and its forward unless they agree;
         # a stream that says nothing is Y up (the HAL's convention: no guess from one frame)
         axis = up or header.up
@@ -189,13 +190,20 @@ class LiveSource:
         if timeout and self._thread.is_alive():
             self._thread.join(timeout)
 
-    def _positions(self, frame: dict) -> np.ndarray:
-        if frame.get("positions") is None:
-            if self._fk.skeleton is None:
-                raise RenderError(f"{self.name}: frame {frame['index']} has no positions and the stream "
+    def _positions(self, frames: list[dict]) -> np.ndarray:
+        """``(n, count, 3)`` positions of a chunk of frames, Y up: theirs, or forward kinematics
+        of their joint angles (``hal.kinematics.frame_positions``, as render does)."""
+        from formats.stream import positions_array
+        from hal.kinematics import frame_positions
+
+        if self._skeleton is not None:
+            p = frame_positions(self._skeleton, frames, self.name)
+        else:
+            lacking = [f for f in frames if f.get("positions") is None]
+            if lacking:
+                raise RenderError(f"{self.name}: frame {lacking[0]['index']} has no positions and the stream "
                                   "has no joint angles to compute them from")
-            self._fk.push([frame])
-        p = self._positions_array([frame], self.count, self.name)[0]
+            p = positions_array(frames, self.count, self.name)
         return p @ self._basis.T if self._basis is not None else p
 
     def _run(self) -> None:
@@ -212,7 +220,7 @@ class LiveSource:
                 wall = frame.get("wall")
                 self.latest = Latest(self.frames_read, int(frame["index"]), float(frame["time"]),
                                      float(wall) if isinstance(wall, (int, float)) else time.time(),
-                                     self._positions(frame))
+                                     self._positions([frame])[0])
                 self.on_frame()
             else:
                 reason = self._end_reason()
@@ -228,8 +236,9 @@ class LiveSource:
         """Keep the positions of the first second's frames; with the last, make ``figure``."""
         from mocapctl.raster.survey import Survey
 
-        for frame in batch[:self._second - len(self._first)]:
-            self._first.append(self._positions(frame))
+        chunk = batch[:self._second - len(self._first)]
+        if chunk:
+            self._first.extend(self._positions(chunk))
         if len(self._first) >= self._second or not batch:
             first = np.stack(self._first)
             if np.isfinite(first).all(axis=2).any():
