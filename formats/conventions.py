@@ -1,5 +1,6 @@
-"""The conventions every layer names: rotation orders, axes, position-channel modes,
-and which side of a body a joint or marker name is on (:func:`side_of`).
+"""The conventions every layer names: rotation orders, axes (and a take's up and forward
+axes when it does not say them all: :func:`resolve_axes`), position-channel modes, and
+which side of a body a joint or marker name is on (:func:`side_of`).
 
 Plain constants and string rules, no numpy, so command modules can use them in
 their options without slowing ``mocapctl --help``. Each is defined here once; the maths
@@ -24,6 +25,39 @@ DEFAULT_FORWARD = {"y": "z", "z": "-y", "x": "z"}
 #: what a position channel does to its joint's OFFSET: replaces that axis (Blender) or
 #: is added to it (three.js, the 2007 paper's Fig. 8)
 POSITION_MODES = ("replace", "add")
+
+
+def _axis(name: str) -> str:
+    axis = str(name).strip().lower()
+    if axis not in AXES:
+        raise ValueError(f"axis {name!r} is not one of {', '.join(AXES)}")
+    return axis
+
+
+def perpendicular(a: str, b: str) -> bool:
+    """Whether two axes (``AXES`` spellings) are perpendicular: along different letters."""
+    return _axis(a)[-1] != _axis(b)[-1]
+
+
+def resolve_axes(up: str | None = None, forward: str | None = None, declared_up: str | None = None,
+                 declared_forward: str | None = None,
+                 message: str = "the up and forward axes must be perpendicular: --forward {forward} and --up {up}",
+                 ) -> tuple[str, str]:
+    """A take's ``(up, forward)`` axes, lower case: ``up`` as given (an option), else as declared
+    (``declared_up``: a header's), else BVH's Y up (the HAL's convention); ``forward`` as given,
+    else the declared one if it is perpendicular to that up axis, else the one that goes with
+    the up axis (``DEFAULT_FORWARD``: Z for Y up, -Y for Z up). So an up axis given over a
+    header's keeps the header's forward when the two still make a pair.
+
+    A given ``forward`` along the up axis is a ValueError worded by ``message`` (``{up}``,
+    ``{forward}``: the axes); so is a name not in ``AXES``."""
+    up = _axis(up or declared_up or "y")
+    if forward is None:
+        keep = declared_forward is not None and perpendicular(declared_forward, up)
+        forward = declared_forward if keep else DEFAULT_FORWARD[up[-1]]
+    elif not perpendicular(forward, up):
+        raise ValueError(message.format(up=up, forward=str(forward).lower()))
+    return up, _axis(forward)
 
 
 # -- sides of a body, from names ------------------------------------------------

@@ -100,7 +100,6 @@ class GapFill(Windowed):
             self._pair_s2 = np.zeros((m, m))
             self._last_row = np.full((m, m, 3), np.nan)  # the frame in which marker m was last seen
         self.report = GapReport()
-        self._checked = False
 
     @staticmethod
     def _cluster(spec, names) -> np.ndarray:

@@ -20,13 +20,12 @@ import numpy as np
 class ChannelLayout:
     position_cols: np.ndarray  # (P,) columns of position channels
     rot_groups: list  # [(order, cols (G, 3))]: joints with three rotation channels, by order
-    rot_joints: list  # [(joint, order, cols (3,))] in joint order
     other_rot_cols: np.ndarray  # columns of joints with one or two rotation channels
 
     @classmethod
     def of(cls, skeleton) -> "ChannelLayout":
         starts = skeleton.channel_starts
-        pos, other, joints = [], [], []
+        pos, other = [], []
         groups: dict[str, list] = {}
         for j, joint in enumerate(skeleton.joints):
             rot = []
@@ -36,9 +35,8 @@ class ChannelLayout:
             if len(rot) == 3:
                 order = skeleton.rotation_order(j)
                 groups.setdefault(order, []).append(rot)
-                joints.append((j, order, np.array(rot)))
             else:
                 other.extend(rot)
         return cls(np.array(pos, dtype=np.int64),
                    [(o, np.array(c, dtype=np.int64).reshape(-1, 3)) for o, c in groups.items()],
-                   joints, np.array(other, dtype=np.int64))
+                   np.array(other, dtype=np.int64))

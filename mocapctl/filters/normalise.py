@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from formats.conventions import DEFAULT_FORWARD
+from formats.conventions import resolve_axes
 from formats.model import Joint, Skeleton
 from formats.units import scale as units_scale
 from formats.rotations import (axis_matrix, axis_vector, change_of_basis, euler_to_matrix, matrix_to_euler,
@@ -45,6 +45,10 @@ from mocapctl.filters.driver import Filter, FilterError
 from mocapctl.filters.layout import ChannelLayout
 
 FOOT_WORDS = ("foot", "toe", "ankle", "heel")
+
+#: how a --from-forward along the source's up axis is refused (``resolve_axes``)
+SOURCE_AXES = ("the source up and forward axes must be perpendicular: --from-forward {forward} "
+               "and up {up} (--from-up, or the header's)")
 
 
 def _axis_map(b: np.ndarray, axis: int) -> tuple[int, float]:
@@ -77,10 +81,6 @@ def transform_skeleton(skeleton: Skeleton, b: np.ndarray, scale: float):
     return Skeleton(tuple(joints)), np.array(col_factor)
 
 
-def _perpendicular(a: str, b: str) -> bool:
-    return abs(axis_vector(a) @ axis_vector(b)) == 0
-
-
 def foot_points(names: list[str]) -> np.ndarray:
     idx = [i for i, n in enumerate(names) if any(w in n.lower() for w in FOOT_WORDS)]
     return np.array(idx if idx else range(len(names)), dtype=np.int64)
@@ -93,20 +93,8 @@ class Normalise(Filter):
                  from_up=None, from_forward=None, floor=False, floor_window=2.0, root_motion=False):
         super().__init__(header)
         name = header.source or "<stream>"
-        src_up = str(from_up or header.up or "y").lower()
-        src_fwd = from_forward or header.forward
-        if from_forward is None and (src_fwd is None or not _perpendicular(src_fwd, src_up)):
-            src_fwd = DEFAULT_FORWARD[src_up[-1]]  # the header's, unless --from-up made it the up
-        src_fwd = str(src_fwd).lower()
-        if not _perpendicular(src_fwd, src_up):
-            raise ValueError(f"the source up and forward axes must be perpendicular: --from-forward "
-                             f"{src_fwd} and up {src_up} (--from-up, or the header's)")
-        to_up = (up or src_up).lower()
-        if forward is None:
-            forward = src_fwd if _perpendicular(src_fwd, to_up) else DEFAULT_FORWARD[to_up[-1]]
-        elif not _perpendicular(forward, to_up):
-            raise ValueError(f"the up and forward axes must be perpendicular: --forward {forward} "
-                             f"and --up {to_up}")
+        src_up, src_fwd = resolve_axes(from_up, from_forward, header.up, header.forward, SOURCE_AXES)
+        to_up, forward = resolve_axes(up, forward, src_up, src_fwd)
         self.b = change_of_basis(src_up, src_fwd, to_up, forward)
         self.identity = bool(np.array_equal(self.b, np.eye(3)))
         self.up_axis = int(np.flatnonzero(axis_vector(to_up))[0])
@@ -115,29 +103,30 @@ class Normalise(Filter):
         if units is not None and src_units is None:
             raise FilterError(f"the stream does not say its units; give --from-units to convert to {units}", name)
         self.scale = units_scale(src_units, units) if units is not None else 1.0
-        skel = header.skeleton
-        self.col_factor = None
-        if skel is not None:
-            for j, joint in enumerate(skel.joints):
-                n_rot = len([c for c in joint.channels if c.endswith("rotation")])
-                if n_rot == 3 and len(set(c[0] for c in joint.channels if c.endswith("rotation"))) != 3:
-                    raise FilterError(f"joint {joint.name!r} repeats a rotation axis", name)
-            skel, self.col_factor = transform_skeleton(skel, self.b, self.scale)
-            self.layout = ChannelLayout.of(header.skeleton)
-        self.skeleton = skel
-        self._prev_rot = [None] * (len(self.layout.rot_groups) if skel is not None else 0)
+        self.skeleton, self.col_factor, self.layout = self._transformed(header.skeleton, name)
+        self._prev_rot = [None] * (len(self.layout.rot_groups) if self.layout is not None else 0)
         self.root_motion = root_motion
         if root_motion:
             self._setup_root_motion(name)
         self.floor = floor
         self.floor_frames = None if not floor else (int(round(floor_window * header.frame_rate)) or None)
         self.shift = 0.0
-        self._held: list[dict] = []
-        self._held_arrays = []
-        base = header.replace(skeleton=skel, units=units or src_units, up=to_up, forward=forward)
-        self.base_header = base
+        self._held: list[tuple] = []  # (frames, channels, positions) of the floor window
+        self.base_header = header.replace(skeleton=self.skeleton, units=units or src_units, up=to_up, forward=forward)
         self.out_header = None if floor else self._final_header()
         self.latency = 0 if not floor else self.floor_frames  # None: the whole take
+
+    def _transformed(self, skeleton, name):
+        """``(skeleton, col_factor, layout)``: the skeleton in the new basis and units, its
+        columns' factors (:func:`transform_skeleton`) and the input's channel layout; for a
+        stream without a skeleton, ``(None, None, None)``."""
+        if skeleton is None:
+            return None, None, None
+        for joint in skeleton.joints:
+            axes = [c[0] for c in joint.channels if c.endswith("rotation")]
+            if len(axes) == 3 and len(set(axes)) != 3:
+                raise FilterError(f"joint {joint.name!r} repeats a rotation axis", name)
+        return (*transform_skeleton(skeleton, self.b, self.scale), ChannelLayout.of(skeleton))
 
     # ----------------------------------------------------------------- root motion
     def _setup_root_motion(self, name):

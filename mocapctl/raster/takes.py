@@ -30,6 +30,7 @@ from typing import Iterator
 
 import numpy as np
 
+from formats.conventions import resolve_axes
 from hal import kinematics
 from mocapctl.raster.errors import RenderError
 from mocapctl.raster.survey import Survey, UpGuess
@@ -133,14 +134,10 @@ def from_reader(reader, hierarchy=None, head: int | None = None, up: str | None 
     if got == 0:
         raise RenderError(f"{name}: the take has no frames")
     first = np.concatenate(buffered)
-    axis, forward = up, h.forward
-    if axis is None:
-        axis = h.up
-    if axis is None:
-        axis = _guessed([first], h.names, name, note)
-    if forward is not None and not _perpendicular(axis, forward):
-        forward = None  # --up overrules the header's axes: its forward goes with them
-    basis = y_up_basis(axis, forward, name)
+    if up is None and h.up is None:
+        up = _guessed([first], h.names, name, note)
+    axis, forward = resolve_axes(up, None, h.up, h.forward)
+    basis = y_up_basis(axis, forward)
     chunks = raw if basis is None else (c @ basis.T for c in raw)
     if basis is not None:
         first = first @ basis.T
@@ -166,12 +163,6 @@ def guess_up(positions: np.ndarray, names=None) -> str:
     return guess.axis()
 
 
-def _perpendicular(a: str, b: str) -> bool:
-    from formats.rotations import axis_vector
-
-    return abs(float(axis_vector(a) @ axis_vector(b))) == 0.0
-
-
 def check_drawable(header, hierarchy, name: str) -> None:
     """RenderError unless the take has points to draw and ``hierarchy`` (a Skeleton or None)
     fits them: only for markers, one joint per marker."""
@@ -186,17 +177,11 @@ def check_drawable(header, hierarchy, name: str) -> None:
                               f"{count} markers (marker i is drawn as joint i)")
 
 
-def y_up_basis(up, forward, name: str = "<stream>"):
-    """The rotation that turns a take declaring ``up``/``forward`` into render's Y up, +Z
-    forward; None when it is that already (or says nothing: the HAL's convention is Y up)."""
-    from formats.conventions import DEFAULT_FORWARD
+def y_up_basis(up: str, forward: str):
+    """The rotation that turns a take of axes ``up``/``forward`` (``formats.conventions.resolve_axes``)
+    into render's Y up, +Z forward; None when it is that already."""
     from formats.rotations import change_of_basis
 
-    up = str(up or "y").lower()
-    forward = str(forward or DEFAULT_FORWARD.get(up.lstrip("-"), "z")).lower()
     if (up, forward) == ("y", "z"):
         return None
-    try:
-        return change_of_basis(up, forward, "y", "z")
-    except ValueError as e:
-        raise RenderError(f"{name}: header axes up={up!r} forward={forward!r}: {e}") from None
+    return change_of_basis(up, forward, "y", "z")

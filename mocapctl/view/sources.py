@@ -22,7 +22,7 @@ from typing import Iterator
 
 import numpy as np
 
-from formats.conventions import sides_of
+from formats.conventions import resolve_axes, sides_of
 from mocapctl.raster.errors import RenderError
 
 #: frames per binary block of a file's take (a message of at most ~BLOCK * points * 12 bytes)
@@ -158,10 +158,9 @@ class LiveSource:
             from hal.kinematics import forward
 
             forward(self._skeleton, np.zeros((1, skeleton.channel_count)))
-        # ``up`` (view --up) overrules the header's axes, and its forward unless they agree;
-        # a stream that says nothing is Y up (the HAL's convention: no guess from one frame)
-        axis = up or header.up
-        self._basis = y_up_basis(axis, header.forward if axis == header.up else None, name)
+        # ``up`` (view --up) over the header's axes, as render turns them; a stream that says
+        # nothing is Y up (the HAL's convention: no guess from one frame)
+        self._basis = y_up_basis(*resolve_axes(up, None, header.up, header.forward))
         self.message = header_message(mode="live", name=name, header=header,
                                       hierarchy=header.skeleton if hierarchy is None else hierarchy,
                                       names=header.names, count=self.count,
