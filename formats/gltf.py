@@ -18,8 +18,9 @@ What :func:`write` makes of a :class:`~formats.model.Motion`:
 glTF is metres, Y up, +Z forward: lengths are converted from the take's
 declared unit (a take that declares none is refused, exit 2: the numbers
 would be a guess; ``convert --from-units`` declares it) and the axes from its
-declared up/forward (``formats.rotations.change_of_basis``; none declared:
-the HAL's Y up, +Z forward, glTF's own). A position channel replaces that axis
+declared up/forward (``formats.conventions.resolve_axes``, then
+``formats.rotations.change_of_basis``; none declared: the HAL's Y up, +Z
+forward, glTF's own). A position channel replaces that axis
 of the OFFSET (the project's convention, ``formats.pose``).
 
 The JSON is built with pygltflib (the ``gltf`` extra); the capsule with trimesh.
@@ -39,7 +40,7 @@ import numpy as np
 import pygltflib as g
 
 from formats import pose, units as length_units
-from formats.conventions import DEFAULT_FORWARD
+from formats.conventions import resolve_axes
 from formats.errors import FormatError, quote
 from formats.model import Motion
 from formats.reader import Format
@@ -82,9 +83,7 @@ def to_gltf_space(take: Motion, name: str) -> tuple[float, np.ndarray]:
         raise FormatError("glTF is in metres, and this take does not declare its unit of length: "
                           f"give --from-units UNIT ({', '.join(length_units.UNITS)})", name)
     factor = length_units.scale(take.units, "m")
-    up = take.up or "y"
-    forward = take.forward or DEFAULT_FORWARD.get(up.lstrip("-"), "z")
-    return factor, change_of_basis(up, forward, "y", "z")
+    return factor, change_of_basis(*resolve_axes(None, None, take.up, take.forward), "y", "z")
 
 
 class _Blob:

@@ -72,14 +72,15 @@ class Retarget(Filter):
 
     def _rest(self, pose, skeleton, channels, side, canonical, up, forward) -> np.ndarray:
         from mocapctl.retarget.poses import tpose_channels
-        from mocapctl.retarget.transfer import Side, axes
+        from formats.conventions import resolve_axes
+        from mocapctl.retarget.transfer import Side
 
         kind, n = pose
         if kind == "zero":
             return np.zeros(skeleton.channel_count)
         if kind == "tpose":
             try:
-                return tpose_channels(skeleton, canonical, Side(skeleton, np.zeros(0), *axes(up, forward)).basis)
+                return tpose_channels(skeleton, canonical, Side(skeleton, np.zeros(0), *resolve_axes(None, None, up, forward)).basis)
             except ValueError as e:
                 raise FilterError(f"--{side}-pose tpose: {e}", self.name) from None
         if channels is None or n >= len(channels):
@@ -88,11 +89,12 @@ class Retarget(Filter):
         return np.asarray(channels[n], dtype=np.float64)
 
     def _start(self, source_rest: np.ndarray) -> None:
-        from mocapctl.retarget.transfer import Retargeter, Side, axes
+        from formats.conventions import resolve_axes
+        from mocapctl.retarget.transfer import Retargeter, Side
 
         h, t = self.in_header, self.target
-        self.retargeter = Retargeter(Side(h.skeleton, source_rest, *axes(h.up, h.forward)),
-                                     Side(t.skeleton, self._target_rest, *axes(t.up, t.forward)),
+        self.retargeter = Retargeter(Side(h.skeleton, source_rest, *resolve_axes(None, None, h.up, h.forward)),
+                                     Side(t.skeleton, self._target_rest, *resolve_axes(None, None, t.up, t.forward)),
                                      self.map.pairs)
         for note in self.retargeter.notes:
             self._note(note)

@@ -28,7 +28,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from formats import pose
-from formats.conventions import DEFAULT_FORWARD
 from formats.model import Skeleton
 from formats.rotations import change_of_basis, matrix_to_euler, nearest_euler, matrix_to_quat, unwrap_euler
 
@@ -59,12 +58,6 @@ class Side:
         pos, _ = self.rest_world()
         up = pos @ (self.basis.T @ np.array([0.0, 1.0, 0.0]))
         return float(up[joint] - up.min())
-
-
-def axes(up: str | None, forward: str | None) -> tuple[str, str]:
-    """A take's declared axes, with the HAL's defaults (Y up; the forward that goes with up)."""
-    up = up or "y"
-    return up, forward or DEFAULT_FORWARD.get(up.lstrip("-"), "z")
 
 
 def driver_joint(skeleton: Skeleton) -> int | None:

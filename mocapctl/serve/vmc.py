@@ -47,11 +47,10 @@ def _basis(header):
     """The change of basis from the take's axes to Y up, +Z forward (the BVH's, which the mirror
     x -> -x makes Unity's: Y up, avatars facing +Z); None if the take has them already, as a
     take that declares no axes does (the HAL's default, BVH's)."""
-    from formats.conventions import DEFAULT_FORWARD
+    from formats.conventions import resolve_axes
     from formats.rotations import change_of_basis
 
-    up = (header.up or "y").lower()
-    forward = (header.forward or DEFAULT_FORWARD.get(up.lstrip("-"), "z")).lower()
+    up, forward = resolve_axes(None, None, header.up, header.forward)
     if (up, forward) == ("y", "z"):
         return None
     return change_of_basis(up, forward, "y", "z")
