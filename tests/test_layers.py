@@ -58,13 +58,9 @@ def test_only_the_cli_edge_and_the_commands_know_click():
     assert knowing == [], "library modules importing click:\n" + "\n".join(knowing)
 
 
-#: who outside tests/ imports the plain-numpy FK (hal/kinematics/reference.py), and why: every
-#: other caller runs the compiled kernels (hal.kinematics.forward, frame_positions)
-REFERENCE_USERS = {
-    "mocapctl/filters/normalise.py": "the floor height of frames without positions: the kernels "
-                                     "differ from the reference in the last bit, which would move "
-                                     "normalise --floor's output",
-}
+#: who outside tests/ imports the plain-numpy FK (hal/kinematics/reference.py), and why: no one;
+#: every caller runs the compiled kernels (hal.kinematics.forward, frame_positions)
+REFERENCE_USERS: dict[str, str] = {}
 REFERENCE_IMPORT = re.compile(r"^\s*(?:from\s+hal\.kinematics\.reference\s+import|import\s+hal\.kinematics\.reference"
                               r"|from\s+hal\.kinematics\s+import\s+(?:\([^)]*|[^\n]*)\breference\b)", re.M)
 

@@ -22,7 +22,7 @@ sites included) — or of every joint or marker when none is named so — over
 the first ``floor_window`` seconds is moved to height 0. The frames of that
 window are held back until it is full (that is the latency); the shift is
 then applied to the whole take. Without positions in the frames, the
-reference forward kinematics gives them (position channels replace offsets).
+compiled forward kinematics (hal.kinematics.forward) gives them (position channels replace offsets).
 
 Root motion: a new root joint ``Root`` (on the ground, at the hips'
 horizontal position, turned by the hips' heading about the up axis) becomes
@@ -195,7 +195,7 @@ class Normalise(Filter):
             names = self.in_header.markers or self.skeleton.names
             p = pos[:, foot_points(names)]
         else:
-            from hal.kinematics.reference import forward
+            from hal.kinematics import forward
 
             p = forward(self.skeleton, ch)[:, foot_points(self.skeleton.names)]
         return p[..., self.up_axis] * self.up_sign
