@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 from mocapctl.raster import camera as cam_mod
 from mocapctl.raster import kernels, reference
 from mocapctl.raster.camera import Camera, lookat, perspective, viewport
-from mocapctl.raster.job import Resampler
+from mocapctl.raster.job import FramePicker
 from mocapctl.raster.renderer import Framing, Renderer, camera_for
 from formats.conventions import LEFT, RIGHT
 from mocapctl.raster.scene import Figure, UnitMeshes
@@ -395,17 +395,17 @@ def test_golden_tpose_still_and_where_its_bones_are():
 # --------------------------------------------------------------------------- resampling
 
 def test_resampling_picks_the_nearest_frames():
-    r = Resampler(120.0, 30.0)
+    r = FramePicker(120.0, 30.0)
     assert [r.repeats(i) for i in range(9)] == [1, 0, 0, 0, 1, 0, 0, 0, 1]
-    r = Resampler(30.0, 60.0)
+    r = FramePicker(30.0, 60.0)
     assert [r.repeats(i) for i in range(3)] == [2, 2, 2]
 
 
 @settings(max_examples=60, deadline=None)
 @given(st.floats(1.0, 240.0), st.floats(1.0, 240.0), st.integers(0, 400))
 def test_output_count_is_what_streaming_repeats_make(in_rate, out_rate, frames):
-    r = Resampler(in_rate, out_rate)
+    r = FramePicker(in_rate, out_rate)
     streamed = sum(r.repeats(i) for i in range(frames))
-    assert Resampler(in_rate, out_rate).output_count(frames) == streamed
+    assert FramePicker(in_rate, out_rate).output_count(frames) == streamed
     if frames:
         assert streamed >= 1

@@ -322,7 +322,7 @@ def test_follow_keeps_a_travelling_figure_in_the_middle(runner, tmp_path):
     for follow in (False, True):
         out = tmp_path / f"f{follow}.png"
         args = ["render", walk, "-o", str(out), "--frame", "170", "--size", "96x54", "-q"]
-        assert invoke(runner, args + (["--follow"] if follow else ["--camera", "fixed"])).exit_code == 0
+        assert invoke(runner, args + (["--camera", "follow"] if follow else ["--camera", "fixed"])).exit_code == 0
     still, followed = iio.imread(tmp_path / "fFalse.png"), iio.imread(tmp_path / "fTrue.png")
 
     def figure_columns(img):  # columns holding saturated (bone) colours
@@ -370,7 +370,7 @@ def test_real_world_files_render(runner, tmp_path, corpus):
     for name in ("mixamo_mixamorig_freebvh.bvh", "cmu_01_01_cgspeed_mb.bvh",
                  "truebones_elephant_idle1_allpos.bvh"):
         out = tmp_path / (name + ".png")
-        res = invoke(runner, ["render", str(corpus / name), "-o", str(out), "--frame", "1", "--follow", *SMALL])
+        res = invoke(runner, ["render", str(corpus / name), "-o", str(out), "--frame", "1", "--camera", "follow", *SMALL])
         assert res.exit_code == 0, (name, res.output)
         img = iio.imread(out).astype(int)
         assert ((img[..., 2] - img[..., 0]) > 60).any(), name  # a blue (left) bone

@@ -66,7 +66,7 @@ def test_link_colours_follow_the_side_of_their_markers_daz_names_included():
 
 def _figure_pixels(take, opts, pos):
     """Rows on screen between the highest and lowest marker of ``pos`` (a frame)."""
-    _, cam = job._setup(take, opts, pos)
+    _, cam, _ = job._setup(take, opts, pos)
     rows = cam.project(pos[np.isfinite(pos).all(axis=1)])[:, 1]
     return (rows.max() - rows.min()) / opts.height
 
@@ -78,19 +78,16 @@ def test_the_camera_frames_a_walking_figure_so_that_it_fills_the_picture(corpus)
     fixed = _figure_pixels(take, job.Options(width=640, height=360, camera="fixed"), frame)
     assert auto > 0.5 > fixed  # auto follows: the figure, not the path, fills the frame
     opts = job.Options(camera="fixed")
-    job._setup(take, opts)
-    assert opts.follow is False
+    assert job._setup(take, opts)[2] is False
 
 
 def test_auto_follows_a_take_that_travels_and_not_one_on_the_spot():
     from mocapctl.raster.camera import follows
 
     def auto(pos):
-        take = takes.Take(30.0, pos.shape[1], None, None, True, pos, iter(()), len(pos), "<t>")
+        take = takes.PointFrames(30.0, pos.shape[1], None, None, True, pos, iter(()), len(pos), "<t>")
         take.survey = takes.Survey.of([pos], len(pos))
-        opts = job.Options(width=1280, height=720)
-        job._setup(take, opts)
-        return opts.follow
+        return job._setup(take, job.Options(width=1280, height=720))[2]
 
     with formats.open(DATA / "walk.aoa") as f:
         pos = _frames(takes.from_file(f, note=lambda _: None))  # every frame (an AOA is read in blocks)

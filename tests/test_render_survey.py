@@ -78,7 +78,6 @@ def test_an_empty_survey_has_nothing_to_frame():
 @pytest.mark.parametrize("kind", ["gif", "png"])
 def test_a_bvh_read_in_blocks_renders_the_bytes_of_one_read_whole(tmp_path, monkeypatch, kind):
     from formats import registry
-    from formats.stream import TakeReader
 
     opts = job.Options(width=96, height=64)
     monkeypatch.setattr(registry, "READER_CHUNK", 7)  # blocks that do not divide the 180 frames
@@ -86,7 +85,7 @@ def test_a_bvh_read_in_blocks_renders_the_bytes_of_one_read_whole(tmp_path, monk
     with formats.open(DATA / "walk.bvh") as f:
         take = takes.from_file(f)
         assert len(take.head) < 180 and take.survey.frames == 180  # two passes, not held whole
-    whole = takes.from_reader(TakeReader(formats.open(DATA / "walk.bvh").read(), "walk.bvh"))
+    whole = takes.from_take(formats.open(DATA / "walk.bvh").read(), "walk.bvh")
     assert len(whole.head) == 180
     job.write(whole, str(tmp_path / f"whole.{kind}"), kind, job.Options(width=96, height=64))
     assert (tmp_path / f"blocks.{kind}").read_bytes() == (tmp_path / f"whole.{kind}").read_bytes()

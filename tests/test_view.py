@@ -299,8 +299,8 @@ def test_the_page_follows_a_file_s_figure_where_render_s_default_camera_does(fil
     path = str(corpus / file[7:]) if file.startswith("corpus:") else str(DATA / file)
     m = FileSource(formats.open(path)).message
     opts = job.Options(width=1280, height=720)
-    job._setup(from_file(formats.open(path)), opts)
-    assert m["follow"] is opts.follow is follow  # a walk is followed, a dance on the spot framed still
+    _, _, followed = job._setup(from_file(formats.open(path)), opts)
+    assert m["follow"] is followed is follow  # a walk is followed, a dance on the spot framed still
     assert m["follow_radius"] == pytest.approx(0.6 * m["scale"])
 
 

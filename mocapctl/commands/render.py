@@ -91,7 +91,6 @@ class _Progress:
               show_default=True,
               help="fixed: frame the whole take; follow: frame the figure and keep it centred; "
                    "auto: follow when the take's path is much wider than the figure.")
-@click.option("--follow", is_flag=True, help="The same as --camera follow.")
 @click.option("--ssaa", type=click.IntRange(1, 4), default=1, show_default=True,
               help="Supersampling anti-aliasing: draw at N times the size and downsample.")
 @click.option("--background", callback=_colour, default=None, help="Background colour, #rrggbb.")
@@ -104,7 +103,7 @@ class _Progress:
                    "bones between markers (marker i = joint i).")
 @click.option("-f", "--force", is_flag=True, help="Replace OUT if it exists.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
-def render(input, output, frame, size, fps, azimuth, elevation, distance, camera, follow, ssaa, background,
+def render(input, output, frame, size, fps, azimuth, elevation, distance, camera, ssaa, background,
            up, hierarchy, force, quiet):
     """Render a take offscreen: a stream (stdin or a .ndjson file) or any motion or marker
     file (.bvh, .asf?motion=take.amc, .aoa, .trc, .c3d, .csv).
@@ -141,7 +140,7 @@ def render(input, output, frame, size, fps, azimuth, elevation, distance, camera
     show = not quiet and sys.stderr.isatty() and kind not in ("png", "mesh")
     progress = _Progress() if show else None
     opts = job.Options(width=size[0], height=size[1], fps=fps, azimuth=azimuth, elevation=elevation,
-                       distance=distance, follow=follow, camera=camera, ssaa=ssaa, frame=frame, style=style,
+                       distance=distance, camera=camera, ssaa=ssaa, frame=frame, style=style,
                        progress=progress, check=signals.check, up=up,
                        note=lambda line: click.echo(f"mocapctl render: {line}", err=True))
     try:

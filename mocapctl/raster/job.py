@@ -6,7 +6,8 @@ take, and draws it into the output that the name asks for
 (:func:`output_kind`), written atomically through :mod:`mocapctl.files`. The
 pieces are usable alone: :func:`renderer_for` and :func:`render_frames` (what
 the benchmark times), :func:`render_still`, :func:`posed_mesh`, and the
-:class:`Resampler` that picks source frames for the output rate.
+:class:`FramePicker` that picks source frames for the output rate (nearest in time:
+not the ``resample`` filter's interpolation).
 """
 
 from __future__ import annotations
@@ -54,8 +55,7 @@ class Options:
     azimuth: float = 30.0
     elevation: float = 15.0
     distance: float | None = None
-    follow: bool = False  # --camera follow (kept for callers of the library)
-    camera: str = "auto"  # camera.CAMERA_MODES: "auto" follows a take that travels
+    camera: str = "auto"  # camera.CAMERA_MODES: "auto" follows a take that travels, "follow", "fixed"
     ssaa: int = 1
     frame: int = 0
     style: Style = field(default_factory=Style)
@@ -65,8 +65,8 @@ class Options:
     check: object = None  # callable() once per output frame; raises to stop (the CLI: signals.check)
 
 
-class Resampler:
-    """Nearest-frame resampling from ``in_rate`` to ``out_rate``.
+class FramePicker:
+    """The source frame each output frame shows, from ``in_rate`` to ``out_rate``.
 
     Output frame k (at time k / out_rate) shows the source frame nearest in
     time, the earlier one on a tie: ``ceil(k * in_rate / out_rate - 0.5)``.
@@ -156,12 +156,12 @@ def write(take, output: str, kind: str, opts: Options, force: bool = False, inpu
 
 # --------------------------------------------------------------------------- its steps
 
-def figure_for(take, scale: float, camera: Camera | None = None, ssaa: int = 1):
-    """The figure of ``take``; with a camera, meshes as fine as the figure's size on screen needs."""
+def figure_for(take, scale: float, camera: Camera | None = None, ssaa: int = 1, meshes=None):
+    """The figure of ``take``: ``meshes`` (``scene.UnitMeshes``) given, else with a camera, as
+    fine as the figure's size on screen needs (None: the default)."""
     from mocapctl.raster.scene import Figure, UnitMeshes, links_of
 
-    meshes = None
-    if camera is not None:
+    if meshes is None and camera is not None:
         # pixels per unit of length at the target's distance
         px = camera.height * ssaa / 2.0 / math.tan(math.radians(camera.fovy) / 2.0) / camera.distance
         meshes = UnitMeshes.for_pixels(0.02 * scale * px, 0.014 * scale * px)
@@ -197,37 +197,32 @@ def following(framing, mode: str, width: int, height: int, azimuth: float = 30.0
 
 
 def _setup(take, opts: Options, first=None):
+    """``(framing, camera, follow)``: where ``opts.camera`` aims at ``take`` (at its frame
+    ``first``, default its first) and whether it follows the figure."""
     framing = take.survey.framing()
-    opts.follow = following(framing, "follow" if opts.follow else opts.camera, opts.width, opts.height,
-                            opts.azimuth, opts.elevation)
-    if opts.follow:
+    follow = following(framing, opts.camera, opts.width, opts.height, opts.azimuth, opts.elevation)
+    if follow:
         c = _centroid(take.head[0] if first is None else first)
         center = framing.center.copy() if c is None else np.array([c[0], framing.center[1], c[2]])
         framing = framing.around(center)
     cam = camera_for(framing, opts.width, opts.height, opts.azimuth, opts.elevation, opts.distance)
-    return framing, cam
+    return framing, cam, follow
 
 
 def render_still(take, opts: Options):
     """One frame (``opts.frame``) as an ``(H, W, 3)`` image."""
     pos = _pick_frame(take, opts.frame)
-    framing, cam = _setup(take, opts, pos)
+    framing, cam, _ = _setup(take, opts, pos)
     figure = figure_for(take, framing.scale, cam, opts.ssaa)
     return Renderer(figure, cam, framing, opts.ssaa, opts.style).render(pos)
 
 
 def posed_mesh(take, frame: int):
     """The figure of one frame as a trimesh mesh (world coordinates, the take's units)."""
-    framing = take.survey.framing()
-    from mocapctl.raster.scene import Figure, UnitMeshes, links_of
+    from mocapctl.raster.scene import UnitMeshes
 
     fine = UnitMeshes.make((16, 8), 2)  # a mesh file is looked at closely
-    if take.markers:
-        figure = Figure.for_markers(take.count, take.names, take.hierarchy, framing.scale,
-                                    links_of(True, take.hierarchy, take.survey.link_frames, framing.scale),
-                                    meshes=fine)
-    else:
-        figure = Figure.for_skeleton(take.hierarchy, framing.scale, meshes=fine)
+    figure = figure_for(take, take.survey.framing().scale, meshes=fine)
     return figure.trimesh(_pick_frame(take, frame))
 
 
@@ -245,8 +240,9 @@ def renderer_for(take, opts: Options) -> Renderer:
     KeyboardInterrupt raised while it imports: a Ctrl-C then must not be lost
     in the middle of writing).
     """
-    framing, cam = _setup(take, opts)
-    return Renderer(figure_for(take, framing.scale, cam, opts.ssaa), cam, framing, opts.ssaa, opts.style)
+    framing, cam, follow = _setup(take, opts)
+    return Renderer(figure_for(take, framing.scale, cam, opts.ssaa), cam, framing, opts.ssaa, opts.style,
+                    following=follow)
 
 
 def render_frames(take, renderer: Renderer, opts: Options, sink, fps: float) -> int:
@@ -255,23 +251,24 @@ def render_frames(take, renderer: Renderer, opts: Options, sink, fps: float) -> 
     Streams through the take chunk by chunk: memory does not grow with its length.
     """
     framing = renderer.framing
-    resample = Resampler(take.frame_rate, fps)
-    total = resample.output_count(take.frame_count) if take.frame_count is not None else None
-    alpha = 1.0 - math.exp(-1.0 / (take.frame_rate * 0.4))  # --follow: smooth over ~0.4 s
+    picker = FramePicker(take.frame_rate, fps)
+    total = picker.output_count(take.frame_count) if take.frame_count is not None else None
+    follow = renderer.following
+    alpha = 1.0 - math.exp(-1.0 / (take.frame_rate * 0.4))  # --camera follow: smooth over ~0.4 s
     target = framing.center.copy()
     i = written = 0
     for chunk in take.chunks():
         for pos in chunk:
-            n = resample.repeats(i)
+            n = picker.repeats(i)
             i += 1
-            if opts.follow:
+            if follow:
                 c = _centroid(pos)
                 if c is not None:
                     target[0] += alpha * (c[0] - target[0])
                     target[2] += alpha * (c[2] - target[2])
             if n == 0:
                 continue
-            if opts.follow:
+            if follow:
                 renderer.follow(target)
             buf = sink.buffer()
             renderer.render(pos, buf)

@@ -110,7 +110,7 @@ class Renderer:
     """
 
     def __init__(self, figure, camera: Camera, framing: Framing, ssaa: int = 1,
-                 style: Style | None = None, backend=None):
+                 style: Style | None = None, backend=None, following: bool = False):
         if backend is None:
             from mocapctl.raster import kernels as backend
         self.k = backend
@@ -122,6 +122,7 @@ class Renderer:
         self.out_camera = camera
         self.camera = camera.scaled(self.ssaa) if self.ssaa > 1 else camera
         self.framing = framing
+        self.following = following  # the camera follows the figure (--camera follow, or auto's choice)
         h, w = self.camera.height, self.camera.width
         self.color = np.empty((h, w, 3), np.uint8)  # drawn at ssaa x the size (ssaa > 1 only)
         self.depth = np.empty((h, w), np.float32)

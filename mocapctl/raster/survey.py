@@ -16,6 +16,7 @@ bit (``tests/test_render_survey.py``).
 
 from __future__ import annotations
 
+import copy
 import warnings
 
 import numpy as np
@@ -80,6 +81,22 @@ class Survey:
         self._links.extend(p[k].copy() for k in range(-at % self._link_step, len(p), self._link_step))
         self._palette.extend(p[k - at].copy() for k in self._picks if at <= k < at + len(p))
         self.seen += len(p)
+
+    def turned(self, basis) -> "Survey":
+        """The survey of the same frames turned by ``basis`` (a change of basis between axes:
+        a signed permutation, ``takes.y_up_basis``; None: this one), the numbers a survey of
+        the turned frames gives, bit for bit: so a first pass that finds the up axis surveys
+        the frames as read. Bounds trade axes (a negated axis: lo and hi), samples turn."""
+        if basis is None:
+            return self
+        out = copy.copy(self)
+        if self.lo is not None:
+            a, b = self.lo @ basis.T, self.hi @ basis.T
+            out.lo, out.hi = np.minimum(a, b), np.maximum(a, b)
+        out.size_frames = [f @ basis.T for f in self.size_frames]
+        out._links = [f @ basis.T for f in self._links]
+        out._palette = [f @ basis.T for f in self._palette]
+        return out
 
     @property
     def link_frames(self) -> np.ndarray:

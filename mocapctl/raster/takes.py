@@ -1,30 +1,33 @@
-"""What to render: positions frame by frame, from anything ``formats.open`` reads.
+"""What to render: a take's points frame by frame, from anything ``formats.open`` reads.
 
-A ``Take`` knows its frame rate, the names and hierarchy of its points, and
-yields ``(n, count, 3)`` position chunks from the start, Y up: a take is
-turned first from the up axis ``render --up`` gives, else the one its header
-declares (a C3D's Z, a ``normalise``d stream's), else the one its frames show
-(:func:`guess_up`: the axis the figure is tallest along; a note says so).
+A :class:`PointFrames` knows its frame rate, the names and hierarchy of its
+points, and yields ``(n, count, 3)`` position chunks from the start, Y up: a
+take is turned first from the up axis ``render --up`` gives, else the one its
+header declares (a C3D's Z, a ``normalise``d stream's), else the one its frames
+show (:func:`guess_up`: the axis the figure is tallest along; a note says so).
 
 Its ``survey`` (:class:`~mocapctl.raster.survey.Survey`) is what automatic
 framing, rigid marker links and a GIF's palette look at: every frame of a file,
 of the first second (at most) of a stream, which keeps only that in memory. A
 file read whole anyway (ASF/AMC, a file read with ``partial=yes``) is surveyed
-from memory; one read a block at a time (BVH, C3D, TRC, AOA, CSV) in a first
-pass over its blocks, so a take of any length is drawn in flat memory (with a
-pass before that to guess the up axis, when the file does not say it).
-``head`` holds the first frames (all of a file read whole, the first second of
-the others).
+from memory; one read a chunk at a time (BVH, C3D, TRC, AOA, CSV) in a first
+pass over its chunks, which also guesses the up axis when the file does not say
+it, so a take of any length is drawn in flat memory from two passes over the
+file (the survey and the drawing; a TRC, CSV or C3D's own first pass,
+``File.scanned()``, before them). ``head`` holds the first frames (all of a file
+read whole, the first second of the others).
 
-There is one way in, :func:`from_file`, and one way from frames to positions:
-the file's :meth:`~formats.registry.File.reader` (a stream's frames as they
-arrive, any other file's take as frames), chunk by chunk; positions that
-come with the frames are kept, joint angles without them go through
-``hal.kinematics.frame_positions``.
+There is one way in, :func:`from_file`: a file's take comes as arrays,
+``File.takes(n)`` (or ``File.read()`` for a file read whole), a stream's frames
+as they arrive through the codec (``File.reader()``), made arrays once, a chunk
+at a time; positions that come with the frames are kept, joint angles without
+them go through ``hal.kinematics.forward``. :func:`from_take` and
+:func:`from_reader` are its two halves, for a take in memory and a stream.
 """
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 from typing import Iterator
 
@@ -35,11 +38,11 @@ from hal import kinematics
 from mocapctl.raster.errors import RenderError
 from mocapctl.raster.survey import Survey, UpGuess
 
-CHUNK = 32
+CHUNK = 32  # frames a position chunk holds (a stream is drawn this many frames behind)
 
 
 @dataclass
-class Take:
+class PointFrames:
     frame_rate: float
     count: int  # points per frame
     names: list[str] | None
@@ -51,6 +54,7 @@ class Take:
     source: str = ""  # what messages call it: the file's name, or <stdin>
     up: str = "y"  # the source's axis that is drawn up (declared, --up, or guessed)
     survey: object = None  # mocapctl.raster.survey.Survey of what is framed (see the module)
+    header: object = None  # the take's formats.model.Header (as read: its own axes)
 
     def chunks(self) -> Iterator[np.ndarray]:
         """Every frame's positions from the start, in chunks (call once)."""
@@ -59,71 +63,68 @@ class Take:
         yield from self.rest
 
 
-def from_file(f, hierarchy=None, up: str | None = None, note=None) -> Take:
+def from_file(f, hierarchy=None, up: str | None = None, note=None) -> PointFrames:
     """The take of ``f``, a :class:`formats.registry.File` (``formats.open(path)``; keep it
     open while the take is drawn: a stream is read as it is drawn).
 
     ``hierarchy``: a Skeleton whose joints give bones between markers (marker i = joint i);
     ``up``, ``note``: as :func:`from_reader`.
     """
-    reader = f.reader()
-    second = max(1, int(round(reader.header.frame_rate)))
-    if not f.is_stream and not isinstance(reader.rest, tuple):  # more blocks to come: two passes
-        if up is None and reader.header.up is None:  # a pass to guess it
-            up = _guessed(_positions(f.reader(), hierarchy), reader.header.names, reader.name, note)
-        take = from_reader(reader, hierarchy, second, up, note, survey=False)
-        again = from_reader(f.reader(), hierarchy, 1, take.up, survey=False)
-        take.survey = Survey.of(again.chunks(), take.frame_count, take.source)
-        return take
-    return from_reader(reader, hierarchy, second if f.is_stream else None, up, note)
+    if f.is_stream:
+        reader = f.reader()
+        return from_reader(reader, hierarchy, max(1, int(round(reader.header.frame_rate))), up, note)
+    if not f._chunked():  # read whole anyway (ASF/AMC, partial=yes): surveyed from memory
+        return from_take(f.read(), f.name, f.source, hierarchy, up, note)
+    return _surveyed(f, hierarchy, up, note)
 
 
-def _positions(reader, hierarchy=None) -> Iterator[np.ndarray]:
-    """``(n, count, 3)`` positions of ``reader``'s frames, as the take holds them: those
-    that came with the frames, else forward kinematics of the joint angles
-    (:func:`hal.kinematics.frame_positions`)."""
-    from formats.stream import positions_array
+def _surveyed(f, hierarchy, up, note) -> PointFrames:
+    """A file read a chunk at a time, in two passes: the survey (and the up axis, when
+    neither ``up`` nor the file says it), then the frames as they are drawn."""
+    from formats import registry
 
-    h = reader.header
-    name = reader.name
-    skeleton = None if h.markers is not None else h.skeleton
-    count = h.position_count
+    parts = f.takes(registry.READER_CHUNK)
+    first = next(parts)
+    h = first.header(f.source).replace(frame_count=f.frame_count())
+    check_drawable(h, hierarchy, f.name)
+    survey = Survey(h.frame_count, f.name)
+    guess = UpGuess(h.names, HIGH_WORDS, LOW_WORDS) if up is None and h.up is None else None
+    for c in _take_positions(itertools.chain((first,), parts), h, f.name):
+        survey.add(c)
+        if guess is not None:
+            guess.add(c)
+    if guess is not None:
+        up = _noted(guess, f.name, note)
+    drawn = _take_positions(f.takes(registry.READER_CHUNK), h, f.name)
+    return _made(h, f.name, drawn, hierarchy, max(1, int(round(h.frame_rate))), up, note, survey)
+
+
+def from_take(take, name: str, source: str | None = None, hierarchy=None, up: str | None = None,
+              note=None) -> PointFrames:
+    """A take in memory (a Motion or MarkerTake) as :class:`PointFrames`, every frame held and
+    surveyed; ``up``, ``note``: as :func:`from_reader`."""
+    h = take.header(source)
     check_drawable(h, hierarchy, name)
-
-    def to_positions(frames: list[dict]) -> np.ndarray:
-        if skeleton is not None:
-            return kinematics.frame_positions(skeleton, frames, name)
-        if any(f.get("positions") is None for f in frames):
-            raise RenderError(f"{name}: frame {frames[0]['index']} has no positions and the take "
-                              "has no skeleton to compute them from")
-        return positions_array(frames, count, name)
-
-    return (to_positions(c) for c in reader.chunks(CHUNK))
-
-
-def _guessed(chunks, names, name: str, note) -> str:
-    """:func:`guess_up` over every chunk, and ``note`` told so."""
-    guess = UpGuess(names, HIGH_WORDS, LOW_WORDS)
-    for c in chunks:
-        guess.add(c)
-    axis = guess.axis()
-    if note is not None:
-        note(f"{name} does not say its up axis: drawing {axis} up, the axis the figure is "
-             "tallest along (--up to choose)")
-    return axis
+    return _made(h, name, _take_positions((take,), h, name), hierarchy, None, up, note)
 
 
 def from_reader(reader, hierarchy=None, head: int | None = None, up: str | None = None,
-                note=None, survey: bool = True) -> Take:
-    """The take of ``reader`` (what ``File.reader()`` gives: a StreamReader or a TakeReader),
-    buffering ``head`` frames (None: every frame), surveyed (``survey``) for framing.
+                note=None) -> PointFrames:
+    """The take of a stream (a :class:`~formats.stream.StreamReader`, what ``File.reader()``
+    gives for one), buffering ``head`` frames (None: every frame), which are surveyed for framing.
 
     ``up``: the take's up axis (``render --up``), over what its header says; when
     neither says, :func:`guess_up` finds it from the buffered frames and ``note``
     (a callable taking one line, or None) is told so."""
     h = reader.header
-    name = reader.name
-    raw = _positions(reader, hierarchy)
+    check_drawable(h, hierarchy, reader.name)
+    return _made(h, reader.name, _record_positions(reader, h), hierarchy, head, up, note)
+
+
+def _made(h, name: str, raw, hierarchy, head: int | None, up: str | None, note, survey=None) -> PointFrames:
+    """The PointFrames of ``raw`` position chunks (as read) of the take ``h`` heads: ``head``
+    frames buffered (None: all), turned Y up; ``survey`` (of every frame, as read), else one
+    of the buffered frames."""
     buffered: list[np.ndarray] = []
     got = 0
     for c in raw:
@@ -134,16 +135,81 @@ def from_reader(reader, hierarchy=None, head: int | None = None, up: str | None 
     if got == 0:
         raise RenderError(f"{name}: the take has no frames")
     first = np.concatenate(buffered)
-    if up is None and h.up is None:
-        up = _guessed([first], h.names, name, note)
-    axis, forward = resolve_axes(up, None, h.up, h.forward)
-    basis = y_up_basis(axis, forward)
+    if survey is None:
+        survey = Survey.of([first], len(first), name)
+    axis, forward = up, h.forward
+    if axis is None:
+        axis = h.up
+    if axis is None:
+        axis = _noted(_guess_of([first], h.names), name, note)
+    if forward is not None and not _perpendicular(axis, forward):
+        forward = None  # --up overrules the header's axes: its forward goes with them
+    basis = y_up_basis(axis, forward, name)
     chunks = raw if basis is None else (c @ basis.T for c in raw)
     if basis is not None:
         first = first @ basis.T
-    return Take(h.frame_rate, h.position_count, h.names, hierarchy if hierarchy is not None else h.skeleton,
-                h.markers is not None, first, chunks, h.frame_count, name, axis,
-                Survey.of([first], len(first), name) if survey else None)
+    return PointFrames(h.frame_rate, h.position_count, h.names, hierarchy if hierarchy is not None else h.skeleton,
+                       h.markers is not None, first, chunks, h.frame_count, name, axis,
+                       survey.turned(basis), h)
+
+
+def _check_skeleton(h, name: str, index: int) -> None:
+    """RenderError unless frames without positions (from ``index`` on) have a skeleton to
+    compute them from (forward kinematics of their joint channels)."""
+    if h.skeleton is None or h.markers is not None:
+        raise RenderError(f"{name}: frame {index} has no positions and the take "
+                          "has no skeleton to compute them from")
+
+
+def _take_positions(parts, h, name: str) -> Iterator[np.ndarray]:
+    """``(n, count, 3)`` float64 position chunks of up to CHUNK frames of ``parts``, takes in
+    order (``File.takes``): their positions, else forward kinematics of their channels."""
+    at = 0  # frames before the current part
+    for take in parts:
+        positions = take.positions
+        for lo in range(0, take.frame_count, CHUNK):
+            if positions is not None:
+                yield np.asarray(positions[lo:lo + CHUNK], dtype=np.float64)
+            else:
+                _check_skeleton(h, name, at + lo)
+                channels = np.ascontiguousarray(take.channels[lo:lo + CHUNK], dtype=np.float64)
+                yield kinematics.forward(h.skeleton, channels)
+        at += take.frame_count
+
+
+def _record_positions(reader, h) -> Iterator[np.ndarray]:
+    """``(n, count, 3)`` position chunks of a stream's frames, made arrays once: the positions
+    that came with the frames, else forward kinematics of the joint angles (both, in a chunk
+    where some frames carry positions and some do not)."""
+    from formats.stream import channels_array, positions_array
+
+    name, count = reader.name, h.position_count
+    for frames in reader.chunks(CHUNK):
+        if all(f.get("positions") is not None for f in frames):
+            yield positions_array(frames, count, name)
+            continue
+        _check_skeleton(h, name, frames[0]["index"])
+        out = kinematics.forward(h.skeleton, channels_array(frames, h.skeleton.channel_count, name))
+        have = [i for i, f in enumerate(frames) if f.get("positions") is not None]
+        if have:  # a mixed chunk: keep the positions that came with the frames
+            out[have] = positions_array([frames[i] for i in have], count, name)
+        yield out
+
+
+def _guess_of(chunks, names) -> UpGuess:
+    guess = UpGuess(names, HIGH_WORDS, LOW_WORDS)
+    for c in chunks:
+        guess.add(c)
+    return guess
+
+
+def _noted(guess: UpGuess, name: str, note) -> str:
+    """The axis ``guess`` found, and ``note`` told so."""
+    axis = guess.axis()
+    if note is not None:
+        note(f"{name} does not say its up axis: drawing {axis} up, the axis the figure is "
+             "tallest along (--up to choose)")
+    return axis
 
 
 #: words of marker and joint names above the hips and at the feet (lower case, in the

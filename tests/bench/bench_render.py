@@ -9,8 +9,8 @@ before timing. For each size, single process, best of ``--repeat``:
 - raster: ``Renderer.render`` alone into a reused buffer (ssaa 1 and 2);
 - end to end: the take -> frames -> background encoder thread -> ffmpeg
   (libx264, yuv420p, our preset) -> a finished .mp4, exactly what the
-  command runs after opening its input (``takes.from_reader`` over the file's
-  frames, forward kinematics included, then ``job.render_frames``);
+  command runs after opening its input (``takes.from_take`` over the file's
+  take, forward kinematics included, then ``job.render_frames``);
 - the encoding floor: the same writer fed the same number of constant frames
   (nothing drawn), with our x264 settings and with imageio-ffmpeg's defaults;
 - matplotlib 3D, the way Python users do it: one ``Axes3D``, one line per
@@ -46,12 +46,11 @@ def load(frames: int):
 
 
 def take_of(motion):
-    """The render take of ``motion`` the way the command makes it of a file: its frames
-    read through a TakeReader (what ``formats.open(path).reader()`` gives), FK included."""
-    from formats.stream import TakeReader
+    """The points render draws of ``motion`` the way the command makes them of a file held
+    whole: its arrays, a chunk at a time, FK included."""
     from mocapctl.raster import takes
 
-    return takes.from_reader(TakeReader(motion, str(CLIP)))
+    return takes.from_take(motion, str(CLIP))
 
 
 def bench_raster(take, width, height, ssaa, repeat):
