@@ -3,7 +3,7 @@
     python docs/make_retarget_stills.py    # writes docs/img/retarget_*.png; needs ../shared/corpus
 
 Each still is the source (left) and the retargeted take (right) at the same
-frame, each rendered by `mocapctl render --follow`, put side by side.
+frame, each rendered by `mocapctl render --camera follow`, put side by side.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from tests.support.paths import CORPUS  # noqa: E402
 CMU = CORPUS / "cmu_01_01_cgspeed_mb.bvh"
 MIXAMO = CORPUS / "mixamo_mixamorig_freebvh.bvh"
 FRAME = 1500
-RENDER = ["--frame", str(FRAME), "--size", "480x400", "--ssaa", "2", "--follow", "-q", "--force"]
+RENDER = ["--frame", str(FRAME), "--size", "480x400", "--ssaa", "2", "--camera", "follow", "-q", "--force"]
 
 
 def mocapctl(*args) -> None:

@@ -89,3 +89,33 @@ def test_a_bvh_read_in_blocks_renders_the_bytes_of_one_read_whole(tmp_path, monk
     assert len(whole.head) == 180
     job.write(whole, str(tmp_path / f"whole.{kind}"), kind, job.Options(width=96, height=64))
     assert (tmp_path / f"blocks.{kind}").read_bytes() == (tmp_path / f"whole.{kind}").read_bytes()
+
+
+def _same_bits(a, b) -> None:
+    a, b = np.asarray(a), np.asarray(b)
+    np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(np.signbit(a), np.signbit(b))  # -0.0 too
+
+
+@pytest.mark.parametrize("up", ["x", "-x", "y", "-y", "z", "-z"])
+def test_a_survey_of_the_frames_as_read_turned_is_the_survey_of_the_turned_frames(up):
+    """A first pass that guesses the up axis surveys the frames as read: turned after, its
+    numbers are those of surveying them turned, bit for bit (zeros' signs and NaN rows too)."""
+    p = _walk().copy()
+    rng = np.random.default_rng(1)
+    p[rng.random(p.shape[:2]) < 0.1] = np.nan  # markers not seen
+    p[3, 2, 1] = np.nan  # a marker half seen
+    p[4, :, 0] = 0.0
+    p[5, :, 2] = -0.0
+    basis = takes.y_up_basis(up, "x" if up == "y" else None)  # its own forward: a turn, even for y
+    parts = _cut(p, [7, 40, 33])
+    turned = Survey.of(parts, len(p)).turned(basis)
+    want = Survey.of([c @ basis.T for c in parts], len(p))
+    for a, b in ((turned.lo, want.lo), (turned.hi, want.hi), (turned.link_frames, want.link_frames),
+                 (turned.size_frames, want.size_frames), (turned.palette_frames, want.palette_frames)):
+        _same_bits(a, b)
+    assert turned.biggest == want.biggest and turned.seen == want.seen
+    got, expected = turned.framing(), want.framing()
+    _same_bits(got.center, expected.center)
+    assert (got.radius, got.scale, got.ground_y, got.height) == \
+           (expected.radius, expected.scale, expected.ground_y, expected.height)

@@ -6,9 +6,10 @@ world positions they also carry, if any), else a
 :class:`~formats.model.MarkerTake`. ``write(take, fp)`` writes one.
 :class:`TakeReader` is the other direction: a take already in memory (any file
 ``formats.open`` reads) offered with the interface of
-:class:`~formats.stream.codec.StreamReader`, so a command or filter takes a
-file as readily as a stream. :class:`Stream` is the stream as a format
-(:class:`formats.reader.Format`), for ``formats.open``.
+:class:`~formats.stream.codec.StreamReader`, for what works on records: the
+filters (``mocapctl.filters``) and ``serve``, which take a file as readily as a
+stream. What works on arrays (``render``, ``view``) reads a file's chunks as
+arrays (``File.takes``) and makes no records of them.
 """
 
 from __future__ import annotations
@@ -141,6 +142,9 @@ def write(take: Motion | MarkerTake, target, source: str | None = None) -> None:
 
 class TakeReader:
     """A take in memory read as a stream: what :class:`StreamReader` offers, from arrays.
+
+    For the record-based consumers only (the filters, ``serve``): inside a process, stages
+    that work on arrays take ``File.takes(n)`` and never come through here.
 
     ``header``, ``name``, iteration over frame dicts (``channels`` and
     ``positions`` as numpy rows, NaN for unseen markers), ``batches(n)`` and

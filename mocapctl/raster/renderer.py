@@ -44,7 +44,7 @@ class Framing:
     diagonal of a single frame), which sets sphere, bone, checker and shadow
     sizes; ``ground_y``: the lowest point (minus a joint radius); ``lo``, ``hi``:
     the box of everything framed (None: only the sphere is known, as for
-    ``--follow``), which the camera fits tighter than the sphere; ``height``: the
+    ``--camera follow``), which the camera fits tighter than the sphere; ``height``: the
     figure's typical height (the median over frames; None: not known).
     """
 
@@ -80,7 +80,7 @@ class Framing:
         return cls(center, radius, scale, ground, lo_g, hi_g, height)
 
     def around(self, center) -> "Framing":
-        """The same sizes, centred elsewhere: the framing of ``--follow`` (the figure, not the path)."""
+        """The same sizes, centred elsewhere: the framing of ``--camera follow`` (the figure, not the path)."""
         return Framing(np.asarray(center, dtype=np.float64), 0.6 * self.scale, self.scale, self.ground_y,
                        height=self.height)
 

@@ -3,15 +3,17 @@
 Automatic framing, the thin links between rigid markers and a GIF's one palette
 each look at the whole take (or at a stream's first second), not just at the
 frame being drawn. A :class:`Survey` is fed the take's positions chunk by chunk
-(Y up, as drawn) and keeps only what those three need: the bounds of every
-point, the frames :func:`~formats._text.figure_size` samples, the frames
+(as read; :meth:`Survey.turned` then turns what it found Y up, as drawn) and
+keeps only what those three need: the bounds of every point, the frames
+:func:`~formats._text.figure_size` samples, the frames
 :func:`~mocapctl.raster.scene.rigid_links` samples and the frames a palette is
 made of. So a file read a block at a time (BVH, C3D, TRC, AOA, CSV) is surveyed in a first
 pass in flat memory, and gives the numbers a take held whole gives, bit for
 bit (``tests/test_render_survey.py``).
 
 :class:`UpGuess` does the same for :func:`~mocapctl.raster.takes.guess_up`
-(a take that does not say its up axis), on the positions as read.
+(a take that does not say its up axis), on the positions as read: in the same
+pass, so the up axis costs no pass of its own.
 """
 
 from __future__ import annotations

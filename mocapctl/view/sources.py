@@ -5,8 +5,9 @@ side for the colours, the bones, the frame rate) and world positions, Y up
 (``mocapctl.raster.takes``: the frames' own positions, or forward kinematics
 when they carry only joint angles; a take declaring other axes is turned).
 
-* :class:`FileSource`: any file ``formats.open`` reads, read whole; the page
-  gets every frame and plays them itself (looping, a slider).
+* :class:`FileSource`: any file ``formats.open`` reads, as render reads it
+  (``raster.takes.from_file``: its arrays, surveyed), every frame then held; the
+  page gets every frame and plays them itself (looping, a slider).
 * :class:`LiveSource`: a stream (``-``, or a device's frames: :func:`device_batches`) read in a thread
   as fast as it comes. Only the latest frame is kept (``latest``): a slow page
   or a page not there at all never holds the source back; frames it did not
@@ -102,7 +103,7 @@ class FileSource:
 
         take = from_file(f, hierarchy, up, note)
         self.name = take.source
-        self.header = f.read_header()
+        self.header = take.header  # as from_file read it: no second look at the file
         self.positions = np.concatenate(list(take.chunks()))
         self.frame_count = len(self.positions)
         self.message = header_message(mode="file", name=self.name, header=self.header,
