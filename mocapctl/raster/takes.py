@@ -161,6 +161,11 @@ def _check_skeleton(h, name: str, index: int) -> None:
                           "has no skeleton to compute them from")
 
 
+def _forward(h, channels: np.ndarray) -> np.ndarray:
+    """``(n, joints, 3)`` world positions of ``(n, C)`` joint channels over the take's skeleton."""
+    return kinematics.forward(h.skeleton, channels)
+
+
 def _take_positions(parts, h, name: str) -> Iterator[np.ndarray]:
     """``(n, count, 3)`` float64 position chunks of up to CHUNK frames of ``parts``, takes in
     order (``File.takes``): their positions, else forward kinematics of their channels."""
@@ -172,8 +177,7 @@ def _take_positions(parts, h, name: str) -> Iterator[np.ndarray]:
                 yield np.asarray(positions[lo:lo + CHUNK], dtype=np.float64)
             else:
                 _check_skeleton(h, name, at + lo)
-                channels = np.ascontiguousarray(take.channels[lo:lo + CHUNK], dtype=np.float64)
-                yield kinematics.forward(h.skeleton, channels)
+                yield _forward(h, np.ascontiguousarray(take.channels[lo:lo + CHUNK], dtype=np.float64))
         at += take.frame_count
 
 
@@ -189,7 +193,7 @@ def _record_positions(reader, h) -> Iterator[np.ndarray]:
             yield positions_array(frames, count, name)
             continue
         _check_skeleton(h, name, frames[0]["index"])
-        out = kinematics.forward(h.skeleton, channels_array(frames, h.skeleton.channel_count, name))
+        out = _forward(h, channels_array(frames, h.skeleton.channel_count, name))
         have = [i for i, f in enumerate(frames) if f.get("positions") is not None]
         if have:  # a mixed chunk: keep the positions that came with the frames
             out[have] = positions_array([frames[i] for i in have], count, name)
