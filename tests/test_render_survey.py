@@ -10,6 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import formats
+from formats.conventions import resolve_axes
 from mocapctl.raster import job, takes
 from mocapctl.raster.renderer import Framing
 from mocapctl.raster.survey import Survey, UpGuess, palette_picks
@@ -107,7 +108,7 @@ def test_a_survey_of_the_frames_as_read_turned_is_the_survey_of_the_turned_frame
     p[3, 2, 1] = np.nan  # a marker half seen
     p[4, :, 0] = 0.0
     p[5, :, 2] = -0.0
-    basis = takes.y_up_basis(up, "x" if up == "y" else None)  # its own forward: a turn, even for y
+    basis = takes.y_up_basis(*resolve_axes(up, "x" if up == "y" else None))  # y: its own forward, a turn
     parts = _cut(p, [7, 40, 33])
     turned = Survey.of(parts, len(p)).turned(basis)
     want = Survey.of([c @ basis.T for c in parts], len(p))

@@ -18,7 +18,7 @@ file (the survey and the drawing; a TRC, CSV or C3D's own first pass,
 read whole, the first second of the others).
 
 There is one way in, :func:`from_file`: a file's take comes as arrays,
-``File.takes(n)`` (or ``File.read()`` for a file read whole), a stream's frames
+``File.chunks(n)`` (or ``File.read()`` for a file read whole), a stream's frames
 as they arrive through the codec (``File.reader()``), made arrays once, a chunk
 at a time; positions that come with the frames are kept, joint angles without
 them go through ``hal.kinematics.forward``. :func:`from_take` and
@@ -73,18 +73,22 @@ def from_file(f, hierarchy=None, up: str | None = None, note=None) -> PointFrame
     if f.is_stream:
         reader = f.reader()
         return from_reader(reader, hierarchy, max(1, int(round(reader.header.frame_rate))), up, note)
-    if not f._chunked():  # read whole anyway (ASF/AMC, partial=yes): surveyed from memory
-        return from_take(f.read(), f.name, f.source, hierarchy, up, note)
-    return _surveyed(f, hierarchy, up, note)
-
-
-def _surveyed(f, hierarchy, up, note) -> PointFrames:
-    """A file read a chunk at a time, in two passes: the survey (and the up axis, when
-    neither ``up`` nor the file says it), then the frames as they are drawn."""
     from formats import registry
 
-    parts = f.takes(registry.READER_CHUNK)
+    parts = f.chunks(registry.READER_CHUNK)
     first = next(parts)
+    if f.format.kept is not None:  # read whole anyway (ASF/AMC, partial=yes): surveyed from memory
+        parts.close()
+        return from_take(f.read(), f.name, f.source, hierarchy, up, note)
+    return _surveyed(f, first, parts, hierarchy, up, note)
+
+
+def _surveyed(f, first, parts, hierarchy, up, note) -> PointFrames:
+    """A file read a chunk at a time (``first``, then the rest of ``parts``), in two passes:
+    the survey (and the up axis, when neither ``up`` nor the file says it), then the frames
+    as they are drawn."""
+    from formats import registry
+
     h = first.header(f.source).replace(frame_count=f.frame_count())
     check_drawable(h, hierarchy, f.name)
     survey = Survey(h.frame_count, f.name)
@@ -95,7 +99,7 @@ def _surveyed(f, hierarchy, up, note) -> PointFrames:
             guess.add(c)
     if guess is not None:
         up = _noted(guess, f.name, note)
-    drawn = _take_positions(f.takes(registry.READER_CHUNK), h, f.name)
+    drawn = _take_positions(f.chunks(registry.READER_CHUNK), h, f.name)
     return _made(h, f.name, drawn, hierarchy, max(1, int(round(h.frame_rate))), up, note, survey)
 
 
@@ -137,14 +141,10 @@ def _made(h, name: str, raw, hierarchy, head: int | None, up: str | None, note, 
     first = np.concatenate(buffered)
     if survey is None:
         survey = Survey.of([first], len(first), name)
-    axis, forward = up, h.forward
-    if axis is None:
-        axis = h.up
-    if axis is None:
-        axis = _noted(_guess_of([first], h.names), name, note)
-    if forward is not None and not _perpendicular(axis, forward):
-        forward = None  # --up overrules the header's axes: its forward goes with them
-    basis = y_up_basis(axis, forward, name)
+    if up is None and h.up is None:
+        up = _noted(_guess_of([first], h.names), name, note)
+    axis, forward = resolve_axes(up, None, h.up, h.forward)
+    basis = y_up_basis(axis, forward)
     chunks = raw if basis is None else (c @ basis.T for c in raw)
     if basis is not None:
         first = first @ basis.T
@@ -161,14 +161,9 @@ def _check_skeleton(h, name: str, index: int) -> None:
                           "has no skeleton to compute them from")
 
 
-def _forward(h, channels: np.ndarray) -> np.ndarray:
-    """``(n, joints, 3)`` world positions of ``(n, C)`` joint channels over the take's skeleton."""
-    return kinematics.forward(h.skeleton, channels)
-
-
 def _take_positions(parts, h, name: str) -> Iterator[np.ndarray]:
     """``(n, count, 3)`` float64 position chunks of up to CHUNK frames of ``parts``, takes in
-    order (``File.takes``): their positions, else forward kinematics of their channels."""
+    order (``File.chunks``): their positions, else forward kinematics of their channels."""
     at = 0  # frames before the current part
     for take in parts:
         positions = take.positions
@@ -177,15 +172,15 @@ def _take_positions(parts, h, name: str) -> Iterator[np.ndarray]:
                 yield np.asarray(positions[lo:lo + CHUNK], dtype=np.float64)
             else:
                 _check_skeleton(h, name, at + lo)
-                yield _forward(h, np.ascontiguousarray(take.channels[lo:lo + CHUNK], dtype=np.float64))
+                yield kinematics.forward(h.skeleton, np.ascontiguousarray(take.channels[lo:lo + CHUNK], dtype=np.float64))
         at += take.frame_count
 
 
 def _record_positions(reader, h) -> Iterator[np.ndarray]:
     """``(n, count, 3)`` position chunks of a stream's frames, made arrays once: the positions
     that came with the frames, else forward kinematics of the joint angles (both, in a chunk
-    where some frames carry positions and some do not)."""
-    from formats.stream import channels_array, positions_array
+    where some frames carry positions and some do not: ``hal.kinematics.frame_positions``)."""
+    from formats.stream import positions_array
 
     name, count = reader.name, h.position_count
     for frames in reader.chunks(CHUNK):
@@ -193,11 +188,7 @@ def _record_positions(reader, h) -> Iterator[np.ndarray]:
             yield positions_array(frames, count, name)
             continue
         _check_skeleton(h, name, frames[0]["index"])
-        out = _forward(h, channels_array(frames, h.skeleton.channel_count, name))
-        have = [i for i, f in enumerate(frames) if f.get("positions") is not None]
-        if have:  # a mixed chunk: keep the positions that came with the frames
-            out[have] = positions_array([frames[i] for i in have], count, name)
-        yield out
+        yield kinematics.frame_positions(h.skeleton, frames, name)
 
 
 def _guess_of(chunks, names) -> UpGuess:
