@@ -108,32 +108,44 @@ def write_chunks(src, dst, opts: Options, path: str) -> None:
     if not solves:
         frames = src.frame_count()  # a stream's: the header takes() read
     frames = step.count(frames, first.frame_rate)
-    auto = opts.precision is None and dst.properties.precision and holds == "markers"
-    if (frames is None and (dst.properties.name == "c3d" or auto)) or (auto and not again) \
-            or (solves and (not again or not frames)):
-        # C3D's parameters hold the count first; AUTO decimals need the figure's size first;
-        # IK needs a first pass
+    if (frames is None and dst.properties.name == "c3d") or (solves and (not again or not frames)):
+        # C3D's parameters hold the count first; IK needs a first pass
         take = join([first, *parts])
         _remark(take, src, opts, notes=False)
         dst.write(transform(take, src, holds, opts), opts.precision, target=path)
         return
-    extra = {}
-    if auto:  # the decimals that keep the whole take's figure exact: a first pass for its size
-        from formats._text import figure_size_chunks
-
-        sizing = Transform(src, holds, opts)
-        sized = (sizing(part).positions for part in src.takes(CHUNK))
-        extra["size"] = figure_size_chunks(sized, frames)
+    auto = opts.precision is None and dst.properties.precision and holds == "markers"
     with open(path, "wb") as fp:
-        writer = None
-        for part in itertools.chain((first,), parts):
-            out = step(part)
-            if writer is None:
-                writer = dst.writer(out, frames, opts.precision, target=fp, **extra)
-            writer.write(out)
+        if auto:  # the decimals that keep the whole take's figure exact: its size, known at its end
+            writer = _write_spooled(itertools.chain((first,), parts), step, dst, frames, fp)
+        else:
+            writer = _write(map(step, itertools.chain((first,), parts)), dst, frames, opts.precision, fp)
         _remark(first, src, opts, notes=False, empty=writer.done == 0)
         step.finish()
         writer.finish()
+
+
+def _write(chunks, dst, frames: int | None, precision, fp, **extra):
+    """``dst``'s writer (not finished yet) of the converted ``chunks`` (one at least) on ``fp``."""
+    writer = None
+    for out in chunks:
+        if writer is None:
+            writer = dst.writer(out, frames, precision, target=fp, **extra)
+        writer.write(out)
+    return writer
+
+
+def _write_spooled(parts, step, dst, frames: int | None, fp):
+    """:func:`_write` with ``AUTO`` decimals, which the figure size of the whole converted take
+    gives: the chunks, converted as they are read, wait in a :class:`.spool.Spool` (on disk)
+    until the last one has come, so the input is read once."""
+    from mocapctl.convert.spool import Spool
+
+    with Spool() as spool:
+        for part in parts:
+            spool.add(step(part))
+        return _write(spool.chunks(), dst, spool.frames if frames is None else frames, None, fp,
+                      size=spool.size())
 
 
 def join(parts):
