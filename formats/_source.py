@@ -255,6 +255,15 @@ def rows_in_chunks(tables, rows: int, empty):
         yield empty
 
 
+def drain(parts):
+    """What the generator ``parts`` returns, once run to its end (what it yields dropped)."""
+    while True:
+        try:
+            next(parts)
+        except StopIteration as end:
+            return end.value
+
+
 class Scan:
     """What a first pass over a text table found, that the take's first chunk must say
     though only the whole file tells (the rate a Time column shows, counts): ``frames``,
@@ -268,3 +277,18 @@ class Scan:
 
     def header(self):
         return self.take.header().replace(frame_count=self.frames)
+
+    def settle(self, chunk, first: bool):
+        """``chunk``, as a format's ``read_once`` gave it before its pass was over (the rate,
+        up axis and metadata its header declares), as ``read_chunks`` gives it after the
+        pass: the rate, axes and metadata the whole file says (the notes on the ``first``
+        chunk only), its times where they are uneven."""
+        from dataclasses import replace
+
+        meta = dict(self.take.metadata)
+        if not first:
+            meta.pop("notes", None)
+        if "source" in chunk.metadata:
+            meta["source"] = chunk.metadata["source"]
+        return replace(chunk, frame_rate=self.take.frame_rate, up=self.take.up, forward=self.take.forward,
+                       metadata=meta, times=chunk.times if self.extra.get("uneven") else None)

@@ -93,16 +93,26 @@ def scan(source, name: str | None = None):
     names an axis, the markers' side of the floor counted over every frame (the up axis
     ``read`` finds from all of them). A :class:`formats._source.Scan`; ``File.scanned()``
     makes it once per file."""
-    from formats._source import Scan
-
-    path = source_name(source, name)
     with open(source, "rb") as fp:
-        info = _info(fp.read(1 << 16), fp, path, whole=False)
-        start, total, frame_bytes, _ = _layout(info, path, fp.seek(0, 2), partial=False)
+        info, (start, total, frame_bytes) = _opened(fp, source_name(source, name))
         votes = np.zeros(2, dtype=np.int64)  # no axis: no votes, and none needed
         if _screen_axis(info["y_screen"]) is not None:
-            for take in _blocks(fp, info, path, start, total, frame_bytes, 4096, votes):
+            for take in _blocks(fp, info, source_name(source, name), start, total, frame_bytes, 4096, votes):
                 votes += _up_votes(info["y_screen"], take.positions)
+    return _scanned(info, source_name(source, name), start, total, frame_bytes, votes)
+
+
+def _opened(fp, path: str) -> tuple:
+    """``(info, (start, frames, frame_bytes))`` of the C3D file ``fp``: its header and
+    parameters (the first block, then what the library reads), the layout checked."""
+    info = _info(fp.read(512), fp, path, whole=False)
+    start, total, frame_bytes, _ = _layout(info, path, fp.seek(0, 2), partial=False)
+    return info, (start, total, frame_bytes)
+
+
+def _scanned(info: dict, path: str, start: int, total: int, frame_bytes: int, votes):
+    from formats._source import Scan
+
     like = _decode_points(b"", {**info, "frames": 0}, path, start=0, votes=votes)
     return Scan(total, like, info=info, layout=(start, frame_bytes), votes=votes)
 
@@ -121,6 +131,21 @@ def read_chunks(source, size: int = 4096, name: str | None = None, scanned=None)
             if i:
                 take.metadata.pop("notes", None)
             yield take
+
+
+def read_once(source, size: int = 4096, name: str | None = None):
+    """:func:`read_chunks` and :func:`scan` in one read of the file: the chunks, whose up
+    axis is the one ``POINT:Y_SCREEN`` declares (no vote yet, no note), then :func:`scan`'s
+    :class:`formats._source.Scan` as the generator's return value (the up axis the markers
+    of every frame vote for, the note when it overrules the file: ``Scan.settle``)."""
+    path = source_name(source, name)
+    with open(source, "rb") as fp:
+        info, (start, total, frame_bytes) = _opened(fp, path)
+        votes = np.zeros(2, dtype=np.int64)
+        for take in _blocks(fp, info, path, start, total, frame_bytes, size, np.zeros(2, dtype=np.int64)):
+            votes += _up_votes(info["y_screen"], take.positions)
+            yield take
+    return _scanned(info, path, start, total, frame_bytes, votes)
 
 
 def _blocks(fp, info: dict, path: str, start: int, total: int, frame_bytes: int, size: int, votes):

@@ -156,24 +156,46 @@ def scan(source, name: str | None = None, rate: float | None = None, units: str 
     counted, the rate found from the time column unless ``rate`` is given (another pass over
     it; the median step of an uneven column holds the column, 8 bytes a frame). A
     :class:`formats._source.Scan` for :func:`read_chunks`."""
-    from formats._source import Scan
+    from formats._source import drain
+
+    with open(source, "rb") as fp:
+        return drain(_pass(fp, source_name(source, name), rate, units))
+
+
+def read_once(source, size: int = 4096, name: str | None = None, rate: float | None = None,
+              units: str | None = None):
+    """:func:`read_chunks` and :func:`scan` in one read of the file: the chunks (the rate
+    ``rate`` gives, else 0 until the time column is read; each row's time), then
+    :func:`scan`'s :class:`formats._source.Scan` as the generator's return value
+    (``Scan.settle`` makes a chunk what :func:`read_chunks` gives). An error ``read`` raises
+    comes once the rows before it were given; the time column is held (8 bytes a frame)
+    instead of read again."""
+    with open(source, "rb") as fp:
+        return (yield from _pass(fp, source_name(source, name), rate, units, size))
+
+
+def _pass(fp, path: str, rate: float | None, units: str | None, size: int | None = None):
+    """:func:`scan`'s pass over ``fp``, yielding the chunks of ``size`` frames on the way
+    (None: none, and the time column read again where it must be); returns the Scan."""
+    from formats._source import Scan, rows_in_chunks
     from formats._text import FirstError
 
-    path = source_name(source, name)
     errors = FirstError()
-    names = None
-    frames = 0
     times = TimeColumn()
     sample: list[str] = []
-    start = None
-    with open(source, "rb") as fp:
-        for body, line in _blocks(fp, path):  # a block that is no UTF-8 raises at once: read() checks that first
-            if names is None:
+    held: list = []  # the time column, when the chunks are given (read_once)
+    seen = {"names": None, "frames": 0, "start": None}
+    parts = _blocks(fp, path)  # a block that is no UTF-8 raises at once: read() checks that first
+
+    def tables():
+        for body, line in parts:
+            if seen["names"] is None:
                 try:
-                    names = _head(body, path)
+                    seen["names"] = _head(body, path)
                 except FormatError as e:
-                    names = e
+                    seen["names"] = e
                 continue
+            names = seen["names"]
             if isinstance(names, FormatError) or errors.settled:
                 continue
             try:
@@ -183,28 +205,51 @@ def scan(source, name: str | None = None, rate: float | None = None, units: str 
                 continue
             if errors.error is not None:
                 continue
-            if start is None and len(table):
-                start = float(table[0, 0])
-            sample += rows[:TIME_SAMPLE - len(sample)]
+            if seen["start"] is None and len(table):
+                seen["start"] = float(table[0, 0])
+            sample.extend(rows[:TIME_SAMPLE - len(sample)])
             times.add(table[:, 0], lambda i, n=numbers: n[i])
-            frames += len(table)
-        if names is None:
-            names = _head("", path)
-        if isinstance(names, FormatError):
-            raise names
-        errors.check()
+            seen["frames"] += len(table)
+            if size is not None:
+                held.append(table[:, 0].copy())
+                yield table
 
-        def again():
-            fp.seek(0)
-            parts = _blocks(fp, path)
-            next(parts)
-            return (_table(b, n, 1 + 3 * len(names), path)[0][:, 0] for b, n in parts)
+    given = False
+    if size is None:
+        for _ in tables():
+            pass
+    else:
+        for table in rows_in_chunks(tables(), size, None):
+            if table is not None:
+                given = True
+                yield _chunk(table, seen["names"], seen["start"], rate, units)
+    names = seen["names"] if seen["names"] is not None else _head("", path)
+    if isinstance(names, FormatError):
+        raise names
+    errors.check()
+    if size is not None and not given:
+        yield _chunk(np.empty((0, 1 + 3 * len(names))), names, None, rate, units)
 
-        metadata = {"start_time": start} if start is not None else {}
-        frame_rate, uneven = _rate(rate, times, _decimals(sample), path, again, metadata)
+    def again():
+        if size is not None:
+            return iter(held)
+        fp.seek(0)
+        rest = _blocks(fp, path)
+        next(rest)
+        return (_table(b, n, 1 + 3 * len(names), path)[0][:, 0] for b, n in rest)
+
+    metadata = {"start_time": seen["start"]} if seen["start"] is not None else {}
+    frame_rate, uneven = _rate(rate, times, _decimals(sample), path, again, metadata)
     take = MarkerTake(positions=np.empty((0, len(names), 3)), frame_rate=float(frame_rate), names=names,
                       units=units, metadata=metadata)
-    return Scan(frames, take, uneven=uneven)
+    return Scan(seen["frames"], take, uneven=uneven)
+
+
+def _chunk(table, names: list, start: float | None, rate: float | None, units: str | None) -> MarkerTake:
+    """A chunk :func:`read_once` gives: the rows ``table``, each with its time."""
+    return MarkerTake(positions=table[:, 1:].reshape(len(table), len(names), 3), frame_rate=float(rate or 0.0),
+                      names=list(names), units=units, times=table[:, 0].copy(),
+                      metadata={"start_time": start} if start is not None else {})
 
 
 def read_header(source, name: str | None = None, rate: float | None = None, units: str | None = None):

@@ -384,12 +384,15 @@ class File:
             yield (None if channels is None else channels[lo:lo + size],
                    None if positions is None else positions[lo:lo + size])
 
-    def takes(self, size: int = 4096):
+    def takes(self, size: int = 4096, first_pass: bool = True):
         """The take as takes of up to ``size`` frames, in order (Motions or MarkerTakes,
         each with the metadata ``read()`` gives): a stream as its frames arrive, BVH, C3D,
         TRC, AOA and CSV a block at a time (bounded memory; C3D, TRC and CSV after a first
         pass, :meth:`scanned`), any other file (and a file read with ``partial=yes``) read
-        whole and cut."""
+        whole and cut. ``first_pass=False``: C3D, TRC and CSV without that pass, where it
+        was not made yet: the file is read once, the chunks say what its header declares
+        (rate, up axis, metadata), and once the last has come :meth:`scanned` has what the
+        pass finds (``Scan.settle`` makes a chunk what it would have been)."""
         from dataclasses import replace
 
         from formats.model import Motion
@@ -418,6 +421,9 @@ class File:
         if self._chunked(whole=False):
             module = self._module()
             options = self._chunk_options()
+            if not first_pass and self._scan is None and hasattr(module, "read_once"):
+                yield from self._read_once(module, size, options)
+                return
             if hasattr(module, "scan"):
                 options["scanned"] = self.scanned()
             for take in module.read_chunks(self.path, size, name=self.name, **options):
@@ -434,6 +440,18 @@ class File:
             else:
                 yield replace(take, positions=take.positions[lo:lo + size], metadata=meta,
                               times=None if take.times is None else take.times[lo:lo + size])
+
+    def _read_once(self, module, size: int, options: dict):
+        """:meth:`takes` by the module's ``read_once``, keeping the ``Scan`` it returns."""
+        parts = module.read_once(self.path, size, name=self.name, **options)
+        while True:
+            try:
+                take = next(parts)
+            except StopIteration as end:
+                self._scan = end.value
+                return
+            take.metadata.setdefault("source", self.source)
+            yield take
 
     def frame_count(self) -> int | None:
         """How many frames the take's header declares (None: it does not say), reading as
@@ -459,6 +477,11 @@ class File:
         ``formats._source.Scan``), made once."""
         if self._scan is None:
             self._scan = self._module().scan(self.path, name=self.name, **self._chunk_options())
+        return self._scan
+
+    def learnt(self):
+        """The :meth:`scanned` first pass if it was made (by :meth:`scanned`, or by
+        :meth:`takes` ``first_pass=False`` read to its last chunk), else None."""
         return self._scan
 
     def _chunk_options(self) -> dict:

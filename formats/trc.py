@@ -518,28 +518,47 @@ def scan(source, name: str | None = None, zeros: str = "missing"):
     every row checked as ``read`` checks it (the same error for bad input), the frames
     counted, the ``0 0 0`` triples too, the Time column against DataRate (a second pass over
     it when they disagree). A :class:`formats._source.Scan` for :func:`read_chunks`."""
-    from formats._source import Scan
-    from formats._text import FirstError
+    from formats._source import drain
 
     _check_zeros(zeros)
-    path = source_name(source, name)
     with open(source, "rb") as fp:
-        head, blocks = _data(fp, path)
-        tab = None
-        times = TimeColumn(head.rate)
-        errors = FirstError()
-        sample: list[bytes] = []
-        frames = zero_triples = 0
-        first_row = np.empty((0, head.columns))
+        return drain(_pass(fp, source_name(source, name), zeros))
+
+
+def read_once(source, size: int = 4096, name: str | None = None, zeros: str = "missing"):
+    """:func:`read_chunks` and :func:`scan` in one read of the file: the chunks (the rate
+    DataRate declares, the header's metadata, each row's time), then :func:`scan`'s
+    :class:`formats._source.Scan` as the generator's return value (``Scan.settle`` makes a
+    chunk what :func:`read_chunks` gives). An error ``read`` raises comes once the rows
+    before it were given; the Time column is held (8 bytes a frame) instead of read again."""
+    _check_zeros(zeros)
+    with open(source, "rb") as fp:
+        return (yield from _pass(fp, source_name(source, name), zeros, size))
+
+
+def _pass(fp, path: str, zeros: str, size: int | None = None):
+    """:func:`scan`'s pass over ``fp``, yielding the chunks of ``size`` frames on the way
+    (None: none, and the Time column read again where it must be); returns the Scan."""
+    from formats._source import Scan, rows_in_chunks
+    from formats._text import FirstError
+
+    head, blocks = _data(fp, path)
+    times = TimeColumn(head.rate)
+    errors = FirstError()
+    sample: list[bytes] = []
+    held: list = []  # the Time column, when the chunks are given (read_once)
+    seen = {"frames": 0, "zeros": 0, "tab": None, "first": np.empty((0, head.columns))}
+
+    def tables():
         for block, line in blocks:
-            if tab is None:
-                tab = _ends_in_tab(block, 0)
+            if seen["tab"] is None:
+                seen["tab"] = _ends_in_tab(block, 0)
             if len(sample) < TIME_SAMPLE:  # the first lines of the data, as read() takes them
                 lines = block.split(b"\n", TIME_SAMPLE)
-                sample += lines[:-1] if block.endswith(b"\n") and len(lines) <= TIME_SAMPLE else lines
+                sample.extend(lines[:-1] if block.endswith(b"\n") and len(lines) <= TIME_SAMPLE else lines)
                 del sample[TIME_SAMPLE:]
             try:
-                table = _block_table(block, line, head, path, tab)
+                table = _block_table(block, line, head, path, seen["tab"])
             except FormatError as e:
                 errors.add(e)
                 if errors.settled:
@@ -547,24 +566,51 @@ def scan(source, name: str | None = None, zeros: str = "missing"):
                 continue
             if errors.error is not None:
                 continue  # only an error of an earlier kind can still matter
-            if not frames:
-                first_row = table[:1].copy()
+            if not seen["frames"]:
+                seen["first"] = table[:1].copy()
             times.add(table[:, 1], lambda i, b=block, n=line: _row_line(b, 0, n, i))
-            zero_triples += int(np.all(table[:, 2:].reshape(-1, head.n_markers, 3) == 0.0, axis=-1).sum())
-            frames += len(table)
-        errors.check()
+            seen["zeros"] += int(np.all(table[:, 2:].reshape(-1, head.n_markers, 3) == 0.0, axis=-1).sum())
+            seen["frames"] += len(table)
+            if size is not None:
+                held.append(table[:, 1].copy())
+                yield table
 
-        def again():
-            fp.seek(0)
-            h, rest = _data(fp, path)
-            return (_block_table(b, n, h, path, tab)[:, 1] for b, n in rest)
+    if size is None:
+        for _ in tables():
+            pass
+    else:
+        like = MarkerTake(np.empty((0, head.n_markers, 3)), head.rate, names=head.names, units=head.units,
+                          metadata={"trc_header": head.header})
+        for table in rows_in_chunks(tables(), size, np.empty((0, head.columns))):
+            yield _chunk(table, head, zeros, like, True, True)
+    errors.check()
 
-        metadata = {"trc_header": head.header}
-        rate, uneven = _column_rate(times, head, _decimals(sample), path, metadata, again)
-    _finish_metadata(metadata, head, zero_triples, zeros, first_row)
+    def again():
+        if size is not None:
+            return iter(held)
+        fp.seek(0)
+        h, rest = _data(fp, path)
+        return (_block_table(b, n, h, path, seen["tab"])[:, 1] for b, n in rest)
+
+    metadata = {"trc_header": head.header}
+    rate, uneven = _column_rate(times, head, _decimals(sample), path, metadata, again)
+    _finish_metadata(metadata, head, seen["zeros"], zeros, seen["first"])
     take = MarkerTake(np.empty((0, head.n_markers, 3)), rate, names=head.names, units=head.units,
                       metadata=metadata)
-    return Scan(frames, take, head=head, tab=bool(tab), uneven=uneven)
+    return Scan(seen["frames"], take, head=head, tab=bool(seen["tab"]), uneven=uneven)
+
+
+def _chunk(table, head: _Head, zeros: str, like, first: bool, timed: bool) -> MarkerTake:
+    """The MarkerTake of rows ``table``: ``like``'s rate, names, units and metadata (its
+    notes on the ``first`` chunk only), each row's time if ``timed``."""
+    positions = table[:, 2:].reshape(-1, head.n_markers, 3)
+    if zeros == "missing":
+        positions[np.all(positions == 0.0, axis=-1)] = np.nan
+    meta = dict(like.metadata)
+    if not first:
+        meta.pop("notes", None)
+    return MarkerTake(positions=positions, frame_rate=like.frame_rate, names=list(like.names),
+                      units=like.units, metadata=meta, times=table[:, 1].copy() if timed else None)
 
 
 def read_header(source, name: str | None = None, zeros: str = "missing"):
@@ -587,18 +633,8 @@ def read_chunks(source, size: int = 4096, name: str | None = None, zeros: str = 
     with open(source, "rb") as fp:
         _, blocks = _data(fp, path)
         tables = (_block_table(b, n, head, path, tab) for b, n in blocks)
-        first = True
-        for table in rows_in_chunks(tables, size, np.empty((0, head.columns))):
-            positions = table[:, 2:].reshape(-1, head.n_markers, 3)
-            if zeros == "missing":
-                positions[np.all(positions == 0.0, axis=-1)] = np.nan
-            meta = dict(like.metadata)
-            if not first:
-                meta.pop("notes", None)
-            first = False
-            yield MarkerTake(positions=positions, frame_rate=like.frame_rate, names=list(like.names),
-                             units=like.units, metadata=meta,
-                             times=table[:, 1].copy() if scanned.extra.get("uneven") else None)
+        for i, table in enumerate(rows_in_chunks(tables, size, np.empty((0, head.columns)))):
+            yield _chunk(table, head, zeros, like, not i, scanned.extra.get("uneven"))
 
 
 def _block_table(block: bytes, line: int, head: _Head, path: str, tab: bool) -> np.ndarray:

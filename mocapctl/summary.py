@@ -110,14 +110,14 @@ def summarize(path) -> dict:
             return summarize_stream(f.reader())
         name = display_name(path)  # as given: with its ?motion= if it has one
         if f.properties.chunks:  # a block at a time: memory does not grow with the take
-            parts = f.takes(FILE_CHUNK)
-            take, declared = next(parts), f.frame_count()
+            parts = f.takes(FILE_CHUNK, first_pass=False)  # what a first pass finds, found on the way
+            take = next(parts)
         else:
             parts, take = (), f.read()
-            declared = take.frame_count
         if isinstance(take, Motion):
+            declared = f.frame_count() if f.properties.chunks else take.frame_count
             return summarize_motion(take, name, f.properties.name, parts, declared)
-        return summarize_take(take, name, f.properties.name, parts)
+        return summarize_take(take, name, f.properties.name, parts, settle=f.learnt)
 
 
 FILE_CHUNK = 4096  # frames of a file read at a time, for the formats that read in blocks
@@ -134,21 +134,26 @@ def summarize_motion(motion, source: str, fmt: str = "bvh", rest=(), declared: i
     return _finish(out, frames)
 
 
-def summarize_take(take, source: str, fmt: str = "aoa", rest=()) -> dict:
+def summarize_take(take, source: str, fmt: str = "aoa", rest=(), settle=None) -> dict:
     """The summary of ``take`` and the chunks ``rest`` that follow it (``File.takes``: the
-    first chunk's metadata is the file's)."""
-    names = take.names if take.names is not None else [None] * take.marker_count
-    out = _base(source, fmt, "optical", take.frame_rate, None, names, take.units, take.up, take.forward)
-    out["zero_placeholders"] = int(take.metadata.get("zero_triples", 0)) \
-        if take.metadata.get("zeros", "missing") == "missing" else 0
-    out["notes"] = list(take.metadata.get("notes", []))
-    # a header count the reader does not enforce (TRC NumFrames) is shown beside the real one
+    first chunk's metadata is the file's); ``settle``: called after the last chunk, the
+    first pass those chunks made on the way (``File.learnt``, a ``formats._source.Scan``,
+    or None), whose rate, axes and metadata are the file's."""
     box = _Box()
     box.add(take.positions)
     frames = take.frame_count
     for part in rest:
         box.add(part.positions)
         frames += part.frame_count
+    scanned = settle() if settle is not None else None
+    if scanned is not None:
+        take = scanned.settle(take, first=True)
+    names = take.names if take.names is not None else [None] * take.marker_count
+    out = _base(source, fmt, "optical", take.frame_rate, None, names, take.units, take.up, take.forward)
+    out["zero_placeholders"] = int(take.metadata.get("zero_triples", 0)) \
+        if take.metadata.get("zeros", "missing") == "missing" else 0
+    out["notes"] = list(take.metadata.get("notes", []))
+    # a header count the reader does not enforce (TRC NumFrames) is shown beside the real one
     declared = take.metadata.get("num_frames_declared")
     out["declared_frames"] = declared if isinstance(declared, int) else frames
     box.into(out)
