@@ -255,6 +255,11 @@ def rows_in_chunks(tables, rows: int, empty):
         yield empty
 
 
+#: the key of the frame count a header declares, in the first chunk's metadata of a format
+#: whose chunks come after its header alone (BVH, AOA); ``File.takes`` takes it out
+DECLARED = "declared_frames"
+
+
 def drain(parts):
     """What the generator ``parts`` returns, once run to its end (what it yields dropped)."""
     while True:

@@ -120,17 +120,21 @@ def read_blocks(source, size: int = 4096, name=None):
 
 
 def read_chunks(source, size: int = 4096, name=None):
-    """The file as Motions of up to ``size`` frames, in order, read in bounded memory."""
-    skel, frame_time, _, chunks = iter_chunks(source, size, name)
-    empty = True
+    """The file as Motions of up to ``size`` frames, in order, read in bounded memory; the
+    first one's ``metadata[DECLARED]`` is the header's frame count (``File.takes`` keeps it,
+    so the header is not read again)."""
+    from formats._source import DECLARED
+
+    skel, frame_time, declared, chunks = iter_chunks(source, size, name)
+    meta = {DECLARED: declared}
     try:
         for block in chunks:
-            empty = False
-            yield Motion(skel, block, frame_time, up=UP, forward=FORWARD)
+            yield Motion(skel, block, frame_time, metadata=meta, up=UP, forward=FORWARD)
+            meta = {}
     finally:
         chunks.close()
-    if empty:
-        yield Motion(skel, np.zeros((0, skel.channel_count)), frame_time, up=UP, forward=FORWARD)
+    if DECLARED in meta:
+        yield Motion(skel, np.zeros((0, skel.channel_count)), frame_time, metadata=meta, up=UP, forward=FORWARD)
 
 
 def iter_chunks(source, frames_per_chunk: int = 4096, name=None):

@@ -32,6 +32,7 @@ import os
 import sys
 from dataclasses import dataclass, field
 
+from formats._source import DECLARED
 from formats.errors import FormatError, MissingLibraryError
 
 STREAM = "stream"
@@ -286,6 +287,7 @@ class File:
     _take: object = field(default=None, repr=False)
     _header: object = field(default=None, repr=False)  # a stream's header, once takes() read it
     _scan: object = field(default=None, repr=False)  # a C3D, TRC or CSV first pass (formats._source.Scan)
+    _declared: object = field(default=None, repr=False)  # the frame count a BVH's or AOA's header declares, once takes() read it
 
     @property
     def name(self) -> str:
@@ -427,6 +429,8 @@ class File:
             if hasattr(module, "scan"):
                 options["scanned"] = self.scanned()
             for take in module.read_chunks(self.path, size, name=self.name, **options):
+                if DECLARED in take.metadata:  # the header's count: frame_count() need not read it again
+                    self._declared = take.metadata.pop(DECLARED)
                 take.metadata.setdefault("source", self.source)
                 yield take
             return
@@ -458,6 +462,8 @@ class File:
         little as the format allows: the header alone for BVH, AOA and streams (a stream's:
         the one :meth:`takes` read, once it started), the first pass for C3D, TRC and CSV
         (:meth:`scanned`)."""
+        if self._declared is not None and self._chunked():  # a header takes() read already
+            return self._declared
         if self._chunked() and not self.properties.header_only:
             if hasattr(self._module(), "scan"):
                 return self.scanned().frames
