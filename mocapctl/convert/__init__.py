@@ -91,10 +91,15 @@ def write_chunks(src, dst, opts: Options, path: str) -> None:
     """Convert ``src`` into ``path`` (``dst``'s format) a chunk at a time; the bytes are those
     the whole take would give (tests/test_output_checksums.py). Inverse kinematics first
     reads the input once (:meth:`.transform.Transform.first_pass`); ``hal.ik.NotStreamable``
-    if its chunks did not solve as the whole take does (then convert solves it whole)."""
+    if its chunks did not solve as the whole take does (then convert solves it whole). A text
+    output of markers with ``AUTO`` decimals waits for the input's end (:func:`_write_spooled`),
+    so what the input's first pass finds (C3D, TRC, CSV: ``File.scanned``) is found on the
+    way, and the input is read once."""
     holds = dst.properties.holds
     step = Transform(src, holds, opts)
-    parts = src.takes(CHUNK)
+    auto = opts.precision is None and dst.properties.precision and holds == "markers"
+    learn = auto and opts.fps is None  # nothing before the end needs the whole file's rate or axes
+    parts = src.takes(CHUNK, first_pass=not learn)
     first = next(parts)
     again = not (src.is_stream and files.is_std(src.path))  # the input can be read a second time
     solves = step.solves(first)
@@ -104,6 +109,10 @@ def write_chunks(src, dst, opts: Options, path: str) -> None:
         frames = step.first_pass(src.takes(CHUNK))
         parts = src.takes(CHUNK)
         first = next(parts)
+    if auto:  # the decimals that keep the whole take's figure exact: its size, known at its end
+        with open(path, "wb") as fp:
+            _write_spooled(first, parts, src, step, dst, opts, fp, learn)
+        return
     _remark(first, src, opts, empty=False)  # the reader's remarks are the first chunk's
     if not solves:
         frames = src.frame_count()  # a stream's: the header takes() read
@@ -114,12 +123,8 @@ def write_chunks(src, dst, opts: Options, path: str) -> None:
         _remark(take, src, opts, notes=False)
         dst.write(transform(take, src, holds, opts), opts.precision, target=path)
         return
-    auto = opts.precision is None and dst.properties.precision and holds == "markers"
     with open(path, "wb") as fp:
-        if auto:  # the decimals that keep the whole take's figure exact: its size, known at its end
-            writer = _write_spooled(itertools.chain((first,), parts), step, dst, frames, fp)
-        else:
-            writer = _write(map(step, itertools.chain((first,), parts)), dst, frames, opts.precision, fp)
+        writer = _write(map(step, itertools.chain((first,), parts)), dst, frames, opts.precision, fp)
         _remark(first, src, opts, notes=False, empty=writer.done == 0)
         step.finish()
         writer.finish()
@@ -135,17 +140,30 @@ def _write(chunks, dst, frames: int | None, precision, fp, **extra):
     return writer
 
 
-def _write_spooled(parts, step, dst, frames: int | None, fp):
-    """:func:`_write` with ``AUTO`` decimals, which the figure size of the whole converted take
-    gives: the chunks, converted as they are read, wait in a :class:`.spool.Spool` (on disk)
-    until the last one has come, so the input is read once."""
+def _write_spooled(first, rest, src, step, dst, opts: Options, fp, learn: bool) -> None:
+    """Write the chunks ``first`` and ``rest`` of ``src`` converted by ``step`` to ``fp`` with
+    ``AUTO`` decimals, which the figure size of the whole converted take gives: the chunks,
+    converted as they are read, wait in a :class:`.spool.Spool` (on disk) until the last one
+    has come. Then the count is known and, ``learn``: for a format whose first pass was made
+    on the way (``File.learnt``), the rate, axes, metadata and remarks of the whole file,
+    which each chunk gets (``Scan.settle``: without ``--fps``, marker chunks pass through
+    the conversion with these as they are)."""
     from mocapctl.convert.spool import Spool
 
     with Spool() as spool:
-        for part in parts:
+        for part in itertools.chain((first,), rest):
             spool.add(step(part))
-        return _write(spool.chunks(), dst, spool.frames if frames is None else frames, None, fp,
-                      size=spool.size())
+        scanned = src.learnt() if learn else None
+        chunks = spool.chunks()
+        if scanned is not None:
+            first = scanned.settle(first, first=True)
+            chunks = (scanned.settle(out, first=not i) for i, out in enumerate(chunks))
+        _remark(first, src, opts, empty=False)  # the reader's remarks are the first chunk's
+        frames = step.count(src.frame_count(), first.frame_rate)
+        writer = _write(chunks, dst, spool.frames if frames is None else frames, None, fp, size=spool.size())
+    _remark(first, src, opts, notes=False, empty=writer.done == 0)
+    step.finish()
+    writer.finish()
 
 
 def join(parts):
