@@ -480,9 +480,10 @@ def motion_path(asf_path, motion) -> str:
     return motion
 
 
-def companion_files(path, motion=None, **_options) -> list[str]:
+def companion_files(path, motion=None, take=None, **_options) -> list[str]:
     """The other files reading ``path`` takes: the AMC ``motion`` (where :func:`motion_path`
-    finds it), or the ASF found beside an AMC; what ``formats.File.paths`` lists."""
+    finds it), or the ASF found beside an AMC; what ``formats.File.paths`` lists (found
+    beside, so ``take``, the File's reading, is not needed)."""
     path = os.fspath(path)
     if motion is not None:
         return [motion_path(path, motion)]

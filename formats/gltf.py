@@ -301,7 +301,10 @@ def read(source, name: str | None = None) -> Motion:
     doc, blob = _parse(data, where)
     try:
         with np.errstate(all="ignore"):  # what overflows is refused by name (_finite), not warned about
-            return _Reader(doc, blob, folder, where).motion()
+            motion = _Reader(doc, blob, folder, where).motion()
+        if folder is not None:  # the files it may have read: what File.paths lists (companion_files)
+            motion.metadata[FILES] = _buffer_files(doc, os.fspath(source))
+        return motion
     except FormatError:
         raise
     except (KeyError, IndexError, TypeError, ValueError, AttributeError, RecursionError, OverflowError) as e:
@@ -310,12 +313,17 @@ def read(source, name: str | None = None) -> Motion:
                           f"{str(e)[:60]})", where) from None
 
 
-def companion_files(path, **_options) -> list[str]:
+def companion_files(path, take=None, **_options) -> list[str]:
     """The files besides ``path`` that reading it takes: its external buffers, where
     :func:`buffer_path` finds them (what ``formats.File.paths`` lists, so that no output
-    replaces one). ``[]`` for a document that cannot be read: the reader says why."""
+    replaces one). ``take``: a callable giving the file's Motion (``File.read``, kept), whose
+    ``metadata[FILES]`` :func:`read` filled, so the document is parsed once and a FIFO
+    read once; without it, the document's JSON is read for them. ``[]`` for a document
+    that cannot be read: the reader says why."""
     path = os.fspath(path)
     try:
+        if take is not None:
+            return list(take().metadata.get(FILES, ()))
         with open(path, "rb") as fp:
             head = fp.read(20)
             if head[:4] == b"glTF" and len(head) == 20:  # a GLB: its JSON chunk, not its binary one
@@ -324,20 +332,28 @@ def companion_files(path, **_options) -> list[str]:
                 data = head + fp.read(struct.unpack_from("<I", head, 12)[0])
             else:
                 data = head + fp.read()
-        doc, _ = _parse(data, path)
-        buffers = doc.get("buffers") or []
-        folder = os.path.dirname(path) or "."
-        found = []
-        for i, buf in enumerate(buffers if isinstance(buffers, list) else []):
-            uri = buf.get("uri") if isinstance(buf, dict) else None
-            if isinstance(uri, str) and not _is_data_uri(uri):
-                try:
-                    found.append(buffer_path(uri, folder, path, i))
-                except FormatError:
-                    pass  # refused when it is read
-        return found
+        return _buffer_files(_parse(data, path)[0], path)
     except (OSError, FormatError):
         return []
+
+
+#: the key of a Motion's metadata that lists the files its external buffers were named by
+FILES = "buffer_files"
+
+
+def _buffer_files(doc: dict, path: str) -> list[str]:
+    """The files the external buffers of the glTF document ``doc`` (read from ``path``) name."""
+    buffers = doc.get("buffers") or []
+    folder = os.path.dirname(path) or "."
+    found = []
+    for i, buf in enumerate(buffers if isinstance(buffers, list) else []):
+        uri = buf.get("uri") if isinstance(buf, dict) else None
+        if isinstance(uri, str) and not _is_data_uri(uri):
+            try:
+                found.append(buffer_path(uri, folder, path, i))
+            except FormatError:
+                pass  # refused when it is read
+    return found
 
 
 def _is_data_uri(uri: str) -> bool:

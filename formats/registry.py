@@ -306,12 +306,19 @@ class File:
     @property
     def paths(self) -> list[str]:
         """Every file reading this takes: the path and, for ASF/AMC, the other of the pair, for
-        glTF its external buffers (``companion_files``): what an output must never replace."""
+        glTF its external buffers (``companion_files``; a glTF's from the take :meth:`read`
+        gives, kept: the file is read once): what an output must never replace."""
+        return self.companion_paths(read=True)
+
+    def companion_paths(self, read: bool) -> list[str]:
+        """:attr:`paths`; ``read`` false: without reading the take (a glTF's JSON alone is
+        read, for a file another File reads: ``input_paths``)."""
         if is_std(self.path):
             return []
         if not self.properties.companions:
             return [self.path]
-        return [self.path] + self._module().companion_files(self.path, **self.options)
+        take = self.read if read else None
+        return [self.path] + self._module().companion_files(self.path, take=take, **self.options)
 
     @property
     def is_stream(self) -> bool:
@@ -568,6 +575,6 @@ def input_paths(path) -> list[str]:
     ASF/AMC pair), for a file an option names (``--hierarchy``): what no output may replace.
     Just ``[path]`` when it cannot be opened (its reader says why when it reads it)."""
     try:
-        return open(path).paths
+        return open(path).companion_paths(read=False)  # its reader (read_hierarchy) reads it
     except (ValueError, OSError):  # FormatError is a ValueError
         return [os.fspath(path)]
