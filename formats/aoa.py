@@ -179,10 +179,11 @@ def _short(frames: int, markers: int, rows: int, name: str, line: int) -> Trunca
 
 @contextlib.contextmanager
 def _open_past_bom(source):
-    """The file at the path ``source``, opened binary, past a UTF-8 byte order mark."""
+    """The file at the path ``source``, opened binary, past a UTF-8 byte order mark (looked
+    at without a seek: the file may be a FIFO)."""
     with open(source, "rb") as fp:
-        if fp.read(len(BOM)) != BOM:
-            fp.seek(0)
+        if fp.peek(len(BOM))[:len(BOM)] == BOM:
+            fp.read(len(BOM))
         yield fp
 
 
