@@ -82,13 +82,14 @@ def read_header(source, name=None, partial: str = "no"):
     return _take(np.empty((0, 3)), 0, markers, hz, meta).header().replace(frame_count=frames)
 
 
-def read_chunks(source, size: int = 4096, name=None):
+def read_chunks(source, size: int = 4096, name=None, declared: bool = False):
     """The take of an AOA file (a path) as MarkerTakes of up to ``size`` frames, in order,
     its marker lines read a block at a time (bounded memory) by the one table parser
     (``formats._text.parse_table``); together they are the take ``read`` gives, and a bad
     line, too many or too few lines are the errors ``read`` gives (raised when reading
-    reaches them, after the chunks before). The first chunk's ``metadata[DECLARED]`` is the
-    header's frame count (``File.takes`` keeps it, so the header is not read again)."""
+    reaches them, after the chunks before). ``declared``: the first chunk's
+    ``metadata[DECLARED]`` is the header's frame count (``File.takes`` takes it out and keeps
+    it, so the header is not read again)."""
     from formats._source import DECLARED, line_blocks, rows_in_chunks
     from formats._text import use_kernel
 
@@ -114,11 +115,12 @@ def read_chunks(source, size: int = 4096, name=None):
             for _ in tables():
                 pass
             for lo in range(0, max(frames, 1), size):
-                yield _take(np.empty((0, 3)), min(size, frames - lo), 0, hz, {**meta, DECLARED: frames} if not lo
-                            else dict(meta))
+                yield _take(np.empty((0, 3)), min(size, frames - lo), 0, hz, {**meta, DECLARED: frames}
+                            if declared and not lo else dict(meta))
             return
         for i, rows in enumerate(rows_in_chunks(tables(), size * markers, np.empty((0, 3)))):
-            yield _take(rows, len(rows) // markers, markers, hz, dict(meta) if i else {**meta, DECLARED: frames})
+            yield _take(rows, len(rows) // markers, markers, hz, {**meta, DECLARED: frames} if declared and not i
+                        else dict(meta))
 
 
 def _head(readline, name: str):

@@ -119,21 +119,23 @@ def read_blocks(source, size: int = 4096, name=None):
         chunks.close()
 
 
-def read_chunks(source, size: int = 4096, name=None):
-    """The file as Motions of up to ``size`` frames, in order, read in bounded memory; the
-    first one's ``metadata[DECLARED]`` is the header's frame count (``File.takes`` keeps it,
-    so the header is not read again)."""
+def read_chunks(source, size: int = 4096, name=None, declared: bool = False):
+    """The file as Motions of up to ``size`` frames, in order, read in bounded memory;
+    ``declared``: the first one's ``metadata[DECLARED]`` is the header's frame count
+    (``File.takes`` takes it out and keeps it, so the header is not read again)."""
     from formats._source import DECLARED
 
-    skel, frame_time, declared, chunks = iter_chunks(source, size, name)
-    meta = {DECLARED: declared}
+    skel, frame_time, count, chunks = iter_chunks(source, size, name)
+    meta = {DECLARED: count} if declared else {}
+    empty = True
     try:
         for block in chunks:
+            empty = False
             yield Motion(skel, block, frame_time, metadata=meta, up=UP, forward=FORWARD)
             meta = {}
     finally:
         chunks.close()
-    if DECLARED in meta:
+    if empty:
         yield Motion(skel, np.zeros((0, skel.channel_count)), frame_time, metadata=meta, up=UP, forward=FORWARD)
 
 

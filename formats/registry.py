@@ -435,8 +435,10 @@ class File:
                 return
             if hasattr(module, "scan"):
                 options["scanned"] = self.scanned()
+            else:  # BVH, AOA: the header's count on the first chunk, so frame_count() need not read it again
+                options["declared"] = True
             for take in module.read_chunks(self.path, size, name=self.name, **options):
-                if DECLARED in take.metadata:  # the header's count: frame_count() need not read it again
+                if DECLARED in take.metadata:
                     self._declared = take.metadata.pop(DECLARED)
                 take.metadata.setdefault("source", self.source)
                 yield take

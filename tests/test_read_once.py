@@ -142,7 +142,7 @@ def test_a_c3d_output_still_votes_its_up_axis_first(takes, tmp_path, monkeypatch
     assert tally.opens(takes["c3d"]) == 2
 
 
-def _through_fifo(tmp_path, data: bytes, *args, timeout: float = 60):
+def _through_fifo(tmp_path, data: bytes, *args, timeout: float = 30):
     """``mocapctl *args`` with ``{fifo}`` in them a FIFO that ``data`` is written into once."""
     fifo = str(tmp_path / "input.fifo")
     os.mkfifo(fifo)

@@ -16,13 +16,16 @@ header did not give patched into the output's header at the end. What carries
 across chunks (:class:`.transform.Transform`): the resampler's last frame
 (``--fps``), the last frame's angles (``--rotation-order``, IK), and for
 inverse kinematics (markers → motion) what a first pass over the input found
-(which markers are ever seen, where each gap ends). ``--partial``, stream
-outputs, and IK of a stream on stdin (it cannot be read twice) take the whole
-take.
+(which markers are ever seen, where each gap ends). A text output of markers
+with the default decimals waits for the input's end in a spool on disk
+(:mod:`.spool`: the decimals need the whole take's figure size), so the input
+is read once, a TRC's, CSV's or C3D's first pass made on the way.
+``--partial``, stream outputs, and IK of a stream on stdin (it cannot be read
+twice) take the whole take.
 
 The parts: :mod:`.options` (:class:`Options`, :class:`ConvertError`),
 :mod:`.transform`, :mod:`.markers` (which marker is which joint),
-:mod:`.scaling` (``--scale``, ``--units``). Everything raises typed errors
+:mod:`.scaling` (``--scale``, ``--units``), :mod:`.spool`. Everything raises typed errors
 (``FormatError`` and its ``ConvertError``, ``StreamError``,
 ``KinematicsError``, ``OSError``); the CLI edge reports them.
 """
