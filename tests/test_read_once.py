@@ -181,3 +181,14 @@ def test_info_reads_a_fifo(takes, tmp_path, fmt):
     result = _through_fifo(tmp_path, open(takes[fmt], "rb").read(), "info", "--json", "{fifo}?format=" + fmt)
     assert result.returncode == 0, result.stderr
     assert json.loads(result.stdout)["frames"] == 180
+
+
+def test_a_gltf_retarget_target_is_parsed_once(takes, monkeypatch):
+    """Its skeleton and the files it names (File.paths: what no output may replace) come
+    from one read of the document."""
+    from mocapctl.retarget import load_target
+
+    with counting(monkeypatch, takes["gltf"]) as tally:
+        target = load_target(takes["gltf"])
+    assert target.paths == [takes["gltf"]] and len(target.skeleton)
+    _read_once(tally, takes["gltf"])
