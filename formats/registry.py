@@ -494,6 +494,12 @@ class File:
             self._scan = self._module().scan(self.path, name=self.name, **self._chunk_options())
         return self._scan
 
+    def scans(self) -> bool:
+        """Whether :meth:`takes` makes a first pass before its chunks (C3D, TRC, CSV, read in
+        chunks, :meth:`scanned` not made yet): a reader that can wait for the file's end reads
+        it once with ``first_pass=False``."""
+        return self._chunked(whole=False) and self._scan is None and hasattr(self._module(), "scan")
+
     def learnt(self):
         """The :meth:`scanned` first pass if it was made (by :meth:`scanned`, or by
         :meth:`takes` ``first_pass=False`` read to its last chunk), else None."""

@@ -112,34 +112,37 @@ def test_chunks_read_in_one_pass_settle_into_those_after_a_first_pass(takes, fmt
             np.testing.assert_array_equal(a.times, b.times)
 
 
-CONVERSIONS = [("bvh", "trc"), ("aoa", "trc"), ("c3d", "trc"), ("trc", "csv"), ("csv", "aoa"), ("gltf", "bvh"),
-               ("bvh", "c3d"), ("uneven.trc", "trc"), ("below.c3d", "aoa")]
+CONVERSIONS = [("bvh", "trc", None), ("aoa", "trc", None), ("c3d", "trc", None), ("trc", "csv", None),
+               ("csv", "aoa", None), ("gltf", "bvh", None), ("bvh", "c3d", None), ("uneven.trc", "trc", None),
+               ("below.c3d", "aoa", None), ("trc", "csv", 3), ("c3d", "aoa", 2), ("trc", "c3d", None),
+               ("c3d", "c3d", None), ("below.c3d", "c3d", None)]
 
 
-@pytest.mark.parametrize("fmt,to", CONVERSIONS)
-def test_convert_reads_its_input_once(takes, tmp_path, monkeypatch, fmt, to):
+@pytest.mark.parametrize("fmt,to,precision", CONVERSIONS)
+def test_convert_reads_its_input_once(takes, tmp_path, monkeypatch, fmt, to, precision):
     out = str(tmp_path / f"out.{to}")
     with counting(monkeypatch, takes[fmt]) as tally:
-        convert(takes[fmt], out, Options(from_units="in"))
+        convert(takes[fmt], out, Options(from_units="in", precision=precision))
     _read_once(tally, takes[fmt])
 
 
-@pytest.mark.parametrize("fmt,to", CONVERSIONS)
-def test_convert_in_one_read_writes_what_the_whole_take_gives(takes, tmp_path, fmt, to):
+@pytest.mark.parametrize("fmt,to,precision", CONVERSIONS)
+def test_convert_in_one_read_writes_what_the_whole_take_gives(takes, tmp_path, fmt, to, precision):
     """The chunks of one read give the bytes and notes of the take read whole (--partial)."""
     once, whole = tmp_path / f"once.{to}", tmp_path / f"whole.{to}"
-    a = convert(takes[fmt], str(once), Options(from_units="in"))
-    b = convert(takes[fmt], str(whole), Options(from_units="in", partial=True))
+    a = convert(takes[fmt], str(once), Options(from_units="in", precision=precision))
+    b = convert(takes[fmt], str(whole), Options(from_units="in", precision=precision, partial=True))
     assert once.read_bytes() == whole.read_bytes()
     assert a.notes == b.notes
 
 
-def test_a_c3d_output_still_votes_its_up_axis_first(takes, tmp_path, monkeypatch):
-    """The exception the issue allows: a C3D's Y_SCREEN is written before its frames, so the
-    up axis its markers vote for is counted first (two reads)."""
-    with counting(monkeypatch, takes["c3d"]) as tally:
-        convert(takes["c3d"], str(tmp_path / "out.c3d"))
-    assert tally.opens(takes["c3d"]) == 2
+@pytest.mark.parametrize("fmt", ["aoa", "trc", "c3d"])
+def test_inverse_kinematics_reads_its_input_twice(takes, tmp_path, monkeypatch, fmt):
+    """The exception the issue allows: IK's first pass finds which markers are ever seen (and
+    makes a TRC's, CSV's or C3D's first pass on the way); then it solves."""
+    with counting(monkeypatch, takes[fmt]) as tally:
+        convert(takes[fmt], str(tmp_path / "out.bvh"), Options(hierarchy=takes["bvh"], from_units="in"))
+    assert tally.opens(takes[fmt]) == 2 and tally.read(takes[fmt]) <= 2 * os.path.getsize(takes[fmt])
 
 
 def _through_fifo(tmp_path, data: bytes, *args, timeout: float = 30):
@@ -192,3 +195,12 @@ def test_a_gltf_retarget_target_is_parsed_once(takes, monkeypatch):
         target = load_target(takes["gltf"])
     assert target.paths == [takes["gltf"]] and len(target.skeleton)
     _read_once(tally, takes["gltf"])
+
+
+@pytest.mark.parametrize("fmt", ["aoa", "trc", "c3d"])
+def test_inverse_kinematics_in_two_reads_writes_what_the_whole_take_gives(takes, tmp_path, fmt):
+    once, whole = tmp_path / "once.bvh", tmp_path / "whole.bvh"
+    a = convert(takes[fmt], str(once), Options(hierarchy=takes["bvh"], from_units="in"))
+    b = convert(takes[fmt], str(whole), Options(hierarchy=takes["bvh"], from_units="in", partial=True))
+    assert once.read_bytes() == whole.read_bytes()
+    assert a.notes == b.notes

@@ -16,10 +16,10 @@ header did not give patched into the output's header at the end. What carries
 across chunks (:class:`.transform.Transform`): the resampler's last frame
 (``--fps``), the last frame's angles (``--rotation-order``, IK), and for
 inverse kinematics (markers → motion) what a first pass over the input found
-(which markers are ever seen, where each gap ends). A text output of markers
-with the default decimals waits for the input's end in a spool on disk
-(:mod:`.spool`: the decimals need the whole take's figure size), so the input
-is read once, a TRC's, CSV's or C3D's first pass made on the way.
+(which markers are ever seen, where each gap ends). A marker output waits for
+the input's end in a spool on disk (:mod:`.spool`) where the default decimals
+of a text output need the whole take's figure size, or a TRC, CSV or C3D input
+its first pass: that pass is then made on the way, and the input read once.
 ``--partial``, stream outputs, and IK of a stream on stdin (it cannot be read
 twice) take the whole take.
 
@@ -101,20 +101,23 @@ def write_chunks(src, dst, opts: Options, path: str) -> None:
     holds = dst.properties.holds
     step = Transform(src, holds, opts)
     auto = opts.precision is None and dst.properties.precision and holds == "markers"
-    learn = auto and opts.fps is None  # nothing before the end needs the whole file's rate or axes
-    parts = src.takes(CHUNK, first_pass=not learn)
-    first = next(parts)
+    # what waits for the input's end: AUTO decimals (the figure's size), and the frames of an input
+    # whose first pass is then made on the way (nothing before the end needs its rate or axes)
+    spooled = auto or (holds == "markers" and opts.fps is None and src.scans())
+    learn = spooled and opts.fps is None
     again = not (src.is_stream and files.is_std(src.path))  # the input can be read a second time
+    ik_pass = again and src.properties.holds == "markers" and holds == "motion"  # its first pass makes the input's
+    parts = src.takes(CHUNK, first_pass=not (learn or ik_pass))
+    first = next(parts)
     solves = step.solves(first)
     frames = None
-    if solves and again:  # IK: a first pass for what it needs from the whole take
-        parts.close()
-        frames = step.first_pass(src.takes(CHUNK))
+    if solves and again:  # IK: a first pass for what it needs from the whole take (from the first chunk on)
+        frames = step.first_pass(itertools.chain((first,), parts))
         parts = src.takes(CHUNK)
         first = next(parts)
-    if auto:  # the decimals that keep the whole take's figure exact: its size, known at its end
+    if spooled:
         with open(path, "wb") as fp:
-            _write_spooled(first, parts, src, step, dst, opts, fp, learn)
+            _write_spooled(first, parts, src, step, dst, opts, fp, learn, auto)
         return
     _remark(first, src, opts, empty=False)  # the reader's remarks are the first chunk's
     if not solves:
@@ -143,14 +146,14 @@ def _write(chunks, dst, frames: int | None, precision, fp, **extra):
     return writer
 
 
-def _write_spooled(first, rest, src, step, dst, opts: Options, fp, learn: bool) -> None:
-    """Write the chunks ``first`` and ``rest`` of ``src`` converted by ``step`` to ``fp`` with
-    ``AUTO`` decimals, which the figure size of the whole converted take gives: the chunks,
-    converted as they are read, wait in a :class:`.spool.Spool` (on disk) until the last one
-    has come. Then the count is known and, ``learn``: for a format whose first pass was made
-    on the way (``File.learnt``), the rate, axes, metadata and remarks of the whole file,
-    which each chunk gets (``Scan.settle``: without ``--fps``, marker chunks pass through
-    the conversion with these as they are)."""
+def _write_spooled(first, rest, src, step, dst, opts: Options, fp, learn: bool, auto: bool) -> None:
+    """Write the chunks ``first`` and ``rest`` of ``src`` converted by ``step`` to ``fp`` once
+    the input's end has come: the chunks, converted as they are read, wait in a
+    :class:`.spool.Spool` (on disk) until the last one. Then the count is known, ``auto``:
+    the ``AUTO`` decimals the figure size of the whole converted take gives, and ``learn``:
+    for a format whose first pass was made on the way (``File.learnt``), the rate, axes,
+    metadata and remarks of the whole file, which each chunk gets (``Scan.settle``: without
+    ``--fps``, marker chunks pass through the conversion with these as they are)."""
     from mocapctl.convert.spool import Spool
 
     with Spool() as spool:
@@ -163,7 +166,8 @@ def _write_spooled(first, rest, src, step, dst, opts: Options, fp, learn: bool) 
             chunks = (scanned.settle(out, first=not i) for i, out in enumerate(chunks))
         _remark(first, src, opts, empty=False)  # the reader's remarks are the first chunk's
         frames = step.count(src.frame_count(), first.frame_rate)
-        writer = _write(chunks, dst, spool.frames if frames is None else frames, None, fp, size=spool.size())
+        extra = {"size": spool.size()} if auto else {}
+        writer = _write(chunks, dst, spool.frames if frames is None else frames, opts.precision, fp, **extra)
     _remark(first, src, opts, notes=False, empty=writer.done == 0)
     step.finish()
     writer.finish()
