@@ -98,6 +98,10 @@ ROWS = (  # (what mocapctl is asked, the files it reads)
     (("convert", "walk.bvh", "out.c3d", "--from-units", "in"), ("walk.bvh",)),
     (("convert", "take.trc", "out.csv"), ("take.trc",)),
     (("convert", "take.gltf", "out.bvh"), ("take.gltf",)),
+    (("convert", "take.trc", "out.csv", "--precision", "3"), ("take.trc",)),
+    (("convert", "take.c3d", "out.c3d"), ("take.c3d",)),
+    (("convert", "walk.aoa", "out.bvh", "--hierarchy", "walk.bvh"), ("walk.aoa",)),  # IK: two passes
+    (("convert", "take.trc", "out.bvh", "--hierarchy", "walk.bvh"), ("take.trc",)),  # IK: two passes
     (("info", "walk.bvh"), ("walk.bvh",)),
     (("info", "walk.aoa"), ("walk.aoa",)),
     (("info", "take.trc"), ("take.trc",)),
