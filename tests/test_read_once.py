@@ -169,7 +169,8 @@ def _through_fifo(tmp_path, data: bytes, *args, timeout: float = 30):
         writer.join(5)
 
 
-@pytest.mark.parametrize("fmt,to", [("bvh", "trc"), ("bvh", "aoa"), ("aoa", "trc"), ("gltf", "bvh")])
+@pytest.mark.parametrize("fmt,to", [("bvh", "trc"), ("bvh", "aoa"), ("aoa", "trc"), ("gltf", "bvh"), ("trc", "aoa"),
+                                    ("csv", "trc")])
 def test_convert_reads_a_fifo(takes, tmp_path, fmt, to):
     data = open(takes[fmt], "rb").read()
     out, ref = tmp_path / f"out.{to}", tmp_path / f"ref.{to}"
@@ -179,7 +180,7 @@ def test_convert_reads_a_fifo(takes, tmp_path, fmt, to):
     assert out.read_bytes() == ref.read_bytes()
 
 
-@pytest.mark.parametrize("fmt", ["bvh", "aoa"])
+@pytest.mark.parametrize("fmt", ["bvh", "aoa", "trc", "csv"])
 def test_info_reads_a_fifo(takes, tmp_path, fmt):
     result = _through_fifo(tmp_path, open(takes[fmt], "rb").read(), "info", "--json", "{fifo}?format=" + fmt)
     assert result.returncode == 0, result.stderr
