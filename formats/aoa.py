@@ -74,12 +74,20 @@ def loads(data: bytes | str, name: str = "<string>", partial: bool = False) -> M
     return _take(rows, frames, markers, hz, meta)
 
 
-def _chunks(source, size: int, path: str):
+def _declared(frames, markers, hz, meta):
+    """The Header of an AOA file's header line (the frame count it declares)."""
+    return _take(np.empty((0, 3)), 0, markers, hz, meta).header().replace(frame_count=frames)
+
+
+def _chunks(source, size: int, path: str, heard=None):
+    """``heard``: called with the file's Header once its header line is read."""
     from formats._source import line_blocks, rows_in_chunks
     from formats._text import use_kernel
 
     with _open_past_bom(source) as fp:
         frames, markers, hz, meta, line = _head(fp.readline, path)
+        if heard is not None:
+            heard(_declared(frames, markers, hz, meta))
         jit = use_kernel(os.fstat(fp.fileno()).st_size)
         need = frames * markers
         state = {"rows": 0, "at": line + 1}  # rows read; the file line the next block starts at
@@ -163,10 +171,11 @@ def _short(frames: int, markers: int, rows: int, name: str, line: int) -> Trunca
 
 @contextlib.contextmanager
 def _open_past_bom(source):
-    """The file at the path ``source``, opened binary, past a UTF-8 byte order mark."""
+    """The file at the path ``source``, opened binary, past a UTF-8 byte order mark (looked
+    at without a seek: the file may be a FIFO)."""
     with open(source, "rb") as fp:
-        if fp.read(len(BOM)) != BOM:
-            fp.seek(0)
+        if fp.peek(len(BOM))[:len(BOM)] == BOM:
+            fp.read(len(BOM))
         yield fp
 
 
@@ -267,9 +276,10 @@ class Aoa(Format):
         declares); no marker line read."""
         if self.partial:
             return super().header()
-        with _open_past_bom(self.source) as fp:
-            frames, markers, hz, meta, _ = _head(fp.readline, self.name)
-        return _take(np.empty((0, 3)), 0, markers, hz, meta).header().replace(frame_count=frames)
+        if self._header is None:  # else the one chunks() read: the file is not read again
+            with _open_past_bom(self.source) as fp:
+                self._header = _declared(*_head(fp.readline, self.name)[:4])
+        return self._header
 
     def chunks(self, size: int):
         """The take of an AOA file (a path) as MarkerTakes of up to ``size`` frames, in order,
@@ -279,7 +289,10 @@ class Aoa(Format):
         reaches them, after the chunks before)."""
         if self.partial:
             return super().chunks(size)
-        return _chunks(self.source, size, self.name)
+        return _chunks(self.source, size, self.name, self._heard)
+
+    def _heard(self, header) -> None:
+        self._header = header
 
     write = staticmethod(write)
     Writer = Writer

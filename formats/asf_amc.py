@@ -554,7 +554,7 @@ class AsfAmc(Format):
     def read(self) -> Motion:
         return read(self.source, self.name, **self.options)
 
-    def companion_files(self) -> list[str]:
+    def companion_files(self, read: bool = True) -> list[str]:
         """The other files reading the file takes: the AMC ``motion`` (where :func:`motion_path`
         finds it), or the ASF found beside an AMC; what ``formats.File.paths`` lists."""
         path = os.fspath(self.source)

@@ -531,6 +531,8 @@ class Bvh(Format):
         forward."""
         if self.partial:
             return super().header()
+        if self._header is not None:  # the one chunks() parsed: the file is not read again
+            return self._header
         fp, close = open_binary(self.source)
         try:
             skel, frame_time, declared, _ = _Header(fp, self.name).parse()
@@ -554,6 +556,7 @@ class Bvh(Format):
             if close:
                 fp.close()
             raise
+        self._header = _motion(skel, np.zeros((0, skel.channel_count)), frame_time).header().replace(frame_count=declared)
         blocks = _frame_blocks(fp, close, skel, declared, self.name, line + 1, size, use_kernel(_size(fp)))
         empty = True
         try:

@@ -301,13 +301,35 @@ def read(source, name: str | None = None) -> Motion:
     doc, blob = _parse(data, where)
     try:
         with np.errstate(all="ignore"):  # what overflows is refused by name (_finite), not warned about
-            return _Reader(doc, blob, folder, where).motion()
+            motion = _Reader(doc, blob, folder, where).motion()
+        if folder is not None:  # the files it may have read: what File.paths lists (companion_files)
+            motion.metadata[FILES] = _buffer_files(doc, os.fspath(source))
+        return motion
     except FormatError:
         raise
     except (KeyError, IndexError, TypeError, ValueError, AttributeError, RecursionError, OverflowError) as e:
         # the document's structure is not what glTF says (a node that is not an object ...)
         raise FormatError(f"a glTF document this reader cannot follow ({type(e).__name__}: "
                           f"{str(e)[:60]})", where) from None
+
+
+#: the key of a Motion's metadata that lists the files its external buffers were named by
+FILES = "buffer_files"
+
+
+def _buffer_files(doc: dict, path: str) -> list[str]:
+    """The files the external buffers of the glTF document ``doc`` (read from ``path``) name."""
+    buffers = doc.get("buffers") or []
+    folder = os.path.dirname(path) or "."
+    found = []
+    for i, buf in enumerate(buffers if isinstance(buffers, list) else []):
+        uri = buf.get("uri") if isinstance(buf, dict) else None
+        if isinstance(uri, str) and not _is_data_uri(uri):
+            try:
+                found.append(buffer_path(uri, folder, path, i))
+            except FormatError:
+                pass  # refused when it is read
+    return found
 
 
 def _is_data_uri(uri: str) -> bool:
@@ -981,7 +1003,8 @@ class _Reader:
 
 
 def _companion_files(path) -> list[str]:
-    """The files besides ``path`` that reading it takes: its external buffers (:meth:`Gltf.companion_files`)."""
+    """The files besides ``path`` that reading it takes, from its JSON alone (the binary chunk
+    of a GLB not read): :meth:`Gltf.companion_files` without reading the take."""
     path = os.fspath(path)
     try:
         with open(path, "rb") as fp:
@@ -992,18 +1015,7 @@ def _companion_files(path) -> list[str]:
                 data = head + fp.read(struct.unpack_from("<I", head, 12)[0])
             else:
                 data = head + fp.read()
-        doc, _ = _parse(data, path)
-        buffers = doc.get("buffers") or []
-        folder = os.path.dirname(path) or "."
-        found = []
-        for i, buf in enumerate(buffers if isinstance(buffers, list) else []):
-            uri = buf.get("uri") if isinstance(buf, dict) else None
-            if isinstance(uri, str) and not _is_data_uri(uri):
-                try:
-                    found.append(buffer_path(uri, folder, path, i))
-                except FormatError:
-                    pass  # refused when it is read
-        return found
+        return _buffer_files(_parse(data, path)[0], path)
     except (OSError, FormatError):
         return []
 
@@ -1015,10 +1027,18 @@ class Gltf(Format):
     def read(self) -> Motion:
         return read(self.source, self.name)
 
-    def companion_files(self) -> list[str]:
+    def companion_files(self, read: bool = True) -> list[str]:
         """The files besides this one that reading it takes: its external buffers, where
         :func:`buffer_path` finds them (what ``formats.File.paths`` lists, so that no output
-        replaces one). ``[]`` for a document that cannot be read: the reader says why."""
-        return _companion_files(self.source)
+        replaces one). ``read``: from the take read whole (and kept: the document is parsed
+        once, a FIFO read once), whose ``metadata[FILES]`` :func:`read` filled; False: from
+        the document's JSON alone (a file another reader reads, ``formats.input_paths``).
+        ``[]`` for a document that cannot be read: the reader says why when it reads it."""
+        if not read:
+            return _companion_files(self.source)
+        try:
+            return list(self.whole().metadata.get(FILES, ()))
+        except (OSError, FormatError):
+            return []
 
     write = staticmethod(write)

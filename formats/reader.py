@@ -16,8 +16,11 @@ instance reads (or writes) one file: ``Format(source, name=None, **options)``,
   (a :class:`formats._source.Scan`: the frame count, the rate a Time column shows, the
   up axis a C3D's markers vote for), or None (the default); :meth:`Format.scanned`
   makes it once;
-* ``companion_files()``: the other files reading takes (an ASF's AMC, a glTF's buffers);
-  default none;
+* ``one_pass(size)``: the chunks in one read, the first pass made on the way (its findings
+  settled on each chunk, ``Scan.settle``, and kept once the last has come); default
+  :meth:`chunks`; ``scans()`` whether :meth:`chunks` would make a pass first;
+* ``companion_files(read=True)``: the other files reading takes (an ASF's AMC, a glTF's
+  buffers; ``read``: the take may be read, and kept, to learn them); default none;
 * ``write(take, target, precision=None)``: the take written whole (None: the format is
   not written); ``Writer``: the class that writes it a chunk at a time
   (``Writer(fp, like, frames, name=..., **kwargs)``, ``write(chunk)``, ``finish()``), or
@@ -49,6 +52,7 @@ class Format:
         self.options = options
         self._whole = None
         self._scan = None
+        self._header = None  # the header a chunked read parsed on its way (BVH, AOA): kept
 
     @property
     def partial(self) -> bool:
@@ -72,8 +76,28 @@ class Format:
         """What a pass over every frame learns before the first chunk; None: no such pass."""
         return None
 
-    def companion_files(self) -> list[str]:
-        """The files besides this one that reading it takes."""
+    def one_pass(self, size: int):
+        """:meth:`chunks` in one read: a format with a first pass makes it on the way and keeps
+        it (:meth:`learnt`) once the last chunk has come; the others' chunks as they are."""
+        return self.chunks(size)
+
+    def scans(self) -> bool:
+        """Whether :meth:`chunks` makes a first pass (not made yet) before its first chunk."""
+        return False
+
+    def learnt(self):
+        """The first pass, if it was made (by :meth:`scanned` or :meth:`one_pass`); else None."""
+        return self._scan
+
+    def _keeping(self, parts):
+        """The chunks of ``parts``, a generator that returns the first pass it made on the way
+        (``read_once``), kept (:meth:`learnt`) once it has."""
+        self._scan = yield from parts
+
+    def companion_files(self, read: bool = True) -> list[str]:
+        """The files besides this one that reading it takes (``read``: the take may be read,
+        and kept, to learn them; False: read as little as can be, for a file another
+        reader reads)."""
         return []
 
     @property

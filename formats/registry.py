@@ -295,10 +295,16 @@ class File:
     @property
     def paths(self) -> list[str]:
         """Every file reading this takes: the path and, for ASF/AMC, the other of the pair, for
-        glTF its external buffers (``companion_files``): what an output must never replace."""
+        glTF its external buffers (``companion_files``; a glTF's from the take :meth:`read`
+        gives, kept: the file is read once): what an output must never replace."""
+        return self.companion_paths(read=True)
+
+    def companion_paths(self, read: bool) -> list[str]:
+        """:attr:`paths`; ``read`` false: without reading the take (a glTF's JSON alone is
+        read, for a file another File reads: ``input_paths``)."""
         if is_std(self.path):
             return []
-        return [self.path] + self.format.companion_files()
+        return [self.path] + self.format.companion_files(read)
 
     @property
     def is_stream(self) -> bool:
@@ -338,15 +344,32 @@ class File:
         ``formats._source.Scan``; None for the others), made once."""
         return self.format.scanned()
 
-    def chunks(self, size: int = 4096):
+    def chunks(self, size: int = 4096, first_pass: bool = True):
         """The take as takes of up to ``size`` frames, in order (Motions or MarkerTakes,
         each with the metadata ``read()`` gives, its notes on the first only): a stream as
         its frames arrive, BVH, C3D, TRC, AOA and CSV a block at a time (bounded memory;
         C3D, TRC and CSV after a first pass, :meth:`scanned`), any other file (and a file
-        read with ``partial=yes``) read whole and cut."""
-        for take in self.format.chunks(size):
+        read with ``partial=yes``) read whole and cut.
+
+        ``first_pass=False``: no pass before the chunks (``Format.one_pass``): the file is
+        read once, the chunks say what its header declares (rate, up axis, metadata), and
+        once the last has come :meth:`learnt` has what the pass finds (``Scan.settle``
+        makes a chunk what it would have been): for a reader that can wait for the end."""
+        parts = self.format.chunks(size) if first_pass else self.format.one_pass(size)
+        for take in parts:
             take.metadata.setdefault("source", self.source)
             yield take
+
+    def scans(self) -> bool:
+        """Whether :meth:`chunks` makes a first pass before its chunks (C3D, TRC, CSV read in
+        chunks, the pass not made yet): a reader that can wait for the file's end reads it
+        once with ``first_pass=False``."""
+        return self.format.scans()
+
+    def learnt(self):
+        """The first pass (``formats._source.Scan``) if it was made, by :meth:`scanned` or on
+        the way by :meth:`chunks` ``first_pass=False`` read to its last chunk; else None."""
+        return self.format.learnt()
 
     def reader(self, live: bool = False):
         """The take as a stream of frames: a :class:`~formats.stream.StreamReader` for a
@@ -438,6 +461,6 @@ def input_paths(path) -> list[str]:
     ASF/AMC pair), for a file an option names (``--hierarchy``): what no output may replace.
     Just ``[path]`` when it cannot be opened (its reader says why when it reads it)."""
     try:
-        return open(path).paths
+        return open(path).companion_paths(read=False)  # its reader (read_hierarchy) reads it
     except (ValueError, OSError):  # FormatError is a ValueError
         return [os.fspath(path)]

@@ -109,11 +109,13 @@ def summarize(path) -> dict:
         if f.is_stream:
             return summarize_stream(f.reader())
         name = display_name(path)  # as given: with its ?motion= if it has one
-        parts = f.chunks(FILE_CHUNK)  # a block at a time, where the format can: memory does not grow with the take
-        take, declared = next(parts), f.frame_count()
+        # a chunk at a time, where the format can: memory does not grow with the take; what a
+        # first pass finds (C3D, TRC, CSV) is found on the way
+        parts = f.chunks(FILE_CHUNK, first_pass=False)
+        take = next(parts)
         if isinstance(take, Motion):
-            return summarize_motion(take, name, f.properties.name, parts, declared)
-        return summarize_take(take, name, f.properties.name, parts)
+            return summarize_motion(take, name, f.properties.name, parts, f.frame_count())
+        return summarize_take(take, name, f.properties.name, parts, settle=f.learnt)
 
 
 FILE_CHUNK = 4096  # frames of a file read at a time
@@ -130,21 +132,26 @@ def summarize_motion(motion, source: str, fmt: str = "bvh", rest=(), declared: i
     return _finish(out, frames)
 
 
-def summarize_take(take, source: str, fmt: str = "aoa", rest=()) -> dict:
+def summarize_take(take, source: str, fmt: str = "aoa", rest=(), settle=None) -> dict:
     """The summary of ``take`` and the chunks ``rest`` that follow it (``File.chunks``: the
-    first chunk's metadata is the file's)."""
-    names = take.names if take.names is not None else [None] * take.marker_count
-    out = _base(source, fmt, "optical", take.frame_rate, None, names, take.units, take.up, take.forward)
-    out["zero_placeholders"] = int(take.metadata.get("zero_triples", 0)) \
-        if take.metadata.get("zeros", "missing") == "missing" else 0
-    out["notes"] = list(take.metadata.get("notes", []))
-    # a header count the reader does not enforce (TRC NumFrames) is shown beside the real one
+    first chunk's metadata is the file's); ``settle``: called after the last chunk, the
+    first pass those chunks made on the way (``File.learnt``, a ``formats._source.Scan``,
+    or None), whose rate, axes and metadata are the file's."""
     box = _Box()
     box.add(take.positions)
     frames = take.frame_count
     for part in rest:
         box.add(part.positions)
         frames += part.frame_count
+    scanned = settle() if settle is not None else None
+    if scanned is not None:
+        take = scanned.settle(take, first=True)
+    names = take.names if take.names is not None else [None] * take.marker_count
+    out = _base(source, fmt, "optical", take.frame_rate, None, names, take.units, take.up, take.forward)
+    out["zero_placeholders"] = int(take.metadata.get("zero_triples", 0)) \
+        if take.metadata.get("zeros", "missing") == "missing" else 0
+    out["notes"] = list(take.metadata.get("notes", []))
+    # a header count the reader does not enforce (TRC NumFrames) is shown beside the real one
     declared = take.metadata.get("num_frames_declared")
     out["declared_frames"] = declared if isinstance(declared, int) else frames
     box.into(out)

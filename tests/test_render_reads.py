@@ -1,5 +1,5 @@
 """What render reads: a file in at most two passes (the survey and the drawing, plus a
-C3D, TRC or CSV reader's own first pass), as arrays from ``File.takes`` (no frame records
+C3D, TRC or CSV reader's own first pass), as arrays from ``File.chunks`` (no frame records
 between the reader and the drawing), and what it is asked with left as it was given."""
 
 from __future__ import annotations

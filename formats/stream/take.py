@@ -9,7 +9,7 @@ world positions they also carry, if any), else a
 :class:`~formats.stream.codec.StreamReader`, for what works on records: the
 filters (``mocapctl.filters``) and ``serve``, which take a file as readily as a
 stream. What works on arrays (``render``, ``view``) reads a file's chunks as
-arrays (``File.takes``) and makes no records of them.
+arrays (``File.chunks``) and makes no records of them.
 """
 
 from __future__ import annotations
@@ -144,7 +144,7 @@ class TakeReader:
     """A take in memory read as a stream: what :class:`StreamReader` offers, from arrays.
 
     For the record-based consumers only (the filters, ``serve``): inside a process, stages
-    that work on arrays take ``File.takes(n)`` and never come through here.
+    that work on arrays take ``File.chunks(n)`` and never come through here.
 
     ``header``, ``name``, iteration over frame dicts (``channels`` and
     ``positions`` as numpy rows, NaN for unseen markers), ``batches(n)`` and

@@ -16,13 +16,16 @@ header did not give patched into the output's header at the end. What carries
 across chunks (:class:`.transform.Transform`): the resampler's last frame
 (``--fps``), the last frame's angles (``--rotation-order``, IK), and for
 inverse kinematics (markers → motion) what a first pass over the input found
-(which markers are ever seen, where each gap ends). ``--partial``, stream
-outputs, and IK of a stream on stdin (it cannot be read twice) take the whole
-take.
+(which markers are ever seen, where each gap ends). A marker output waits for
+the input's end in a spool on disk (:mod:`.spool`) where the default decimals
+of a text output need the whole take's figure size, or a TRC, CSV or C3D input
+its first pass: that pass is then made on the way, and the input read once.
+``--partial``, stream outputs, and IK of a stream on stdin (it cannot be read
+twice) take the whole take.
 
 The parts: :mod:`.options` (:class:`Options`, :class:`ConvertError`),
 :mod:`.transform`, :mod:`.markers` (which marker is which joint),
-:mod:`.scaling` (``--scale``, ``--units``). Everything raises typed errors
+:mod:`.scaling` (``--scale``, ``--units``), :mod:`.spool`. Everything raises typed errors
 (``FormatError`` and its ``ConvertError``, ``StreamError``,
 ``KinematicsError``, ``OSError``); the CLI edge reports them.
 """
@@ -91,49 +94,83 @@ def write_chunks(src, dst, opts: Options, path: str) -> None:
     """Convert ``src`` into ``path`` (``dst``'s format) a chunk at a time; the bytes are those
     the whole take would give (tests/test_output_checksums.py). Inverse kinematics first
     reads the input once (:meth:`.transform.Transform.first_pass`); ``hal.ik.NotStreamable``
-    if its chunks did not solve as the whole take does (then convert solves it whole)."""
+    if its chunks did not solve as the whole take does (then convert solves it whole). A text
+    output of markers with ``AUTO`` decimals waits for the input's end (:func:`_write_spooled`),
+    so what the input's first pass finds (C3D, TRC, CSV: ``File.scanned``) is found on the
+    way, and the input is read once."""
     holds = dst.properties.holds
     step = Transform(src, holds, opts)
-    parts = src.chunks(CHUNK)
-    first = next(parts)
+    auto = opts.precision is None and dst.properties.precision and holds == "markers"
+    # what waits for the input's end: AUTO decimals (the figure's size), and the frames of an input
+    # whose first pass is then made on the way (nothing before the end needs its rate or axes)
+    spooled = auto or (holds == "markers" and opts.fps is None and src.scans())
+    learn = spooled and opts.fps is None
     again = not (src.is_stream and files.is_std(src.path))  # the input can be read a second time
+    ik_pass = again and src.properties.holds == "markers" and holds == "motion"  # its first pass makes the input's
+    parts = src.chunks(CHUNK, first_pass=not (learn or ik_pass))
+    first = next(parts)
     solves = step.solves(first)
     frames = None
-    if solves and again:  # IK: a first pass for what it needs from the whole take
-        parts.close()
-        frames = step.first_pass(src.chunks(CHUNK))
+    if solves and again:  # IK: a first pass for what it needs from the whole take (from the first chunk on)
+        frames = step.first_pass(itertools.chain((first,), parts))
         parts = src.chunks(CHUNK)
         first = next(parts)
+    if spooled:
+        with open(path, "wb") as fp:
+            _write_spooled(first, parts, src, step, dst, opts, fp, learn, auto)
+        return
     _remark(first, src, opts, empty=False)  # the reader's remarks are the first chunk's
     if not solves:
         frames = src.frame_count()  # a stream's: the header chunks() read
     frames = step.count(frames, first.frame_rate)
-    auto = opts.precision is None and dst.properties.precision and holds == "markers"
-    if (frames is None and (dst.properties.name == "c3d" or auto)) or (auto and not again) \
-            or (solves and (not again or not frames)):
-        # C3D's parameters hold the count first; AUTO decimals need the figure's size first;
-        # IK needs a first pass
+    if (frames is None and dst.properties.name == "c3d") or (solves and (not again or not frames)):
+        # C3D's parameters hold the count first; IK needs a first pass
         take = join([first, *parts])
         _remark(take, src, opts, notes=False)
         dst.write(transform(take, src, holds, opts), opts.precision, target=path)
         return
-    extra = {}
-    if auto:  # the decimals that keep the whole take's figure exact: a first pass for its size
-        from formats._text import figure_size_chunks
-
-        sizing = Transform(src, holds, opts)
-        sized = (sizing(part).positions for part in src.chunks(CHUNK))
-        extra["size"] = figure_size_chunks(sized, frames)
     with open(path, "wb") as fp:
-        writer = None
-        for part in itertools.chain((first,), parts):
-            out = step(part)
-            if writer is None:
-                writer = dst.writer(out, frames, opts.precision, target=fp, **extra)
-            writer.write(out)
+        writer = _write(map(step, itertools.chain((first,), parts)), dst, frames, opts.precision, fp)
         _remark(first, src, opts, notes=False, empty=writer.done == 0)
         step.finish()
         writer.finish()
+
+
+def _write(chunks, dst, frames: int | None, precision, fp, **extra):
+    """``dst``'s writer (not finished yet) of the converted ``chunks`` (one at least) on ``fp``."""
+    writer = None
+    for out in chunks:
+        if writer is None:
+            writer = dst.writer(out, frames, precision, target=fp, **extra)
+        writer.write(out)
+    return writer
+
+
+def _write_spooled(first, rest, src, step, dst, opts: Options, fp, learn: bool, auto: bool) -> None:
+    """Write the chunks ``first`` and ``rest`` of ``src`` converted by ``step`` to ``fp`` once
+    the input's end has come: the chunks, converted as they are read, wait in a
+    :class:`.spool.Spool` (on disk) until the last one. Then the count is known, ``auto``:
+    the ``AUTO`` decimals the figure size of the whole converted take gives, and ``learn``:
+    for a format whose first pass was made on the way (``File.learnt``), the rate, axes,
+    metadata and remarks of the whole file, which each chunk gets (``Scan.settle``: without
+    ``--fps``, marker chunks pass through the conversion with these as they are)."""
+    from mocapctl.convert.spool import Spool
+
+    with Spool() as spool:
+        for part in itertools.chain((first,), rest):
+            spool.add(step(part))
+        scanned = src.learnt() if learn else None
+        chunks = spool.chunks()
+        if scanned is not None:
+            first = scanned.settle(first, first=True)
+            chunks = (scanned.settle(out, first=not i) for i, out in enumerate(chunks))
+        _remark(first, src, opts, empty=False)  # the reader's remarks are the first chunk's
+        frames = step.count(src.frame_count(), first.frame_rate)
+        extra = {"size": spool.size()} if auto else {}
+        writer = _write(chunks, dst, spool.frames if frames is None else frames, opts.precision, fp, **extra)
+    _remark(first, src, opts, notes=False, empty=writer.done == 0)
+    step.finish()
+    writer.finish()
 
 
 def join(parts):
