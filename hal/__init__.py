@@ -9,7 +9,8 @@ imports. Its modules:
   ``Setup``, ``DeviceCaps``, ``Frame``: what a driver subclasses and returns;
 * ``hal.options``: ``Option``, the common options and the parsing of option
   values; ``hal.buffer``: the capture buffer (MoCapClass); ``hal.pacing``: the
-  realtime schedule;
+  realtime schedule; ``hal.pump``: the one path from a device to a stream
+  (``pump(device, sink, stop)``, ``record(frame)``);
 * ``hal.registry``: URI schemes to drivers (``hal.drivers``, plug-ins);
 * ``hal.errors``, ``hal.skeletons``, ``hal.kinematics`` (forward kinematics),
   ``hal.ik`` (inverse kinematics).

@@ -93,8 +93,8 @@ class DeviceCaps:
 class Frame:
     """One frame as a device delivers it.
 
-    Arrays, not records: ``mocapctl capture`` gives them to
-    ``formats.stream.StreamWriter``, which writes an unseen marker ``null``.
+    Arrays, not records: ``hal.pump.record`` makes its stream record, and
+    ``formats.stream.StreamWriter`` writes an unseen marker ``null``.
     """
 
     index: int

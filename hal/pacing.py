@@ -2,7 +2,7 @@
 
 Frame ``i`` is due at ``t0 + i / rate``, ``t0`` being when frame 0 was asked
 for. ``Device`` makes a :class:`Pacer` for each realtime capture (and keeps it
-as ``device.pacer``, so ``mocapctl.pacing.PacingStats`` can measure each
+as ``device.pacer``, so ``mocapctl.capture.CaptureStats`` can measure each
 frame's lateness against the same schedule). Before delivering frame ``i``
 the capture loop asks ``overdue(i)``: a frame due more than one period ago
 (the consumer held the capture up) is skipped and counted, not queued, so the

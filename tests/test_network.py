@@ -247,18 +247,19 @@ def test_capture_stats_of_a_live_device_report_latency_and_jitter():
 
 def test_stats_of_a_live_device_from_known_times():
     from hal.device import Frame
-    from mocapctl.pacing import PacingStats
+    from hal.pump import record
+    from mocapctl.capture import CaptureStats
 
     class Live:
         realtime_capable = False
         frames_dropped = 0
         pacer = None
 
-    stats = PacingStats(Live())
+    stats = CaptureStats(Live())
     # transit times 10, 12, 11, 11 ms: jitter = mean(|2|, |1|, |0|) = 1 ms; latency from t_wall
     for i, (transit, latency) in enumerate([(0.010, 0.001), (0.012, 0.003), (0.011, 0.002), (0.011, 0.002)]):
         t = i / 100
-        stats.add(Frame(i, t, wall=1000.0 + t + transit, latency=latency))
+        stats.add(record(Frame(i, t, wall=1000.0 + t + transit, latency=latency)))
     d = stats.as_dict()
     assert abs(d["jitter"] - 0.001) < 1e-9
     assert abs(d["latency_max"] - 0.003) < 1e-9 and 0.002 <= d["latency_p50"] <= 0.00201

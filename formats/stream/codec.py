@@ -539,10 +539,10 @@ class StreamWriter:
         if pos is not None and pos.__class__ is not list:
             frame["positions"] = positions_for_record(pos)
         if "type" not in frame:  # a frame built by a driver or filter: put the keys first
-            frame = {"type": "frame", "index": self.frames_written, **frame}
+            frame = {"type": "frame", "index": None, **frame}
         else:
             frame["type"] = "frame"
-            frame["index"] = self.frames_written
+        frame["index"] = self.frames_written  # the stream's, whatever index the frame had
         self._fp.write(encode(frame))
         self.frames_written += 1
         if self.flush_each:

@@ -350,24 +350,64 @@ async def start_ws(hub: Hub, host: str, port: int):
 
 # ------------------------------------------------------------------ the source
 
-def _frame(record: dict) -> dict:
-    """A record as every client gets it before its own ``index`` and ``t_wall``: positions as
-    the codec writes them (NaN rows ``null``) once, not once per client."""
-    pos = record.get("positions")
+#: what a source's record loses before it is published: its place in its own stream (the
+#: index, which ``source_index`` keeps) and the send time it had, since each client's writer
+#: numbers and stamps its own (``index``, ``t_wall``)
+STREAM_KEYS = ("type", "index", "t_wall")
+#: a device's record loses its clock keys too: when this server got the frame and how late
+#: against its schedule (``wall``, ``latency``) are the server's, and a client gets ``t_wall``
+DEVICE_KEYS = ("index", "wall", "latency")
+
+
+def published(record: dict, drop: tuple[str, ...] = STREAM_KEYS) -> dict:
+    """``record`` as every client gets it before its own ``index`` and ``t_wall``: without the
+    keys ``drop`` names, its index at the source as ``source_index`` (unless it has one), and
+    positions as the codec writes them (NaN rows ``null``) once, not once per client."""
+    out = {k: v for k, v in record.items() if k not in drop}
+    out["source_index"] = record.get("source_index", record.get("index"))
+    pos = out.get("positions")
     if pos is not None and pos.__class__ is not list:
-        record["positions"] = positions_for_record(pos)
-    return record
+        out["positions"] = positions_for_record(pos)
+    return out
+
+
+class _Publisher:
+    """The sink a source feeds (``hal.pump.Sink``): each record to the hub's clients, through
+    the event loop; in block mode only once the first client has room for it."""
+
+    def __init__(self, source: "Source", loop: asyncio.AbstractEventLoop, hub: Hub):
+        self.source, self.loop, self.hub = source, loop, hub
+        self.ended: tuple[str, str | None] = ("complete", None)
+
+    def write(self, record: dict) -> None:
+        source, hub = self.source, self.hub
+        if source.stopped:
+            return  # a record that came after the signal: the source ends "interrupted"
+        if hub.block and not hub.wait_for_room(lambda: source.stopped):
+            source.left = not source.stopped  # the feed's stop() ends it, "stopped"
+            return
+        self.loop.call_soon_threadsafe(hub.publish, published(record, source.drop))
+        source.published += 1
+
+    def end(self, reason: str, detail: str | None = None, **_extra) -> None:
+        if reason == "stopped" and self.source.left:
+            detail = "the client left"
+        self.ended = (reason, detail)
 
 
 class Source:
-    """Frames to publish: from an open device or from a stream reader, on their own thread."""
+    """Frames to publish, on their own thread: ``feed(sink, stop)`` writes every record into
+    ``sink`` (``hal.pump.Sink``), asking ``stop()`` after each (None: go on; else the end
+    reason) and ends it with the source's end reason; a device's feed is the one pump,
+    ``hal.pump.pump``. ``stop`` (called from any thread) makes the feed end soon."""
 
-    def __init__(self, header, records, stop, pace: bool):
+    def __init__(self, header, feed, stop, drop: tuple[str, ...] = STREAM_KEYS):
         self.header = header
-        self._records = records  # an iterator of frame records (time, channels/positions, source_index)
-        self._stop = stop  # called (from any thread) to make the iterator end soon
-        self.pace = pace  # sleep until each record's time (a stream; a device paces itself)
+        self._feed = feed
+        self._stop = stop
+        self.drop = drop  # the keys a record loses before it is published (published())
         self.stopped = False
+        self.left = False  # block mode: the client the source waited for left
         self.published = 0
         self.skipped = None  # a device's count of frames it skipped, when it has one
         self.dropped_note = None  # what the device says it dropped, when it is not that
@@ -375,6 +415,13 @@ class Source:
     def stop(self) -> None:
         self.stopped = True
         self._stop()
+
+    def reason(self) -> str | None:
+        """The feed's ``stop()``: ``interrupted`` once stopped, ``stopped`` once the client the
+        source waited for (block mode) left."""
+        if self.stopped:
+            return "interrupted"
+        return "stopped" if self.left else None
 
     def summary(self) -> str:
         """What the source did: frames published, and those a paced device skipped to stay
@@ -387,60 +434,43 @@ class Source:
                                                        if skipped else "")
 
     def run(self, loop: asyncio.AbstractEventLoop, hub: Hub) -> None:
-        """Read every record into ``hub`` (through ``loop``), then tell it how the source ended."""
-        reason, detail, error = "complete", None, None
-        t0 = first = None
+        """Feed every record into ``hub`` (through ``loop``), then tell it how the source ended."""
+        sink = _Publisher(self, loop, hub)
+        error = None
         try:
-            for record in self._records:
-                if self.stopped:
-                    reason = "interrupted"
-                    break
-                if hub.block and not hub.wait_for_room(lambda: self.stopped):
-                    reason = "interrupted" if self.stopped else "stopped"
-                    detail = None if self.stopped else "the client left"
-                    break
-                if self.pace:
-                    t = float(record["time"])
-                    if t0 is None:
-                        t0, first = time.monotonic(), t
-                    while not self.stopped:
-                        left = t0 + (t - first) - time.monotonic()
-                        if left <= 0:
-                            break
-                        time.sleep(min(left, _TICK))
-                loop.call_soon_threadsafe(hub.publish, _frame(record))
-                self.published += 1
-            else:
-                reason = "interrupted" if self.stopped else "complete"
+            self._feed(sink, self.reason)
         except BaseException as e:  # noqa: BLE001 - handed to the loop, raised there
             error = e
-        end = getattr(self, "end_reason", None)
-        if error is None and reason == "complete" and end is not None:
-            reason, detail = end()
+        reason, detail = sink.ended if error is None else ("complete", None)
         loop.call_soon_threadsafe(hub.finish, reason, detail, error)
 
 
 def device_source(uri: str, realtime: bool) -> tuple[Source, object]:
-    """A Source reading device ``uri`` (``hal.open``), and the device (to close)."""
+    """A Source reading device ``uri`` (``hal.open``) through the one pump, and the device (to close)."""
     import hal
+    from hal.pump import pump
 
     device = hal.open(uri, realtime=realtime) if realtime else hal.open(uri)
-
-    def records():
-        for frame in device.frames():
-            record = {"time": frame.time}
-            if frame.channels is not None:
-                record["channels"] = frame.channels
-            if frame.positions is not None:
-                record["positions"] = frame.positions
-            record["source_index"] = frame.index if frame.source_index is None else frame.source_index
-            yield record
-
-    source = Source(device.header(uri), records(), lambda: device.stop("interrupted"), pace=False)
-    source.end_reason = lambda: (device.end_reason or "complete", device.end_detail)
+    source = Source(device.header(uri), lambda sink, stop: pump(device, sink, stop),
+                    lambda: device.stop("interrupted"), drop=DEVICE_KEYS)
     source.skipped = lambda: device.frames_dropped
     source.dropped_note = device.dropped_note
     return source, device
+
+
+def _paced(records, stop):
+    """``records``, each held until its ``time`` has come (from the first's), or ``stop()``."""
+    t0 = first = None
+    for record in records:
+        t = float(record["time"])
+        if t0 is None:
+            t0, first = time.monotonic(), t
+        while stop() is None:
+            left = t0 + (t - first) - time.monotonic()
+            if left <= 0:
+                break
+            time.sleep(min(left, _TICK))
+        yield record
 
 
 def stream_source(path: str, pace: bool) -> tuple[Source, object]:
@@ -449,16 +479,21 @@ def stream_source(path: str, pace: bool) -> tuple[Source, object]:
 
     reader = formats.open(path).reader()
 
-    def records():
-        for frame in reader:
-            record = {k: v for k, v in frame.items() if k not in ("type", "index", "t_wall")}
-            record["source_index"] = frame.get("source_index", frame.get("index"))
-            yield record
+    def feed(sink, stop):
+        reason = stop()
+        if reason is None:
+            for record in (_paced(reader, stop) if pace else reader):
+                sink.write(record)
+                reason = stop()
+                if reason is not None:
+                    break
+        if reason is None:  # the stream's own end; a stream "interrupted" stopped for us
+            reason = reader.end_reason if reader.end_reason != "interrupted" else "stopped"
+            sink.end(reason, detail=(reader.end or {}).get("detail"))
+        else:
+            sink.end(reason)
 
-    source = Source(reader.header, records(), lambda: None, pace=pace)
-    source.end_reason = lambda: (reader.end_reason if reader.end_reason != "interrupted" else "stopped",
-                                 (reader.end or {}).get("detail"))
-    return source, reader
+    return Source(reader.header, feed, lambda: None), reader
 
 
 # ------------------------------------------------------------------ the whole server

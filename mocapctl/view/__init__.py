@@ -44,7 +44,7 @@ def open_source(path: str, stop: signals.Stop, hierarchy: str | None = None, dev
     markers; ``up``: the take's up axis over what it says (a file that says nothing has it
     guessed, as render does, and ``note`` is told)."""
     import formats
-    from mocapctl.view.sources import FileSource, LiveSource, device_batches
+    from mocapctl.view.sources import FileSource, LiveSource
 
     skeleton = formats.read_hierarchy(hierarchy) if hierarchy is not None else None
     if device_uri(path):
@@ -54,8 +54,7 @@ def open_source(path: str, stop: signals.Stop, hierarchy: str | None = None, dev
             device = hal.open(path, realtime=True)
         if devices is not None:
             devices.append(device)
-        return LiveSource(device.header(path), device_batches(device), path,
-                          lambda: device.end_reason or "complete", skeleton, up)
+        return LiveSource(device.header(path), None, path, hierarchy=skeleton, up=up, device=device)
     f = formats.open(path)
     with stop.waiting():
         if path != "-":

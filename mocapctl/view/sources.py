@@ -8,8 +8,8 @@ when they carry only joint angles; a take declaring other axes is turned).
 * :class:`FileSource`: any file ``formats.open`` reads, as render reads it
   (``raster.takes.from_file``: its arrays, surveyed), every frame then held; the
   page gets every frame and plays them itself (looping, a slider).
-* :class:`LiveSource`: a stream (``-``, or a device's frames: :func:`device_batches`) read in a thread
-  as fast as it comes. Only the latest frame is kept (``latest``): a slow page
+* :class:`LiveSource`: a stream (``-``) read in a thread as fast as it comes, or a
+  device's frames, through the one pump (``hal.pump``) in that thread. Only the latest frame is kept (``latest``): a slow page
   or a page not there at all never holds the source back; frames it did not
   draw show as gaps in the index (the page counts them as dropped).
 """
@@ -19,7 +19,6 @@ from __future__ import annotations
 import threading
 import time
 from dataclasses import dataclass
-from typing import Iterator
 
 import numpy as np
 
@@ -138,12 +137,16 @@ class LiveSource:
     is exhausted (a stream's ``end`` record); ``hierarchy``: bones between markers;
     ``up``: the stream's up axis over what its header says. ``on_frame()`` is called (in the reading thread) after each
     frame published; ``on_end()`` once when the input ends or fails.
+
+    ``device`` (an open ``hal`` device, ``batches`` None): its frames instead, which
+    ``hal.pump.pump`` gives this source (a sink: :meth:`write`, :meth:`end`) one
+    record at a time; the end reason is the pump's.
     """
 
     mode = "live"
 
     def __init__(self, header, batches, name: str, end_reason=lambda: "complete", hierarchy=None,
-                 up: str | None = None):
+                 up: str | None = None, device=None):
         from mocapctl.raster.takes import check_drawable, y_up_basis
 
         check_drawable(header, hierarchy, name)
@@ -151,6 +154,7 @@ class LiveSource:
         self.name = name
         self.count = header.position_count
         self._batches = batches
+        self._device = device
         self._end_reason = end_reason
         skeleton = header.skeleton
         #: what forward kinematics computes a frame's positions from, when it carries none
@@ -206,24 +210,43 @@ class LiveSource:
             p = positions_array(frames, self.count, self.name)
         return p @ self._basis.T if self._basis is not None else p
 
+    def _take(self, batch: list[dict]) -> None:
+        """Publish the latest frame of ``batch`` (and survey the first second's)."""
+        self.frames_read += len(batch)
+        if self.figure is None:
+            self._survey(batch)
+        frame = batch[-1]  # the latest wins: the others are never drawn
+        wall = frame.get("wall")
+        self.latest = Latest(self.frames_read, int(frame["index"]), float(frame["time"]),
+                             float(wall) if isinstance(wall, (int, float)) else time.time(),
+                             self._positions([frame])[0])
+        self.on_frame()
+
+    # ---- the sink hal.pump.pump writes a device's records into
+    def write(self, record: dict) -> None:
+        self._take([record])
+
+    def end(self, reason: str, **extra) -> None:
+        """The device's capture ended (the reason is what ``pump`` returns to :meth:`_run`)."""
+
+    def _stopped(self) -> str | None:
+        return "stopped" if self._stop.is_set() else None
+
     def _run(self) -> None:
         reason = "complete"
         try:
-            for batch in self._batches:
-                if self._stop.is_set():
-                    reason = "stopped"
-                    break
-                self.frames_read += len(batch)
-                if self.figure is None:
-                    self._survey(batch)
-                frame = batch[-1]  # the latest wins: the others are never drawn
-                wall = frame.get("wall")
-                self.latest = Latest(self.frames_read, int(frame["index"]), float(frame["time"]),
-                                     float(wall) if isinstance(wall, (int, float)) else time.time(),
-                                     self._positions([frame])[0])
-                self.on_frame()
+            if self._device is not None:
+                from hal.pump import pump
+
+                reason = pump(self._device, self, self._stopped)
             else:
-                reason = self._end_reason()
+                for batch in self._batches:
+                    if self._stop.is_set():
+                        reason = "stopped"
+                        break
+                    self._take(batch)
+                else:
+                    reason = self._end_reason()
         except BaseException as e:  # noqa: BLE001 - handed to the main thread, which raises it
             self.error = e
             reason = "failed"
@@ -254,11 +277,3 @@ class LiveSource:
     def frame_message(self, latest: Latest) -> bytes:
         return block_message(latest.index, latest.positions[None], latest.time, latest.wall)
 
-
-def device_batches(device) -> Iterator[list[dict]]:
-    """A HAL device's frames as stream records, one a list (what :class:`LiveSource` reads)."""
-    from formats.stream import frame_record
-
-    for frame in device.frames():
-        yield [frame_record(frame.time, frame.channels, frame.positions, index=frame.index,
-                            wall=frame.wall, latency=frame.latency)]

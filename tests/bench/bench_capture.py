@@ -8,8 +8,8 @@ memory:
 
 - baseline: ``formats.bvh.Bvh.chunks`` straight into ``StreamWriter`` (one
   dict per row): the least any capture must do;
-- ours: ``hal.open("bvh:...")`` -> ``frames()`` -> a record of the frame's
-  arrays -> ``StreamWriter`` (what ``mocapctl capture`` does), and the same
+- ours: ``hal.open("bvh:...")`` -> ``hal.pump.pump`` (``frames()``, a record of
+  each frame's arrays) -> ``StreamWriter`` (what ``mocapctl capture`` does), and the same
   with a callback and a buffer attached;
 - the synth driver generating the walk (57 channels) the same way.
 
@@ -65,7 +65,8 @@ def baseline(path):
 
 def ours(uri, callback=False, buffer=False):
     import hal
-    from formats.stream import StreamWriter, frame_record
+    from formats.stream import StreamWriter
+    from hal.pump import pump
 
     with hal.open(uri) as dev:
         caps = dev.caps()
@@ -74,9 +75,7 @@ def ours(uri, callback=False, buffer=False):
         if buffer:
             dev.create_buffer()
         w = StreamWriter(io.BytesIO(), header_for(dev.skeleton, caps.frame_rate, caps.frame_count))
-        for f in dev.frames():  # as mocapctl/commands/capture.py writes it
-            w.write(frame_record(f.time, f.channels, f.positions, wall=f.wall, latency=f.latency))
-        w.end(dev.end_reason)
+        pump(dev, w)  # as mocapctl capture writes it (mocapctl/capture.py)
 
 
 def realtime(seconds: float):

@@ -1,11 +1,18 @@
-"""How well a realtime capture kept time: what ``mocapctl capture --stats`` prints.
+"""``mocapctl capture``: a device's frames as a stream, and how well it kept time (``--stats``).
 
-For every frame written, its *lateness* is how long after its scheduled time
-(``t0 + index / rate``, the HAL's absolute schedule, ``hal.pacing.Pacer``) it
-had been written and flushed, i.e. when it left. Reported: frames, frames
-dropped (skipped by the device to stay on the clock), the mean, 99th
-percentile and maximum lateness, and the lateness of the last frame (the
-drift: a schedule that accumulated error would show it there).
+:func:`capture` opens the device (``hal.open``), writes its stream with the one
+pump (``hal.pump.pump``) into ``formats.stream.StreamWriter`` on stdout or a
+file (``mocapctl.files``), under the one signal policy (``mocapctl.signals``:
+a signal stops the device, the stream ends ``interrupted``, exit 130/143), and
+says on stderr what a live device's source dropped.
+
+``--stats`` (:class:`CaptureStats`): for every frame written, its *lateness*
+is how long after its scheduled time (``t0 + index / rate``, the HAL's
+absolute schedule, ``hal.pacing.Pacer``) it had been written and flushed,
+i.e. when it left. Reported: frames, frames dropped (skipped by the device to
+stay on the clock), the mean, 99th percentile and maximum lateness, and the
+lateness of the last frame (the drift: a schedule that accumulated error would
+show it there).
 
 A live device (a network one: ``tcp://``, ``ws://``, ``vmc://``) is paced by
 its source, so lateness means nothing there; instead it reports each frame's
@@ -67,7 +74,7 @@ class Histogram:
         return self.max
 
 
-class PacingStats:
+class CaptureStats:
     """Frames written from ``device`` (a ``hal.device.Device``) and how late each left.
 
     Lateness is read against ``device.pacer`` (the ``hal.pacing.Pacer`` the
@@ -86,27 +93,29 @@ class PacingStats:
         self._transit: tuple[float, float] | None = None  # (source time, transit) of the last frame
         self.started = clock()
 
-    def add(self, frame) -> None:
-        """Call just after ``frame`` was written (and flushed)."""
+    def add(self, record: dict) -> None:
+        """Call just after ``record`` (a frame's, ``hal.pump.record``: its ``index`` the
+        device's) was written (and flushed)."""
         self.frames += 1
         if self.live:
-            self._add_live(frame)
+            self._add_live(record)
             return
         pacer = self.device.pacer
         if pacer is None:
             return
-        self.late.add(max(0.0, self.clock() - pacer.due(frame.index)))
+        self.late.add(max(0.0, self.clock() - pacer.due(record["index"])))
 
-    def _add_live(self, frame) -> None:
-        if frame.latency is not None:
-            self.latency.add(max(0.0, frame.latency))
-        if frame.wall is None:
+    def _add_live(self, record: dict) -> None:
+        latency, wall, t = record.get("latency"), record.get("wall"), record["time"]
+        if latency is not None:
+            self.latency.add(max(0.0, latency))
+        if wall is None:
             return
-        transit = frame.wall - frame.time
+        transit = wall - t
         last = self._transit
-        if last is not None and frame.time > last[0]:  # a source that starts again restarts it
+        if last is not None and t > last[0]:  # a source that starts again restarts it
             self.jitter.add(abs(transit - last[1]))
-        self._transit = (frame.time, transit)
+        self._transit = (t, transit)
 
     def as_dict(self) -> dict:
         out = {"frames": self.frames, "dropped": self.device.frames_dropped,
@@ -153,3 +162,61 @@ def dropped_line(uri: str, dropped: int, note: str | None = None) -> str:
         return f"capture: {uri}: {note} ({dropped} in the end record's \"dropped\")"
     return (f"capture: {uri}: the source dropped {dropped} frame{'s' if dropped != 1 else ''} for "
             "this reader, which read slower than it sent (\"dropped\" in the end record)")
+
+
+class _Metered:
+    """A sink that measures each record (:class:`CaptureStats`) once its writer wrote it."""
+
+    def __init__(self, writer, stats: CaptureStats):
+        self.writer, self.stats = writer, stats
+
+    def write(self, record: dict) -> None:
+        self.writer.write(record)
+        self.stats.add(record)
+
+    def end(self, reason: str, **extra) -> None:
+        self.writer.end(reason, **extra)
+
+
+def capture(uri: str, output: str | None = None, force: bool = False, *, realtime: bool = False,
+            loop: bool = False, frames: int | None = None, stats: bool = False, log=None) -> None:
+    """Write device ``uri``'s frames as a stream to ``output`` (None or ``-``: stdout; an
+    existing file only with ``force``), as ``mocapctl capture`` documents: ``realtime``,
+    ``loop`` and ``frames`` (a frame limit) are the device's options; ``stats`` logs
+    :class:`CaptureStats`' report at the end. ``log(line)``: stderr by default. A signal
+    ends the stream ``interrupted``, then exits 128 + its number (``mocapctl.signals``)."""
+    import hal
+    from formats.stream import StreamWriter
+    from hal.pump import pump
+    from mocapctl import files, signals
+
+    if log is None:
+        import click
+
+        def log(line):
+            click.echo(line, err=True)
+
+    settings = {}
+    if realtime:
+        settings["realtime"] = True
+    if loop:
+        settings["loop"] = True
+    if frames is not None:
+        settings["limit"] = frames
+    with hal.open(uri, **settings) as dev:
+        header = dev.header(uri)
+        live = not dev.realtime_capable  # a network device: the server paces it, and drops
+        meter = CaptureStats(dev) if stats else None
+        # a signal stops the device (a flag its realtime sleep sees): the frame being
+        # delivered is the last, the stream ends "interrupted", the exit status is 130/143
+        with files.output(output, force, dev.input_files()) as fp, \
+                signals.deferred(on_signal=lambda _: dev.stop("interrupted")) as stop:
+            writer = StreamWriter(fp, header, flush_each=dev.settings["realtime"])
+            pump(dev, writer if meter is None else _Metered(writer, meter),
+                 lambda: "interrupted" if stop.signum else None)
+    note = dev.dropped_note() if live and dev.frames_dropped else None
+    if meter is not None:
+        log(meter.report())
+    if live and dev.frames_dropped and (meter is None or note is not None):
+        log(dropped_line(uri, dev.frames_dropped, note))
+    stop.exit_if_signalled()
