@@ -6,7 +6,8 @@ the file formats, and the maths both layers need: ``formats.rotations``,
 imports. Its modules:
 
 * ``hal.device``: ``Device`` (the paper's IMoCapDevice) and its capture loop,
-  ``Setup``, ``DeviceCaps``, ``Frame``: what a driver subclasses and returns;
+  ``Header`` (re-exported from ``formats.model``), ``DeviceCaps``, ``Frame``: what a
+  driver subclasses and returns;
 * ``hal.options``: ``Option``, the common options and the parsing of option
   values; ``hal.buffer``: the capture buffer (MoCapClass); ``hal.pacing``: the
   realtime schedule; ``hal.pump``: the one path from a device to a stream

@@ -1,10 +1,11 @@
 """The device interface: the paper's ``IMoCapDevice`` (Fig. 2) as a Python ABC.
 
 This module has what a driver writer needs (``from hal.device import Device,
-Option, Setup``): :class:`Device` and its capture loop, :class:`Setup` (what a
-driver's ``_open`` returns), :class:`DeviceCaps`, :class:`Frame`, and
-:class:`Option`, re-exported from ``hal.options`` where it lives with the
-common options and their parsing. The capture buffer is ``hal.buffer``, the
+Header, Option``): :class:`Device` and its capture loop, :class:`Header` (what a
+driver's ``_open`` returns: ``formats.model.Header``, the one description of a
+take, re-exported), :class:`DeviceCaps`, :class:`Frame`, and :class:`Option`,
+re-exported from ``hal.options`` where it lives with the common options and
+their parsing. The capture buffer is ``hal.buffer``, the
 realtime schedule ``hal.pacing``.
 
 Convention (once, for every driver; after VRPN's ``vrpn_Tracker.h``)
@@ -41,11 +42,12 @@ standing for the paper's MoCapClass), plus ``frames()``, a pull iterator, and
 use as a context manager.
 
 The callback and the iterator are two faces of one mechanism (as in
-python-sounddevice): one internal pump produces each frame, records it in the
-buffer (if one was created), hands it to the callback (if one was set) and
-yields it. ``frames()`` runs the pump in the caller's thread, as fast as the
+python-sounddevice): one capture loop (``_loop``) produces each frame, records
+it in the buffer (if one was created), hands it to the callback (if one was set)
+and yields it. ``frames()`` runs the loop in the caller's thread, as fast as the
 caller reads; ``start()`` runs it in a background thread until the take ends
-or ``stop()`` is called. Optional operations raise :class:`NotSupportedError`.
+or ``stop()`` is called (``hal.pump.pump`` turns ``frames()`` into a stream).
+Optional operations raise :class:`NotSupportedError`.
 
 :class:`Device` holds the shared machinery (options, pacing, looping, the
 frame limit, stopping), so a driver only opens its source (``_open``) and
@@ -58,35 +60,86 @@ import abc
 import os
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Callable, ClassVar, Iterator
 
+from formats.model import Header
 from hal.buffer import CaptureBuffer
 from hal.errors import DeviceError, NotSupportedError
 from hal.options import COMMON_OPTIONS, Option, parse_options
 from hal.pacing import Pacer
 
-__all__ = ["Device", "DeviceCaps", "Frame", "Setup", "Option"]  # Option: the driver API, from hal.options
+# Header (formats.model) and Option (hal.options): the driver API, re-exported where a driver looks
+__all__ = ["Device", "DeviceCaps", "Frame", "Header", "Option"]
 
 # ------------------------------------------------------------------ records
 
 @dataclass(frozen=True)
 class DeviceCaps:
-    """What a device offers (GetDeviceCaps). Frozen: a snapshot taken at ``init()``."""
+    """What a device offers (GetDeviceCaps). Frozen: a snapshot taken at ``init()``.
 
+    The take is described once, by ``header`` (a ``formats.model.Header``: the
+    driver's, with the URI as ``source`` and the ``frame_count`` a capture yields
+    with ``loop`` and ``limit``); the counts and names below derive from it. What
+    no header says is the device's own: ``scheme``, ``realtime_capable`` (False: a
+    live device, paced by its source) and ``description``.
+    """
+
+    header: Header
     scheme: str
-    kind: str  # "mechanical" (joint angles), "optical" (marker positions) or another word
-    frame_rate: float  # frames per second
-    frame_count: int | None  # frames a capture will yield; None if unknown or endless
-    joint_count: int  # joints of the hierarchy, End Sites included; 0 without one
-    marker_count: int  # positions per frame; 0 for a device that streams none
-    channel_count: int  # channel values per frame; 0 for a device that streams none
-    channels: tuple[str, ...]  # "Joint.Channel" for each channel value
-    units: str | None  # the unit of every length; None: the source does not say
     realtime_capable: bool  # can pace its frames by the wall clock (False: a live device, paced by itself)
     description: str = ""
-    up: str | None = None  # the up axis the source declares (formats.conventions.AXES); None: not known
-    forward: str | None = None  # the forward axis it declares; None: not known
+
+    @property
+    def kind(self) -> str:
+        """"mechanical" (joint angles), "optical" (marker positions) or another word."""
+        return self.header.kind
+
+    @property
+    def frame_rate(self) -> float:
+        return self.header.frame_rate
+
+    @property
+    def frame_count(self) -> int | None:
+        """Frames a capture will yield; None if unknown or endless."""
+        return self.header.frame_count
+
+    @property
+    def units(self) -> str | None:
+        """The unit of every length; None: the source does not say."""
+        return self.header.units
+
+    @property
+    def up(self) -> str | None:
+        """The up axis the source declares (``formats.conventions.AXES``); None: not known."""
+        return self.header.up
+
+    @property
+    def forward(self) -> str | None:
+        return self.header.forward
+
+    @property
+    def joint_count(self) -> int:
+        """Joints of the hierarchy, End Sites included; 0 without one."""
+        return 0 if self.header.skeleton is None else len(self.header.skeleton)
+
+    @property
+    def marker_count(self) -> int:
+        """Named positions per frame; 0 for a device that streams none."""
+        return 0 if self.header.markers is None else len(self.header.markers)
+
+    @property
+    def channels(self) -> tuple[str, ...]:
+        """"Joint.Channel" for each channel value a frame carries: the skeleton's, unless the
+        device is optical (its hierarchy, if any, only links its markers)."""
+        skeleton = self.header.skeleton
+        if skeleton is None or self.header.kind == "optical":
+            return ()
+        return tuple(skeleton.channel_names)
+
+    @property
+    def channel_count(self) -> int:
+        return len(self.channels)
 
 
 @dataclass(slots=True)
@@ -105,22 +158,6 @@ class Frame:
     latency: float | None = None  # seconds behind its schedule (realtime); receive - send time (live)
     source_index: int | None = None  # a live device: the frame's index at its source
     sent: float | None = None  # a live device: Unix time the source sent it, when the source says
-
-
-@dataclass(frozen=True)
-class Setup:
-    """What a driver's ``_open`` found out about its source."""
-
-    frame_rate: float
-    frame_count: int | None  # one pass of the take; None if endless
-    skeleton: Any = None  # formats.model.Skeleton or None
-    markers: list[str] | None = None  # names of the positions per frame, or None
-    units: str | None = None
-    description: str = ""
-    streams_channels: bool = True  # frames carry channels (needs a skeleton)
-    extra: dict = field(default_factory=dict)
-    up: str | None = None  # the axes the source declares (DeviceCaps.up/forward); None: not known
-    forward: str | None = None
 
 
 # ------------------------------------------------------------------ the device
@@ -146,8 +183,13 @@ class Device(abc.ABC):
 
     # ---- what a driver implements
     @abc.abstractmethod
-    def _open(self) -> Setup:
-        """Open the source (InitSystem): check it, read its hierarchy and rate, not its frames."""
+    def _open(self) -> Header:
+        """Open the source (InitSystem): check it, read its hierarchy and rate, not its frames.
+
+        The :class:`Header` of one pass of the take (``frame_count`` None if endless;
+        ``kind``, usually the driver's; its ``source`` and ``extra`` are not used: a
+        capture's source is the URI). A driver may describe this source in
+        ``self.description``, over the class's."""
 
     @abc.abstractmethod
     def _frames(self, start: int) -> Iterator[tuple[Any, Any]]:
@@ -172,8 +214,8 @@ class Device(abc.ABC):
         are frames its server dropped for a slow reader, a realtime one's frames it skipped."""
         return None
 
-    def _set_hierarchy(self, skeleton) -> Setup:
-        """Link a hierarchy to the device; the new Setup. Optional."""
+    def _set_hierarchy(self, skeleton) -> Header:
+        """Link a hierarchy to the device; the new Header. Optional."""
         raise NotSupportedError(f"{self.scheme}: this device's hierarchy is fixed by its source "
                                 "(set_hierarchy is not supported)")
 
@@ -186,7 +228,6 @@ class Device(abc.ABC):
         self.path = path
         self.uri = f"{self.scheme}:{path}"
         self.settings = parse_options(self.all_options(), options, self.scheme)
-        self._setup: Setup | None = None
         self._caps: DeviceCaps | None = None
         self._callback: Callable[[Frame], Any] | None = None
         self._buffer: CaptureBuffer | None = None
@@ -207,7 +248,7 @@ class Device(abc.ABC):
     # ---- IMoCapDevice
     def init(self) -> None:
         """Open the device (InitSystem). Idempotent; ``hal.open`` calls it."""
-        if self._setup is None:
+        if self._caps is None:
             self._apply(self._open())
 
     def caps(self) -> DeviceCaps:
@@ -219,13 +260,13 @@ class Device(abc.ABC):
     def skeleton(self):
         """The hierarchy (``formats.model.Skeleton``) or None."""
         self.init()
-        return self._setup.skeleton
+        return self._caps.header.skeleton
 
     @property
     def markers(self) -> list[str] | None:
         """Names of the positions in each frame, or None."""
         self.init()
-        return self._setup.markers
+        return self._caps.header.markers
 
     def set_hierarchy(self, skeleton) -> None:
         """Set the sensing hierarchy (SetSensingHierarchy); before capture starts."""
@@ -260,11 +301,11 @@ class Device(abc.ABC):
             raise DeviceError(f"{self.scheme}: already capturing")
         self._begin()
         self._running = True  # claimed now, so frames() or a second start() is refused
-        pump = self._loop()
+        capture = self._loop()
 
         def run():
             try:
-                for _ in pump:
+                for _ in capture:
                     pass
             except BaseException as e:  # noqa: BLE001 - handed to the caller in wait()/stop()
                 self._thread_error = e
@@ -312,15 +353,11 @@ class Device(abc.ABC):
 
     __iter__ = frames
 
-    def header(self, source: str | None = None):
-        """The stream header of what this device captures (``source``: default its URI)."""
-        from formats.model import Header
-
-        caps = self.caps()
-        return Header(kind=caps.kind, frame_rate=caps.frame_rate,
-                      source=self.uri if source is None else source,
-                      frame_count=caps.frame_count, units=caps.units, skeleton=self.skeleton,
-                      markers=self.markers, up=caps.up, forward=caps.forward)
+    def header(self, source: str | None = None) -> Header:
+        """The stream header of what this device captures (``caps().header``; ``source``:
+        default its URI)."""
+        header = self.caps().header
+        return header if source is None else header.replace(source=source)
 
     def input_files(self) -> list[str]:
         """The files this device reads, which an output must never replace: its path and
@@ -331,7 +368,7 @@ class Device(abc.ABC):
     def close(self) -> None:
         """Stop and release the device."""
         self.stop()
-        if self._setup is not None:
+        if self._caps is not None:
             self._close()
 
     def __enter__(self):
@@ -343,26 +380,21 @@ class Device(abc.ABC):
         return False
 
     # ---- machinery
-    def _apply(self, setup: Setup) -> None:
-        skel = setup.skeleton
-        channels = tuple(skel.channel_names) if (skel is not None and setup.streams_channels) else ()
-        count = setup.frame_count
+    def _apply(self, header: Header) -> None:
+        """Take the driver's header of one pass: the capture's is its rate (positive), the
+        frame count with ``loop`` and ``limit``, and the URI as its source."""
+        count = header.frame_count
         limit = self.settings["limit"]
         if self.settings["loop"] and count != 0:
             count = None
         if limit is not None:
             count = limit if count is None else min(count, limit)
-        rate = float(setup.frame_rate)
+        rate = float(header.frame_rate)
         if not rate > 0:
-            raise DeviceError(f"{self.uri}: frame rate must be positive, got {setup.frame_rate!r}")
-        self._setup = setup
-        self._caps = DeviceCaps(
-            scheme=self.scheme, kind=self.kind, frame_rate=rate, frame_count=count,
-            joint_count=0 if skel is None else len(skel),
-            marker_count=0 if setup.markers is None else len(setup.markers),
-            channel_count=len(channels), channels=channels, units=setup.units,
-            realtime_capable=self.realtime_capable,
-            description=setup.description or self.description, up=setup.up, forward=setup.forward)
+            raise DeviceError(f"{self.uri}: frame rate must be positive, got {header.frame_rate!r}")
+        self._caps = DeviceCaps(header.replace(frame_rate=rate, frame_count=count, source=self.uri, extra={}),
+                                scheme=self.scheme, realtime_capable=self.realtime_capable,
+                                description=self.description)
 
     def _sleep(self, seconds: float) -> bool:
         """Sleep ``seconds`` in short slices; True as soon as a stop is requested.

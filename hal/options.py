@@ -10,7 +10,7 @@ takes; :func:`parse_options` checks a driver's options all at once, as
 module only reads the values.
 
 Drivers usually import :class:`Option` from ``hal.device`` with ``Device`` and
-``Setup`` (the driver API, ``docs/hal.md``); this module is where it lives.
+``Header`` (the driver API, ``docs/hal.md``); this module is where it lives.
 """
 
 from __future__ import annotations

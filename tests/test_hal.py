@@ -10,7 +10,7 @@ import pytest
 
 import hal
 from hal.buffer import CaptureBuffer
-from hal.device import Device, Option, Setup  # the driver API, as a plug-in imports it (docs/hal.md)
+from hal.device import Device, Header, Option  # the driver API, as a plug-in imports it (docs/hal.md)
 from hal.errors import DeviceError, NotSupportedError
 from hal.options import COMMON_OPTIONS, parse_options
 from formats.errors import MissingLibraryError
@@ -127,12 +127,12 @@ def test_drivers_lists_capabilities_and_options_without_opening():
 
 # ------------------------------------------------------------------ the options
 
-def test_the_driver_api_keeps_option_beside_device_and_setup():
+def test_the_driver_api_keeps_option_and_header_beside_device():
     import hal.device
     import hal.options
 
     assert hal.device.Option is hal.options.Option  # one class; plug-ins importing it from hal.device keep working
-    assert {"Device", "Setup", "Option"} <= set(hal.device.__all__)
+    assert {"Device", "Header", "Option"} <= set(hal.device.__all__)
 
 
 def test_options_are_parsed_from_uri_text_or_python_values_and_default_otherwise():
@@ -171,7 +171,7 @@ class NullDevice(Device):
     options = (Option("frames", int, 3, "frames per take", minimum=0),)
 
     def _open(self):
-        return Setup(frame_rate=10.0, frame_count=self.settings["frames"], markers=["m"])
+        return Header(kind=self.kind, frame_rate=10.0, frame_count=self.settings["frames"], markers=["m"])
 
     def _frames(self, start):
         for i in range(self.settings["frames"]):
@@ -187,6 +187,21 @@ def test_caps_describe_the_device():
     assert caps.units == "in" and caps.realtime_capable
     with pytest.raises(Exception):
         caps.frame_rate = 1.0  # frozen
+
+
+def test_caps_derive_from_the_header_the_driver_gives():
+    """A take is described once: the driver's Header; caps and the stream header derive from it."""
+    dev = NullDevice("", frames=4, loop=True, limit=3)
+    caps = dev.caps()
+    assert caps.header is dev.header() and caps.header.source == "null:"  # the URI
+    assert dev.header("take").source == "take" and caps.header.source == "null:"
+    assert (caps.kind, caps.frame_rate, caps.units, caps.up) == ("optical", 10.0, None, None)
+    assert caps.frame_count == caps.header.frame_count == 3  # the capture's: loop, then limit
+    assert (caps.marker_count, caps.joint_count, caps.channels) == (1, 0, ())
+    assert (caps.scheme, caps.realtime_capable, caps.description) == ("null", True, "test driver")
+    with hal.open("synth:walk?frames=2") as synth:  # a driver may describe the source it opened
+        assert synth.caps().description == "synthetic walk on the 23-joint human skeleton"
+        assert synth.caps().channels == tuple(synth.header().skeleton.channel_names)
 
 
 def test_frames_iterator_numbers_and_times_frames():

@@ -9,7 +9,7 @@ import pytest
 
 import hal
 from formats.stream import StreamReader, StreamWriter
-from hal.device import Device, Frame, Option, Setup
+from hal.device import Device, Frame, Header, Option
 from hal.errors import DeviceError
 from hal.pump import pump, record
 
@@ -39,7 +39,7 @@ class Markers(Device):
                Option("said", str, None, "the source's end reason"))
 
     def _open(self):
-        return Setup(frame_rate=10.0, frame_count=self.settings["frames"], markers=["m"])
+        return Header(kind=self.kind, frame_rate=10.0, frame_count=self.settings["frames"], markers=["m"])
 
     def _frames(self, start):
         for i in range(self.settings["frames"]):

@@ -24,7 +24,7 @@ from __future__ import annotations
 import contextlib
 import os
 
-from hal.device import Device, Option, Setup
+from hal.device import Device, Header, Option
 from hal.errors import DeviceError, NotSupportedError
 
 
@@ -49,7 +49,7 @@ class FileDevice(Device):
     format_name = ""
     path_help = "a file"
 
-    def _open(self) -> Setup:
+    def _open(self) -> Header:
         import formats
         from formats.errors import FormatError
 
@@ -78,20 +78,20 @@ class FileDevice(Device):
             if not os.path.isfile(hierarchy):
                 raise DeviceError(f"{hierarchy}: no such file (the hierarchy of {self.uri})")
             return self._set_hierarchy(formats.read_hierarchy(hierarchy))
-        return self._setup_for(header.skeleton)
+        return self._header_for(header.skeleton)
 
-    def _setup_for(self, skeleton) -> Setup:
+    def _header_for(self, skeleton) -> Header:
+        """The file's header as this device plays it: its kind, and ``skeleton`` (a mechanical
+        file's own; an optical one's markers' hierarchy, if any, whose joints name them)."""
         h = self._header
-        mechanical = self.kind == "mechanical"
-        if mechanical:
+        if self.kind == "mechanical":
             markers = None
         else:
             markers = list(skeleton.names) if skeleton is not None else h.markers
-        return Setup(frame_rate=h.frame_rate, frame_count=h.frame_count, skeleton=skeleton,
-                     markers=markers, units=h.units, streams_channels=mechanical, up=h.up, forward=h.forward,
-                     description=f"{self.format_name.upper()} file {self.path}")
+        self.description = f"{self.format_name.upper()} file {self.path}"
+        return h.replace(kind=self.kind, skeleton=skeleton, markers=markers)
 
-    def _set_hierarchy(self, skeleton) -> Setup:
+    def _set_hierarchy(self, skeleton) -> Header:
         if self.kind == "mechanical":
             raise NotSupportedError(f"{self.scheme}: this device's hierarchy is fixed by its source "
                                     "(set_hierarchy is not supported)")
@@ -99,7 +99,7 @@ class FileDevice(Device):
         if len(skeleton) != count:
             raise DeviceError(f"{self.path}: {count} markers, but the hierarchy has "
                               f"{len(skeleton)} joints (End Sites included); marker i must be joint i")
-        return self._setup_for(skeleton)
+        return self._header_for(skeleton)
 
     def _frames(self, start: int):
         """The file's frames, read ``chunk`` at a time (``formats.File.chunks``: in bounded
@@ -160,7 +160,7 @@ class AsfDevice(FileDevice):
     path_help = "an .asf file (with ?motion=take.amc) or an .amc file with its .asf beside it"
     options = _format_options("asf")
 
-    def _open(self) -> Setup:
+    def _open(self) -> Header:
         if self.path.lower().endswith(".amc"):
             self.format_name = "amc"
         return super()._open()

@@ -57,7 +57,7 @@ from formats.errors import quote
 from formats.stream import MAX_LINE_ENV, LineSource, StreamError, StreamReader, TruncatedStreamError
 from formats.stream import channels_array, header_to_record, positions_array
 from formats.stream.codec import max_line_bytes, wait_readable
-from hal.device import Device, Option, Setup
+from hal.device import Device, Header, Option
 from hal.errors import DeviceUnavailableError
 from hal.registry import split_host_port, unresolved
 
@@ -282,7 +282,7 @@ class NetDevice(Device):
     # ---- the device
     end_record: dict | None = None  # the served stream's end record, once it came
 
-    def _open(self) -> Setup:
+    def _open(self) -> Header:
         self.host, self.port = split_host_port(self.path, self.scheme)
         if self.settings["reconnect"]:  # a client started before its server: retry until timeout
             self._lines, self._reader = self._retry(time.monotonic() + self.settings["timeout"])
@@ -292,13 +292,9 @@ class NetDevice(Device):
         self.kind = header.kind
         self._header = header
         self._shape = _comparable(header)
-        return Setup(frame_rate=header.frame_rate, frame_count=None, skeleton=header.skeleton,
-                     markers=header.markers, units=header.units, up=header.up,
-                     forward=header.forward,
-                     description=f"{header.kind} stream served at {self.scheme}://{self.path}"
-                                 + (f" (from {header.source})" if header.source else ""),
-                     streams_channels=header.skeleton is not None and header.kind != "optical",
-                     extra={"header": header})
+        self.description = (f"{header.kind} stream served at {self.scheme}://{self.path}"
+                            + (f" (from {header.source})" if header.source else ""))
+        return header.replace(frame_count=None)  # live: endless
 
     @property
     def address(self) -> str:

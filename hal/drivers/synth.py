@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-from hal.device import Device, Option, Setup
+from hal.device import Device, Header, Option
 from hal.errors import DeviceError
 from hal.skeletons import REST_HEIGHT, UNITS, human23
 
@@ -94,15 +94,15 @@ class SynthDevice(Device):
         Option("cycle", float, 1.1, "seconds per stride (walk)", minimum=0.05),
     )
 
-    def _open(self) -> Setup:
+    def _open(self) -> Header:
         motion = self.path or "walk"
         if motion not in MOTIONS:
             raise DeviceError(f"synth: unknown motion {motion!r} (known: {', '.join(MOTIONS)})")
         self.motion = motion
         self._skeleton = human23()
-        return Setup(frame_rate=self.settings["rate"], frame_count=self.settings["frames"],
-                     skeleton=self._skeleton, units=UNITS, up="y", forward="z",
-                     description=f"synthetic {motion} on the 23-joint human skeleton")
+        self.description = f"synthetic {motion} on the 23-joint human skeleton"
+        return Header(kind=self.kind, frame_rate=self.settings["rate"], frame_count=self.settings["frames"],
+                      skeleton=self._skeleton, units=UNITS, up="y", forward="z")
 
     def _frames(self, start: int):
         frames, rate = self.settings["frames"], self.settings["rate"]

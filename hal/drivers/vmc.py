@@ -49,7 +49,7 @@ import numpy as np
 
 from formats.model import Joint, Skeleton
 from hal import humanoid
-from hal.device import Device, Option, Setup
+from hal.device import Device, Header, Option
 from hal.errors import DeviceError, DeviceUnavailableError
 from hal.registry import resolve, split_host_port
 
@@ -150,7 +150,7 @@ class VmcDevice(Device):
                                     "frames)", minimum=1e-3),
     )
 
-    def _open(self) -> Setup:
+    def _open(self) -> Header:
         from hal.vmc import DEFAULT_PORT
 
         path = self.path or f"127.0.0.1:{DEFAULT_PORT}"
@@ -182,10 +182,10 @@ class VmcDevice(Device):
         rate = self.settings["rate"] or self._measure_rate(first)
         self._build(first[2])
         # Unity's Y up and +Z forward (where avatars face) is ours too: the mirror is x -> -x
-        return Setup(frame_rate=rate, frame_count=None, skeleton=self._skeleton, units="m", up="y",
-                     forward="z",
-                     description=f"VMC from {first[3][0]}:{first[3][1]} to vmc://{self.host}:{self.port}, "
-                                 f"{len(self._bones)} humanoid bones")
+        self.description = (f"VMC from {first[3][0]}:{first[3][1]} to vmc://{self.host}:{self.port}, "
+                            f"{len(self._bones)} humanoid bones")
+        return Header(kind=self.kind, frame_rate=rate, skeleton=self._skeleton, units="m", up="y",
+                      forward="z")
 
     def _close(self) -> None:
         self.sock.close()
