@@ -513,6 +513,19 @@ def test_an_unbundled_sender_joined_midway_gives_no_partial_first_frame():
     assert [f[0] for f in got] == [1 / 60, 2 / 60] and got[0][1] == (root[1][1:4], root[1][4:8])
 
 
+def test_an_unbundled_sender_heard_from_the_start_of_a_frame_keeps_that_frame():
+    # one first-frame rule for every sender: held until the second, kept when it lacks
+    # nothing the second carries (bare messages from the start of a frame are a whole frame)
+    from hal.drivers.vmc import _Assembler
+    from hal.vmc import BONE, ROOT, TIME
+
+    bone = (BONE, ["Hips", 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0])
+    root = (ROOT, ["root", 0.5, 0.0, 0.5, 0.0, 0.0, 0.0, 1.0])
+    a = _Assembler()
+    got = [f for t in (0.0, 1 / 60, 2 / 60) for f in a.feed(False, [root, bone, (TIME, [t])])]
+    assert [f[0] for f in got] == [0.0, 1 / 60, 2 / 60]
+
+
 def _bone(name: str, x: float = 0.0):
     return (vmc.BONE, [name, x, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0])
 

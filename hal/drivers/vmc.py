@@ -20,8 +20,9 @@ protocol and the coordinates):
   a frame is a bundle (told apart by its second bundle naming the bones
   again: its first frame comes when its second does); a bone missing from a
   frame keeps its last rotation; the first frame is held until the second
-  comes, and dropped if the second carries a bone it lacks (a receiver that
-  started midway through a frame split in three);
+  comes, and dropped if the second carries a bone or a root it lacks (a
+  receiver that started midway through a frame: one split in three bundles,
+  or one sent as bare messages);
 * frame times are the sender's ``/VMC/Ext/T`` where it sends one (as sent,
   not rebased), else the receive clock from 0 at the first frame; the
   declared rate is measured over the first frames unless ``?rate=`` gives it.
@@ -71,9 +72,10 @@ class _Assembler:
     shows only at its first ``/VMC/Ext/T``, or at a bundle that names a bone again with no T
     since: until then its bundles are held, so that its first frame, split or not, is whole.
 
-    The first frame may still be one joined midway (the receiver bound between two bundles of
-    a frame split in three): it is held until the second, and dropped if the second carries a
-    bone it lacks, since the first frame names the take's bones.
+    The first frame may be one joined midway (the receiver bound between two bundles of a
+    frame split in three, or among the bare messages of one): the one rule for it is that it
+    is held until the second, and dropped if the second carries a bone or a root it lacks,
+    since the first frame names the take's bones.
     """
 
     def __init__(self):
@@ -82,7 +84,6 @@ class _Assembler:
         self.time = None
         self.uses_time = False  # the sender sends /VMC/Ext/T: frames end there
         self.by_bundle = False  # a bundled sender that named a bone twice with no T between
-        self.joined = False  # unbundled: a /VMC/Ext/T seen, so the next frame is whole
         self.first = None  # the first frame, until the second shows whether it is whole
         self.started = False  # the first frame was passed on (or dropped)
 
@@ -103,17 +104,14 @@ class _Assembler:
                 self.time = args[0]
                 self.uses_time = True
                 if not bundled:
-                    frame = self._take()
-                    if self.joined:  # the messages before the first T are a frame joined midway
-                        frames.append(frame)
-                    self.joined = True
+                    frames.append(self._take())
         if bundled and (self.time is not None or self.by_bundle and not self.uses_time):
             frames.append(self._take())
         return self._start([f for f in frames if f[2]])
 
     def _start(self, frames: list) -> list:
         """``frames``, the first of all held back until the second comes, and dropped if it
-        lacks a bone that the second carries (a frame joined midway)."""
+        lacks a bone or the root that the second carries (a frame joined midway)."""
         if self.started or not frames:
             return frames
         if self.first is None:
@@ -121,7 +119,9 @@ class _Assembler:
             if not frames:
                 return []
         first, self.first, self.started = self.first, None, True
-        return frames if set(frames[0][2]) - set(first[2]) else [first, *frames]
+        second = frames[0]
+        midway = set(second[2]) - set(first[2]) or (first[1] is None and second[1] is not None)
+        return frames if midway else [first, *frames]
 
     def _repeats(self, messages) -> bool:
         """Whether a bundle names a bone that the held messages carry already."""
