@@ -78,10 +78,10 @@ def pump(device, sink: Sink, stop: Callable[[], str | None] = _never) -> str:
     gives a reason (see the module doc); the end reason, which ``sink.end`` got too."""
     reason = stop()
     if reason is None:
-        frames = device.frames()
+        frames, write = device.frames(), sink.write
         try:
             for frame in frames:
-                sink.write(record(frame))
+                write(record(frame))
                 reason = stop()
                 if reason is not None:
                     break

@@ -109,7 +109,9 @@ def frame_record(time: float, channels=None, positions=None, **extra) -> dict:
         record["channels"] = channels
     if positions is not None:
         record["positions"] = positions
-    record.update((k, v) for k, v in extra.items() if v is not None)
+    for key, value in extra.items():  # a loop, not update(generator): this runs for every frame captured
+        if value is not None:
+            record[key] = value
     return record
 
 
