@@ -191,10 +191,10 @@ def capture(uri: str, output: str | None = None, force: bool = False, *, realtim
     from mocapctl import files, signals
 
     if log is None:
-        import click
+        import sys
 
         def log(line):
-            click.echo(line, err=True)
+            print(line, file=sys.stderr, flush=True)
 
     settings = {}
     if realtime:
