@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import formats
-from formats.errors import FormatError, MissingLibraryError
+from formats.errors import MissingLibraryError
 from formats.rotations import change_of_basis
 from hal.kinematics import forward
 from tests.support.cli import main_cli
