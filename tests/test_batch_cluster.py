@@ -23,7 +23,8 @@ from tests.support.batchruns import (batch_in_background, connect_client, tempor
 from tests.support.cli import main_cli, run_mocapctl
 from tests.support.takes import bvh_takes
 
-pytest.importorskip("distributed")
+pytest.importorskip("distributed", reason="Dask distributed is the batch extra: pip install 'mocapctl[batch]' "
+                                   "(the test extra has it)")
 
 FROM_UNITS = ["--from-units", "cm"]
 MANIFEST = "mocapctl-batch.jsonl"

@@ -168,7 +168,7 @@ def test_gapfill_in_a_real_pipeline(shell, tmp_path):
 
 
 def test_a_real_take_with_holes_is_filled_close_to_the_truth(corpus):
-    bvh = pytest.importorskip("formats.bvh")
+    from formats import bvh
     from hal.kinematics.reference import forward
 
     motion = bvh.read(corpus / "pymo_AV_8Walk_xyz.bvh")

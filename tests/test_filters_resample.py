@@ -119,7 +119,7 @@ def test_resample_in_a_real_pipeline(shell, tmp_path):
 
 @pytest.mark.parametrize("name", ["cmu_01_01_cgspeed_mb.bvh", "pymo_AV_8Walk_xyz.bvh", "mocapbank_crlf_zxy.bvh"])
 def test_real_takes_keep_their_poses_at_common_instants(corpus, name):
-    bvh = pytest.importorskip("formats.bvh")
+    from formats import bvh
     from hal.kinematics.reference import forward
 
     motion = bvh.read(corpus / name)

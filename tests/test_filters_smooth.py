@@ -130,7 +130,7 @@ def test_smooth_in_a_real_pipeline_with_a_truncated_input(shell, tmp_path):
 
 
 def test_real_takes_smooth_like_the_whole_take(corpus):
-    bvh = pytest.importorskip("formats.bvh")
+    from formats import bvh
     from hal.kinematics.reference import forward
 
     motion = bvh.read(corpus / "cmu_01_01_cgspeed_mb.bvh")

@@ -189,7 +189,7 @@ def _end_name(bvh_skeleton, name):
 
 
 def test_cmu_take_agrees_with_its_bvh_conversion(corpus):
-    bvh = pytest.importorskip("formats.bvh")
+    from formats import bvh
     ours = asf_amc.read(corpus / "cmu_01.asf", motion=corpus / "cmu_01_01.amc", units=None)
     theirs = bvh.read(corpus / "cmu_01_01_cgspeed_mb.bvh")
     p = forward(ours.skeleton, ours.channels)
@@ -201,7 +201,7 @@ def test_cmu_take_agrees_with_its_bvh_conversion(corpus):
 
 
 def test_asf_amc_to_bvh_keeps_every_joint_position(corpus, tmp_path):
-    bvh = pytest.importorskip("formats.bvh")
+    from formats import bvh
     ours = asf_amc.read(corpus / "cmu_01.asf", motion=corpus / "cmu_01_01.amc")
     bvh.write(ours, tmp_path / "01_01.bvh")
     back = bvh.read(tmp_path / "01_01.bvh")

@@ -5,6 +5,7 @@ import struct
 import sys
 import warnings
 
+import c3d as c3d_library
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -17,8 +18,6 @@ from formats.units import normalise
 from tests.support.c3d_files import number_frames_from_zero, points, vicon_cmu_style, write_c3d
 from tests.support.cli import main_cli
 from tests.support.paths import corpus_files
-
-c3d_library = pytest.importorskip("c3d")
 
 
 def library_points(path):

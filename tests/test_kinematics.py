@@ -335,7 +335,7 @@ def test_corpus_elephant_position_channels_replace_offsets(corpus):
     animate the translations slightly (up to 0.02 m), and in every frame a bone
     is as long as its translation: |p| when replacing, |OFFSET + p| when adding
     (which doubles the bones in frame 0)."""
-    bvh = pytest.importorskip("formats.bvh")
+    from formats import bvh
     motion = bvh.read(corpus / "truebones_elephant_idle1_allpos.bvh")
     skel, ch = motion.skeleton, motion.channels[:40]
     assert all(len(j.channels) == 6 for j in skel.joints if not j.end_site)
@@ -359,7 +359,7 @@ def test_corpus_elephant_position_channels_replace_offsets(corpus):
 
 
 def test_corpus_bvh_files_kernel_matches_reference(corpus):
-    bvh = pytest.importorskip("formats.bvh")
+    from formats import bvh
     for path in sorted(corpus.glob("*.bvh")):
         motion = bvh.read(path)
         ch = motion.channels[:50]
