@@ -11,7 +11,7 @@ import pytest
 
 from mocapctl.cli import cli
 from formats.stream import StreamReader
-from tests.support.cli import mocapctl_argv
+from tests.support.cli import main_cli, mocapctl_argv
 from tests.support.paths import ROOT
 
 
@@ -64,8 +64,8 @@ def test_output_file_is_written_and_not_overwritten_without_force(runner, tmp_pa
     ("bvh:missing.bvh", "missing.bvh: no such file"),
     ("synth:walk?speed=2", "unknown option 'speed'"),
 ])
-def test_device_errors_are_one_line_and_exit_2(run_cli, uri, message):
-    res = run_cli("capture", "--device", uri)
+def test_device_errors_are_one_line_and_exit_2(uri, message):
+    res = main_cli("capture", "--device", uri)
     assert res.returncode == 2 and res.stdout == b""
     err = res.stderr.decode()
     assert err.count("\n") == 1 and message in err and "Traceback" not in err

@@ -17,6 +17,7 @@ from formats.model import MarkerTake, Skeleton
 from hal.errors import DeviceError, NotSupportedError
 from mocapctl.cli import cli
 from formats.stream import StreamReader, channels_array, positions_array
+from tests.support.cli import main_cli
 from tests.support.paths import DATA, corpus_files
 
 BVH_FILES = corpus_files("*.bvh")
@@ -84,7 +85,7 @@ def test_aoa_with_a_hierarchy_carries_the_skeleton(runner):
     assert (summary["joints"], summary["markers"], summary["channels"]) == (23, 23, 0)
 
 
-def test_the_hierarchy_may_be_any_file_or_stream_with_a_skeleton(runner, run_cli, tmp_path):
+def test_the_hierarchy_may_be_any_file_or_stream_with_a_skeleton(runner, tmp_path):
     """One hierarchy reader (formats.read_hierarchy) serves aoa:?hierarchy= as it serves
     --hierarchy: a stream, or a BVH with another extension, works like the BVH itself."""
     stream = tmp_path / "walk.ndjson"
@@ -95,7 +96,7 @@ def test_the_hierarchy_may_be_any_file_or_stream_with_a_skeleton(runner, run_cli
     for hierarchy in (stream, renamed):
         got = captured(runner, f"aoa:{DATA / 'walk.aoa'}?hierarchy={hierarchy}")
         assert got[0].skeleton == want[0].skeleton and got[1] == want[1]
-    res = run_cli("capture", "--device", f"aoa:{DATA / 'walk.aoa'}?hierarchy={DATA / 'walk.aoa'}")
+    res = main_cli("capture", "--device", f"aoa:{DATA / 'walk.aoa'}?hierarchy={DATA / 'walk.aoa'}")
     assert res.returncode == 2 and b"a hierarchy must have a skeleton, and this aoa file has none" in res.stderr
 
 
@@ -126,8 +127,8 @@ def test_aoa_markers_are_the_forward_kinematics_of_the_bvh():
     assert np.abs(forward(motion.skeleton, motion.channels) - take.positions).max() <= 0.0005 + 1e-9
 
 
-def test_aoa_hierarchy_must_have_as_many_joints_as_markers(run_cli, corpus):
-    res = run_cli("capture", "--device",
+def test_aoa_hierarchy_must_have_as_many_joints_as_markers(corpus):
+    res = main_cli("capture", "--device",
                   f"aoa:{DATA / 'walk.aoa'}?hierarchy={corpus / 'cmu_01_01_cgspeed_mb.bvh'}")
     assert res.returncode == 2
     assert b"23 markers, but the hierarchy has" in res.stderr
@@ -160,11 +161,11 @@ def test_a_bvh_device_has_a_fixed_hierarchy():
             dev.set_hierarchy(dev.skeleton)
 
 
-def test_a_broken_bvh_is_a_format_error_naming_file_and_line(run_cli, tmp_path):
+def test_a_broken_bvh_is_a_format_error_naming_file_and_line(tmp_path):
     text = (DATA / "walk.bvh").read_text().replace("CHANNELS 3", "CHANNELS 4", 1)
     path = tmp_path / "broken.bvh"
     path.write_text(text)
-    res = run_cli("capture", "--device", f"bvh:{path}")
+    res = main_cli("capture", "--device", f"bvh:{path}")
     assert res.returncode == 2 and str(path).encode() in res.stderr and b"Traceback" not in res.stderr
 
 

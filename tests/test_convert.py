@@ -27,6 +27,7 @@ from mocapctl.convert.markers import joint_positions, read_marker_map
 from mocapctl.convert.scaling import scale_motion
 from mocapctl.convert.transform import fk_markers, transform
 
+from tests.support.cli import main_cli
 from tests.support.paths import ROOT, corpus_files
 
 ROT = ("Zrotation", "Xrotation", "Yrotation")
@@ -151,8 +152,8 @@ def test_units_convert_from_declared_units_and_never_just_relabel(tmp_path):
     np.testing.assert_array_equal(out.skeleton.offsets, motion.skeleton.offsets)
 
 
-def test_cli_units_without_declared_input_units_is_a_usage_error(run_cli, tmp_path):
-    res = run_cli("convert", str(ROOT / "data" / "walk.bvh"), str(tmp_path / "w.trc"), "--units", "mm")
+def test_cli_units_without_declared_input_units_is_a_usage_error(tmp_path):
+    res = main_cli("convert", str(ROOT / "data" / "walk.bvh"), str(tmp_path / "w.trc"), "--units", "mm")
     assert res.returncode == 2
     assert b"does not declare its units" in res.stderr and len(res.stderr.splitlines()) == 1
     assert not (tmp_path / "w.trc").exists()
@@ -227,20 +228,20 @@ def test_a_stream_carrying_channels_and_positions_gives_each_to_the_output_that_
     np.testing.assert_array_equal(read_stream_file(tmp_path / "out.ndjson").channels, motion.channels)
 
 
-def test_header_fields_survive_fps_scale_and_ik(run_cli, tmp_path):
+def test_header_fields_survive_fps_scale_and_ik(tmp_path):
     """up, forward, units and the skeleton the markers belong to are kept (the skeleton scaled)."""
     motion = walker()
     take = replace(fk_markers(motion), up="z", forward="x", units="cm")
     buf = io.BytesIO()
     stream.write(take, buf)
-    res = run_cli("convert", "-", "-", "--fps", "15", "--scale", "2", input=buf.getvalue())
+    res = main_cli("convert", "-", "-", "--fps", "15", "--scale", "2", input=buf.getvalue())
     assert res.returncode == 0, res.stderr
     reader = StreamReader(io.BytesIO(res.stdout), "out")
     h = reader.header
     assert (h.kind, h.up, h.forward, h.units, len(list(reader))) == ("optical", "z", "x", "cm", 6)
     np.testing.assert_allclose(h.skeleton.offsets, motion.skeleton.offsets * 2)
     write_stream_file(tmp_path / "walk.ndjson", motion)
-    res = run_cli("convert", "-", "-", "--hierarchy", str(tmp_path / "walk.ndjson"), input=buf.getvalue())
+    res = main_cli("convert", "-", "-", "--hierarchy", str(tmp_path / "walk.ndjson"), input=buf.getvalue())
     assert res.returncode == 0, res.stderr
     h = StreamReader(io.BytesIO(res.stdout), "out").header
     assert (h.kind, h.up, h.forward, h.units) == ("mechanical", "z", "x", "cm")
@@ -259,18 +260,18 @@ def test_cli_output_exists_without_force_is_kept(runner, tmp_path):
     assert (tmp_path / "b.ndjson").read_bytes().startswith(b'{"type":"header"')
 
 
-def test_cli_never_overwrites_its_input_even_with_force(run_cli, tmp_path):
+def test_cli_never_overwrites_its_input_even_with_force(tmp_path):
     write_stream_file(tmp_path / "a.ndjson", walker())
     before = (tmp_path / "a.ndjson").read_bytes()
-    res = run_cli("convert", str(tmp_path / "a.ndjson"), str(tmp_path / "a.ndjson"), "--force")
+    res = main_cli("convert", str(tmp_path / "a.ndjson"), str(tmp_path / "a.ndjson"), "--force")
     assert res.returncode == 1
     assert res.stderr.decode().strip() == f"mocapctl: error: {tmp_path / 'a.ndjson'}: refusing to overwrite an input file"
     assert (tmp_path / "a.ndjson").read_bytes() == before
 
 
-def test_cli_unknown_extension_is_a_usage_error(run_cli, tmp_path):
+def test_cli_unknown_extension_is_a_usage_error(tmp_path):
     write_stream_file(tmp_path / "a.ndjson", walker())
-    res = run_cli("convert", str(tmp_path / "a.ndjson"), str(tmp_path / "out.xyz"))
+    res = main_cli("convert", str(tmp_path / "a.ndjson"), str(tmp_path / "out.xyz"))
     assert res.returncode == 2
     assert "cannot tell the format from the extension" in res.stderr.decode() and "--from/--to" in res.stderr.decode()
     assert not (tmp_path / "out.xyz").exists()
@@ -287,7 +288,7 @@ def test_cli_stdin_to_stdout_is_a_filter(run_cli):
     assert len(frames) == 12 and reader.header.skeleton.rotation_order(0) == "YZX"
 
 
-def test_a_stream_keeps_its_source_through_stdin(run_cli, shell, walk_bvh):
+def test_a_stream_keeps_its_source_through_stdin(shell, walk_bvh):
     """The output header names where the take came from: the file, or the source the input
     stream's header gave (``stdin`` when it gave none)."""
     res = shell(f"mocapctl convert {walk_bvh} - | mocapctl convert - - --rotation-order xyz")
@@ -295,28 +296,28 @@ def test_a_stream_keeps_its_source_through_stdin(run_cli, shell, walk_bvh):
     assert StreamReader(io.BytesIO(res.stdout), "out").header.source == f"bvh:{walk_bvh}"
     buf = io.BytesIO()
     stream.write(walker(), buf, source="")
-    res = run_cli("convert", "-", "-", input=buf.getvalue())
+    res = main_cli("convert", "-", "-", input=buf.getvalue())
     assert res.returncode == 0, res.stderr
     assert StreamReader(io.BytesIO(res.stdout), "out").header.source == "stdin"
 
 
-def test_cli_precision_for_a_stream_is_refused_before_the_input_is_read(run_cli, tmp_path):
-    res = run_cli("convert", "-", str(tmp_path / "out.ndjson"), "--precision", "3", input=b"not a stream\n")
+def test_cli_precision_for_a_stream_is_refused_before_the_input_is_read(tmp_path):
+    res = main_cli("convert", "-", str(tmp_path / "out.ndjson"), "--precision", "3", input=b"not a stream\n")
     assert res.returncode == 2 and b"written exactly" in res.stderr
     assert list(tmp_path.iterdir()) == []
 
 
-def test_cli_partial_with_a_stream_cut_inside_its_header_writes_nothing(run_cli, tmp_path):
+def test_cli_partial_with_a_stream_cut_inside_its_header_writes_nothing(tmp_path):
     buf = io.BytesIO()
     stream.write(walker(), buf)
-    res = run_cli("convert", "--partial", "-", str(tmp_path / "out.bvh"), input=buf.getvalue()[:50])
+    res = main_cli("convert", "--partial", "-", str(tmp_path / "out.bvh"), input=buf.getvalue()[:50])
     assert res.returncode == 1
     assert res.stderr.decode().startswith("mocapctl: error: <stdin>:1: stream truncated after 0 frames")
     assert list(tmp_path.iterdir()) == []
 
 
-def test_cli_help_lists_convert_and_the_command_module_imports_no_numpy(run_cli):
-    res = run_cli("--help")
+def test_cli_help_lists_convert_and_the_command_module_imports_no_numpy():
+    res = main_cli("--help")
     assert b"convert" in res.stdout
     import subprocess
     import sys
@@ -384,12 +385,12 @@ def test_aoa_with_joint_markers_only_solves_against_the_full_hierarchy(walk_bvh,
     assert np.abs(a - b).max() < 1e-5
 
 
-def test_hierarchy_is_any_file_or_stream_with_a_skeleton(run_cli, walk_bvh, tmp_path):
+def test_hierarchy_is_any_file_or_stream_with_a_skeleton(walk_bvh, tmp_path):
     conv.convert(walk_bvh, tmp_path / "walk.aoa", conv.Options(precision=12))
     conv.convert(walk_bvh, tmp_path / "walk.ndjson")
     conv.convert(tmp_path / "walk.aoa", tmp_path / "back.bvh", conv.Options(hierarchy=str(tmp_path / "walk.ndjson")))
     assert max_error(bvh.read(str(walk_bvh)), bvh.read(str(tmp_path / "back.bvh"))) < 1e-6
-    res = run_cli("convert", str(tmp_path / "walk.aoa"), str(tmp_path / "no.bvh"),
+    res = main_cli("convert", str(tmp_path / "walk.aoa"), str(tmp_path / "no.bvh"),
                   "--hierarchy", str(tmp_path / "walk.aoa"))
     assert res.returncode == 2
     lines = res.stderr.decode().splitlines()
@@ -397,9 +398,9 @@ def test_hierarchy_is_any_file_or_stream_with_a_skeleton(run_cli, walk_bvh, tmp_
     assert not (tmp_path / "no.bvh").exists()
 
 
-def test_cli_aoa_without_hierarchy_says_what_is_missing(run_cli, walk_bvh, tmp_path):
+def test_cli_aoa_without_hierarchy_says_what_is_missing(walk_bvh, tmp_path):
     conv.convert(walk_bvh, tmp_path / "walk.aoa")
-    res = run_cli("convert", str(tmp_path / "walk.aoa"), str(tmp_path / "walk2.bvh"))
+    res = main_cli("convert", str(tmp_path / "walk.aoa"), str(tmp_path / "walk2.bvh"))
     assert res.returncode == 2
     lines = res.stderr.decode().splitlines()
     assert len(lines) == 1 and "--hierarchy" in lines[0] and str(tmp_path / "walk.aoa") in lines[0]
@@ -470,8 +471,8 @@ def test_cli_fps_upsamples_bvh_through_the_input_frames(runner, walk_bvh, tmp_pa
     assert max_error(a, Motion(b.skeleton, b.channels[::2], a.frame_time)) < 1e-9
 
 
-def test_cli_precision_is_refused_for_streams(run_cli, walk_bvh):
-    res = run_cli("convert", str(walk_bvh), "-", "--precision", "3")
+def test_cli_precision_is_refused_for_streams(walk_bvh):
+    res = main_cli("convert", str(walk_bvh), "-", "--precision", "3")
     assert res.returncode == 2 and b"written exactly" in res.stderr
 
 

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
+from tests.support.cli import main_cli
 from tests.support.streams import SKEL, marker_header, mech_header, read_back, stream_bytes, through
 from mocapctl.cli import cli
 from mocapctl.filters.gapfill import GapFill, fill_gaps
@@ -145,9 +146,9 @@ def test_unknown_rigid_markers_and_small_clusters_are_usage_errors(runner):
     assert runner.invoke(cli, ["gapfill", "--rigid", "x,y"], input=data).exit_code == 2
 
 
-def test_a_mechanical_stream_without_positions_is_refused_with_exit_2(run_cli):
+def test_a_mechanical_stream_without_positions_is_refused_with_exit_2():
     data = stream_bytes(mech_header(count=3), np.zeros((3, SKEL.channel_count)))
-    res = run_cli("gapfill", input=data)
+    res = main_cli("gapfill", input=data)
     assert res.returncode == 2
     assert res.stderr.count(b"\n") == 1 and b"no positions" in res.stderr and b"fk" in res.stderr
     assert res.stdout == b""  # not even a header: nothing half-made downstream

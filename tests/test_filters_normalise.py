@@ -4,6 +4,7 @@ import numpy as np
 import orjson
 import pytest
 
+from tests.support.cli import main_cli
 from tests.support.streams import SKEL, marker_header, mech_header, read_back, stream_bytes, through
 from formats.model import Joint, Skeleton
 from hal.kinematics.reference import forward
@@ -80,14 +81,14 @@ def test_units_only_leaves_rotations_bit_for_bit():
     assert np.array_equal(out[:, 3:], ch[:, 3:]) and np.allclose(out[:, :3], 10 * ch[:, :3])
 
 
-def test_marker_positions_convert_and_units_must_be_known(runner, run_cli):
+def test_marker_positions_convert_and_units_must_be_known(runner):
     p = np.random.default_rng(1).normal(size=(20, 3, 3))
     p[5, 1] = np.nan
     data = stream_bytes(marker_header("abc", count=20, units="mm"), positions=p)
     _, _, _, out, _ = read_back(through(lambda h: Normalise(h, up="z", units="m"), data))
     assert np.allclose(out, 0.001 * p[..., [0, 2, 1]] * [1, -1, 1], equal_nan=True)
     nounits = stream_bytes(marker_header("abc", count=20, units=None), positions=p)
-    res = run_cli("normalise", "--units", "m", input=nounits)
+    res = main_cli("normalise", "--units", "m", input=nounits)
     assert res.returncode == 2 and b"--from-units" in res.stderr and res.stderr.count(b"\n") == 1
     ok = runner.invoke(cli, ["normalise", "--units", "m", "--from-units", "cm"], input=nounits)
     assert ok.exit_code == 0 and orjson.loads(ok.stdout_bytes.splitlines()[0])["units"] == "m"
@@ -132,9 +133,9 @@ def test_root_motion_moves_travel_and_heading_into_a_new_root():
     assert np.abs(np.diff(out[:, 3:6], axis=0)).max() < 180
 
 
-def test_root_motion_on_markers_is_refused(run_cli):
+def test_root_motion_on_markers_is_refused():
     data = stream_bytes(marker_header("ab", count=2), positions=np.zeros((2, 2, 3)))
-    res = run_cli("normalise", "--root-motion", input=data)
+    res = main_cli("normalise", "--root-motion", input=data)
     assert res.returncode == 2 and b"mechanical" in res.stderr
 
 

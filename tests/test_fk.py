@@ -17,6 +17,7 @@ import pytest
 from formats.model import Joint, Skeleton
 from hal.kinematics import reference
 from formats.stream import Header, LineSource, StreamReader, StreamWriter
+from tests.support.cli import main_cli
 from tests.support.paths import ROOT
 
 POS = ("Xposition", "Yposition", "Zposition")
@@ -110,17 +111,17 @@ def test_optical_stream_passes_through_unchanged(runner):
     assert result.stdout_bytes == data
 
 
-def test_reads_a_stream_file_and_writes_an_output_file(runner, run_cli, tmp_path):
+def test_reads_a_stream_file_and_writes_an_output_file(runner, tmp_path):
     from mocapctl.cli import cli
 
     src, dst = tmp_path / "in.jsonl", tmp_path / "out.jsonl"
     src.write_bytes(mechanical(channels(4)))
     assert runner.invoke(cli, ["fk", str(src), "-o", str(dst)]).exit_code == 0
     assert len(parse(dst.read_bytes())[1]) == 4
-    again = run_cli("fk", str(src), "-o", str(dst))  # no --force
+    again = main_cli("fk", str(src), "-o", str(dst))  # no --force
     assert again.returncode == 1 and b"output exists" in again.stderr
     assert runner.invoke(cli, ["fk", str(src), "-o", str(dst), "--force"]).exit_code == 0
-    same = run_cli("fk", str(src), "-o", str(src), "--force")
+    same = main_cli("fk", str(src), "-o", str(src), "--force")
     assert same.returncode == 1 and b"refusing to overwrite an input" in same.stderr
 
 
@@ -135,20 +136,20 @@ def test_more_frames_than_one_batch(runner):
                                rtol=1e-9, atol=1e-9)
 
 
-def test_bad_channel_count_is_a_one_line_error(run_cli):
+def test_bad_channel_count_is_a_one_line_error():
     data = mechanical(channels(2)).splitlines(keepends=True)
     rec = orjson.loads(data[2])
     rec["channels"] = rec["channels"][:-1]
     data[2] = orjson.dumps(rec) + b"\n"
-    done = run_cli("fk", input=b"".join(data))
+    done = main_cli("fk", input=b"".join(data))
     assert done.returncode == 2
     assert done.stderr.decode().strip() == "mocapctl: error: <stdin>:3: frame has 14 channels, the skeleton has 15"
 
 
 # --------------------------------------------------------------------------- subprocesses
 
-def test_truncated_input_passes_on_its_frames_then_exits_1(run_cli):
-    done = run_cli("fk", input=mechanical(channels(3), reason=None))
+def test_truncated_input_passes_on_its_frames_then_exits_1():
+    done = main_cli("fk", input=mechanical(channels(3), reason=None))
     assert done.returncode == 1
     assert b"truncated after 3 frames" in done.stderr
     lines = done.stdout.splitlines()

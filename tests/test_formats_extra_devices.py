@@ -8,6 +8,7 @@ import pytest
 
 from formats import aoa, asf_amc, c3d, trc
 from mocapctl.cli import cli
+from tests.support.cli import main_cli
 from formats.stream import StreamReader, positions_array
 
 
@@ -50,13 +51,13 @@ def test_pipeline_asf_capture_into_fk(shell, corpus):
     assert (info["frames"], info["joints"], info["units"]) == (20, 38, None)
 
 
-def test_device_errors_are_one_line(run_cli, tmp_path):
+def test_device_errors_are_one_line(tmp_path):
     bad = tmp_path / "bad.trc"
     bad.write_text("PathFileType\t4\t(X/Y/Z)\tbad.trc\nDataRate\tNumMarkers\nx\t1\n")
-    res = run_cli("capture", "--device", f"trc:{bad}")
+    res = main_cli("capture", "--device", f"trc:{bad}")
     assert res.returncode == 2
     assert res.stderr.decode() == f"mocapctl: error: {bad}:3: DataRate 'x' is not a number\n"
-    res = run_cli("capture", "--device", f"asf:{tmp_path / 'no.asf'}")
+    res = main_cli("capture", "--device", f"asf:{tmp_path / 'no.asf'}")
     assert res.returncode == 2 and b"no.asf: no such file" in res.stderr
 
 

@@ -60,9 +60,9 @@ def test_info_gives_a_bounding_box_once_positions_exist(runner):
     assert "markers      2 (1 position missing)" in text
 
 
-def test_info_of_a_truncated_stream_summarises_then_fails(run_cli):
+def test_info_of_a_truncated_stream_summarises_then_fails():
     data = b"\n".join(capture_lines()[:5]) + b"\n"
-    res = run_cli("info", "-", input=data)
+    res = main_cli("info", "-", input=data)
     assert res.returncode == 1
     assert b"frames       4 (header declared 10)" in res.stdout
     assert b"truncated" in res.stderr

@@ -18,6 +18,7 @@ from formats import bvh, trc
 from formats._text import frame_time
 from hal.kinematics import forward
 from mocapctl.raster import takes
+from tests.support.cli import main_cli
 from tests.support.paths import DATA, corpus_files
 
 C3DS = [p.name for p in corpus_files("*.c3d")]
@@ -93,19 +94,19 @@ def test_render_guesses_the_up_axis_of_a_take_that_does_not_say_and_up_overrules
 
 # --------------------------------------------------------------------------- units
 
-def test_a_take_without_units_is_never_written_as_trc_or_c3d(run_cli, tmp_path):
+def test_a_take_without_units_is_never_written_as_trc_or_c3d(tmp_path):
     for ext in ("trc", "c3d"):
-        res = run_cli("convert", str(DATA / "walk.bvh"), str(tmp_path / f"w.{ext}"))
+        res = main_cli("convert", str(DATA / "walk.bvh"), str(tmp_path / f"w.{ext}"))
         assert res.returncode == 2 and b"--from-units" in res.stderr, res.stderr
         assert not (tmp_path / f"w.{ext}").exists()
 
 
-def test_from_units_labels_and_units_converts(run_cli, tmp_path):
-    res = run_cli("convert", str(DATA / "walk.bvh"), str(tmp_path / "cm.trc"), "--from-units", "cm")
+def test_from_units_labels_and_units_converts(tmp_path):
+    res = main_cli("convert", str(DATA / "walk.bvh"), str(tmp_path / "cm.trc"), "--from-units", "cm")
     assert res.returncode == 0, res.stderr
     cm = formats.open(tmp_path / "cm.trc").read()
     assert cm.units == "cm" and (tmp_path / "cm.trc").read_text().splitlines()[2].split("\t")[4] == "cm"
-    res = run_cli("convert", str(DATA / "walk.bvh"), str(tmp_path / "mm.c3d"), "--from-units", "cm",
+    res = main_cli("convert", str(DATA / "walk.bvh"), str(tmp_path / "mm.c3d"), "--from-units", "cm",
                   "--units", "mm")
     assert res.returncode == 0, res.stderr
     mm = formats.open(tmp_path / "mm.c3d").read()
@@ -129,10 +130,10 @@ def test_bvh_to_aoa_to_bvh_holds_to_1e_6_of_the_height_with_default_options(corp
 
 
 @pytest.mark.parametrize("name", BVHS)
-def test_bvh_to_csv_to_info_reports_the_bvh_rate_exactly(corpus, tmp_path, run_cli, name):
+def test_bvh_to_csv_to_info_reports_the_bvh_rate_exactly(corpus, tmp_path, name):
     src = corpus / name
-    assert run_cli("convert", str(src), str(tmp_path / "t.csv")).returncode == 0
-    rate = json.loads(run_cli("info", "--json", str(tmp_path / "t.csv")).stdout)["frame_rate"]
+    assert main_cli("convert", str(src), str(tmp_path / "t.csv")).returncode == 0
+    rate = json.loads(main_cli("info", "--json", str(tmp_path / "t.csv")).stdout)["frame_rate"]
     assert rate == formats.open(src).read().frame_rate
 
 
@@ -162,12 +163,12 @@ def test_any_other_frame_time_is_kept_as_printed(printed):
     assert frame_time(printed) == float(printed)
 
 
-def test_info_json_and_the_aoa_header_say_whole_rates(run_cli, tmp_path):
+def test_info_json_and_the_aoa_header_say_whole_rates(tmp_path):
     text = (DATA / "walk.bvh").read_text()
     old = next(line for line in text.splitlines() if line.startswith("Frame Time"))
     (tmp_path / "t.bvh").write_text(text.replace(old, "Frame Time: 0.033333"))
-    assert json.loads(run_cli("info", "--json", str(tmp_path / "t.bvh")).stdout)["frame_rate"] == 30.0
-    assert run_cli("convert", str(tmp_path / "t.bvh"), str(tmp_path / "t.aoa")).returncode == 0
+    assert json.loads(main_cli("info", "--json", str(tmp_path / "t.bvh")).stdout)["frame_rate"] == 30.0
+    assert main_cli("convert", str(tmp_path / "t.bvh"), str(tmp_path / "t.aoa")).returncode == 0
     assert "hz = 30\n" in (tmp_path / "t.aoa").read_text().splitlines(keepends=True)[1]
 
 
@@ -182,7 +183,7 @@ def _trc_with_zero_placeholders(c3d_take) -> bytes:
     return buf.getvalue()
 
 
-def test_trc_zero_placeholders_are_missing_and_agree_with_the_c3d(corpus, tmp_path, run_cli):
+def test_trc_zero_placeholders_are_missing_and_agree_with_the_c3d(corpus, tmp_path):
     c3d = formats.open(corpus / "opensim_test_walking.c3d").read()
     gaps = int(np.isnan(c3d.positions).any(axis=2).sum())
     assert gaps > 1000  # the take's occlusions: what its TRC export writes as 0 0 0
@@ -192,9 +193,9 @@ def test_trc_zero_placeholders_are_missing_and_agree_with_the_c3d(corpus, tmp_pa
     assert np.array_equal(seen, ~np.isnan(c3d.positions).any(axis=2))
     # written with the decimals that keep it within 1e-9 of the figure's size (1.8 m: 6 in mm)
     np.testing.assert_allclose(take.positions[seen], c3d.positions[seen], rtol=0, atol=2e-6)
-    info = json.loads(run_cli("info", "--json", str(tmp_path / "walk.trc")).stdout)
+    info = json.loads(main_cli("info", "--json", str(tmp_path / "walk.trc")).stdout)
     assert info["zero_placeholders"] == gaps == info["missing_positions"]
-    text = run_cli("info", str(tmp_path / "walk.trc")).stdout.decode()
+    text = main_cli("info", str(tmp_path / "walk.trc")).stdout.decode()
     assert f"{gaps} of them '0 0 0' placeholders" in text
     kept = formats.open(f"{tmp_path / 'walk.trc'}?zeros=keep").read()
     assert not np.isnan(kept.positions).any() and kept.metadata["zero_triples"] == gaps
@@ -206,12 +207,12 @@ def _trc(times, rate=250.0) -> bytes:
             f"{rate}\t{rate}\t{len(times)}\t1\tmm\nFrame#\tTime\tA\t\t\n\t\tX1\tY1\tZ1\n\n{rows}").encode()
 
 
-def test_a_time_column_that_disagrees_with_the_header_rate_wins_with_a_note(tmp_path, run_cli):
+def test_a_time_column_that_disagrees_with_the_header_rate_wins_with_a_note(tmp_path):
     (tmp_path / "t.trc").write_bytes(_trc([f"{0.04 * i:.6f}" for i in range(111)]))
     take = formats.open(tmp_path / "t.trc").read()
     assert take.frame_rate == 25.0 and take.frame_count / take.frame_rate == pytest.approx(4.44)
     assert len(take.metadata["notes"]) == 1 and "250 Hz" in take.metadata["notes"][0]
-    out = run_cli("info", str(tmp_path / "t.trc")).stdout.decode()
+    out = main_cli("info", str(tmp_path / "t.trc")).stdout.decode()
     assert "4.44 s" in out and "note" in out
 
 
@@ -221,9 +222,9 @@ def test_a_time_column_that_agrees_to_its_digits_leaves_the_rate(tmp_path):
     assert take.frame_rate == 60.0 and "notes" not in take.metadata
 
 
-def test_a_time_column_that_goes_back_is_an_error_naming_its_line(tmp_path, run_cli):
+def test_a_time_column_that_goes_back_is_an_error_naming_its_line(tmp_path):
     (tmp_path / "t.trc").write_bytes(_trc(["0.000", "0.004", "0.008", "0.004", "0.016"]))
-    res = run_cli("info", str(tmp_path / "t.trc"))
+    res = main_cli("info", str(tmp_path / "t.trc"))
     assert res.returncode == 2 and b"t.trc:10:" in res.stderr and b"Time" in res.stderr
 
 
@@ -255,40 +256,40 @@ def _cut_c3d(tmp_path, keep_frames: int):
     return take, cut
 
 
-def test_partial_reads_the_frames_a_cut_c3d_holds_with_a_note(tmp_path, run_cli):
+def test_partial_reads_the_frames_a_cut_c3d_holds_with_a_note(tmp_path):
     take, cut = _cut_c3d(tmp_path, 29)
-    res = run_cli("convert", str(cut), str(tmp_path / "out.trc"))
+    res = main_cli("convert", str(cut), str(tmp_path / "out.trc"))
     assert res.returncode == 1 and b"--partial" in res.stderr and not (tmp_path / "out.trc").exists()
-    res = run_cli("convert", str(cut), str(tmp_path / "out.trc"), "--partial")
+    res = main_cli("convert", str(cut), str(tmp_path / "out.trc"), "--partial")
     assert res.returncode == 0, res.stderr
     assert f"29 of the {take.frame_count} frames".encode() in res.stderr
     got = formats.open(tmp_path / "out.trc").read()
     assert got.frame_count == 29
     np.testing.assert_allclose(got.positions, take.positions[:29], atol=1e-4)  # C3D: float32
-    info = json.loads(run_cli("info", "--json", f"{cut}?partial=yes").stdout)
+    info = json.loads(main_cli("info", "--json", f"{cut}?partial=yes").stdout)
     assert info["frames"] == 29 and "29 of the 180 frames" in info["notes"][0]
 
 
-def test_trim_past_the_end_says_so_and_gives_no_frames(run_cli):
-    res = run_cli("trim", "--from", "100s", str(DATA / "walk.bvh"))
+def test_trim_past_the_end_says_so_and_gives_no_frames():
+    res = main_cli("trim", "--from", "100s", str(DATA / "walk.bvh"))
     assert res.returncode == 0
     assert b"past the end of the take (180 frames, 3 s)" in res.stderr
     records = [json.loads(x) for x in res.stdout.splitlines()]
     assert [r["type"] for r in records] == ["header", "end"]
 
 
-def test_an_asf_without_motion_says_how_to_give_one(corpus, run_cli, tmp_path):
-    res = run_cli("convert", str(corpus / "cmu_01.asf"), str(tmp_path / "s.bvh"))
+def test_an_asf_without_motion_says_how_to_give_one(corpus, tmp_path):
+    res = main_cli("convert", str(corpus / "cmu_01.asf"), str(tmp_path / "s.bvh"))
     assert res.returncode == 0 and b"no frames" in res.stderr and b"?motion=TAKE.amc" in res.stderr
 
 
 @pytest.mark.parametrize("ext", ["bvh", "aoa"])
-def test_partial_reads_a_cut_bvh_or_aoa_too(tmp_path, run_cli, ext):
+def test_partial_reads_a_cut_bvh_or_aoa_too(tmp_path, ext):
     data = (DATA / f"walk.{ext}").read_bytes()
     cut = tmp_path / f"cut.{ext}"
     cut.write_bytes(data[:len(data) // 2])  # mid-line
-    assert run_cli("info", str(cut)).returncode == 1  # cut short: as a truncated stream
-    res = run_cli("convert", str(cut), str(tmp_path / "out.ndjson"), "--partial")
+    assert main_cli("info", str(cut)).returncode == 1  # cut short: as a truncated stream
+    res = main_cli("convert", str(cut), str(tmp_path / "out.ndjson"), "--partial")
     assert res.returncode == 0, res.stderr
     assert b"of the 180 frames its header promises" in res.stderr
     whole = formats.open(DATA / f"walk.{ext}").read()

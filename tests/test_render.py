@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from mocapctl.cli import cli
+from tests.support.cli import main_cli
 from tests.support.streams import marker_stream_bytes, motion_stream_bytes, swing_motion
 
 SMALL = ["--size", "64x36", "-q"]
@@ -191,9 +192,9 @@ BAD_STREAMS = {
 
 
 @pytest.mark.parametrize("what", sorted(BAD_STREAMS))
-def test_bad_streams_exit_2_without_output(run_cli, tmp_path, what):
+def test_bad_streams_exit_2_without_output(tmp_path, what):
     out = tmp_path / "x.mp4"
-    res = run_cli("render", "-o", str(out), *SMALL, input=BAD_STREAMS[what])
+    res = main_cli("render", "-o", str(out), *SMALL, input=BAD_STREAMS[what])
     assert res.returncode == 2, res.stderr
     assert res.stderr.decode().count("\n") == 1 and res.stderr.startswith(b"mocapctl: error: ")
     assert not out.exists() and leftovers(tmp_path) == []
@@ -203,8 +204,8 @@ def test_bad_streams_exit_2_without_output(run_cli, tmp_path, what):
     ("missing-dir/x.mp4", "does not exist"),
     ("x.avi", "cannot render to '.avi'"),
 ])
-def test_bad_output_paths_exit_2(run_cli, tmp_path, swing, output, message):
-    res = run_cli("render", "-o", str(tmp_path / output), *SMALL, input=swing)
+def test_bad_output_paths_exit_2(tmp_path, swing, output, message):
+    res = main_cli("render", "-o", str(tmp_path / output), *SMALL, input=swing)
     assert res.returncode == 2
     assert message in res.stderr.decode()
     assert sorted(os.listdir(tmp_path)) == ([] if "/" not in output else [])
@@ -409,13 +410,13 @@ def test_ctrl_c_leaves_no_half_written_video(tmp_path):
     assert not out.exists() and leftovers(tmp_path) == []
 
 
-def test_input_files_that_cannot_be_rendered(run_cli, tmp_path):
+def test_input_files_that_cannot_be_rendered(tmp_path):
     odd = tmp_path / "take.xyz"
     odd.write_text("1 2 3\n")
-    res = run_cli("render", str(odd), "-o", str(tmp_path / "x.png"))
+    res = main_cli("render", str(odd), "-o", str(tmp_path / "x.png"))
     assert res.returncode == 2 and b"cannot tell the format" in res.stderr
     assert res.stderr.count(b"\n") == 1 and res.stderr.startswith(b"mocapctl: error: ")
-    res = run_cli("render", str(tmp_path / "missing.bvh"), "-o", str(tmp_path / "x.png"))
+    res = main_cli("render", str(tmp_path / "missing.bvh"), "-o", str(tmp_path / "x.png"))
     assert res.returncode == 2 and b"missing.bvh: no such file" in res.stderr
     assert res.stderr.count(b"\n") == 1 and res.stderr.startswith(b"mocapctl: error: ")
     assert sorted(os.listdir(tmp_path)) == ["take.xyz"]
@@ -478,8 +479,8 @@ def test_an_asf_with_its_amc_renders_like_the_same_take_as_a_stream(runner, tmp_
     assert (tmp_path / "asf.png").read_bytes() == (tmp_path / "stream.png").read_bytes()
 
 
-def test_an_amc_that_is_not_there_is_an_error(run_cli, tmp_path, leg):
-    res = run_cli("render", leg.replace("take.amc", "other.amc"), "-o", str(tmp_path / "x.png"))
+def test_an_amc_that_is_not_there_is_an_error(tmp_path, leg):
+    res = main_cli("render", leg.replace("take.amc", "other.amc"), "-o", str(tmp_path / "x.png"))
     assert res.returncode == 2 and res.stderr.count(b"\n") == 1 and b"other.amc: no such file" in res.stderr
     assert not (tmp_path / "x.png").exists()
 
@@ -573,12 +574,12 @@ def test_hierarchy_from_an_asf_gives_markers_its_bones(runner, tmp_path, leg):
     assert np.abs(boned - bare).sum() > 0
 
 
-def test_a_hierarchy_that_is_missing_or_has_no_skeleton_is_refused(run_cli, tmp_path):
+def test_a_hierarchy_that_is_missing_or_has_no_skeleton_is_refused(tmp_path):
     (tmp_path / "take.trc").write_text(marker_file_text("trc", marker_rows()))
-    res = run_cli("render", str(tmp_path / "take.trc"), "--hierarchy", str(tmp_path / "take.trc"),
+    res = main_cli("render", str(tmp_path / "take.trc"), "--hierarchy", str(tmp_path / "take.trc"),
                   "-o", str(tmp_path / "x.png"))
     assert res.returncode == 2 and b"must have a skeleton" in res.stderr and res.stderr.count(b"\n") == 1
-    res = run_cli("render", str(tmp_path / "take.trc"), "--hierarchy", str(tmp_path / "missing.asf"),
+    res = main_cli("render", str(tmp_path / "take.trc"), "--hierarchy", str(tmp_path / "missing.asf"),
                   "-o", str(tmp_path / "x.png"))
     assert res.returncode == 2 and b"missing.asf: no such file" in res.stderr and res.stderr.count(b"\n") == 1
     assert not (tmp_path / "x.png").exists()

@@ -44,8 +44,8 @@ def test_info_reports_a_cut_stream_with_the_frames_that_arrived(whole, cut, fram
     assert r.stderr.decode().endswith(f"stream truncated after {frames} frames ({detail})\n")
 
 
-def test_fk_passes_on_what_arrived_then_reports_the_cut(run_cli, whole):
-    r = run_cli("fk", input=cut_mid_line(whole, 4))
+def test_fk_passes_on_what_arrived_then_reports_the_cut(whole):
+    r = main_cli("fk", input=cut_mid_line(whole, 4))
     assert r.returncode == 1
     lines = r.stdout.splitlines()
     assert [orjson.loads(x)["type"] for x in lines] == ["header"] + ["frame"] * 4  # and no end record
