@@ -18,7 +18,7 @@ from formats import bvh, trc
 from formats._text import frame_time
 from hal.kinematics import forward
 from mocapctl.raster import takes
-from tests.support.cli import main_cli
+from tests.support.cli import main_cli, main_pipe
 from tests.support.paths import DATA, corpus_files
 
 C3DS = [p.name for p in corpus_files("*.c3d")]
@@ -45,10 +45,10 @@ def test_every_corpus_c3d_declares_z_up_and_renders_upright(corpus, name):
 
 
 @pytest.mark.parametrize("name", C3DS)
-def test_normalise_up_z_on_a_c3d_stream_changes_nothing(corpus, shell, name):
+def test_normalise_up_z_on_a_c3d_stream_changes_nothing(corpus, name):
     path = corpus / name
-    plain = shell(f"mocapctl capture --device c3d:{path}")
-    turned = shell(f"mocapctl capture --device c3d:{path} | mocapctl normalise --up z")
+    plain = main_pipe(f"capture --device c3d:{path}")
+    turned = main_pipe(f"capture --device c3d:{path}", "normalise --up z")
     assert plain.returncode == turned.returncode == 0, turned.stderr
     a = [json.loads(x) for x in plain.stdout.splitlines()]
     b = [json.loads(x) for x in turned.stdout.splitlines()]

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from mocapctl.cli import cli
-from tests.support.cli import main_cli
+from tests.support.cli import main_cli, main_pipe
 from tests.support.streams import marker_stream_bytes, motion_stream_bytes, swing_motion
 
 SMALL = ["--size", "64x36", "-q"]
@@ -422,12 +422,12 @@ def test_input_files_that_cannot_be_rendered(tmp_path):
     assert sorted(os.listdir(tmp_path)) == ["take.xyz"]
 
 
-def test_a_z_up_stream_is_turned_y_up_before_drawing(shell, tmp_path):
+def test_a_z_up_stream_is_turned_y_up_before_drawing(tmp_path):
     """normalise --up z writes the header key 'up'; render honours it, so the figure
     stands exactly as before (a signed axis permutation is exact in floating point)."""
-    src = "mocapctl capture --device 'synth:walk?frames=5' | mocapctl fk"
-    for name, extra in (("y.png", ""), ("z.png", " | mocapctl normalise --up z")):
-        res = shell(f"{src}{extra} | mocapctl render -o {tmp_path / name} --frame 3 --size 96x54 -q")
+    src = ("capture --device 'synth:walk?frames=5'", "fk")
+    for name, extra in (("y.png", ()), ("z.png", ("normalise --up z",))):
+        res = main_pipe(*src, *extra, f"render -o {tmp_path / name} --frame 3 --size 96x54 -q")
         assert res.returncode == 0, res.stderr
     import imageio.v3 as iio
 

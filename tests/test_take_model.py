@@ -26,7 +26,7 @@ import formats
 from formats.model import MarkerTake
 from formats.stream import StreamReader
 from mocapctl.cli import cli
-from tests.support.cli import main_cli
+from tests.support.cli import main_cli, main_pipe
 from tests.support.paths import DATA
 from tests.support.samples import AMC, ASF
 from tests.support.streams import marker_header, read_back, stream_bytes
@@ -81,9 +81,9 @@ def unseen_written_once(out: bytes) -> int:
 
 @pytest.mark.parametrize("command", ["smooth", "gapfill", "resample", "normalise"])
 def test_capture_of_an_occluded_c3d_into_a_filter_writes_each_unseen_marker_as_one_null(
-        shell, tmp_path, command):
+        tmp_path, command):
     path = write_take(tmp_path / "take.c3d")
-    res = shell(f"mocapctl capture --device 'c3d:{path}' | mocapctl {command} {' '.join(FILTERS[command])}")
+    res = main_pipe(f"capture --device 'c3d:{path}'", f"{command} {' '.join(FILTERS[command])}")
     assert res.returncode == 0, res.stderr.decode()
     unseen = unseen_written_once(res.stdout)
     _, frames, _, pos, _ = read_back(res.stdout)
@@ -108,11 +108,11 @@ def test_an_optical_stream_with_unseen_markers_keeps_them_one_null(runner, comma
 
 
 @pytest.mark.parametrize("command", ["smooth", "gapfill", "resample", "normalise"])
-def test_the_corpus_c3d_with_occlusions_through_a_filter(shell, corpus, command):
+def test_the_corpus_c3d_with_occlusions_through_a_filter(corpus, command):
     path = corpus / "opensim_test_walking.c3d"
     args = {"smooth": "--cutoff 6", "gapfill": "--max-gap 10", "resample": "--fps 100",
             "normalise": "--up y --units m"}[command]
-    res = shell(f"mocapctl capture --device 'c3d:{path}' | mocapctl {command} {args}")
+    res = main_pipe(f"capture --device 'c3d:{path}'", f"{command} {args}")
     assert res.returncode == 0, res.stderr.decode()
     assert unseen_written_once(res.stdout) > 1000  # markers unseen for long stretches
 
@@ -227,11 +227,11 @@ def test_the_commands_of_the_issue_as_typed(shell, tmp_path):
     ("trim --end 100", "ezc3d_FP_Type3.c3d"),
     ("normalise --up z", "opensim_dataWithEformat.trc"),
 ])
-def test_a_corpus_file_given_to_a_filter_is_what_capture_would_pipe_in(shell, corpus, command, file):
+def test_a_corpus_file_given_to_a_filter_is_what_capture_would_pipe_in(corpus, command, file):
     path = corpus / file
-    direct = shell(f"mocapctl {command} '{path}'")
+    direct = main_pipe(f"{command} '{path}'")
     assert direct.returncode == 0, direct.stderr.decode()
-    piped = shell(f"mocapctl capture --device '{path.suffix[1:]}:{path}' | mocapctl {command}")
+    piped = main_pipe(f"capture --device '{path.suffix[1:]}:{path}'", command)
     assert piped.returncode == 0 and direct.stdout == piped.stdout
     unseen_written_once(direct.stdout)
 

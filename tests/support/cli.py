@@ -3,7 +3,7 @@
 ``main_cli`` runs ``mocapctl.cli.main`` in this process. A subprocess costs an
 interpreter start and the numpy/numba imports (seconds on a loaded machine);
 ``main`` in-process runs the same error handling, exit codes and one-line
-messages in milliseconds. Tests that need real signals or real pipes start
+messages in milliseconds (``main_pipe``: a pipeline of them). Tests that need real signals or real pipes start
 real processes (``run_mocapctl``, ``run_shell``; tests/test_signals.py), which
 import this checkout first.
 """
@@ -96,6 +96,20 @@ def main_cli(*args: str, input: bytes = b"") -> Result:
         for s, h in handlers.items():
             signal.signal(s, h)
     return Result(code, stdout.buffer.getvalue(), stderr.buffer.getvalue())
+
+
+def main_pipe(*commands: str, input: bytes = b"") -> Result:
+    """``mocapctl A | mocapctl B | ...`` in this process: each of ``commands`` (the words after
+    ``mocapctl``, split as a shell splits them) runs through :func:`main_cli`, its stdout the
+    next one's stdin. As ``bash -o pipefail`` reports a pipeline: the status is the last
+    non-zero one (0 when all succeed), stderr is all of theirs, stdout the last one's."""
+    import shlex
+
+    code, out, err = 0, input, b""
+    for command in commands:
+        done = main_cli(*shlex.split(command), input=out)
+        code, out, err = done.returncode or code, done.stdout, err + done.stderr
+    return Result(code, out, err)
 
 
 class Started:
