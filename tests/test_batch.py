@@ -328,6 +328,7 @@ def test_a_failed_take_is_its_exit_code_and_the_edge_s_one_line(tmp_path):
     assert not os.path.exists(tmp_path / "bad.trc")
 
 
+@pytest.mark.slow
 def test_ctrl_c_starts_nothing_new_lets_running_takes_finish_and_the_manifest_resumes(tmp_path):
     """SIGINT to the whole process group, as a terminal's Ctrl-C sends it (workers included)."""
     n = 40

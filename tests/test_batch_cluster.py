@@ -63,6 +63,7 @@ def local_engine():
         yield engine
 
 
+@pytest.mark.xdist_group("local_cluster")  # one worker: they share local_engine, one Dask cluster
 def test_the_local_cluster_speaks_tls_and_a_client_without_its_certificate_cannot_run_code(local_engine):
     from distributed.security import Security
 
@@ -81,6 +82,7 @@ def test_the_local_cluster_speaks_tls_and_a_client_without_its_certificate_canno
     assert ours.startswith("tls://127.0.0.1:")
 
 
+@pytest.mark.xdist_group("local_cluster")  # one worker: they share local_engine, one Dask cluster
 def test_the_local_clusters_http_ports_serve_no_logs_or_call_stacks_without_dashboard(local_engine):
     # plain HTTP on 127.0.0.1, no certificate asked: any local user read the scheduler's logs and
     # the live call stacks of the running takes (/info/...), past the TLS of the cluster itself
@@ -101,6 +103,7 @@ def test_the_local_clusters_http_ports_serve_no_logs_or_call_stacks_without_dash
             assert e.value.code == 404, (port, path)
 
 
+@pytest.mark.xdist_group("local_cluster")  # one worker: they share local_engine, one Dask cluster
 def test_a_take_over_its_time_limit_has_its_worker_restarted_and_the_cluster_goes_on(local_engine):
     before = local_engine.submit(os.getpid).result(timeout=30)  # the one worker's process
     stuck = local_engine.submit(time.sleep, 3600)
@@ -179,6 +182,7 @@ def test_take_timeout_is_a_finite_number_of_seconds_or_usage_exit_2(tmp_path):
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.slow
 def test_a_take_that_hangs_in_a_worker_fails_after_take_timeout_and_the_rest_run(tmp_path):
     src = tmp_path / "in"
     bvh_takes(src, ["a.bvh", "c.bvh", "d.bvh", "e.bvh"], frames=40)  # a: the first take, in the batch process
@@ -313,6 +317,7 @@ def test_the_local_cluster_works_in_a_folder_of_its_own_not_a_shared_dask_scratc
     assert list(shared.iterdir()) == [] and [p.name for p in tmp.iterdir()] == ["dask-scratch-space"]
 
 
+@pytest.mark.slow
 def test_a_scheduler_address_where_something_listens_and_never_answers_fails_in_bounded_time(tmp_path):
     # it passed the plain connect, then Dask's Client waited on it forever (its timeout did not hold)
     import threading

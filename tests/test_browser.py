@@ -65,6 +65,7 @@ def png_pixels(png: bytes) -> np.ndarray:
     return iio.imread(io.BytesIO(png), extension=".png")
 
 
+@pytest.mark.xdist_group("browser")  # one worker: they share one Chromium (browser)
 def test_a_live_page_runs_in_real_time_and_answers_javascript(browser, site):
     browser.goto(site)
     assert browser.evaluate("document.title") == "probe"
@@ -75,6 +76,7 @@ def test_a_live_page_runs_in_real_time_and_answers_javascript(browser, site):
     assert browser.wait_for("window.fetched", timeout=10) == "served"
 
 
+@pytest.mark.xdist_group("browser")  # one worker: they share one Chromium (browser)
 def test_evaluate_awaits_promises_and_raises_the_page_s_exceptions(browser, site):
     browser.goto(site)
     assert browser.evaluate("new Promise(r => setTimeout(() => r(6 * 7), 50))") == 42
@@ -83,12 +85,14 @@ def test_evaluate_awaits_promises_and_raises_the_page_s_exceptions(browser, site
         browser.evaluate("(() => { throw new Error('nope'); })()")
 
 
+@pytest.mark.xdist_group("browser")  # one worker: they share one Chromium (browser)
 def test_a_wait_is_bounded(browser, site):
     browser.goto(site)
     with pytest.raises(BrowserError, match="after 0.3 s"):
         browser.wait_for("false", timeout=0.3)
 
 
+@pytest.mark.xdist_group("browser")  # one worker: they share one Chromium (browser)
 def test_the_screenshot_shows_what_the_page_drew(browser, site):
     browser.goto(site)
     pixels = png_pixels(browser.screenshot())
@@ -97,6 +101,7 @@ def test_the_screenshot_shows_what_the_page_drew(browser, site):
     assert tuple(pixels[400, 600, :3]) == (255, 255, 255)  # the white page beside it
 
 
+@pytest.mark.xdist_group("browser")  # one worker: they share one Chromium (browser)
 def test_the_page_s_uncaught_errors_and_console_are_kept(browser, site):
     browser.goto(site)
     browser.evaluate("console.log('hello', 3); setTimeout(() => { throw new Error('late'); }, 0); 1")

@@ -75,6 +75,7 @@ def test_bvh_and_asf_declare_y_up_trc_aoa_csv_do_not(tmp_path):
     assert formats.open(DATA / "walk.aoa").read_header().up is None
 
 
+@pytest.mark.slow
 def test_render_guesses_the_up_axis_of_a_take_that_does_not_say_and_up_overrules_it(run_cli, tmp_path):
     take = formats.open(DATA / "walk.aoa").read()
     take.positions = take.positions[:, :, [0, 2, 1]] * [1, -1, 1]  # the same figure, Z up

@@ -111,7 +111,8 @@ def _shortened(path: str, keep: float, out) -> str:
     return str(out)
 
 
-@pytest.mark.parametrize("source", ["stroll", "walk.bvh", "opensim_test_walking.c3d", "cmu_01.asf"])
+@pytest.mark.parametrize("source", ["stroll", "walk.bvh", "opensim_test_walking.c3d",
+                                    pytest.param("cmu_01.asf", marks=pytest.mark.slow)])
 def test_the_default_camera_fills_half_the_picture_s_height_with_a_figure_that_travels(
         source, corpus, tmp_path):
     """Measured on the frames render draws at 1280x720 (5 per second): the rows

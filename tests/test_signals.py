@@ -393,6 +393,7 @@ def test_sighup_ends_a_capture_into_a_file_like_sigterm(tmp_path):
     assert leftovers(tmp_path) == []
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGQUIT, signal.SIGUSR1, signal.SIGUSR2, signal.SIGALRM])
 def test_other_signals_leave_no_temporary_behind_fk_or_render(tmp_path, long_take, sig):
     fk_out, video = tmp_path / "fk.ndjson", tmp_path / "walk.mp4"

@@ -202,6 +202,7 @@ def test_fk_of_a_bvh_file_is_the_forward_kinematics_of_its_channels(runner):
     np.testing.assert_allclose(pos, forward(motion.skeleton, motion.channels), rtol=1e-9, atol=1e-9)
 
 
+@pytest.mark.slow
 def test_the_commands_of_the_issue_as_typed(shell, tmp_path):
     """``mocapctl smooth --cutoff 6 take.trc``, ``mocapctl fk walk.bvh``, ``mocapctl
     resample --fps 30 take.c3d``: real processes, each the same as capture piped in."""

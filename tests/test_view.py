@@ -84,6 +84,7 @@ def walk_server():
         yield port_of(run.line), run
 
 
+@pytest.mark.xdist_group("view_server")  # one worker: they share walk_server, one view process
 @pytest.mark.parametrize("path", ["/etc/passwd", "/../../etc/passwd", "/%2e%2e/%2e%2e/etc/passwd",
                                   "/%2E%2E%2F%2E%2E%2Fetc%2Fpasswd", "/..%2f..%2fetc/passwd",
                                   "//etc/passwd", "/view.js/../../etc/passwd", "/index.html",
@@ -95,6 +96,7 @@ def test_every_other_path_is_404(walk_server, path):
     assert b"root:" not in body
 
 
+@pytest.mark.xdist_group("view_server")  # one worker: they share walk_server, one view process
 def test_the_page_and_its_module_are_served_from_the_package(walk_server):
     port, _ = walk_server
     status, html = get(port, "/")
@@ -106,12 +108,14 @@ def test_the_page_and_its_module_are_served_from_the_package(walk_server):
     assert b"https://" not in js
 
 
+@pytest.mark.xdist_group("view_server")  # one worker: they share walk_server, one view process
 def test_a_request_for_another_host_name_is_refused(walk_server):
     port, _ = walk_server  # DNS rebinding: a page of evil.example resolved to 127.0.0.1
     status, _ = get(port, "/", {"Host": f"evil.example:{port}"})
     assert status == 421
 
 
+@pytest.mark.xdist_group("view_server")  # one worker: they share walk_server, one view process
 def test_the_stream_refuses_another_site_s_page_and_serves_the_viewer_s(walk_server):
     from websockets.exceptions import InvalidStatus
     from websockets.sync.client import connect
@@ -148,6 +152,7 @@ def listening_addresses(port: int) -> set[str]:
     return out
 
 
+@pytest.mark.xdist_group("view_server")  # one worker: they share walk_server, one view process
 def test_it_listens_on_loopback_only(walk_server):
     if not os.path.exists("/proc/net/tcp"):
         pytest.skip("needs Linux's /proc/net/tcp")
@@ -408,6 +413,7 @@ def test_a_file_plays_in_the_browser_with_render_s_colours():
         Path(target).write_bytes(png)
 
 
+@pytest.mark.slow
 def test_a_live_capture_arrives_in_the_browser_with_latency_and_drops():
     """capture --realtime | fk | view -: frames arrive live; Ctrl-C stops the pipeline, view exits 130."""
     require_chromium()
@@ -453,6 +459,7 @@ def sides_named(header: dict) -> bool:
     return LEFT in header["sides"] and RIGHT in header["sides"]
 
 
+@pytest.mark.slow
 def test_a_page_that_does_not_read_never_stalls_the_source():
     """A client that opens the stream and never reads: the input is still read to its end
     (20000 frames, some 5.5 MB of positions, far more than the sockets' buffers hold)."""

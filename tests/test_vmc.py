@@ -269,6 +269,7 @@ def _sent_take(take, units: str):
     return unity.vmc_frames(datagrams), take.frame_rate
 
 
+@pytest.mark.slow
 def test_vmc_out_of_a_walk_faces_where_it_walks_and_lands_on_mocapctl_fk(corpus, tmp_path):
     path = corpus / PYMO_WALK
     frames, rate = _sent(path, "in")
