@@ -163,12 +163,13 @@ def test_a_take_that_hangs_in_the_batch_process_fails_after_take_timeout_and_the
     hang = _hanging_input(src, "a.bvh")
     out = tmp_path / "out"
     start = time.monotonic()
+    # 10 s: b, the first take to run through, imports (1.2 s at load 3; 2 s was too short beside another test)
     r = run_mocapctl("batch", "convert", str(hang), str(src / "b.bvh"), "-o", str(out / "{stem}.trc"),
-                     *FROM_UNITS, "--jobs", "1", "--take-timeout", "2", timeout=60)
+                     *FROM_UNITS, "--jobs", "1", "--take-timeout", "10", timeout=60)
     assert time.monotonic() - start < 30
     assert r.returncode == 1, r.stderr
     records = _records(out)
-    assert records["a.trc"]["status"] == "failed" and "longer than 2 s (--take-timeout)" in records["a.trc"]["error"]
+    assert records["a.trc"]["status"] == "failed" and "longer than 10 s (--take-timeout)" in records["a.trc"]["error"]
     assert records["b.trc"]["status"] == "done" and (out / "b.trc").exists()
     assert b"Traceback" not in r.stderr and temporaries(out) == []
 
