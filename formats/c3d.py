@@ -103,6 +103,13 @@ def scan(source, name: str | None = None):
     return _scanned(info, source_name(source, name), start, total, frame_bytes, votes)
 
 
+def declared_frames(source, name: str | None = None) -> int:
+    """The frame count of the C3D file ``source`` (a path) its header and parameters give
+    (the layout checked), its frames not read: what a reader sizes its one pass with."""
+    with open(source, "rb") as fp:
+        return _opened(fp, source_name(source, name))[1][1]
+
+
 def _opened(fp, path: str) -> tuple:
     """``(info, (start, frames, frame_bytes))`` of the C3D file ``fp``: its header and
     parameters (the first block, then what the library reads), the layout checked."""
@@ -596,6 +603,9 @@ class C3d(Format):
 
     def scans(self) -> bool:
         return self._scan is None and not self.partial
+
+    def declared_frames(self) -> int | None:
+        return None if self.partial else declared_frames(self.source, self.name)
 
     write = staticmethod(write)
     Writer = Writer

@@ -19,6 +19,9 @@ instance reads (or writes) one file: ``Format(source, name=None, **options)``,
 * ``one_pass(size)``: the chunks in one read, the first pass made on the way (its findings
   settled on each chunk, ``Scan.settle``, and kept once the last has come); default
   :meth:`chunks`; ``scans()`` whether :meth:`chunks` would make a pass first;
+  ``declared_frames()`` the frame count the file's header declares, read without that pass
+  (TRC's NumFrames, a C3D's header; None: it declares none, as a CSV), for a reader that
+  must size something before its one pass (render's survey);
 * ``companion_files(read=True)``: the other files reading takes (an ASF's AMC, a glTF's
   buffers; ``read``: the take may be read, and kept, to learn them); default none;
 * ``write(take, target, precision=None)``: the take written whole (None: the format is
@@ -84,6 +87,12 @@ class Format:
     def scans(self) -> bool:
         """Whether :meth:`chunks` makes a first pass (not made yet) before its first chunk."""
         return False
+
+    def declared_frames(self) -> int | None:
+        """The frame count the header of a format with a first pass declares, read without
+        that pass (the header only); None: it declares none, or the format has no such pass
+        (the default: its :meth:`header` is read without one)."""
+        return None
 
     def learnt(self):
         """The first pass, if it was made (by :meth:`scanned` or :meth:`one_pass`); else None."""

@@ -366,6 +366,12 @@ class File:
         once with ``first_pass=False``."""
         return self.format.scans()
 
+    def declared_frames(self) -> int | None:
+        """The frame count the file's header declares, read without the first pass
+        (:meth:`scans`): TRC's NumFrames, a C3D header's count; None when it declares none (a
+        CSV). The pass may find another (:meth:`frame_count` is the rows there are)."""
+        return self.format.declared_frames()
+
     def learnt(self):
         """The first pass (``formats._source.Scan``) if it was made, by :meth:`scanned` or on
         the way by :meth:`chunks` ``first_pass=False`` read to its last chunk; else None."""

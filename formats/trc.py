@@ -657,13 +657,25 @@ def _block_table(block: bytes, line: int, head: _Head, path: str, tab: bool) -> 
     return _table(block, 0, line, head.columns, path, tab)
 
 
-def _data(fp, path: str):
+def declared_frames(source, name: str | None = None) -> int | None:
+    """The frame count the header of the TRC file ``source`` (a path) declares (NumFrames,
+    None when it is blank), its five header lines read (:data:`HEADER_BLOCK` bytes at a time),
+    not its rows: what a reader sizes its one pass with before the pass counts them."""
+    with open(source, "rb") as fp:
+        return _data(fp, source_name(source, name), HEADER_BLOCK)[0].declared_frames
+
+
+HEADER_BLOCK = 1 << 12  # bytes read at a time for the header alone (a page)
+
+
+def _data(fp, path: str, block: int | None = None):
     """``(head, blocks)`` of the TRC file ``fp`` (at its start): its header, and its data
     rows as ``(bytes of whole lines, the file line of the first)``, newlines normalised,
-    the blank lines before the first row left out (as ``read`` skips them)."""
+    the blank lines before the first row left out (as ``read`` skips them); ``block``: bytes
+    read at a time (``formats._source.line_blocks``)."""
     from formats._source import line_blocks
 
-    parts = line_blocks(fp, crlf=True)
+    parts = line_blocks(fp, crlf=True, block=block)
     prefix = b""
     for block in parts:
         prefix += block
@@ -719,6 +731,9 @@ class Trc(Format):
 
     def scans(self) -> bool:
         return self._scan is None
+
+    def declared_frames(self) -> int | None:
+        return declared_frames(self.source, self.name)
 
     write = staticmethod(write)
     Writer = Writer

@@ -205,3 +205,24 @@ def test_inverse_kinematics_in_two_reads_writes_what_the_whole_take_gives(takes,
     b = convert(takes[fmt], str(whole), Options(hierarchy=takes["bvh"], from_units="in", partial=True))
     assert once.read_bytes() == whole.read_bytes()
     assert a.notes == b.notes
+
+
+@pytest.mark.parametrize("fmt", ["c3d", "trc", "csv", "uneven.trc", "below.c3d"])
+def test_declared_frames_is_the_count_the_header_says_its_rows_not_read(takes, monkeypatch, fmt):
+    f = formats.open(takes[fmt])
+    with counting(monkeypatch, takes[fmt]) as tally:
+        declared = f.declared_frames()
+    assert f.scans() and tally.read(takes[fmt]) <= 4096, "more than the header was read"
+    assert declared == (None if fmt == "csv" else f.frame_count())  # a CSV declares no count
+
+
+def test_declared_frames_of_a_trc_is_its_numframes_whatever_its_rows(tmp_path):
+    path = tmp_path / "wrong.trc"
+    formats.open(path, writing=True).write(MarkerTake(np.zeros((5, 1, 3)) + 1.0, 50.0, names=["a"], units="mm"))
+    lines = path.read_bytes().split(b"\n")
+    fields = lines[2].split(b"\t")
+    fields[2] = b"7"  # NumFrames
+    lines[2] = b"\t".join(fields)
+    path.write_bytes(b"\n".join(lines))
+    f = formats.open(path)
+    assert f.declared_frames() == 7 and f.frame_count() == 5
