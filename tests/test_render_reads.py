@@ -1,5 +1,6 @@
-"""What render reads: a file in at most two passes (the survey and the drawing, plus a
-C3D, TRC or CSV reader's own first pass), as arrays from ``File.chunks`` (no frame records
+"""What render reads: a file in two passes (the survey, which makes a C3D or TRC reader's
+own first pass on its way, and the drawing; a CSV, which declares no frame count to size
+the survey with, in three), as arrays from ``File.chunks`` (no frame records
 between the reader and the drawing), and what it is asked with left as it was given."""
 
 from __future__ import annotations
@@ -26,28 +27,50 @@ def _bytes_read() -> int:
 
 @pytest.fixture
 def long_walk(tmp_path):
-    """data/walk.aoa's frames over and over: an AOA and a TRC of 3600 frames (a few MB),
-    neither saying its up axis."""
+    """data/walk.aoa's frames over and over: an AOA, a TRC, a CSV and a C3D of 3600 frames
+    (a few MB), none saying its up axis, and a C3D that says it (its markers vote for it)."""
     walk = formats.open(DATA / "walk.aoa").read()
     times = 3600 // walk.frame_count + 1
     take = dataclasses.replace(walk, positions=np.concatenate([walk.positions] * times)[:3600], units="cm")
     paths = {}
-    for ext in ("aoa", "trc"):
+    for ext in ("aoa", "trc", "csv", "c3d"):
         paths[ext] = str(tmp_path / f"long.{ext}")
         formats.open(paths[ext], writing=True).write(take)
+    paths["c3d, up declared"] = str(tmp_path / "long-up.c3d")
+    formats.open(paths["c3d, up declared"], writing=True).write(dataclasses.replace(take, up="y", forward="z"))
     return paths
 
 
 @pytest.mark.skipif(not os.path.exists(PROC_IO), reason="counts reads through /proc/self/io (Linux)")
-@pytest.mark.parametrize("ext, passes", [("aoa", 2), ("trc", 3)])  # a TRC: its reader's scan first
-def test_render_reads_a_file_in_two_passes_the_survey_and_the_drawing(long_walk, tmp_path, ext, passes):
-    path = long_walk[ext]
+@pytest.mark.parametrize("kind, passes", [("aoa", 2), ("trc", 2), ("c3d", 2), ("c3d, up declared", 2),
+                                          ("csv", 3)])  # a CSV: no count to size the survey with
+def test_render_reads_a_file_in_two_passes_the_survey_and_the_drawing(long_walk, tmp_path, kind, passes):
+    path = long_walk[kind]
+    if kind == "c3d, up declared":
+        assert formats.open(path).read_header().up == "y"
     opts = job.Options(width=64, height=36, note=lambda line: None)
     job.render(path, str(tmp_path / "warm.png"), opts)  # imports and compiled kernels loaded
     before = _bytes_read()
     job.render(path, str(tmp_path / "still.png"), opts)
     ratio = (_bytes_read() - before) / os.path.getsize(path)
     assert passes <= ratio < passes + 0.15, ratio  # the up axis guessed in the survey's pass, not one more
+
+
+@pytest.mark.skipif(not os.path.exists(PROC_IO), reason="counts reads through /proc/self/io (Linux)")
+def test_a_trc_whose_numframes_is_wrong_is_surveyed_again_and_drawn_as_one_that_is_right(long_walk, tmp_path):
+    path = tmp_path / "wrong.trc"
+    lines = open(long_walk["trc"], "rb").read().split(b"\n")
+    fields = lines[2].split(b"\t")
+    fields[2] = b"3000"  # NumFrames, of 3600 rows: the survey sized with it samples other frames
+    lines[2] = b"\t".join(fields)
+    path.write_bytes(b"\n".join(lines))
+    opts = job.Options(width=64, height=36, note=lambda line: None)
+    job.render(long_walk["trc"], str(tmp_path / "right.png"), opts)
+    before = _bytes_read()
+    job.render(str(path), str(tmp_path / "wrong.png"), opts)
+    ratio = (_bytes_read() - before) / os.path.getsize(path)
+    assert 3 <= ratio < 3.15, ratio
+    assert (tmp_path / "wrong.png").read_bytes() == (tmp_path / "right.png").read_bytes()
 
 
 @pytest.mark.parametrize("file", ["walk.bvh", "walk.aoa"])

@@ -13,8 +13,11 @@ file read whole anyway (ASF/AMC, a file read with ``partial=yes``) is surveyed
 from memory; one read a chunk at a time (BVH, C3D, TRC, AOA, CSV) in a first
 pass over its chunks, which also guesses the up axis when the file does not say
 it, so a take of any length is drawn in flat memory from two passes over the
-file (the survey and the drawing; a TRC, CSV or C3D's own first pass,
-``File.scanned()``, before them). ``head`` holds the first frames (all of a file
+file (the survey and the drawing). A TRC, CSV or C3D reader's own first pass is
+made on the survey's way (``File.chunks(n, first_pass=False)``), the survey sized
+by the count the header declares (``File.declared_frames()``); where the pass
+counts another, or none is declared (a CSV), the survey is made again: three
+passes. ``head`` holds the first frames (all of a file
 read whole, the first second of the others).
 
 There is one way in, :func:`from_file`: a file's take comes as arrays,
@@ -75,29 +78,43 @@ def from_file(f, hierarchy=None, up: str | None = None, note=None) -> PointFrame
         return from_reader(reader, hierarchy, max(1, int(round(reader.header.frame_rate))), up, note)
     from formats import registry
 
-    parts = f.chunks(registry.READER_CHUNK)
+    once = f.scans()  # a first pass still due (C3D, TRC, CSV): made on the survey's way
+    parts = f.chunks(registry.READER_CHUNK, first_pass=not once)
     first = next(parts)
     if f.format.kept is not None:  # read whole anyway (ASF/AMC, partial=yes): surveyed from memory
         parts.close()
         return from_take(f.read(), f.name, f.source, hierarchy, up, note)
-    return _surveyed(f, first, parts, hierarchy, up, note)
+    return _surveyed(f, first, parts, hierarchy, up, note, once)
 
 
-def _surveyed(f, first, parts, hierarchy, up, note) -> PointFrames:
+def _surveyed(f, first, parts, hierarchy, up, note, once: bool) -> PointFrames:
     """A file read a chunk at a time (``first``, then the rest of ``parts``), in two passes:
     the survey (and the up axis, when neither ``up`` nor the file says it), then the frames
-    as they are drawn."""
+    as they are drawn. ``once``: ``parts`` make the format's first pass on the way
+    (``File.chunks(first_pass=False)``), their survey sized by the count the header declares
+    (``File.declared_frames``); when the pass finds another count, or the header declares
+    none (a CSV), the survey is made again in a pass of its own (three passes: the rare case)."""
     from formats import registry
 
-    h = first.header(f.source).replace(frame_count=f.frame_count())
-    check_drawable(h, hierarchy, f.name)
-    survey = Survey(h.frame_count, f.name)
-    guess = UpGuess(h.names, HIGH_WORDS, LOW_WORDS) if up is None and h.up is None else None
+    h = first.header(f.source)
+    sized = f.declared_frames() if once else f.frame_count()
+    survey = Survey(sized, f.name) if sized is not None else None
+    guess = UpGuess(h.names, HIGH_WORDS, LOW_WORDS) \
+        if up is None and (once or h.up is None) and h.position_count else None
+    if not once:
+        check_drawable(h.replace(frame_count=sized), hierarchy, f.name)
     for c in _take_positions(itertools.chain((first,), parts), h, f.name):
-        survey.add(c)
+        if survey is not None:
+            survey.add(c)
         if guess is not None:
             guess.add(c)
-    if guess is not None:
+    if once:  # the pass made: the header the whole file gives (a C3D's up axis voted)
+        h = f.learnt().settle(first, first=True).header(f.source)
+        check_drawable(h, hierarchy, f.name)
+    h = h.replace(frame_count=f.frame_count())
+    if survey is None or survey.frames != h.frame_count:  # sized with another count: made again
+        survey = Survey.of(_take_positions(f.chunks(registry.READER_CHUNK), h, f.name), h.frame_count, f.name)
+    if up is None and h.up is None:
         up = _noted(guess, f.name, note)
     drawn = _take_positions(f.chunks(registry.READER_CHUNK), h, f.name)
     return _made(h, f.name, drawn, hierarchy, max(1, int(round(h.frame_rate))), up, note, survey)
