@@ -109,6 +109,9 @@ ROWS = (  # (what mocapctl is asked, the files it reads)
     (("info", "subject.asf?motion=take.amc"), ("subject.asf", "take.amc")),
     (("info", "take.gltf"), ("take.gltf",)),
     (("render", "walk.aoa", "-o", "out.png", "--size", "64x36"), ("walk.aoa",)),
+    (("render", "take.trc", "-o", "out.png", "--size", "64x36"), ("take.trc",)),
+    (("render", "take.csv", "-o", "out.png", "--size", "64x36"), ("take.csv",)),  # no count declared: 3
+    (("render", "take.c3d", "-o", "out.png", "--size", "64x36"), ("take.c3d",)),
 )
 
 
