@@ -120,7 +120,8 @@ def render(input, output, frame, size, fps, azimuth, elevation, distance, camera
 
     Memory stays flat however long the take: a stream is drawn as it comes,
     a BVH, C3D, TRC, AOA or CSV file is read a block at a time in two passes
-    (one to frame the camera, one to draw); ASF/AMC files are read whole.
+    (one to frame the camera, one to draw; a CSV in three: it does not say
+    its frame count); ASF/AMC files are read whole.
     """
     from mocapctl.raster import job
     from mocapctl.raster.renderer import Style
