@@ -29,7 +29,7 @@ from formats._text import AUTO, TimeColumn, figure_size, locate_bad_cell, printe
     uneven_note, writer_precision
 from formats.errors import FormatError
 from formats.model import MarkerTake
-from formats.reader import Format
+from formats.reader import ScannedFormat
 
 # What np.loadtxt reads as a number (nan: an unseen marker; inf is refused later).
 _EMPTY_CELL = re.compile(r"(^|,)[ ]*(?=,|$)", re.M)
@@ -360,7 +360,7 @@ class Writer(ChunkWriter):
         self.done += frames
 
 
-class Csv(Format):
+class Csv(ScannedFormat):
     """A positions CSV as ``formats.File`` reads it: ``read()`` (:func:`read`), ``first_pass()``
     (:func:`scan`: its rows counted and checked, the rate its time column shows),
     ``header()`` (that pass's), ``chunks(size)`` (:func:`read_chunks`, after it)."""
@@ -368,24 +368,9 @@ class Csv(Format):
     def read(self) -> MarkerTake:
         return read(self.source, self.name, **self.options)
 
-    def first_pass(self):
-        return scan(self.source, self.name, **self.options)
-
-    def header(self):
-        """The file's Header: its rate and frame count are those the rows say (the first pass)."""
-        return self.scanned().header()
-
-    def chunks(self, size: int):
-        return read_chunks(self.source, size, self.name, scanned=self.scanned(), **self.options)
-
-    def one_pass(self, size: int):
-        """The chunks in one read, :func:`scan`'s pass made on the way (:func:`read_once`)."""
-        if not self.scans():
-            return self.chunks(size)
-        return self._keeping(read_once(self.source, size, self.name, **self.options))
-
-    def scans(self) -> bool:
-        return self._scan is None
+    scan = staticmethod(scan)
+    read_chunks = staticmethod(read_chunks)
+    read_once = staticmethod(read_once)
 
     write = staticmethod(write)
     Writer = Writer

@@ -127,6 +127,35 @@ class Format:
         return self._scan
 
 
+
+class ScannedFormat(Format):
+    """A format whose chunks need a first pass over every row before the first one (TRC, CSV:
+    the frame count, the rate the time column shows), made by its module's functions:
+    ``scan(source, name, **options)`` (the pass, a :class:`formats._source.Scan`),
+    ``read_chunks(source, size, name, scanned=, **options)`` (the chunks after it) and
+    ``read_once(source, size, name, **options)`` (the chunks with the pass made on the way),
+    which a subclass names as static methods ``scan``, ``read_chunks`` and ``read_once``."""
+
+    def first_pass(self):
+        return self.scan(self.source, self.name, **self.options)
+
+    def header(self):
+        """The file's Header: its rate and frame count are those the rows say (the first pass)."""
+        return self.scanned().header()
+
+    def chunks(self, size: int):
+        return self.read_chunks(self.source, size, self.name, scanned=self.scanned(), **self.options)
+
+    def one_pass(self, size: int):
+        """The chunks in one read, the first pass made on the way (``read_once``)."""
+        if not self.scans():
+            return self.chunks(size)
+        return self._keeping(self.read_once(self.source, size, self.name, **self.options))
+
+    def scans(self) -> bool:
+        return self._scan is None
+
+
 def cut(take, size: int):
     """``take`` as takes of up to ``size`` frames, in order (one without frames when it has
     none), each with its metadata; its notes on the first only."""

@@ -32,7 +32,7 @@ from formats._text import AUTO, TimeColumn, figure_size, locate_bad_cell, printe
     ranked, step_rate, uneven_note, writer_precision
 from formats.errors import FormatError
 from formats.model import MarkerTake
-from formats.reader import Format
+from formats.reader import ScannedFormat
 from formats.units import normalise
 
 _TRAILING_BLANKS = re.compile(r"[ \t]+$", re.M)
@@ -705,7 +705,7 @@ def _data(fp, path: str, block: int | None = None):
     return head, blocks()
 
 
-class Trc(Format):
+class Trc(ScannedFormat):
     """A TRC file as ``formats.File`` reads it: ``read()`` (:func:`read`), ``first_pass()``
     (:func:`scan`: its rows counted and checked, the rate its Time column shows),
     ``header()`` (that pass's), ``chunks(size)`` (:func:`read_chunks`, after it)."""
@@ -713,24 +713,9 @@ class Trc(Format):
     def read(self) -> MarkerTake:
         return read(self.source, self.name, **self.options)
 
-    def first_pass(self):
-        return scan(self.source, self.name, **self.options)
-
-    def header(self):
-        """The file's Header: its rate and frame count are those the rows say (the first pass)."""
-        return self.scanned().header()
-
-    def chunks(self, size: int):
-        return read_chunks(self.source, size, self.name, scanned=self.scanned(), **self.options)
-
-    def one_pass(self, size: int):
-        """The chunks in one read, :func:`scan`'s pass made on the way (:func:`read_once`)."""
-        if not self.scans():
-            return self.chunks(size)
-        return self._keeping(read_once(self.source, size, self.name, **self.options))
-
-    def scans(self) -> bool:
-        return self._scan is None
+    scan = staticmethod(scan)
+    read_chunks = staticmethod(read_chunks)
+    read_once = staticmethod(read_once)
 
     def declared_frames(self) -> int | None:
         return declared_frames(self.source, self.name)

@@ -11,7 +11,7 @@ and a WebSocket opened from a page must come from the viewer's own origin (no
 other site in the browser can read the frames).
 
 On ``/stream`` a page gets the source's header message (JSON), then, for a
-file, every frame in binary blocks; for a live source, the latest frame each
+file, every frame in binary chunks; for a live source, the latest frame each
 time one is published and the socket can take it (a page that reads slowly
 gets fewer frames, never older ones), a ``figure`` message (the figure's sizes and
 links, ``sources.figure_message``) once its first second is in, and an ``end``
@@ -142,8 +142,8 @@ class ViewServer:
         try:
             await ws.send(json.dumps(self.source.message))
             if self.source.mode == "file":
-                for block in self.source.blocks():
-                    await ws.send(block)
+                for chunk in self.source.chunks():
+                    await ws.send(chunk)
             else:
                 await self._live(ws)
             await ws.wait_closed()

@@ -25,8 +25,8 @@ import numpy as np
 from formats.conventions import resolve_axes, sides_of
 from mocapctl.raster.errors import RenderError
 
-#: frames per binary block of a file's take (a message of at most ~BLOCK * points * 12 bytes)
-BLOCK = 512
+#: frames per binary chunk message of a file's take (at most ~CHUNK * points * 12 bytes)
+CHUNK = 512
 
 
 def _palette() -> list[str]:
@@ -83,7 +83,7 @@ def figure_message(survey, markers: bool, hierarchy, sides) -> dict:
             "follow": following(framing, "auto", 1280, 720), "follow_radius": framing.around(framing.center).radius}
 
 
-def block_message(first_index: int, positions: np.ndarray, time_s: float = 0.0, wall: float = 0.0) -> bytes:
+def chunk_message(first_index: int, positions: np.ndarray, time_s: float = 0.0, wall: float = 0.0) -> bytes:
     """Frames ``first_index ...`` as one binary message: four little-endian float64
     (first index, frame count, the first frame's time in s, its wall clock in Unix s,
     0 when unknown), then the positions as float32 (frames x points x 3, NaN: not seen)."""
@@ -93,7 +93,7 @@ def block_message(first_index: int, positions: np.ndarray, time_s: float = 0.0, 
 
 
 class FileSource:
-    """A whole take from a file (``formats.open``), its frames sent to each page in blocks."""
+    """A whole take from a file (``formats.open``), its frames sent to each page in chunks."""
 
     mode = "file"
 
@@ -112,9 +112,9 @@ class FileSource:
         figure = figure_message(take.survey, take.markers, take.hierarchy, self.message["sides"])
         self.message.update({k: v for k, v in figure.items() if k != "type"})
 
-    def blocks(self):
-        for start in range(0, self.frame_count, BLOCK):
-            yield block_message(start, self.positions[start:start + BLOCK])
+    def chunks(self):
+        for start in range(0, self.frame_count, CHUNK):
+            yield chunk_message(start, self.positions[start:start + CHUNK])
 
 
 @dataclass
@@ -275,5 +275,5 @@ class LiveSource:
                 "error": None if self.error is None else str(self.error).split("\n")[0]}
 
     def frame_message(self, latest: Latest) -> bytes:
-        return block_message(latest.index, latest.positions[None], latest.time, latest.wall)
+        return chunk_message(latest.index, latest.positions[None], latest.time, latest.wall)
 
