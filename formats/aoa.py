@@ -271,15 +271,13 @@ class Aoa(Format):
     def read(self) -> MarkerTake:
         return read(self.source, self.name, **self.options)
 
-    def header(self):
+    def read_header(self):
         """The file's :class:`~formats.model.Header` from its header line (the frame count it
         declares); no marker line read."""
         if self.partial:
-            return super().header()
-        if self._header is None:  # else the one chunks() read: the file is not read again
-            with _open_past_bom(self.source) as fp:
-                self._header = _declared(*_head(fp.readline, self.name)[:4])
-        return self._header
+            return super().read_header()
+        with _open_past_bom(self.source) as fp:
+            return _declared(*_head(fp.readline, self.name)[:4])
 
     def chunks(self, size: int):
         """The take of an AOA file (a path) as MarkerTakes of up to ``size`` frames, in order,
@@ -290,9 +288,6 @@ class Aoa(Format):
         if self.partial:
             return super().chunks(size)
         return _chunks(self.source, size, self.name, self._heard)
-
-    def _heard(self, header) -> None:
-        self._header = header
 
     write = staticmethod(write)
     Writer = Writer

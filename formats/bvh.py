@@ -92,6 +92,11 @@ def _motion(skel, channels, frame_time) -> Motion:
     return Motion(skel, channels, frame_time, up=UP, forward=FORWARD)
 
 
+def _declared(skel, frame_time, declared) -> Header:
+    """The Header of a BVH file's header: its skeleton, rate and the frame count it declares."""
+    return _motion(skel, np.zeros((0, skel.channel_count)), frame_time).header().replace(frame_count=declared)
+
+
 def _size(fp) -> int | None:
     """Bytes in the file behind ``fp``, None when it cannot be known (a pipe)."""
     if isinstance(fp, io.BytesIO):
@@ -525,21 +530,19 @@ class Bvh(Format):
     def read(self) -> Motion:
         return read(self.source, self.name, **self.options)
 
-    def header(self) -> Header:
+    def read_header(self) -> Header:
         """The file's :class:`Header` (skeleton, rate, declared frame count); no frame data
         read. BVH files declare no units; their axes are the format's convention, Y up, +Z
         forward."""
         if self.partial:
-            return super().header()
-        if self._header is not None:  # the one chunks() parsed: the file is not read again
-            return self._header
+            return super().read_header()
         fp, close = open_binary(self.source)
         try:
             skel, frame_time, declared, _ = _Header(fp, self.name).parse()
         finally:
             if close:
                 fp.close()
-        return _motion(skel, np.zeros((0, skel.channel_count)), frame_time).header().replace(frame_count=declared)
+        return _declared(skel, frame_time, declared)
 
     def chunks(self, size: int):
         if self.partial:
@@ -556,7 +559,7 @@ class Bvh(Format):
             if close:
                 fp.close()
             raise
-        self._header = _motion(skel, np.zeros((0, skel.channel_count)), frame_time).header().replace(frame_count=declared)
+        self._heard(_declared(skel, frame_time, declared))
         blocks = _frame_blocks(fp, close, skel, declared, self.name, line + 1, size, use_kernel(_size(fp)))
         empty = True
         try:

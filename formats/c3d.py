@@ -585,9 +585,9 @@ class C3d(Format):
     def first_pass(self):
         return None if self.partial else scan(self.source, self.name)
 
-    def header(self):
+    def read_header(self):
         if self.partial:
-            return super().header()
+            return super().read_header()
         return self.scanned().header()
 
     def chunks(self, size: int):

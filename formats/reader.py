@@ -7,8 +7,11 @@ instance reads (or writes) one file: ``Format(source, name=None, **options)``,
 ``options`` the reader options the registry checked. What a format defines:
 
 * ``read()``: the whole take (a ``Motion`` or ``MarkerTake``); every format has it;
-* ``header()``: the take's :class:`~formats.model.Header`, reading as little as the
-  format can (default: the whole take's, read once, :meth:`Format.whole`);
+* ``read_header()``: the take's :class:`~formats.model.Header`, reading as little as the
+  format can (default: the whole take's, read once, :meth:`Format.whole`); what ``File``
+  asks is :meth:`Format.header`, that header made once, or the one a read of the chunks
+  parsed on its way (a format's ``chunks`` keeps it, :meth:`Format._heard`: BVH, AOA, a
+  stream), so a header is never read twice;
 * ``chunks(size)``: the take as takes of up to ``size`` frames, in order, each with the
   metadata ``read`` gives (its notes on the first only); in bounded memory where the
   format can (default: read whole and cut, :func:`cut`);
@@ -55,7 +58,7 @@ class Format:
         self.options = options
         self._whole = None
         self._scan = None
-        self._header = None  # the header a chunked read parsed on its way (BVH, AOA): kept
+        self._header = None  # header(), once made, or the one a chunked read parsed on its way
 
     @property
     def partial(self) -> bool:
@@ -68,8 +71,19 @@ class Format:
         raise NotImplementedError
 
     def header(self):
-        """The take's Header; the whole take's by default."""
+        """The take's Header: the one a read of the chunks parsed on its way, else
+        :meth:`read_header`'s, made once."""
+        if self._header is None:
+            self._header = self.read_header()
+        return self._header
+
+    def read_header(self):
+        """The take's Header, reading as little as the format can; the whole take's by default."""
         return self.whole().header()
+
+    def _heard(self, header) -> None:
+        """Keep ``header``, the one a chunked read parsed: :meth:`header` gives it, unread again."""
+        self._header = header
 
     def chunks(self, size: int):
         """The take as takes of up to ``size`` frames, in order; the whole take cut by default."""
@@ -139,7 +153,7 @@ class ScannedFormat(Format):
     def first_pass(self):
         return self.scan(self.source, self.name, **self.options)
 
-    def header(self):
+    def read_header(self):
         """The file's Header: its rate and frame count are those the rows say (the first pass)."""
         return self.scanned().header()
 

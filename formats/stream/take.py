@@ -202,17 +202,13 @@ class Stream(Format):
     ``read()`` (:func:`read`), ``header()`` its header record (the one :meth:`chunks` read,
     once it started), ``chunks(size)`` its frames as takes, as they arrive."""
 
-    _header = None
-
     def read(self) -> Motion | MarkerTake:
         return read(self.source, self.name)
 
-    def header(self) -> Header:
-        if self._header is None:
-            if self.kept is not None:
-                return self.kept.header()
-            return read_header(self.source, self.name)
-        return self._header
+    def read_header(self) -> Header:
+        if self.kept is not None:
+            return self.kept.header()
+        return read_header(self.source, self.name)
 
     def chunks(self, size: int):
         from formats._source import open_binary
@@ -220,7 +216,8 @@ class Stream(Format):
         fp, close = open_binary(self.source)
         try:
             reader = StreamReader(fp, self.name)
-            h = self._header = reader.header
+            h = reader.header
+            self._heard(h)
             count = h.position_count or None
             empty = True
             for batch in reader.chunks(size):

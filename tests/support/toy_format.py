@@ -35,7 +35,7 @@ class ToyWithHeader(Toy):
         type(self).whole_reads += 1
         return super().read()
 
-    def header(self):
+    def read_header(self):
         with open(self.source, encoding="utf-8") as fp:
             _, rate, frames = fp.readline().split()
         return MarkerTake(np.empty((0, 1, 3)), float(rate), ["M"], "m").header().replace(frame_count=int(frames))
